@@ -6,10 +6,13 @@
 #   make bench     speed/accuracy tables of fracosc and of the DEM scene
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #
-# Variables: PYTHON (default python3), JOBS (yade-batch jobs, default 2).
+# Variables: PYTHON (the interpreter that makes the venv, default python3),
+#            VENV (default .venv), JOBS (parallel DEM cases, default 2).
 
 SHELL      := /bin/bash
 PYTHON     ?= python3
+VENV       ?= .venv
+PY         := $(VENV)/bin/python
 YADE       ?= yade
 YADE_BATCH ?= yade-batch
 JOBS       ?= 2
@@ -30,28 +33,41 @@ help:
 	@sed -n '2,11p' Makefile
 
 # --- setup: idempotent; installs only what is missing -------------------------
-setup: .stamp-setup
-.stamp-setup: pyproject.toml
-	@if command -v $(YADE) >/dev/null && /usr/bin/python3 -c 'import numpy, scipy' 2>/dev/null; then \
-	  echo "setup: yade and Debian's python3-numpy/scipy already installed"; \
+# Debian's yade (+ its python3-numpy/scipy) through apt-get; the project's own tools
+# (pytest, analysis, the sweep runner, fracosc) in a project virtual environment
+# $(VENV) made by $(PYTHON) -m venv, so nothing is pip-installed into a system
+# interpreter (Debian's python3 refuses that: PEP 668). Every target runs $(PY).
+# The stamp lives inside the venv: deleting .venv redoes the setup.
+SETUP_STAMP := $(VENV)/.stamp-setup
+DEB_PKGS    := yade python3-numpy python3-scipy python3-venv
+
+setup: $(SETUP_STAMP)
+$(SETUP_STAMP): pyproject.toml
+	@missing=$$(for p in $(DEB_PKGS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
+	if [ -z "$$missing" ]; then \
+	  echo "setup: Debian packages present ($(DEB_PKGS))"; \
+	elif [ "$$(id -u)" != 0 ]; then \
+	  echo "setup: missing Debian packages: $$missing; run as root or: sudo apt-get install $$missing" >&2; exit 1; \
 	else \
-	  echo "setup: installing Debian's yade python3-numpy python3-scipy (apt-get)"; \
+	  echo "setup: apt-get install $$missing"; \
 	  export DEBIAN_FRONTEND=noninteractive; \
-	  apt-get update -qq && apt-get install -y -qq yade python3-numpy python3-scipy >/dev/null || exit 1; \
+	  apt-get update -qq && apt-get install -y -qq $$missing >/dev/null || exit 1; \
 	fi
-	@if $(PYTHON) -c 'import sys, fracosc, pytest, hypothesis, matplotlib; sys.exit(not fracosc.__path__[0].startswith("$(REPO)/"))' 2>/dev/null; then \
-	  echo "setup: fracosc (editable) with test/plot extras already installed for $(PYTHON)"; \
-	else \
-	  echo "setup: pip install -e '.[test]' for $(PYTHON)"; \
-	  $(PYTHON) -m pip install -q -e '.[test]' || exit 1; \
+	@if [ ! -x $(PY) ]; then \
+	  echo "setup: $(PYTHON) -m venv $(VENV)  ($$($(PYTHON) -c 'import sys; print(sys.executable, sys.version.split()[0])'))"; \
+	  $(PYTHON) -m venv $(VENV) || { echo "setup: '$(PYTHON) -m venv' failed (Debian: apt-get install python3-venv)" >&2; exit 1; }; \
 	fi
+	@echo "setup: $(PY) -m pip install -e '.[test]' (numpy, scipy, matplotlib, pytest, hypothesis, dask)"
+	@$(PY) -m pip install -q --disable-pip-version-check -e '.[test]' || exit 1
+	@$(PY) -c 'import sys, fracosc; sys.exit(not fracosc.__file__.startswith("$(REPO)/"))' \
+	  || { echo "setup: $(PY) does not import fracosc from $(REPO)" >&2; exit 1; }
 	@touch $@
 
 # --- the study -----------------------------------------------------------------
 # A DEM record is (re)made only when its meta.json is missing: one yade-batch run
 # over the sweep table, whose script skips every case that is already complete.
 ifneq ($(RECORDS),)
-$(RECORDS) &: | .stamp-setup
+$(RECORDS) &: | $(SETUP_STAMP)
 	$(MAKE) dem
 endif
 
@@ -65,20 +81,20 @@ FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES
 figures: $(FIGURE_OUTPUTS)
 	@echo "figures: current: results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}"
 
-$(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | .stamp-setup
-	$(PYTHON) -m analysis --results results --figures figures
+$(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $(SETUP_STAMP)
+	$(PY) -m analysis --results results --figures figures
 
-dem: .stamp-setup
+dem: $(SETUP_STAMP)
 	@test -f $(SILO) -a -f $(SWEEP_TABLE) || { echo "dem: $(SILO) or $(SWEEP_TABLE) does not exist yet; nothing can be run"; exit 1; }
 	@mkdir -p results/dem/logs
 	$(YADE_BATCH) -j $(JOBS) --job-threads=1 --log 'results/dem/logs/@.log' $(SWEEP_TABLE) $(SILO)
 
 # --- tests and benchmarks ------------------------------------------------------
-test: .stamp-setup
-	$(PYTHON) -m pytest
+test: $(SETUP_STAMP)
+	$(PY) -m pytest
 
-bench: .stamp-setup
-	$(PYTHON) -m fracosc.bench
+bench: $(SETUP_STAMP)
+	$(PY) -m fracosc.bench
 	$(YADE) -n -j2 -x yade_scripts/bench_dem.py
 
 clean-figures:
