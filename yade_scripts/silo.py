@@ -25,6 +25,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -40,56 +41,123 @@ REPO = os.path.dirname(HERE)
 
 
 # ----------------------------------------------------------------------------- options
+# THE option set of a case, shared by the command line and by yade-batch / sweep tables
+# (a table column is an option name, `t_max` for --t-max): one default for each, so the
+# same case has the same inputs either way. (name, type, default, help); ranges in validate().
+OPTIONS = (
+    ("cstar", float, 0.0, "dimensionless capillary cohesion c* = c / c_max in [0, 1] (Sect. 4)"),
+    ("particles", int, params.N_PARTICLES, "number of spheres"),
+    ("seed", int, 1, "seed of the radii and of the fill lattice jitter (0 .. 2**32-1)"),
+    ("dt", float, params.DT, "time step, s"),
+    ("hopper", str, params.HOPPER_DEFAULT, "pyramid (4 inclined walls) or wedge (2); quote it in a table"),
+    ("t_max", float, params.T_MAX, "cap on simulated discharge time, s"),
+    ("threads", int, 1, "OpenMP threads of the engines (<= yade -j)"),
+    ("law", str, None, "contact law: hertz (c* = 0 only), viscel or hertz-adhesion; "
+                       "default params.default_law(c*)"),
+    ("outlet", float, params.OUTLET_W, "outlet width, m (Fig. 1: 0.0425)"),
+    ("force_factor", float, None, "override CALIBRATION bridge_force_factor (recorded in meta)"),
+    ("vb", float, None, "override CALIBRATION Vb_m3, m^3 (recorded in meta)"),
+)
+SEED_MAX = 2 ** 32 - 1
+OUTPUT_FILES = ("meta.json", "record.csv", "wall_stress.csv")   # every file a run writes (meta last)
+
+
+def _convert(name, kind, value):
+    """A table cell or option value as `kind`, or ValueError naming the option."""
+    if value is None:
+        return None
+    if kind is str:
+        if not isinstance(value, str):
+            raise ValueError(f"--{name.replace('_', '-')} must be a string (quote it in a table), got {value!r}")
+        return value
+    if kind is int and isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (kind is int and not isinstance(value, int)):
+        raise ValueError(f"--{name.replace('_', '-')} must be {'an integer' if kind is int else 'a number'}, "
+                         f"got {value!r}")
+    return kind(value)
+
+
+def _table_options():
+    """The case of a yade-batch table line (YADE_BATCH=table:line): the same OPTIONS."""
+    from yade import O, utils
+    import yade.params
+    try:
+        utils.readParamsFromTable(noTableOk=True, **{name: default for name, _, default, _ in OPTIONS})
+    except (NameError, SyntaxError, TypeError) as err:      # unknown column, or a cell that is no literal
+        known = ", ".join(name for name, *_ in OPTIONS)
+        raise ValueError(f"table {os.environ.get('YADE_BATCH', '?')}: {err} (columns: description, {known}; "
+                         f"quote strings, e.g. hopper 'wedge')") from None
+    tab = yade.params.table
+    values = {name: _convert(name, kind, getattr(tab, name)) for name, kind, _, _ in OPTIONS}
+    desc = O.tags["description"]
+    return argparse.Namespace(**values, force=False, out=os.path.join(REPO, "results", "dem", desc))
+
+
 def parse_options(argv):
     """Options from the command line, or from a yade-batch table when one is active."""
-    if os.environ.get("YADE_BATCH") or os.environ.get("PARAM_TABLE"):   # yade-batch sets YADE_BATCH
-        from yade import utils
-        import yade.params
-        utils.readParamsFromTable(
-            cstar=0.0,                      # dimensionless capillary cohesion c* in [0, 1]
-            particles=params.N_PARTICLES,   # number of spheres
-            seed=1,                         # seed of the radii and of the fill lattice jitter
-            dt=params.DT,                   # time step, s
-            hopper=params.HOPPER_DEFAULT,   # 'pyramid' or 'wedge' (quote it in the table)
-            t_max=params.T_MAX,             # cap on simulated discharge time, s
-            noTableOk=True)
-        tab = yade.params.table
-        from yade import O
-        desc = O.tags["description"]
-        opts = argparse.Namespace(cstar=float(tab.cstar), particles=int(tab.particles), seed=int(tab.seed),
-                                  dt=float(tab.dt), hopper=str(tab.hopper), t_max=float(tab.t_max),
-                                  threads=1, law=None, outlet=params.OUTLET_W, force_factor=None, vb=None,
-                                  force=False, out=os.path.join(REPO, "results", "dem", desc))
+    if os.environ.get("YADE_BATCH"):                      # yade-batch sets YADE_BATCH=table:line
+        opts = _table_options()
     else:
-        p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-        p.add_argument("--cstar", type=float, required=True, help="dimensionless capillary cohesion c* in [0, 1]")
-        p.add_argument("--out", required=True, help="output folder of the case")
-        p.add_argument("--particles", type=int, default=params.N_PARTICLES, help="number of spheres")
-        p.add_argument("--seed", type=int, default=1, help="seed of radii and fill positions")
-        p.add_argument("--dt", type=float, default=params.DT, help="time step, s")
-        p.add_argument("--hopper", default=params.HOPPER_DEFAULT, help="pyramid (4 inclined walls) or wedge (2)")
-        p.add_argument("--t-max", type=float, default=params.T_MAX, help="cap on simulated discharge time, s")
-        p.add_argument("--threads", type=int, default=1, help="OpenMP threads of the engines (<= yade -j)")
-        p.add_argument("--law", default=None, help="contact law: hertz (c* = 0 only), viscel or hertz-adhesion; default params.default_law(c*)")
-        p.add_argument("--outlet", type=float, default=params.OUTLET_W, help="outlet width, m (Fig. 1: 0.0425)")
-        p.add_argument("--force-factor", type=float, default=None,
-                       help="override CALIBRATION bridge_force_factor (tests only; recorded in meta)")
-        p.add_argument("--vb", type=float, default=None, help="override CALIBRATION Vb_m3 (tests only)")
-        p.add_argument("--force", action="store_true", help="rerun even if a complete record exists")
+        p = argparse.ArgumentParser(prog="yade -n -x yade_scripts/silo.py", description=__doc__,
+                                    formatter_class=_HelpFormatter)
+        p.add_argument("--out", required=True, help="output folder of the case (a scratch folder for trials)")
+        for name, kind, default, text in OPTIONS:
+            p.add_argument("--" + name.replace("_", "-"), type=kind, default=default,
+                           required=(name == "cstar"), help=text)
+        p.add_argument("--force", action="store_true",
+                       help="replace a complete record made with other inputs (its files are removed first)")
         opts = p.parse_args(argv)
     validate(opts)
     return opts
 
 
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """--help keeps the module docstring's layout and shows every default."""
+
+
+def max_particles():
+    """Most spheres the fill lattice holds below H_FILL_TOP (at the largest radius of the PSD)."""
+    r_max = 0.5 * params.d_range()[1]
+    a, w = 2.0 * r_max * 1.06, 0.5 * params.SECTION_W - r_max * 1.03
+    per_row = int(math.floor(2 * w / a + 1e-9)) + 1
+    z0 = params.H_HOPPER + r_max * 1.05
+    layers = int(math.floor((params.H_FILL_TOP - r_max - z0) / a + 1e-9)) + 1
+    return per_row ** 2 * layers
+
+
+def check_out(out):
+    """Refuse an --out that cannot be a case folder, before anything is made (ValueError)."""
+    path = os.path.abspath(out)
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ValueError(f"--out {out!r} is a file, not a folder")
+    parent = path
+    while not os.path.exists(parent):                   # the nearest existing ancestor
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise ValueError(f"--out {out!r}: {parent!r} is a file, so no folder can be made under it")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {out!r}: {parent!r} is not writable")
+    try:                                                # root passes os.access; a probe does not lie
+        fd, probe = tempfile.mkstemp(prefix=".silo-probe-", dir=parent)
+        os.close(fd)
+        os.remove(probe)
+    except OSError as err:
+        raise ValueError(f"--out {out!r}: cannot write in {parent!r} ({err.strerror})") from None
+
+
 def validate(opts):
     """Raise ValueError naming the option, its value and the allowed range."""
+    for name, kind, _, _ in OPTIONS:
+        setattr(opts, name, _convert(name, kind, getattr(opts, name)))
     params._check("--cstar", opts.cstar, 0.0, 1.0)
     if opts.hopper not in params.HOPPERS:
         raise ValueError(f"--hopper must be one of {params.HOPPERS}, got {opts.hopper!r}")
     if opts.law is None:
         opts.law = params.default_law(opts.cstar)
     params.check_law(opts.cstar, opts.law)
-    params._check("--particles", opts.particles, 20, 20000)
+    params._check("--particles", opts.particles, 20, max_particles())
+    params._check("--seed", opts.seed, 0, SEED_MAX)
     params._check("--dt", opts.dt, 1e-8, params.dt_max(opts.law))
     params._check("--t-max", opts.t_max, params.RECORD_DT, 1000.0)
     params._check("--outlet", opts.outlet, 2 * params.d_range()[1] * 0.5, params.SECTION_W)
@@ -99,6 +167,7 @@ def validate(opts):
         params._check("--force-factor", opts.force_factor, 0.0, 1e6)
     if opts.vb is not None:
         params._check("--vb", opts.vb, 1e-15, 1e-6)
+    check_out(opts.out)
 
 
 def calibration(opts):
@@ -280,9 +349,12 @@ def rms_speed(vel):
 
 
 # ----------------------------------------------------------------------------- phases
+PROGRESS_WALL_S = 5.0        # a progress line at most every this many wall seconds
+
+
 def settle(scene, v_settled, t_min, t_cap, chunk=0.02, label="fill"):
     """Run until the rms speed of the spheres is below v_settled (after t_min); returns time."""
-    t = 0.0
+    t, wall0, shown = 0.0, time.time(), time.time()
     while True:
         scene.run(chunk)
         t += chunk
@@ -292,8 +364,10 @@ def settle(scene, v_settled, t_min, t_cap, chunk=0.02, label="fill"):
             return t
         if t >= t_cap:
             raise RuntimeError(f"{label}: bed not settled after {t_cap} s (rms speed {v:.3g} m/s)")
-        if int(round(t / chunk)) % 10 == 0:
-            print(f"[silo] {label} t={t:.2f} s rms_v={v:.3g} m/s", flush=True)
+        if time.time() - shown >= PROGRESS_WALL_S:
+            shown = time.time()
+            print(f"[silo] {label}: t {t:.2f} s simulated (cap {t_cap:g} s), rms speed {v:.3g} m/s "
+                  f"(settled below {v_settled:g}), {shown - wall0:.0f} s wall", flush=True)
 
 
 def wet_contacts(ip2, gamma):
@@ -353,7 +427,22 @@ def wall_stress_profile(walls, samples):
     return [(z, f / a, a) for z, (f, a) in sorted(bins.items())]
 
 
-def discharge(scene, record=True, progress_every=0.1):
+def progress_line(t, t_max, rows, mass_total, wall):
+    """One discharge progress line: simulated time against t_max, mass left, rate and ETA."""
+    rate = t / wall if wall > 0 else float("nan")          # simulated s per wall s
+    m_left = rows[-1][2] / mass_total if mass_total else 0.0
+    eta_cap = (t_max - t) / rate if rate > 0 else float("inf")
+    k = max(0, len(rows) - 11)                              # outflow over the last 0.1 s simulated
+    dm = (rows[k][2] - rows[-1][2]) / max(rows[-1][0] - rows[k][0], 1e-9)
+    if dm > 1e-9 and rate > 0:
+        eta = f"ETA {min(rows[-1][2] / dm / rate, eta_cap):.0f} s wall (empty at this rate; t_max in {eta_cap:.0f} s)"
+    else:
+        eta = f"no outflow now; t_max in {eta_cap:.0f} s wall at most"
+    return (f"[silo] discharge: t {t:.2f} / {t_max:g} s, mass left {100 * m_left:.1f} % ({rows[-1][3]} spheres), "
+            f"h {rows[-1][1]:.4f} m, {rate:.3f} sim-s per wall-s, {eta}")
+
+
+def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
     """Open the lock at t = 0 and discharge. Returns (rows, outcome dict, wall-stress rows).
 
     record=False (for the overhead benchmark) runs to t_max in one O.run call:
@@ -374,6 +463,7 @@ def discharge(scene, record=True, progress_every=0.1):
     stress_period = 25 * O.dt
     outcome = None
     wall_t0, run_wall0 = time.time(), scene.run_wall
+    shown = wall_t0
     while True:
         pos, rad, mass, vel, ids = spheres_state(scene.sphere_ids)
         inside = pos[:, 2] > 0.0 if len(ids) else np.zeros(0, bool)
@@ -410,9 +500,9 @@ def discharge(scene, record=True, progress_every=0.1):
         else:
             scene.run(dt_rec)
             t = round(t + dt_rec, 9)
-        if abs(t / progress_every - round(t / progress_every)) < 1e-6:
-            print(f"[silo] c*={opts.cstar} t={t:.2f} s n_in={n_prev} h={rows[-1][1]:.4f} m "
-                  f"wall={time.time() - wall_t0:.0f} s", flush=True)
+        if time.time() - shown >= progress_every:
+            shown = time.time()
+            print(progress_line(t, opts.t_max, rows, scene.mass_total, shown - wall_t0), flush=True)
     outcome["sim_end_s"] = round(t, 6)
     wall = time.time() - wall_t0
     outcome["discharge_python_fraction"] = round(1.0 - (scene.run_wall - run_wall0) / wall, 4) if wall > 0 else None
@@ -457,13 +547,47 @@ def csv_text(header, rows, fmt):
     return ",".join(header) + "\n" + "".join(",".join(f % v for f, v in zip(fmt, r)) + "\n" for r in rows)
 
 
-def is_complete(out, inputs):
-    """True if out/meta.json says complete and was made by exactly these inputs."""
+def input_differences(old, new, prefix=""):
+    """'key: old -> new' for every leaf where two inputs dicts differ (JSON-normalised)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for key in sorted(set(old) | set(new)):
+            out += input_differences(old.get(key, "<absent>"), new.get(key, "<absent>"), f"{prefix}{key}.")
+        return out
+    return [] if old == new else [f"{prefix[:-1]}: {old!r} (record) -> {new!r} (this run)"]
+
+
+def existing_case(out):
+    """(meta, complete) of the case folder `out`: meta None when there is no readable meta.json."""
     try:
-        meta = json.load(open(os.path.join(out, "meta.json")))
+        with open(os.path.join(out, "meta.json")) as f:
+            meta = json.load(f)
     except (OSError, ValueError):
-        return False
-    return meta.get("status") == "complete" and meta.get("inputs") == json.loads(json.dumps(inputs))
+        return None, False
+    return meta, meta.get("status") == "complete"
+
+
+def prepare_out(opts, inputs):
+    """Decide what to do with the case folder before any work (no file touched on refusal).
+
+    Returns the meta of a complete record made by the same inputs (skip), else None after
+    removing every file of an earlier run. A complete record made by other inputs is
+    replaced only with --force; without it: ValueError naming the differing inputs.
+    """
+    meta, complete = existing_case(opts.out)
+    new = json.loads(json.dumps(inputs))
+    if complete and meta.get("inputs") == new and not opts.force:
+        return meta
+    if complete and not opts.force:
+        diff = input_differences(meta.get("inputs", {}), new)
+        raise ValueError(f"--out {opts.out} holds a complete record made with other inputs ("
+                         + "; ".join(diff[:6]) + (f"; and {len(diff) - 6} more" if len(diff) > 6 else "")
+                         + "): nothing was touched; give --force to replace it, or another --out")
+    os.makedirs(opts.out, exist_ok=True)
+    for name in os.listdir(opts.out):                   # meta.json first: from here on not complete
+        if name in OUTPUT_FILES or name.endswith(".tmp"):
+            os.remove(os.path.join(opts.out, name))
+    return None
 
 
 def run_case(opts):
@@ -471,13 +595,11 @@ def run_case(opts):
     import yade.config
     from yade import O
     inputs = run_inputs(opts)
-    os.makedirs(opts.out, exist_ok=True)
-    if not opts.force and is_complete(opts.out, inputs):
+    done = prepare_out(opts, inputs)
+    if done is not None:
         print(f"[silo] {opts.out}: complete with the same inputs, skipped", flush=True)
-        return json.load(open(os.path.join(opts.out, "meta.json")))
+        return done
     meta_path = os.path.join(opts.out, "meta.json")
-    if os.path.exists(meta_path):
-        os.remove(meta_path)                  # from here on the case is not complete
     wall0 = time.time()
     scene = Scene(opts)
     h_bed, t_fill, t_rest = fill(scene)
@@ -487,11 +609,12 @@ def run_case(opts):
           f"{wall_fill:.0f} s wall", flush=True)
     rows, outcome, stress = discharge(scene)
     wall = time.time() - wall0
-    write_atomic(os.path.join(opts.out, "record.csv"),
+    written = [os.path.join(opts.out, "record.csv")]
+    write_atomic(written[0],
                  csv_text(("t_s", "h_m", "mass_in_silo_kg", "n_in_silo"), rows, ("%.4f", "%.6f", "%.6f", "%d")))
     if stress:
-        write_atomic(os.path.join(opts.out, "wall_stress.csv"),
-                     csv_text(("z_m", "sigma_n_Pa", "area_m2"), stress, ("%.4f", "%.3f", "%.6e")))
+        written.append(os.path.join(opts.out, "wall_stress.csv"))
+        write_atomic(written[-1], csv_text(("z_m", "sigma_n_Pa", "area_m2"), stress, ("%.4f", "%.3f", "%.6e")))
     meta = {
         "case": os.path.basename(os.path.normpath(opts.out)),
         "inputs": inputs,
@@ -511,9 +634,12 @@ def run_case(opts):
         "wall_stress_window_s": list(params.WALL_STRESS_WINDOW),
         "status": "complete",
     }
+    written.append(meta_path)
     write_atomic(meta_path, json.dumps(meta, indent=1, sort_keys=False) + "\n")
-    print(f"[silo] {meta['case']}: h_bed={h_bed:.4f} m {outcome['outcome']} T_d={outcome['T_d_s']} "
-          f"wall={wall:.0f} s", flush=True)
+    left = rows[-1][3] if rows else 0
+    print(f"[silo] done {meta['case']}: h_bed {h_bed:.4f} m, {outcome['outcome']}, T_d "
+          f"{'%.2f s' % outcome['T_d_s'] if outcome['T_d_s'] is not None else 'none'}, {left} spheres left, "
+          f"simulated {outcome['sim_end_s']:.2f} s, wall {wall:.0f} s; wrote {', '.join(written)}", flush=True)
     O.reset()
     return meta
 
@@ -521,10 +647,10 @@ def run_case(opts):
 def main(argv):
     try:
         opts = parse_options(argv)
-    except ValueError as err:
+        run_case(opts)
+    except ValueError as err:       # every refusal comes before the scene is built
         print(f"silo.py: error: {err}", file=sys.stderr, flush=True)
         sys.exit(2)
-    run_case(opts)
 
 
 if __name__ == "__main__":

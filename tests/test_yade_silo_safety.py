@@ -1,0 +1,118 @@
+"""silo.py is safe to follow: a committed record is never overwritten without --force,
+a rerun leaves no file of the old run, and bad options are refused with exit 2 and a
+one-line message before any folder is made (issue 9, items 2, 5, 7)."""
+import json
+import os
+import shutil
+
+import pytest
+
+from conftest import REPO, requires_yade
+
+SILO = REPO / "yade_scripts" / "silo.py"
+TINY = ("--cstar", 0, "--particles", 30, "--seed", 3, "--t-max", 2)
+
+pytestmark = [requires_yade, pytest.mark.yade]
+
+
+def snapshot(folder):
+    """{name: bytes} of every file in folder (what 'nothing touched' compares)."""
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.fixture(scope="module")
+def tiny_case(tmp_path_factory):
+    from conftest import _run_yade
+    out = tmp_path_factory.mktemp("tiny") / "case"
+    _run_yade(SILO, *TINY, "--out", out, timeout=300)
+    return out
+
+
+def error_line(proc):
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("silo.py: error:")]
+    assert len(lines) == 1, proc.stderr[-2000:]
+    return lines[0]
+
+
+def test_other_inputs_are_refused_without_force(tiny_case, run_yade, tmp_path):
+    case = tmp_path / "case"
+    shutil.copytree(tiny_case, case)
+    before = snapshot(case)
+    proc = run_yade(SILO, *TINY[:-1], 3, "--out", case, check=False, timeout=120)
+    assert proc.returncode == 2
+    line = error_line(proc)
+    assert "complete record made with other inputs" in line and "t_max_s: 2.0 (record) -> 3.0 (this run)" in line
+    assert "--force" in line
+    assert snapshot(case) == before
+
+
+def test_force_replaces_and_removes_the_old_runs_files(tiny_case, run_yade, tmp_path):
+    case = tmp_path / "case"
+    shutil.copytree(tiny_case, case)
+    (case / "wall_stress.csv").write_text("stale\n")
+    (case / "record.csv.tmp").write_text("half-written\n")
+    (case / "notes.txt").write_text("the user's own file\n")
+    run_yade(SILO, *TINY[:-1], 0.02, "--out", case, "--force", timeout=300)
+    meta = json.loads((case / "meta.json").read_text())
+    assert meta["status"] == "complete" and meta["inputs"]["t_max_s"] == 0.02
+    assert not (case / "record.csv.tmp").exists()
+    # a 0.02 s discharge ends before the wall-stress window closes: the stale file is gone, not kept
+    ws = case / "wall_stress.csv"
+    assert not ws.exists() or ws.read_text() != "stale\n"
+    assert (case / "notes.txt").read_text() == "the user's own file\n"     # only the run's files go
+
+
+def test_same_inputs_are_skipped_untouched(tiny_case, run_yade):
+    before = snapshot(tiny_case)
+    proc = run_yade(SILO, *TINY, "--out", tiny_case, timeout=120)
+    assert "complete with the same inputs, skipped" in proc.stdout
+    assert snapshot(tiny_case) == before
+
+
+def test_an_incomplete_case_is_rerun_from_scratch(run_yade, tmp_path):
+    case = tmp_path / "case"
+    case.mkdir()
+    (case / "record.csv").write_text("t_s,h_m\n0,1\n")           # a killed run: no meta.json
+    run_yade(SILO, *TINY, "--out", case, timeout=300)
+    assert json.loads((case / "meta.json").read_text())["status"] == "complete"
+    assert (case / "record.csv").read_text().startswith("t_s,h_m,mass_in_silo_kg,n_in_silo\n")
+
+
+@pytest.mark.parametrize("make_out, args, message", [
+    (lambda d: d / "f", (), "is a file, not a folder"),
+    (lambda d: d / "f" / "sub", (), "is a file, so no folder can be made under it"),
+    (lambda d: "/proc/self/silo-case", (), "is not writable"),
+    (lambda d: d / "new", ("--seed", -1), "--seed must be in [0, 4294967295], got -1"),
+    (lambda d: d / "new", ("--particles", 20000), "--particles must be in [20, 5440], got 20000"),
+    (lambda d: d / "new", ("--particles", 2.5), "invalid int value: '2.5'"),
+])
+def test_bad_out_and_options_exit_2_before_any_folder(run_yade, tmp_path, make_out, args, message):
+    (tmp_path / "f").write_text("a file\n")
+    out = make_out(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    proc = run_yade(SILO, "--cstar", 0, "--out", out, *args, check=False, timeout=60)
+    assert proc.returncode == 2, proc.stdout[-1000:] + proc.stderr[-1000:]
+    assert message in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("cell, message", [
+    ("abc", "name 'abc' is not defined"),
+    ("wedge", "name 'wedge' is not defined"),
+])
+def test_bad_table_cell_exits_2_with_a_message(tmp_path, cell, message):
+    import subprocess
+    from conftest import YADE
+    table = tmp_path / "t.table"
+    table.write_text(f"description cstar particles hopper\nbadcase 0 30 {cell}\n")
+    env = dict(os.environ, YADE_BATCH=f"{table}:2", OMP_NUM_THREADS="1")
+    proc = subprocess.run([YADE, "-n", "-j1", "-x", str(SILO)], capture_output=True, text=True, env=env,
+                          cwd=tmp_path, timeout=60, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 2
+    assert message in proc.stderr and "quote strings" in proc.stderr
+    assert not (REPO / "results" / "dem" / "badcase").exists()
+
+
+def test_help_shows_the_defaults(run_yade):
+    proc = run_yade(SILO, "--help", check=False, timeout=60)
+    assert "(default: 3000)" in proc.stdout and "(default: 2e-05)" in proc.stdout
