@@ -7,6 +7,7 @@ it fails the test with YADE's output when the exit code is non-zero.
 import os
 import shutil
 import subprocess
+import tempfile
 import sys
 from pathlib import Path
 
@@ -22,6 +23,8 @@ if os.environ.get("CI"):
 REPO = Path(__file__).resolve().parents[1]
 YADE = shutil.which("yade")
 DEBIAN_PYTHON = "/usr/bin/python3"
+# saved fills of the test scenes: one folder per test session, never the repository's cache
+FILL_CACHE = Path(tempfile.mkdtemp(prefix="silo-test-fills-"))
 
 requires_yade = pytest.mark.skipif(
     YADE is None and not os.environ.get("CI"),
@@ -33,7 +36,8 @@ def _run_yade(script, *args, timeout=600, threads=1, check=True, cwd=None):
     if YADE is None:
         pytest.fail("yade not found on PATH; `make setup` installs it")
     cmd = [YADE, "-n", f"-j{threads}", "-x", str(script), *map(str, args)]
-    env = dict(os.environ, OMP_NUM_THREADS=str(threads), PYTHONDONTWRITEBYTECODE="1")
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), PYTHONDONTWRITEBYTECODE="1",
+               SILO_FILL_CACHE=os.environ.get("SILO_FILL_CACHE", str(FILL_CACHE)))
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
                           cwd=cwd or REPO, env=env, stdin=subprocess.DEVNULL)
     if check and proc.returncode != 0:

@@ -115,6 +115,22 @@ def test_same_seed_one_thread_same_record(small_case, run_yade, tmp_path):
 
 @requires_yade
 @pytest.mark.yade
+def test_a_case_from_the_saved_fill_equals_the_case_that_made_it(small_case, run_yade, tmp_path):
+    """Fill once (issue 11): the module's case made the fill of (seed 5, 250 spheres, dry); a second
+    case finds it by key, loads it and gives the same record and wall stress; another seed does not."""
+    made = json.load(open(small_case / "meta.json"))
+    run_yade(SILO, "--cstar", 0, "--out", tmp_path / "again", "--particles", 250, "--seed", 5, timeout=300)
+    again = json.load(open(tmp_path / "again" / "meta.json"))
+    assert again["fill_file"] == made["fill_file"] and again["fill_made_here"] is False
+    for name in ("record.csv", "wall_stress.csv"):
+        assert (tmp_path / "again" / name).read_bytes() == (small_case / name).read_bytes()
+    run_yade(SILO, "--cstar", 0, "--out", tmp_path / "other", "--particles", 250, "--seed", 6, timeout=300)
+    other = json.load(open(tmp_path / "other" / "meta.json"))
+    assert other["fill_file"] != made["fill_file"] and other["fill_made_here"] is True
+
+
+@requires_yade
+@pytest.mark.yade
 def test_complete_case_is_skipped(small_case, run_yade):
     before = (small_case / "meta.json").read_text()
     proc = run_yade(SILO, "--cstar", 0, "--out", small_case, "--particles", 250, "--seed", 5, timeout=120)

@@ -166,6 +166,7 @@ V_DEAD = 0.005              # ... and the rms speed of the spheres in the silo b
 BLOCK_MIN_FRACTION = 0.01   # ... with more than this fraction still in the silo
 T_MAX = 60.0                # default cap on simulated discharge time (s)
 WALL_STRESS_WINDOW = (0.02, 0.12)  # s after opening: window of the Fig. 5 wall stress
+WALL_STRESS_EVERY = 25      # ... sampled every this many steps (a PyRunner inside the loop)
 
 
 def _check(name, value, lo, hi):
@@ -322,8 +323,11 @@ def bridge_rupture_distance(c_star, calibration=None, r=None):
     return (1 + 0.5 * theta) * (v_star ** (1 / 3) + 0.1 * v_star ** (2 / 3)) * r
 
 
-def contact_engines(c_star, law=None, calibration=None):
+def contact_engines(c_star, law=None, calibration=None, fill=False):
     """[collider, InteractionLoop] with labels 'collider' and 'contacts'.
+
+    fill=True: the engines of the (shared) fill: hertz-adhesion without adhesion, so its
+    fill is the dry one (the adhesion is switched on after the fill, FILL_BRIDGES).
 
     At c* > 0 the sphere bounding boxes are enlarged so a bridge stretched to its
     rupture distance keeps its interaction (DESIGN pitfalls).
@@ -341,7 +345,7 @@ def contact_engines(c_star, law=None, calibration=None):
     hertz = law in ("hertz", "hertz-adhesion")
     geoms = [Ig2_Sphere_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom(hertzian=hertz)]
     if hertz:
-        adhesive = law == "hertz-adhesion" and c_star > 0
+        adhesive = law == "hertz-adhesion" and c_star > 0 and not fill
         ip2 = Ip2_FrictMat_FrictMat_MindlinPhys(betan=HC, betas=HC,
                                                 gamma=gamma_eff(c_star, calibration) if adhesive else 0.0)
         loop = InteractionLoop(geoms, [ip2], [Law2_ScGeom_MindlinPhys_Mindlin(includeAdhesion=adhesive)],

@@ -57,6 +57,9 @@ OPTIONS = (
     ("outlet", float, params.OUTLET_W, "outlet width, m (Fig. 1: 0.0425)"),
     ("force_factor", float, None, "override CALIBRATION bridge_force_factor (recorded in meta)"),
     ("vb", float, None, "override CALIBRATION Vb_m3, m^3 (recorded in meta)"),
+    ("fill_cache", str, os.environ.get("SILO_FILL_CACHE") or os.path.join(REPO, ".cache", "fills"),
+     "folder of the saved fills, one per seed, particles, hopper, dt, physics family and code "
+     "(default $SILO_FILL_CACHE, else .cache/fills in the repository)"),
 )
 SEED_MAX = 2 ** 32 - 1
 OUTPUT_FILES = ("meta.json", "record.csv", "wall_stress.csv")   # every file a run writes (meta last)
@@ -184,7 +187,9 @@ def run_inputs(opts):
         "geometry": {"outlet_w_m": opts.outlet, "section_w_m": params.SECTION_W,
                      "h_hopper_m": params.H_HOPPER, "h_vertical_m": params.H_VERTICAL,
                      "h_total_m": params.H_TOTAL, "wall_bin_dz_m": params.WALL_BIN_DZ},
-        "fill": {"method": "jittered lattice above the hopper, settled at fill_mu, then mu_st restored",
+        "fill": {"method": ("jittered lattice above the hopper, settled at fill_mu (wall contacts too: the "
+                            "smaller angle), saved once per fill key; then mu_st and phi_w restored on "
+                            "every contact, re-settled"),
                  "newton_damping": params.FILL_NEWTON_DAMPING, "v_settled_m_s": params.FILL_V_SETTLED,
                  "fill_mu": params.FILL_MU},
         "record": {"record_dt_s": params.RECORD_DT, "delete_below_m": params.DELETE_BELOW,
@@ -263,38 +268,112 @@ def lattice_positions(radii, seed):
     return grid + rng.uniform(-1, 1, size=grid.shape) * slack * np.array([1, 1, 0.5])
 
 
+FILL_FORMAT = 1          # bump when what a saved fill holds changes (part of the fill key)
+
+
+def fill_family(law):
+    """The interaction-physics class a fill must be made under for `law` (DESIGN pitfalls: a
+    saved scene carries its IPhys class). hertz and hertz-adhesion share the dry MindlinPhys
+    fill (adhesion is switched on after it); viscel is c*-dependent (bridges during the fill)."""
+    return {"hertz": "MindlinPhys", "hertz-adhesion": "MindlinPhys"}.get(law, law)
+
+
+def fill_inputs(opts):
+    """Everything that decides the settled bed before the lock opens (the fill key's content).
+
+    c* enters only through the physics family (and for viscel, whose bridges act during
+    the fill). The sha256 of silo.py and params.py is part of it, so any change of the code
+    makes a new fill: a stale fill cannot be picked up (stale detection by key)."""
+    import yade.config
+    family = fill_family(opts.law)
+    out = {"format": FILL_FORMAT, "family": family, "n_particles": opts.particles, "seed": opts.seed,
+           "dt_s": opts.dt, "hopper": opts.hopper, "outlet_w_m": opts.outlet,
+           "psd": [params.D63_M, params.RR_N, list(params.PSD_QUANTILES)],
+           "material": [params.RHO_P, params.E_P, params.NU_P, params.E_WALL, params.NU_WALL, params.HC],
+           "fill": [params.FILL_MU, params.FILL_NEWTON_DAMPING, params.FILL_V_SETTLED, params.FILL_T_MAX],
+           "yade_version": yade.config.revision, "scripts_sha256": scripts_sha256()}
+    if family == "viscel":
+        out["cstar"], out["calibration"] = opts.cstar, calibration(opts)
+    return out
+
+
+def fill_path(opts):
+    """(path of the saved fill, its inputs): FILL_CACHE/<16-hex key>.bin.gz + .json beside it."""
+    import hashlib
+    inputs = fill_inputs(opts)
+    key = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
+    return os.path.join(opts.fill_cache, f"fill-{key}.bin.gz"), inputs
+
+
+def build(opts, cal):
+    """The fill scene: walls, lock, the sphere cloud and the engines of the fill family.
+    Returns the Python-side description a saved fill carries in its .json."""
+    from yade import O, utils
+    from yade.wrapper import ForceResetter, NewtonIntegrator
+    O.reset()
+    mat_p, mat_w = params.materials(opts.cstar, opts.law, friction=params.FILL_MU, calibration=cal)
+    O.materials.append(mat_p)
+    O.materials.append(mat_w)
+    walls, lock_ids = build_walls(opts.hopper, opts.outlet, mat_w)
+    radii = params.sample_radii(opts.particles, opts.seed)
+    pos = lattice_positions(radii, opts.seed)
+    sphere_ids = [O.bodies.append(utils.sphere(tuple(p), float(r), material=mat_p)) for p, r in zip(pos, radii)]
+    collider, contacts = params.contact_engines(opts.cstar, opts.law, calibration=cal, fill=True)
+    newton = NewtonIntegrator(gravity=(0, 0, -params.GRAVITY), damping=params.FILL_NEWTON_DAMPING, label="newton")
+    O.engines = [ForceResetter(), collider, contacts, newton]
+    O.dt = opts.dt
+    return {"walls": [[fid, z0, z1, list(map(float, n)), area] for fid, z0, z1, n, area in walls],
+            "lock_ids": lock_ids, "sphere_ids": sphere_ids}
+
+
 class Scene:
-    """The built scene: ids and handles the later phases need (no global state)."""
+    """The scene from its saved fill, with ids and handles the later phases need (no global
+    state). The fill (first settling at FILL_MU) is made once per fill key and saved with
+    YADE's own O.save; every case, including the one that made it, starts from O.load of it."""
 
     def __init__(self, opts):
-        from yade import O, utils
-        from yade.wrapper import ForceResetter, NewtonIntegrator
-        O.reset()
+        from yade import O
         self.opts = opts
         self.cal = calibration(opts)
-        mat_p, mat_w = params.materials(opts.cstar, opts.law, friction=params.FILL_MU, calibration=self.cal)
-        O.materials.append(mat_p)
-        O.materials.append(mat_w)
-        self.mat_p = mat_p
-        self.walls, self.lock_ids = build_walls(opts.hopper, opts.outlet, mat_w)
-        radii = params.sample_radii(opts.particles, opts.seed)
-        pos = lattice_positions(radii, opts.seed)
-        self.sphere_ids = [O.bodies.append(utils.sphere(tuple(p), float(r), material=mat_p))
-                           for p, r in zip(pos, radii)]
-        self.mass_total = sum(O.bodies[i].state.mass for i in self.sphere_ids)
-        collider, contacts = params.contact_engines(opts.cstar, opts.law, calibration=self.cal)
-        self.ip2 = contacts.physDispatcher.functors[0]     # the loop's only Ip2 functor
-        self.gamma_wet = getattr(self.ip2, "gamma", 0.0)   # hertz-adhesion: bridge surface energy
-        if opts.law == "hertz-adhesion":
-            self.ip2.gamma = 0.0                           # FILL_BRIDGES: dry fill, wetted after
-        self.newton = NewtonIntegrator(gravity=(0, 0, -params.GRAVITY), damping=params.FILL_NEWTON_DAMPING,
-                                       label="newton")
-        O.engines = [ForceResetter(), collider, contacts, self.newton]
-        for e in O.engines:
-            e.ompThreads = opts.threads
-        O.dt = opts.dt
         self.steps = 0
         self.run_wall = 0.0      # wall time spent inside O.run (C++ engines), s
+        path, inputs = fill_path(opts)
+        self.fill_file, self.fill_made = path, False
+        if not os.path.exists(path):
+            self.make_fill(path, inputs)
+            self.fill_made = True
+        with open(path[:-len(".bin.gz")] + ".json") as f:
+            saved = json.load(f)
+        if saved["inputs"] != json.loads(json.dumps(inputs)):
+            raise RuntimeError(f"saved fill {path}: its inputs differ from this case's (delete it)")
+        O.load(path)
+        self.fill_sim_s, self.fill_wall_s = saved["fill_sim_s"], saved["fill_wall_s"]
+        self.walls = [(fid, z0, z1, np.array(n), area) for fid, z0, z1, n, area in saved["walls"]]
+        self.lock_ids, self.sphere_ids = saved["lock_ids"], saved["sphere_ids"]
+        self.mass_total = sum(O.bodies[i].state.mass for i in self.sphere_ids)
+        self.mat_p = next(m for m in O.materials if m.label == "pea")
+        self.mat_w = next(m for m in O.materials if m.label == "wall")
+        self.engine = {e.label: e for e in O.engines if e.label}
+        self.newton = self.engine["newton"]
+        self.ip2 = self.engine["contacts"].physDispatcher.functors[0]     # the loop's only Ip2 functor
+        self.law2 = self.engine["contacts"].lawDispatcher.functors[0]
+        for e in O.engines:
+            e.ompThreads = opts.threads
+
+    def make_fill(self, path, inputs):
+        """Build the cloud, let it fall and settle on the lock at FILL_MU, save it atomically."""
+        from yade import O
+        wall0 = time.time()
+        info = build(self.opts, self.cal)
+        self.sphere_ids = info["sphere_ids"]
+        t_fill = settle(self, params.FILL_V_SETTLED, 0.3, params.FILL_T_MAX, label="fill")
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        tmp = f"{path[:-len('.bin.gz')]}.{os.getpid()}.tmp.bin.gz"
+        O.save(tmp)
+        info.update(inputs=inputs, fill_sim_s=round(t_fill, 4), fill_wall_s=round(time.time() - wall0, 2))
+        write_atomic(path[:-len(".bin.gz")] + ".json", json.dumps(info) + "\n")
+        os.replace(tmp, path)                      # the .bin.gz last: it is what "exists" tests
+        print(f"[silo] fill saved: {path} ({t_fill:.2f} s simulated, {time.time() - wall0:.0f} s wall)", flush=True)
 
     def run(self, t):
         """Advance by simulated time t (s), counting particle-steps and engine wall time."""
@@ -370,48 +449,82 @@ def settle(scene, v_settled, t_min, t_cap, chunk=0.02, label="fill"):
                   f"(settled below {v_settled:g}), {shown - wall0:.0f} s wall", flush=True)
 
 
-def wet_contacts(ip2, gamma):
+def wet_contacts(ip2, law2, gamma):
     """Switch the hertz-adhesion bridges on: new contacts via the Ip2 functor, existing ones
     directly with the force YADE's Ip2 gives them, F = 4 pi r~ gamma, r~ = R1 R2 / (R1 + R2)
     (facets carry a huge reference radius, so r~ -> the sphere's radius)."""
     from yade import O
     ip2.gamma = gamma
+    law2.includeAdhesion = True
     for i in O.interactions:
         if i.isReal:
             r1, r2 = i.geom.refR1, i.geom.refR2
             i.phys.adhesionForce = 4.0 * math.pi * gamma * r1 * r2 / (r1 + r2)
 
 
-def restore_friction(mat_particle, sphere_ids, c_star):
+def restore_friction(mat_particle, sphere_ids, c_star, mat_wall=None):
     """After the low-friction fill: mu_st(c*) (Sect. 4) on the particle material and on every
-    existing sphere-sphere contact (walls keep phi_w). Returns tan(phi) = mu_st."""
+    existing sphere-sphere contact; phi_w(c*) (Table 1) on the wall material and, when mat_wall
+    is given, on every existing sphere-wall contact (YADE's Ip2 gives a pair the smaller of
+    the two friction angles, so a wall contact made during the fill carries FILL_MU until it
+    is restored here). Returns tan(phi) = mu_st."""
     from yade import O
     tan_mu = params.mu_st(c_star)
     mat_particle.frictionAngle = math.atan(tan_mu)
     spheres = set(sphere_ids)
+    tan_w = None
+    if mat_wall is not None:
+        mat_wall.frictionAngle = math.radians(params.phi_w_deg(c_star))
+        tan_w = math.tan(min(mat_wall.frictionAngle, mat_particle.frictionAngle))
     for i in O.interactions:
-        if i.isReal and i.id1 in spheres and i.id2 in spheres:
+        if not i.isReal:
+            continue
+        if i.id1 in spheres and i.id2 in spheres:
             i.phys.tangensOfFrictionAngle = tan_mu
+        elif tan_w is not None:
+            i.phys.tangensOfFrictionAngle = tan_w
     return tan_mu
 
 
 def fill(scene):
-    """Fill at FILL_MU, restore mu_st on every sphere-sphere contact, re-settle; returns h_bed."""
-    from yade import O
-    t_fill = settle(scene, params.FILL_V_SETTLED, 0.3, params.FILL_T_MAX, label="fill")
-    if scene.opts.law == "hertz-adhesion" and scene.gamma_wet > 0:
-        wet_contacts(scene.ip2, scene.gamma_wet)
-    restore_friction(scene.mat_p, scene.sphere_ids, scene.opts.cstar)
+    """From the saved fill: bridges on (c* > 0), mu_st and phi_w restored on every contact,
+    damping off, re-settle. Returns (h_bed, fill simulated time, re-settle simulated time)."""
+    if scene.opts.law == "hertz-adhesion" and scene.opts.cstar > 0:
+        wet_contacts(scene.ip2, scene.law2, params.gamma_eff(scene.opts.cstar, scene.cal))
+    restore_friction(scene.mat_p, scene.sphere_ids, scene.opts.cstar, scene.mat_w)
     scene.newton.damping = 0.0            # no artificial damping from here on
     t_rest = settle(scene, params.FILL_V_SETTLED, 0.1, params.FILL_T_MAX, label="re-settle")
     pos, rad, _, _, _ = spheres_state(scene.sphere_ids)
-    return free_surface_height(pos, rad), t_fill, t_rest
+    return free_surface_height(pos, rad), scene.fill_sim_s, t_rest
 
 
 def wall_stress_sample(walls):
     """Per-facet inward normal stress (Pa) now: -(F . n_in) / area, F the force on the facet."""
     from yade import O
     return np.array([-np.dot(np.array(tuple(O.forces.f(fid))), n) / area for fid, _, _, n, area in walls])
+
+
+class WallStressSampler:
+    """Fig. 5 wall stress sampled inside the run loop: a labelled PyRunner every
+    WALL_STRESS_EVERY steps calls this object while w0 <= t <= w1 (t from the opening at
+    t_open), so the discharge needs no O.run restarts. The PyRunner's command names the
+    object in __main__ (where YADE evaluates PyRunner commands)."""
+
+    NAME = "_silo_wall_stress_sampler"
+
+    def __init__(self, walls, t_open, w0, w1):
+        from yade import O
+        from yade.wrapper import PyRunner
+        self.walls, self.t_open, self.w0, self.w1, self.samples = walls, t_open, w0, w1, []
+        sys.modules["__main__"].__dict__[self.NAME] = self
+        self.runner = PyRunner(iterPeriod=params.WALL_STRESS_EVERY, command=f"{self.NAME}()",
+                               label="wall_stress")
+        O.engines = O.engines + [self.runner]
+
+    def __call__(self):
+        from yade import O
+        if self.w0 <= O.time - self.t_open <= self.w1 + 1e-12:
+            self.samples.append(wall_stress_sample(self.walls))
 
 
 def wall_stress_profile(walls, samples):
@@ -460,7 +573,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
     t, t_last_exit, n_prev = 0.0, 0.0, n0
     dt_rec = params.RECORD_DT
     w0, w1 = params.WALL_STRESS_WINDOW
-    stress_period = 25 * O.dt
+    sampler = WallStressSampler(scene.walls, O.time, w0, w1)
+    stress = sampler.samples
     outcome = None
     wall_t0, run_wall0 = time.time(), scene.run_wall
     shown = wall_t0
@@ -488,18 +602,10 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
         if t >= opts.t_max - 1e-9:
             outcome = {"T_d_s": None, "blocked": False, "outcome": "t_max reached while flowing"}
             break
-        if w0 <= t + dt_rec and t < w1:       # wall-stress window: sample every 25 steps
-            t_end = t + dt_rec
-            while t < t_end - 1e-12:
-                step = min(stress_period, t_end - t)
-                scene.run(step)
-                t += step
-                if w0 <= t <= w1:
-                    stress.append(wall_stress_sample(scene.walls))
-            t = round(t_end, 9)
-        else:
-            scene.run(dt_rec)
-            t = round(t + dt_rec, 9)
+        scene.run(dt_rec)
+        t = round(t + dt_rec, 9)
+        if t > w1 and not sampler.runner.dead:
+            sampler.runner.dead = True        # window over: the PyRunner costs nothing from here
         if time.time() - shown >= progress_every:
             shown = time.time()
             print(progress_line(t, opts.t_max, rows, scene.mass_total, shown - wall_t0), flush=True)
@@ -605,8 +711,8 @@ def run_case(opts):
     h_bed, t_fill, t_rest = fill(scene)
     wall_fill = time.time() - wall0
     steps_fill = scene.steps
-    print(f"[silo] filled: h_bed={h_bed:.4f} m after {t_fill:.2f}+{t_rest:.2f} s simulated, "
-          f"{wall_fill:.0f} s wall", flush=True)
+    print(f"[silo] filled: h_bed={h_bed:.4f} m after {t_fill:.2f}+{t_rest:.2f} s simulated "
+          f"({'fill made here' if scene.fill_made else 'saved fill loaded'}), {wall_fill:.0f} s wall", flush=True)
     rows, outcome, stress = discharge(scene)
     wall = time.time() - wall0
     written = [os.path.join(opts.out, "record.csv")]
@@ -625,6 +731,8 @@ def run_case(opts):
         "h_bed_m": round(h_bed, 6), **outcome,
         "mass_total_kg": scene.mass_total,
         "fill_sim_s": round(t_fill + t_rest, 4),
+        "fill_file": os.path.basename(scene.fill_file), "fill_made_here": scene.fill_made,
+        "fill_saved_wall_s": scene.fill_wall_s,
         "wall_s": round(wall, 2), "fill_wall_s": round(wall_fill, 2),
         "particle_steps_per_s": round(scene.steps / wall) if wall > 0 else None,
         "discharge_particle_steps_per_s": (round((scene.steps - steps_fill) / (wall - wall_fill))
