@@ -69,6 +69,22 @@ def test_free_surface_ignores_a_bouncer_and_sees_a_crater():
     assert silo.free_surface_height(pos[:0], rad[:0]) == 0.0
 
 
+def test_free_surface_follows_the_bed_not_a_wall_residue():
+    """Spheres stuck to the walls above a drained bed are not the surface (issue 12)."""
+    r, w = 0.0035, params.SECTION_W
+    # a bed 5 cm deep over the whole section: a lattice of spheres from each column's floor up
+    xs = np.arange(-w / 2 + r, w / 2 - r + 1e-9, 2 * r)
+    bed = np.array([(x, y, z) for x in xs for y in xs for z in np.arange(r, 0.05, 2 * r)
+                    if z - r >= silo.column_floor(x, y, "pyramid") - 2 * r])
+    stuck = np.array([(w / 2 - r, 0.0, 0.15), (-w / 2 + r, 0.01, 0.2), (0.0, w / 2 - r, 0.17)])
+    rad = np.full(len(bed) + 3, r)
+    h_bed = silo.free_surface_height(bed, rad[:-3])
+    assert 0.045 < h_bed < 0.055
+    assert silo.free_surface_height(np.vstack([bed, stuck]), rad) == pytest.approx(h_bed)
+    assert silo.free_surface_height(stuck, rad[:3]) == 0.0          # only a residue: no bed
+    assert not silo.arched(stuck, rad[:3]) and silo.arched(bed, rad[:-3])
+
+
 # ----------------------------------------------------------------------------- real YADE
 @pytest.fixture(scope="module")
 def small_case(tmp_path_factory):
@@ -145,7 +161,7 @@ def test_strong_bridges_block_a_narrow_outlet(run_yade, tmp_path):
              "--force-factor", 3000, "--t-max", 5, timeout=400)
     meta = json.load(open(tmp_path / "meta.json"))
     rec = read_record(tmp_path)
-    assert meta["blocked"] is True and meta["T_d_s"] is None and meta["outcome"] == "blocked"
+    assert meta["blocked"] is True and meta["T_d_s"] is None and meta["outcome"] == "arched"
     assert meta["sim_end_s"] < 5.0                      # stopped by the stall test, not by t_max
     assert rec["n_in_silo"][-1] > 0.5 * 250
     assert meta["inputs"]["capillary"]["calibration"]["bridge_force_factor"] == 3000

@@ -160,10 +160,13 @@ GRAVITY = 9.81
 RECORD_DT = 0.01            # record period of h(t), s (DESIGN data contract)
 DELETE_BELOW = 0.06         # spheres deleted once 6 cm below the outlet plane (have left)
 SURFACE_GRID = 5            # free surface: 5 x 5 columns over the section (see silo.py)
+SURFACE_GAP = D63_M         # ... a column's stack ends at the first vertical gap wider than this (m)
 STALL_T = 1.0               # blocked if no sphere left for this long (s) ...
 V_DEAD = 0.005              # ... and the rms speed of the spheres in the silo below this (m/s),
 #                             i.e. their kinetic energy has died out ...
-BLOCK_MIN_FRACTION = 0.01   # ... with more than this fraction still in the silo
+ARCH_MIN_CORE = 3           # ... then arched if at least this many sphere centres stand over the
+#                             outlet's core (|x|, |y| < outlet/2 - d_max: no wall contact possible),
+#                             else the silo emptied with a wall residue (silo.arched)
 T_MAX = 60.0                # default cap on simulated discharge time (s)
 WALL_STRESS_WINDOW = (0.02, 0.12)  # s after opening: window of the Fig. 5 wall stress
 WALL_STRESS_EVERY = 25      # ... sampled every this many steps (a PyRunner inside the loop)

@@ -51,6 +51,8 @@ OPTIONS = (
     ("dt", float, params.DT, "time step, s"),
     ("hopper", str, params.HOPPER_DEFAULT, "pyramid (4 inclined walls) or wedge (2); quote it in a table"),
     ("t_max", float, params.T_MAX, "cap on simulated discharge time, s"),
+    ("stall_t", float, params.STALL_T, "stop rule: no sphere has left for this long (s) and the rms speed "
+                                       "is below V_DEAD: arched, or empty with a wall residue"),
     ("threads", int, 1, "OpenMP threads of the engines (<= yade -j)"),
     ("law", str, None, "contact law: hertz (c* = 0 only), viscel or hertz-adhesion; "
                        "default params.default_law(c*)"),
@@ -163,6 +165,7 @@ def validate(opts):
     params._check("--seed", opts.seed, 0, SEED_MAX)
     params._check("--dt", opts.dt, 1e-8, params.dt_max(opts.law))
     params._check("--t-max", opts.t_max, params.RECORD_DT, 1000.0)
+    params._check("--stall-t", opts.stall_t, 0.1, 100.0)
     params._check("--outlet", opts.outlet, 2 * params.d_range()[1] * 0.5, params.SECTION_W)
     from yade import O
     params._check("--threads", opts.threads, 1, max(1, O.numThreads))
@@ -193,8 +196,9 @@ def run_inputs(opts):
                  "newton_damping": params.FILL_NEWTON_DAMPING, "v_settled_m_s": params.FILL_V_SETTLED,
                  "fill_mu": params.FILL_MU},
         "record": {"record_dt_s": params.RECORD_DT, "delete_below_m": params.DELETE_BELOW,
-                   "surface_grid": params.SURFACE_GRID, "stall_t_s": params.STALL_T,
-                   "v_dead_m_s": params.V_DEAD, "block_min_fraction": params.BLOCK_MIN_FRACTION,
+                   "surface_grid": params.SURFACE_GRID, "surface_gap_m": params.SURFACE_GAP,
+                   "surface": "median over columns of the top of the contiguous stack on the column floor",
+                   "stall_t_s": opts.stall_t, "v_dead_m_s": params.V_DEAD, "arch_min_core": params.ARCH_MIN_CORE,
                    "wall_stress_window_s": list(params.WALL_STRESS_WINDOW)},
     })
     if opts.cstar > 0:
@@ -401,26 +405,62 @@ def spheres_state(ids):
     return pos, rad, mass, vel, [b.id for b in bodies]
 
 
-def free_surface_height(pos, rad, grid=params.SURFACE_GRID, width=params.SECTION_W):
+def column_floor(x, y, hopper, outlet=params.OUTLET_W):
+    """Height (m) of the hopper wall under the point (x, y): the floor of a surface column."""
+    half_in, half_sec = 0.5 * outlet, 0.5 * params.SECTION_W
+    off = np.maximum(np.abs(x), np.abs(y)) if hopper == "pyramid" else np.abs(x)
+    return np.clip((off - half_in) / (half_sec - half_in), 0.0, 1.0) * params.H_HOPPER
+
+
+def free_surface_height(pos, rad, grid=params.SURFACE_GRID, width=params.SECTION_W,
+                        hopper=params.HOPPER_DEFAULT, outlet=params.OUTLET_W):
     """Height h (m) of the bed's free surface above the outlet plane.
 
-    THE estimator of the project: the section is cut into grid x grid vertical
-    columns; in each column the top of the highest sphere in the silo (z + r,
-    z > 0) is its local surface; h is the MEDIAN over the occupied columns.
-    The median ignores single bouncing spheres and, for a funnel-flow crater,
-    gives the typical surface height between rim and crater instead of the rim
-    (a naive max) or a value dragged down by empty wall columns (a mean).
-    0 when the silo holds no sphere.
+    THE estimator of the project: the section is cut into grid x grid vertical columns.
+    In each column the spheres in the silo (z > 0) are taken bottom-up from the column's
+    floor (the hopper wall under the column's centre, or the outlet plane); the local
+    surface is the top of the CONTIGUOUS stack: the walk stops at the first vertical gap
+    wider than SURFACE_GAP (a sphere diameter), so spheres stuck to the walls above a
+    drained bed, or one in flight, are not the surface. A column whose lowest sphere is
+    more than SURFACE_GAP above its floor holds no bed. h is the MEDIAN over the columns
+    that hold bed: robust to a bouncing sphere, and for a funnel-flow crater the typical
+    surface between rim and crater, not the rim (a naive max) or a value dragged down by
+    empty wall columns (a mean). 0 when no column holds bed.
     """
     inside = pos[:, 2] > 0.0
     if not np.any(inside):
         return 0.0
-    p, top = pos[inside], pos[inside, 2] + rad[inside]
+    p, r = pos[inside], rad[inside]
     cell = np.clip(((p[:, :2] + 0.5 * width) / width * grid).astype(int), 0, grid - 1)
-    key = cell[:, 0] * grid + cell[:, 1]
-    col_top = np.full(grid * grid, -np.inf)
-    np.maximum.at(col_top, key, top)
-    return float(np.median(col_top[np.isfinite(col_top)]))
+    centres = (np.arange(grid) + 0.5) / grid * width - 0.5 * width
+    gap = params.SURFACE_GAP
+    tops = []
+    for cx in range(grid):
+        for cy in range(grid):
+            sel = (cell[:, 0] == cx) & (cell[:, 1] == cy)
+            if not np.any(sel):
+                continue
+            order = np.argsort(p[sel, 2] - r[sel])
+            bottom, top = (p[sel, 2] - r[sel])[order], (p[sel, 2] + r[sel])[order]
+            reach = float(column_floor(centres[cx], centres[cy], hopper, outlet))
+            if bottom[0] > reach + gap:
+                continue                                   # nothing rests on this column's floor
+            for b, t in zip(bottom, top):
+                if b > reach + gap:
+                    break                                  # a gap: the stack ends below it
+                reach = max(reach, t)
+            tops.append(reach)
+    return float(np.median(tops)) if tops else 0.0
+
+
+def arched(pos, rad, outlet=params.OUTLET_W):
+    """True when spheres stand over the outlet away from the walls: at least ARCH_MIN_CORE
+    centres inside the core |x|, |y| < outlet/2 - d_max (a sphere touching a hopper wall
+    never has its centre there), i.e. a bed or an arch spans the outlet, not a wall residue."""
+    inside = pos[:, 2] > 0.0
+    core = 0.5 * outlet - params.d_range()[1]
+    in_core = inside & (np.abs(pos[:, 0]) < core) & (np.abs(pos[:, 1]) < core)
+    return int(np.sum(in_core)) >= params.ARCH_MIN_CORE
 
 
 def rms_speed(vel):
@@ -495,7 +535,7 @@ def fill(scene):
     scene.newton.damping = 0.0            # no artificial damping from here on
     t_rest = settle(scene, params.FILL_V_SETTLED, 0.1, params.FILL_T_MAX, label="re-settle")
     pos, rad, _, _, _ = spheres_state(scene.sphere_ids)
-    return free_surface_height(pos, rad), scene.fill_sim_s, t_rest
+    return free_surface_height(pos, rad, hopper=scene.opts.hopper, outlet=scene.opts.outlet), scene.fill_sim_s, t_rest
 
 
 def wall_stress_sample(walls):
@@ -582,7 +622,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
         pos, rad, mass, vel, ids = spheres_state(scene.sphere_ids)
         inside = pos[:, 2] > 0.0 if len(ids) else np.zeros(0, bool)
         n_in = int(np.sum(inside))
-        rows.append((round(t, 6), free_surface_height(pos, rad), float(np.sum(mass[inside])), n_in))
+        rows.append((round(t, 6), free_surface_height(pos, rad, hopper=opts.hopper, outlet=opts.outlet),
+                     float(np.sum(mass[inside])), n_in))
         gone = [i for i, p in zip(ids, pos) if p[2] < -params.DELETE_BELOW]
         for i in gone:
             O.bodies.erase(i)
@@ -591,16 +632,17 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
             t_last_exit = t                   # (a sphere flickering across z = 0 has not left)
         n_prev = n_in
         if n_in == 0:
-            outcome = {"T_d_s": round(t, 6), "blocked": False, "outcome": "empty"}
+            outcome = {"T_d_s": round(t, 6), "blocked": False, "outcome": "empty", "n_left": 0}
             break
-        if t - t_last_exit >= params.STALL_T and rms_speed(vel[inside]) < params.V_DEAD:
-            if n_in > params.BLOCK_MIN_FRACTION * n0:
-                outcome = {"T_d_s": None, "blocked": True, "outcome": "blocked"}
+        if t - t_last_exit >= opts.stall_t and rms_speed(vel[inside]) < params.V_DEAD:
+            if arched(pos, rad, opts.outlet):
+                outcome = {"T_d_s": None, "blocked": True, "outcome": "arched"}
             else:
                 outcome = {"T_d_s": round(t_last_exit, 6), "blocked": False, "outcome": "empty-with-residue"}
+            outcome["n_left"] = n_in
             break
         if t >= opts.t_max - 1e-9:
-            outcome = {"T_d_s": None, "blocked": False, "outcome": "t_max reached while flowing"}
+            outcome = {"T_d_s": None, "blocked": False, "outcome": "t_max reached while flowing", "n_left": n_in}
             break
         scene.run(dt_rec)
         t = round(t + dt_rec, 9)
