@@ -1,0 +1,190 @@
+"""Two fixed spheres: the normal force of YADE's bridge laws against the gap (issue 10).
+
+Run:  yade -n -x yade_scripts/two_spheres.py --law scholtes [viscel hertz-adhesion] \
+          --gaps -2e-5 0 1e-4 ... --out file.json [--u-star 9.44] [--vb 1e-9] [--radius 3.55e-3]
+
+Two spheres of radius R (default d63/2 = 3.55 mm, params.D63_M), gamma = params.GAMMA, E, nu of
+the peas, are held fixed; the upper one is put at each gap (m, surface to surface; negative =
+overlap) in ascending order after a first approach to overlap (-1e-7 m), since the Scholtès and
+ViscElCap bridges form on first contact. At each gap two steps are run and the z force on the
+upper sphere is recorded (fz < 0: attraction). Laws:
+  scholtes        Ip2_FrictMat_FrictMat_MindlinCapillaryPhys + Mindlin(neverErase=True)
+                  + capillary.capillary_law at suction u* (uc = u* gamma / R); the JSON adds the
+                  force the tables give (YADE's interpolation re-done in Python) and the direct
+                  Laplace-Young force at that gap;
+  viscel          ViscElCapMat, CapillarType "Willett_numeric", bridge volume Vb, theta 0;
+  hertz-adhesion  Ip2_FrictMat_FrictMat_MindlinPhys(gamma) + Mindlin(includeAdhesion=True).
+Output: one JSON with, per law, the inputs and a list of points {gap_m, fz_N, f_attr_N, ...}.
+Bad options: exit 2 with a one-line message.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+# under `yade -x` __file__ is /usr/bin/yade and argv[0] the script (as in silo.py)
+_SELF = __file__ if __file__.endswith(".py") else sys.argv[0]
+HERE = os.path.dirname(os.path.abspath(_SELF))
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)
+import params  # noqa: E402
+import capillary  # noqa: E402
+import capillary_tables  # noqa: E402
+
+LAWS = ("scholtes", "viscel", "hertz-adhesion")
+DEFAULT_GAPS = (-2e-5, -5e-6, 0.0, 1e-5, 5e-5, 1e-4, 2e-4, 3e-4, 3.3e-4, 3.5e-4, 5e-4, 8e-4,
+                1.0e-3, 1.2e-3)
+APPROACH_GAP = -1e-7        # first contact that creates the bridges (m)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        print(f"two_spheres.py: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _fail(message):
+    print(f"two_spheres.py: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def parse(argv):
+    p = _Parser(description=__doc__.split("\n")[0])
+    p.add_argument("--law", nargs="+", required=True, help=f"one or more of {LAWS}")
+    p.add_argument("--gaps", nargs="+", type=float, default=list(DEFAULT_GAPS), help="gaps, m")
+    p.add_argument("--out", required=True, help="output JSON file")
+    p.add_argument("--radius", type=float, default=params.D63_M / 2, help="sphere radius, m")
+    p.add_argument("--u-star", type=float, default=capillary.U_STAR_VB_1E9,
+                   help="Scholtès dimensionless suction uc R / gamma")
+    p.add_argument("--vb", type=float, default=params.CALIBRATION["Vb_m3"], help="ViscElCap bridge volume, m^3")
+    p.add_argument("--force-factor", type=float, default=1.0, help="multiplies gamma (and the suction)")
+    p.add_argument("--tables-dir", default=capillary.TABLES_DIR, help="folder of the M(r=...) files")
+    a = p.parse_args(argv)
+    for law in a.law:
+        if law not in LAWS:
+            _fail(f"--law must be in {LAWS}, got {law!r}")
+    if not 1e-4 <= a.radius <= 0.1:
+        _fail(f"--radius must be in [1e-4, 0.1] m, got {a.radius}")
+    for g in a.gaps:
+        if not -0.05 * a.radius <= g <= 2 * a.radius:
+            _fail(f"--gaps must be in [{-0.05 * a.radius:.3g}, {2 * a.radius:.3g}] m (-5 % .. 200 % of R), got {g}")
+    if not 0 < a.u_star <= capillary_tables.UC_MAX[1.0]:
+        _fail(f"--u-star must be in (0, {capillary_tables.UC_MAX[1.0]}], got {a.u_star}")
+    if not 0 < a.vb <= 0.1 * a.radius ** 3:
+        _fail(f"--vb must be in (0, {0.1 * a.radius ** 3:.3g}] m^3, got {a.vb}")
+    if not 0 < a.force_factor <= 1e4:
+        _fail(f"--force-factor must be in (0, 1e4], got {a.force_factor}")
+    return a
+
+
+def _scene(law, a):
+    """Reset O and build the two spheres and engines of `law`; returns the capillary engine or None."""
+    from yade import O, utils
+    from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, InteractionLoop,
+                              Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_MindlinCapillaryPhys,
+                              Ip2_FrictMat_FrictMat_MindlinPhys, Law2_ScGeom_MindlinPhys_Mindlin,
+                              Ip2_ViscElCapMat_ViscElCapMat_ViscElCapPhys, Law2_ScGeom_ViscElCapPhys_Basic,
+                              NewtonIntegrator, FrictMat, ViscElCapMat)
+    O.reset()
+    gamma = a.force_factor * params.GAMMA
+    cap = None
+    if law == "viscel":
+        mat = ViscElCapMat(tc=params.hertz_contact_time(), en=params.restitution(), et=params.restitution(),
+                           density=params.RHO_P, frictionAngle=math.atan(params.MU_ST_DRY), Capillar=True,
+                           CapillarType="Willett_numeric", Vb=a.vb, gamma=gamma, theta=0.0, dcap=0.0)
+        loop = InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_ViscElCapMat_ViscElCapMat_ViscElCapPhys()],
+                               [Law2_ScGeom_ViscElCapPhys_Basic()])
+    else:
+        mat = FrictMat(young=params.E_P, poisson=params.NU_P, density=params.RHO_P,
+                       frictionAngle=math.atan(params.MU_ST_DRY))
+        if law == "scholtes":
+            loop = InteractionLoop([Ig2_Sphere_Sphere_ScGeom()],
+                                   [Ip2_FrictMat_FrictMat_MindlinCapillaryPhys(betan=params.HC, betas=params.HC)],
+                                   [Law2_ScGeom_MindlinPhys_Mindlin(neverErase=True)])
+            lp = capillary.law_parameters(1.0, a.force_factor, a.u_star, a.radius)
+            cap = capillary.capillary_law(lp["surfaceTension"], lp["capillaryPressure"], tables_dir=a.tables_dir)
+        else:
+            loop = InteractionLoop([Ig2_Sphere_Sphere_ScGeom()],
+                                   [Ip2_FrictMat_FrictMat_MindlinPhys(betan=params.HC, betas=params.HC, gamma=gamma)],
+                                   [Law2_ScGeom_MindlinPhys_Mindlin(includeAdhesion=True)])
+    O.materials.append(mat)
+    O.bodies.append(utils.sphere((0, 0, 0), a.radius, fixed=True, material=mat))
+    O.bodies.append(utils.sphere((0, 0, 2 * a.radius + APPROACH_GAP), a.radius, fixed=True, material=mat))
+    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]), loop] + \
+                ([cap] if cap is not None else []) + [NewtonIntegrator(gravity=(0, 0, 0))]
+    O.dt = params.DT
+    return cap
+
+
+def _measure(law, a, gaps):
+    from yade import O
+    cap = _scene(law, a)
+    O.step()
+    O.step()
+    checked = capillary.check_menisci(cap) if cap is not None else None
+    points = []
+    tab = None
+    if cap is not None:
+        tab = capillary_tables.YadeTable(os.path.join(a.tables_dir, capillary_tables.table_name(1.0)))
+        u_eff = cap.capillaryPressure * a.radius / cap.surfaceTension   # u* the engine sees
+        branch = capillary_tables.stable_branch(1.0, u_eff)
+    for g in gaps:
+        O.bodies[1].state.pos = (0, 0, 2 * a.radius + g)
+        O.step()
+        O.step()
+        real = O.interactions.has(0, 1) and O.interactions[0, 1].isReal
+        fz = O.forces.f(1)[2]
+        pt = {"gap_m": g, "fz_N": fz, "f_attr_N": -fz, "interaction": bool(real)}
+        if real and law == "scholtes":
+            ph = O.interactions[0, 1].phys
+            pt.update(meniscus=bool(ph.meniscus), f_cap_N=ph.fCap.norm(), v_meniscus_m3=ph.vMeniscus,
+                      delta1_deg=ph.Delta1, f_hertz_N=ph.normalForce.norm())
+        if cap is not None:
+            pt["table_force_N"] = tab.force(a.radius, a.radius, g, cap.capillaryPressure, cap.surfaceTension)
+            ly = capillary_tables.bridge_at_gap(1.0, u_eff, max(g, 0.0) / a.radius, branch)
+            pt["ly_force_N"] = 0.0 if ly is None else ly["F"] * 2 * math.pi * cap.surfaceTension * a.radius
+            pt["ly_volume_m3"] = None if ly is None else ly["V"] * a.radius ** 3
+        points.append(pt)
+    info = {"law": law, "points": points}
+    if law == "scholtes":
+        info.update(u_star=a.u_star, surface_tension_N_m=cap.surfaceTension, capillary_pressure_Pa=cap.capillaryPressure,
+                    rupture_gap_ly_m=branch[1] * a.radius, menisci_after_approach=checked,
+                    bridge=capillary.bridge_properties(a.u_star, a.radius, cap.surfaceTension),
+                    tables_dir=os.path.relpath(os.path.abspath(a.tables_dir), os.path.dirname(HERE)))
+    elif law == "viscel":
+        info.update(capillar_type="Willett_numeric", vb_m3=a.vb, gamma_N_m=a.force_factor * params.GAMMA, theta_deg=0.0)
+    else:
+        info.update(gamma_N_m=a.force_factor * params.GAMMA,
+                    expected_contact_force_N=2 * math.pi * a.radius * a.force_factor * params.GAMMA)
+    return info
+
+
+def main(argv):
+    a = parse(argv)
+    if "scholtes" in a.law:
+        try:
+            capillary.check_tables(a.tables_dir)
+        except (FileNotFoundError, ValueError) as err:
+            _fail(str(err))
+    gaps = sorted(a.gaps)
+    t0 = time.time()
+    out = {"script": "yade_scripts/two_spheres.py", "argv": list(argv), "radius_m": a.radius,
+           "gamma_N_m": params.GAMMA, "force_factor": a.force_factor, "E_Pa": params.E_P, "nu": params.NU_P,
+           "approach_gap_m": APPROACH_GAP, "gaps_m": gaps,
+           "sign": "fz_N is the z force on the upper sphere (< 0 attraction); f_attr_N = -fz_N",
+           "laws": {law: _measure(law, a, gaps) for law in a.law}}
+    import yade.config
+    out["yade_version"] = yade.config.version
+    out["wall_s"] = round(time.time() - t0, 2)
+    folder = os.path.dirname(os.path.abspath(a.out))
+    os.makedirs(folder, exist_ok=True)
+    tmp = a.out + ".part"
+    with open(tmp, "w") as fh:
+        json.dump(out, fh, indent=1)
+    os.replace(tmp, a.out)
+    print(f"wrote {a.out}: {len(gaps)} gaps x {len(a.law)} laws in {out['wall_s']} s")
+
+
+main(sys.argv[1:])
