@@ -1,7 +1,7 @@
 """Two fixed spheres: the normal force of YADE's bridge laws against the gap (issue 10).
 
 Run:  yade -n -x yade_scripts/two_spheres.py --law scholtes [viscel hertz-adhesion] \
-          --gaps -2e-5 0 1e-4 ... --out file.json [--u-star 9.44] [--vb 1e-9] [--radius 3.55e-3]
+          --gaps=-2e-5,0,1e-4,... --out file.json [--u-star 9.44] [--vb 1e-9] [--radius 3.55e-3]
 
 Two spheres of radius R (default d63/2 = 3.55 mm, params.D63_M), gamma = params.GAMMA, E, nu of
 the peas, are held fixed; the upper one is put at each gap (m, surface to surface; negative =
@@ -53,7 +53,8 @@ def _fail(message):
 def parse(argv):
     p = _Parser(description=__doc__.split("\n")[0])
     p.add_argument("--law", nargs="+", required=True, help=f"one or more of {LAWS}")
-    p.add_argument("--gaps", nargs="+", type=float, default=list(DEFAULT_GAPS), help="gaps, m")
+    p.add_argument("--gaps", default=",".join(f"{g:g}" for g in DEFAULT_GAPS),
+                   help="comma-separated gaps, m (write --gaps=-2e-5,0,... when the first is negative)")
     p.add_argument("--out", required=True, help="output JSON file")
     p.add_argument("--radius", type=float, default=params.D63_M / 2, help="sphere radius, m")
     p.add_argument("--u-star", type=float, default=capillary.U_STAR_VB_1E9,
@@ -62,6 +63,12 @@ def parse(argv):
     p.add_argument("--force-factor", type=float, default=1.0, help="multiplies gamma (and the suction)")
     p.add_argument("--tables-dir", default=capillary.TABLES_DIR, help="folder of the M(r=...) files")
     a = p.parse_args(argv)
+    try:
+        a.gaps = [float(x) for x in a.gaps.split(",") if x.strip()]
+    except ValueError:
+        _fail(f"--gaps must be comma-separated numbers (m), got {a.gaps!r}")
+    if not a.gaps:
+        _fail("--gaps must list at least one gap (m)")
     for law in a.law:
         if law not in LAWS:
             _fail(f"--law must be in {LAWS}, got {law!r}")
