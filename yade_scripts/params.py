@@ -105,22 +105,22 @@ C_MAX_PA = 10.6e3           # Sect. 2: c_max = 10.6 kPa at c* = 1 (c* = c / c_ma
 # factor of 600. The name/source strings below are copied into every record's inputs: changing them
 # makes `make dem` rerun every c* > 0 case, so they keep the text the committed sweep was run with.
 CALIBRATION = {
-    "name": "regime-F10",
-    "source": ("issue 6: effective bridge force factor 10 (probe)"),
-    "Vb_m3": 1.0e-9,                  # liquid bridge volume per contact at every c* (m^3)
-    "bridge_force_factor": 10.0,     # multiplies gamma (force at c* = 1 = factor x physical)
-    "theta_deg": 0.0,                 # wetting (contact) angle, deg (fully wetting)
-    "dcap": 0.0,                      # YADE's capillary-phase damping coefficient, N s/m
-    # Contact law at c* > 0 (knob added by issue 6, see yade_scripts/shear_box.py, results/shear/):
-    #   "viscel": YADE's Weigert bridge on a linear ViscEl contact. Its bridge pulls only between
-    #     separated spheres and jumps from F_cap to 0 at contact: with a force factor of hundreds
-    #     the pairs chatter across delta = 0 (rms speed stays ~0.03 m/s: a bed never comes to rest).
-    #   "hertz-adhesion": the dry Hertz-Mindlin law of eq. (1)-(2) plus YADE's constant adhesion
-    #     (Ip2_FrictMat_FrictMat_MindlinPhys.gamma, Law2 includeAdhesion): every contact carries the
-    #     bridge force F = 4 pi r~ gamma_eff (= 2 pi R gamma_eff for equal spheres, Fisher's bridge at
-    #     contact) until the spheres separate; friction limit mu (F_n + F). Vb, theta, dcap unused.
-    "wet_law": "hertz-adhesion",
+    "name": "scholtes-K?",            # set with the force factor chosen by the shear box (issue 10)
+    "source": "issue 10: Scholtes liquid bridge (Laplace-Young tables), force factor from the shear box",
+    "wet_law": "scholtes",
+    # Scholtes law (Law2_ScGeom_CapillaryPhys_Capillarity): constant suction. The dimensionless
+    # suction u* = uc R / gamma fixes the bridge: U_STAR = 9.44 holds Vb = 1.0e-9 m^3 at contact
+    # between two d63 spheres (Laplace-Young, yade_scripts/capillary.py bridge_properties),
+    # rupture gap 0.338 mm. Why 1e-9 m^3: see BRIDGE_VOLUME below.
+    "u_star": 9.44,
+    "Vb_m3": 1.0e-9,                  # bridge volume at contact that u_star gives (documentation)
+    "bridge_force_factor": 3.0,       # K: force at c* = 1 is K x the physical bridge (K = 1 physical)
+    "theta_deg": 0.0,                 # wetting angle of the tables (fully wetting)
+    "dcap": 0.0,                      # viscel only: capillary-phase damping, N s/m
 }
+# Earlier calibration (issue 6), kept as a named alternative and under its own name in its
+# records: {"name": "regime-F10", "wet_law": "hertz-adhesion", "bridge_force_factor": 10.0,
+# "Vb_m3": 1e-9, "theta_deg": 0, "dcap": 0}; select with --law hertz-adhesion --force-factor 10.
 # ========================== end CALIBRATION ==================================
 
 
@@ -197,11 +197,12 @@ def gamma_eff(c_star, calibration=None):
     return c_star * cal["bridge_force_factor"] * GAMMA
 
 
-LAWS = ("hertz", "viscel", "hertz-adhesion")   # hertz-adhesion: see CALIBRATION["wet_law"]
+LAWS = ("hertz", "viscel", "hertz-adhesion", "scholtes")   # the wet default: CALIBRATION["wet_law"]
 
 
 def default_law(c_star):
-    """'hertz' at c* = 0 (plain frictional Hertz-Mindlin), 'viscel' (capillary) above."""
+    """'hertz' at c* = 0 (plain frictional Hertz-Mindlin: no capillary machinery at all),
+    CALIBRATION["wet_law"] ('scholtes', YADE's liquid-bridge law) above."""
     return "hertz" if c_star == 0 else CALIBRATION["wet_law"]
 
 
@@ -211,6 +212,31 @@ def check_law(c_star, law):
         raise ValueError(f"law must be one of {LAWS}, got {law!r}")
     if law == "hertz" and c_star != 0:
         raise ValueError(f"law 'hertz' has no capillary bridge: c_star must be 0 with it, got {c_star}")
+
+
+def scholtes_parameters(c_star, calibration=None):
+    """Scholtes law engine values at c* (Sect. 4 scaling): surfaceTension = c* K gamma (N/m) and
+    capillaryPressure = c* K uc1 (Pa), uc1 = u* gamma / (d63 / 2), so u* = uc R / gamma, hence
+    bridge shape, volume and rupture, do not depend on c*, and F(D; c*) = c* F(D; 1) at every
+    separation D."""
+    cal = CALIBRATION if calibration is None else calibration
+    _check("c_star", c_star, 0.0, 1.0)
+    scale = c_star * cal["bridge_force_factor"]
+    uc1 = cal["u_star"] * GAMMA / (0.5 * D63_M)
+    return {"surface_tension_N_m": scale * GAMMA, "capillary_pressure_Pa": scale * uc1,
+            "u_star": cal["u_star"], "force_factor": cal["bridge_force_factor"]}
+
+
+def tables_checksum():
+    """sha256 of the capillary tables' SHA256SUMS (which tables a record used), or None."""
+    import hashlib
+    import os
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "capillary_tables", "SHA256SUMS")
+    try:
+        with open(path, "rb") as f:
+            return hashlib.sha256(f.read()).hexdigest()[:16]
+    except OSError:
+        return None
 
 
 def restitution(hc=HC):
@@ -238,7 +264,7 @@ def dt_max(law):
     PWaveTimeStep, conservative for Hertz at small overlaps); viscel: tc/10
     (ten steps per collision).
     """
-    if law in ("hertz", "hertz-adhesion"):
+    if law in ("hertz", "hertz-adhesion", "scholtes"):
         return 0.5 * d_range()[0] * math.sqrt(RHO_P / E_P)
     return hertz_contact_time() / 10.0
 
@@ -271,13 +297,18 @@ def inputs(c_star, law=None, fill_mu=FILL_MU, calibration=None):
                      "mu_dy": MU_DY, "mu_dy_used": False, "fill_mu": fill_mu},
         "gravity_m_s2": GRAVITY,
     }
-    if law in ("hertz", "hertz-adhesion"):
+    if law in ("hertz", "hertz-adhesion", "scholtes"):
         out["contact_params"] = {"model": "Hertz-Mindlin eq. (1)", "betan": HC, "betas": HC, "Hc": HC}
     else:
         out["contact_params"] = {"model": "linear ViscEl (tc, en) from eq. (1)-(2)",
                                  "tc_s": hertz_contact_time(), "en": restitution(), "et": restitution(),
                                  "v_impact_m_s": V_IMPACT, "Hc": HC}
-    if c_star > 0:
+    if c_star > 0 and law == "scholtes":
+        out["capillary"] = {"model": ("YADE Scholtes liquid bridge: Law2_ScGeom_CapillaryPhys_Capillarity "
+                                      "(constant suction, Laplace-Young tables) + Hertz-Mindlin; no wall bridges"),
+                            "gamma_N_m": GAMMA, **scholtes_parameters(c_star, cal),
+                            "tables": tables_checksum(), "calibration": cal}
+    elif c_star > 0:
         model = (f"YADE ViscElCapMat CapillarType={CAPILLARY_TYPE}" if law == "viscel" else
                  "Hertz-Mindlin adhesion F = 4 pi r~ gamma_eff on every contact (Ip2 gamma, includeAdhesion)")
         out["capillary"] = {"model": model,
@@ -301,7 +332,7 @@ def materials(c_star, law=None, friction=None, calibration=None):
     check_law(c_star, law)
     mu = mu_st(c_star) if friction is None else friction
     phi_w = math.radians(phi_w_deg(c_star))
-    if law in ("hertz", "hertz-adhesion"):   # adhesion lives in the Ip2 functor (contact_engines)
+    if law in ("hertz", "hertz-adhesion", "scholtes"):   # adhesion/bridges live in the engines
         mat_p = FrictMat(young=E_P, poisson=NU_P, density=RHO_P, frictionAngle=math.atan(mu), label="pea")
         mat_w = FrictMat(young=E_WALL, poisson=NU_WALL, density=RHO_P, frictionAngle=phi_w, label="wall")
         return mat_p, mat_w
@@ -345,9 +376,16 @@ def contact_engines(c_star, law=None, calibration=None, fill=False):
     enlarge = 1.0 + 1.1 * reach / d_range()[0]
     collider = InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=enlarge), Bo1_Facet_Aabb()],
                                      label="collider")
-    hertz = law in ("hertz", "hertz-adhesion")
+    hertz = law in ("hertz", "hertz-adhesion", "scholtes")
     geoms = [Ig2_Sphere_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom(hertzian=hertz)]
-    if hertz:
+    if law == "scholtes":
+        # MindlinCapillaryPhys from step 0, also in the fill (the capillary engine static_casts
+        # every IPhys); neverErase=False while the capillary engine is absent (fill), True with it:
+        # then the capillary law erases the pairs whose bridge broke (silo.add_bridges)
+        from yade.wrapper import Ip2_FrictMat_FrictMat_MindlinCapillaryPhys
+        loop = InteractionLoop(geoms, [Ip2_FrictMat_FrictMat_MindlinCapillaryPhys(betan=HC, betas=HC)],
+                               [Law2_ScGeom_MindlinPhys_Mindlin(neverErase=not fill)], label="contacts")
+    elif hertz:
         adhesive = law == "hertz-adhesion" and c_star > 0 and not fill
         ip2 = Ip2_FrictMat_FrictMat_MindlinPhys(betan=HC, betas=HC,
                                                 gamma=gamma_eff(c_star, calibration) if adhesive else 0.0)

@@ -44,7 +44,7 @@ from yade.wrapper import (Bo1_Sphere_Aabb, Bo1_Wall_Aabb, ForceResetter, Ig2_Fac
 HERE = os.path.dirname(os.path.abspath(sys.argv[0]))
 sys.path.insert(0, HERE)
 import params  # noqa: E402  (the one source of physical parameters, issue 4)
-from silo import restore_friction, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
+from silo import bridges_on, restore_friction, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
 
 G = 9.81                  # m/s2
 SAMPLE_EVERY = 50         # steps between records and controller checks
@@ -69,7 +69,8 @@ def parse_args(argv):
     p.add_argument("--v-mm-s", type=float, default=20.0, help="shear velocity, mm/s, (0, 100] (default 20)")
     p.add_argument("--seed", type=int, default=1, help="seed of the packing, >= 0")
     p.add_argument("--dt", type=float, default=None, help="time step, s (default: params.DT)")
-    p.add_argument("--law", default=None, help="contact law: hertz (c* = 0 only) or viscel; default params.default_law")
+    p.add_argument("--law", default=None, help="contact law: hertz (c* = 0 only), scholtes, hertz-adhesion or "
+                                               "viscel; default params.default_law")
     p.add_argument("--force-factor", type=float, default=None,
                    help="override CALIBRATION bridge_force_factor (calibration scans; recorded in meta)")
     p.add_argument("--vb", type=float, default=None, help="override CALIBRATION Vb_m3, m3 (calibration scans)")
@@ -88,7 +89,7 @@ def parse_args(argv):
         a.law = params.default_law(a.cstar)
     if a.dt is None:
         a.dt = params.DT
-    if a.law in ("hertz", "viscel"):
+    if a.law in params.LAWS:
         checks.append(("--dt", a.dt, 0.0 < a.dt <= params.dt_max(a.law), f"(0, {params.dt_max(a.law):.3g}]"))
     if a.force_factor is not None:
         checks.append(("--force-factor", a.force_factor, 0.0 <= a.force_factor <= 1e6, "[0, 1e6]"))
@@ -176,8 +177,9 @@ class DirectShear:
         self.sphere_ids = [O.bodies.append(utils.sphere(tuple(c), float(r), material=self.mat_particle))
                            for c, r in zip(centres, radii)]
         self.n_particles = len(radii)
-        engines = params.contact_engines(a.cstar, a.law, calibration=self.cal)  # [collider, InteractionLoop]
-        adapt_engines(engines, a.cstar, self.cal)
+        # [collider, InteractionLoop]; scholtes: MindlinCapillaryPhys, neverErase off until the bridges
+        engines = params.contact_engines(a.cstar, a.law, calibration=self.cal, fill=a.law == "scholtes")
+        adapt_engines(engines, a.cstar, self.cal, a.law)
         # as the silo (params.FILL_BRIDGES): hertz-adhesion bridges off during the fill, on after it
         self.ip2 = next(e for e in engines if e.label == "contacts").physDispatcher.functors[0]
         self.gamma_wet = getattr(self.ip2, "gamma", 0.0)
@@ -229,8 +231,10 @@ class DirectShear:
 
     def restore_friction(self):
         """As the silo's fill: mu_st (Sect. 4) back on the material and on every sphere-sphere contact."""
-        if self.gamma_wet > 0 and self.ip2.gamma == 0.0:
-            wet_contacts(self.ip2, self.gamma_wet)   # silo.py's own wetting of every existing contact
+        if self.gamma_wet > 0 and self.ip2.gamma == 0.0:   # silo.py's own wetting of every existing contact
+            wet_contacts(self.ip2, engine("contacts").lawDispatcher.functors[0], self.gamma_wet)
+        if self.a.law == "scholtes" and self.a.cstar > 0:
+            bridges_on(self.a.cstar, self.cal)                # silo.py's own Scholtes bridges, after the fill
         tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar)
         self.phase, self.t_phase = "resettle", O.time
         print(f"shear_box: filled at t = {O.time:.3f} s (mu = {params.FILL_MU}); mu_st = {tan_mu:.3f} restored",
@@ -367,13 +371,15 @@ def sample_radii(a, L):
     return params.sample_radii(n, a.seed)
 
 
-def adapt_engines(engines, c_star, cal):
-    """Let params' collider and InteractionLoop also see the top plate (a Wall), and size the
-    sphere bounding boxes for the bridge rupture distance of the calibration actually used."""
+def adapt_engines(engines, c_star, cal, law):
+    """Let params' collider and InteractionLoop also see the top plate (a Wall), and (viscel only,
+    whose Weigert bridge outlives the contact) size the sphere bounding boxes for the bridge
+    rupture distance of the calibration actually used."""
     for eng in engines:
         if eng.label == "collider":
             eng.boundDispatcher.functors = list(eng.boundDispatcher.functors) + [Bo1_Wall_Aabb()]
-            enlarge = 1.0 + 1.1 * params.bridge_rupture_distance(c_star, cal) / params.d_range()[0]
+            reach = params.bridge_rupture_distance(c_star, cal) if law == "viscel" else 0.0
+            enlarge = 1.0 + 1.1 * reach / params.d_range()[0]
             for f in eng.boundDispatcher.functors:
                 if isinstance(f, Bo1_Sphere_Aabb):
                     f.aabbEnlargeFactor = max(f.aabbEnlargeFactor, enlarge)

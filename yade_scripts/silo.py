@@ -279,7 +279,8 @@ def fill_family(law):
     """The interaction-physics class a fill must be made under for `law` (DESIGN pitfalls: a
     saved scene carries its IPhys class). hertz and hertz-adhesion share the dry MindlinPhys
     fill (adhesion is switched on after it); viscel is c*-dependent (bridges during the fill)."""
-    return {"hertz": "MindlinPhys", "hertz-adhesion": "MindlinPhys"}.get(law, law)
+    return {"hertz": "MindlinPhys", "hertz-adhesion": "MindlinPhys",
+            "scholtes": "MindlinCapillaryPhys"}.get(law, law)
 
 
 def fill_inputs(opts):
@@ -443,13 +444,14 @@ def free_surface_height(pos, rad, grid=params.SURFACE_GRID, width=params.SECTION
             order = np.argsort(p[sel, 2] - r[sel])
             bottom, top = (p[sel, 2] - r[sel])[order], (p[sel, 2] + r[sel])[order]
             reach = float(column_floor(centres[cx], centres[cy], hopper, outlet))
-            if bottom[0] > reach + gap:
-                continue                                   # nothing rests on this column's floor
+            surface = None
             for b, t in zip(bottom, top):
                 if b > reach + gap:
                     break                                  # a gap: the stack ends below it
                 reach = max(reach, t)
-            tops.append(reach)
+                surface = t if surface is None else max(surface, t)
+            if surface is not None:                        # None: nothing rests on the floor
+                tops.append(surface)
     return float(np.median(tops)) if tops else 0.0
 
 
@@ -502,6 +504,43 @@ def wet_contacts(ip2, law2, gamma):
             i.phys.adhesionForce = 4.0 * math.pi * gamma * r1 * r2 / (r1 + r2)
 
 
+def bridges_on(c_star, cal, threads=1):
+    """Switch the Scholtes liquid bridges on in the current scene (after a dry fill made under
+    MindlinCapillaryPhys): the capillary engine, built inside the tables folder so its tables
+    are read, goes right after the engine labelled 'contacts', and Mindlin's neverErase is set
+    (the capillary law then erases the pairs whose bridge broke). One step, then a check that
+    menisci exist and carry force (never a silently dry run): every existing contact gets its
+    meniscus at that step. Returns (law, counts of contacts / menisci)."""
+    import capillary
+    from yade import O
+    values = params.scholtes_parameters(c_star, cal)
+    if values["surface_tension_N_m"] == 0.0:                 # force factor 0: no bridge at all
+        print("[bridges] force factor 0: no capillary engine", flush=True)
+        return None, {"contacts": None, "menisci": 0, "menisci_with_force": 0}
+    law = capillary.capillary_law(values["surface_tension_N_m"], values["capillary_pressure_Pa"],
+                                  label="capillary")
+    engines = list(O.engines)
+    contacts = next(e for e in engines if e.label == "contacts")
+    at = engines.index(contacts) + 1
+    O.engines = engines[:at] + [law] + engines[at:]
+    law.ompThreads = threads
+    contacts.lawDispatcher.functors[0].neverErase = True
+    O.run(1, True)
+    counts = capillary.check_menisci(law)
+    print(f"[bridges] on: {counts['menisci_with_force']} menisci with force on {counts['contacts']} sphere "
+          f"contacts (surfaceTension {values['surface_tension_N_m']:.4g} N/m, suction "
+          f"{values['capillary_pressure_Pa']:.4g} Pa)", flush=True)
+    return law, counts
+
+
+def add_bridges(scene):
+    """bridges_on for the silo scene (its engine handles refreshed)."""
+    from yade import O
+    _, scene.menisci = bridges_on(scene.opts.cstar, scene.cal, scene.opts.threads)
+    scene.engine = {e.label: e for e in O.engines if e.label}
+    scene.steps += len(scene.sphere_ids)
+
+
 def restore_friction(mat_particle, sphere_ids, c_star, mat_wall=None):
     """After the low-friction fill: mu_st(c*) (Sect. 4) on the particle material and on every
     existing sphere-sphere contact; phi_w(c*) (Table 1) on the wall material and, when mat_wall
@@ -531,6 +570,8 @@ def fill(scene):
     damping off, re-settle. Returns (h_bed, fill simulated time, re-settle simulated time)."""
     if scene.opts.law == "hertz-adhesion" and scene.opts.cstar > 0:
         wet_contacts(scene.ip2, scene.law2, params.gamma_eff(scene.opts.cstar, scene.cal))
+    if scene.opts.law == "scholtes" and scene.opts.cstar > 0:
+        add_bridges(scene)
     restore_friction(scene.mat_p, scene.sphere_ids, scene.opts.cstar, scene.mat_w)
     scene.newton.damping = 0.0            # no artificial damping from here on
     t_rest = settle(scene, params.FILL_V_SETTLED, 0.1, params.FILL_T_MAX, label="re-settle")
