@@ -60,7 +60,7 @@ def check_tables(tables_dir=TABLES_DIR):
     if not os.path.isdir(tables_dir):
         raise FileNotFoundError(f"capillary tables folder {tables_dir!r} does not exist; make it with: {MAKE_TABLES}")
     problems = capillary_tables.check(tables_dir)
-    missing = [p for p in problems if p.endswith("is missing")]
+    missing = [p for p in problems if p.endswith("is missing") and "M(r=" in p]
     if missing:
         raise FileNotFoundError(f"capillary tables incomplete: {'; '.join(missing)}; make them with: {MAKE_TABLES}")
     if problems:
@@ -213,6 +213,9 @@ def suction_for_volume(volume, radius=params.D63_M / 2, r=1.0):
 def table_force(r1, r2, gap, capillary_pressure, surface_tension, tables_dir=TABLES_DIR):
     """Force (N) the engine applies, interpolated from the files as YADE does (r = R2/R1 in the list)."""
     ratio = max(r1, r2) / min(r1, r2)
+    if ratio not in capillary_tables.R_VALUES:
+        raise ValueError(f"radius ratio {ratio} must be one of the files' {capillary_tables.R_VALUES} "
+                         "(YADE interpolates between files; this helper does not)")
     name = capillary_tables.table_name(ratio)
     tab = capillary_tables.YadeTable(os.path.join(tables_dir, name))
     return tab.force(r1, r2, gap, capillary_pressure, surface_tension)

@@ -426,18 +426,21 @@ def check(folder):
     """Problems with folder's tables (list of strings; empty = all ten files present and intact)."""
     problems = []
     sums = os.path.join(folder, "SHA256SUMS")
-    if not os.path.isfile(sums):
-        return [f"{sums} is missing; run: python3 yade_scripts/capillary_tables.py generate --out {folder}"]
     listed = {}
-    with open(sums) as fh:
-        for line in fh:
-            digest, name = line.rstrip("\n").split("  ", 1)
-            listed[name] = digest
+    if os.path.isfile(sums):
+        with open(sums) as fh:
+            for line in fh:
+                digest, name = line.rstrip("\n").split("  ", 1)
+                listed[name] = digest
+    else:
+        problems.append(f"{sums} is missing")
     for r in R_VALUES:
         name = table_name(r)
         path = os.path.join(folder, name)
         if not os.path.isfile(path):
             problems.append(f"{path} is missing")
+        elif not listed:
+            continue
         elif name not in listed:
             problems.append(f"{name} is not in {sums}")
         elif _sha256(path) != listed[name]:

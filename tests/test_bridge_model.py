@@ -1,0 +1,60 @@
+"""Eqs. (3)-(7) of the paper, as printed and corrected (analysis/bridge_model.py)."""
+import math
+import sys
+
+import pytest
+
+from conftest import REPO
+
+sys.path.insert(0, str(REPO / "yade_scripts"))
+import capillary_tables as ct  # noqa: E402
+from analysis import bridge_model as bm  # noqa: E402
+
+R, GAMMA, VB = 3.55e-3, 0.0725, 1.0e-9
+
+
+def test_printed_eq3_cancels_and_ignores_the_gap():
+    out = bm.printed_model(0.0, VB, R, R, GAMMA)
+    r_red = R / 2
+    assert out["force_N"] == pytest.approx(math.pi * GAMMA * r_red * (out["r_I"] + out["r_II"]), rel=1e-12)
+    assert bm.printed_model(5e-4, VB, R, R, GAMMA)["force_N"] == out["force_N"]      # eq. (6) is 0
+    assert out["force_N"] < 0.1 * bm.fisher_force(R, GAMMA)
+
+
+def test_printed_eq7_has_no_root_above_phi_00237():
+    v_pair = 2 * 4 / 3 * math.pi * R ** 3
+    assert bm.printed_model(0.0, 0.0237 * v_pair, R, R, GAMMA)["root"]
+    assert not bm.printed_model(0.0, 0.0238 * v_pair, R, R, GAMMA)["root"]
+
+
+def test_corrected_reproduces_fisher_in_small_volume_limit():
+    f = bm.corrected_model(0.0, 1e-15, R, R, GAMMA)["force_N"]
+    assert f == pytest.approx(bm.fisher_force(R, GAMMA), rel=0.01)
+    # the printed prefactor r~ would give half of it: C2
+    assert f / 2 == pytest.approx(math.pi * R * GAMMA, rel=0.01)
+
+
+@pytest.mark.parametrize("gap", [0.0, 1e-5, 1e-4])
+def test_corrected_agrees_with_laplace_young_tables(gap):
+    """Toroidal (corrected) vs exact Laplace-Young bridge of the same volume and gap: within 5 %."""
+    b = ct.bridge_at_gap(1.0, 9.44, gap / R)
+    volume = b["V"] * R ** 3
+    f_ly = b["F"] * 2 * math.pi * GAMMA * R
+    assert bm.corrected_model(gap, volume, R, R, GAMMA)["force_N"] == pytest.approx(f_ly, rel=0.05)
+
+
+def test_corrected_ruptures_at_lian_distance():
+    s_c = bm.rupture_gap(VB)
+    assert bm.corrected_model(0.99 * s_c, VB, R, R, GAMMA)["force_N"] > 0
+    assert bm.corrected_model(1.01 * s_c, VB, R, R, GAMMA)["force_N"] == 0
+
+
+def test_bad_input_names_the_parameter():
+    with pytest.raises(ValueError, match="volume"):
+        bm.corrected_model(0.0, -1.0, R, R, GAMMA)
+
+
+def test_figure_from_committed_json(tmp_path):
+    pytest.importorskip("matplotlib")
+    out = bm.force_separation_figure(str(tmp_path / "f.png"), str(REPO / "results" / "bridge" / "two_spheres.json"))
+    assert (tmp_path / "f.png").stat().st_size > 10000 and out.endswith("f.png")
