@@ -29,13 +29,17 @@ c* scaling (Sect. 4): ``law_parameters`` maps c* in [0, 1] and a force factor K 
 surfaceTension = c* K gamma and capillaryPressure = c* K uc1, uc1 = u* gamma / R_ref; the engine
 uses u* = capillaryPressure R2 / surfaceTension = uc1 R2 / gamma, so bridge shape, volume and
 rupture do not depend on c*, and F(D; c*) = c* F(D; 1) at every gap D. At c* = 0 it returns
-surfaceTension = K gamma and capillaryPressure = 0 (u* = 0/0 would be NaN in the engine,
-which then never erases separated pairs); YADE's null solution at zero suction gives no force.
+surfaceTension = K gamma and capillaryPressure = 0 (u* = 0/0 would be NaN in the engine); the
+force is then 0, BUT measured (two spheres): a pair that separates at zero suction is never
+erased (its meniscus flag is cleared while overlapping, so the erase branch is skipped), so with
+neverErase=True separated pairs pile up. At c* = 0 run dry: dead=True and neverErase=False.
 
 When to flip ``dead`` / ``neverErase``: during a dry fill, build the capillary engine with
 dead=True and Mindlin with neverErase=False (otherwise every pair that ever touched stays as a
 zero-force interaction); when the bridges switch on, set Mindlin's neverErase=True and the
-capillary engine's dead=False in the same step, then call check_menisci after one step.
+capillary engine's dead=False in the same step, then call check_menisci after one step
+(measured: dead during approach, then alive at c* = 0.5, K = 10: 6.928 mN = 5 x 1.3864 mN less
+the Hertz force). Menisci form only on pairs that touch while the engine is alive.
 """
 import math
 import os
