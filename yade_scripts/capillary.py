@@ -29,13 +29,17 @@ c* scaling (Sect. 4): ``law_parameters`` maps c* in [0, 1] and a force factor K 
 surfaceTension = c* K gamma and capillaryPressure = c* K uc1, uc1 = u* gamma / R_ref; the engine
 uses u* = capillaryPressure R2 / surfaceTension = uc1 R2 / gamma, so bridge shape, volume and
 rupture do not depend on c*, and F(D; c*) = c* F(D; 1) at every gap D. At c* = 0 it returns
-surfaceTension = K gamma and capillaryPressure = 0 (u* = 0/0 would be NaN in the engine,
-which then never erases separated pairs); YADE's null solution at zero suction gives no force.
+surfaceTension = K gamma and capillaryPressure = 0 (u* = 0/0 would be NaN in the engine); the
+force is then 0, BUT measured (two spheres): a pair that separates at zero suction is never
+erased (its meniscus flag is cleared while overlapping, so the erase branch is skipped), so with
+neverErase=True separated pairs pile up. At c* = 0 run dry: dead=True and neverErase=False.
 
 When to flip ``dead`` / ``neverErase``: during a dry fill, build the capillary engine with
 dead=True and Mindlin with neverErase=False (otherwise every pair that ever touched stays as a
 zero-force interaction); when the bridges switch on, set Mindlin's neverErase=True and the
-capillary engine's dead=False in the same step, then call check_menisci after one step.
+capillary engine's dead=False in the same step, then call check_menisci after one step
+(measured: dead during approach, then alive at c* = 0.5, K = 10: 6.928 mN = 5 x 1.3864 mN less
+the Hertz force). Menisci form only on pairs that touch while the engine is alive.
 """
 import math
 import os
@@ -60,7 +64,7 @@ def check_tables(tables_dir=TABLES_DIR):
     if not os.path.isdir(tables_dir):
         raise FileNotFoundError(f"capillary tables folder {tables_dir!r} does not exist; make it with: {MAKE_TABLES}")
     problems = capillary_tables.check(tables_dir)
-    missing = [p for p in problems if p.endswith("is missing")]
+    missing = [p for p in problems if p.endswith("is missing") and "M(r=" in p]
     if missing:
         raise FileNotFoundError(f"capillary tables incomplete: {'; '.join(missing)}; make them with: {MAKE_TABLES}")
     if problems:
@@ -213,6 +217,9 @@ def suction_for_volume(volume, radius=params.D63_M / 2, r=1.0):
 def table_force(r1, r2, gap, capillary_pressure, surface_tension, tables_dir=TABLES_DIR):
     """Force (N) the engine applies, interpolated from the files as YADE does (r = R2/R1 in the list)."""
     ratio = max(r1, r2) / min(r1, r2)
+    if ratio not in capillary_tables.R_VALUES:
+        raise ValueError(f"radius ratio {ratio} must be one of the files' {capillary_tables.R_VALUES} "
+                         "(YADE interpolates between files; this helper does not)")
     name = capillary_tables.table_name(ratio)
     tab = capillary_tables.YadeTable(os.path.join(tables_dir, name))
     return tab.force(r1, r2, gap, capillary_pressure, surface_tension)
