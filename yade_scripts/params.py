@@ -114,7 +114,12 @@ CALIBRATION = {
     # rupture gap 0.338 mm. Why 1e-9 m^3: see BRIDGE_VOLUME below.
     "u_star": 9.44,
     "Vb_m3": 1.0e-9,                  # bridge volume at contact that u_star gives (documentation)
-    "bridge_force_factor": 3.0,       # K: force at c* = 1 is K x the physical bridge (K = 1 physical)
+    # K: force at c* = 1 is K x the physical bridge (K = 1 physical). CRITERION, stated before the
+    # runs (issue 10): K is the smallest of 1, 3, 10 for which the virtual shear box at silo stresses
+    # (60 mm box, 0.5-1.5 kPa, calibration.py LOW series) gives at c* = 1 a peak cohesion of at least
+    # 0.115 kPa: Table 1's sigma_cp = 0.484 kPa at phi = 39.1 deg is the uniaxial strength of a
+    # Mohr-Coulomb material with c = sigma_cp (1 - sin phi) / (2 cos phi) = 0.115 kPa. If none does, 10.
+    "bridge_force_factor": 3.0,
     "theta_deg": 0.0,                 # wetting angle of the tables (fully wetting)
     "dcap": 0.0,                      # viscel only: capillary-phase damping, N s/m
 }

@@ -218,6 +218,10 @@ class DirectShear:
             elif t > params.FILL_T_MAX:
                 sys.exit(f"shear_box: bed not settled after {t:.2f} s")
         elif self.phase == "resettle":
+            if getattr(self, "capillary", None) is not None and not getattr(self, "menisci", None):
+                import capillary
+                self.menisci = capillary.check_menisci(self.capillary)   # bridges really pull (not dry)
+                print(f"shear_box: bridges on: {self.menisci}", flush=True)
             if t - self.t_phase > 0.1 and rms_speed(self.sphere_ids) < params.FILL_V_SETTLED:
                 self.start_load()
             elif t - self.t_phase > params.FILL_T_MAX:
@@ -233,8 +237,8 @@ class DirectShear:
         """As the silo's fill: mu_st (Sect. 4) back on the material and on every sphere-sphere contact."""
         if self.gamma_wet > 0 and self.ip2.gamma == 0.0:   # silo.py's own wetting of every existing contact
             wet_contacts(self.ip2, engine("contacts").lawDispatcher.functors[0], self.gamma_wet)
-        if self.a.law == "scholtes" and self.a.cstar > 0:
-            bridges_on(self.a.cstar, self.cal)                # silo.py's own Scholtes bridges, after the fill
+        if self.a.law == "scholtes" and self.a.cstar > 0:     # silo.py's own Scholtes bridges, after the fill
+            self.capillary, _ = bridges_on(self.a.cstar, self.cal, check=False)   # (inside the PyRunner)
         tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar)
         self.phase, self.t_phase = "resettle", O.time
         print(f"shear_box: filled at t = {O.time:.3f} s (mu = {params.FILL_MU}); mu_st = {tan_mu:.3f} restored",

@@ -504,13 +504,15 @@ def wet_contacts(ip2, law2, gamma):
             i.phys.adhesionForce = 4.0 * math.pi * gamma * r1 * r2 / (r1 + r2)
 
 
-def bridges_on(c_star, cal, threads=1):
+def bridges_on(c_star, cal, threads=1, check=True):
     """Switch the Scholtes liquid bridges on in the current scene (after a dry fill made under
     MindlinCapillaryPhys): the capillary engine, built inside the tables folder so its tables
     are read, goes right after the engine labelled 'contacts', and Mindlin's neverErase is set
     (the capillary law then erases the pairs whose bridge broke). One step, then a check that
     menisci exist and carry force (never a silently dry run): every existing contact gets its
-    meniscus at that step. Returns (law, counts of contacts / menisci)."""
+    meniscus at that step. check=False (called from inside a running loop, e.g. a PyRunner):
+    no step and no check here; the caller runs capillary.check_menisci(law) after a step.
+    Returns (law, counts of contacts / menisci, or None unchecked)."""
     import capillary
     from yade import O
     values = params.scholtes_parameters(c_star, cal)
@@ -525,6 +527,8 @@ def bridges_on(c_star, cal, threads=1):
     O.engines = engines[:at] + [law] + engines[at:]
     law.ompThreads = threads
     contacts.lawDispatcher.functors[0].neverErase = True
+    if not check:
+        return law, None
     O.run(1, True)
     counts = capillary.check_menisci(law)
     print(f"[bridges] on: {counts['menisci_with_force']} menisci with force on {counts['contacts']} sphere "
