@@ -1,9 +1,16 @@
 """Command line: regenerate fits, figures and the report from the committed DEM records.
 
     python3 -m analysis --results results --figures figures [--dem results/dem]
-                        [--sweep-table yade_scripts/sweep.table] [--strict] [--refit]
+                        [--sweep-table yade_scripts/sweep.table] [--lenient] [--refit]
 
 Reads  <dem>/<case>/{record.csv, meta.json, wall_stress.csv}
+Strict by default: a refused record, a Fig. 7 c* or a sweep-table case without an accepted
+record, a broken wall_stress.csv, a missing one for the dry case Fig. 5 draws, or fits made
+impossible (no fracosc.fit) is an error: one message per problem naming the case and the
+reason, exit status 1 and NOTHING written. --lenient writes the outputs anyway; the report
+and fits.json then list what was left out. Bad arguments (a --results, --dem or --sweep-table
+that does not exist) exit with status 2. All outputs are computed first and then moved into
+place (temporary names, os.replace), so a failed run leaves the existing ones untouched.
 Fits of a case are reused from an existing <results>/fits.json when its record, meta,
 the fracosc sources and analysis/{fitting,records,paper}.py are byte-identical (sha256 key); --refit forces.
 Writes <results>/fits.json, <results>/report.md, <figures>/{fig4_bcrit, fig5_wall_stress,
@@ -13,12 +20,16 @@ import argparse
 import hashlib
 import json
 import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 from . import figures, fitting, paper, records, report, silo_theory
 
 REPO = Path(__file__).resolve().parents[1]
+EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
+EXIT_USAGE = 2     # a bad argument: a directory or table that does not exist
 
 
 def sources_sha256(repo=REPO):
@@ -31,15 +42,33 @@ def sources_sha256(repo=REPO):
     return digest.hexdigest()[:16]
 
 
-def missing_cases(records_, sweep):
+def missing_cases(records_, sweep, refused=()):
     """Human-readable list of the Fig. 7 c* values and sweep cases with no accepted record."""
     have_c = {r.cstar for r in records_}
     have_case = {r.case for r in records_}
     out = [f"c* = {c:g} (Fig. 7{'abcd'[i]}): no record" for i, c in enumerate(paper.FIG7_CSTARS)
            if not any(abs(c - h) < 1e-9 for h in have_c)]
-    out += [f"sweep case `{case}` (yade_scripts/sweep.table): no record" for case in sweep
+    out += [f"sweep case `{case}` (yade_scripts/sweep.table): "
+            + ("record refused (see above)" if case in refused else "no record") for case in sweep
             if case not in have_case]
     return out
+
+
+def data_problems(recs, refused, missing, dem):
+    """Every data problem of a run as (case, reason): refused records, missing cases,
+    broken wall-stress files, and a missing one where Fig. 5 needs it (the dry case)."""
+    problems = [(case, why) for case, why in sorted(refused.items())]
+    if not recs:
+        problems.append((str(dem), "no DEM record found or accepted"))
+    problems += [("missing", m) for m in missing]
+    for r in recs:
+        if r.wall_stress_problem:
+            problems.append((r.case, f"broken wall stress: {r.wall_stress_problem}"))
+    dry = figures.record_for(recs, 0.0)
+    if dry is not None and dry.wall_stress is None and not dry.wall_stress_problem:
+        problems.append((dry.case, f"{dry.path / 'wall_stress.csv'}: missing (Fig. 5 draws the wall "
+                                   "stress of the dry c* = 0 case)"))
+    return problems
 
 
 def write_json(path, data):
@@ -50,6 +79,21 @@ def write_json(path, data):
     return path
 
 
+def check_arguments(args, results, dem):
+    """Messages for arguments that name nothing usable (exit status 2)."""
+    bad = []
+    if not results.is_dir():
+        bad.append(f"--results {results}: no such directory")
+    if not dem.is_dir():
+        bad.append(f"--dem {dem}: no such directory (DEM case records)")
+    table = Path(args.sweep_table)
+    if not table.is_file():
+        bad.append(f"--sweep-table {table}: no such file")
+    elif not records.sweep_cases(table):
+        bad.append(f"--sweep-table {table}: no cases in it (needs a `description` column)")
+    return bad
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python3 -m analysis", description=__doc__.split("\n")[0])
     parser.add_argument("--results", default="results", help="directory for fits.json and report.md")
@@ -57,25 +101,47 @@ def main(argv=None):
     parser.add_argument("--dem", default=None, help="DEM case directories (default <results>/dem)")
     parser.add_argument("--sweep-table", default=str(REPO / "yade_scripts" / "sweep.table"),
                         help="yade-batch table naming the expected cases")
-    parser.add_argument("--strict", action="store_true", help="fail when any record is refused")
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--lenient", action="store_true",
+                      help="write the outputs even when records are refused or missing "
+                           "(the report lists what was left out)")
+    mode.add_argument("--strict", action="store_true",
+                      help="the default (kept for compatibility): any data problem fails the run")
     parser.add_argument("--refit", action="store_true",
                         help="refit every case even when fits.json holds fits of identical inputs")
     args = parser.parse_args(argv)
     results, figs = Path(args.results), Path(args.figures)
     dem = Path(args.dem) if args.dem else results / "dem"
 
+    bad = check_arguments(args, results, dem)
+    if bad:
+        for message in bad:
+            print(f"analysis: ERROR {message}", file=sys.stderr)
+        print("analysis: nothing written", file=sys.stderr)
+        return EXIT_USAGE
+
     recs, refused = records.read_all(dem)
-    for case, why in sorted(refused.items()):
-        print(f"analysis: refused record {case}: {why}", file=sys.stderr)
-    if refused and args.strict:
-        return 2
-    missing = missing_cases(recs, records.sweep_cases(args.sweep_table))
+    missing = missing_cases(recs, records.sweep_cases(args.sweep_table), refused)
+    problems = data_problems(recs, refused, missing, dem)
     print(f"analysis: {len(recs)} record(s) accepted from {dem}"
-          + (f", {len(refused)} refused" if refused else "")
-          + "".join(f"\nanalysis: missing {m}" for m in missing))
+          + (f", {len(refused)} refused" if refused else ""))
     for r in recs:
         if r.meta.get("synthetic"):
             print(f"analysis: WARNING {r.case} is a SYNTHETIC record, not DEM", file=sys.stderr)
+        if r.censored:
+            print(f"analysis: {r.case}: still flowing at t_max, censored record (T_d {r.T_d_text})")
+
+    def fail(problems_):
+        for case, why in problems_:
+            print(f"analysis: ERROR {case}: {why}", file=sys.stderr)
+        print(f"analysis: {len(problems_)} problem(s); nothing written, existing outputs untouched "
+              "(--lenient writes them without the cases above)", file=sys.stderr)
+        return EXIT_DATA
+
+    if problems and not args.lenient:
+        return fail(problems)
+    for case, why in problems:
+        print(f"analysis: WARNING (lenient) {case}: {why}", file=sys.stderr)
 
     cache = None
     if not args.refit and (results / "fits.json").is_file():
@@ -85,7 +151,10 @@ def main(argv=None):
             cache = None
     fits, fit_problem = fitting.fit_all(recs, cache=cache, progress=lambda m: print(f"analysis: {m}"))
     if fit_problem:
-        print(f"analysis: no eq. (8) fits: {fit_problem}", file=sys.stderr)
+        if not args.lenient:
+            return fail([("fracosc", f"no eq. (8) fits: {fit_problem}")])
+        problems.append(("fracosc", f"no eq. (8) fits: {fit_problem}"))
+        print(f"analysis: WARNING (lenient) no eq. (8) fits: {fit_problem}", file=sys.stderr)
     fracosc, _ = fitting.load_fracosc()
 
     dry = figures.record_for(recs, 0.0)
@@ -108,31 +177,49 @@ def main(argv=None):
                           + (f" ({dry.wall_stress_problem})" if dry is not None and dry.wall_stress_problem else "")))
     fig5_summary = {"formulas": silo_theory.__doc__.split("\n\n", 1)[1].strip(), "rows": fig5_rows}
 
-    written = []
-    written += figures.fig4_bcrit(table1_rows, figs)
-    written += figures.fig5_wall_stress(dry, figs)
-    written += figures.fig6_dry_discharge(dry, figs)
-    written += figures.fig7_fits(recs, fits, fracosc, figs)
-    written += figures.fig8_params(recs, fits, figs, fracosc)
-    written += figures.fig_early_warning(recs, fits, figs, fracosc)
+    # everything is made under temporary names first (figures in a staging directory beside
+    # them, fits.json and report.md as hidden files beside theirs); only a whole run replaces
+    # the outputs, each by os.replace, and a failed one removes what it made
+    figs.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".analysis-staging-", dir=figs))
+    fits_path, report_path = results / "fits.json", results / "report.md"
+    fits_tmp, report_tmp = (p.with_name(f".{p.name}.analysis-tmp") for p in (fits_path, report_path))
+    try:
+        staged = []
+        staged += figures.fig4_bcrit(table1_rows, staging)
+        staged += figures.fig5_wall_stress(dry, staging)
+        staged += figures.fig6_dry_discharge(dry, staging)
+        staged += figures.fig7_fits(recs, fits, fracosc, staging)
+        staged += figures.fig8_params(recs, fits, staging, fracosc)
+        staged += figures.fig_early_warning(recs, fits, staging, fracosc)
+        written = [figs / path.name for path in staged]
 
-    code_sha = sources_sha256()
-    fits_doc = {"generated_by": "python3 -m analysis", "sources_sha256": code_sha,
-                "conventions": fitting.__doc__.split("\n\n")[1].strip(),
-                "fit_problem": fit_problem, "cases": fits, "refused": refused, "missing": missing,
-                "provenance": {r.case: {k: r.meta.get(k) for k in
-                                        ("seed", "yade_version", "git_commit", "n_particles", "hopper",
-                                         "dt_s", "contact_law", "calibration", "wall_s", "synthetic")}
-                               for r in recs}}
-    fits_path = write_json(results / "fits.json", fits_doc)
-    report_path = report.write_report(results / "report.md", dem_dir=dem, records=recs, refused=refused,
-                                      missing=missing, fits=fits, fit_problem=fit_problem,
-                                      table1_rows=table1_rows, fig5_summary=fig5_summary,
-                                      figures_written=written, code_sha=code_sha)
+        code_sha = sources_sha256()
+        fits_doc = {"generated_by": "python3 -m analysis", "sources_sha256": code_sha,
+                    "conventions": fitting.__doc__.split("\n\n")[1].strip(),
+                    "fit_problem": fit_problem, "cases": fits, "refused": refused, "missing": missing,
+                    "lenient_problems": [f"{case}: {why}" for case, why in problems],
+                    "provenance": {r.case: {k: r.meta.get(k) for k in
+                                            ("seed", "yade_version", "git_commit", "n_particles", "hopper",
+                                             "dt_s", "contact_law", "calibration", "wall_s", "synthetic")}
+                                   for r in recs}}
+        write_json(fits_tmp, fits_doc)
+        report.write_report(report_tmp, dem_dir=dem, records=recs, refused=refused,
+                            missing=missing, fits=fits, fit_problem=fit_problem,
+                            table1_rows=table1_rows, fig5_summary=fig5_summary,
+                            figures_written=written, code_sha=code_sha, problems=problems)
+        for src, dest in list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]:
+            os.replace(src, dest)
+    finally:
+        fits_tmp.unlink(missing_ok=True)
+        report_tmp.unlink(missing_ok=True)
+        shutil.rmtree(staging, ignore_errors=True)
     print(f"analysis: wrote {fits_path} (fits of {len(fits)} case(s))")
     print(f"analysis: wrote {report_path}")
     for path in written:
         print(f"analysis: wrote {path}")
+    if problems:
+        print(f"analysis: lenient run: {len(problems)} problem(s), listed in {report_path}", file=sys.stderr)
     return 0
 
 

@@ -80,7 +80,7 @@ def record_for(records, cstar):
 
 def fig4_bcrit(rows, figures_dir):
     """Fig. 4: sigma_1, sigma_cs, sigma_cp against the local outlet width b."""
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.8), sharey=True)
     wet_rows = [r for r in rows if r["paper"].sigma_cp > 0]
     b = np.linspace(0, 0.08, 200)
     b_si = paper.B_OUTLET_M
@@ -96,7 +96,8 @@ def fig4_bcrit(rows, figures_dir):
         ax.plot(b * 100, (c0 + a * p.sigma_1 * b / b_si) / 1e3, "m-.",
                 label=rf"$\sigma_{{cp}}$ = {c0:.0f} Pa + {a:.2f} $\sigma_1$ (implied by paper)")
         ax.axvline(b_si * 100, color="0.5", lw=0.8)
-        ax.text(b_si * 100, 1.22, r" $b_{si}$ = 4.25 cm", color="0.4", fontsize=8)
+        ax.text(b_si * 100, 1.27, rf" $b_{{si}}$ = {100 * b_si:.2f} cm (outlet)", color="0.3", fontsize=8,
+                va="top", ha="left", zorder=5)
         ax.axvline(r["b_crit_paper"] * 100, color="m", lw=0.8, ls=":")
         ax.plot([r["b_crit_const"] * 100], [p.sigma_cp / 1e3], "ro")
         ax.text(0.98, 0.03, f"{p.material}, w = {p.moisture_pct:.2f} %\nb_crit: paper "
@@ -106,7 +107,8 @@ def fig4_bcrit(rows, figures_dir):
         ax.set_xlabel("local outlet width b (cm)")
         ax.set_xlim(0, 8)
         ax.set_ylim(0, 1.3)
-        ax.legend(fontsize=7, loc="upper left")
+        # below the axes: inside, the legend hid the b_si label and the lines' upper-left part
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     axes[0].set_ylabel("stress (kPa)")
     tan_t = math.tan(math.radians(silo_theory.Geometry().theta_deg))
     for ax in axes:   # b = 2 h tan(theta): the paper's distance h to the virtual apex
@@ -205,9 +207,15 @@ def fig7_fits(records, fits, fracosc, figures_dir):
         ax.plot(record.t[keep] / record.T, record.h_bed - record.h[keep], "k.", ms=3,
                 label=record_label(record))
         fit = entry.get("fit")
-        text = (f"T = {record.T:.2f} s (blocked: simulated time)" if record.blocked else
-                (f"T = {record.T:.2f} s (<= 1 % left; T_d = {record.T_d:.2f} s)" if record.residue
-                 else f"T = {record.T:.2f} s (T_d)"))
+        if record.blocked:
+            text = f"T = {record.T:.2f} s (blocked: simulated time)"
+        elif record.censored:
+            text = (f"T = {record.T:.2f} s (simulated time; still flowing:\nT_d {record.T_d_text}, censored"
+                    + (f", partial fit T_d = {entry['T_d_fit_s']:.3g} s)" if entry.get("T_d_fit_s") else ")"))
+        elif record.residue:
+            text = f"T = {record.T:.2f} s (<= 1 % left; T_d = {record.T_d:.2f} s)"
+        else:
+            text = f"T = {record.T:.2f} s (T_d)"
         if fit and fit.get("success") and fracosc is not None:
             t, h = _model_curve(fracosc, fit)
             ax.plot(t, h, "r-", label="eq. (8) fit")
@@ -222,10 +230,12 @@ def fig7_fits(records, fits, fracosc, figures_dir):
                      f"{_fmt((entry.get('fit_sect3') or {}).get('lam'), (entry.get('fit_sect3') or {}).get('lam_se'))}"
                      " (sect3)"
                      f"\nregime: {entry.get('regime')}")
-            if record.blocked:
-                left = 100 * (1 - record.mass[-1] / record.mass[0]) if record.mass[0] > 0 else float("nan")
-                text += (f"\n{left:.1f} % of the mass left, free surface down "
-                         f"{1e3 * (record.h_bed - record.h[-1]):.2g} mm\n(blocked: the paper draws no fit here)")
+            if not record.emptied:
+                gone = 100 * record.discharged_fraction
+                text += (f"\n{gone:.1f} % of the mass discharged ({100 - gone:.1f} % left), free surface "
+                         f"down {1e3 * (record.h_bed - record.h[-1]):.2g} mm"
+                         + ("\n(blocked: the paper draws no fit here)" if record.blocked else
+                            "\n(censored: fitted as a partial record)"))
         elif fit:
             text += f"\nfit failed: {fit.get('message')}"
         else:
@@ -239,32 +249,66 @@ def fig7_fits(records, fits, fracosc, figures_dir):
     return save(fig, figures_dir, "fig7_height_loss")
 
 
+def lam_identified(fit):
+    """(True, "") when the fit's lambda is identified: a value, a finite standard error
+    below the value itself, and neither alpha nor beta at a bound of the fit; else
+    (False, the reason)."""
+    lam, se = fit.get("lam"), fit.get("lam_se")
+    if not fit.get("success") or lam is None:
+        return False, "undefined"
+    if "at its bound" in (fit.get("message") or ""):
+        return False, "at a bound of the fit"
+    if se is None or not math.isfinite(se):
+        return False, "no finite standard error"
+    if se >= abs(lam):
+        return False, "standard error >= lambda"
+    return True, ""
+
+
+OUTCOME_MARKERS = {"emptied": "o", "censored": "D", "blocked": "X"}
+OUTCOME_LABELS = {"emptied": "emptied", "censored": "still flowing at t_max (censored)",
+                  "blocked": "blocked"}
+
+
+def outcome_kind(record):
+    """'emptied', 'censored' or 'blocked'."""
+    return "blocked" if record.blocked else ("censored" if record.censored else "emptied")
+
+
 def fig8_params(records, fits, figures_dir, fracosc=None):
-    """Fig. 8: alpha(c*) and lambda(c*) with the fits' standard errors and the paper's marks."""
-    fig, (ax_a, ax_l) = plt.subplots(1, 2, figsize=(10, 4))
+    """Fig. 8: alpha(c*) and lambda(c*) with the fits' standard errors and the paper's marks.
+    lambda is drawn only where it is identified (`lam_identified`); the figure names the others."""
+    fig, (ax_a, ax_l) = plt.subplots(1, 2, figsize=(10, 4.3))
     pts = []
     for record in records:
         fit = fits.get(record.case, {}).get("fit") or {}
         if fit.get("success") and fit.get("alpha") is not None:
-            pts.append((record.cstar, fit["alpha"], fit.get("alpha_se"), fit.get("lam"),
-                        fit.get("lam_se"), record.blocked))
-    for blocked, marker, label in ((False, "o", "our fit (emptied)"), (True, "X", "our fit (blocked)")):
-        sel = [p for p in pts if p[5] == blocked]
+            pts.append((record, fit))
+    not_identified = {}                      # convention: [(c*, reason)]
+    lams = []
+    for kind in ("emptied", "censored", "blocked"):
+        sel = [(r, f) for r, f in pts if outcome_kind(r) == kind]
         if not sel:
             continue
-        c, a, a_se, lam, lam_se, _ = zip(*sel)
-        ax_a.errorbar(c, a, yerr=[e or 0 for e in a_se], fmt=marker, color="b", capsize=3, label=label)
-        lam_ok = [(ci, li, ei or 0) for ci, li, ei in zip(c, lam, lam_se) if li is not None]
-        if lam_ok:
-            ci, li, ei = zip(*lam_ok)
-            ax_l.errorbar(ci, li, yerr=ei, fmt=marker, color="b", capsize=3, label=label + ", Sect. 4 lambda")
-    sect3 = [(r.cstar, f3["lam"], f3.get("lam_se") or 0) for r in records
-             for f3 in [fits.get(r.case, {}).get("fit_sect3") or {}]
-             if f3.get("success") and f3.get("lam") is not None]
-    if sect3:
-        c3, l3, e3 = zip(*sect3)
-        ax_l.errorbar(c3, l3, yerr=e3, fmt="o", mfc="none", color="g", capsize=3,
-                      label="our fit, lambda by Sect. 3 (beta = lambda^alpha)")
+        marker, label = OUTCOME_MARKERS[kind], f"our fit ({OUTCOME_LABELS[kind]})"
+        ax_a.errorbar([r.cstar for r, _ in sel], [f["alpha"] for _, f in sel],
+                      yerr=[f.get("alpha_se") or 0 for _, f in sel], fmt=marker, color="b", capsize=3,
+                      label=label)
+        for key, color, mfc, conv_label in (("fit", "b", None, "Sect. 4"),
+                                            ("fit_sect3", "g", "none", "Sect. 3 (beta = lambda^alpha)")):
+            ok = []
+            for r, _ in sel:
+                f = fits.get(r.case, {}).get(key) or {}
+                good, why = lam_identified(f)
+                if good:
+                    ok.append((r.cstar, f["lam"], f["lam_se"]))
+                else:
+                    not_identified.setdefault(conv_label.split(" (")[0], []).append((r.cstar, why))
+            if ok:
+                c, lam, se = zip(*ok)
+                lams += list(lam)
+                ax_l.errorbar(c, lam, yerr=se, fmt=marker, color=color, mfc=mfc, capsize=3,
+                              label=f"{label}, lambda by {conv_label}")
     whole_mass = [(r.cstar, w["alpha"], w.get("alpha_se") or 0) for r in records
                   for w in fits.get(r.case, {}).get("early_warning", [])
                   if w.get("signal") == "mass" and w["basis"] == "time" and w["fraction"] == 1.0
@@ -279,12 +323,20 @@ def fig8_params(records, fits, figures_dir, fracosc=None):
     ax_l.plot([0], [paper.LAM_DRY], "r*", ms=12, label=f"paper: lambda = {paper.LAM_DRY:g} at c* = 0")
     ax_l.axvline(paper.CSTAR_LAMBDA_JUMP, color="r", ls=":", lw=1,
                  label=f"paper: lambda jumps at c* = {paper.CSTAR_LAMBDA_JUMP}")
-    lams = [p[3] for p in pts if p[3] is not None and p[3] > 0] + [p[1] for p in sect3 if p[1] > 0]
-    if lams and max(lams + [paper.LAM_DRY]) / min(lams + [paper.LAM_DRY]) > 50:
+    positive = [v for v in lams + [paper.LAM_DRY] if v > 0]
+    if positive and max(positive) / min(positive) > 50:
         ax_l.set_yscale("log")
     if not pts:
         _note(ax_a, "no fitted DEM record")
         _note(ax_l, "no fitted DEM record")
+    elif not_identified:
+        lines = ["lambda not identified, not drawn (no value, infinite standard error,",
+                 "standard error >= lambda, or alpha/beta at a bound of the fit):"]
+        for conv, items in sorted(not_identified.items()):
+            lines.append(f"{conv}: c* = " + ", ".join(f"{c:g}" for c, _ in items))
+        ax_l.text(0.02, 0.03, "\n".join(lines), transform=ax_l.transAxes, fontsize=6.5, va="bottom",
+                  ha="left", color="0.25", wrap=True,
+                  bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.7"})
     conv = next((fits[r.case]["fit"].get("convention") for r in records
                  if (fits.get(r.case, {}).get("fit") or {}).get("convention")), "sect4")
     ax_a.set_xlabel("dimensionless capillary cohesion c* (-)")
@@ -296,37 +348,60 @@ def fig8_params(records, fits, figures_dir, fracosc=None):
     shade_regimes(ax_a, fracosc)
     ax_l.set_xlim(-0.05, 1.05)
     ax_a.legend(fontsize=7)
-    ax_l.legend(fontsize=7)
+    ax_l.legend(fontsize=7, loc="upper right")
     ax_a.set_title("(a) alpha(c*)", fontsize=9)
-    ax_l.set_title("(b) lambda(c*), error bars: fit standard errors", fontsize=9)
+    ax_l.set_title("(b) lambda(c*) where identified, error bars: fit standard errors", fontsize=9)
     fig.tight_layout()
     return save(fig, figures_dir, "fig8_alpha_lambda")
+
+
+def cstar_colors(records):
+    """{c*: colour}: viridis sampled evenly over the distinct c* values in order (not by
+    value, so close c* stay apart), so every c* has its own colour however many there are."""
+    values = sorted({r.cstar for r in records})
+    cmap = plt.get_cmap("viridis")
+    if len(values) == 1:
+        return {values[0]: cmap(0.0)}
+    return {c: cmap(0.92 * i / (len(values) - 1)) for i, c in enumerate(values)}
 
 
 def fig_early_warning(records, fits, figures_dir, fracosc=None):
     """Early warning: alpha and regime of partial-record fits against the fraction fitted;
     rows: the fitted signal (h*, discharged mass), columns: by mass discharged, by time."""
     fig, axes = plt.subplots(2, 2, figsize=(10, 7.5), sharey=True, sharex=True)
-    colors = plt.get_cmap("tab10")
+    colors = cstar_colors(records)
     any_point = False
+    legend_items = {}
     for row_axes, name in zip(axes, ("height", "mass")):
         for ax, basis in zip(row_axes, ("mass", "time")):
-            for index, record in enumerate(records):
+            for record in records:
                 rows = [r for r in fits.get(record.case, {}).get("early_warning", [])
                         if r.get("signal", "height") == name and r["basis"] == basis
                         and r.get("success") and r.get("alpha") is not None]
                 if not rows:
                     continue
                 any_point = True
-                color = colors(index % 10)
-                x = [100 * r["fraction"] for r in rows]
+                color = colors[record.cstar]
+                kind = outcome_kind(record)
+                # the whole record of a case that never emptied is drawn at the fraction of the
+                # mass it actually discharged, open, and labelled: not at "100 % discharged"
+                x = [100 * (record.discharged_fraction if basis == "mass" and r["fraction"] >= 1.0
+                            and kind != "emptied" else r["fraction"]) for r in rows]
                 y = [r["alpha"] for r in rows]
-                ax.plot(x, y, "-", color=color, lw=1, label=f"c* = {record.cstar:g}" +
-                        (" (blocked)" if record.blocked else ""))
+                label = f"c* = {record.cstar:g}" + ("" if kind == "emptied" else
+                                                    " (arched)" if kind == "blocked" else " (t_max, flowing)")
+                line, = ax.plot(x, y, "-" if kind == "emptied" else "--", color=color, lw=1.2)
+                legend_items.setdefault(label, line)
                 for xi, yi, r in zip(x, y, rows):
+                    whole_unfinished = kind != "emptied" and r["fraction"] >= 1.0
                     ax.errorbar([xi], [yi], yerr=[r.get("alpha_se") or 0], color=color, capsize=2,
-                                marker=REGIME_MARKERS.get(r.get("regime"), "."), ms=8, mec="k",
-                                elinewidth=0.8, alpha=0.9)
+                                marker=REGIME_MARKERS.get(r.get("regime"), "."), ms=8,
+                                mec=color if whole_unfinished else "k",
+                                mfc="none" if whole_unfinished else color,
+                                mew=1.5 if whole_unfinished else 1.0, elinewidth=0.8, alpha=0.9)
+                    if whole_unfinished and basis == "mass":
+                        ax.annotate("arched" if kind == "blocked" else "t_max", (xi, yi), xytext=(4, 4),
+                                    textcoords="offset points", fontsize=6, color=color)
             ax.axhline(paper.ALPHA_BLOCKED, color="r", ls="--", lw=1)
             if fracosc is not None:
                 for lo, hi, regime in regime_bands(fracosc):
@@ -342,8 +417,11 @@ def fig_early_warning(records, fits, figures_dir, fracosc=None):
     axes[1][1].set_xlabel("first part fitted (% of T)")
     handles = [plt.Line2D([], [], ls="", marker=m, color="k", label=str(k))
                for k, m in REGIME_MARKERS.items() if k]
+    handles.append(plt.Line2D([], [], ls="--", marker="o", mfc="none", color="0.3",
+                              label="whole record of a case that\nnever emptied, at the mass\nit discharged"))
     if any_point:
-        axes[1][1].legend(fontsize=7, loc="lower left", ncol=2)
+        fig.legend(list(legend_items.values()), list(legend_items.keys()), fontsize=7,
+                   loc="upper left", bbox_to_anchor=(1.0, 0.93), title="c* (colour)", title_fontsize=8)
         axes[1][0].legend(handles=handles, fontsize=7, loc="lower left", title="fracosc.classify")
         if fracosc is not None:
             for lo, hi, regime in regime_bands(fracosc):

@@ -7,10 +7,13 @@ Conventions (also written into fits.json and the report):
   the last sphere, T = the first sample with at most 1 % of the spheres left for one that
   left a residue stuck on the walls (Record.T: the free surface of a few stuck spheres is
   meaningless, so samples from T on are not fitted), T = sim_end_s (the simulated time)
-  for a blocked one; so beta is the
-  dimensionless beta* on [0, 1] (beta on [0, T] in seconds is beta*/T**(2 alpha)).
+  for a blocked one or a censored one (outcome "t_max reached while flowing"); so beta
+  is the dimensionless beta* on [0, 1] (beta on [0, T] in seconds is beta*/T**(2 alpha)).
   An emptied record is fitted with h*(1) = h_bed (eq. 15); a blocked one with the
-  final loss fitted (it never reaches h_bed).
+  final loss fitted (it never reaches h_bed). A censored record is a partial record
+  (fracosc's partial=True): it is fitted with h*(T_d) = h_bed and the emptying time
+  T_d >= sim_end_s fitted (its fit's T, in units of sim_end_s; T_d_fit_s in seconds),
+  so its beta* is on t/T_d_fit.
 * lambda from beta by the Sect. 4 convention beta = lam**(1 - alpha) (fracosc's
   default) and, beside it, the Sect. 3 one beta = lam**alpha.
 * Early warning: the height loss h* and, as the paper's conclusion proposes for
@@ -84,8 +87,20 @@ def discharge_window(record):
 def fit_record(fracosc, record, convention="sect4"):
     """The Fig. 7 fit of one record on t* = t/T (module doc); a JSON-safe dict."""
     t, hstar = discharge_window(record)
+    if record.censored:      # still flowing at t_max: T_d > sim_end unknown, the silo empties later
+        return _fit_or_error(fracosc, t / record.T, hstar, T=None, h_end=record.h_bed,
+                             partial=True, convention=convention)
     h_end = None if record.blocked else record.h_bed
     return _fit_or_error(fracosc, t / record.T, hstar, T=1.0, h_end=h_end, convention=convention)
+
+
+def outcome_text(record):
+    """How T of t* was chosen, for fits.json."""
+    if record.blocked:
+        return "sim_end_s"
+    if record.censored:
+        return "sim_end_s (censored: T_d > sim_end_s, fitted as a partial record)"
+    return "first sample with <= 1 % of the spheres left (residue)" if record.residue else "T_d"
 
 
 def regime_name(regime):
@@ -155,7 +170,7 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
                     t = record.t[mask]
                     row["t_window_s"] = float(t[-1])
                     # partial: the silo is not yet empty within the fitted window
-                    partial = fraction < 1.0 or record.blocked
+                    partial = fraction < 1.0 or not record.emptied
                     row.update(_fit_or_error(fracosc, t, values[mask], T=None, h_end=None, partial=partial))
                     ok = row.get("success") and row.get("alpha") is not None
                     row["regime"] = classify(fracosc, row["alpha"]) if ok else None
@@ -218,10 +233,9 @@ def fit_all(records, cache=None, progress=None):
             continue
         if progress and fracosc is not None:
             progress(f"fitting {record.case} (c* = {record.cstar:g}, {len(record.t)} samples)")
-        entry = {"cstar": record.cstar, "blocked": record.blocked, "T_s": record.T,
-                 "T_d_s": record.T_d,
-                 "T_is": "sim_end_s" if record.blocked else
-                 ("first sample with <= 1 % of the spheres left (residue)" if record.residue else "T_d"),
+        entry = {"cstar": record.cstar, "blocked": record.blocked, "outcome": record.outcome,
+                 "censored": record.censored, "T_s": record.T, "T_d_s": record.T_d,
+                 "T_is": outcome_text(record),
                  "h_bed_m": record.h_bed, "n_samples": int(len(record.t))}
         if fracosc is not None:
             entry["fit"] = fit_record(fracosc, record, "sect4")
@@ -230,10 +244,13 @@ def fit_all(records, cache=None, progress=None):
             entry["regime"] = classify(fracosc, entry["fit"]["alpha"]) if ok else None
             entry["regime_sure"] = regime_sure(fracosc, entry["fit"]) if ok else False
             alpha, beta = entry["fit"].get("alpha"), entry["fit"].get("beta")
-            entry["beta_per_s"] = (beta / record.T ** (2 * alpha)
+            T_fit = entry["fit"].get("T") or 1.0          # 1 unless censored (T_d fitted, in units of T)
+            entry["beta_per_s"] = (beta / (T_fit * record.T) ** (2 * alpha)
                                    if alpha is not None and beta is not None else None)
+            if record.censored:
+                entry["T_d_fit_s"] = (T_fit * record.T if ok else None)
             entry["early_warning"] = early_warning(fracosc, record)
-            if not record.blocked and record.cstar == 0:
+            if record.emptied and record.cstar == 0:
                 entry["paper_curve"] = paper_curve_check(fracosc, record)
             entry["input_sha256"] = key
         cases[record.case] = entry

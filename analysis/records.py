@@ -6,8 +6,19 @@ A case is a directory `results/dem/<case>/` holding
   columns at least `t_s` (s), `h_m` (m, free-surface height above the outlet
   plane), `mass_in_silo_kg` (kg), `n_in_silo` (-);
 * `meta.json`: inputs and outcomes, at least `cstar`, `seed`, `h_bed_m`,
-  `T_d_s` (null when blocked), `blocked`, `sim_end_s`, `yade_version`,
-  `git_commit`, `status` ("complete" when the case is whole);
+  `T_d_s` (null when blocked or still flowing at t_max), `blocked`, `sim_end_s`,
+  `yade_version`, `git_commit`, `status` ("complete" when the case is whole), and
+  normally `outcome`, one of OUTCOMES:
+
+  - "empty": emptied to the last sphere at T_d;
+  - "empty-with-residue": emptied at T_d, spheres left stuck on the walls;
+  - "blocked": the outlet arched with the bed above it (T_d null);
+  - "t_max reached while flowing": still flowing at the end of the simulated
+    time, a censored record, T_d > sim_end_s (T_d null). Kept and fitted as a
+    partial record, never dropped.
+
+  A meta without `outcome` (older records) gets "blocked" or "empty" from
+  `blocked` and `T_d_s`; an outcome string not in OUTCOMES is refused;
 * optionally `wall_stress.csv`: the wall normal stress binned by height,
   columns `z_m` (m above the outlet) and `sigma_n_Pa` (Pa).
 
@@ -26,6 +37,10 @@ RECORD_COLUMNS = ("t_s", "h_m", "mass_in_silo_kg", "n_in_silo")
 META_REQUIRED = ("cstar", "seed", "h_bed_m", "T_d_s", "blocked", "sim_end_s",
                  "yade_version", "git_commit", "status")
 MIN_ROWS = 5
+CENSORED = "t_max reached while flowing"
+#: known outcomes: (blocked, has a T_d)
+OUTCOMES = {"empty": (False, True), "empty-with-residue": (False, True),
+            "blocked": (True, False), CENSORED: (False, False)}
 EMPTY_FRACTION = 0.01   # at most 1 % of the spheres left: a residue case counts as empty for t*
 
 
@@ -54,6 +69,22 @@ class Record:
     meta: dict = field(repr=False)
     wall_stress: WallStress = None
     wall_stress_problem: str = None
+    outcome: str = None
+
+    @property
+    def censored(self):
+        """True for a record still flowing at the end of the simulated time: T_d > sim_end_s."""
+        return self.outcome == CENSORED
+
+    @property
+    def emptied(self):
+        """True when the silo emptied within the record (a T_d is known)."""
+        return not self.blocked and not self.censored
+
+    @property
+    def sim_end(self):
+        """End of the simulated time sim_end_s (s), from meta.json."""
+        return float(self.meta["sim_end_s"])
 
     @property
     def h_bed(self):
@@ -66,22 +97,38 @@ class Record:
 
     @property
     def T_d(self):
-        """Emptying time T_d (s) from meta.json; None when blocked."""
-        return None if self.blocked else float(self.meta["T_d_s"])
+        """Emptying time T_d (s) from meta.json; None when blocked or censored (then
+        T_d > sim_end, `T_d_text` says so)."""
+        return float(self.meta["T_d_s"]) if self.emptied else None
+
+    @property
+    def T_d_text(self):
+        """T_d for a reader: '0.98 s', '> 8.0 s' (censored) or 'blocked'."""
+        if self.blocked:
+            return "blocked"
+        if self.censored:
+            return f"> {self.sim_end:.1f} s"
+        return f"{self.T_d:.3g} s"
 
     @property
     def residue(self):
         """True when the silo emptied but spheres stayed stuck (n_in_silo never reaches 0)."""
-        return not self.blocked and self.n.min() > 0
+        return self.emptied and self.n.min() > 0
+
+    @property
+    def discharged_fraction(self):
+        """Fraction of the initial mass that left the silo by the end of the record."""
+        m0 = self.mass[0]
+        return float((m0 - self.mass[-1]) / m0) if m0 > 0 else float("nan")
 
     @property
     def T(self):
-        """Time scale of t* = t/T (s). Blocked: the simulated time. Emptied to the last
+        """Time scale of t* = t/T (s). Blocked or censored: the simulated time. Emptied to the last
         sphere: T_d. Emptied with a residue (a few spheres stuck on the walls, whose free
         surface is meaningless and whose T_d is the exit of the last straggler): the first
         sample with at most EMPTY_FRACTION of the initial spheres left."""
-        if self.blocked:
-            return float(self.meta["sim_end_s"])
+        if not self.emptied:
+            return self.sim_end
         if self.residue:
             nearly_empty = np.flatnonzero(self.n <= EMPTY_FRACTION * self.n[0])
             if nearly_empty.size:
@@ -134,15 +181,41 @@ def read_meta(path):
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
                 or not math.isfinite(value) or value <= 0:
             raise RecordError(f"{path}: {key}={value!r}, allowed a finite number > 0")
+    outcome = meta_outcome(path, meta)
     T_d = meta["T_d_s"]
     if meta["blocked"]:
         if T_d is not None:
             raise RecordError(f"{path}: blocked is true but T_d_s={T_d!r} (must be null)")
-    elif isinstance(T_d, bool) or not isinstance(T_d, (int, float)) \
-            or not math.isfinite(T_d) or T_d <= 0:
-        raise RecordError(f"{path}: T_d_s={T_d!r} for a case that is not blocked, "
-                          "allowed a finite number > 0")
+    expect_blocked, has_T_d = OUTCOMES[outcome]
+    if meta["blocked"] != expect_blocked:
+        raise RecordError(f"{path}: outcome {outcome!r} with blocked={meta['blocked']!r} "
+                          f"(outcome {outcome!r} means blocked={expect_blocked!r})")
+    if has_T_d:
+        if isinstance(T_d, bool) or not isinstance(T_d, (int, float)) \
+                or not math.isfinite(T_d) or T_d <= 0:
+            raise RecordError(f"{path}: T_d_s={T_d!r} for a case that is not blocked "
+                              f"(outcome {outcome!r}), allowed a finite number > 0")
+    elif T_d is not None:
+        raise RecordError(f"{path}: outcome {outcome!r} but T_d_s={T_d!r} (must be null: "
+                          "the silo did not empty within the simulated time)")
     return meta
+
+
+def meta_outcome(path, meta):
+    """The record's outcome (one of OUTCOMES): meta's `outcome`, or for a meta without
+    one (older records) "blocked" when blocked is true, "empty" when T_d_s is given."""
+    if "outcome" in meta:
+        outcome = meta["outcome"]
+        if not isinstance(outcome, str) or outcome not in OUTCOMES:
+            raise RecordError(f"{path}: unknown outcome {outcome!r}; known outcomes: "
+                              + ", ".join(repr(k) for k in OUTCOMES))
+        return outcome
+    if meta["blocked"]:
+        return "blocked"
+    if meta["T_d_s"] is None:
+        raise RecordError(f"{path}: T_d_s=None for a case that is not blocked and has no "
+                          f"`outcome` (a case still flowing at t_max says outcome {CENSORED!r})")
+    return "empty"
 
 
 def read_columns(path, required):
@@ -194,9 +267,12 @@ def _check_record(path, cols, meta):
     if t[-1] > meta["sim_end_s"] * (1 + 1e-6) + 1e-9:
         raise RecordError(f"{path}: last t_s={float(t[-1])!r} s is after meta sim_end_s="
                           f"{meta['sim_end_s']!r} s")
-    if not meta["blocked"] and t[-1] < meta["T_d_s"] * (1 - 0.05) - 0.02:
+    if meta["T_d_s"] is not None and t[-1] < meta["T_d_s"] * (1 - 0.05) - 0.02:
         raise RecordError(f"{path}: record ends at t_s={float(t[-1])!r} s, before T_d_s="
                           f"{meta['T_d_s']!r} s (incomplete record)")
+    if meta["T_d_s"] is None and t[-1] < meta["sim_end_s"] * (1 - 0.05) - 0.02:
+        raise RecordError(f"{path}: record ends at t_s={float(t[-1])!r} s, before sim_end_s="
+                          f"{meta['sim_end_s']!r} s (incomplete record)")
 
 
 def read_wall_stress(path):
@@ -227,7 +303,7 @@ def read_case(case_dir):
     return Record(case=case_dir.name, path=case_dir, cstar=float(meta["cstar"]),
                   t=cols["t_s"], h=cols["h_m"], mass=cols["mass_in_silo_kg"],
                   n=cols["n_in_silo"], meta=meta, wall_stress=wall,
-                  wall_stress_problem=problem)
+                  wall_stress_problem=problem, outcome=meta_outcome(case_dir / "meta.json", meta))
 
 
 def read_all(dem_dir):

@@ -60,8 +60,13 @@ def _calibration(meta):
     return "none" if cal is None else str(cal)
 
 
-def section_records(records, refused, missing, synthetic):
+def section_records(records, refused, missing, synthetic, problems=()):
     out = ["## 1. Records used, refused and missing\n"]
+    if problems:
+        out.append(f"**LENIENT RUN (`--lenient`): {len(problems)} problem(s); the cases below were "
+                   "left out or are incomplete, so this report and the figures are partial:**\n")
+        out += [f"- {case}: {why}" for case, why in problems]
+        out.append("")
     if synthetic:
         out.append("**WARNING: SYNTHETIC test records are in this report "
                    f"({', '.join(synthetic)}); they are NOT DEM results.**\n")
@@ -92,17 +97,27 @@ def section_records(records, refused, missing, synthetic):
     return "\n".join(out)
 
 
-def section_hbed_T(records):
+def _censored_vs_paper(record, T_paper):
+    """A censored T_d (> sim_end) against the paper's T: consistent or not."""
+    if T_paper is None:
+        return "n/a"
+    return (f"consistent (T_d > {record.sim_end:.1f} s)" if T_paper > record.sim_end else
+            f"ours longer than the paper's (T_d > {record.sim_end:.1f} s)")
+
+
+def section_hbed_T(records, fits_of=None):
     rows = []
     for r in records:
         dem, exp = PAPER_H_BED.get(r.cstar, (None, None))
         T_paper = paper.T_TOTAL_S.get(r.cstar)
         ours_T = r.T_d
         rows.append([r.case, f"{r.cstar:g}", _f(r.h_bed, "{:.4f}"), _f(dem), _diff(r.h_bed, dem, " m"),
-                     _f(exp), "blocked (sim. {:.2f} s)".format(r.T) if r.blocked else _f(ours_T, "{:.3f}"),
-                     _f(r.T, "{:.3f}"), r.meta.get("outcome", "n/a"),
-                     _f(T_paper), _diff(ours_T, T_paper, " s") if not r.blocked else
-                     ("paper also blocked (T = 50 s drawn)" if r.cstar == 1.0 else "n/a")])
+                     _f(exp), "blocked (sim. {:.2f} s)".format(r.T) if r.blocked else
+                     (r.T_d_text + " (censored)" if r.censored else _f(ours_T, "{:.3f}")),
+                     _f(r.T, "{:.3f}"), r.outcome,
+                     _f(T_paper), _diff(ours_T, T_paper, " s") if r.emptied else
+                     ("paper also blocked (T = 50 s drawn)" if r.blocked and r.cstar == 1.0 else
+                      (_censored_vs_paper(r, T_paper) if r.censored else "n/a"))])
     text = ["## 2. Initial bed height h_bed and emptying time T_d\n",
             f"Paper: h_bed = {paper.H_BED_DEM_DRY_M} m (DEM dry), {paper.H_BED_EXP_DRY_M} m (experiment dry), "
             f"{paper.H_BED_DEM_WET_M} / {paper.H_BED_EXP_WET_M} m (wet, Sect. 2); T = "
@@ -116,7 +131,15 @@ def section_hbed_T(records):
     text.append("T_d is the meta's emptying time (last sphere out). T of t* (used for t* = t/T and the "
                 "fits) equals T_d, except for a case that left spheres stuck on the walls (residue), where "
                 "it is the first sample with at most 1 % of the spheres left, and a blocked case, where it "
-                "is the simulated time.\n")
+                "is the simulated time. A case still flowing at the end of the simulated time (outcome "
+                "'t_max reached while flowing') is censored: its T_d reads '> sim_end_s'; it is kept and "
+                "fitted as a partial record (T_d fitted, at least sim_end_s, with h*(T_d) = h_bed).\n")
+    for r in records:
+        if r.censored:
+            T_fit = (fits_of.get(r.case) or {}).get("T_d_fit_s") if fits_of else None
+            text.append(f"Censored case `{r.case}` (c* = {r.cstar:g}): still flowing at {r.sim_end:.2f} s, "
+                        f"{100 * r.discharged_fraction:.1f} % of the mass discharged by then; T_d {r.T_d_text}"
+                        + (f", {T_fit:.3g} s by the partial eq. (8) fit" if T_fit else "") + ".\n")
     for r in records:
         if r.cstar == 0 and r.T_d is not None:
             inside = abs(r.T_d - paper.T_D_EXP_S) <= paper.T_D_EXP_ERR_S
@@ -137,6 +160,8 @@ def section_alpha_lambda(records, fits, fit_problem):
         e = fits.get(r.case, {})
         fit, fit3 = e.get("fit") or {}, e.get("fit_sect3") or {}
         a_paper, a_src = _paper_alpha(r.cstar, r.blocked)
+        if r.censored:
+            a_src += " (ours: censored, partial fit)"
         lam_paper = paper.LAM_DRY if abs(r.cstar) < 1e-9 else None
         rows.append([r.case, f"{r.cstar:g}", _pm(fit.get("alpha"), fit.get("alpha_se")), a_src,
                      _diff(fit.get("alpha"), a_paper), _pm(fit.get("beta"), fit.get("beta_se")),
@@ -175,7 +200,10 @@ def section_conventions():
         "surface of a few stuck spheres being meaningless) or the simulated time sim_end_s (blocked); "
         "beta* is the dimensionless coefficient on [0, 1]; in seconds beta = beta*/T^(2 alpha) "
         "(fits.json `beta_per_s`).",
-        "- Emptied records: h*(1) = h_bed fixed (eq. 15). Blocked records: the final loss is fitted.",
+        "- Emptied records: h*(1) = h_bed fixed (eq. 15). Blocked records: the final loss is fitted. "
+        "Censored records (still flowing at t_max, T_d > sim_end_s): fitted as partial records on "
+        "t/sim_end_s, with h*(T_d) = h_bed and T_d >= sim_end_s fitted (fits.json `T_d_fit_s`); beta* "
+        "is then on t/T_d_fit.",
         "- lambda: Sect. 4 convention beta = lambda^(1 - alpha) (column 'sect4', used in Fig. 8) "
         "and Sect. 3 convention beta = lambda^alpha ('sect3'). Near alpha = 1 the Sect. 4 lambda is "
         "nearly unidentifiable (its exponent vanishes), hence its large standard error.",
@@ -313,7 +341,7 @@ def section_early_warning(records, fits):
         final = e.get("regime")        # of the Sect. 3 fit on t*
         if not ews:
             continue
-        cells = [r.case, f"{r.cstar:g}", "blocked" if r.blocked else f"T_d {r.T_d:.2f} s",
+        cells = [r.case, f"{r.cstar:g}", "blocked" if r.blocked else f"T_d {r.T_d_text}",
                  f"{final} (alpha {_pm((e.get('fit') or {}).get('alpha'), (e.get('fit') or {}).get('alpha_se'))})"]
         for name in ("height", "mass"):
             for basis in ("mass", "time"):
@@ -350,19 +378,22 @@ def section_summary(records, fits, table1_rows):
         out.append(f"- Dry case: T_d = {dry.T_d:.2f} s against the experiment's {paper.T_D_EXP_S} ± "
                    f"{paper.T_D_EXP_ERR_S} s and the paper's DEM {paper.T_D_DEM_S} s; h_bed = {dry.h_bed:.3f} m "
                    f"against {paper.H_BED_EXP_DRY_M} m (experiment) and {paper.H_BED_DEM_DRY_M} m (paper's DEM).")
-    for blocked in (False, True):
-        group = [(r, (fits.get(r.case, {}).get("fit") or {})) for r in records if r.blocked == blocked]
+    for kind in ("emptied", "censored", "blocked"):
+        group = [(r, (fits.get(r.case, {}).get("fit") or {})) for r in records if getattr(r, kind)]
         group = [(r, f) for r, f in group if f.get("success") and f.get("alpha") is not None]
         if group:
             alphas = [f["alpha"] for _, f in group]
             cs = ", ".join(f"{r.cstar:g}" for r, _ in group)
-            out.append(f"- {'Blocked' if blocked else 'Emptied'} cases (c* = {cs}): fitted alpha "
-                       f"{_span(alphas, '{:.3g}')}"
-                       + (f", T_d {_span([r.T_d for r, _ in group])} s (paper: T = "
-                          + ", ".join(f"{T:.2f}" for c, T in paper.T_TOTAL_S.items() if c < 1)
-                          + " s for c* = " + ", ".join(f"{c:g}" for c in paper.T_TOTAL_S if c < 1) + ")"
-                          if not blocked else
-                          f" (paper: about {paper.ALPHA_BLOCKED:.2f} at the blockage)") + ".")
+            tail = {"emptied": lambda: (f", T_d {_span([r.T_d for r, _ in group])} s (paper: T = "
+                                        + ", ".join(f"{T:.2f}" for c, T in paper.T_TOTAL_S.items() if c < 1)
+                                        + " s for c* = " + ", ".join(f"{c:g}" for c in paper.T_TOTAL_S if c < 1)
+                                        + ")"),
+                    "censored": lambda: (", still flowing at t_max, T_d "
+                                         + ", ".join(r.T_d_text for r, _ in group) + " (partial fits)"),
+                    "blocked": lambda: f" (paper: about {paper.ALPHA_BLOCKED:.2f} at the blockage)"}[kind]()
+            label = {"emptied": "Emptied", "censored": "Censored (still flowing at t_max)",
+                     "blocked": "Blocked"}[kind]
+            out.append(f"- {label} cases (c* = {cs}): fitted alpha {_span(alphas, '{:.3g}')}{tail}.")
     by = {r["material"]: r for r in table1_rows}
     out.append(f"- b_crit rebuilt under stated assumptions: {100 * by['natural wet']['b_crit_const']:.2f} cm and "
                f"{100 * by['wet']['b_crit_const']:.2f} cm against the paper's "
@@ -372,16 +403,17 @@ def section_summary(records, fits, table1_rows):
 
 
 def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem, table1_rows, fig5_summary,
-                 figures_written, code_sha):
-    """Compose and atomically write the report; return its path."""
+                 figures_written, code_sha, problems=()):
+    """Compose and atomically write the report; return its path. `problems`: (case, reason)
+    of a lenient run, listed at the top of section 1."""
     synthetic = [r.case for r in records if r.meta.get("synthetic")]
     parts = ["# Reproduction report: silo emptying, DEM + fractional oscillator\n",
              f"Generated by `python3 -m analysis` from the records under {dem_dir} "
              f"(sha256 of the analysis/ and fracosc/ sources: {code_sha}). Paper values come from "
              "`analysis/paper.py`, each with its section.\n",
              section_summary(records, fits, table1_rows),
-             section_records(records, refused, missing, synthetic),
-             section_hbed_T(records),
+             section_records(records, refused, missing, synthetic, problems),
+             section_hbed_T(records, fits),
              section_alpha_lambda(records, fits, fit_problem),
              section_conventions(),
              section_table1(table1_rows),

@@ -52,12 +52,23 @@ def _fake_fracosc():
     return types.SimpleNamespace(fit=fit, classify=classify, solve=solve)
 
 
-def _run(tmp_path, dem, monkeypatch=None, fake=True):
+def write_table(path, cases):
+    """A yade-batch sweep table naming `cases`."""
+    path.write_text("description cstar\n" + "".join(f"{c} 0\n" for c in cases))
+    return path
+
+
+def _run(tmp_path, dem, monkeypatch=None, fake=True, extra=(), cases=None):
+    """main() on `dem` with a sweep table of `cases` (default: the case directories in dem)."""
     if monkeypatch is not None and fake:
         monkeypatch.setattr(fitting, "load_fracosc", lambda: (_fake_fracosc(), None))
     res, figs = tmp_path / "results", tmp_path / "figures"
+    res.mkdir(exist_ok=True)
+    if cases is None:
+        cases = sorted(p.name for p in Path(dem).iterdir() if p.is_dir()) if Path(dem).is_dir() else []
+    table = write_table(tmp_path / "sweep.table", cases or ["none"])
     code = entry.main(["--results", str(res), "--figures", str(figs), "--dem", str(dem),
-                       "--sweep-table", str(tmp_path / "none.table")])
+                       "--sweep-table", str(table), *extra])
     return code, res, figs
 
 
@@ -75,7 +86,7 @@ def test_pipeline_on_synthetic_records(tmp_path, monkeypatch, capsys):
     fits = json.loads((res / "fits.json").read_text())
     report = (res / "report.md").read_text()
     assert "SYNTHETIC test records are in this report" in report
-    assert "c* = 0.1 (Fig. 7b): no record" in report
+    assert "no record" not in report and "LENIENT" not in report
     recs, _ = records.read_all(DATA)
     for rec in recs:
         entry_ = fits["cases"][rec.case]
@@ -96,16 +107,28 @@ def test_pipeline_on_synthetic_records(tmp_path, monkeypatch, capsys):
     assert fits["provenance"]["synthetic-cstar-0"]["synthetic"] is True
 
 
-def test_pipeline_without_any_record(tmp_path, capsys):
+def test_pipeline_without_any_record_fails_and_writes_nothing(tmp_path, capsys):
     empty = tmp_path / "dem"
     empty.mkdir()
-    code, res, figs = _run(tmp_path, empty)
+    code, res, figs = _run(tmp_path, empty, cases=[])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "no DEM record found or accepted" in err and "c* = 1 (Fig. 7d): no record" in err
+    assert "nothing written" in err
+    assert list(res.iterdir()) == [] and not figs.exists()
+
+
+def test_pipeline_without_any_record_lenient(tmp_path, capsys):
+    empty = tmp_path / "dem"
+    empty.mkdir()
+    code, res, figs = _run(tmp_path, empty, cases=[], extra=["--lenient"])
     assert code == 0
-    out = capsys.readouterr().out
-    assert "0 record(s) accepted" in out and "c* = 1 (Fig. 7d): no record" in out
+    captured = capsys.readouterr()
+    assert "0 record(s) accepted" in captured.out
+    assert "WARNING (lenient) missing: c* = 1 (Fig. 7d): no record" in captured.err
     report = (res / "report.md").read_text()
-    assert "No DEM record was found or accepted" in report
-    assert len(re.findall(r"\(Fig. 7[abcd]\): no record", report)) == 4
+    assert "No DEM record was found or accepted" in report and "LENIENT RUN" in report
+    assert len(re.findall(r"\(Fig. 7[abcd]\): no record", report)) == 8   # banner + missing list
     assert "SYNTHETIC" not in report
     assert "no DEM wall-stress record" in report
     # Table 1 / b_crit prose carries the computed numbers (assumption A: b_si sigma_cp / sigma_cs)
@@ -114,16 +137,23 @@ def test_pipeline_without_any_record(tmp_path, capsys):
         assert (figs / f"{name}.png").exists()
 
 
-def test_refused_record_is_listed_and_strict_fails(tmp_path, monkeypatch, capsys):
+def test_refused_record_fails_strictly_and_lenient_lists_it(tmp_path, monkeypatch, capsys):
     dem = tmp_path / "dem"
+    shutil.copytree(DATA, dem)
     shutil.copytree(DATA / "synthetic-cstar-0.25", dem / "broken")
     (dem / "broken" / "meta.json").write_text('{"status": "running"}')
-    code, res, _ = _run(tmp_path, dem, monkeypatch)
+    code, res, figs = _run(tmp_path, dem, monkeypatch)
+    assert code == 1
+    err = capsys.readouterr().err
+    assert re.search(r"ERROR broken: .*broken/meta.json: missing keys", err)
+    assert not (res / "report.md").exists() and not figs.exists()
+    assert _run(tmp_path, dem, monkeypatch, extra=["--strict"])[0] == 1     # --strict: the default
+    code, res, _ = _run(tmp_path, dem, monkeypatch, extra=["--lenient"])
     assert code == 0
-    assert "refused record broken" in capsys.readouterr().err
-    assert "`broken`:" in (res / "report.md").read_text()
-    assert entry.main(["--results", str(res), "--figures", str(tmp_path / "f2"), "--dem", str(dem),
-                       "--strict"]) == 2
+    assert "WARNING (lenient) broken:" in capsys.readouterr().err
+    report = (res / "report.md").read_text()
+    assert "`broken`:" in report and "LENIENT RUN" in report
+    assert "sweep case `broken` (yade_scripts/sweep.table): record refused" in report
 
 
 def test_real_fracosc_recovers_synthetic_alpha():

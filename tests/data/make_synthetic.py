@@ -5,7 +5,9 @@
 Each case follows the DEM data contract (record.csv + meta.json, DESIGN.md) so the
 analysis can be tested without YADE. Heights of the emptying cases are
 fracosc.solve(alpha, beta) scaled to [0, T_d] plus 1 mm Gaussian noise (seed 5);
-the blocked case loses 4 mm in 0.1 s and stays. Every meta says
+the blocked case loses 4 mm in 0.1 s and stays; the censored case (outcome
+"t_max reached while flowing", T_d null) follows an emptying curve of true T_d 6 s
+but is cut at t_max = 3 s, still flowing. Every meta says
 "synthetic": true and yade_version "synthetic (not DEM)".
 """
 import csv
@@ -22,22 +24,25 @@ import fracosc  # noqa: E402
 H_BED = 0.215        # m
 M0 = 3.0             # kg in the silo at t = 0
 N0 = 3000
-CASES = {            # case: (cstar, alpha, beta, T_d s or None when blocked, dt_sample s)
+CASES = {            # case: (cstar, alpha, beta, T_d s or None when blocked, dt_sample s[, t_max s])
     "synthetic-cstar-0": (0.0, 0.99, 2.0, 0.90, 0.01),
     "synthetic-cstar-0.25": (0.25, 0.80, 5.0, 3.00, 0.02),
     "synthetic-cstar-1": (1.0, None, None, None, 0.02),
+    "synthetic-cstar-0.1": (0.1, 0.85, 3.0, 6.00, 0.02, 3.0),     # censored: T_d 6 s > t_max 3 s
 }
+CENSORED = "t_max reached while flowing"
 
 
-def write_case(root, case, cstar, alpha, beta, T_d, dt, rng):
+def write_case(root, rng, case, cstar, alpha, beta, T_d, dt, t_max=None):
     out = root / case
     out.mkdir(parents=True, exist_ok=True)
+    censored = t_max is not None and T_d is not None and T_d > t_max
     if T_d is None:
         sim_end = 2.0
         t = np.arange(0, sim_end + dt / 2, dt)
         hstar = 0.004 * np.minimum(t / 0.1, 1.0)
     else:
-        sim_end = T_d + 0.05
+        sim_end = t_max if censored else T_d + 0.05
         t = np.arange(0, sim_end + dt / 2, dt)
         tstar, hs = fracosc.solve(alpha, beta, N=400, T=1.0, h_end=H_BED)
         hstar = np.interp(np.minimum(t / T_d, 1.0), tstar, hs)
@@ -51,11 +56,15 @@ def write_case(root, case, cstar, alpha, beta, T_d, dt, rng):
         writer.writerow(["t_s", "h_m", "mass_in_silo_kg", "n_in_silo"])
         for row in zip(t, h, M0 * frac_left, np.round(N0 * frac_left)):
             writer.writerow([f"{row[0]:.4f}", f"{row[1]:.5f}", f"{row[2]:.5f}", int(row[3])])
+    outcome = "blocked" if T_d is None else (CENSORED if censored else "empty")
     meta = {"synthetic": True, "note": "SYNTHETIC test record made by tests/data/make_synthetic.py, not DEM",
             "cstar": cstar, "n_particles": N0, "seed": 5, "dt_s": 2e-5, "hopper": "pyramid",
-            "h_bed_m": H_BED, "T_d_s": T_d, "blocked": T_d is None, "sim_end_s": round(sim_end, 4),
+            "h_bed_m": H_BED, "T_d_s": None if censored else T_d, "blocked": T_d is None,
+            "outcome": outcome, "sim_end_s": round(sim_end, 4),
             "wall_s": 0.0, "yade_version": "synthetic (not DEM)", "git_commit": "synthetic",
             "status": "complete", "alpha_true": alpha, "beta_true": beta}
+    if censored:
+        meta.update(t_max_s=t_max, T_d_true_s=T_d)
     (out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     if case == "synthetic-cstar-0":
         z = np.linspace(0.005, 0.205, 21)
@@ -71,7 +80,7 @@ def main():
     rng = np.random.default_rng(5)
     root = HERE / "synthetic"
     for case, spec in CASES.items():
-        write_case(root, case, *spec, rng)
+        write_case(root, rng, case, *spec)
         print(f"wrote {root / case}")
 
 
