@@ -96,7 +96,7 @@ def fig4_bcrit(rows, figures_dir):
         ax.plot(b * 100, (c0 + a * p.sigma_1 * b / b_si) / 1e3, "m-.",
                 label=rf"$\sigma_{{cp}}$ = {c0:.0f} Pa + {a:.2f} $\sigma_1$ (implied by paper)")
         ax.axvline(b_si * 100, color="0.5", lw=0.8)
-        ax.text(b_si * 100, 1.27, rf" $b_{{si}}$ = {100 * b_si:.2f} cm (outlet)", color="0.3", fontsize=8,
+        ax.text(b_si * 100, 1.27, rf" $b_{{si}}$ = {100 * b_si:.2f} cm", color="0.3", fontsize=8,
                 va="top", ha="left", zorder=5)
         ax.axvline(r["b_crit_paper"] * 100, color="m", lw=0.8, ls=":")
         ax.plot([r["b_crit_const"] * 100], [p.sigma_cp / 1e3], "ro")
@@ -191,6 +191,12 @@ def _fmt(value, err, digits=3):
     return f"{value:.{digits}g}" + (f" ± {err:.2g}" if err is not None else "")
 
 
+def _lam_text(fit):
+    """lambda ± se for Fig. 7, or why it is not given."""
+    good, why = lam_identified(fit)
+    return _fmt(fit.get("lam"), fit.get("lam_se")) if good else f"not identified ({why})"
+
+
 def fig7_fits(records, fits, fracosc, figures_dir):
     """Fig. 7: h*(t*) for c* = 0, 0.1, 0.25, 1 with the eq. (8) fit."""
     fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
@@ -226,9 +232,8 @@ def fig7_fits(records, fits, fracosc, figures_dir):
                     ax.plot(tp, hp, style, lw=1, label=f"paper alpha {paper.ALPHA_DRY}, lambda {paper.LAM_DRY:g} "
                                                         f"({convention}), rmse {1e3 * check['rmse']:.1f} mm")
             text += (f"\nalpha = {_fmt(fit['alpha'], fit.get('alpha_se'))}"
-                     f"\nlambda = {_fmt(fit.get('lam'), fit.get('lam_se'))} ({fit.get('convention')}), "
-                     f"{_fmt((entry.get('fit_sect3') or {}).get('lam'), (entry.get('fit_sect3') or {}).get('lam_se'))}"
-                     " (sect3)"
+                     f"\nlambda ({fit.get('convention')}) = {_lam_text(fit)}"
+                     f"\nlambda (sect3) = {_lam_text(entry.get('fit_sect3') or {})}"
                      f"\nregime: {entry.get('regime')}")
             if not record.emptied:
                 gone = 100 * record.discharged_fraction
@@ -240,7 +245,9 @@ def fig7_fits(records, fits, fracosc, figures_dir):
             text += f"\nfit failed: {fit.get('message')}"
         else:
             text += "\nno fit (fracosc.fit unavailable)"
-        ax.text(0.03, 0.97, text, transform=ax.transAxes, va="top", fontsize=8,
+        # an arched or censored record rises early and flattens: its text goes below the plateau
+        where = (0.03, 0.97) if record.emptied else (0.25, 0.5)
+        ax.text(*where, text, transform=ax.transAxes, va="top", fontsize=8,
                 bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
         ax.legend(fontsize=7, loc="lower right")
         ax.set_xlim(0, 1.02)
@@ -251,17 +258,18 @@ def fig7_fits(records, fits, fracosc, figures_dir):
 
 def lam_identified(fit):
     """(True, "") when the fit's lambda is identified: a value, a finite standard error
-    below the value itself, and neither alpha nor beta at a bound of the fit; else
-    (False, the reason)."""
+    below the value itself, and beta (of which lambda is a power) not at a bound of the
+    fit; else (False, the reason). alpha at its bound 1 (mass flow) leaves the Sect. 3
+    lambda = beta defined; the Sect. 4 one is then undefined (no value)."""
     lam, se = fit.get("lam"), fit.get("lam_se")
     if not fit.get("success") or lam is None:
         return False, "undefined"
-    if "at its bound" in (fit.get("message") or ""):
-        return False, "at a bound of the fit"
+    if "beta at its bound" in (fit.get("message") or ""):     # lambda is a function of beta
+        return False, "beta at a bound"
     if se is None or not math.isfinite(se):
-        return False, "no finite standard error"
+        return False, "se infinite"
     if se >= abs(lam):
-        return False, "standard error >= lambda"
+        return False, "se >= lambda"
     return True, ""
 
 
@@ -330,13 +338,15 @@ def fig8_params(records, fits, figures_dir, fracosc=None):
         _note(ax_a, "no fitted DEM record")
         _note(ax_l, "no fitted DEM record")
     elif not_identified:
-        lines = ["lambda not identified, not drawn (no value, infinite standard error,",
-                 "standard error >= lambda, or alpha/beta at a bound of the fit):"]
+        lines = ["lambda NOT identified, so not drawn, for" + (" any of our fits:" if not lams else ":")]
         for conv, items in sorted(not_identified.items()):
-            lines.append(f"{conv}: c* = " + ", ".join(f"{c:g}" for c, _ in items))
-        ax_l.text(0.02, 0.03, "\n".join(lines), transform=ax_l.transAxes, fontsize=6.5, va="bottom",
-                  ha="left", color="0.25", wrap=True,
-                  bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.7"})
+            lines.append(f"  {conv}: c* = " + ", ".join(f"{c:g}" for c, _ in items))
+        lines += ["(no value, infinite standard error, standard error >= lambda,",
+                  "or beta at a bound of the fit; values in the report)"]
+        # inside the axes when nothing is drawn, else below them (where it hides no point)
+        ax_l.text(0.03 if not lams else 0.0, 0.5 if not lams else -0.2, "\n".join(lines),
+                  transform=ax_l.transAxes, fontsize=7.5, va="center" if not lams else "top",
+                  ha="left", color="0.2", bbox={"facecolor": "white", "alpha": 0.9, "edgecolor": "0.6"})
     conv = next((fits[r.case]["fit"].get("convention") for r in records
                  if (fits.get(r.case, {}).get("fit") or {}).get("convention")), "sect4")
     ax_a.set_xlabel("dimensionless capillary cohesion c* (-)")
@@ -348,7 +358,10 @@ def fig8_params(records, fits, figures_dir, fracosc=None):
     shade_regimes(ax_a, fracosc)
     ax_l.set_xlim(-0.05, 1.05)
     ax_a.legend(fontsize=7)
-    ax_l.legend(fontsize=7, loc="upper right")
+    if lams:                    # head room for the legend above the points
+        lo, hi = ax_l.get_ylim()
+        ax_l.set_ylim(lo, hi * (hi / lo) ** 0.45 if ax_l.get_yscale() == "log" else hi + 0.45 * (hi - lo))
+    ax_l.legend(fontsize=7, loc="upper left")
     ax_a.set_title("(a) alpha(c*)", fontsize=9)
     ax_l.set_title("(b) lambda(c*) where identified, error bars: fit standard errors", fontsize=9)
     fig.tight_layout()
@@ -356,13 +369,13 @@ def fig8_params(records, fits, figures_dir, fracosc=None):
 
 
 def cstar_colors(records):
-    """{c*: colour}: viridis sampled evenly over the distinct c* values in order (not by
+    """{c*: colour}: the turbo map sampled evenly over the distinct c* values in order (not by
     value, so close c* stay apart), so every c* has its own colour however many there are."""
     values = sorted({r.cstar for r in records})
-    cmap = plt.get_cmap("viridis")
+    cmap = plt.get_cmap("turbo")
     if len(values) == 1:
-        return {values[0]: cmap(0.0)}
-    return {c: cmap(0.92 * i / (len(values) - 1)) for i, c in enumerate(values)}
+        return {values[0]: cmap(0.05)}
+    return {c: cmap(0.05 + 0.9 * i / (len(values) - 1)) for i, c in enumerate(values)}
 
 
 def fig_early_warning(records, fits, figures_dir, fracosc=None):
@@ -399,7 +412,7 @@ def fig_early_warning(records, fits, figures_dir, fracosc=None):
                                 mec=color if whole_unfinished else "k",
                                 mfc="none" if whole_unfinished else color,
                                 mew=1.5 if whole_unfinished else 1.0, elinewidth=0.8, alpha=0.9)
-                    if whole_unfinished and basis == "mass":
+                    if whole_unfinished and basis == "mass" and xi < 90:   # legend names the rest
                         ax.annotate("arched" if kind == "blocked" else "t_max", (xi, yi), xytext=(4, 4),
                                     textcoords="offset points", fontsize=6, color=color)
             ax.axhline(paper.ALPHA_BLOCKED, color="r", ls="--", lw=1)
