@@ -340,7 +340,7 @@ def fig8_params(records, fits, figures_dir, fracosc=None):
     elif not_identified:
         lines = ["lambda NOT identified, so not drawn, for" + (" any of our fits:" if not lams else ":")]
         for conv, items in sorted(not_identified.items()):
-            lines.append(f"  {conv}: c* = " + ", ".join(f"{c:g}" for c, _ in items))
+            lines.append(f"  {conv}: c* = " + ", ".join(f"{c:g}" for c, _ in sorted(items)))
         lines += ["(no value, infinite standard error, standard error >= lambda,",
                   "or beta at a bound of the fit; values in the report)"]
         # inside the axes when nothing is drawn, else below them (where it hides no point)
