@@ -10,8 +10,8 @@ Pure numpy/scipy; see fracosc/README.md.
 """
 from .fitting import CONVENTIONS, FitResult, fit, lam_from_beta
 from .regime import BLOCKED_MAX, MASS_FLOW_MIN, Regime, classify
-from .scheme import SolveInfo, solve, solve_info
+from .scheme import SolveInfo, SolveResult, SolveWarning, solve, solve_info
 
 __version__ = "0.1.0"
-__all__ = ["solve", "solve_info", "SolveInfo", "fit", "FitResult", "lam_from_beta", "CONVENTIONS",
+__all__ = ["solve", "solve_info", "SolveInfo", "SolveResult", "SolveWarning", "fit", "FitResult", "lam_from_beta", "CONVENTIONS",
            "classify", "Regime", "MASS_FLOW_MIN", "BLOCKED_MAX"]

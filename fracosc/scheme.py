@@ -38,13 +38,15 @@ Structure used by the fast path (x = h*_1..h*_{N-1}, all weights / Gamma(2-alpha
 from dataclasses import dataclass
 import math
 import numbers
+import os
+import warnings
 
 import numpy as np
 import scipy.fft
 import scipy.linalg
 from scipy.special import gamma
 
-__all__ = ["solve", "solve_info", "SolveInfo", "dense_system", "DENSE_MAX_N", "AUTO_DENSE_MAX_N"]
+__all__ = ["solve", "solve_info", "SolveInfo", "SolveResult", "SolveWarning", "residual_target", "dense_system", "DENSE_MAX_N", "AUTO_DENSE_MAX_N"]
 
 #: largest N accepted by method="dense" (the (N-1)^2 matrix and the O(N^3) assembly)
 DENSE_MAX_N = 6000
@@ -202,9 +204,31 @@ def dense_system(alpha, beta, N, T=1.0, h_end=1.0, f=None):
 
 # ---------------------------------------------------------------------------
 # fast path
+_FFT_CALLS = [0]   # FFTs of the fast path since import (read by fracosc.bench; not thread-safe)
+
+
+def _rfft(x, n):
+    _FFT_CALLS[0] += 1
+    return scipy.fft.rfft(x, n, workers=1)
+
+
+def _irfft(X, n):
+    _FFT_CALLS[0] += 1
+    return scipy.fft.irfft(X, n, workers=1)
+
+
+def _dot(a, b):
+    """a . b without BLAS (einsum's own loop): BLAS threads slow short vectors down."""
+    return float(np.einsum("i,i->", a, b))
+
+
+def _norm(a):
+    return math.sqrt(_dot(a, a))
+
+
 class _LowerToeplitz:
-    """Lower-triangular Toeplitz matrix of first column c (length n): by FFT, or as a
-    dense matrix when n is small (then a matrix-vector product is cheaper than two FFTs)."""
+    """Lower-triangular Toeplitz matrix of first column c (length n): by FFT (2 FFTs per
+    product), or as a dense matrix when n is small (then a product is cheaper than two FFTs)."""
 
     def __init__(self, c):
         self.n = c.size
@@ -213,12 +237,12 @@ class _LowerToeplitz:
         else:
             self.dense = None
             self.nfft = scipy.fft.next_fast_len(2 * self.n, real=True)
-            self.spec = scipy.fft.rfft(c, self.nfft)
+            self.spec = _rfft(c, self.nfft)
 
     def matvec(self, x):
         if self.dense is not None:
             return self.dense @ x
-        return scipy.fft.irfft(self.spec * scipy.fft.rfft(x, self.nfft), self.nfft)[:self.n]
+        return _irfft(self.spec * _rfft(x, self.nfft), self.nfft)[:self.n]
 
     def rmatvec(self, x):  # transpose: J L J with J the reversal
         if self.dense is not None:
@@ -228,7 +252,7 @@ class _LowerToeplitz:
 
 def _convolve_trunc(a, b, m):
     nfft = scipy.fft.next_fast_len(a.size + b.size - 1, real=True)
-    return scipy.fft.irfft(scipy.fft.rfft(a, nfft) * scipy.fft.rfft(b, nfft), nfft)[:m]
+    return _irfft(_rfft(a, nfft) * _rfft(b, nfft), nfft)[:m]
 
 
 def _series_inverse(c):
@@ -239,20 +263,48 @@ def _series_inverse(c):
         e1[0] = 1.0
         return scipy.linalg.solve_triangular(scipy.linalg.toeplitz(c, np.zeros(n)), e1, lower=True)
     y = np.array([1.0 / c[0]])
-    while y.size < n:
+    while y.size < n:                             # y <- y - y (c y - 1), doubling the length
         m = min(2 * y.size, n)
-        e = _convolve_trunc(c[:m], y, m)          # c*y = 1 + O(x^len(y))
-        e[0] -= 1.0
-        y = np.concatenate([y, np.zeros(m - y.size)]) - _convolve_trunc(y, e, m)
+        nfft = scipy.fft.next_fast_len(m + y.size - 1, real=True)
+        spec_y = _rfft(y, nfft)                   # shared by both products (5 FFTs a step)
+        e = _irfft(_rfft(c[:m], nfft) * spec_y, nfft)[y.size:m]   # c*y = 1 + O(x^len(y))
+        y = np.concatenate([y, -_irfft(_rfft(e, nfft) * spec_y, nfft)[:m - y.size]])
     return y
 
 
 @dataclass(frozen=True)
 class SolveInfo:
-    """What a solve did: method, CG iterations per solve, relative residual of the linear system."""
+    """What a solve did: method, CG iterations per solve, relative residual of eq. (16)
+    (|A x - b| / |b|, computed afresh from x), success, message, FFTs used."""
     method: str
     cg_iterations: tuple
     residual: float
+    success: bool = True
+    message: str = ""
+    n_fft: int = 0
+
+
+class SolveWarning(RuntimeWarning):
+    """eq. (16) solved less accurately than `CG_RTOL` (the result is still returned)."""
+
+
+class SolveResult(tuple):
+    """Result of `solve`, unpacking as ``t, h = solve(...)`` (like a tuple (t, h)).
+
+    Attributes: t (s), h (unit of h_end), success, message, residual (relative residual
+    of eq. (16), recomputed from h), nit (CG iterations per solve), method, n_fft.
+    """
+
+    def __new__(cls, t, h, info):
+        self = super().__new__(cls, (t, h))
+        self.t, self.h, self.info = t, h, info
+        self.success, self.message, self.residual = info.success, info.message, info.residual
+        self.nit, self.method, self.n_fft = info.cg_iterations, info.method, info.n_fft
+        return self
+
+    def __repr__(self):
+        return (f"SolveResult(success={self.success}, message={self.message!r}, residual={self.residual:.3g}, "
+                f"nit={self.nit}, method={self.method!r}, N={self.t.size - 1})")
 
 
 def _forcing(f, N, dt):
@@ -270,82 +322,116 @@ def _forcing(f, N, dt):
     return vals
 
 
-def _cg(matvec, precond, b, n):
-    """Preconditioned conjugate gradients for the SPD system A x = b (A via matvec).
+def _cg(apply, g, rtol=None):
+    """Conjugate gradients for the SPD system M y = g (M via `apply`), from y = 0.
 
-    Written out (20 lines) rather than scipy.sparse.linalg.cg because the two scipy
-    versions this package must run on (1.10 and >= 1.12) differ in the tolerance keyword
-    and scipy 1.10 stagnates above 1e-13 instead of stopping. Stops at relative residual
-    CG_RTOL, or when the residual has stopped falling (the rounding floor) if it is below
-    CG_ACCEPT_RTOL; raises RuntimeError otherwise.
+    Written out rather than scipy.sparse.linalg.cg: scipy 1.10 and >= 1.12 differ in the
+    tolerance keyword and 1.10 stagnates above 1e-13. The recursion stops at relative
+    residual rtol or at a stall (not halved in 3 iterations: the rounding floor); then the
+    TRUE residual g - M y of the best iterate is recomputed and, if it is above rtol, CG
+    restarts from there (at most twice). Returns (best y, iterations, true residual g - M y).
     """
-    bnorm = np.linalg.norm(b)
-    if bnorm == 0.0:
-        return np.zeros(n), 0
-    x = precond(b)
-    r = b - matvec(x)
-    z = precond(r)
-    d = z.copy()
-    rz = r @ z
-    best, stalled = np.linalg.norm(r) / bnorm, 0
-    for it in range(1, CG_MAXITER + 1):
-        if best <= CG_RTOL:
-            return x, it - 1
-        Ad = matvec(d)
-        step = rz / (d @ Ad)
-        x = x + step * d
-        r = r - step * Ad
-        rel = np.linalg.norm(r) / bnorm
-        stalled = stalled + 1 if rel >= 0.5 * best else 0
-        best = min(best, rel)
-        if stalled >= 3 and best <= CG_ACCEPT_RTOL:
-            return x, it
-        z = precond(r)
-        rz_new = r @ z
-        d = z + (rz_new / rz) * d
-        rz = rz_new
-    if best <= CG_ACCEPT_RTOL:
-        return x, CG_MAXITER
-    raise RuntimeError(f"conjugate gradients did not converge: relative residual {best:.3g} after "
-                       f"{CG_MAXITER} iterations; please report alpha, beta, N")
+    rtol = CG_RTOL if rtol is None else rtol
+    gnorm = _norm(g)
+    y, r, its = np.zeros_like(g), g.copy(), 0
+    if gnorm == 0.0:
+        return y, 0, r
+    true_rel = 1.0
+    for restart in range(3):
+        best_y, best, stalled = y, true_rel, 0
+        d, rr = r.copy(), _dot(r, r)
+        while its < CG_MAXITER:
+            its += 1
+            Md = apply(d)
+            step = rr / _dot(d, Md)
+            y = y + step * d
+            r = r - step * Md
+            rr_new = _dot(r, r)
+            rel = math.sqrt(rr_new) / gnorm
+            stalled = stalled + 1 if rel >= 0.5 * best else 0
+            if rel < best:
+                best, best_y = rel, y
+            if rel <= rtol or stalled >= 3:
+                break
+            d = r + (rr_new / rr) * d
+            rr = rr_new
+        r = g - apply(best_y)                     # true residual of the best iterate
+        new_rel = _norm(r) / gnorm
+        if restart > 0 and new_rel >= 0.5 * true_rel:   # a restart gained nothing: the floor
+            break
+        y, true_rel = best_y, new_rel
+        if true_rel <= rtol or its >= CG_MAXITER:
+            break
+    return best_y, its, r
 
 
 def _solve_fast(alpha, beta, N, dt, h_end, rhs):
+    """eq. (16) as (L^T L + c I + w v^T) x = dt^{2a} f - w l_0 h_end (module doc), by CG on
+    the split-preconditioned M = B^-T (L^T L + c I) B^-1, B = L + s I, s = sqrt(c).
+    With L = B - s I, M = I - s (B^-1 + B^-T) + 2 c B^-T B^-1, so one product M y costs
+    one B^-1 and one B^-T product: 4 FFTs of size 2N (the plain form costs 8)."""
+    fft0 = _FFT_CALLS[0]
     n = N - 1
     c = beta * dt ** (2.0 * alpha)
-    l_full = l_sequence(alpha, N)                 # l_0..l_{N-1}
-    w = w_last_column(alpha, N)                   # w(k, N), k = 1..N-1
+    s = math.sqrt(c)
+    l_full = l_sequence(alpha, N)                 # l_0..l_{N-1} (eq. 17, / Gamma(2-alpha))
+    w = w_last_column(alpha, N)                   # w(k, N), k = 1..N-1 (eq. 18)
     v = l_full[1:][::-1]                          # v(N, j) = l_{N-j}, j = 1..N-1
-    L = _LowerToeplitz(l_full[:n])
     b_seq = l_full[:n].copy()
-    b_seq[0] += math.sqrt(c)
+    b_seq[0] += s
     Binv = _LowerToeplitz(_series_inverse(b_seq))
 
-    def matvec(x):                                # (L^T L + c I) x
-        x = np.ravel(x)
-        return L.rmatvec(L.matvec(x)) + c * x
-
-    def precond(r):                               # (B^T B)^{-1} r = B^{-1} B^{-T} r
-        return Binv.matvec(Binv.rmatvec(np.ravel(r)))
+    def apply_M(y):                               # B^-T (L^T L + c I) B^-1 y
+        u = Binv.matvec(y)
+        return y - s * u - Binv.rmatvec(s * y - (2.0 * c) * u)
 
     # Sherman-Morrison for the column w(k, N): with y_w = A^{-1} w and y_f = A^{-1} dt^{2a} f,
     # x = y_f - y_w (l_0 h_end + v.y_f) / (1 + v.y_w); without forcing this is a plain scaling
     # of y_w (no cancellation, one CG solve).
-    y_w, it_w = _cg(matvec, precond, w, n)
+    rtol = 0.25 * residual_target(N)
+    yw, it_w, _ = _cg(apply_M, Binv.rmatvec(w), rtol)
+    x_w = Binv.matvec(yw)
     iterations = (it_w,)
-    y_f = np.zeros(n)
-    if np.any(rhs != 0.0):
-        y_f, it_f = _cg(matvec, precond, dt ** (2.0 * alpha) * rhs, n)
+    forced = bool(np.any(rhs != 0.0))
+    x_f = np.zeros(n)
+    if forced:
+        yf, it_f, _ = _cg(apply_M, Binv.rmatvec(dt ** (2.0 * alpha) * rhs), rtol)
+        x_f = Binv.matvec(yf)
         iterations += (it_f,)
-    denominator = 1.0 + v @ y_w                    # det(full) / det(L^T L + c I); > 0 in all tests
-    if not abs(denominator) > 1e-12 * (1.0 + abs(v @ y_w)):
-        raise RuntimeError(f"eq. (16) is numerically singular (Sherman-Morrison denominator "
-                           f"{denominator:.3g}) at alpha={alpha}, beta={beta}, N={N}")
-    x = y_f - y_w * ((l_full[0] * h_end + v @ y_f) / denominator)
+    vw = _dot(v, x_w)
+    denominator = 1.0 + vw                        # det(full) / det(L^T L + c I); > 0 in all tests
+    if not abs(denominator) > 1e-12 * (1.0 + abs(vw)):
+        msg = (f"eq. (16) is numerically singular (Sherman-Morrison denominator {denominator:.3g}) "
+               f"at alpha={alpha}, beta={beta}, N={N}")
+        return np.full(n, np.nan), SolveInfo("fast", iterations, math.inf, False, msg, _FFT_CALLS[0] - fft0)
+    kappa = -(l_full[0] * h_end + _dot(v, x_f)) / denominator
+    x = x_f + kappa * x_w
+    # true residual of the full eq. (16), recomputed from x: A x = B^T (B x - s x) - s B x + 2 c x
     b = dt ** (2.0 * alpha) * rhs - w * (l_full[0] * h_end)   # (V h*)_N = v_N . x + l_0 h_end
-    res = matvec(x) + w * (v @ x) - b
-    rel = float(np.linalg.norm(res) / max(np.linalg.norm(b), np.finfo(float).tiny))
-    return x, SolveInfo("fast", iterations, rel)
+    B = _LowerToeplitz(b_seq)
+    Bx = B.matvec(x)
+    res = B.rmatvec(Bx - s * x) - s * Bx + (2.0 * c) * x + w * _dot(v, x) - b
+    rel = _norm(res) / max(_norm(b), np.finfo(float).tiny)
+    return x, _info("fast", iterations, rel, N, _FFT_CALLS[0] - fft0)
+
+
+def residual_target(N):
+    """Relative residual of eq. (16) that `solve` calls converged: CG_RTOL, widened by the
+    rounding floor of the FFT products, about eps sqrt(N) (measured: <= 1e-13 at N = 1e6)."""
+    return max(CG_RTOL, 2e-15 * math.sqrt(N))
+
+
+def _info(method, iterations, rel, N, n_fft):
+    target = residual_target(N)
+    if rel <= target:
+        return SolveInfo(method, iterations, rel, True, f"converged: relative residual {rel:.2g}", n_fft)
+    if rel <= CG_ACCEPT_RTOL:
+        msg = (f"relative residual {rel:.2g} above the target {target:.2g} (rounding floor); "
+               f"h is accurate to about {rel:.1g} of h_end")
+        return SolveInfo(method, iterations, rel, True, msg, n_fft)
+    msg = (f"did not converge: relative residual {rel:.3g} after CG iterations {iterations}; "
+           f"please report alpha, beta, N")
+    return SolveInfo(method, iterations, rel, False, msg, n_fft)
 
 
 def _solve_dense(alpha, beta, N, T, h_end, f):
@@ -354,25 +440,41 @@ def _solve_dense(alpha, beta, N, T, h_end, f):
     A, b = dense_system(alpha, beta, N, T, h_end, f)
     x = scipy.linalg.solve(A, b)
     rel = float(np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), np.finfo(float).tiny))
-    return x, SolveInfo("dense", (), rel)
+    return x, _info("dense", (), rel, N, 0)
+
+
+#: bytes per grid interval of the fast path, measured peak (tracemalloc) about 150 N; with margin
+FAST_BYTES_PER_N = 250
+
+
+def available_memory():
+    """Bytes of memory available to a new allocation (MemAvailable of /proc/meminfo), or None."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(N, method="fast"):
+    """ValueError when solving with N intervals needs more memory than is available."""
+    need = 8 * (N - 1) ** 2 * 3 if method == "dense" else FAST_BYTES_PER_N * N
+    avail = available_memory()
+    if avail is not None and need > avail:
+        raise ValueError(f"N={N} needs about {need / 2 ** 30:.3g} GiB, more than the "
+                         f"{avail / 2 ** 30:.3g} GiB of memory available; choose a smaller N")
 
 
 def solve_info(alpha, beta, N=1000, T=1.0, h_end=1.0, f=None, method="auto"):
     """Like `solve`, returning (t, h, SolveInfo)."""
-    alpha, beta, N, T = check_alpha(alpha), check_beta(beta), check_N(N), check_T(T)
-    h_end = _real("h_end", h_end)
-    if method not in ("auto", "dense", "fast"):
-        raise ValueError(f"method must be one of 'auto', 'dense', 'fast'; got method={method!r}")
-    dt = T / N
-    rhs = _forcing(f, N, dt)
-    if method == "dense" or (method == "auto" and N <= AUTO_DENSE_MAX_N):
-        x, info = _solve_dense(alpha, beta, N, T, h_end, rhs)
-    else:
-        x, info = _solve_fast(alpha, beta, N, dt, h_end, rhs)
-    h = np.empty(N + 1)
-    h[0], h[1:N], h[N] = 0.0, x, h_end
-    t = np.linspace(0.0, T, N + 1)
-    return t, h, info
+    r = solve(alpha, beta, N, T, h_end, f, method)
+    return r.t, r.h, r.info
 
 
 def solve(alpha, beta, N=1000, T=1.0, h_end=1.0, f=None, method="auto"):
@@ -394,7 +496,28 @@ def solve(alpha, beta, N=1000, T=1.0, h_end=1.0, f=None, method="auto"):
 
     Returns
     -------
-    (t, h) : arrays of length N+1, t_k = k T/N, h[0] = 0, h[N] = h_end.
+    SolveResult : unpacks as ``t, h`` (arrays of length N+1, t_k = k T/N, h[0] = 0,
+        h[N] = h_end); also .success, .message, .residual (relative residual of eq. 16,
+        recomputed from h), .nit (CG iterations), .method, .n_fft. Warns (SolveWarning)
+        when the residual is above `residual_target(N)`.
     """
-    t, h, _ = solve_info(alpha, beta, N, T, h_end, f, method)
-    return t, h
+    alpha, beta, N, T = check_alpha(alpha), check_beta(beta), check_N(N), check_T(T)
+    h_end = _real("h_end", h_end)
+    if method not in ("auto", "dense", "fast"):
+        raise ValueError(f"method must be one of 'auto', 'dense', 'fast'; got method={method!r}")
+    use_dense = method == "dense" or (method == "auto" and N <= AUTO_DENSE_MAX_N)
+    if not (use_dense and N > DENSE_MAX_N):
+        check_memory(N, "dense" if use_dense else "fast")
+    dt = T / N
+    rhs = _forcing(f, N, dt)
+    if use_dense:
+        x, info = _solve_dense(alpha, beta, N, T, h_end, rhs)
+    else:
+        x, info = _solve_fast(alpha, beta, N, dt, h_end, rhs)
+    if not info.success or info.residual > residual_target(N):
+        warnings.warn(f"fracosc.solve(alpha={alpha}, beta={beta}, N={N}): {info.message}", SolveWarning,
+                      stacklevel=2)
+    h = np.empty(N + 1)
+    h[0], h[1:N], h[N] = 0.0, x, h_end
+    t = np.linspace(0.0, T, N + 1)
+    return SolveResult(t, h, info)
