@@ -9,7 +9,8 @@
 `fit` reads a record (the project's DEM format: t_s, h_m, mass_in_silo_kg, n_in_silo),
 forms the loss h*(t) = h(t0) - h(t) (or m(t0) - m(t) with --mass-col), fits eq. (8)
 and prints alpha, beta, lambda with standard errors and the regime.
-Exit status: 0 fit converged, 1 fit did not converge, 2 bad input.
+Exit status: 0 usable fit, 1 fit not usable (see its message), 2 bad input,
+3 arrested record (the loss stops well short of h_bed; verdict "arrested").
 """
 import argparse
 import csv
@@ -23,7 +24,7 @@ import numpy as np
 
 from .fitting import CONVENTIONS, fit
 from .regime import classify
-from .scheme import solve
+from .scheme import check_memory, solve
 
 
 def _write_atomic(path, write):
@@ -56,14 +57,27 @@ def _cmd_solve(args):
 
 def read_record(path, time_col="t_s", height_col=None, mass_col=None):
     """(t, loss, unit) from a CSV record: loss = first value - value of the chosen column."""
+    return read_record_full(path, time_col, height_col, mass_col)[:3]
+
+
+def read_record_full(path, time_col="t_s", height_col=None, mass_col=None):
+    """(t, loss, unit, first value) from a CSV record: loss = first value - value of the column.
+
+    Accepts a UTF-8 byte-order mark and ',', ';' or tab as the delimiter (detected from
+    the header line). Rows without the two columns, or with non-numbers in them, are
+    dropped with a note on standard error naming how many and why.
+    """
     if height_col and mass_col:
         raise ValueError("give either --height-col or --mass-col, not both")
     col = mass_col or height_col or "h_m"
     unit = "kg" if mass_col else "m"
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
-    if not rows:
+    with open(path, newline="", encoding="utf-8-sig") as fh:
+        lines = [ln for ln in fh.read().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
         raise ValueError(f"{path}: empty file")
+    counts = {d: lines[0].count(d) for d in (",", ";", "\t")}
+    delimiter = max(counts, key=counts.get) if max(counts.values()) > 0 else ","
+    rows = list(csv.reader(lines, delimiter=delimiter))
     header = [h.strip() for h in rows[0]]
     for name in (time_col, col):
         if name not in header:
@@ -76,48 +90,92 @@ def read_record(path, time_col="t_s", height_col=None, mass_col=None):
         except ValueError:
             return math.nan
 
-    data = np.array([[number(r[it]), number(r[ic])] for r in rows[1:] if len(r) > max(it, ic)])
+    short = sum(1 for r in rows[1:] if len(r) <= max(it, ic))
+    data = np.array([[number(r[it]), number(r[ic])] for r in rows[1:] if len(r) > max(it, ic)]).reshape(-1, 2)
+    if short:
+        print(f"note: dropped {short} of {len(rows) - 1} rows that have no {time_col!r} or {col!r} "
+              f"field (too few fields)", file=sys.stderr)
     if data.size == 0:
         raise ValueError(f"{path}: no data rows")
     finite = np.all(np.isfinite(data), axis=1)
     if not finite.all():
-        print(f"note: dropped {int((~finite).sum())} rows with missing or non-finite {time_col}/{col}",
-              file=sys.stderr)
+        print(f"note: dropped {int((~finite).sum())} of {len(rows) - 1} rows with missing or non-numeric "
+              f"{time_col}/{col}", file=sys.stderr)
     t, y = data[finite, 0], data[finite, 1]
     if t.size == 0:
         raise ValueError(f"{path}: no finite rows in {time_col}, {col}")
-    return t, y[0] - y, unit
+    return t, y[0] - y, unit, float(y[0])
 
 
-def _fmt(x, se):
+def _json_safe(value):
+    """JSON-safe copy: numpy to Python, non-finite floats to None (JSON has no Infinity)."""
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_json_safe(v) for v in list(value)]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if hasattr(value, "value") and isinstance(getattr(value, "value"), str):   # an Enum (Regime)
+        return value.value
+    return value
+
+
+def grid_N(text):
+    """argparse type for N: an integer, also written like 1e5."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"N must be an integer; got {text!r}")
+    if not (math.isfinite(x) and x.is_integer()):
+        raise argparse.ArgumentTypeError(f"N must be an integer; got {text!r}")
+    return int(x)
+
+
+def _fmt(x, se, not_identified=False):
     if x is None:
         return "undefined"
     if se is None:
         return f"{x:.6g} (fixed)"
+    if not_identified:
+        return f"not identified (best fit {x:.3g}, se {se:.2g})"
     return f"{x:.6g} +- {se:.3g}"
 
 
 def _cmd_fit(args):
-    t, hstar, unit = read_record(args.record, args.time_col, args.height_col, args.mass_col)
+    if args.N is not None:
+        if args.N < 8:
+            raise ValueError(f"--N must be an integer >= 8; got N={args.N}")
+        check_memory(args.N)
+    t, hstar, unit, y0 = read_record_full(args.record, args.time_col, args.height_col, args.mass_col)
+    # h_bed: the loss of an empty silo = the first value (height above the outlet, or mass)
+    h_bed = args.h_bed if args.h_bed is not None else (y0 if y0 > 0 else None)
     res = fit(t, hstar, T=args.T, h_end=args.h_end, partial=args.partial,
-              convention=args.convention, N=args.N)
-    regime = classify(res.alpha, mass_flow_min=args.mass_flow_min, blocked_max=args.blocked_max)
+              convention=args.convention, N=args.N, h_bed=h_bed)
+    regime = classify(res, mass_flow_min=args.mass_flow_min, blocked_max=args.blocked_max)
     print(f"record      {args.record} ({res.n_points} points, loss in {unit}{', partial' if res.partial else ''})")
-    print(f"alpha       {_fmt(res.alpha, res.alpha_se)}")
-    print(f"beta*       {_fmt(res.beta, res.beta_se)}   (dimensionless, on t* = t/T)")
+    print(f"alpha       {_fmt(res.alpha, res.alpha_se, 'alpha' in res.not_identified)}")
+    print(f"beta*       {_fmt(res.beta, res.beta_se, 'beta' in res.not_identified)}   (dimensionless, on t* = t/T)")
     print(f"beta_T      {res.beta_T:.6g} s^(-2 alpha)   (= beta*/T^(2 alpha), t in s)")
     print(f"lambda      {_fmt(res.lam, res.lam_se)}   (convention {res.convention})")
-    print(f"T           {_fmt(res.T, res.T_se)} s")
-    print(f"h_end       {_fmt(res.h_end, res.h_end_se)} {unit}")
+    print(f"T           {_fmt(res.T, res.T_se, 'T' in res.not_identified)} s")
+    print(f"h_end       {_fmt(res.h_end, res.h_end_se, 'h_end' in res.not_identified)} {unit}")
     print(f"rmse        {res.rmse:.4g} {unit}")
+    print(f"at bound    {', '.join(res.at_bound) or 'none'}")
+    print(f"grid        {res.grid}; se from {res.intervals.get('alpha', {}).get('method', 'n/a')}")
     print(f"regime      {regime}")
     print(f"success     {res.success}: {res.message}")
     if args.json:
-        out = {k: getattr(res, k) for k in res.__dataclass_fields__}
-        out.update(beta_T=res.beta_T, regime=str(regime), unit=unit, record=str(args.record))
-        _write_atomic(args.json, lambda tmp: Path(tmp).write_text(json.dumps(out, indent=2) + "\n"))
+        out = {k: getattr(res, k) for k in res.__dataclass_fields__ if not k.startswith("_")}
+        out.update(beta_T=res.beta_T, regime=str(regime), unit=unit, record=str(args.record),
+                   cov=res.cov, verdict=str(regime))
+        text = json.dumps(_json_safe(out), indent=2, allow_nan=False) + "\n"
+        _write_atomic(args.json, lambda tmp: Path(tmp).write_text(text))
     if args.plot:
         _plot(args.plot, t, hstar, res, unit, regime)
+    if res.arrested:
+        return 3
     return 0 if res.success else 1
 
 
@@ -150,7 +208,7 @@ def build_parser():
     s = sub.add_parser("solve", help="solve eq. (16)-(18) and write t_s,hstar as CSV")
     s.add_argument("--alpha", type=float, required=True, help="order alpha in (0, 1]")
     s.add_argument("--beta", type=float, required=True, help="beta >= 0 on the time scale of [0, T]")
-    s.add_argument("--N", type=int, default=1000, help="grid intervals (default 1000)")
+    s.add_argument("--N", type=grid_N, default=1000, help="grid intervals (default 1000)")
     s.add_argument("--T", type=float, default=1.0, help="total time T in s (default 1)")
     s.add_argument("--h-end", type=float, default=1.0, help="final loss h*(T) (default 1)")
     s.add_argument("--method", choices=("auto", "dense", "fast"), default="auto")
@@ -167,7 +225,10 @@ def build_parser():
     f.add_argument("--h-end", type=float, default=None, help="fix the final loss h*(T)")
     f.add_argument("--convention", choices=CONVENTIONS, default="sect4",
                    help="sect4: beta = lam^(1-alpha) (default); sect3: beta = lam^alpha")
-    f.add_argument("--N", type=int, default=512, help="model grid intervals on t* in [0,1] (default 512)")
+    f.add_argument("--N", type=grid_N, default=None,
+                   help="plain model grid on t* in [0,1] (default: Richardson-extrapolated, refined by the data)")
+    f.add_argument("--h-bed", type=float, default=None,
+                   help="loss of an empty silo (default: the first value of the column) for the arrest check")
     f.add_argument("--mass-flow-min", type=float, default=0.95, help="alpha >= this: mass flow")
     f.add_argument("--blocked-max", type=float, default=0.60, help="alpha <= this: blocked (Sect. 4)")
     f.add_argument("--plot", default=None, help="write a PNG of data and fit (needs matplotlib)")

@@ -13,7 +13,7 @@ lambda comes from (alpha, beta*) under a named convention:
 Under "sect4" lam is undefined at alpha = 1 and ill-determined near it (its standard
 error says how much); it is then None, with the reason in `message`.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 import numbers
 
@@ -21,7 +21,7 @@ import numpy as np
 import scipy.optimize
 
 from .regime import classify
-from .scheme import check_alpha, check_beta, check_N, check_T, solve
+from .scheme import check_alpha, check_beta, check_memory, check_N, check_T, solve
 
 __all__ = ["fit", "FitResult", "lam_from_beta", "CONVENTIONS"]
 
@@ -30,13 +30,20 @@ CONVENTIONS = ("sect4", "sect3")
 BETA_MAX = 1e4
 #: lower bound of the fitted alpha (the scheme allows any alpha > 0)
 ALPHA_MIN = 1e-3
-_ALPHA_GRID = (0.3, 0.5, 0.7, 0.85, 0.95, 0.995)
-_BETA_GRID = (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)
-_T_FACTORS_PARTIAL = (1.1, 1.5, 2.0, 3.0, 5.0)
-_N_START = 64                # model grid of the starting-value search
+_ALPHA_GRID = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
+_BETA_GRID = (0.0, 0.3, 1.0, 2.0, 3.0, 5.0, 10.0, 30.0)
+_N_START = 128               # model grid of the starting-value search and the multi-start
+#: the model grid is refined until its estimated error is below this x each standard error
+GRID_ERROR_SE = 0.2
+#: largest base grid N of the Richardson model (the finest grid solved is 4 x this)
+MAX_GRID = 8192
 #: standard error of alpha above which the message warns that alpha is poorly determined
 POORLY_DETERMINED_ALPHA_SE = 0.1
-_SINGULAR_RTOL = 1e-10       # singular values of the Jacobian below this x largest: unidentifiable
+#: singular value of the column-scaled Jacobian below this x the largest: not identified
+COLLINEAR_RTOL = 1e-6
+#: a parameter whose se exceeds this fraction of its value (alpha: this absolute se) is not identified
+NOT_IDENTIFIED_REL_SE = 0.5
+NOT_IDENTIFIED_ALPHA_SE = 0.2
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,39 @@ class FitResult:
     N: int
     nfev: int
     partial: bool
+    #: names of the fitted parameters, in the order of `cov` and the columns of `jac`
+    param_names: tuple = ()
+    #: fitted parameters that sit at a bound of the fit (e.g. ("T",)); see `bounds`
+    at_bound: tuple = ()
+    #: parameters the data do not determine (near-collinear Jacobian): their se are inf
+    not_identified: tuple = ()
+    #: {name: {"lo", "hi", "level", "method"}}: about 68 % intervals and how each was made
+    intervals: dict = field(default_factory=dict)
+    #: the record's loss stops well short of h_bed and stays (see `arrest_check`)
+    arrested: bool = False
+    #: model grid: "richardson N,2N,4N" (N -> inf, default) or "plain" (N given by the caller)
+    grid: str = "plain"
+    #: {name: estimated error of the estimate from the model grid} (same unit as the parameter)
+    grid_error: dict = field(default_factory=dict)
+    #: {name: (lower, upper)} bounds of the fitted parameters
+    bounds: dict = field(default_factory=dict)
+    _cov: object = field(default=None, repr=False, compare=False)
+    _jac: object = field(default=None, repr=False, compare=False)
+
+    @property
+    def cov(self):
+        """Linearised covariance of `param_names` (s**2 (J^T J)^-1), inf where not identified."""
+        return self._cov
+
+    @property
+    def jac(self):
+        """Jacobian d(model)/d(parameters) at the estimate, rows = data points."""
+        return self._jac
+
+    @property
+    def verdict(self):
+        """"arrested" for an arrested record, else the regime of `classify(alpha)`."""
+        return classify(self)
 
     @property
     def beta_T(self):
@@ -74,12 +114,13 @@ class FitResult:
 
     @property
     def regime(self):
-        """`fracosc.classify(alpha)` with the default thresholds."""
-        return classify(self.alpha)
+        """`fracosc.classify(self)` with the default thresholds ("arrested" for an arrested record)."""
+        return classify(self)
 
     def model(self, t):
         """Fitted height loss h*(t) at times t (s)."""
-        return _predict(np.asarray(t, dtype=float), self.alpha, self.beta, self.T, self.h_end, self.N, {})
+        return _predict(np.asarray(t, dtype=float), self.alpha, self.beta, self.T, self.h_end, self.N, {},
+                        self.grid.startswith("richardson"))
 
 
 def lam_from_beta(alpha, beta, convention="sect4"):
@@ -101,15 +142,42 @@ def _check_convention(convention):
 
 
 def _unit_solution(alpha, beta, N, cache):
+    """Unit solution (T = 1, h_end = 1) on the grid of N intervals (cached)."""
     key = (alpha, beta, N)
     if key not in cache:
-        cache[key] = solve(alpha, beta, N=N, T=1.0, h_end=1.0)[1]
+        r = solve(alpha, beta, N=N, T=1.0, h_end=1.0)
+        if not r.success:
+            raise RuntimeError(r.message)
+        cache[key] = r.h
     return cache[key]
 
 
-def _predict(t, alpha, beta, T, h_end, N, cache):
-    u = _unit_solution(alpha, beta, N, cache)
-    grid = np.linspace(0.0, 1.0, N + 1)
+def _unit_model(alpha, beta, N, cache, extrapolate):
+    """(grid of t*, model h*(t*)/h_end) of the scheme eq. (16)-(18).
+
+    extrapolate=True: the limit N -> inf estimated by Richardson from the grids N, 2N, 4N
+    (on the nodes of N) with the observed ratio r = |u_4N - u_2N| / |u_2N - u_N| of the
+    grid errors, u = u_4N + (u_4N - u_2N) r / (1 - r), r in [0.05, 0.9]. The L1 scheme
+    converges like N^-p with p between about 0.4 (alpha 0.2) and 1 (alpha >= 0.5).
+    """
+    key = ("model", alpha, beta, N, extrapolate)
+    if key not in cache:
+        if not extrapolate:
+            cache[key] = _unit_solution(alpha, beta, N, cache)
+        else:
+            u1 = _unit_solution(alpha, beta, N, cache)
+            u2 = _unit_solution(alpha, beta, 2 * N, cache)[::2]
+            u4 = _unit_solution(alpha, beta, 4 * N, cache)[::4]
+            d1, d2 = u2 - u1, u4 - u2
+            n1 = math.sqrt(float(np.einsum("i,i->", d1, d1)))
+            n2 = math.sqrt(float(np.einsum("i,i->", d2, d2)))
+            r = min(max(n2 / n1, 0.05), 0.9) if n1 > 0 else 0.05
+            cache[key] = u4 + d2 * (r / (1.0 - r))
+    return np.linspace(0.0, 1.0, N + 1), cache[key]
+
+
+def _predict(t, alpha, beta, T, h_end, N, cache, extrapolate=False):
+    grid, u = _unit_model(alpha, beta, N, cache, extrapolate)
     return h_end * np.interp(np.clip(t / T, 0.0, 1.0), grid, u)
 
 
@@ -136,123 +204,237 @@ def _check_data(t, hstar):
 
 
 def _standard_errors(jac, cost, m):
-    """Standard errors sqrt(diag(s**2 (J^T J)^-1)); inf along unidentifiable directions."""
+    """Linearised standard errors sqrt(diag(s**2 (J^T J)^-1)) and covariance.
+
+    A direction in which the column-scaled Jacobian has a singular value below
+    `COLLINEAR_RTOL` x the largest is not determined by the data: every parameter with
+    a component > 0.2 along it is returned in `weak` and gets se = inf.
+    """
     p = jac.shape[1]
     s2 = 2.0 * cost / max(m - p, 1)
-    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    keep = sv > _SINGULAR_RTOL * sv[0] if sv.size and sv[0] > 0 else np.zeros(p, bool)
-    cov = (vt[keep].T / sv[keep] ** 2) @ vt[keep] * s2
+    scale = np.linalg.norm(jac, axis=0)
+    scale[scale == 0] = 1.0
+    _, sv, vt = np.linalg.svd(jac / scale, full_matrices=False)
+    keep = sv > COLLINEAR_RTOL * sv[0] if sv.size and sv[0] > 0 else np.zeros(p, bool)
+    cov = ((vt[keep].T / sv[keep] ** 2) @ vt[keep] * s2) / np.outer(scale, scale)
+    weak = np.zeros(p, bool)
+    for k in np.flatnonzero(~keep):
+        weak |= np.abs(vt[k]) > 0.2
+    cov[weak, :] = math.inf
+    cov[:, weak] = math.inf
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    for k in np.flatnonzero(~keep):           # a null direction touching parameter i: se_i = inf
-        se[np.abs(vt[k]) > 1e-6] = math.inf
-    return se, cov, bool(np.all(keep))
+    return se, cov, weak, float(sv[-1] / sv[0]) if sv.size and sv[0] > 0 else 0.0
+
+
+#: the record counts as arrested when its final loss is below this fraction of h_bed ...
+ARREST_MAX_FRACTION = 0.9
+#: ... and the loss over the last quarter of the record time changes by less than this x h_bed
+ARREST_FLAT = 0.02
+
+
+def arrest_check(t, hstar, h_bed):
+    """(arrested, note): the loss stops well short of h_bed and stays.
+
+    Arrested when the final loss (median of the last 10 % of the samples) is below
+    ARREST_MAX_FRACTION h_bed and the loss in the last quarter of the record time moves by
+    less than ARREST_FLAT h_bed (max - min). A loss still rising is a partial record, not
+    an arrest. h_bed: the loss of an empty silo (initial height above the outlet).
+    """
+    t, hstar = np.asarray(t, float), np.asarray(hstar, float)
+    if h_bed is None or not h_bed > 0 or t.size < 6:
+        return False, ""
+    final = float(np.median(hstar[-max(3, t.size // 10):]))
+    tail = hstar[t >= t[0] + 0.75 * (t[-1] - t[0])]
+    moves = float(np.ptp(tail)) if tail.size else math.inf
+    if final < ARREST_MAX_FRACTION * h_bed and moves < ARREST_FLAT * h_bed:
+        peak = float(np.max(hstar))
+        note = (f"arrested: the loss stops at {final:.4g} ({100 * final / h_bed:.1f} % of h_bed = {h_bed:.4g}) "
+                f"and stays from t = {tail.size and float(t[t >= t[0] + 0.75 * (t[-1] - t[0])][0]):.3g} on; "
+                f"eq. (8) (which ends at h_bed) does not describe it")
+        if peak > final + 0.1 * h_bed:
+            note += (f"; the loss fell back from {peak:.4g}: the height may follow material left on the "
+                     f"walls (try the mass column)")
+        return True, note
+    return False, ""
+
+
+def _grid_for(alpha):
+    """Base grid N of the Richardson model (N, 2N, 4N) for an alpha (the scheme converges
+    like N^-0.4 at alpha 0.2 and like N^-1 above 0.5)."""
+    return 256 if alpha >= 0.6 else (512 if alpha >= 0.35 else 1024)
 
 
 def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
-        convention="sect4", N=512):
+        convention="sect4", N=None, h_bed=None):
     """Fit h*(t) (height loss h_bed - h(t), eq. 8 and 15) by bounded least squares.
 
     t : sample times (s), strictly increasing, >= 0. hstar : height loss at t (any unit).
-    alpha0, beta0 : starting values (default: best point of a small grid).
+    alpha0, beta0 : starting values (default: a grid, see below).
     T : total emptying time (s); None -> fitted. h_end : final loss h*(T) = h_bed; None -> fitted.
     partial : True when the record stops before the silo is empty (then T >= t[-1]);
         False: the silo empties within the record (T <= t[-1], a flat tail after T is fine).
     convention : "sect4" (beta = lam**(1-alpha), default) or "sect3" (beta = lam**alpha).
-    N : intervals of the model grid on t* in [0, 1]. The scheme's discretisation biases
-        alpha by about -0.5/N (measured: -0.0011 to -0.0014 at N = 512 against N = 2e5).
-    Returns a `FitResult`; a fit that fails has success=False and says why in message.
+    N : None (default): the model is the scheme extrapolated to N -> inf by Richardson from
+        grids N, 2N, 4N, base N = 256 (alpha >= 0.6), 512 (>= 0.35), 1024 (below), doubled
+        (up to MAX_GRID) until the estimated grid error of every parameter is below
+        GRID_ERROR_SE x its standard error. An integer N: the plain scheme on N intervals
+        (biased low in alpha; no refinement).
+    h_bed : loss of an empty silo (default: h_end when fixed); with it an arrested record
+        (`arrest_check`) is recognised: arrested=True, success=False.
+
+    The global minimum over T is sought by a multi-start: every (alpha, beta) of a grid
+    at every one of 40 T over the plausible range (h_end by linear projection), then local
+    fits from the best start in each quarter of that range; the lowest wins.
+    Returns a `FitResult`; success=True only when the estimate is usable: converged, no
+    parameter at a bound other than alpha = 1 or beta = 0, alpha identified, not arrested.
     """
     t, hstar = _check_data(t, hstar)
     _check_convention(convention)
-    N = check_N(N, minimum=8)
+    auto_N = N is None
+    N = None if auto_N else check_N(N, minimum=8)
     partial = bool(partial)
     T_fixed = None if T is None else check_T(T)
     if h_end is not None and not (isinstance(h_end, numbers.Real) and math.isfinite(h_end)):
         raise ValueError(f"h_end must be None (fitted) or a finite number; got h_end={h_end!r}")
     h_end_fixed = None if h_end is None else float(h_end)
+    if h_bed is not None and not (isinstance(h_bed, numbers.Real) and math.isfinite(h_bed) and h_bed > 0):
+        raise ValueError(f"h_bed must be None or a finite number > 0; got h_bed={h_bed!r}")
     if alpha0 is not None:
         alpha0 = check_alpha(alpha0)
     if beta0 is not None:
         beta0 = check_beta(beta0)
-
-    cache = {}
+        if beta0 > BETA_MAX:
+            raise ValueError(f"beta0 must be in [0, {BETA_MAX:g}]; got beta0={beta0!r}")
     t_last = float(t[-1])
     if partial:
         T_lo, T_hi = t_last, 20.0 * t_last
     else:
         T_lo, T_hi = max(float(t[np.argmax(hstar > hstar[0] + 0.5 * np.ptp(hstar))]), 1e-12), t_last
+    if T_fixed is None and not T_lo < T_hi:
+        raise ValueError(f"T cannot be fitted: on a complete record T must lie in [t at half the loss, t[-1]] = "
+                         f"[{T_lo:.6g}, {T_hi:.6g}] s, which is empty (the loss passes half its range only at "
+                         f"the last sample); pass partial=True (--partial) or fix T")
+    if not auto_N:
+        check_memory(N)
+    if T_fixed is not None and partial and T_fixed < t_last:
+        raise ValueError(f"T must be >= t[-1] = {t_last:.6g} s for a partial record; got T={T_fixed!r}")
+    arrested, arrest_note = arrest_check(t, hstar, h_bed if h_bed is not None else h_end_fixed)
+
+    names = ["alpha", "beta"] + (["T"] if T_fixed is None else []) + (["h_end"] if h_end_fixed is None else [])
+    lo = [ALPHA_MIN, 0.0] + ([T_lo] if T_fixed is None else []) + ([-np.inf] if h_end_fixed is None else [])
+    hi = [1.0, BETA_MAX] + ([T_hi] if T_fixed is None else []) + ([np.inf] if h_end_fixed is None else [])
+    cache = {}
 
     def unpack(theta):
-        alpha, beta = theta[0], theta[1]
-        k = 2
-        T_ = T_fixed
+        k, T_ = 2, T_fixed
         if T_ is None:
             T_, k = theta[k], k + 1
         h_ = h_end_fixed if h_end_fixed is not None else theta[k]
-        return alpha, beta, T_, h_
+        return theta[0], theta[1], T_, h_
 
-    def residual(theta):
-        alpha, beta, T_, h_ = unpack(theta)
-        return _predict(t, alpha, beta, T_, h_, N, cache) - hstar
-
-    # starting values: best point of a small grid, h_end by linear projection when free
-    if T_fixed is not None:
-        T_starts = (T_fixed,)
-    elif partial:
-        T_starts = tuple(f * t_last for f in _T_FACTORS_PARTIAL)
-    else:
-        reached = np.flatnonzero(hstar >= hstar.max() - 0.005 * np.ptp(hstar))
-        T_starts = (max(float(t[reached[0]]), T_lo), t_last)
-    N_start = min(N, _N_START)
-    starts = []
-    for a in (_ALPHA_GRID if alpha0 is None else (alpha0,)):
-        for b in (_BETA_GRID if beta0 is None else (beta0,)):
-            for T_ in T_starts:
-                shape = _predict(t, a, b, T_, 1.0, N_start, cache)
-                h_ = h_end_fixed if h_end_fixed is not None else float(shape @ hstar / max(shape @ shape, 1e-300))
-                starts.append((float(np.sum((h_ * shape - hstar) ** 2)), a, b, T_, h_))
-    starts.sort(key=lambda s: s[0])
-
-    lo, hi, names = [ALPHA_MIN, 0.0], [1.0, BETA_MAX], ["alpha", "beta"]
-    if T_fixed is None:
-        lo.append(T_lo)
-        hi.append(T_hi)
-        names.append("T")
-    if h_end_fixed is None:
-        lo.append(-np.inf)
-        hi.append(np.inf)
-        names.append("h_end")
-
-    def start_vector(a, b, T_, h_):
+    def pack(a, b, T_, h_):
         x = [a, b] + ([T_] if T_fixed is None else []) + ([h_] if h_end_fixed is None else [])
         return np.clip(np.array(x, dtype=float), lo, hi)
 
-    # least squares from the best grid point (several starts for partial records were tried:
-    # same minimum at 20x the time)
-    notes, res = [], None
+    def local(x0, n_grid, extrapolate, max_nfev=400):
+        def residual(theta):
+            a, b, T_, h_ = unpack(theta)
+            return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate) - hstar
+        return scipy.optimize.least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi), method="trf",
+                                            x_scale="jac", max_nfev=max_nfev)
+
+    # 1. starting values: every (alpha, beta, T) of a grid; h_end by projection when free
+    if T_fixed is not None:
+        T_grid = np.array([T_fixed])
+    elif partial:
+        T_grid = np.geomspace(T_lo, T_hi, 40)
+    else:
+        T_grid = np.linspace(T_lo, T_hi, 40)
+    starts = []
+    for a in (_ALPHA_GRID if alpha0 is None else (alpha0,)):
+        for b in (_BETA_GRID if beta0 is None else (beta0,)):
+            for T_ in T_grid:
+                shape = _predict(t, a, b, T_, 1.0, _N_START, cache)
+                h_ = h_end_fixed if h_end_fixed is not None else float(shape @ hstar / max(shape @ shape, 1e-300))
+                starts.append((float(np.sum((h_ * shape - hstar) ** 2)), a, b, float(T_), h_))
+    starts.sort(key=lambda q: q[0])
+    chosen = [starts[0]]
+    if T_fixed is None:                       # the best start in each quarter of the T range
+        edges = np.linspace(T_grid[0], T_grid[-1], 5) if not partial else np.geomspace(T_grid[0], T_grid[-1], 5)
+        for q in range(4):
+            inside = [st for st in starts if edges[q] <= st[3] <= edges[q + 1]]
+            if inside and inside[0] is not chosen[0]:
+                chosen.append(inside[0])
+
+    # 2. local fits from each start on the coarse plain grid; the lowest cost wins
+    notes, nfev, best = [], 0, None
     try:
-        res = scipy.optimize.least_squares(residual, start_vector(*starts[0][1:]), bounds=(lo, hi),
-                                           method="trf", x_scale="jac", max_nfev=400)
-    except RuntimeError as err:           # the solver refused (should not happen inside the bounds)
-        errors = [str(err)]
-    if res is None:
-        x0 = start_vector(*starts[0][1:])
+        for st in chosen:
+            r = local(pack(*st[1:]), _N_START, False)
+            nfev += r.nfev
+            if best is None or r.cost < best.cost:
+                best = r
+        # 3. the final model: Richardson-extrapolated grid, refined until its error is small
+        if auto_N:
+            n_grid = _grid_for(best.x[0])
+            while True:
+                res = local(best.x, n_grid, True)
+                nfev += res.nfev
+                se, cov, weak, _ = _standard_errors(res.jac, res.cost, t.size)
+                # the shift of the estimate when the grid is doubled, by linearisation
+                a_, b_, T_, h_ = unpack(res.x)
+                d_model = (_predict(t, a_, b_, T_, h_, 2 * n_grid, cache, True)
+                           - _predict(t, a_, b_, T_, h_, n_grid, cache, True))
+                shift = np.linalg.lstsq(res.jac, -d_model, rcond=None)[0]
+                ratio = np.where(np.isfinite(se) & (se > 0), np.abs(shift) / np.where(se > 0, se, 1.0), 0.0)
+                if np.all(ratio[~weak] <= GRID_ERROR_SE) or 2 * n_grid > MAX_GRID:
+                    break
+                n_grid, best = 2 * n_grid, res
+            grid_error = {nm: float(abs(shift[i])) for i, nm in enumerate(names)}
+            if not np.all(ratio[~weak] <= GRID_ERROR_SE):
+                notes.append(f"model grid error up to {ratio[~weak].max():.2g} se at the largest grid "
+                             f"N = {n_grid} (MAX_GRID)")
+            grid = f"richardson {n_grid},{2 * n_grid},{4 * n_grid}"
+        else:
+            n_grid = N
+            res = local(best.x, n_grid, False)
+            nfev += res.nfev
+            grid, grid_error = "plain", {}
+    except RuntimeError as err:               # the solver refused (should not happen inside the bounds)
+        x0 = pack(*starts[0][1:])
         alpha, beta, T_, h_ = unpack(x0)
-        rmse = float(np.sqrt(np.mean(residual(x0) ** 2)))
+        rmse = float(np.sqrt(np.mean((_predict(t, alpha, beta, T_, h_, _N_START, cache) - hstar) ** 2)))
         return FitResult(alpha, beta, math.inf, math.inf, None, None, convention, T_, h_, None, None,
-                         rmse, False, "fit failed: " + "; ".join(errors), t.size, N, 0, partial)
+                         rmse, False, f"fit failed: {err}", t.size, N or _N_START, nfev, partial,
+                         param_names=tuple(names), arrested=arrested)
 
-    se, cov, identifiable = _standard_errors(res.jac, res.cost, t.size)
+    se, cov, weak, _ = _standard_errors(res.jac, res.cost, t.size)
     alpha, beta, T_, h_ = unpack(res.x)
+    for i, name in enumerate(names):           # determined by neither the data nor the noise level
+        limit = NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * abs(res.x[i])
+        if name != "beta" or res.x[i] > 0:
+            weak[i] |= not se[i] <= limit
+    at_bound = []
     for i, name in enumerate(names):
-        if res.active_mask[i] != 0:
+        if res.active_mask[i] != 0 or (np.isfinite(lo[i]) and res.x[i] <= lo[i] + 1e-9 * max(1.0, abs(lo[i])))\
+                or (np.isfinite(hi[i]) and res.x[i] >= hi[i] - 1e-9 * max(1.0, abs(hi[i]))):
+            at_bound.append(name)
             notes.append(f"{name} at its bound {res.x[i]:.6g}")
-    if not identifiable:
-        notes.append("parameters not identifiable from these data (singular Jacobian): "
-                     "their standard errors are inf")
-
-    if identifiable and se[0] > POORLY_DETERMINED_ALPHA_SE:
+    not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
+    if not_identified:
+        notes.append(f"not identified from these data (near-collinear Jacobian): {', '.join(not_identified)}")
+    if "alpha" not in not_identified and se[0] > POORLY_DETERMINED_ALPHA_SE:
         notes.append(f"alpha poorly determined (standard error {se[0]:.3g} > {POORLY_DETERMINED_ALPHA_SE})")
+    intervals = {}
+    for i, name in enumerate(names):
+        if weak[i] or not math.isfinite(se[i]):
+            intervals[name] = {"lo": None, "hi": None, "level": 0.683, "method": "not identified"}
+            continue
+        lo_i, hi_i = max(res.x[i] - se[i], lo[i]), min(res.x[i] + se[i], hi[i])
+        method = "linearised (+-1 se)" + (", clipped at a bound" if name in at_bound or lo_i == lo[i]
+                                          or hi_i == hi[i] else "")
+        intervals[name] = {"lo": float(lo_i), "hi": float(hi_i), "level": 0.683, "method": method}
+
     lam = lam_from_beta(alpha, beta, convention)
     lam_se = None
     if lam is None:
@@ -263,17 +445,30 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
         dexpo = -1.0 if convention == "sect4" else 1.0
         # delta method on log lam = log(beta)/expo
         grad = np.array([-math.log(beta) * dexpo / expo ** 2, 1.0 / (beta * expo)])
-        var = float(grad @ cov[:2, :2] @ grad)
-        lam_se = lam * math.sqrt(var) if identifiable and math.isfinite(var) else math.inf
+        with np.errstate(invalid="ignore"):
+            var = float(grad @ cov[:2, :2] @ grad)
+        lam_se = lam * math.sqrt(var) if math.isfinite(var) and var >= 0 else math.inf
         if not math.isfinite(lam_se):
             lam_se = math.inf
-
+    if arrested:
+        notes.insert(0, arrest_note)
+    # usable at a bound: alpha = 1 (mass flow), beta = 0, and T = t[-1] of a complete record
+    # (the record ends as the silo empties, like the DEM records); T at t_half or 20 t[-1] is not
+    usable_bound = {"alpha", "beta"}
+    if "T" in at_bound and not partial and res.x[names.index("T")] >= T_hi - 1e-9 * T_hi:
+        usable_bound.add("T")
+    success = (bool(res.status > 0) and bool(np.all(np.isfinite(res.x))) and not arrested
+               and not (set(at_bound) - usable_bound) and "alpha" not in not_identified)
+    if not success and not arrested and res.status > 0:
+        notes.insert(0, "estimate not usable")
     T_se = float(se[names.index("T")]) if "T" in names else None
     h_se = float(se[names.index("h_end")]) if "h_end" in names else None
-    success = bool(res.success) and bool(np.all(np.isfinite(res.x)))
     message = "; ".join([res.message] + notes)
     return FitResult(alpha=float(alpha), beta=float(beta), alpha_se=float(se[0]), beta_se=float(se[1]),
                      lam=lam, lam_se=lam_se, convention=convention, T=float(T_), h_end=float(h_),
                      T_se=T_se, h_end_se=h_se, rmse=float(np.sqrt(np.mean(res.fun ** 2))),
-                     success=success, message=message, n_points=int(t.size), N=N,
-                     nfev=int(res.nfev), partial=partial)
+                     success=success, message=message, n_points=int(t.size), N=int(n_grid),
+                     nfev=int(nfev), partial=partial, param_names=tuple(names), at_bound=tuple(at_bound),
+                     not_identified=not_identified, intervals=intervals, arrested=arrested, grid=grid,
+                     grid_error=grid_error, bounds={nm: (float(lo[i]), float(hi[i])) for i, nm in enumerate(names)},
+                     _cov=cov, _jac=res.jac)

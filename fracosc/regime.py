@@ -24,22 +24,30 @@ class Regime(str, Enum):
     MASS_FLOW = "mass flow"
     IRREGULAR = "irregular flow"
     BLOCKED = "blocked"
+    ARRESTED = "arrested"       # the loss stopped well short of h_bed and stayed (fracosc.arrest_check)
 
     def __str__(self):
         return self.value
 
 
-def classify(alpha, *, mass_flow_min=MASS_FLOW_MIN, blocked_max=BLOCKED_MAX):
+def classify(alpha, *, mass_flow_min=MASS_FLOW_MIN, blocked_max=BLOCKED_MAX, arrested=False):
     """Regime of a silo whose discharge record was fitted with order alpha.
 
+    alpha: the order, or a `FitResult` (its alpha and its `arrested` flag are used).
+    arrested=True (or an arrested FitResult) -> "arrested", whatever alpha: the outflow
+    stopped short of h_bed, which eq. (8) cannot describe. Otherwise
     alpha >= mass_flow_min -> "mass flow"; alpha <= blocked_max -> "blocked";
     in between -> "irregular flow" (irregular or funnel outflow, Fig. 7b-c).
     Requires 0 < blocked_max < mass_flow_min <= 1.
     """
+    if hasattr(alpha, "alpha") and hasattr(alpha, "arrested"):
+        arrested, alpha = bool(arrested or alpha.arrested), alpha.alpha
     alpha = check_alpha(alpha)
     if not 0.0 < blocked_max < mass_flow_min <= 1.0:
         raise ValueError("thresholds must satisfy 0 < blocked_max < mass_flow_min <= 1; got "
                          f"blocked_max={blocked_max!r}, mass_flow_min={mass_flow_min!r}")
+    if arrested:
+        return Regime.ARRESTED
     if alpha >= mass_flow_min:
         return Regime.MASS_FLOW
     if alpha <= blocked_max:
