@@ -1,0 +1,192 @@
+"""Issue 13 and issue 9 (fracosc CLI part): reproducers with known truth."""
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from fracosc import SolveResult, arrest_check, classify, fit, solve
+from fracosc.__main__ import main
+from fracosc.scheme import residual_target
+
+
+def fine_truth(alpha, beta, N=4096):
+    """Unit solution extrapolated to N -> inf (Richardson N, 2N, 4N), on the nodes of N."""
+    u1, u2, u4 = (solve(alpha, beta, N=k)[1] for k in (N, 2 * N, 4 * N))
+    d1, d2 = u2[::2] - u1, u4[::4] - u2[::2]
+    r = np.linalg.norm(d2) / np.linalg.norm(d1)
+    return np.linspace(0, 1, N + 1), u4[::4] + d2 * r / (1 - r)
+
+
+def record(alpha, beta, T=25.0, h_end=0.2, t_max=30.0, n=200, noise=0.0, seed=0):
+    tg, u = fine_truth(alpha, beta)
+    t = np.linspace(0.0, t_max, n)
+    y = h_end * np.interp(np.clip(t / T, 0, 1), tg, u)
+    return t, y + np.random.default_rng(seed).normal(0.0, noise, n)
+
+
+# ---------------------------------------------------------------- solve: a result object
+def test_solve_returns_result_that_unpacks_and_reports_convergence():
+    r = solve(0.6, 2.0, N=2000)
+    assert isinstance(r, SolveResult)
+    t, h = r
+    assert r[1] is h and len(r) == 2 and t.shape == (2001,)
+    assert r.success and r.residual <= residual_target(2000) and r.nit[0] > 0
+    assert "converged" in r.message
+
+
+def test_solve_residual_is_the_true_residual_of_eq16():
+    from fracosc.scheme import dense_system
+    for alpha, beta in [(1.0, 2.0), (0.6, 50.0), (0.2, 0.5)]:
+        r = solve(alpha, beta, N=600, method="fast")
+        A, b = dense_system(alpha, beta, 600)
+        true = np.linalg.norm(A @ r.h[1:-1] - b) / np.linalg.norm(b)
+        assert r.residual == pytest.approx(true, rel=0.5, abs=1e-15)
+
+
+def test_solve_warns_when_not_converged(monkeypatch):
+    import fracosc.scheme as scheme
+    monkeypatch.setattr(scheme, "CG_MAXITER", 1)
+    with pytest.warns(scheme.SolveWarning):
+        r = solve(0.6, 50.0, N=5000)
+    assert not r.success and "did not converge" in r.message
+
+
+def test_solve_refuses_N_beyond_available_memory():
+    with pytest.raises(ValueError, match="N=1000000000000.*GiB.*available"):
+        solve(0.5, 1.0, N=10 ** 12)
+
+
+# ---------------------------------------------------------------- fit: global minimum over T
+def test_noise_free_fine_grid_data_fit_to_truth_with_T_free():
+    # reproducer 1: solve(0.2, 0.5, N=4096) gave alpha 0.233 with T at its bound 30
+    t, y = record(0.2, 0.5)
+    r = fit(t, y)
+    assert r.success, r.message
+    assert r.alpha == pytest.approx(0.2, abs=0.003)
+    assert r.T == pytest.approx(25.0, abs=0.1)
+    assert "T" not in r.at_bound
+
+
+def test_multistart_finds_global_minimum_with_noise():
+    for seed in range(3):
+        t, y = record(0.72, 3.1, noise=0.004, seed=seed)
+        r = fit(t, y)
+        assert r.success, r.message
+        assert r.rmse < 1.15 * 0.004                     # not a local minimum in the tail
+        assert abs(r.T - 25.0) < 4 * r.T_se + 0.05
+
+
+def test_fit_keeps_cov_jac_and_bound_flags():
+    t, y = record(0.72, 3.1, noise=0.001)
+    r = fit(t, y)
+    assert r.param_names == ("alpha", "beta", "T", "h_end")
+    assert r.cov.shape == (4, 4) and r.jac.shape == (200, 4)
+    assert math.sqrt(r.cov[0, 0]) == pytest.approx(r.alpha_se)
+    assert r.at_bound == () and r.not_identified == ()
+    assert r.intervals["alpha"]["method"].startswith("linearised")
+    assert r.grid.startswith("richardson")
+    assert all(r.grid_error[k] <= 0.2 * se for k, se in [("alpha", r.alpha_se), ("beta", r.beta_se)])
+
+
+def test_model_grid_error_below_se_at_small_alpha():
+    # reproducer 2: N = 512 put beta* 12.5 % low at alpha 0.2 (T and h_end fixed)
+    t, y = record(0.2, 0.5, noise=0.001)
+    r = fit(t, y, T=25.0, h_end=0.2)
+    assert r.success, r.message
+    assert abs(r.beta - 0.5) < 3 * r.beta_se
+    plain = fit(t, y, T=25.0, h_end=0.2, N=512)
+    assert abs(plain.beta - 0.5) > 3 * plain.beta_se     # the plain grid's bias, for contrast
+
+
+def test_partial_record_near_alpha_one_is_not_reported_as_precise():
+    # reproducer 3: alpha 0.99, 60 % of the record, T and h_end free
+    t, y = record(0.99, 3.6, noise=0.001, t_max=15.0)
+    r = fit(t, y, partial=True)
+    for name, truth in (("beta", 3.6), ("T", 25.0), ("h_end", 0.2)):
+        se = {"beta": r.beta_se, "T": r.T_se, "h_end": r.h_end_se}[name]
+        value = {"beta": r.beta, "T": r.T, "h_end": r.h_end}[name]
+        assert name in r.not_identified or abs(value - truth) < 3 * se, (name, value, se)
+
+
+# ---------------------------------------------------------------- arrested records
+def test_arrested_record_is_its_own_verdict():
+    t = np.linspace(0, 2.0, 200)
+    loss = 0.01 * (1 - np.exp(-t / 0.1))                  # stops at 5 % of h_bed = 0.2
+    arrested, note = arrest_check(t, loss, 0.2)
+    assert arrested and "5.0 %" in note
+    r = fit(t, loss, h_bed=0.2)
+    assert r.arrested and not r.success and r.regime == "arrested" and classify(r) == "arrested"
+    assert classify(0.99, arrested=True) == "arrested"
+    # a record still rising at its end is partial, not arrested
+    assert not arrest_check(t, 0.1 * t, 0.2)[0]
+
+
+def test_cli_arrested_dem_record_exit_3(tmp_path, capsys):
+    rows = ["t_s,h_m,mass_in_silo_kg,n_in_silo"]
+    for t in np.linspace(0, 1.7, 170):
+        rows.append(f"{t:.3f},{0.2053 - 0.0002 * (1 - np.exp(-t / 0.1)):.6f},0.67,2900")
+    rec = tmp_path / "record.csv"
+    rec.write_text("\n".join(rows) + "\n")
+    assert main(["fit", str(rec)]) == 3
+    out = capsys.readouterr().out
+    assert "regime      arrested" in out and "mass flow" not in out
+
+
+# ---------------------------------------------------------------- CLI input (issue 9)
+def _rec(path, sep=",", bom=False, short_rows=0):
+    t = np.linspace(0, 1.0, 120)
+    ts, hs = solve(0.8, 3.0, N=2000)
+    loss = np.interp(np.clip(t / 0.9, 0, 1), ts, hs)
+    rows = [sep.join(["t_s", "h_m", "mass_in_silo_kg", "n_in_silo"])]
+    rows += [sep.join([f"{a:.4f}", f"{0.21 * (1 - b):.6f}", "0.5", "10"]) for a, b in zip(t, loss)]
+    rows += ["1.5"] * short_rows
+    path.write_bytes(((b"\xef\xbb\xbf" if bom else b"") + ("\n".join(rows) + "\n").encode()))
+    return path
+
+
+@pytest.mark.parametrize("sep, bom", [(";", False), ("\t", False), (",", True)])
+def test_cli_reads_bom_and_delimiters(tmp_path, capsys, sep, bom):
+    rec = _rec(tmp_path / "r.csv", sep, bom)
+    assert main(["fit", str(rec)]) == 0
+    assert "irregular flow" in capsys.readouterr().out
+
+
+def test_cli_notes_rows_dropped_for_missing_columns(tmp_path, capsys):
+    rec = _rec(tmp_path / "r.csv", short_rows=3)
+    assert main(["fit", str(rec)]) == 0
+    assert "dropped 3 of 123 rows" in capsys.readouterr().err
+
+
+def test_cli_huge_N_refused_before_allocating(tmp_path, capsys):
+    rec = _rec(tmp_path / "r.csv")
+    js = tmp_path / "fit.json"
+    assert main(["fit", str(rec), "--N", "1e12", "--json", str(js)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "N=1000000000000" in err[0] and "available" in err[0]
+    assert not js.exists()
+
+
+def test_cli_empty_T_range_named_not_scipy(tmp_path, capsys):
+    rows = ["t_s,h_m"] + [f"{0.01 * i:.2f},0.2" for i in range(30)] + ["0.30,0.1"]
+    rec = tmp_path / "r.csv"
+    rec.write_text("\n".join(rows) + "\n")
+    js = tmp_path / "fit.json"
+    assert main(["fit", str(rec), "--json", str(js)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "T cannot be fitted" in err[0] and "strictly less" not in err[0]
+    assert not js.exists()
+
+
+def test_cli_json_is_strict_json(tmp_path, capsys):
+    rows = ["t_s,h_m"] + [f"{t:.3f},{0.2053 - 0.0002 * (1 - np.exp(-t / 0.1)):.6f}"
+                          for t in np.linspace(0, 1.7, 170)]
+    rec = tmp_path / "r.csv"
+    rec.write_text("\n".join(rows) + "\n")
+    js = tmp_path / "fit.json"
+    main(["fit", str(rec), "--json", str(js)])
+    text = js.read_text()
+    data = json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
+    assert "Infinity" not in text and "NaN" not in text
+    assert data["verdict"] == "arrested" and isinstance(data["cov"], list)
