@@ -79,8 +79,9 @@ def bench_speed(max_N, repeat, alpha=0.6, beta=2.0):
                                          repeat if N <= 10 ** 5 else 1)
         mem = peak_memory_mb(lambda: solve(alpha, beta, N=N, method="fast"))
         rows.append([f"{N:,}", f"{t_fast:.2f} s", f"{mem:.0f} MB", f"{mem * 2 ** 20 / N:.0f}",
-                     str(info.cg_iterations[0]), f"{info.residual:.1e}"])
-    table(["N", "fast solve", "peak memory", "bytes / N", "CG its", "rel. residual"], rows)
+                     str(info.cg_iterations[0]), str(info.n_fft), f"{info.residual:.1e}"])
+    table(["N", "fast solve", "peak memory", "bytes / N", "CG its", "FFT calls", "rel. residual"], rows)
+    print("FFT calls: all sizes (the series inversion's are short); 4 full-size FFTs per CG iteration.\n")
 
 
 def bench_accuracy():

@@ -87,7 +87,7 @@ class FitResult:
     grid: str = "plain"
     #: {name: estimated error of the estimate from the model grid} (same unit as the parameter)
     grid_error: dict = field(default_factory=dict)
-    #: {name: (lower, upper)} bounds of the fitted parameters
+    #: {name: (lower, upper)} bounds of the fitted parameters (None: unbounded)
     bounds: dict = field(default_factory=dict)
     _cov: object = field(default=None, repr=False, compare=False)
     _jac: object = field(default=None, repr=False, compare=False)
@@ -470,5 +470,6 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
                      success=success, message=message, n_points=int(t.size), N=int(n_grid),
                      nfev=int(nfev), partial=partial, param_names=tuple(names), at_bound=tuple(at_bound),
                      not_identified=not_identified, intervals=intervals, arrested=arrested, grid=grid,
-                     grid_error=grid_error, bounds={nm: (float(lo[i]), float(hi[i])) for i, nm in enumerate(names)},
+                     grid_error=grid_error, bounds={nm: tuple(float(v) if math.isfinite(v) else None for v in (lo[i], hi[i]))
+                             for i, nm in enumerate(names)},
                      _cov=cov, _jac=res.jac)

@@ -190,3 +190,14 @@ def test_cli_json_is_strict_json(tmp_path, capsys):
     data = json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
     assert "Infinity" not in text and "NaN" not in text
     assert data["verdict"] == "arrested" and isinstance(data["cov"], list)
+
+
+# ---------------------------------------------------------------- coverage, fast subset (fixed seeds)
+def test_coverage_fast_subset_complete_record():
+    from fracosc.bench_coverage import one_row
+    row = one_row(0.72, 3.1, "complete", 0.02, replicates=10, seed=100)
+    assert row["failed"] == 0
+    for name in ("alpha", "beta"):
+        assert row[name]["m"] == 10
+        assert row[name]["cov2"] >= 0.8, row            # +-2 se holds the truth (goal 90-98 %)
+        assert 0.4 <= row[name]["spread"] <= 1.6, row    # se neither far too small nor too large
