@@ -1,0 +1,448 @@
+"""Run a sweep table of silo.py cases on a dask.distributed cluster (issue 11).
+
+Plain python3 with dask (not inside YADE); each case is one `yade -n -j1 -x silo.py`
+subprocess on a single-threaded dask worker:
+
+    python3 yade_scripts/sweep.py run TABLE --out DIR [--workers N | --scheduler tcp://host:8786 | --slurm ...]
+    python3 yade_scripts/sweep.py status TABLE --out DIR
+
+TABLE has the format of sweep.table (yade-batch): '#' comment lines, a header with a
+`description` column plus silo.py options (`t_max` -> `--t-max`), one case per line,
+strings quoted ('wedge'), '=' repeats the cell above. A case runs in a private folder
+DIR/.tmp-<sweep>-<description>-<uuid>/<description> and is published by one atomic
+rename to DIR/<description> when its meta.json says "complete"; a rename onto an
+existing record fails, so a case is never written twice. See SWEEP.md.
+"""
+import argparse
+import ast
+import contextlib
+import ctypes
+import errno
+import functools
+import importlib.util
+import io
+import json
+import logging
+import os
+import queue
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+SILO = HERE / "silo.py"
+RESERVED = {"out": "the runner gives --out DIR/<description>",
+            "threads": "the runner runs every case single-threaded (yade -j1)",
+            "force": "give the runner's --force instead"}
+PR_SET_PDEATHSIG = 1
+
+
+class TableError(ValueError):
+    """A sweep table the runner refuses (exit status 2)."""
+
+
+# ----------------------------------------------------------------------------- the table
+def silo_options(silo=SILO):
+    """{'--option': 'flag' | 'value'} of silo.py's command line, read from its source."""
+    opts = {}
+    for node in ast.walk(ast.parse(silo.read_text())):
+        if isinstance(node, ast.Call) and getattr(node.func, "attr", None) == "add_argument":
+            action = {k.arg: k.value for k in node.keywords}.get("action")
+            kind = "flag" if isinstance(action, ast.Constant) and action.value == "store_true" else "value"
+            for a in node.args:
+                if isinstance(a, ast.Constant) and str(a.value).startswith("--"):
+                    opts[a.value] = kind
+    return opts
+
+
+def read_table(path, options):
+    """[(line, description, silo argv)] from a sweep table; TableError names column/row/value."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise TableError(f"{path}: cannot read the table ({err.strerror})") from err
+    lines = [(i, s.split()) for i, s in enumerate(text.splitlines(), 1)
+             if s.strip() and not s.lstrip().startswith("#")]
+    if not lines:
+        raise TableError(f"{path}: no header line")
+    (hline, header), rows = lines[0], lines[1:]
+    if "description" not in header or len(set(header)) != len(header):
+        raise TableError(f"{path}:{hline}: the header needs one 'description' column and unique names, got {header}")
+    for col in header:
+        if col in RESERVED:
+            raise TableError(f"{path}:{hline}: column {col!r} is not allowed: {RESERVED[col]}")
+        if col != "description" and "--" + col.replace("_", "-") not in options:
+            allowed = sorted(o[2:].replace("-", "_") for o in options if o[2:] not in RESERVED)
+            raise TableError(f"{path}:{hline}: column {col!r} is not a silo.py option (allowed: {', '.join(allowed)})")
+    cases, prev = [], {}
+    for line, cells in rows:
+        if len(cells) != len(header):
+            raise TableError(f"{path}:{line}: {len(cells)} cells for the {len(header)} columns {header}")
+        row = {c: (prev.get(c, v) if v == "=" else v) for c, v in zip(header, cells)}
+        prev, desc = row, row["description"]
+        if desc.startswith(".") or "/" in desc or desc == "logs" or desc == "=":
+            raise TableError(f"{path}:{line}: description {desc!r} is not a usable folder name")
+        if desc in (c[1] for c in cases):
+            raise TableError(f"{path}:{line}: description {desc!r} is given twice")
+        argv = []
+        for col in header:
+            if col == "description":
+                continue
+            opt, cell = "--" + col.replace("_", "-"), row[col]
+            try:
+                value = ast.literal_eval(cell)
+            except (ValueError, SyntaxError):
+                raise TableError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} is neither a number "
+                                 f"nor a quoted string (write '{cell}')") from None
+            if options[opt] == "flag":
+                if not isinstance(value, bool):
+                    raise TableError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} must be True or False")
+                argv += [opt] if value else []
+            elif isinstance(value, (int, float, str)) and not isinstance(value, bool):
+                argv += [opt, str(value)]
+            else:
+                raise TableError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} must be a number or a string")
+        cases.append((line, desc, argv))
+    if not cases:
+        raise TableError(f"{path}: no case under the header")
+    return cases
+
+
+def check_ranges(path, cases, silo=SILO):
+    """Run silo.py's own parser and validate() on every row (no YADE needed up to --threads)."""
+    spec = importlib.util.spec_from_file_location("_silo_options", silo)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    for line, desc, argv in cases:
+        err = io.StringIO()
+        try:
+            with contextlib.redirect_stderr(err):
+                module.parse_options(["--out", os.devnull, *argv])
+        except SystemExit:
+            msg = (err.getvalue().strip().splitlines() or ["rejected by silo.py"])[-1]
+            raise TableError(f"{path}:{line}: case {desc!r}: {msg}") from None
+        except ValueError as exc:
+            raise TableError(f"{path}:{line}: case {desc!r}: {exc}") from None
+        except ImportError as exc:
+            if exc.name != "yade":       # validate() imports yade only for its last checks
+                raise
+
+
+def load(path, silo=SILO):
+    """The validated cases of a table (TableError otherwise)."""
+    cases = read_table(path, silo_options(silo))
+    check_ranges(path, cases, silo)
+    return cases
+
+
+# ----------------------------------------------------------------------------- one case (on a worker)
+def is_complete(folder):
+    """True if folder/meta.json exists with status "complete"."""
+    try:
+        return json.loads((Path(folder) / "meta.json").read_text()).get("status") == "complete"
+    except (OSError, ValueError):
+        return False
+
+
+def case_state(folder):
+    """'complete', 'incomplete' (a folder without a complete meta.json) or 'missing'."""
+    folder = Path(folder)
+    return "complete" if is_complete(folder) else "incomplete" if folder.exists() else "missing"
+
+
+def _die_with_parent(parent_pid):
+    """preexec_fn: the child gets SIGKILL when the worker thread that started it dies (Linux)."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        if os.getppid() != parent_pid:    # the worker died before prctl took effect
+            os._exit(1)
+
+
+def _event(topic, msg):
+    """Tell the client (dask event topic) that something happened; no-op outside a worker."""
+    from distributed import get_worker
+    try:
+        get_worker().log_event(topic, msg)
+    except ValueError:
+        pass
+
+
+def run_case(desc, argv, cfg):
+    """Run one case in a private temp folder, publish it by atomic rename; returns a result dict."""
+    out, host = Path(cfg["out"]), socket.gethostname()
+    final = out / desc
+    result = {"case": desc, "host": host, "wall_s": 0.0, "rc": None, "log": str(out / "logs" / f"{desc}.log")}
+    if is_complete(final):
+        return dict(result, status="exists")
+    tmp = out / f".tmp-{cfg['sweep']}-{desc}-{uuid.uuid4().hex[:8]}"
+    tmp.mkdir()
+    _event(cfg["topic"], {"case": desc, "state": "running", "host": host})
+    cmd = [*cfg["yade"], "-n", "-j1", "-x", str(Path(cfg["repo"]) / "yade_scripts" / "silo.py"),
+           "--out", str(tmp / desc), *argv]
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONDONTWRITEBYTECODE="1")
+    t0 = time.time()
+    try:
+        with open(tmp / "log", "w") as log:
+            log.write(f"# {' '.join(cmd)}\n# host {host}\n")
+            log.flush()
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                    cwd=cfg["repo"], env=env,
+                                    preexec_fn=functools.partial(_die_with_parent, os.getpid()))
+            try:
+                rc = proc.wait()
+            finally:
+                if proc.poll() is None:       # interrupted: never leave a writer behind
+                    proc.kill()
+                    proc.wait()
+        result.update(rc=rc, wall_s=round(time.time() - t0, 2))
+        if rc == 0 and is_complete(tmp / desc):
+            try:
+                os.rename(tmp / desc, final)  # atomic; fails if final already holds a record
+            except OSError as err:
+                if err.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                    raise
+                return dict(result, status="exists")
+            status = "complete"
+        else:
+            status = "failed"
+            if is_complete(final):            # another attempt published it meanwhile
+                return dict(result, status="exists")
+        result["tail"] = (tmp / "log").read_text(errors="replace").splitlines()[-15:]
+        os.replace(tmp / "log", out / "logs" / f"{desc}.log")
+        return dict(result, status=status)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+# ----------------------------------------------------------------------------- progress
+def hms(seconds):
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+
+
+class Progress:
+    """Counts of done/running/failed cases and an ETA; prints one line per change."""
+
+    def __init__(self, total, workers, stream=sys.stdout):
+        self.total, self.workers, self.stream = total, workers, stream
+        self.t0 = time.time()
+        self.running, self.walls, self.failed, self.done = {}, [], [], 0
+
+    def eta(self):
+        if not self.walls:
+            return "?"
+        mean = sum(self.walls) / len(self.walls)
+        now = time.time()
+        queued = self.total - self.done - len(self.failed) - len(self.running)
+        work = queued * mean + sum(max(mean - (now - t), 0.0) for t in self.running.values())
+        return hms(work / max(1, min(self.workers(), self.total - self.done - len(self.failed))))
+
+    def line(self, what):
+        print(f"[sweep +{hms(time.time() - self.t0)}] {what} | done {self.done}/{self.total}, running "
+              f"{len(self.running)}, failed {len(self.failed)}, ETA {self.eta()}", file=self.stream, flush=True)
+
+    def started(self, msg):
+        if msg["case"] not in self.running:
+            self.running[msg["case"]] = time.time()
+            self.line(f"{msg['case']} running on {msg['host']}")
+
+    def finished(self, res):
+        self.running.pop(res["case"], None)
+        if res["status"] == "failed":
+            self.failed.append(res)
+            self.line(f"{res['case']} FAILED ({res.get('error') or 'exit %s' % res['rc']})")
+        else:
+            self.done += 1
+            if res["status"] == "complete":
+                self.walls.append(res["wall_s"])
+            self.line(f"{res['case']} {res['status']} in {res['wall_s']:.0f} s on {res['host']}")
+
+
+# ----------------------------------------------------------------------------- clusters
+def make_cluster(args):
+    """A context manager yielding what Client() takes: an address or a cluster."""
+    if args.scheduler:
+        return contextlib.nullcontext(args.scheduler)
+    if args.slurm or args.slurm_dry_run:
+        from dask_jobqueue import SLURMCluster
+        prologue = ["export OMP_NUM_THREADS=1", *args.slurm_prologue]
+        return SLURMCluster(cores=args.slurm_cores, processes=args.slurm_cores, memory=args.slurm_memory,
+                            queue=args.slurm_queue, account=args.slurm_account, walltime=args.slurm_walltime,
+                            job_name="silo-sweep", interface=args.slurm_interface, python=args.slurm_python,
+                            job_script_prologue=prologue, job_extra_directives=args.slurm_directive,
+                            log_directory=str(Path(args.out).resolve() / "logs" / "slurm"),
+                            scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
+    from distributed import LocalCluster
+    return LocalCluster(n_workers=args.workers or os.cpu_count(), threads_per_worker=1, processes=True,
+                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
+
+
+# ----------------------------------------------------------------------------- commands
+def plan(cases, out, force, sweep):
+    """Cases to run; complete ones are skipped (or set aside with --force), leftovers set aside."""
+    todo, skipped = [], []
+    for line, desc, argv in cases:
+        state = case_state(out / desc)
+        if state == "complete" and not force:
+            skipped.append(desc)
+            continue
+        if state != "missing":
+            aside = out / f".{'replaced' if state == 'complete' else 'stale'}-{sweep}-{desc}"
+            os.rename(out / desc, aside)
+            print(f"[sweep] {desc}: {state} folder moved to {aside.name}", flush=True)
+        todo.append((desc, argv + (["--force"] if force else [])))
+    return todo, skipped
+
+
+def settle_aside(out, sweep, res):
+    """--force: drop the replaced record once the new one is published, else put it back."""
+    for aside in out.glob(f".replaced-{sweep}-{res['case']}"):
+        if res["status"] == "failed" and not (out / res["case"]).exists():
+            os.rename(aside, out / res["case"])
+        else:
+            shutil.rmtree(aside)
+
+
+def cmd_run(args):
+    """The `run` command; returns the exit status."""
+    from distributed import Client, as_completed
+    cases = load(args.table)
+    if args.slurm_dry_run:
+        with make_cluster(args) as cluster:
+            print(cluster.job_script())
+        return 0
+    out, sweep = Path(args.out).resolve(), uuid.uuid4().hex[:8]
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    todo, skipped = plan(cases, out, args.force, sweep)
+    print(f"[sweep {sweep}] {len(cases)} cases: {len(skipped)} already complete, {len(todo)} to run", flush=True)
+    if not todo:
+        return 0
+    cfg = {"out": str(out), "sweep": sweep, "topic": f"silo-sweep-{sweep}", "repo": args.worker_repo,
+           "yade": args.yade.split()}
+    t0, results, events = time.time(), [], queue.Queue()
+    with make_cluster(args) as cluster, Client(cluster) as client:
+        if args.slurm:
+            cluster.scale(jobs=args.slurm_jobs)
+        client.subscribe_topic(cfg["topic"], events.put)
+        prog = Progress(len(todo), lambda: sum(client.nthreads().values()))
+        futures = {client.submit(run_case, desc, argv, cfg, key=f"{desc}-{sweep}", pure=False,
+                                 retries=args.retries): desc for desc, argv in todo}
+        ac, left, last = as_completed(futures), len(futures), time.time()
+        while left:
+            for fut in ac.next_batch(block=False):
+                left -= 1
+                if fut.status == "finished":
+                    res = fut.result()
+                else:                          # KilledWorker after repeated worker deaths, or a bug
+                    res = {"case": futures[fut], "status": "failed", "host": "?", "wall_s": 0.0, "rc": None,
+                           "error": f"{type(fut.exception()).__name__}: {fut.exception()}",
+                           "log": str(out / "logs" / f"{futures[fut]}.log")}
+                settle_aside(out, sweep, res)
+                results.append(res)
+                prog.finished(res)
+            try:
+                prog.started(events.get(timeout=0.5)[1])
+            except queue.Empty:
+                pass
+            if time.time() - last >= args.progress_every:
+                prog.line("progress")
+                last = time.time()
+    for tmp in out.glob(f".tmp-{sweep}-*"):   # attempts whose worker was lost
+        shutil.rmtree(tmp, ignore_errors=True)
+    wall = time.time() - t0
+    case_sum = sum(r["wall_s"] for r in results)
+    (out / "logs" / f"sweep-{sweep}.json").write_text(json.dumps(
+        {"table": str(args.table), "wall_s": round(wall, 2), "case_wall_sum_s": round(case_sum, 2),
+         "skipped": skipped, "results": results}, indent=1) + "\n")
+    failed = [r for r in results if r["status"] == "failed"]
+    print(f"[sweep {sweep}] finished in {hms(wall)}: {len(results) - len(failed)} complete, "
+          f"{len(skipped)} skipped, {len(failed)} failed; sum of case times {case_sum:.1f} s", flush=True)
+    for r in failed:
+        print(f"FAILED {r['case']}: {r.get('error') or 'exit status %s' % r['rc']} on {r['host']}, log {r['log']}",
+              file=sys.stderr)
+        for text in r.get("tail", []):
+            print(f"    | {text}", file=sys.stderr)
+    if failed:
+        print(f"sweep.py: {len(failed)} failed case(s): {', '.join(r['case'] for r in failed)}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def cmd_status(args):
+    """The `status` command: one line per case (complete, incomplete, missing, failed, in progress)."""
+    out = Path(args.out).resolve()
+    for _, desc, _ in load(args.table):
+        state = case_state(out / desc)
+        extra = ""
+        if state == "complete":
+            meta = json.loads((out / desc / "meta.json").read_text())
+            extra = f"{meta.get('outcome')}, T_d {meta.get('T_d_s')} s, wall {meta.get('wall_s')} s"
+        elif list(out.glob(f".tmp-*-{desc}-*")):
+            state = "in progress (or abandoned)"
+        elif (out / "logs" / f"{desc}.log").exists():
+            state = "failed" if state == "missing" else state
+            extra = f"see logs/{desc}.log"
+        print(f"{desc:24s} {state:12s} {extra}")
+    for aside in sorted(out.glob(".*-*")):
+        print(f"{'(' + aside.name + ')':24s} left by an interrupted sweep")
+    return 0
+
+
+def parser():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run every case that is not complete yet")
+    status = sub.add_parser("status", help="list each case's state")
+    for s in (run, status):
+        s.add_argument("table", help="sweep table (format of yade_scripts/sweep.table)")
+        s.add_argument("--out", required=True, help="records folder: DIR/<description>, logs in DIR/logs")
+    run.add_argument("--workers", type=int, default=None, help="local workers (default: one per core)")
+    run.add_argument("--scheduler", default=None, help="address of a running dask scheduler, tcp://host:8786")
+    run.add_argument("--force", action="store_true", help="rerun complete cases too (passed on to silo.py)")
+    run.add_argument("--retries", type=int, default=1, help="dask retries of a case whose task raised (default 1)")
+    run.add_argument("--progress-every", type=float, default=60.0, help="seconds between periodic lines")
+    run.add_argument("--yade", default="yade", help="YADE command on the workers (default: yade)")
+    run.add_argument("--worker-repo", default=str(REPO), help="path of this repository on the workers")
+    g = run.add_argument_group("Slurm (dask-jobqueue SLURMCluster; one single-threaded worker per core)")
+    g.add_argument("--slurm", action="store_true", help="start workers as Slurm jobs")
+    g.add_argument("--slurm-dry-run", action="store_true", help="print the job script and exit")
+    g.add_argument("--slurm-jobs", type=int, default=1, help="number of jobs (default 1)")
+    g.add_argument("--slurm-cores", type=int, default=4, help="cores = workers per job (default 4)")
+    g.add_argument("--slurm-memory", default="8GB", help="memory per job (default 8GB)")
+    g.add_argument("--slurm-walltime", default="04:00:00", help="walltime per job (default 04:00:00)")
+    g.add_argument("--slurm-queue", default=None, help="partition (-p)")
+    g.add_argument("--slurm-account", default=None, help="account (-A)")
+    g.add_argument("--slurm-interface", default=None, help="network interface of the workers, e.g. ib0")
+    g.add_argument("--slurm-python", default=None, help="python3 with dask on the nodes (default: this one)")
+    g.add_argument("--slurm-prologue", action="append", default=[], help="shell line before the worker (repeatable)")
+    g.add_argument("--slurm-directive", action="append", default=[], help="extra #SBATCH directive (repeatable)")
+    return p
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    if args.command == "run":
+        for name in ("workers", "retries", "slurm_jobs", "slurm_cores"):
+            value = getattr(args, name)
+            if value is not None and value < (0 if name == "retries" else 1):
+                print(f"sweep.py: error: --{name.replace('_', '-')} must be >= {0 if name == 'retries' else 1}, "
+                      f"got {value}", file=sys.stderr)
+                return 2
+        if sum(map(bool, (args.scheduler, args.slurm or args.slurm_dry_run))) > 1:
+            print("sweep.py: error: --scheduler and --slurm exclude each other", file=sys.stderr)
+            return 2
+    try:
+        return cmd_run(args) if args.command == "run" else cmd_status(args)
+    except TableError as err:
+        print(f"sweep.py: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
