@@ -126,7 +126,7 @@ def check_ranges(path, cases, silo=SILO):
             with contextlib.redirect_stderr(err):
                 module.parse_options(["--out", os.devnull, *argv])
         except SystemExit:
-            msg = (err.getvalue().strip().splitlines() or ["rejected by silo.py"])[-1]
+            msg = (err.getvalue().strip().splitlines() or ["rejected by silo.py"])[-1].split("error: ", 1)[-1]
             raise TableError(f"{path}:{line}: case {desc!r}: {msg}") from None
         except ValueError as exc:
             raise TableError(f"{path}:{line}: case {desc!r}: {exc}") from None
@@ -214,7 +214,8 @@ def run_case(desc, argv, cfg):
             status = "failed"
             if is_complete(final):            # another attempt published it meanwhile
                 return dict(result, status="exists")
-        result["tail"] = (tmp / "log").read_text(errors="replace").splitlines()[-15:]
+        if status == "failed":
+            result["tail"] = (tmp / "log").read_text(errors="replace").splitlines()[-15:]
         os.replace(tmp / "log", out / "logs" / f"{desc}.log")
         return dict(result, status=status)
     finally:
@@ -233,7 +234,7 @@ class Progress:
     def __init__(self, total, workers, stream=sys.stdout):
         self.total, self.workers, self.stream = total, workers, stream
         self.t0 = time.time()
-        self.running, self.walls, self.failed, self.done = {}, [], [], 0
+        self.running, self.walls, self.failed, self.done, self.over = {}, [], [], 0, set()
 
     def eta(self):
         if not self.walls:
@@ -249,12 +250,13 @@ class Progress:
               f"{len(self.running)}, failed {len(self.failed)}, ETA {self.eta()}", file=self.stream, flush=True)
 
     def started(self, msg):
-        if msg["case"] not in self.running:
+        if msg["case"] not in self.running and msg["case"] not in self.over:
             self.running[msg["case"]] = time.time()
             self.line(f"{msg['case']} running on {msg['host']}")
 
     def finished(self, res):
         self.running.pop(res["case"], None)
+        self.over.add(res["case"])
         if res["status"] == "failed":
             self.failed.append(res)
             self.line(f"{res['case']} FAILED ({res.get('error') or 'exit %s' % res['rc']})")
@@ -277,7 +279,7 @@ def make_cluster(args):
                             queue=args.slurm_queue, account=args.slurm_account, walltime=args.slurm_walltime,
                             job_name="silo-sweep", interface=args.slurm_interface, python=args.slurm_python,
                             job_script_prologue=prologue, job_extra_directives=args.slurm_directive,
-                            log_directory=str(Path(args.out).resolve() / "logs" / "slurm"),
+                            log_directory=None if args.slurm_dry_run else str(Path(args.out).resolve() / "logs"),
                             scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
     from distributed import LocalCluster
     return LocalCluster(n_workers=args.workers or os.cpu_count(), threads_per_worker=1, processes=True,
@@ -286,17 +288,18 @@ def make_cluster(args):
 
 # ----------------------------------------------------------------------------- commands
 def plan(cases, out, force, sweep):
-    """Cases to run; complete ones are skipped (or set aside with --force), leftovers set aside."""
+    """Cases to run; complete ones are skipped (set aside with --force), half records removed."""
     todo, skipped = [], []
     for line, desc, argv in cases:
         state = case_state(out / desc)
         if state == "complete" and not force:
             skipped.append(desc)
             continue
-        if state != "missing":
-            aside = out / f".{'replaced' if state == 'complete' else 'stale'}-{sweep}-{desc}"
-            os.rename(out / desc, aside)
-            print(f"[sweep] {desc}: {state} folder moved to {aside.name}", flush=True)
+        if state == "complete":               # --force: kept aside until the new record is in
+            os.rename(out / desc, out / f".replaced-{sweep}-{desc}")
+        elif state == "incomplete":           # a half record of a killed run: not a record
+            shutil.rmtree(out / desc)
+            print(f"[sweep] {desc}: incomplete folder (no complete meta.json) removed", flush=True)
         todo.append((desc, argv + (["--force"] if force else [])))
     return todo, skipped
 
@@ -317,6 +320,8 @@ def cmd_run(args):
     if args.slurm_dry_run:
         with make_cluster(args) as cluster:
             print(cluster.job_script())
+        print(f"# --slurm would submit {args.slurm_jobs} such job(s): {args.slurm_jobs * args.slurm_cores} "
+              f"single-threaded workers for {len(cases)} cases")
         return 0
     out, sweep = Path(args.out).resolve(), uuid.uuid4().hex[:8]
     (out / "logs").mkdir(parents=True, exist_ok=True)
@@ -336,6 +341,10 @@ def cmd_run(args):
                                  retries=args.retries): desc for desc, argv in todo}
         ac, left, last = as_completed(futures), len(futures), time.time()
         while left:
+            try:
+                started = [events.get(timeout=0.5)[1]]
+            except queue.Empty:
+                started = []
             for fut in ac.next_batch(block=False):
                 left -= 1
                 if fut.status == "finished":
@@ -347,10 +356,8 @@ def cmd_run(args):
                 settle_aside(out, sweep, res)
                 results.append(res)
                 prog.finished(res)
-            try:
-                prog.started(events.get(timeout=0.5)[1])
-            except queue.Empty:
-                pass
+            for msg in started:                # after the results: a worker starts its next case
+                prog.started(msg)              # only once the previous one has finished
             if time.time() - last >= args.progress_every:
                 prog.line("progress")
                 last = time.time()
