@@ -1,0 +1,207 @@
+"""The dask sweep runner yade_scripts/sweep.py (issue 11).
+
+Real YADE runs on the tiniest scene silo.py accepts (20 spheres, dt 4.5e-5 s,
+0.05 s of discharge: about 4 s per case), a fake `yade` for the publish logic,
+and table validation / Slurm job scripts without YADE or Slurm.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from conftest import REPO, YADE
+
+sys.path.insert(0, str(REPO / "yade_scripts"))
+import sweep  # noqa: E402
+
+SWEEP = REPO / "yade_scripts" / "sweep.py"
+HEADER = "description cstar particles seed t_max dt"
+requires_yade = pytest.mark.skipif(YADE is None, reason="Debian's yade is not on PATH")
+
+
+def tiny(desc, seed, cstar=0.0, particles=20):
+    return f"{desc} {cstar} {particles} {seed} 0.05 4.5e-5"
+
+
+def write_table(tmp_path, *rows, header=HEADER):
+    path = tmp_path / "cases.table"
+    path.write_text("# test table\n" + "\n".join([header, *rows]) + "\n")
+    return path
+
+
+def run_sweep(*args, timeout=55):
+    return subprocess.run([sys.executable, str(SWEEP), *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, cwd=REPO, stdin=subprocess.DEVNULL)
+
+
+def assert_records(out, cases):
+    """Every case complete exactly once under out/<case>, nothing else left but logs."""
+    for case in cases:
+        meta = json.loads((out / case / "meta.json").read_text())
+        assert meta["status"] == "complete" and meta["case"] == case
+        assert (out / case / "record.csv").exists() and (out / "logs" / f"{case}.log").exists()
+        assert not list((out / case).glob("*.tmp"))
+    assert sorted(p.name for p in out.iterdir()) == sorted([*cases, "logs"])
+
+
+def silo_children():
+    import psutil
+    found = []
+    for p in psutil.process_iter(["cmdline"]):
+        cmd = p.info["cmdline"] or []
+        if any(str(c).endswith("silo.py") for c in cmd):
+            found.append(p)
+    return found
+
+
+# ----------------------------------------------------------------------------- real YADE
+@requires_yade
+@pytest.mark.yade
+def test_local_cluster_runs_every_case_once(tmp_path):
+    out = tmp_path / "out"
+    table = write_table(tmp_path, tiny("a", 1), tiny("b", 2), tiny("c", 3, cstar=0.1))
+    proc = run_sweep("run", table, "--out", out, "--workers", 2)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert_records(out, ["a", "b", "c"])
+    assert "3 complete, 0 skipped, 0 failed" in proc.stdout and "ETA" in proc.stdout
+    before = {c: (out / c / "meta.json").stat().st_mtime_ns for c in "abc"}
+    again = run_sweep("run", table, "--out", out, "--workers", 2, timeout=20)
+    assert again.returncode == 0 and "3 already complete, 0 to run" in again.stdout
+    assert before == {c: (out / c / "meta.json").stat().st_mtime_ns for c in "abc"}
+    status = run_sweep("status", table, "--out", out, timeout=20)
+    assert status.stdout.count(" complete ") == 3
+
+
+@requires_yade
+@pytest.mark.yade
+def test_killed_worker_case_is_rerun_elsewhere_exactly_once(tmp_path):
+    import psutil
+    from distributed import Client, LocalCluster
+    out = tmp_path / "out"
+    table = write_table(tmp_path, tiny("a", 1), tiny("b", 2), tiny("c", 3))
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        pids = set(client.run(os.getpid).values())
+        runner = subprocess.Popen([sys.executable, str(SWEEP), "run", table, "--out", out,
+                                   "--scheduler", cluster.scheduler_address],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+        victim = None
+        deadline = time.time() + 30
+        while victim is None and time.time() < deadline:
+            for p in silo_children():
+                with_parent = p.ppid() in pids and time.time() - p.create_time() > 1.0
+                if with_parent and str(tmp_path) in " ".join(p.cmdline()):
+                    victim = p
+                    break
+            time.sleep(0.1)
+        assert victim is not None, "no yade case started on the cluster's workers"
+        killed_case = next(c for c in victim.cmdline() if ".tmp-" in c).split("/")[-1]
+        os.kill(victim.ppid(), signal.SIGKILL)          # the worker, in the middle of the case
+        t_kill = time.time()
+        stdout, stderr = runner.communicate(timeout=50)
+    assert runner.returncode == 0, stdout + stderr
+    assert not victim.is_running() or victim.status() == psutil.STATUS_ZOMBIE   # died with its worker
+    assert not [p for p in silo_children() if str(tmp_path) in " ".join(p.cmdline())]
+    assert_records(out, ["a", "b", "c"])
+    report = json.loads(next((out / "logs").glob("sweep-*.json")).read_text())
+    assert sorted(r["case"] for r in report["results"]) == ["a", "b", "c"]
+    assert all(r["status"] == "complete" for r in report["results"])
+    assert (out / killed_case / "meta.json").stat().st_mtime > t_kill   # rerun after the kill
+
+
+@requires_yade
+@pytest.mark.yade
+def test_failing_case_is_named_and_others_complete(tmp_path):
+    out = tmp_path / "out"
+    # 10000 spheres pass validate() ([20, 20000]) but not the fill cloud: silo.py fails at build
+    table = write_table(tmp_path, tiny("good", 1), tiny("too-many", 1, particles=10000))
+    proc = run_sweep("run", table, "--out", out, "--workers", 2)
+    assert proc.returncode == 1
+    assert "FAILED too-many: exit status 1" in proc.stderr and "do not fit the fill cloud" in proc.stderr
+    assert "1 failed case(s): too-many" in proc.stderr
+    assert (out / "logs" / "too-many.log").exists() and not (out / "too-many").exists()
+    assert_records(out, ["good"])
+    assert "too-many" in run_sweep("status", table, "--out", out, timeout=20).stdout
+
+
+# ----------------------------------------------------------------------------- no YADE needed
+@pytest.mark.parametrize("rows, header, message", [
+    ((tiny("a", 1),), HEADER + " bogus_opt", "column 'bogus_opt' is not a silo.py option"),
+    (("a 0 20 1 0.05 4.5e-5 wedge",), HEADER + " hopper",
+     "case 'a' column 'hopper': 'wedge' is neither a number nor a quoted string"),
+    ((tiny("a", 1, cstar=1.5),), HEADER, "case 'a': --cstar must be in [0.0, 1.0], got 1.5"),
+    ((tiny("a", 1, particles=5),), HEADER, "case 'a': --particles must be in [20, 20000], got 5"),
+    (("a 0 20",), HEADER, ":3: 3 cells for the 6 columns"),
+    ((tiny("a", 1), tiny("a", 2)), HEADER, "description 'a' is given twice"),
+    ((tiny("a", 1) + " 2",), HEADER + " threads", "column 'threads' is not allowed"),
+    (("a 20",), "description particles", "required: --cstar"),
+])
+def test_bad_table_exits_2_before_any_cluster(tmp_path, rows, header, message):
+    out = tmp_path / "out"
+    t0 = time.time()
+    proc = run_sweep("run", write_table(tmp_path, *rows, header=header), "--out", out, timeout=30)
+    assert proc.returncode == 2 and message in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "[sweep" not in proc.stdout
+    assert not out.exists() and time.time() - t0 < 20
+
+
+def test_project_sweep_table_is_valid():
+    cases = sweep.load(REPO / "yade_scripts" / "sweep.table")
+    assert cases[0][1] == "cstar-0" and cases[0][2] == ["--cstar", "0.0", "--t-max", "60.0"]
+
+
+def test_equals_repeats_the_cell_above(tmp_path):
+    cases = sweep.load(write_table(tmp_path, "a 0.1 'wedge'", "b = =", header="description cstar hopper"))
+    assert cases[1][2] == ["--cstar", "0.1", "--hopper", "wedge"]
+
+
+FAKE_YADE = """\
+import json, os, sys, time
+out = sys.argv[sys.argv.index("--out") + 1]
+case = os.path.basename(out)
+os.makedirs(out)
+if os.environ.get("FAKE_RACE"):            # another attempt publishes the case meanwhile
+    rival = os.path.join(os.path.dirname(os.path.dirname(out)), case)
+    os.makedirs(rival)
+    json.dump({"status": "complete", "by": "rival"}, open(os.path.join(rival, "meta.json"), "w"))
+json.dump({"status": "complete", "by": "fake", "case": case}, open(os.path.join(out, "meta.json"), "w"))
+"""
+
+
+def fake_cfg(tmp_path):
+    script = tmp_path / "fake_yade.py"
+    script.write_text(textwrap.dedent(FAKE_YADE))
+    out = tmp_path / "out"
+    (out / "logs").mkdir(parents=True)
+    return out, {"out": str(out), "sweep": "t", "topic": "t", "repo": str(REPO),
+                 "yade": [sys.executable, str(script)]}
+
+
+def test_publish_is_atomic_and_never_twice(tmp_path, monkeypatch):
+    out, cfg = fake_cfg(tmp_path)
+    assert sweep.run_case("a", [], cfg)["status"] == "complete"
+    assert json.loads((out / "a" / "meta.json").read_text())["by"] == "fake"
+    assert sweep.run_case("a", [], cfg)["status"] == "exists"          # already there: not rerun
+    monkeypatch.setenv("FAKE_RACE", "1")
+    assert sweep.run_case("b", [], cfg)["status"] == "exists"          # lost the rename race
+    assert json.loads((out / "b" / "meta.json").read_text())["by"] == "rival"
+    assert sorted(p.name for p in out.iterdir()) == ["a", "b", "logs"]  # no temp folder left
+
+
+def test_slurm_dry_run_job_script(tmp_path):
+    pytest.importorskip("dask_jobqueue")
+    proc = run_sweep("run", write_table(tmp_path, tiny("a", 1)), "--out", tmp_path / "out", "--slurm-dry-run",
+                     "--slurm-cores", 3, "--slurm-memory", "6GB", "--slurm-walltime", "01:30:00",
+                     "--slurm-queue", "short", "--slurm-account", "proj42", "--slurm-jobs", 2,
+                     "--slurm-prologue", "module load yade", timeout=50)
+    assert proc.returncode == 0, proc.stderr
+    for text in ("#SBATCH -p short", "#SBATCH -A proj42", "#SBATCH --cpus-per-task=3", "#SBATCH --mem=6G",
+                 "#SBATCH -t 01:30:00", "export OMP_NUM_THREADS=1", "module load yade", "--nthreads 1",
+                 "--nworkers 3", "would submit 2 such job(s): 6 single-threaded workers for 1 cases"):
+        assert text in proc.stdout
+    assert not (tmp_path / "out").exists()
