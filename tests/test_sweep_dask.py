@@ -34,9 +34,9 @@ def write_table(tmp_path, *rows, header=HEADER):
     return path
 
 
-def run_sweep(*args, timeout=55):
+def run_sweep(*args, timeout=55, env=None):
     return subprocess.run([sys.executable, str(SWEEP), *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=REPO, stdin=subprocess.DEVNULL)
+                          timeout=timeout, cwd=REPO, stdin=subprocess.DEVNULL, env=env)
 
 
 def assert_records(out, cases):
@@ -165,6 +165,8 @@ import json, os, sys, time
 out = sys.argv[sys.argv.index("--out") + 1]
 case = os.path.basename(out)
 os.makedirs(out)
+if os.environ.get("FAKE_FAIL"):
+    sys.exit("fake yade: told to fail")
 if os.environ.get("FAKE_RACE"):            # another attempt publishes the case meanwhile
     rival = os.path.join(os.path.dirname(os.path.dirname(out)), case)
     os.makedirs(rival)
@@ -205,3 +207,29 @@ def test_slurm_dry_run_job_script(tmp_path):
                  "--nworkers 3", "would submit 2 such job(s): 6 single-threaded workers for 1 cases"):
         assert text in proc.stdout
     assert not (tmp_path / "out").exists()
+
+
+def test_force_replaces_and_half_records_are_removed(tmp_path):
+    out, cfg = fake_cfg(tmp_path)
+    table = write_table(tmp_path, "a 0", "b 0", header="description cstar")
+    (out / "a").mkdir()
+    (out / "a" / "meta.json").write_text('{"status": "complete", "by": "old"}')
+    (out / "b").mkdir()
+    (out / "b" / "record.csv").write_text("t_s\n")            # a killed run's half record
+    yade = " ".join(cfg["yade"])
+    first = run_sweep("run", table, "--out", out, "--workers", 1, "--yade", yade)
+    assert first.returncode == 0, first.stderr
+    assert "1 already complete, 1 to run" in first.stdout and "b: incomplete folder" in first.stdout
+    by = {c: json.loads((out / c / "meta.json").read_text())["by"] for c in "ab"}
+    assert by == {"a": "old", "b": "fake"} and not (out / "b" / "record.csv").exists()
+    forced = run_sweep("run", table, "--out", out, "--workers", 1, "--yade", yade, "--force")
+    assert forced.returncode == 0 and "0 already complete, 2 to run" in forced.stdout
+    assert json.loads((out / "a" / "meta.json").read_text())["by"] == "fake"
+    assert sorted(p.name for p in out.iterdir()) == ["a", "b", "logs"]
+    (out / "a" / "meta.json").write_text('{"status": "complete", "by": "kept"}')
+    failed = run_sweep("run", table, "--out", out, "--workers", 1, "--yade", yade, "--force",
+                       env=dict(os.environ, FAKE_FAIL="1"))
+    assert failed.returncode == 1 and "2 failed case(s)" in failed.stderr and "told to fail" in failed.stderr
+    assert "FAILED a: exit status 1" in failed.stderr and "FAILED b: exit status 1" in failed.stderr
+    assert json.loads((out / "a" / "meta.json").read_text())["by"] == "kept"     # old record put back
+    assert sorted(p.name for p in out.iterdir()) == ["a", "b", "logs"]

@@ -25,6 +25,7 @@ import json
 import logging
 import os
 import queue
+import shlex
 import shutil
 import signal
 import socket
@@ -304,18 +305,54 @@ def plan(cases, out, force, sweep):
     return todo, skipped
 
 
-def settle_aside(out, sweep, res):
-    """--force: drop the replaced record once the new one is published, else put it back."""
-    for aside in out.glob(f".replaced-{sweep}-{res['case']}"):
-        if res["status"] == "failed" and not (out / res["case"]).exists():
-            os.rename(aside, out / res["case"])
-        else:
+def drive(client, todo, cfg, args):
+    """Submit every case, print progress as they start and end; returns the result dicts."""
+    from distributed import as_completed
+    out, results, events = Path(cfg["out"]), [], queue.Queue()
+    client.subscribe_topic(cfg["topic"], events.put)
+    prog = Progress(len(todo), lambda: sum(client.nthreads().values()))
+    futures = {client.submit(run_case, desc, argv, cfg, key=f"{desc}-{cfg['sweep']}", pure=False,
+                             retries=args.retries): desc for desc, argv in todo}
+    ac, left, last = as_completed(futures), len(futures), time.time()
+    while left:
+        try:
+            started = [events.get(timeout=0.5)[1]]
+        except queue.Empty:
+            started = []
+        for fut in ac.next_batch(block=False):
+            left -= 1
+            if fut.status == "finished":
+                res = fut.result()
+            else:                              # KilledWorker after repeated worker deaths, or a bug
+                res = {"case": futures[fut], "status": "failed", "host": "?", "wall_s": 0.0, "rc": None,
+                       "error": f"{type(fut.exception()).__name__}: {fut.exception()}",
+                       "log": str(out / "logs" / f"{futures[fut]}.log")}
+            results.append(res)
+            prog.finished(res)
+        for msg in started:                    # after the results: a worker starts its next case
+            prog.started(msg)                  # only once the previous one has finished
+        if time.time() - last >= args.progress_every:
+            prog.line("progress")
+            last = time.time()
+    return results
+
+
+def tidy(out, sweep, temps):
+    """After a sweep (or its interruption): put back replaced records that have no successor and,
+    when no worker of ours can still be writing, remove the temp folders of lost attempts."""
+    for aside in out.glob(f".replaced-{sweep}-*"):
+        final = out / aside.name[len(f".replaced-{sweep}-"):]
+        if final.exists():
             shutil.rmtree(aside)
+        else:
+            os.rename(aside, final)
+    for tmp in out.glob(f".tmp-{sweep}-*") if temps else ():
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def cmd_run(args):
     """The `run` command; returns the exit status."""
-    from distributed import Client, as_completed
+    from distributed import Client
     cases = load(args.table)
     if args.slurm_dry_run:
         with make_cluster(args) as cluster:
@@ -330,39 +367,16 @@ def cmd_run(args):
     if not todo:
         return 0
     cfg = {"out": str(out), "sweep": sweep, "topic": f"silo-sweep-{sweep}", "repo": args.worker_repo,
-           "yade": args.yade.split()}
-    t0, results, events = time.time(), [], queue.Queue()
-    with make_cluster(args) as cluster, Client(cluster) as client:
-        if args.slurm:
-            cluster.scale(jobs=args.slurm_jobs)
-        client.subscribe_topic(cfg["topic"], events.put)
-        prog = Progress(len(todo), lambda: sum(client.nthreads().values()))
-        futures = {client.submit(run_case, desc, argv, cfg, key=f"{desc}-{sweep}", pure=False,
-                                 retries=args.retries): desc for desc, argv in todo}
-        ac, left, last = as_completed(futures), len(futures), time.time()
-        while left:
-            try:
-                started = [events.get(timeout=0.5)[1]]
-            except queue.Empty:
-                started = []
-            for fut in ac.next_batch(block=False):
-                left -= 1
-                if fut.status == "finished":
-                    res = fut.result()
-                else:                          # KilledWorker after repeated worker deaths, or a bug
-                    res = {"case": futures[fut], "status": "failed", "host": "?", "wall_s": 0.0, "rc": None,
-                           "error": f"{type(fut.exception()).__name__}: {fut.exception()}",
-                           "log": str(out / "logs" / f"{futures[fut]}.log")}
-                settle_aside(out, sweep, res)
-                results.append(res)
-                prog.finished(res)
-            for msg in started:                # after the results: a worker starts its next case
-                prog.started(msg)              # only once the previous one has finished
-            if time.time() - last >= args.progress_every:
-                prog.line("progress")
-                last = time.time()
-    for tmp in out.glob(f".tmp-{sweep}-*"):   # attempts whose worker was lost
-        shutil.rmtree(tmp, ignore_errors=True)
+           "yade": shlex.split(args.yade)}
+    t0, finished = time.time(), False
+    try:
+        with make_cluster(args) as cluster, Client(cluster) as client:
+            if args.slurm:
+                cluster.scale(jobs=args.slurm_jobs)
+            results = drive(client, todo, cfg, args)
+            finished = True
+    finally:
+        tidy(out, sweep, temps=finished or not args.scheduler)
     wall = time.time() - t0
     case_sum = sum(r["wall_s"] for r in results)
     (out / "logs" / f"sweep-{sweep}.json").write_text(json.dumps(
@@ -432,8 +446,14 @@ def parser():
     return p
 
 
+def _terminate(signum, frame):
+    """SIGTERM (scancel, kill) unwinds like Ctrl-C, so the cluster and its workers are closed."""
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv=None):
     args = parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminate)
     if args.command == "run":
         for name in ("workers", "retries", "slurm_jobs", "slurm_cores"):
             value = getattr(args, name)
@@ -449,6 +469,9 @@ def main(argv=None):
     except TableError as err:
         print(f"sweep.py: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("sweep.py: interrupted; complete cases are kept, a rerun does the rest", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
