@@ -202,7 +202,7 @@ def run_case(desc, argv, cfg):
                 if proc.poll() is None:       # interrupted: never leave a writer behind
                     proc.kill()
                     proc.wait()
-        result.update(rc=rc, wall_s=round(time.time() - t0, 2))
+        result.update(rc=rc, wall_s=round(time.time() - t0, 2), started=round(t0, 2))
         if rc == 0 and is_complete(tmp / desc):
             try:
                 os.rename(tmp / desc, final)  # atomic; fails if final already holds a record
@@ -284,7 +284,7 @@ def make_cluster(args):
                             scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
     from distributed import LocalCluster
     return LocalCluster(n_workers=args.workers or os.cpu_count(), threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
+                        host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
 
 
 # ----------------------------------------------------------------------------- commands
@@ -311,7 +311,7 @@ def drive(client, todo, cfg, args):
     out, results, events = Path(cfg["out"]), [], queue.Queue()
     client.subscribe_topic(cfg["topic"], events.put)
     prog = Progress(len(todo), lambda: sum(client.nthreads().values()))
-    futures = {client.submit(run_case, desc, argv, cfg, key=f"{desc}-{cfg['sweep']}", pure=False,
+    futures = {client.submit(run_case, desc, argv, cfg, key=f"silo-case-{cfg['sweep']}-{desc}", pure=False,
                              retries=args.retries): desc for desc, argv in todo}
     ac, left, last = as_completed(futures), len(futures), time.time()
     while left:
@@ -352,6 +352,7 @@ def tidy(out, sweep, temps):
 
 def cmd_run(args):
     """The `run` command; returns the exit status."""
+    import dask
     from distributed import Client
     cases = load(args.table)
     if args.slurm_dry_run:
@@ -369,22 +370,27 @@ def cmd_run(args):
     cfg = {"out": str(out), "sweep": sweep, "topic": f"silo-sweep-{sweep}", "repo": args.worker_repo,
            "yade": shlex.split(args.yade)}
     t0, finished = time.time(), False
-    try:
-        with make_cluster(args) as cluster, Client(cluster) as client:
+    try:      # saturation 1: one case per worker, the rest queued on the scheduler for whoever is free
+        with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}), \
+                make_cluster(args) as cluster, Client(cluster) as client:
             if args.slurm:
                 cluster.scale(jobs=args.slurm_jobs)
+            t_up = time.time() - t0
             results = drive(client, todo, cfg, args)
+            t_run = time.time() - t0 - t_up
             finished = True
     finally:
         tidy(out, sweep, temps=finished or not args.scheduler)
     wall = time.time() - t0
     case_sum = sum(r["wall_s"] for r in results)
     (out / "logs" / f"sweep-{sweep}.json").write_text(json.dumps(
-        {"table": str(args.table), "wall_s": round(wall, 2), "case_wall_sum_s": round(case_sum, 2),
+        {"table": str(args.table), "wall_s": round(wall, 2), "cluster_start_s": round(t_up, 2),
+         "cases_wall_s": round(t_run, 2), "case_wall_sum_s": round(case_sum, 2),
          "skipped": skipped, "results": results}, indent=1) + "\n")
     failed = [r for r in results if r["status"] == "failed"]
     print(f"[sweep {sweep}] finished in {hms(wall)}: {len(results) - len(failed)} complete, "
-          f"{len(skipped)} skipped, {len(failed)} failed; sum of case times {case_sum:.1f} s", flush=True)
+          f"{len(skipped)} skipped, {len(failed)} failed; sum of case times {case_sum:.1f} s "
+          f"(cluster start {t_up:.1f} s, cases {t_run:.1f} s)", flush=True)
     for r in failed:
         print(f"FAILED {r['case']}: {r.get('error') or 'exit status %s' % r['rc']} on {r['host']}, log {r['log']}",
               file=sys.stderr)
