@@ -212,8 +212,9 @@ def test_slurm_dry_run_job_script(tmp_path):
 def test_force_replaces_and_half_records_are_removed(tmp_path):
     out, cfg = fake_cfg(tmp_path)
     table = write_table(tmp_path, "a 0", "b 0", header="description cstar")
+    inputs = sweep.load(table)[0].inputs              # what silo.py would record for row a
     (out / "a").mkdir()
-    (out / "a" / "meta.json").write_text('{"status": "complete", "by": "old"}')
+    (out / "a" / "meta.json").write_text(json.dumps({"status": "complete", "by": "old", "inputs": inputs}))
     (out / "b").mkdir()
     (out / "b" / "record.csv").write_text("t_s\n")            # a killed run's half record
     yade = " ".join(cfg["yade"])
@@ -233,3 +234,18 @@ def test_force_replaces_and_half_records_are_removed(tmp_path):
     assert "FAILED a: exit status 1" in failed.stderr and "FAILED b: exit status 1" in failed.stderr
     assert json.loads((out / "a" / "meta.json").read_text())["by"] == "kept"     # old record put back
     assert sorted(p.name for p in out.iterdir()) == ["a", "b", "logs"]
+
+
+def test_complete_record_with_other_inputs_needs_force(tmp_path):
+    out, cfg = fake_cfg(tmp_path)
+    table = write_table(tmp_path, "a 0.25", header="description cstar")
+    inputs = sweep.load(table)[0].inputs
+    assert inputs["n_particles"] == 3000 and inputs["friction"]["mu_st"] > 0.8
+    (out / "a").mkdir()
+    (out / "a" / "meta.json").write_text(json.dumps({"status": "complete", "by": "old",
+                                                     "inputs": dict(inputs, seed=99)}))
+    proc = run_sweep("run", table, "--out", out, "--yade", " ".join(cfg["yade"]), timeout=30)
+    assert proc.returncode == 2 and "made with other inputs than the table's: a; give --force" in proc.stderr
+    assert "other-inputs" in run_sweep("status", table, "--out", out, timeout=30).stdout
+    forced = run_sweep("run", table, "--out", out, "--workers", 1, "--yade", " ".join(cfg["yade"]), "--force")
+    assert forced.returncode == 0 and json.loads((out / "a" / "meta.json").read_text())["by"] == "fake"

@@ -15,6 +15,7 @@ existing record fails, so a case is never written twice. See SWEEP.md.
 """
 import argparse
 import ast
+import collections
 import contextlib
 import ctypes
 import errno
@@ -42,6 +43,9 @@ RESERVED = {"out": "the runner gives --out DIR/<description>",
             "threads": "the runner runs every case single-threaded (yade -j1)",
             "force": "give the runner's --force instead"}
 PR_SET_PDEATHSIG = 1
+
+
+Case = collections.namedtuple("Case", "line desc argv inputs")
 
 
 class TableError(ValueError):
@@ -116,31 +120,35 @@ def read_table(path, options):
     return cases
 
 
-def check_ranges(path, cases, silo=SILO):
-    """Run silo.py's own parser and validate() on every row (no YADE needed up to --threads)."""
-    spec = importlib.util.spec_from_file_location("_silo_options", silo)
-    module = importlib.util.module_from_spec(spec)
+def with_inputs(path, cases, silo=SILO):
+    """Cases with the inputs dict silo.py would record, from silo.py's own parser, validate()
+    and run_inputs() in plain Python (validate imports yade only for its last checks)."""
+    spec = importlib.util.spec_from_file_location("_silo_for_sweep", silo)
+    module = importlib.util.module_from_spec(spec)   # a private copy: patching it touches nothing else
     spec.loader.exec_module(module)
+    validate, module.validate = module.validate, lambda opts: None
+    out = []
     for line, desc, argv in cases:
         err = io.StringIO()
         try:
             with contextlib.redirect_stderr(err):
-                module.parse_options(["--out", os.devnull, *argv])
+                opts = module.parse_options(["--out", os.devnull, *argv])
+            validate(opts)
         except SystemExit:
             msg = (err.getvalue().strip().splitlines() or ["rejected by silo.py"])[-1].split("error: ", 1)[-1]
             raise TableError(f"{path}:{line}: case {desc!r}: {msg}") from None
         except ValueError as exc:
             raise TableError(f"{path}:{line}: case {desc!r}: {exc}") from None
         except ImportError as exc:
-            if exc.name != "yade":       # validate() imports yade only for its last checks
+            if exc.name != "yade":
                 raise
+        out.append(Case(line, desc, argv, json.loads(json.dumps(module.run_inputs(opts)))))
+    return out
 
 
 def load(path, silo=SILO):
     """The validated cases of a table (TableError otherwise)."""
-    cases = read_table(path, silo_options(silo))
-    check_ranges(path, cases, silo)
-    return cases
+    return with_inputs(path, read_table(path, silo_options(silo)), silo)
 
 
 # ----------------------------------------------------------------------------- one case (on a worker)
@@ -152,10 +160,14 @@ def is_complete(folder):
         return False
 
 
-def case_state(folder):
-    """'complete', 'incomplete' (a folder without a complete meta.json) or 'missing'."""
+def case_state(folder, inputs=None):
+    """'complete', 'other-inputs' (complete, but not made by `inputs`), 'incomplete' (a folder
+    without a complete meta.json) or 'missing'."""
     folder = Path(folder)
-    return "complete" if is_complete(folder) else "incomplete" if folder.exists() else "missing"
+    if is_complete(folder):
+        made = json.loads((folder / "meta.json").read_text()).get("inputs")
+        return "complete" if inputs is None or made == inputs else "other-inputs"
+    return "incomplete" if folder.exists() else "missing"
 
 
 def _die_with_parent(parent_pid):
@@ -289,14 +301,20 @@ def make_cluster(args):
 
 # ----------------------------------------------------------------------------- commands
 def plan(cases, out, force, sweep):
-    """Cases to run; complete ones are skipped (set aside with --force), half records removed."""
+    """Cases to run; complete ones are skipped (set aside with --force), half records removed;
+    TableError if a complete record was made with other inputs and --force is not given."""
+    states = {c.desc: case_state(out / c.desc, c.inputs) for c in cases}
+    other = [d for d, st in states.items() if st == "other-inputs"]
+    if other and not force:
+        raise TableError(f"complete records in {out} were made with other inputs than the table's: "
+                         f"{', '.join(other)}; give --force to replace them")
     todo, skipped = [], []
-    for line, desc, argv in cases:
-        state = case_state(out / desc)
+    for line, desc, argv, _ in cases:
+        state = states[desc]
         if state == "complete" and not force:
             skipped.append(desc)
             continue
-        if state == "complete":               # --force: kept aside until the new record is in
+        if state in ("complete", "other-inputs"):   # --force: kept aside until the new record is in
             os.rename(out / desc, out / f".replaced-{sweep}-{desc}")
         elif state == "incomplete":           # a half record of a killed run: not a record
             shutil.rmtree(out / desc)
@@ -404,10 +422,10 @@ def cmd_run(args):
 def cmd_status(args):
     """The `status` command: one line per case (complete, incomplete, missing, failed, in progress)."""
     out = Path(args.out).resolve()
-    for _, desc, _ in load(args.table):
-        state = case_state(out / desc)
+    for _, desc, _, inputs in load(args.table):
+        state = case_state(out / desc, inputs)
         extra = ""
-        if state == "complete":
+        if state in ("complete", "other-inputs"):
             meta = json.loads((out / desc / "meta.json").read_text())
             extra = f"{meta.get('outcome')}, T_d {meta.get('T_d_s')} s, wall {meta.get('wall_s')} s"
         elif list(out.glob(f".tmp-*-{desc}-*")):
