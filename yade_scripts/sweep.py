@@ -48,8 +48,8 @@ PR_SET_PDEATHSIG = 1
 Case = collections.namedtuple("Case", "line desc argv inputs")
 
 
-class TableError(ValueError):
-    """A sweep table the runner refuses (exit status 2)."""
+class UsageError(ValueError):
+    """A table, record folder or cluster the runner refuses before any case runs (exit status 2)."""
 
 
 # ----------------------------------------------------------------------------- the table
@@ -67,35 +67,35 @@ def silo_options(silo=SILO):
 
 
 def read_table(path, options):
-    """[(line, description, silo argv)] from a sweep table; TableError names column/row/value."""
+    """[(line, description, silo argv)] from a sweep table; UsageError names column/row/value."""
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as err:
-        raise TableError(f"{path}: cannot read the table ({err.strerror})") from err
+        raise UsageError(f"{path}: cannot read the table ({err.strerror})") from err
     lines = [(i, s.split()) for i, s in enumerate(text.splitlines(), 1)
              if s.strip() and not s.lstrip().startswith("#")]
     if not lines:
-        raise TableError(f"{path}: no header line")
+        raise UsageError(f"{path}: no header line")
     (hline, header), rows = lines[0], lines[1:]
     if "description" not in header or len(set(header)) != len(header):
-        raise TableError(f"{path}:{hline}: the header needs one 'description' column and unique names, got {header}")
+        raise UsageError(f"{path}:{hline}: the header needs one 'description' column and unique names, got {header}")
     for col in header:
         if col in RESERVED:
-            raise TableError(f"{path}:{hline}: column {col!r} is not allowed: {RESERVED[col]}")
+            raise UsageError(f"{path}:{hline}: column {col!r} is not allowed: {RESERVED[col]}")
         if col != "description" and "--" + col.replace("_", "-") not in options:
             allowed = sorted(o[2:].replace("-", "_") for o in options if o[2:] not in RESERVED)
-            raise TableError(f"{path}:{hline}: column {col!r} is not a silo.py option (allowed: {', '.join(allowed)})")
+            raise UsageError(f"{path}:{hline}: column {col!r} is not a silo.py option (allowed: {', '.join(allowed)})")
     cases, prev = [], {}
     for line, cells in rows:
         if len(cells) != len(header):
-            raise TableError(f"{path}:{line}: {len(cells)} cells for the {len(header)} columns {header}")
+            raise UsageError(f"{path}:{line}: {len(cells)} cells for the {len(header)} columns {header}")
         row = {c: (prev.get(c, v) if v == "=" else v) for c, v in zip(header, cells)}
         prev, desc = row, row["description"]
         if desc.startswith(".") or "/" in desc or desc == "logs" or desc == "=":
-            raise TableError(f"{path}:{line}: description {desc!r} is not a usable folder name")
+            raise UsageError(f"{path}:{line}: description {desc!r} is not a usable folder name")
         if desc in (c[1] for c in cases):
-            raise TableError(f"{path}:{line}: description {desc!r} is given twice")
+            raise UsageError(f"{path}:{line}: description {desc!r} is given twice")
         argv = []
         for col in header:
             if col == "description":
@@ -104,19 +104,19 @@ def read_table(path, options):
             try:
                 value = ast.literal_eval(cell)
             except (ValueError, SyntaxError):
-                raise TableError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} is neither a number "
+                raise UsageError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} is neither a number "
                                  f"nor a quoted string (write '{cell}')") from None
             if options[opt] == "flag":
                 if not isinstance(value, bool):
-                    raise TableError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} must be True or False")
+                    raise UsageError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} must be True or False")
                 argv += [opt] if value else []
             elif isinstance(value, (int, float, str)) and not isinstance(value, bool):
                 argv += [opt, str(value)]
             else:
-                raise TableError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} must be a number or a string")
+                raise UsageError(f"{path}:{line}: case {desc!r} column {col!r}: {cell!r} must be a number or a string")
         cases.append((line, desc, argv))
     if not cases:
-        raise TableError(f"{path}: no case under the header")
+        raise UsageError(f"{path}: no case under the header")
     return cases
 
 
@@ -136,9 +136,9 @@ def with_inputs(path, cases, silo=SILO):
             validate(opts)
         except SystemExit:
             msg = (err.getvalue().strip().splitlines() or ["rejected by silo.py"])[-1].split("error: ", 1)[-1]
-            raise TableError(f"{path}:{line}: case {desc!r}: {msg}") from None
+            raise UsageError(f"{path}:{line}: case {desc!r}: {msg}") from None
         except ValueError as exc:
-            raise TableError(f"{path}:{line}: case {desc!r}: {exc}") from None
+            raise UsageError(f"{path}:{line}: case {desc!r}: {exc}") from None
         except ImportError as exc:
             if exc.name != "yade":
                 raise
@@ -147,7 +147,7 @@ def with_inputs(path, cases, silo=SILO):
 
 
 def load(path, silo=SILO):
-    """The validated cases of a table (TableError otherwise)."""
+    """The validated cases of a table (UsageError otherwise)."""
     return with_inputs(path, read_table(path, silo_options(silo)), silo)
 
 
@@ -281,6 +281,23 @@ class Progress:
 
 
 # ----------------------------------------------------------------------------- clusters
+def _started(cls, **kwargs):
+    """cls(**kwargs), a cluster that starts in its constructor; UsageError if it cannot."""
+    try:
+        return cls(**kwargs)
+    except (RuntimeError, ValueError, OSError) as err:
+        raise UsageError(f"cannot start the {cls.__name__}: {err}") from None
+
+
+def connect(target):
+    """A Client of a cluster or of a scheduler address; UsageError if it cannot be reached."""
+    from distributed import Client
+    try:
+        return Client(target, timeout="20s")
+    except (OSError, ValueError) as err:
+        raise UsageError(f"cannot reach the dask scheduler {target}: {err}") from None
+
+
 def make_cluster(args):
     """A context manager yielding what Client() takes: an address or a cluster."""
     if args.scheduler:
@@ -288,25 +305,25 @@ def make_cluster(args):
     if args.slurm or args.slurm_dry_run:
         from dask_jobqueue import SLURMCluster
         prologue = ["export OMP_NUM_THREADS=1", *args.slurm_prologue]
-        return SLURMCluster(cores=args.slurm_cores, processes=args.slurm_cores, memory=args.slurm_memory,
+        return _started(SLURMCluster,cores=args.slurm_cores, processes=args.slurm_cores, memory=args.slurm_memory,
                             queue=args.slurm_queue, account=args.slurm_account, walltime=args.slurm_walltime,
                             job_name="silo-sweep", interface=args.slurm_interface, python=args.slurm_python,
                             job_script_prologue=prologue, job_extra_directives=args.slurm_directive,
                             log_directory=None if args.slurm_dry_run else str(Path(args.out).resolve() / "logs"),
                             scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
     from distributed import LocalCluster
-    return LocalCluster(n_workers=args.workers or os.cpu_count(), threads_per_worker=1, processes=True,
+    return _started(LocalCluster, n_workers=args.workers or os.cpu_count(), threads_per_worker=1, processes=True,
                         host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
 
 
 # ----------------------------------------------------------------------------- commands
 def plan(cases, out, force, sweep):
     """Cases to run; complete ones are skipped (set aside with --force), half records removed;
-    TableError if a complete record was made with other inputs and --force is not given."""
+    UsageError if a complete record was made with other inputs and --force is not given."""
     states = {c.desc: case_state(out / c.desc, c.inputs) for c in cases}
     other = [d for d, st in states.items() if st == "other-inputs"]
     if other and not force:
-        raise TableError(f"complete records in {out} were made with other inputs than the table's: "
+        raise UsageError(f"complete records in {out} were made with other inputs than the table's: "
                          f"{', '.join(other)}; give --force to replace them")
     todo, skipped = [], []
     for line, desc, argv, _ in cases:
@@ -371,7 +388,6 @@ def tidy(out, sweep, temps):
 def cmd_run(args):
     """The `run` command; returns the exit status."""
     import dask
-    from distributed import Client
     cases = load(args.table)
     if args.slurm_dry_run:
         with make_cluster(args) as cluster:
@@ -390,7 +406,7 @@ def cmd_run(args):
     t0, finished = time.time(), False
     try:      # saturation 1: one case per worker, the rest queued on the scheduler for whoever is free
         with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}), \
-                make_cluster(args) as cluster, Client(cluster) as client:
+                make_cluster(args) as cluster, connect(cluster) as client:
             if args.slurm:
                 cluster.scale(jobs=args.slurm_jobs)
             t_up = time.time() - t0
@@ -490,7 +506,7 @@ def main(argv=None):
             return 2
     try:
         return cmd_run(args) if args.command == "run" else cmd_status(args)
-    except TableError as err:
+    except UsageError as err:
         print(f"sweep.py: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
