@@ -2,7 +2,7 @@
 #
 #   make figures   the study: DEM records (run only if missing) -> fits -> figures + report
 #   make test      setup, then the whole pytest suite (fracosc, analysis, real YADE runs)
-#   make dem       the full c* sweep through yade-batch (skips complete cases)
+#   make dem       the full c* sweep through the Dask sweep runner (skips complete cases)
 #   make bench     speed/accuracy tables of fracosc and of the DEM scene
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #
@@ -84,10 +84,12 @@ figures: $(FIGURE_OUTPUTS)
 $(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $(SETUP_STAMP)
 	$(PY) -m analysis --results results --figures figures
 
+# The sweep runner (dask.distributed LocalCluster, one single-threaded worker per job) skips
+# complete cases, never writes a case twice or half, and exits non-zero naming every failed
+# case (yade-batch exits 0 when every job failed). A cluster: see yade_scripts/SWEEP.md.
 dem: $(SETUP_STAMP)
 	@test -f $(SILO) -a -f $(SWEEP_TABLE) || { echo "dem: $(SILO) or $(SWEEP_TABLE) does not exist yet; nothing can be run"; exit 1; }
-	@mkdir -p results/dem/logs
-	$(YADE_BATCH) -j $(JOBS) --job-threads=1 --log 'results/dem/logs/@.log' $(SWEEP_TABLE) $(SILO)
+	$(PY) yade_scripts/sweep.py run $(SWEEP_TABLE) --out results/dem --workers $(JOBS)
 
 # --- tests and benchmarks ------------------------------------------------------
 test: $(SETUP_STAMP)

@@ -34,8 +34,9 @@ def tiny_pair(tmp_path_factory):
 @pytest.mark.yade
 def test_bridges_raise_the_peak_shear_stress(tiny_pair):
     (dry, _), (wet, _) = tiny_pair["no_bridge"], tiny_pair["bridge"]
-    assert dry["physics"]["capillary"]["gamma_eff_N_m"] == 0.0
-    assert wet["physics"]["capillary"]["gamma_eff_N_m"] == pytest.approx(300 * 0.0725)
+    assert dry["physics"]["capillary"]["surface_tension_N_m"] == 0.0          # Scholtes law, K = 0
+    assert wet["physics"]["capillary"]["surface_tension_N_m"] == pytest.approx(300 * 0.0725)
+    assert wet["physics"]["capillary"]["model"].startswith("YADE Scholtes liquid bridge")
     # same friction (mu_st at c* = 1), same packing seed: only the bridge differs.
     # Under 6 kPa a cohesion of several kPa must show as a clearly higher peak.
     assert wet["tau_peak_Pa"] > 1.3 * dry["tau_peak_Pa"], (wet["tau_peak_Pa"], dry["tau_peak_Pa"])

@@ -21,7 +21,7 @@ import sweep  # noqa: E402
 
 SWEEP = REPO / "yade_scripts" / "sweep.py"
 HEADER = "description cstar particles seed t_max dt"
-requires_yade = pytest.mark.skipif(YADE is None, reason="Debian's yade is not on PATH")
+from conftest import requires_yade  # noqa: E402  (skips only outside CI)
 
 
 def tiny(desc, seed, cstar=0.0, particles=20):
@@ -118,15 +118,19 @@ def test_killed_worker_case_is_rerun_elsewhere_exactly_once(tmp_path):
 @pytest.mark.yade
 def test_failing_case_is_named_and_others_complete(tmp_path):
     out = tmp_path / "out"
-    # 10000 spheres pass validate() ([20, 20000]) but not the fill cloud: silo.py fails at build
-    table = write_table(tmp_path, tiny("good", 1), tiny("too-many", 1, particles=10000))
+    # a case that passes validation but fails when it runs: its fill cache cannot be made
+    (tmp_path / "blocker").write_text("a file where the fill cache folder should be\n")
+    table = write_table(tmp_path, tiny("good", 1), tiny("broken", 2))
+    table.write_text(table.read_text().replace("description", "description fill_cache", 1)
+                     .replace("\ngood ", f"\ngood '{tmp_path / 'fills'}' ")
+                     .replace("\nbroken ", f"\nbroken '{tmp_path / 'blocker' / 'fills'}' "))
     proc = run_sweep("run", table, "--out", out, "--workers", 2)
-    assert proc.returncode == 1
-    assert "FAILED too-many: exit status 1" in proc.stderr and "do not fit the fill cloud" in proc.stderr
-    assert "1 failed case(s): too-many" in proc.stderr
-    assert (out / "logs" / "too-many.log").exists() and not (out / "too-many").exists()
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "FAILED broken: exit status 1" in proc.stderr
+    assert "1 failed case(s): broken" in proc.stderr
+    assert (out / "logs" / "broken.log").exists() and not (out / "broken").exists()
     assert_records(out, ["good"])
-    assert "too-many" in run_sweep("status", table, "--out", out, timeout=20).stdout
+    assert "broken" in run_sweep("status", table, "--out", out, timeout=20).stdout
 
 
 # ----------------------------------------------------------------------------- no YADE needed
@@ -135,7 +139,7 @@ def test_failing_case_is_named_and_others_complete(tmp_path):
     (("a 0 20 1 0.05 4.5e-5 wedge",), HEADER + " hopper",
      "case 'a' column 'hopper': 'wedge' is neither a number nor a quoted string"),
     ((tiny("a", 1, cstar=1.5),), HEADER, "case 'a': --cstar must be in [0.0, 1.0], got 1.5"),
-    ((tiny("a", 1, particles=5),), HEADER, "case 'a': --particles must be in [20, 20000], got 5"),
+    ((tiny("a", 1, particles=5),), HEADER, "case 'a': --particles must be in [20, 5440], got 5"),
     (("a 0 20",), HEADER, ":3: 3 cells for the 6 columns"),
     ((tiny("a", 1), tiny("a", 2)), HEADER, "description 'a' is given twice"),
     ((tiny("a", 1) + " 2",), HEADER + " threads", "column 'threads' is not allowed"),

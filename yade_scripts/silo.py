@@ -151,8 +151,10 @@ def check_out(out):
         raise ValueError(f"--out {out!r}: cannot write in {parent!r} ({err.strerror})") from None
 
 
-def validate(opts):
-    """Raise ValueError naming the option, its value and the allowed range."""
+def validate(opts, out=True):
+    """Raise ValueError naming the option, its value and the allowed range. Plain Python (the
+    sweep runner calls it with out=False before any case runs); under YADE it also checks
+    --threads against yade -j."""
     for name, kind, _, _ in OPTIONS:
         setattr(opts, name, _convert(name, kind, getattr(opts, name)))
     params._check("--cstar", opts.cstar, 0.0, 1.0)
@@ -167,13 +169,17 @@ def validate(opts):
     params._check("--t-max", opts.t_max, params.RECORD_DT, 1000.0)
     params._check("--stall-t", opts.stall_t, 0.1, 100.0)
     params._check("--outlet", opts.outlet, 2 * params.d_range()[1] * 0.5, params.SECTION_W)
-    from yade import O
-    params._check("--threads", opts.threads, 1, max(1, O.numThreads))
     if opts.force_factor is not None:
         params._check("--force-factor", opts.force_factor, 0.0, 1e6)
     if opts.vb is not None:
         params._check("--vb", opts.vb, 1e-15, 1e-6)
-    check_out(opts.out)
+    try:
+        from yade import O
+        params._check("--threads", opts.threads, 1, max(1, O.numThreads))
+    except ImportError:                                 # plain Python: yade -j is not known here
+        params._check("--threads", opts.threads, 1, os.cpu_count() or 1)
+    if out:
+        check_out(opts.out)
 
 
 def calibration(opts):

@@ -53,16 +53,19 @@ class UsageError(ValueError):
 
 
 # ----------------------------------------------------------------------------- the table
+def _silo_module(silo=SILO):
+    """A private copy of silo.py imported in plain Python (its YADE imports are lazy)."""
+    spec = importlib.util.spec_from_file_location("_silo_for_sweep", silo)
+    module = importlib.util.module_from_spec(spec)   # a private copy: patching it touches nothing else
+    spec.loader.exec_module(module)
+    return module
+
+
 def silo_options(silo=SILO):
-    """{'--option': 'flag' | 'value'} of silo.py's command line, read from its source."""
-    opts = {}
-    for node in ast.walk(ast.parse(silo.read_text())):
-        if isinstance(node, ast.Call) and getattr(node.func, "attr", None) == "add_argument":
-            action = {k.arg: k.value for k in node.keywords}.get("action")
-            kind = "flag" if isinstance(action, ast.Constant) and action.value == "store_true" else "value"
-            for a in node.args:
-                if isinstance(a, ast.Constant) and str(a.value).startswith("--"):
-                    opts[a.value] = kind
+    """{'--option': 'flag' | 'value'} of silo.py's command line: its OPTIONS table (the one
+    option set of a case, shared with yade-batch tables) and the --out / --force options."""
+    opts = {"--" + name.replace("_", "-"): "value" for name, *_ in _silo_module(silo).OPTIONS}
+    opts.update({"--out": "value", "--force": "flag"})
     return opts
 
 
@@ -123,17 +126,15 @@ def read_table(path, options):
 def with_inputs(path, cases, silo=SILO):
     """Cases with the inputs dict silo.py would record, from silo.py's own parser, validate()
     and run_inputs() in plain Python (validate imports yade only for its last checks)."""
-    spec = importlib.util.spec_from_file_location("_silo_for_sweep", silo)
-    module = importlib.util.module_from_spec(spec)   # a private copy: patching it touches nothing else
-    spec.loader.exec_module(module)
-    validate, module.validate = module.validate, lambda opts: None
+    module = _silo_module(silo)
+    validate, module.validate = module.validate, lambda opts, out=True: None
     out = []
     for line, desc, argv in cases:
         err = io.StringIO()
         try:
             with contextlib.redirect_stderr(err):
                 opts = module.parse_options(["--out", os.devnull, *argv])
-            validate(opts)
+            validate(opts, out=False)
         except SystemExit:
             msg = (err.getvalue().strip().splitlines() or ["rejected by silo.py"])[-1].split("error: ", 1)[-1]
             raise UsageError(f"{path}:{line}: case {desc!r}: {msg}") from None
