@@ -74,8 +74,8 @@ endif
 # Figures and report are remade when a record, the sweep table or the analysis /
 # fracosc sources change (analysis reuses fits whose inputs are byte-identical).
 ANALYSIS_SRC   := $(wildcard analysis/*.py fracosc/*.py)
-DEM_INPUTS     := $(wildcard results/dem/*/record.csv results/dem/*/meta.json results/dem/*/wall_stress.csv)
-FIGURE_NAMES   := fig4_bcrit fig5_wall_stress fig6_dry_discharge fig7_height_loss fig8_alpha_lambda early_warning
+DEM_INPUTS     := $(wildcard results/dem/*/record.csv results/dem/*/meta.json results/dem/*/wall_stress.csv) results/bridge/two_spheres.json
+FIGURE_NAMES   := fig4_bcrit fig5_wall_stress fig6_dry_discharge fig7_height_loss fig8_alpha_lambda early_warning fig_bridge_force
 FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES),figures/$(f).png figures/$(f).pdf)
 
 figures: $(FIGURE_OUTPUTS)

@@ -14,7 +14,7 @@ place (temporary names, os.replace), so a failed run leaves the existing ones un
 Fits of a case are reused from an existing <results>/fits.json when its record, meta,
 the fracosc sources and analysis/{fitting,records,paper}.py are byte-identical (sha256 key); --refit forces.
 Writes <results>/fits.json, <results>/report.md, <figures>/{fig4_bcrit, fig5_wall_stress,
-       fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning}.{png,pdf}
+       fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf}
 """
 import argparse
 import hashlib
@@ -64,6 +64,13 @@ def data_problems(recs, refused, missing, dem):
     for r in recs:
         if r.wall_stress_problem:
             problems.append((r.case, f"broken wall stress: {r.wall_stress_problem}"))
+    calibrations = {}
+    for r in recs:
+        if r.cstar > 0 and not r.meta.get("synthetic"):
+            calibrations.setdefault(r.meta.get("calibration"), []).append(r.case)
+    if len(calibrations) > 1:                 # one report, one calibration (issue 10)
+        problems.append(("calibration", "records of different calibrations would be mixed: " + "; ".join(
+            f"{name}: {', '.join(cases)}" for name, cases in sorted(calibrations.items(), key=str))))
     dry = figures.record_for(recs, 0.0)
     if dry is not None and dry.wall_stress is None and not dry.wall_stress_problem:
         problems.append((dry.case, f"{dry.path / 'wall_stress.csv'}: missing (Fig. 5 draws the wall "
@@ -192,6 +199,7 @@ def main(argv=None):
         staged += figures.fig7_fits(recs, fits, fracosc, staging)
         staged += figures.fig8_params(recs, fits, staging, fracosc)
         staged += figures.fig_early_warning(recs, fits, staging, fracosc)
+        staged += figures.fig_bridge_force(staging)
         written = [figs / path.name for path in staged]
 
         code_sha = sources_sha256()

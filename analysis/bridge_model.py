@@ -129,7 +129,8 @@ def force_separation_figure(path, yade_json=None, volume=1.0e-9, radius=None, ga
     """Force against gap: printed eq. (3)-(7), corrected, Laplace-Young at constant suction, YADE.
 
     yade_json: output of yade_scripts/two_spheres.py (e.g. results/bridge/two_spheres.json); its
-    radius and gamma are used when given. Writes `path` (format from its suffix); returns path."""
+    radius and gamma are used when given. Writes `path` (format from its suffix); returns path;
+    path None: returns the matplotlib figure unsaved."""
     import json
     import os
     import sys
@@ -179,6 +180,8 @@ def force_separation_figure(path, yade_json=None, volume=1.0e-9, radius=None, ga
     ax.set_ylim(bottom=-0.05 * fisher_force(radius, gamma) * mn)
     ax.legend(fontsize=7)
     fig.tight_layout()
+    if path is None:                     # the caller saves it (analysis.figures.save)
+        return fig
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path

@@ -447,3 +447,15 @@ def fig_early_warning(records, fits, figures_dir, fracosc=None):
                  "missing points: the record never got that far or the fit failed)", fontsize=10)
     fig.tight_layout()
     return save(fig, figures_dir, "early_warning")
+
+
+BRIDGE_JSON = Path(__file__).resolve().parents[1] / "results" / "bridge" / "two_spheres.json"
+
+
+def fig_bridge_force(figures_dir, yade_json=BRIDGE_JSON):
+    """Force against separation of one liquid bridge (issue 10): eq. (3)-(7) as printed and
+    corrected, Laplace-Young at the scene's suction, and YADE's laws as two_spheres.py measured
+    them (results/bridge/two_spheres.json)."""
+    from . import bridge_model
+    fig = bridge_model.force_separation_figure(None, yade_json=str(yade_json) if Path(yade_json).is_file() else None)
+    return save(fig, figures_dir, "fig_bridge_force")

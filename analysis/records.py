@@ -12,7 +12,9 @@ A case is a directory `results/dem/<case>/` holding
 
   - "empty": emptied to the last sphere at T_d;
   - "empty-with-residue": emptied at T_d, spheres left stuck on the walls;
-  - "blocked": the outlet arched with the bed above it (T_d null);
+  - "arched": the outlet arched with the bed above it (T_d null; silo.py's stop rule finds
+    sphere centres over the outlet's core, away from the walls);
+  - "blocked": older records' name for any stall with more than 1 % left (arch or residue);
   - "t_max reached while flowing": still flowing at the end of the simulated
     time, a censored record, T_d > sim_end_s (T_d null). Kept and fitted as a
     partial record, never dropped.
@@ -40,7 +42,7 @@ MIN_ROWS = 5
 CENSORED = "t_max reached while flowing"
 #: known outcomes: (blocked, has a T_d)
 OUTCOMES = {"empty": (False, True), "empty-with-residue": (False, True),
-            "blocked": (True, False), CENSORED: (False, False)}
+            "arched": (True, False), "blocked": (True, False), CENSORED: (False, False)}
 EMPTY_FRACTION = 0.01   # at most 1 % of the spheres left: a residue case counts as empty for t*
 
 

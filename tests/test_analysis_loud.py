@@ -393,3 +393,18 @@ def test_fig4_b_si_label_is_not_under_the_legend(captured, tmp_path):
         label = next(t for t in ax.texts if "b_{si}" in t.get_text())
         legend = ax.get_legend()
         assert not label.get_window_extent(renderer).overlaps(legend.get_window_extent(renderer))
+
+
+def test_records_of_two_calibrations_are_not_mixed(tmp_path, fake, capsys):
+    """Issue 10: one report, one calibration; an old-law record beside new ones is an error."""
+    dem, res, figs, table = _setup(tmp_path)
+    for case, name in (("synthetic-cstar-0.25", "scholtes-K3"), ("synthetic-cstar-1", "regime-F10")):
+        meta = json.loads((dem / case / "meta.json").read_text())
+        meta.pop("synthetic", None)
+        meta["calibration"] = name
+        (dem / case / "meta.json").write_text(json.dumps(meta))
+    before = _snapshot(res, figs)
+    assert _main(res, figs, dem, table) == 1
+    err = capsys.readouterr().err
+    assert "different calibrations would be mixed" in err and "regime-F10: synthetic-cstar-1" in err
+    _assert_untouched(before, res, figs)

@@ -13,7 +13,7 @@ from analysis import __main__ as entry, fitting, records
 
 DATA = Path(__file__).resolve().parent / "data" / "synthetic"
 FIGURES = ("fig4_bcrit", "fig5_wall_stress", "fig6_dry_discharge", "fig7_height_loss",
-           "fig8_alpha_lambda", "early_warning")
+           "fig8_alpha_lambda", "early_warning", "fig_bridge_force")
 
 
 @dataclasses.dataclass(frozen=True)
