@@ -359,6 +359,7 @@ class Scene:
             raise RuntimeError(f"saved fill {path}: its inputs differ from this case's (delete it)")
         O.load(path)
         self.fill_sim_s, self.fill_wall_s = saved["fill_sim_s"], saved["fill_wall_s"]
+        self.fill_cpu_s = saved.get("fill_cpu_s")
         self.walls = [(fid, z0, z1, np.array(n), area) for fid, z0, z1, n, area in saved["walls"]]
         self.lock_ids, self.sphere_ids = saved["lock_ids"], saved["sphere_ids"]
         self.mass_total = sum(O.bodies[i].state.mass for i in self.sphere_ids)
@@ -374,14 +375,15 @@ class Scene:
     def make_fill(self, path, inputs):
         """Build the cloud, let it fall and settle on the lock at FILL_MU, save it atomically."""
         from yade import O
-        wall0 = time.time()
+        wall0, cpu0 = time.time(), time.process_time()
         info = build(self.opts, self.cal)
         self.sphere_ids = info["sphere_ids"]
         t_fill = settle(self, params.FILL_V_SETTLED, 0.3, params.FILL_T_MAX, label="fill")
         os.makedirs(os.path.dirname(path), exist_ok=True)
         tmp = f"{path[:-len('.bin.gz')]}.{os.getpid()}.tmp.bin.gz"
         O.save(tmp)
-        info.update(inputs=inputs, fill_sim_s=round(t_fill, 4), fill_wall_s=round(time.time() - wall0, 2))
+        info.update(inputs=inputs, fill_sim_s=round(t_fill, 4), fill_wall_s=round(time.time() - wall0, 2),
+                    fill_cpu_s=round(time.process_time() - cpu0, 2))
         write_atomic(path[:-len(".bin.gz")] + ".json", json.dumps(info) + "\n")
         os.replace(tmp, path)                      # the .bin.gz last: it is what "exists" tests
         print(f"[silo] fill saved: {path} ({t_fill:.2f} s simulated, {time.time() - wall0:.0f} s wall)", flush=True)
@@ -799,15 +801,15 @@ def run_case(opts):
         print(f"[silo] {opts.out}: complete with the same inputs, skipped", flush=True)
         return done
     meta_path = os.path.join(opts.out, "meta.json")
-    wall0 = time.time()
+    wall0, cpu0 = time.time(), time.process_time()
     scene = Scene(opts)
     h_bed, t_fill, t_rest = fill(scene)
-    wall_fill = time.time() - wall0
+    wall_fill, cpu_fill = time.time() - wall0, time.process_time() - cpu0
     steps_fill = scene.steps
     print(f"[silo] filled: h_bed={h_bed:.4f} m after {t_fill:.2f}+{t_rest:.2f} s simulated "
           f"({'fill made here' if scene.fill_made else 'saved fill loaded'}), {wall_fill:.0f} s wall", flush=True)
     rows, outcome, stress = discharge(scene)
-    wall = time.time() - wall0
+    wall, cpu = time.time() - wall0, time.process_time() - cpu0
     written = [os.path.join(opts.out, "record.csv")]
     write_atomic(written[0],
                  csv_text(("t_s", "h_m", "mass_in_silo_kg", "n_in_silo"), rows, ("%.4f", "%.6f", "%.6f", "%d")))
@@ -825,8 +827,10 @@ def run_case(opts):
         "mass_total_kg": scene.mass_total,
         "fill_sim_s": round(t_fill + t_rest, 4),
         "fill_file": os.path.basename(scene.fill_file), "fill_made_here": scene.fill_made,
-        "fill_saved_wall_s": scene.fill_wall_s,
+        "fill_saved_wall_s": scene.fill_wall_s, "fill_saved_cpu_s": scene.fill_cpu_s,
         "wall_s": round(wall, 2), "fill_wall_s": round(wall_fill, 2),
+        # CPU time of this process (s): the cost measure that a loaded machine does not inflate
+        "cpu_s": round(cpu, 2), "fill_cpu_s": round(cpu_fill, 2),
         "particle_steps_per_s": round(scene.steps / wall) if wall > 0 else None,
         "discharge_particle_steps_per_s": (round((scene.steps - steps_fill) / (wall - wall_fill))
                                            if wall > wall_fill else None),
