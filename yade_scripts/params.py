@@ -105,8 +105,9 @@ C_MAX_PA = 10.6e3           # Sect. 2: c_max = 10.6 kPa at c* = 1 (c* = c / c_ma
 # factor of 600. The name/source strings below are copied into every record's inputs: changing them
 # makes `make dem` rerun every c* > 0 case, so they keep the text the committed sweep was run with.
 CALIBRATION = {
-    "name": "scholtes-K?",            # set with the force factor chosen by the shear box (issue 10)
-    "source": "issue 10: Scholtes liquid bridge (Laplace-Young tables), force factor from the shear box",
+    "name": "scholtes-K1",
+    "source": ("issue 10: Scholtes liquid bridge (Laplace-Young tables), physical force (K = 1): at c* = 1 the "
+               "60 mm shear box at 0.5-1.5 kPa gives peak phi 42.7 deg, c 0.21 kPa >= 0.115 kPa (criterion)"),
     "wet_law": "scholtes",
     # Scholtes law (Law2_ScGeom_CapillaryPhys_Capillarity): constant suction. The dimensionless
     # suction u* = uc R / gamma fixes the bridge: U_STAR = 9.44 holds Vb = 1.0e-9 m^3 at contact
@@ -119,7 +120,9 @@ CALIBRATION = {
     # (60 mm box, 0.5-1.5 kPa, calibration.py LOW series) gives at c* = 1 a peak cohesion of at least
     # 0.115 kPa: Table 1's sigma_cp = 0.484 kPa at phi = 39.1 deg is the uniaxial strength of a
     # Mohr-Coulomb material with c = sigma_cp (1 - sin phi) / (2 cos phi) = 0.115 kPa. If none does, 10.
-    "bridge_force_factor": 3.0,
+    # RESULT (results/shear/low-sch-K1): K = 1 already gives c = 0.21 kPa (3-point fit; the dry series'
+    # intercept scatters by +-0.14 kPa), so K = 1: the physical bridge, no force factor.
+    "bridge_force_factor": 1.0,
     "theta_deg": 0.0,                 # wetting angle of the tables (fully wetting)
     "dcap": 0.0,                      # viscel only: capillary-phase damping, N s/m
 }
