@@ -182,6 +182,8 @@ def main(argv=None):
     else:
         fig5_rows.append(("DEM wall stress", "no DEM wall-stress record"
                           + (f" ({dry.wall_stress_problem})" if dry is not None and dry.wall_stress_problem else "")))
+    shear_path = results / "shear" / "summary.json"
+    shear_summary = json.loads(shear_path.read_text()) if shear_path.is_file() else None
     fig5_summary = {"formulas": silo_theory.__doc__.split("\n\n", 1)[1].strip(), "rows": fig5_rows}
 
     # everything is made under temporary names first (figures in a staging directory beside
@@ -215,7 +217,8 @@ def main(argv=None):
         report.write_report(report_tmp, dem_dir=dem, records=recs, refused=refused,
                             missing=missing, fits=fits, fit_problem=fit_problem,
                             table1_rows=table1_rows, fig5_summary=fig5_summary,
-                            figures_written=written, code_sha=code_sha, problems=problems)
+                            figures_written=written, code_sha=code_sha, problems=problems,
+                            shear_summary=shear_summary)
         for src, dest in list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]:
             os.replace(src, dest)
     finally:

@@ -402,8 +402,68 @@ def section_summary(records, fits, table1_rows):
     return "\n".join(out)
 
 
+def _capillary(records):
+    """The capillary block of the first wet record's inputs (the calibration of the run), or None."""
+    for r in records:
+        cap = (r.meta.get("inputs") or {}).get("capillary")
+        if r.cstar > 0 and cap:
+            return cap
+    return None
+
+
+def section_liquid_bridge(records, shear_summary):
+    """Issue 10: the bridge law the records used, its force against separation, and the shear box."""
+    out = ["## 7b. Liquid bridge and what c* means (issue 10)
+"]
+    cap = _capillary(records)
+    if cap is None:
+        out.append("No wet record: no capillary law to report.
+")
+    else:
+        cal = cap.get("calibration", {})
+        out.append(f"Wet law of the records: {cap.get('model')}. Calibration `{cal.get('name')}`: force factor "
+                   f"K = {cal.get('bridge_force_factor')}, dimensionless suction u* = {cal.get('u_star')} "
+                   f"(bridge volume {cal.get('Vb_m3')} m^3 at contact between two d63 spheres), surface tension "
+                   f"and suction both scaled by c* K, so F(D; c*) = c* F(D; 1) at every separation D "
+                   f"(Sect. 4). Tables checksum {cap.get('tables')}. Walls carry no bridge with this law; "
+                   "phi_w(c*) of Table 1 (21 -> 18 deg) is the walls' only change with c*.
+")
+    out.append("Force against separation of one bridge (two 7.1 mm spheres, gamma 0.0725 N/m, K = 1): "
+               "`figures/fig_bridge_force.png` -- eq. (3)-(7) as printed (a constant 0.13 mN that never "
+               "ruptures), corrected (constant volume, 1.35 mN at contact, rupture 1.0 mm), the Laplace-Young "
+               "bridge at constant suction and YADE's laws as `yade_scripts/two_spheres.py` measured them "
+               "(`results/bridge/two_spheres.json`): Scholtes 1.386 mN at contact, rupture at 0.34 mm; "
+               "ViscElCap Willett_numeric 0 while touching, 1.36 mN just apart; hertz-adhesion 1.62 mN "
+               "at contact only. Corrections C1-C5 are named in `analysis/bridge_model.py`.
+")
+    if not shear_summary:
+        out.append("No shear-box summary (`results/shear/summary.json`).
+")
+        return "\n".join(out)
+    rows = []
+    for s in shear_summary.get("series", []):
+        if "peak" not in s or not str(s.get("tag", "")).startswith("low"):
+            continue
+        cal = s.get("calibration") or {}
+        law = (s.get("law") or cal.get("wet_law") or "") if s["cstar"] > 0 else "dry"
+        p, q = s["peak"], s.get("residual", {})
+        rows.append((s["tag"], f"{s['cstar']:g}", law, _f(cal.get("bridge_force_factor") if s["cstar"] > 0 else None),
+                     f"{p['phi_deg']:.1f} +- {p['phi_se_deg']:.1f}", f"{p['c_Pa'] / 1e3:.2f} +- {p['c_se_Pa'] / 1e3:.2f}",
+                     f"{q['phi_deg']:.1f} +- {q['phi_se_deg']:.1f}" if q else "n/a",
+                     f"{q['c_Pa'] / 1e3:.2f} +- {q['c_se_Pa'] / 1e3:.2f}" if q else "n/a"))
+    out.append("Virtual direct shear at silo stresses (60 x 60 mm box, plate loads 0.5-1.5 kPa, "
+               "`yade_scripts/shear_box.py`, Mohr-Coulomb by least squares over 3 loads, se from the fit "
+               "with 1 dof: it ignores packing-to-packing scatter, which the dry series shows is about "
+               "+-0.1 kPa in c). Target at c* = 1: phi 39.1 deg (Sect. 2) and c >= 0.115 kPa, the cohesion "
+               "whose uniaxial strength is Table 1's sigma_cp = 0.484 kPa.
+")
+    out.append(_table(["series", "c*", "law", "K", "peak phi (deg)", "peak c (kPa)", "residual phi (deg)",
+                       "residual c (kPa)"], rows))
+    return "\n".join(out)
+
+
 def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem, table1_rows, fig5_summary,
-                 figures_written, code_sha, problems=()):
+                 figures_written, code_sha, problems=(), shear_summary=None):
     """Compose and atomically write the report; return its path. `problems`: (case, reason)
     of a lenient run, listed at the top of section 1."""
     synthetic = [r.case for r in records if r.meta.get("synthetic")]
@@ -419,6 +479,7 @@ def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem,
              section_table1(table1_rows),
              section_fig5(fig5_summary),
              section_early_warning(records, fits),
+             section_liquid_bridge(records, shear_summary),
              "## 8. Figures\n",
              "\n".join(f"- `{p}`" for p in figures_written) + "\n"]
     path = Path(path)
