@@ -413,12 +413,10 @@ def _capillary(records):
 
 def section_liquid_bridge(records, shear_summary):
     """Issue 10: the bridge law the records used, its force against separation, and the shear box."""
-    out = ["## 7b. Liquid bridge and what c* means (issue 10)
-"]
+    out = ["## 7b. Liquid bridge and what c* means (issue 10)\n"]
     cap = _capillary(records)
     if cap is None:
-        out.append("No wet record: no capillary law to report.
-")
+        out.append("No wet record: no capillary law to report.\n")
     else:
         cal = cap.get("calibration", {})
         out.append(f"Wet law of the records: {cap.get('model')}. Calibration `{cal.get('name')}`: force factor "
@@ -426,19 +424,16 @@ def section_liquid_bridge(records, shear_summary):
                    f"(bridge volume {cal.get('Vb_m3')} m^3 at contact between two d63 spheres), surface tension "
                    f"and suction both scaled by c* K, so F(D; c*) = c* F(D; 1) at every separation D "
                    f"(Sect. 4). Tables checksum {cap.get('tables')}. Walls carry no bridge with this law; "
-                   "phi_w(c*) of Table 1 (21 -> 18 deg) is the walls' only change with c*.
-")
+                   "phi_w(c*) of Table 1 (21 -> 18 deg) is the walls' only change with c*.\n")
     out.append("Force against separation of one bridge (two 7.1 mm spheres, gamma 0.0725 N/m, K = 1): "
                "`figures/fig_bridge_force.png` -- eq. (3)-(7) as printed (a constant 0.13 mN that never "
                "ruptures), corrected (constant volume, 1.35 mN at contact, rupture 1.0 mm), the Laplace-Young "
                "bridge at constant suction and YADE's laws as `yade_scripts/two_spheres.py` measured them "
                "(`results/bridge/two_spheres.json`): Scholtes 1.386 mN at contact, rupture at 0.34 mm; "
                "ViscElCap Willett_numeric 0 while touching, 1.36 mN just apart; hertz-adhesion 1.62 mN "
-               "at contact only. Corrections C1-C5 are named in `analysis/bridge_model.py`.
-")
+               "at contact only. Corrections C1-C5 are named in `analysis/bridge_model.py`.\n")
     if not shear_summary:
-        out.append("No shear-box summary (`results/shear/summary.json`).
-")
+        out.append("No shear-box summary (`results/shear/summary.json`).\n")
         return "\n".join(out)
     rows = []
     for s in shear_summary.get("series", []):
@@ -455,8 +450,7 @@ def section_liquid_bridge(records, shear_summary):
                "`yade_scripts/shear_box.py`, Mohr-Coulomb by least squares over 3 loads, se from the fit "
                "with 1 dof: it ignores packing-to-packing scatter, which the dry series shows is about "
                "+-0.1 kPa in c). Target at c* = 1: phi 39.1 deg (Sect. 2) and c >= 0.115 kPa, the cohesion "
-               "whose uniaxial strength is Table 1's sigma_cp = 0.484 kPa.
-")
+               "whose uniaxial strength is Table 1's sigma_cp = 0.484 kPa.\n")
     out.append(_table(["series", "c*", "law", "K", "peak phi (deg)", "peak c (kPa)", "residual phi (deg)",
                        "residual c (kPa)"], rows))
     return "\n".join(out)
