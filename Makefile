@@ -3,7 +3,7 @@
 #   make figures   the study: DEM records (run only if missing) -> fits -> figures + report
 #   make test      setup, then the whole pytest suite (fracosc, analysis, real YADE runs)
 #   make dem       the full c* sweep through the Dask sweep runner (skips complete cases)
-#   make bench     speed/accuracy tables of fracosc and of the DEM scene
+#   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #
 # Variables: PYTHON (the interpreter that makes the venv, default python3),
@@ -97,6 +97,8 @@ test: $(SETUP_STAMP)
 
 bench: $(SETUP_STAMP)
 	$(PY) -m fracosc.bench
+	$(PY) -m fracosc.bench_coverage
+	$(PY) yade_scripts/bench_cases.py
 	$(YADE) -n -j2 -x yade_scripts/bench_dem.py
 
 clean-figures:
