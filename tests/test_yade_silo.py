@@ -103,6 +103,9 @@ def test_small_scene_writes_a_valid_record(small_case):
     assert meta["status"] == "complete" and meta["blocked"] is False
     assert meta["inputs"]["n_particles"] == 250 and meta["inputs"]["friction"]["mu_st"] == 0.92
     assert meta["inputs"]["capillary"] is None and meta["contact_law"] == "hertz"
+    # c* = 0 builds no capillary machinery at all (issue 10)
+    assert "Law2_ScGeom_CapillaryPhys_Capillarity" not in meta["engines"] and meta["menisci"] is None
+    assert not any("Capillary" in name for name in meta["iphys"])
     assert meta["yade_version"] and len(meta["git_commit"] or "") == 40
     # contract: samples every 0.01 s from the opening, counts fall to zero, mass = count x masses
     assert rec["t_s"][0] == 0 and np.allclose(np.diff(rec["t_s"]), params.RECORD_DT)
@@ -143,6 +146,36 @@ def test_a_case_from_the_saved_fill_equals_the_case_that_made_it(small_case, run
     run_yade(SILO, "--cstar", 0, "--out", tmp_path / "other", "--particles", 250, "--seed", 6, timeout=300)
     other = json.load(open(tmp_path / "other" / "meta.json"))
     assert other["fill_file"] != made["fill_file"] and other["fill_made_here"] is True
+
+
+@requires_yade
+@pytest.mark.yade
+def test_liquid_bridges_are_on_and_pull_in_a_wet_case(run_yade, tmp_path):
+    """c* > 0: the Scholtes law is in the engines, every interaction is MindlinCapillaryPhys and
+    the menisci checked after the switch carry force; the record names law and calibration."""
+    run_yade(SILO, "--cstar", 0.5, "--out", tmp_path, "--particles", 120, "--seed", 2, "--t-max", 1, timeout=300)
+    meta = json.load(open(tmp_path / "meta.json"))
+    assert meta["contact_law"] == "scholtes" and meta["calibration"] == params.CALIBRATION["name"]
+    cap = meta["inputs"]["capillary"]
+    assert cap["model"].startswith("YADE Scholtes liquid bridge") and cap["tables"] == params.tables_checksum()
+    assert cap["surface_tension_N_m"] == pytest.approx(0.5 * params.CALIBRATION["bridge_force_factor"] * params.GAMMA)
+    assert "Law2_ScGeom_CapillaryPhys_Capillarity" in meta["engines"]
+    assert meta["iphys"] == ["MindlinCapillaryPhys"]
+    assert meta["menisci"]["menisci_with_force"] > 0.5 * meta["menisci"]["contacts"] > 0
+
+
+@requires_yade
+@pytest.mark.yade
+def test_missing_capillary_tables_are_an_error_not_a_dry_run(tmp_path):
+    import os
+    import subprocess
+    from conftest import YADE
+    env = dict(os.environ, CAPILLARY_TABLES=str(tmp_path / "no-tables"), OMP_NUM_THREADS="1")
+    cmd = [YADE, "-n", "-j1", "-x", str(SILO), "--cstar", "0.5", "--particles", "50", "--out", str(tmp_path / "case")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 2
+    assert "--law scholtes: capillary tables folder" in proc.stderr and "does not exist" in proc.stderr
+    assert not (tmp_path / "case").exists()
 
 
 @requires_yade

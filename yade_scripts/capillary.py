@@ -51,7 +51,8 @@ if HERE not in sys.path:
 import capillary_tables  # noqa: E402  (pure numpy/scipy: the Laplace-Young solutions)
 import params  # noqa: E402  (GAMMA, the one source of physical parameters)
 
-TABLES_DIR = os.path.join(HERE, "capillary_tables")
+# the committed tables; $CAPILLARY_TABLES points elsewhere (e.g. tables of another grid)
+TABLES_DIR = os.environ.get("CAPILLARY_TABLES") or os.path.join(HERE, "capillary_tables")
 MAKE_TABLES = "python3 yade_scripts/capillary_tables.py generate --out yade_scripts/capillary_tables"
 # Recommended dimensionless suction (NEW constant; should move to params.py): u* = 9.44 gives a
 # contact bridge of 1.0e-9 m^3 between two d63 = 7.1 mm spheres (Laplace-Young, r = 1):

@@ -178,6 +178,12 @@ def validate(opts, out=True):
         params._check("--threads", opts.threads, 1, max(1, O.numThreads))
     except ImportError:                                 # plain Python: yade -j is not known here
         params._check("--threads", opts.threads, 1, os.cpu_count() or 1)
+    if opts.law == "scholtes" and opts.cstar > 0:
+        import capillary
+        try:
+            capillary.check_tables()                    # never a silently dry run
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--law scholtes: {err}") from None
     if out:
         check_out(opts.out)
 
@@ -834,6 +840,9 @@ def run_case(opts):
         "particle_steps_per_s": round(scene.steps / wall) if wall > 0 else None,
         "discharge_particle_steps_per_s": (round((scene.steps - steps_fill) / (wall - wall_fill))
                                            if wall > wall_fill else None),
+        "engines": [type(e).__name__ for e in O.engines],
+        "iphys": sorted({type(i.phys).__name__ for i in O.interactions if i.isReal}),
+        "menisci": getattr(scene, "menisci", None),
         "threads": opts.threads, "yade_version": yade.config.revision,
         "git_commit": git_commit(), "scripts_sha256": scripts_sha256(),
         "wall_stress_window_s": list(params.WALL_STRESS_WINDOW),
