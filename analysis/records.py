@@ -46,6 +46,27 @@ OUTCOMES = {"empty": (False, True), "empty-with-residue": (False, True),
 EMPTY_FRACTION = 0.01   # at most 1 % of the spheres left: a residue case counts as empty for t*
 
 
+STALL_MIN_S = 0.05      # a stall: no sphere leaves the silo for at least this long (5 samples)
+
+
+def stalls(t, n, min_s=STALL_MIN_S):
+    """Intermittency of a discharge from n_in_silo(t): the stalls (no sphere leaves for at least
+    min_s, s) that are followed by a restart (spheres leave again), their durations (s), and
+    the fraction of the flowing time (t[0] to the last exit) spent in them. A final stall with
+    no restart (an arch, a residue, the end of the record) is not counted. Dict of numbers."""
+    t, n = np.asarray(t, float), np.asarray(n, float)
+    exits = np.flatnonzero(np.diff(n) < 0) + 1           # samples at which spheres have left
+    if len(exits) == 0:
+        return {"min_s": min_s, "n": 0, "durations_s": [], "fraction": 0.0, "longest_s": 0.0}
+    times = np.concatenate([[t[0]], t[exits]])
+    gaps = np.diff(times)
+    durations = [round(float(g), 4) for g in gaps if g >= min_s - 1e-9]
+    flowing = float(times[-1] - t[0])
+    return {"min_s": min_s, "n": len(durations), "durations_s": durations,
+            "fraction": round(sum(durations) / flowing, 4) if flowing > 0 else 0.0,
+            "longest_s": max(durations, default=0.0)}
+
+
 class RecordError(ValueError):
     """A DEM record that does not satisfy the data contract."""
 
@@ -87,6 +108,11 @@ class Record:
     def sim_end(self):
         """End of the simulated time sim_end_s (s), from meta.json."""
         return float(self.meta["sim_end_s"])
+
+    @property
+    def intermittency(self):
+        """Stalls followed by restarts (see `stalls`): number, durations (s), fraction of time."""
+        return stalls(self.t, self.n)
 
     @property
     def h_bed(self):

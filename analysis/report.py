@@ -3,6 +3,7 @@ import os
 from pathlib import Path
 
 from . import paper
+from . import records as records_module
 
 PAPER_H_BED = {0.0: (paper.H_BED_DEM_DRY_M, paper.H_BED_EXP_DRY_M),
                1.0: (paper.H_BED_DEM_WET_M, paper.H_BED_EXP_WET_M)}   # Sect. 2: (DEM, experiment)
@@ -105,6 +106,11 @@ def _censored_vs_paper(record, T_paper):
             f"ours longer than the paper's (T_d > {record.sim_end:.1f} s)")
 
 
+def _stall_text(s):
+    """'n, longest s, % of time' of a record's stalls with restart (intermittent flow)."""
+    return "0" if not s["n"] else f"{s['n']}, {s['longest_s']:.2f} s, {100 * s['fraction']:.0f} %"
+
+
 def section_hbed_T(records, fits_of=None):
     rows = []
     for r in records:
@@ -117,7 +123,8 @@ def section_hbed_T(records, fits_of=None):
                      _f(r.T, "{:.3f}"), r.outcome,
                      _f(T_paper), _diff(ours_T, T_paper, " s") if r.emptied else
                      ("paper also blocked (T = 50 s drawn)" if r.blocked and r.cstar == 1.0 else
-                      (_censored_vs_paper(r, T_paper) if r.censored else "n/a"))])
+                      (_censored_vs_paper(r, T_paper) if r.censored else "n/a")),
+                     _stall_text(r.intermittency)])
     text = ["## 2. Initial bed height h_bed and emptying time T_d\n",
             f"Paper: h_bed = {paper.H_BED_DEM_DRY_M} m (DEM dry), {paper.H_BED_EXP_DRY_M} m (experiment dry), "
             f"{paper.H_BED_DEM_WET_M} / {paper.H_BED_EXP_WET_M} m (wet, Sect. 2); T = "
@@ -126,14 +133,18 @@ def section_hbed_T(records, fits_of=None):
             f"T_d = {paper.T_D_EXP_S} ± {paper.T_D_EXP_ERR_S} s and paper's DEM {paper.T_D_DEM_S} s for the "
             "dry case (Sect. 2, Fig. 6).\n"]
     text.append(_table(["case", "c*", "h_bed ours (m)", "h_bed paper DEM", "diff", "h_bed exp.",
-                        "T_d ours (s)", "T of t* (s)", "outcome", "T paper (s)", "diff (T_d)"], rows)
+                        "T_d ours (s)", "T of t* (s)", "outcome", "T paper (s)", "diff (T_d)",
+                        "stalls (n, longest, time)"], rows)
                 if rows else "(no records)\n")
     text.append("T_d is the meta's emptying time (last sphere out). T of t* (used for t* = t/T and the "
                 "fits) equals T_d, except for a case that left spheres stuck on the walls (residue), where "
                 "it is the first sample with at most 1 % of the spheres left, and a blocked case, where it "
                 "is the simulated time. A case still flowing at the end of the simulated time (outcome "
                 "'t_max reached while flowing') is censored: its T_d reads '> sim_end_s'; it is kept and "
-                "fitted as a partial record (T_d fitted, at least sim_end_s, with h*(T_d) = h_bed).\n")
+                "fitted as a partial record (T_d fitted, at least sim_end_s, with h*(T_d) = h_bed). Stalls: "
+                f"intervals of at least {records_module.STALL_MIN_S} s in which no sphere left the silo "
+                "(n_in_silo constant) and after which spheres left again (intermittent flow); the final "
+                "arrest of an arched case is not one.\n")
     for r in records:
         if r.censored:
             T_fit = (fits_of.get(r.case) or {}).get("T_d_fit_s") if fits_of else None

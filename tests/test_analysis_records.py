@@ -134,3 +134,16 @@ def test_time_scale_stops_where_the_silo_is_nearly_empty(tmp_path):
     assert not clean.residue and clean.T == clean.T_d and clean.t[clean.window].max() == pytest.approx(clean.T_d)
     blocked = records.read_case(DATA / "synthetic-cstar-1")
     assert blocked.window.all() and not blocked.residue
+
+
+def test_stalls_count_restarts_not_the_final_arrest():
+    """Intermittency (issue 12): a stall is >= 0.05 s without an exit followed by a restart."""
+    from analysis.records import stalls
+    t = np.round(np.arange(0, 3.0, 0.01), 2)
+    n = np.full(len(t), 100.0)
+    flow = (t < 0.5) | ((t >= 0.8) & (t < 1.0)) | ((t >= 1.03) & (t < 1.5))
+    n = 100 - np.cumsum(flow)                              # one sphere per sample while flowing
+    s = stalls(t, n)
+    assert s["n"] == 1 and s["durations_s"] == [pytest.approx(0.31)]   # 0.49 -> 0.80; 0.03 s gap ignored
+    assert s["fraction"] == pytest.approx(0.31 / 1.49, rel=1e-3)       # flowing until the last exit 1.49
+    assert stalls(t, np.full(len(t), 5.0))["n"] == 0                  # no exit at all: arched from t = 0
