@@ -19,6 +19,7 @@ import numbers
 
 import numpy as np
 import scipy.optimize
+import scipy.stats
 
 from .regime import classify
 from .scheme import check_alpha, check_beta, check_memory, check_N, check_T, solve
@@ -44,6 +45,12 @@ COLLINEAR_RTOL = 1e-6
 #: a parameter whose se exceeds this fraction of its value (alpha: this absolute se) is not identified
 NOT_IDENTIFIED_REL_SE = 0.5
 NOT_IDENTIFIED_ALPHA_SE = 0.2
+#: levels of the reported intervals: about +-1 se ("lo", "hi") and about +-2 se ("lo2", "hi2")
+LEVEL_1, LEVEL_2 = 0.6827, 0.9545
+#: parameters that get profile-likelihood intervals (when fitted)
+PROFILE_PARAMS = ("alpha", "beta")
+#: largest number of profile fits on each side of one parameter
+PROFILE_MAX_STEPS = 8
 
 
 @dataclass(frozen=True)
@@ -258,6 +265,134 @@ def arrest_check(t, hstar, h_bed):
     return False, ""
 
 
+
+def _f_threshold(level, dof):
+    """Profile threshold on (RSS(v) - RSS_min) / s**2 at `level`: the F(1, dof) quantile
+    (exact for a linear model with unknown sigma; -> chi2_1 as dof -> inf)."""
+    return float(scipy.stats.f.ppf(level, 1, max(dof, 1)))
+
+
+def _profile_side(prof, i, x_hat, cost_min, s2, step, bound, direction, z_targets):
+    """Walk the profile of parameter i from the estimate towards `bound` (direction +-1).
+
+    prof(i, v, x_start) -> (cost, x) minimises the cost with parameter i fixed at v.
+    Signed root z(v) = sqrt(2 (cost(v) - cost_min) / s2); returns ({target: v at which z
+    reaches the target, or None when the bound is reached first}, number of profile fits,
+    lowest cost seen). Points at k = 1, 2, 3, 5, 8, ... steps; v(z) interpolated linearly.
+    """
+    zs, vs, x_prev, fits, low = [0.0], [x_hat[i]], x_hat, 0, cost_min
+    k_seq = [1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 21.0, 34.0][:PROFILE_MAX_STEPS]
+    hit_bound = False
+    for k in k_seq:
+        v = x_hat[i] + direction * k * step
+        if direction * (v - bound) >= 0:
+            v, hit_bound = bound, True
+        cost, x_prev = prof(i, v, x_prev)
+        fits += 1
+        low = min(low, cost)
+        zs.append(math.sqrt(max(2.0 * (cost - cost_min) / s2, 0.0)))
+        vs.append(v)
+        if zs[-1] >= max(z_targets) or hit_bound:
+            break
+    zs, vs = np.maximum.accumulate(np.array(zs)), np.array(vs)   # z is non-decreasing outwards
+    out = {}
+    for zt in z_targets:
+        if zs[-1] < zt:
+            out[zt] = None                                     # not reached: open to the bound
+        else:
+            j = int(np.argmax(zs >= zt))
+            z0, z1, v0, v1 = zs[j - 1], zs[j], vs[j - 1], vs[j]
+            out[zt] = float(v1 if z1 == z0 else v0 + (v1 - v0) * (zt - z0) / (z1 - z0))
+    return out, fits, low
+
+
+def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_grid, cache, extrapolate,
+                       intervals, notes):
+    """Profile-likelihood intervals of PROFILE_PARAMS (in place in `intervals`).
+
+    For parameter i fixed at v the others are re-optimised (scipy least_squares, warm
+    started along the linearised conditional mean); the interval at level L is the set of
+    v with (RSS(v) - RSS_min) / s**2 <= F(1, m - p; L), s**2 = RSS_min / (m - p).
+    Returns ({name: not identified?}, profile function evaluations).
+    """
+    m, p = t.size, len(names)
+    s2 = 2.0 * res.cost / max(m - p, 1)
+    z1 = math.sqrt(_f_threshold(LEVEL_1, m - p))
+    z2 = math.sqrt(_f_threshold(LEVEL_2, m - p))
+    nfev = [0]
+    lo_a, hi_a = np.array(lo, float), np.array(hi, float)
+
+    def prof(i, v, x_prev):
+        free = [j for j in range(p) if j != i]
+        slope = cov[:, i] / cov[i, i] if math.isfinite(cov[i, i]) and cov[i, i] > 0 else np.zeros(p)
+        slope = np.where(np.isfinite(slope), slope, 0.0)
+        start = x_prev + slope * (v - x_prev[i])
+        full = np.array(x_prev, float)
+        full[i] = v
+
+        def residual(theta):
+            full[free] = theta
+            a, b, T_, h_ = unpack(full)
+            return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate) - hstar
+        x0 = np.clip(start[free], lo_a[free], hi_a[free])
+        x0 = np.where(np.isfinite(x0), x0, np.asarray(x_prev)[free])
+        r = scipy.optimize.least_squares(residual, x0, bounds=(lo_a[free], hi_a[free]), method="trf",
+                                         x_scale="jac", max_nfev=200)
+        nfev[0] += r.nfev
+        out = np.array(x_prev, float)
+        out[free], out[i] = r.x, v
+        return float(r.cost), out
+
+    weak_profile = {}
+    lowest = res.cost
+    for name in PROFILE_PARAMS:
+        if name not in names:
+            continue
+        i = names.index(name)
+        x_hat = res.x[i]
+        if math.isfinite(se[i]) and se[i] > 0 and not weak[i]:
+            step = float(se[i])
+        else:
+            step = 0.02 if name == "alpha" else 0.05 * max(abs(x_hat), 0.1)
+        ends = {}
+        for direction, bound in ((-1, lo[i]), (+1, hi[i])):
+            if direction * (x_hat - bound) >= -1e-12 * max(1.0, abs(bound)):   # estimate at this bound
+                ends[direction] = ({z1: float(bound), z2: float(bound)}, True)
+                continue
+            got, _, low = _profile_side(prof, i, res.x, res.cost, s2, step, bound, direction, (z1, z2))
+            lowest = min(lowest, low)
+            ends[direction] = (got, False)
+        (g_lo, _), (g_hi, _) = ends[-1], ends[+1]
+        lo1 = g_lo[z1] if g_lo[z1] is not None else None
+        hi1 = g_hi[z1] if g_hi[z1] is not None else None
+        at_lo = g_lo[z1] is not None and g_lo[z1] == lo[i]
+        at_hi = g_hi[z1] is not None and g_hi[z1] == hi[i]
+        # a side that never reached the threshold before the bound: the interval runs to the bound
+        open_lo, open_hi = lo1 is None, hi1 is None
+        lo1 = float(lo[i]) if open_lo else lo1
+        hi1 = float(hi[i]) if open_hi else hi1
+        lo2 = float(lo[i]) if g_lo[z2] is None else g_lo[z2]
+        hi2 = float(hi[i]) if g_hi[z2] is None else g_hi[z2]
+        half = 0.5 * (hi1 - lo1)
+        limit = NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * max(abs(x_hat), 1e-12)
+        wide = not half <= limit or (open_lo and open_hi)
+        if name == "beta" and x_hat <= 0:
+            wide = not half <= NOT_IDENTIFIED_REL_SE * max(hi1, 1e-12) and open_hi
+        weak_profile[name] = bool(wide)
+        method = "profile-likelihood"
+        if open_lo or open_hi or at_lo or at_hi:
+            method += " (reaches the bound " + ", ".join(
+                f"{v:g}" for v, f in ((lo[i], open_lo or at_lo), (hi[i], open_hi or at_hi)) if f) + ")"
+        if wide:
+            method = "not identified (" + method + ")"
+        intervals[name] = {"lo": float(lo1), "hi": float(hi1), "lo2": float(lo2), "hi2": float(hi2),
+                           "level": LEVEL_1, "level2": LEVEL_2, "method": method,
+                           "linearised_se": float(se[i])}
+    if 2.0 * (res.cost - lowest) / s2 > 0.1:
+        notes.append(f"the profile found a cost {res.cost - lowest:.3g} below the reported minimum "
+                     f"(the fit may not sit at the global minimum)")
+    return weak_profile, nfev[0]
+
 def _grid_for(alpha):
     """Base grid N of the Richardson model (N, 2N, 4N) for an alpha (the scheme converges
     like N^-0.4 at alpha 0.2 and like N^-1 above 0.5)."""
@@ -265,7 +400,7 @@ def _grid_for(alpha):
 
 
 def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
-        convention="sect4", N=None, h_bed=None):
+        convention="sect4", N=None, h_bed=None, profile=True):
     """Fit h*(t) (height loss h_bed - h(t), eq. 8 and 15) by bounded least squares.
 
     t : sample times (s), strictly increasing, >= 0. hstar : height loss at t (any unit).
@@ -421,20 +556,32 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
             at_bound.append(name)
             notes.append(f"{name} at its bound {res.x[i]:.6g}")
     not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
-    if not_identified:
-        notes.append(f"not identified from these data (near-collinear Jacobian): {', '.join(not_identified)}")
-    if "alpha" not in not_identified and se[0] > POORLY_DETERMINED_ALPHA_SE:
-        notes.append(f"alpha poorly determined (standard error {se[0]:.3g} > {POORLY_DETERMINED_ALPHA_SE})")
     intervals = {}
     for i, name in enumerate(names):
         if weak[i] or not math.isfinite(se[i]):
-            intervals[name] = {"lo": None, "hi": None, "level": 0.683, "method": "not identified"}
+            intervals[name] = {"lo": None, "hi": None, "lo2": None, "hi2": None, "level": LEVEL_1,
+                               "level2": LEVEL_2, "method": "not identified"}
             continue
         lo_i, hi_i = max(res.x[i] - se[i], lo[i]), min(res.x[i] + se[i], hi[i])
         method = "linearised (+-1 se)" + (", clipped at a bound" if name in at_bound or lo_i == lo[i]
                                           or hi_i == hi[i] else "")
-        intervals[name] = {"lo": float(lo_i), "hi": float(hi_i), "level": 0.683, "method": method}
+        intervals[name] = {"lo": float(lo_i), "hi": float(hi_i), "lo2": float(max(res.x[i] - 2 * se[i], lo[i])),
+                           "hi2": float(min(res.x[i] + 2 * se[i], hi[i])), "level": LEVEL_1, "level2": LEVEL_2,
+                           "method": method}
+    if profile:
+        weak_profile, n_prof = _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_grid,
+                                                  cache, auto_N, intervals, notes)
+        nfev += n_prof
+        for i, name in enumerate(names):
+            if name in weak_profile:
+                weak[i] = weak_profile[name]
+        not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
 
+    if not_identified:
+        notes.append(f"not identified from these data (near-collinear Jacobian, se or profile interval "
+                     f"too wide): {', '.join(not_identified)}")
+    if "alpha" not in not_identified and se[0] > POORLY_DETERMINED_ALPHA_SE:
+        notes.append(f"alpha poorly determined (standard error {se[0]:.3g} > {POORLY_DETERMINED_ALPHA_SE})")
     lam = lam_from_beta(alpha, beta, convention)
     lam_se = None
     if lam is None:
