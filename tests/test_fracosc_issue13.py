@@ -85,7 +85,17 @@ def test_fit_keeps_cov_jac_and_bound_flags():
     assert r.cov.shape == (4, 4) and r.jac.shape == (200, 4)
     assert math.sqrt(r.cov[0, 0]) == pytest.approx(r.alpha_se)
     assert r.at_bound == () and r.not_identified == ()
-    assert r.intervals["alpha"]["method"].startswith("linearised")
+    for name, se in (("alpha", r.alpha_se), ("beta", r.beta_se)):
+        iv = r.intervals[name]
+        assert iv["method"] == "profile-likelihood" and iv["linearised_se"] == se
+        # near-linear here: the profile interval is close to +-1 se and +-2 se
+        x = getattr(r, name)
+        assert iv["lo"] < x < iv["hi"] and iv["lo2"] < iv["lo"] and iv["hi"] < iv["hi2"]
+        assert (iv["hi"] - iv["lo"]) / 2 == pytest.approx(se, rel=0.2)
+        assert (iv["hi2"] - iv["lo2"]) / 4 == pytest.approx(se, rel=0.2)
+    assert r.intervals["T"]["method"].startswith("linearised")
+    lin = fit(t, y, profile=False)
+    assert lin.intervals["alpha"]["method"].startswith("linearised") and lin.alpha == r.alpha
     assert r.grid.startswith("richardson")
     assert all(r.grid_error[k] <= 0.2 * se for k, se in [("alpha", r.alpha_se), ("beta", r.beta_se)])
 
@@ -108,6 +118,30 @@ def test_partial_record_near_alpha_one_is_not_reported_as_precise():
         se = {"beta": r.beta_se, "T": r.T_se, "h_end": r.h_end_se}[name]
         value = {"beta": r.beta, "T": r.T, "h_end": r.h_end}[name]
         assert name in r.not_identified or abs(value - truth) < 3 * se, (name, value, se)
+
+
+def test_partial_alpha_near_one_profile_interval_reaches_bound_and_says_so():
+    t, y = record(0.99, 3.6, noise=0.001, t_max=15.0)
+    r = fit(t, y, partial=True)
+    a = r.intervals["alpha"]
+    assert a["method"].startswith("profile-likelihood")
+    assert a["lo"] <= r.alpha <= a["hi"] and a["lo2"] <= 0.99 <= a["hi2"] and a["lo2"] <= a["lo"]
+    assert (a["hi2"] == 1.0) == ("bound 1" in a["method"]) or a["hi"] < 1.0   # an end at alpha = 1 is named
+    b = r.intervals["beta"]
+    assert "beta" in r.not_identified and b["method"].startswith("not identified")
+    assert b["lo2"] <= 3.6 <= b["hi2"]                    # wide, but it holds the truth
+
+
+def test_profile_interval_is_asymmetric_where_the_cost_is():
+    # alpha 0.2 partial: few points constrain beta*; the profile is skewed, the se is not
+    t, y = record(0.2, 0.5, noise=0.004, t_max=15.0, seed=1)
+    r = fit(t, y, partial=True)
+    b = r.intervals["beta"]
+    if "beta" not in r.not_identified:
+        assert b["method"].startswith("profile-likelihood")
+        assert b["lo"] < r.beta < b["hi"]
+        up, down = b["hi"] - r.beta, r.beta - b["lo"]
+        assert max(up, down) / min(up, down) > 1.05           # not the symmetric +-se
 
 
 # ---------------------------------------------------------------- arrested records
@@ -200,4 +234,5 @@ def test_coverage_fast_subset_complete_record():
     for name in ("alpha", "beta"):
         assert row[name]["m"] == 10
         assert row[name]["cov2"] >= 0.8, row            # +-2 se holds the truth (goal 90-98 %)
+        assert row[name]["pcov2"] >= 0.8, row           # so does the 95 % profile interval
         assert 0.4 <= row[name]["spread"] <= 1.6, row    # se neither far too small nor too large
