@@ -294,6 +294,21 @@ def _profile_side(prof, i, x_hat, cost_min, s2, step, bound, direction, z_target
         vs.append(v)
         if zs[-1] >= max(z_targets) or hit_bound:
             break
+    # brackets wider than 2 steps (the walk jumped, or reached the bound): bisect them
+    for zt in sorted(z_targets):
+        for _ in range(6):
+            za = np.maximum.accumulate(np.array(zs))
+            if za[-1] < zt:
+                break
+            j = int(np.argmax(za >= zt))
+            if abs(vs[j] - vs[j - 1]) <= 2.0 * step:
+                break
+            v = 0.5 * (vs[j - 1] + vs[j])
+            cost, _ = prof(i, v, x_hat if j == 1 else x_prev)
+            fits += 1
+            low = min(low, cost)
+            zs.insert(j, math.sqrt(max(2.0 * (cost - cost_min) / s2, 0.0)))
+            vs.insert(j, v)
     zs, vs = np.maximum.accumulate(np.array(zs)), np.array(vs)   # z is non-decreasing outwards
     out = {}
     for zt in z_targets:
@@ -339,6 +354,12 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
         r = scipy.optimize.least_squares(residual, x0, bounds=(lo_a[free], hi_a[free]), method="trf",
                                          x_scale="jac", max_nfev=200)
         nfev[0] += r.nfev
+        if weak.any():       # a near-flat valley: the warm start may end in a local minimum
+            r2 = scipy.optimize.least_squares(residual, np.clip(res.x[free], lo_a[free], hi_a[free]),
+                                              bounds=(lo_a[free], hi_a[free]), method="trf", x_scale="jac",
+                                              max_nfev=200)
+            nfev[0] += r2.nfev
+            r = r2 if r2.cost < r.cost else r
         out = np.array(x_prev, float)
         out[free], out[i] = r.x, v
         return float(r.cost), out
