@@ -73,8 +73,12 @@ def test_an_incomplete_case_is_rerun_from_scratch(run_yade, tmp_path):
     case = tmp_path / "case"
     case.mkdir()
     (case / "record.csv").write_text("t_s,h_m\n0,1\n")           # a killed run: no meta.json
-    run_yade(SILO, *TINY, "--out", case, timeout=300)
+    proc = run_yade(SILO, *TINY, "--out", case, timeout=300)
     assert json.loads((case / "meta.json").read_text())["status"] == "complete"
+    # a closing line gives the outcome and names every file written (issue 9, item 7)
+    done = [ln for ln in proc.stdout.splitlines() if ln.startswith("[silo] done case:")]
+    assert len(done) == 1 and "T_d" in done[0] and f"wrote {case / 'record.csv'}" in done[0]
+    assert str(case / "meta.json") in done[0]
     assert (case / "record.csv").read_text().startswith("t_s,h_m,mass_in_silo_kg,n_in_silo\n")
 
 
