@@ -16,6 +16,9 @@ PY         := $(VENV)/bin/python
 YADE       ?= yade
 YADE_BATCH ?= yade-batch
 JOBS       ?= 2
+# fracosc coverage table in make bench: the full grid (--rows all) at 100 replicates takes hours
+COVERAGE_ROWS       ?= quick
+COVERAGE_REPLICATES ?= 100
 REPO       := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
 
 SWEEP_TABLE := yade_scripts/sweep.table
@@ -97,7 +100,7 @@ test: $(SETUP_STAMP)
 
 bench: $(SETUP_STAMP)
 	$(PY) -m fracosc.bench
-	$(PY) -m fracosc.bench_coverage
+	$(PY) -m fracosc.bench_coverage --rows $(COVERAGE_ROWS) --replicates $(COVERAGE_REPLICATES) --jobs $(JOBS)
 	$(PY) yade_scripts/bench_cases.py
 	$(YADE) -n -j2 -x yade_scripts/bench_dem.py
 
