@@ -120,8 +120,9 @@ CALIBRATION = {
     # (60 mm box, 0.5-1.5 kPa, calibration.py LOW series) gives at c* = 1 a peak cohesion of at least
     # 0.115 kPa: Table 1's sigma_cp = 0.484 kPa at phi = 39.1 deg is the uniaxial strength of a
     # Mohr-Coulomb material with c = sigma_cp (1 - sin phi) / (2 cos phi) = 0.115 kPa. If none does, 10.
-    # RESULT (results/shear/low-sch-K1): K = 1 already gives c = 0.21 kPa (3-point fit; the dry series'
-    # intercept scatters by +-0.14 kPa), so K = 1: the physical bridge, no force factor.
+    # RESULT (results/shear/README.md): K = 1 gives c = 0.21 kPa at c* = 1, so K = 1 (the physical
+    # bridge) by the letter of the criterion; but one packing per load scatters c by +-0.2 kPa
+    # (K = 3: -0.02 +- 0.17; only K = 10, 0.50 +- 0.16 kPa, is resolved): met only nominally.
     "bridge_force_factor": 1.0,
     "theta_deg": 0.0,                 # wetting angle of the tables (fully wetting)
     "dcap": 0.0,                      # viscel only: capillary-phase damping, N s/m
