@@ -4,7 +4,7 @@ Usage (SI units throughout):
     yade -n -j1 -x yade_scripts/silo.py --cstar 0.25 --out results/dem/cstar-0.25 \\
          [--particles 3000] [--seed 1] [--dt 2e-5] [--hopper pyramid|wedge] \\
          [--t-max 60] [--threads 1] [--law hertz|viscel] [--outlet 0.0425] \\
-         [--force-factor F] [--vb V] [--force]
+         [--force-factor F] [--vb V] [--scale S] [--force]
     yade-batch -j 2 --job-threads=1 yade_scripts/sweep.table yade_scripts/silo.py
       (table mode: parameters from the table's columns, see readParamsFromTable below;
        output folder results/dem/<description>)
@@ -44,6 +44,7 @@ REPO = os.path.dirname(HERE)
 # THE option set of a case, shared by the command line and by yade-batch / sweep tables
 # (a table column is an option name, `t_max` for --t-max): one default for each, so the
 # same case has the same inputs either way. (name, type, default, help); ranges in validate().
+SCALE_RANGE = (0.5, 4.0)     # --scale: allowed geometry scale factors S
 OPTIONS = (
     ("cstar", float, 0.0, "dimensionless capillary cohesion c* = c / c_max in [0, 1] (Sect. 4)"),
     ("particles", int, params.N_PARTICLES, "number of spheres"),
@@ -56,7 +57,10 @@ OPTIONS = (
     ("threads", int, 1, "OpenMP threads of the engines (<= yade -j)"),
     ("law", str, None, "contact law: hertz (c* = 0 only), viscel or hertz-adhesion; "
                        "default params.default_law(c*)"),
-    ("outlet", float, params.OUTLET_W, "outlet width, m (Fig. 1: 0.0425)"),
+    ("outlet", float, params.OUTLET_W, "outlet width, m (Fig. 1: 0.0425), before --scale"),
+    ("scale", float, 1.0, "geometry scale S in [%g, %g]: every Fig. 1 length (section, outlet, hopper and "
+                          "vertical heights, fill-cloud top; not the 1 cm wall strips) times S at the SAME "
+                          "sphere size; about 3000 S^3 --particles fill the same fraction" % SCALE_RANGE),
     ("force_factor", float, None, "override CALIBRATION bridge_force_factor (recorded in meta)"),
     ("vb", float, None, "override CALIBRATION Vb_m3, m^3 (recorded in meta)"),
     ("fill_cache", str, os.environ.get("SILO_FILL_CACHE") or os.path.join(REPO, ".cache", "fills"),
@@ -121,13 +125,14 @@ class _HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefa
     """--help keeps the module docstring's layout and shows every default."""
 
 
-def max_particles():
-    """Most spheres the fill lattice holds below H_FILL_TOP (at the largest radius of the PSD)."""
+def max_particles(scale=1.0):
+    """Most spheres the fill lattice holds below H_FILL_TOP (at the largest radius of the PSD),
+    in the silo scaled by `scale`."""
     r_max = 0.5 * params.d_range()[1]
-    a, w = 2.0 * r_max * 1.06, 0.5 * params.SECTION_W - r_max * 1.03
+    a, w = 2.0 * r_max * 1.06, 0.5 * scale * params.SECTION_W - r_max * 1.03
     per_row = int(math.floor(2 * w / a + 1e-9)) + 1
-    z0 = params.H_HOPPER + r_max * 1.05
-    layers = int(math.floor((params.H_FILL_TOP - r_max - z0) / a + 1e-9)) + 1
+    z0 = scale * params.H_HOPPER + r_max * 1.05
+    layers = int(math.floor((scale * params.H_FILL_TOP - r_max - z0) / a + 1e-9)) + 1
     return per_row ** 2 * layers
 
 
@@ -163,7 +168,8 @@ def validate(opts, out=True):
     if opts.law is None:
         opts.law = params.default_law(opts.cstar)
     params.check_law(opts.cstar, opts.law)
-    params._check("--particles", opts.particles, 20, max_particles())
+    params._check("--scale", opts.scale, *SCALE_RANGE)
+    params._check("--particles", opts.particles, 20, max_particles(opts.scale))
     params._check("--seed", opts.seed, 0, SEED_MAX)
     params._check("--dt", opts.dt, 1e-8, params.dt_max(opts.law))
     params._check("--t-max", opts.t_max, params.RECORD_DT, 1000.0)
@@ -193,9 +199,9 @@ def run_inputs(opts):
     out.update({
         "n_particles": opts.particles, "seed": opts.seed, "dt_s": opts.dt, "hopper": opts.hopper,
         "t_max_s": opts.t_max,
-        "geometry": {"outlet_w_m": opts.outlet, "section_w_m": params.SECTION_W,
-                     "h_hopper_m": params.H_HOPPER, "h_vertical_m": params.H_VERTICAL,
-                     "h_total_m": params.H_TOTAL, "wall_bin_dz_m": params.WALL_BIN_DZ},
+        "geometry": {"outlet_w_m": opts.scale * opts.outlet, "section_w_m": opts.scale * params.SECTION_W,
+                     "h_hopper_m": opts.scale * params.H_HOPPER, "h_vertical_m": opts.scale * params.H_VERTICAL,
+                     "h_total_m": opts.scale * params.H_TOTAL, "wall_bin_dz_m": params.WALL_BIN_DZ},
         "fill": {"method": ("jittered lattice above the hopper, settled at fill_mu (wall contacts too: the "
                             "smaller angle), saved once per fill key; then mu_st and phi_w restored on "
                             "every contact, re-settled"),
@@ -207,37 +213,42 @@ def run_inputs(opts):
                    "stall_t_s": opts.stall_t, "v_dead_m_s": params.V_DEAD, "arch_min_core": params.ARCH_MIN_CORE,
                    "wall_stress_window_s": list(params.WALL_STRESS_WINDOW)},
     })
+    if opts.scale != 1.0:                 # absent: S = 1 (records made before --scale stay valid)
+        out["geometry"]["scale"] = opts.scale
     if opts.cstar > 0:
         out["fill"]["bridges"] = params.FILL_BRIDGES if opts.law == "hertz-adhesion" else "on during fill"
     return out
 
 
 # ----------------------------------------------------------------------------- geometry
-def half_widths(z, hopper, outlet):
-    """(wx, wy): half widths (m) of the silo cross-section at height z above the outlet."""
-    s = min(max(z / params.H_HOPPER, 0.0), 1.0)
-    w_in = 0.5 * (outlet + (params.SECTION_W - outlet) * s)
-    w_sec = 0.5 * params.SECTION_W
+def half_widths(z, hopper, outlet, scale=1.0):
+    """(wx, wy): half widths (m) of the silo cross-section at height z above the outlet
+    (outlet: the unscaled width; every Fig. 1 length times scale)."""
+    s = min(max(z / (scale * params.H_HOPPER), 0.0), 1.0)
+    w_in = 0.5 * scale * (outlet + (params.SECTION_W - outlet) * s)
+    w_sec = 0.5 * scale * params.SECTION_W
     return (w_in, w_in) if hopper == "pyramid" else (w_in, w_sec)
 
 
-def wall_levels():
-    """z of the facet strip edges: WALL_BIN_DZ strips up to H_TOTAL, one strip above."""
-    n = int(round(params.H_TOTAL / params.WALL_BIN_DZ))
-    z = [i * params.WALL_BIN_DZ for i in range(n)] + [params.H_TOTAL, params.H_FILL_TOP]
-    return sorted(set(round(v, 9) for v in z + [params.H_HOPPER]))
+def wall_levels(scale=1.0):
+    """z of the facet strip edges: WALL_BIN_DZ strips up to H_TOTAL, one strip above (heights
+    times scale, strips still WALL_BIN_DZ)."""
+    n = int(round(scale * params.H_TOTAL / params.WALL_BIN_DZ))
+    z = [i * params.WALL_BIN_DZ for i in range(n)] + [scale * params.H_TOTAL, scale * params.H_FILL_TOP]
+    return sorted(set(round(v, 9) for v in z + [scale * params.H_HOPPER]))
 
 
-def build_walls(hopper, outlet, wall_mat):
-    """Facets of the four walls (strips), and the lock; returns (wall_info, lock_ids).
+def build_walls(hopper, outlet, wall_mat, scale=1.0):
+    """Facets of the four walls (strips), and the lock, of the silo scaled by `scale`;
+    returns (wall_info, lock_ids).
 
     wall_info: list of (facet id, z_bottom, z_top, inward unit normal, area).
     """
     from yade import O, utils
-    levels = wall_levels()
+    levels = wall_levels(scale)
     info = []
     for z0, z1 in zip(levels[:-1], levels[1:]):
-        (ax0, ay0), (ax1, ay1) = half_widths(z0, hopper, outlet), half_widths(z1, hopper, outlet)
+        (ax0, ay0), (ax1, ay1) = half_widths(z0, hopper, outlet, scale), half_widths(z1, hopper, outlet, scale)
         for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
             if sx:
                 quad = [(sx * ax0, -ay0, z0), (sx * ax0, ay0, z0), (sx * ax1, ay1, z1), (sx * ax1, -ay1, z1)]
@@ -253,25 +264,25 @@ def build_walls(hopper, outlet, wall_mat):
                     n = -n
                 fid = O.bodies.append(utils.facet(tri, fixed=True, material=wall_mat, wire=True))
                 info.append((fid, z0, z1, n, area))
-    wx, wy = half_widths(0.0, hopper, outlet)
+    wx, wy = half_widths(0.0, hopper, outlet, scale)
     lock = [(-wx, -wy, 0), (wx, -wy, 0), (wx, wy, 0), (-wx, wy, 0)]
     lock_ids = [O.bodies.append(utils.facet(t, fixed=True, material=wall_mat))
                 for t in ((lock[0], lock[1], lock[2]), (lock[0], lock[2], lock[3]))]
     return info, lock_ids
 
 
-def lattice_positions(radii, seed):
+def lattice_positions(radii, seed, scale=1.0):
     """Non-overlapping jittered lattice of sphere centres above the hopper (the fill cloud)."""
     r_max = float(np.max(radii))
     a = 2.0 * r_max * 1.06                                   # lattice spacing
-    w = 0.5 * params.SECTION_W - r_max * 1.03
+    w = 0.5 * scale * params.SECTION_W - r_max * 1.03
     xs = np.arange(-w, w + 1e-12, a)
     xs += 0.5 * (-w + w - (xs[0] + xs[-1]))                  # centre the row
     per_layer = len(xs) ** 2
     n_layers = int(math.ceil(len(radii) / per_layer))
-    z0 = params.H_HOPPER + r_max * 1.05
-    if z0 + (n_layers - 1) * a + r_max > params.H_FILL_TOP:
-        raise ValueError(f"--particles {len(radii)} do not fit the fill cloud below {params.H_FILL_TOP} m")
+    z0 = scale * params.H_HOPPER + r_max * 1.05
+    if z0 + (n_layers - 1) * a + r_max > scale * params.H_FILL_TOP:
+        raise ValueError(f"--particles {len(radii)} do not fit the fill cloud below {scale * params.H_FILL_TOP} m")
     grid = np.array([(x, y, z0 + k * a) for k in range(n_layers) for x in xs for y in xs])[:len(radii)]
     rng = np.random.default_rng(seed + 7919)
     slack = 0.5 * (a - 2 * radii)[:, None]
@@ -303,6 +314,8 @@ def fill_inputs(opts):
            "material": [params.RHO_P, params.E_P, params.NU_P, params.E_WALL, params.NU_WALL, params.HC],
            "fill": [params.FILL_MU, params.FILL_NEWTON_DAMPING, params.FILL_V_SETTLED, params.FILL_T_MAX],
            "yade_version": yade.config.revision, "scripts_sha256": scripts_sha256()}
+    if opts.scale != 1.0:                 # absent: S = 1 (the fill keys made before --scale)
+        out["scale"] = opts.scale
     if family == "viscel":
         out["cstar"], out["calibration"] = opts.cstar, calibration(opts)
     return out
@@ -325,9 +338,9 @@ def build(opts, cal):
     mat_p, mat_w = params.materials(opts.cstar, opts.law, friction=params.FILL_MU, calibration=cal)
     O.materials.append(mat_p)
     O.materials.append(mat_w)
-    walls, lock_ids = build_walls(opts.hopper, opts.outlet, mat_w)
+    walls, lock_ids = build_walls(opts.hopper, opts.outlet, mat_w, opts.scale)
     radii = params.sample_radii(opts.particles, opts.seed)
-    pos = lattice_positions(radii, opts.seed)
+    pos = lattice_positions(radii, opts.seed, opts.scale)
     sphere_ids = [O.bodies.append(utils.sphere(tuple(p), float(r), material=mat_p)) for p, r in zip(pos, radii)]
     collider, contacts = params.contact_engines(opts.cstar, opts.law, calibration=cal, fill=True)
     newton = NewtonIntegrator(gravity=(0, 0, -params.GRAVITY), damping=params.FILL_NEWTON_DAMPING, label="newton")
@@ -414,15 +427,15 @@ def spheres_state(ids):
     return pos, rad, mass, vel, [b.id for b in bodies]
 
 
-def column_floor(x, y, hopper, outlet=params.OUTLET_W):
+def column_floor(x, y, hopper, outlet=params.OUTLET_W, scale=1.0):
     """Height (m) of the hopper wall under the point (x, y): the floor of a surface column."""
-    half_in, half_sec = 0.5 * outlet, 0.5 * params.SECTION_W
+    half_in, half_sec = 0.5 * scale * outlet, 0.5 * scale * params.SECTION_W
     off = np.maximum(np.abs(x), np.abs(y)) if hopper == "pyramid" else np.abs(x)
-    return np.clip((off - half_in) / (half_sec - half_in), 0.0, 1.0) * params.H_HOPPER
+    return np.clip((off - half_in) / (half_sec - half_in), 0.0, 1.0) * (scale * params.H_HOPPER)
 
 
 def free_surface_height(pos, rad, grid=params.SURFACE_GRID, width=params.SECTION_W,
-                        hopper=params.HOPPER_DEFAULT, outlet=params.OUTLET_W):
+                        hopper=params.HOPPER_DEFAULT, outlet=params.OUTLET_W, scale=1.0):
     """Height h (m) of the bed's free surface above the outlet plane.
 
     THE estimator of the project: the section is cut into grid x grid vertical columns.
@@ -439,6 +452,7 @@ def free_surface_height(pos, rad, grid=params.SURFACE_GRID, width=params.SECTION
     inside = pos[:, 2] > 0.0
     if not np.any(inside):
         return 0.0
+    width = scale * width                                  # the scaled silo (scale: --scale)
     p, r = pos[inside], rad[inside]
     cell = np.clip(((p[:, :2] + 0.5 * width) / width * grid).astype(int), 0, grid - 1)
     centres = (np.arange(grid) + 0.5) / grid * width - 0.5 * width
@@ -451,7 +465,7 @@ def free_surface_height(pos, rad, grid=params.SURFACE_GRID, width=params.SECTION
                 continue
             order = np.argsort(p[sel, 2] - r[sel])
             bottom, top = (p[sel, 2] - r[sel])[order], (p[sel, 2] + r[sel])[order]
-            reach = float(column_floor(centres[cx], centres[cy], hopper, outlet))
+            reach = float(column_floor(centres[cx], centres[cy], hopper, outlet, scale))
             surface = None
             for b, t in zip(bottom, top):
                 if b > reach + gap:
@@ -463,12 +477,12 @@ def free_surface_height(pos, rad, grid=params.SURFACE_GRID, width=params.SECTION
     return float(np.median(tops)) if tops else 0.0
 
 
-def arched(pos, rad, outlet=params.OUTLET_W):
+def arched(pos, rad, outlet=params.OUTLET_W, scale=1.0):
     """True when spheres stand over the outlet away from the walls: at least ARCH_MIN_CORE
     centres inside the core |x|, |y| < outlet/2 - d_max (a sphere touching a hopper wall
     never has its centre there), i.e. a bed or an arch spans the outlet, not a wall residue."""
     inside = pos[:, 2] > 0.0
-    core = 0.5 * outlet - params.d_range()[1]
+    core = 0.5 * scale * outlet - params.d_range()[1]
     in_core = inside & (np.abs(pos[:, 0]) < core) & (np.abs(pos[:, 1]) < core)
     return int(np.sum(in_core)) >= params.ARCH_MIN_CORE
 
@@ -588,7 +602,8 @@ def fill(scene):
     scene.newton.damping = 0.0            # no artificial damping from here on
     t_rest = settle(scene, params.FILL_V_SETTLED, 0.1, params.FILL_T_MAX, label="re-settle")
     pos, rad, _, _, _ = spheres_state(scene.sphere_ids)
-    return free_surface_height(pos, rad, hopper=scene.opts.hopper, outlet=scene.opts.outlet), scene.fill_sim_s, t_rest
+    return (free_surface_height(pos, rad, hopper=scene.opts.hopper, outlet=scene.opts.outlet, scale=scene.opts.scale),
+            scene.fill_sim_s, t_rest)
 
 
 def wall_stress_sample(walls):
@@ -620,12 +635,12 @@ class WallStressSampler:
             self.samples.append(wall_stress_sample(self.walls))
 
 
-def wall_stress_profile(walls, samples):
+def wall_stress_profile(walls, samples, scale=1.0):
     """Rows (z_m, sigma_n_Pa, area_m2): time-averaged stress, area-weighted per height bin."""
     mean = np.mean(samples, axis=0)
     bins = {}
     for (fid, z0, z1, n, area), s in zip(walls, mean):
-        if z1 > params.H_TOTAL + 1e-9:
+        if z1 > scale * params.H_TOTAL + 1e-9:
             continue
         b = bins.setdefault(round(0.5 * (z0 + z1), 6), [0.0, 0.0])
         b[0] += s * area
@@ -675,7 +690,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
         pos, rad, mass, vel, ids = spheres_state(scene.sphere_ids)
         inside = pos[:, 2] > 0.0 if len(ids) else np.zeros(0, bool)
         n_in = int(np.sum(inside))
-        rows.append((round(t, 6), free_surface_height(pos, rad, hopper=opts.hopper, outlet=opts.outlet),
+        rows.append((round(t, 6), free_surface_height(pos, rad, hopper=opts.hopper, outlet=opts.outlet,
+                                                      scale=opts.scale),
                      float(np.sum(mass[inside])), n_in))
         gone = [i for i, p in zip(ids, pos) if p[2] < -params.DELETE_BELOW]
         for i in gone:
@@ -688,7 +704,7 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
             outcome = {"T_d_s": round(t, 6), "blocked": False, "outcome": "empty", "n_left": 0}
             break
         if t - t_last_exit >= opts.stall_t and rms_speed(vel[inside]) < params.V_DEAD:
-            if arched(pos, rad, opts.outlet):
+            if arched(pos, rad, opts.outlet, opts.scale):
                 outcome = {"T_d_s": None, "blocked": True, "outcome": "arched"}
             else:
                 outcome = {"T_d_s": round(t_last_exit, 6), "blocked": False, "outcome": "empty-with-residue"}
@@ -707,7 +723,7 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
     outcome["sim_end_s"] = round(t, 6)
     wall = time.time() - wall_t0
     outcome["discharge_python_fraction"] = round(1.0 - (scene.run_wall - run_wall0) / wall, 4) if wall > 0 else None
-    return rows, outcome, (wall_stress_profile(scene.walls, stress) if stress else [])
+    return rows, outcome, (wall_stress_profile(scene.walls, stress, opts.scale) if stress else [])
 
 
 # ----------------------------------------------------------------------------- output
