@@ -39,7 +39,8 @@ import beverloo  # noqa: E402  (the folder is put on the path just above)
 import params  # noqa: E402
 import silo  # noqa: E402
 
-PASSED = ("particles", "seed", "dt", "hopper", "outlet", "scale", "fill_cache")   # silo.OPTIONS used here
+PASSED = ("cstar", "particles", "seed", "dt", "hopper", "outlet", "scale", "fill_cache")   # silo.OPTIONS used here
+LAWS = ("hertz", "scholtes")     # dry Hertz-Mindlin (c* = 0), or the Scholtes bridges (c* > 0): a trial under mpy
 
 
 def parse_options(argv):
@@ -50,6 +51,7 @@ def parse_options(argv):
     for name in PASSED:
         kind, default, text = table[name]
         p.add_argument("--" + name.replace("_", "-"), type=kind, default=default, help=text)
+    p.add_argument("--law", default="hertz", help=f"contact law, one of {LAWS}")
     p.add_argument("--steps", type=int, default=1000, help="time steps after the lock opens")
     p.add_argument("--chunk", type=int, default=500, help="steps between counts/deletions (500 = RECORD_DT at 2e-5 s)")
     p.add_argument("--t-rate", type=float, default=0.1, help="the steady rate is fitted from this time (s) on")
@@ -61,8 +63,12 @@ def parse_options(argv):
     for name, kind, default, _ in silo.OPTIONS:          # the scene's other options at silo's defaults
         if not hasattr(opts, name):
             setattr(opts, name, default)
-    opts.cstar, opts.law, opts.out = 0.0, "hertz", None
+    if opts.law not in LAWS:
+        raise ValueError(f"--law must be one of {LAWS}, got {opts.law!r}")
+    opts.out = None
     silo.validate(opts, out=False)
+    opts.fill_cache = os.path.abspath(opts.fill_cache)
+    opts.json = opts.json and os.path.abspath(opts.json)
     params._check("--steps", opts.steps, 1, 10 ** 7)
     params._check("--chunk", opts.chunk, 1, 10 ** 6)
     params._check("--t-rate", opts.t_rate, 0.0, 100.0)
@@ -135,10 +141,23 @@ def local_count(mp_rank, parallel):
     return n, m_out, gone, m_gone
 
 
+def menisci_with_force(mp_rank, parallel):
+    """Sphere pairs of this rank's interactions with a capillary force (Scholtes law)."""
+    from yade import O
+    n = 0
+    for i in O.interactions:
+        if i.isReal and getattr(i.phys, "meniscus", False) and i.phys.fCap.norm() > 0:
+            n += 1
+    return n
+
+
 def run(opts):
     """The discharge on every rank; rank 0 returns the summary dict."""
     from yade import O, mpy as mp
     rank, size = mp.rank, mp.numThreads
+    if opts.law == "scholtes":                             # tables opened by relative name at every postLoad
+        import capillary
+        os.chdir(capillary.TABLES_DIR)                     # (rank 0's O.load, the workers' received scene)
     parallel = size > 1
     info = None
     if rank == 0:
@@ -157,7 +176,7 @@ def run(opts):
         info = mp.comm.bcast(info, root=0)
     n0 = len(info["sphere_ids"])
     t_open = None
-    rows, erased, m_erased = [], 0, 0.0
+    rows, erased, m_erased, menisci = [], 0, 0.0, []
     wall_run, cpu0 = 0.0, time.process_time()
     done = 0
     split_wall = None
@@ -185,6 +204,9 @@ def run(opts):
                 for i in gone:
                     O.bodies.erase(i)
         rows.append((round(O.time - t_open, 6), m_erased + m_out, cnt + erased))
+        if opts.law == "scholtes":
+            men = menisci_with_force(rank, parallel)
+            menisci.append(sum(mp.comm.allgather(men)) if parallel else men)
         erased += len(gone)
         m_erased += m_gone
     cpu = time.process_time() - cpu0
@@ -220,6 +242,7 @@ def run(opts):
         "ratio_dem_to_corrected": rate / w_bf if rate is not None else None,
         "spheres_end": rows[-1][2] - erased, "erased": erased, "conserved": rows[-1][2] == n0 and
         all(r[2] == n0 for r in rows),
+        "law": opts.law, "cstar": opts.cstar, "menisci_with_force": menisci or None,
         "series": [list(r) for r in rows],
     }
     return out
