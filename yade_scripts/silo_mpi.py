@@ -187,6 +187,7 @@ def run(opts):
         dw = time.time() - w0
         if split_wall is None:
             split_wall = dw                                # the first chunk holds mpy's split: timed apart
+            runs0 = next(e for e in O.engines if e.label == "collider").numAction
         else:
             wall_run += dw
         done += n
@@ -211,6 +212,8 @@ def run(opts):
         m_erased += m_gone
     cpu = time.process_time() - cpu0
     cpus = mp.comm.gather(cpu, root=0) if parallel else [cpu]
+    runs = next(e for e in O.engines if e.label == "collider").numAction - runs0   # collider runs in the timed steps
+    runs = mp.comm.gather(runs, root=0) if parallel else [runs]
     if rank != 0:
         return None
     steps_timed = opts.steps - min(opts.chunk, opts.steps)
@@ -232,7 +235,7 @@ def run(opts):
         "wall_s_timed": round(wall_run, 3), "steps_timed": steps_timed,
         "wall_per_step_s": wall_run / steps_timed if steps_timed else None,
         "particle_steps_per_s": n0 * steps_timed / wall_run if wall_run > 0 else None,
-        "cpu_s_per_rank": [round(c, 2) for c in cpus],
+        "cpu_s_per_rank": [round(c, 2) for c in cpus], "collider_runs_per_rank": runs,
         "h_bed_m": info["h_bed_m"], "mass_total_kg": info["mass_total_kg"], "rho_b_kg_m3": rho_b,
         "d_mean_m": d_mean, "outlet_area_m2": area,
         "sim_s": rows[-1][0], "mass_out_kg": rows[-1][1], "t_rate_s": opts.t_rate,

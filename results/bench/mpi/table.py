@@ -22,13 +22,13 @@ def main(argv):
     folder = argv[0] if argv else os.path.dirname(os.path.abspath(__file__))
     rs = rows(folder)
     print("| file | S | spheres | ranks (workers) | steps timed | wall/step (ms) | particle-steps/s "
-          "| CPU s per rank | conserved |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| CPU s per rank | CPU ms/step (all ranks) | conserved |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rs:
         print(f"| {r['file']} | {r['scale']:g} | {r['particles']} | {r['ranks']} ({r['workers']}) | {r['steps_timed']} "
               f"| {fmt(r['wall_per_step_s'] and 1e3 * r['wall_per_step_s'], '.2f')} "
-              f"| {fmt(r['particle_steps_per_s'], '.3g')} | {', '.join(f'{c:.0f}' for c in r['cpu_s_per_rank'])} "
-              f"| {r['conserved']} |")
+              f"| {fmt(r['particle_steps_per_s'], '.3g')} | {', '.join(f'{c:.1f}' for c in r['cpu_s_per_rank'])} "
+              f"| {1e3 * sum(r['cpu_s_per_rank']) / r['steps']:.2f} | {r['conserved']} |")
     print()
     print("| file | S | spheres | simulated (s) | rate fit from (s) | W_DEM (kg/s) | W_DEM/A (kg/s/m^2) "
           "| Beverloo x Rose-Tanaka (kg/s/m^2) | DEM / corrected | rho_b (kg/m^3) |")
