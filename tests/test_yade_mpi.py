@@ -79,7 +79,7 @@ def test_scaled_scene_builds(tmp_path):
     for scale in (1.0, 1.5):
         script = tmp_path / f"build{scale}.py"
         script.write_text(BUILD.format(here=str(REPO / "yade_scripts"), scale=scale))
-        proc = _run_yade(script, timeout=60)
+        proc = _run_yade(script, timeout=180)           # ~5 s idle; room for a loaded machine
         line = [s for s in proc.stdout.splitlines() if s.startswith("RESULT ")][-1]
         got[scale] = json.loads(line[len("RESULT "):])
     assert got[1.0]["x_max"] == pytest.approx(0.5 * params.SECTION_W, rel=1e-9)
