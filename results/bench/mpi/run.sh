@@ -22,8 +22,9 @@ export OMPI_MCA_mpi_yield_when_idle=1      # from here on: waiting ranks yield t
 nice -n 10 mpiexec --oversubscribe -n 2 yade -n -j1 -x $M --scale 1 --particles 3000 --steps 2000 \
     --json $OUT/s1-n3000-r2-2000-yield.json
 
-# 3. S = 1.5, 10000 spheres: the 10000-step one-process run (rate, 0.2 s) concurrently with the
-#    1000-step mpy runs (3 ranks, then 2).
+# 3. S = 1.5, 10000 spheres (STARTED, then stopped: starved, see README; no JSON): the 10000-step
+#    one-process run (rate, 0.2 s) concurrently with the
+#    1000-step mpy runs (3 ranks, then 2), then a 1000-step one-process run.
 nice -n 10 yade -n -j1 -x $M --scale 1.5 --particles 10000 --steps 10000 --json $OUT/s1.5-n10000-r1-10000.json &
 for R in 3 2; do
   nice -n 10 mpiexec --oversubscribe -n $R yade -n -j1 -x $M --scale 1.5 --particles 10000 --steps 1000 \
