@@ -461,7 +461,9 @@ def section_liquid_bridge(records, shear_summary):
                "`yade_scripts/shear_box.py`, Mohr-Coulomb by least squares over 3 loads, se from the fit "
                "with 1 dof: it ignores packing-to-packing scatter, which the dry series shows is about "
                "+-0.1 kPa in c). Target at c* = 1: phi 39.1 deg (Sect. 2) and c >= 0.115 kPa, the cohesion "
-               "whose uniaxial strength is Table 1's sigma_cp = 0.484 kPa.\n")
+               "whose uniaxial strength is Table 1's sigma_cp = 0.484 kPa. The force factor K of the records was "
+               "chosen by a criterion stated before these runs; `results/shear/README.md` says why it met it "
+               "only nominally (one packing per load scatters c by about +-0.2 kPa).\n")
     out.append(_table(["series", "c*", "law", "K", "peak phi (deg)", "peak c (kPa)", "residual phi (deg)",
                        "residual c (kPa)"], rows))
     return "\n".join(out)
