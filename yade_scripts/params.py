@@ -32,17 +32,21 @@ Contact-law mapping (Sect. 2, eq. 1-2):
     a dashpot with damping ratio Hc (eq. 2). So both laws share contact time and
     dissipation at the design impact; they differ at other speeds (see bench_dem.py).
 
-Capillary bridge (Sect. 2, eq. 3-7, and Sect. 4): YADE's Weigert bridge
-(``CapillarType="Weigert"``, pkg/dem/ViscoelasticCapillarPM.cpp). Why not
-Law2_ScGeom_CapillaryPhys_Capillarity + Hertz: it needs tabulated capillary files
-(yade-data, not shipped with Debian's yade; generating them takes days per YADE's
-examples/capillaryLaplaceYoung/README.md) and is driven by suction, not by
-bridge volume as eq. (7) is. Weigert's force is linear in gamma, so the c*
-scaling of Sect. 4 ("10 times less", "4 times less") is done on gamma:
-gamma_eff = c* * BRIDGE_FORCE_FACTOR * GAMMA, giving F_cap(c*) = c* F_cap(1)
-exactly at every separation (bridge volume, hence rupture distance, fixed).
-Caveat of that law: a bridge forms after a first contact and pulls only while
-the two surfaces are apart (overlapping pairs feel the viscoelastic force alone).
+Capillary bridge (Sect. 2, eq. 3-7, and Sect. 4), issue 10: YADE's Scholtes liquid bridge,
+law "scholtes" (CALIBRATION["wet_law"]): Law2_ScGeom_CapillaryPhys_Capillarity on
+Hertz-Mindlin, with the project's own Laplace-Young tables (yade_scripts/capillary_tables/,
+made by capillary_tables.py in ~25 s; capillary.py reads and checks them). It is driven by a
+constant suction; u* = uc R / gamma fixes the bridge (U* = 9.44: 1e-9 m^3 at contact between
+two d63 spheres, rupture 0.34 mm). The c* scaling of Sect. 4 ("10 times less") multiplies
+surface tension and suction together (scholtes_parameters), so F(D; c*) = c* F(D; 1) at every
+separation D with bridge shape, volume and rupture fixed. No bridge on the walls (facets).
+The bridges are switched on after the fill (silo.bridges_on). The eq. (3)-(7) model itself,
+as printed and corrected, is analysis/bridge_model.py. Named alternatives: "hertz-adhesion"
+(YADE's constant contact adhesion, the first sweep's law) and "viscel" (ViscElCapMat with
+YADE's Weigert bridge; pulls only between separated spheres, chatters at large factors).
+Known provenance slip: run_inputs()'s fill "bridges" entry reads "on during fill" for the
+scholtes law, whose bridges are in fact switched on after the fill; it is kept until the
+records are next regenerated, because it is part of their inputs.
 """
 import math
 
