@@ -125,13 +125,19 @@ class _HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefa
     """--help keeps the module docstring's layout and shows every default."""
 
 
+def lattice_geometry(r_max, scale=1.0):
+    """(spacing a, half width w, lowest layer z0) of the fill lattice, m, for the largest radius
+    r_max: the one definition lattice_positions builds and max_particles counts."""
+    return (2.0 * r_max * 1.06, 0.5 * scale * params.SECTION_W - r_max * 1.03,
+            scale * params.H_HOPPER + r_max * 1.05)
+
+
 def max_particles(scale=1.0):
     """Most spheres the fill lattice holds below H_FILL_TOP (at the largest radius of the PSD),
     in the silo scaled by `scale`."""
     r_max = 0.5 * params.d_range()[1]
-    a, w = 2.0 * r_max * 1.06, 0.5 * scale * params.SECTION_W - r_max * 1.03
+    a, w, z0 = lattice_geometry(r_max, scale)
     per_row = int(math.floor(2 * w / a + 1e-9)) + 1
-    z0 = scale * params.H_HOPPER + r_max * 1.05
     layers = int(math.floor((scale * params.H_FILL_TOP - r_max - z0) / a + 1e-9)) + 1
     return per_row ** 2 * layers
 
@@ -280,13 +286,11 @@ def build_walls(hopper, outlet, wall_mat, scale=1.0):
 def lattice_positions(radii, seed, scale=1.0):
     """Non-overlapping jittered lattice of sphere centres above the hopper (the fill cloud)."""
     r_max = float(np.max(radii))
-    a = 2.0 * r_max * 1.06                                   # lattice spacing
-    w = 0.5 * scale * params.SECTION_W - r_max * 1.03
+    a, w, z0 = lattice_geometry(r_max, scale)
     xs = np.arange(-w, w + 1e-12, a)
     xs += 0.5 * (-w + w - (xs[0] + xs[-1]))                  # centre the row
     per_layer = len(xs) ** 2
     n_layers = int(math.ceil(len(radii) / per_layer))
-    z0 = scale * params.H_HOPPER + r_max * 1.05
     if z0 + (n_layers - 1) * a + r_max > scale * params.H_FILL_TOP:
         raise ValueError(f"--particles {len(radii)} do not fit the fill cloud below {scale * params.H_FILL_TOP} m")
     grid = np.array([(x, y, z0 + k * a) for k in range(n_layers) for x in xs for y in xs])[:len(radii)]
@@ -682,9 +686,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
     if not record:
         scene.run(opts.t_max)
         return [], {"T_d_s": None, "blocked": False, "outcome": "no-record", "sim_end_s": opts.t_max}, []
-    n0 = len(scene.sphere_ids)
-    rows, stress = [], []
-    t, t_last_exit, n_prev = 0.0, 0.0, n0
+    rows = []
+    t, t_last_exit = 0.0, 0.0
     dt_rec = params.RECORD_DT
     w0, w1 = params.WALL_STRESS_WINDOW
     sampler = WallStressSampler(scene.walls, O.time, w0, w1)
@@ -705,7 +708,6 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
         if gone:                              # "left": fallen DELETE_BELOW under the outlet
             scene.sphere_ids = [i for i in scene.sphere_ids if O.bodies[i] is not None]
             t_last_exit = t                   # (a sphere flickering across z = 0 has not left)
-        n_prev = n_in
         if n_in == 0:
             outcome = {"T_d_s": round(t, 6), "blocked": False, "outcome": "empty", "n_left": 0}
             break
