@@ -44,9 +44,9 @@ The bridges are switched on after the fill (silo.bridges_on). The eq. (3)-(7) mo
 as printed and corrected, is analysis/bridge_model.py. Named alternatives: "hertz-adhesion"
 (YADE's constant contact adhesion, the first sweep's law) and "viscel" (ViscElCapMat with
 YADE's Weigert bridge; pulls only between separated spheres, chatters at large factors).
-Known provenance slip: run_inputs()'s fill "bridges" entry reads "on during fill" for the
-scholtes law, whose bridges are in fact switched on after the fill; it is kept until the
-records are next regenerated, because it is part of their inputs.
+run_inputs()'s fill "bridges" entry says so ("after-fill"); records made before 2026-12-15
+said "on during fill" there (a provenance slip of the text only: the code always switched
+the bridges on after the fill), and the committed ones were corrected in place.
 """
 import math
 
@@ -174,6 +174,14 @@ RECORD_DT = 0.01            # record period of h(t), s (DESIGN data contract)
 DELETE_BELOW = 0.06         # spheres deleted once 6 cm below the outlet plane (have left)
 SURFACE_GRID = 5            # free surface: 5 x 5 columns over the section (see silo.py)
 SURFACE_GAP = D63_M         # ... a column's stack ends at the first vertical gap wider than this (m)
+VTK_EVERY = 0.05            # silo.py --vtk: ParaView output period, simulated s (issue 14)
+SNAPSHOT_FRACTIONS = (0.25, 0.5, 0.75)   # snapshots.npz: at the opening, these discharged mass
+#                             fractions and the end ...
+SNAPSHOT_SLICE = 0.5 * D63_M  # ... of the spheres whose centre is within this of the plane y = 0 (m)
+PROFILE_Z = (0.11, 0.14)    # vertical-velocity profile across x at these heights (m, times --scale),
+PROFILE_BAND = 0.5 * D63_M  # ... spheres with |z - z_k| below this (all y), in PROFILE_BINS bins
+PROFILE_BINS = 8            # ... of x over the section, averaged over PROFILE_FRAMES record frames
+PROFILE_FRAMES = 5          # ... (5 x RECORD_DT = 0.05 s) from the first SNAPSHOT_FRACTIONS
 STALL_T = 1.0               # blocked if no sphere left for this long (s) ...
 V_DEAD = 0.005              # ... and the rms speed of the spheres in the silo below this (m/s),
 #                             i.e. their kinetic energy has died out ...

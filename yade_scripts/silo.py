@@ -63,12 +63,20 @@ OPTIONS = (
                           "sphere size; about 3000 S^3 --particles fill the same fraction" % SCALE_RANGE),
     ("force_factor", float, None, "override CALIBRATION bridge_force_factor (recorded in meta)"),
     ("vb", float, None, "override CALIBRATION Vb_m3, m^3 (recorded in meta)"),
+    ("mu", float, None, "override the sphere-sphere friction coefficient mu_st(c*) of Sect. 4, set after the "
+                        "fill on every contact (sensitivity studies; recorded in inputs.friction)"),
+    ("phi_w", float, None, "override the wall friction angle phi_w(c*) of Table 1, deg, set after the fill"),
+    ("betan", float, None, "override the Hertz-Mindlin damping ratio betan = betas = Hc of eq. (2) "
+                           "(restitution), set after the fill; Hertz laws only"),
+    ("vtk", str, None, "write a ParaView series of the discharge to this folder (YADE's VTKRecorder: "
+                       "spheres with radius, velocity and id; the wall facets); off by default"),
+    ("vtk_every", float, params.VTK_EVERY, "period of the --vtk output, simulated s"),
     ("fill_cache", str, os.environ.get("SILO_FILL_CACHE") or os.path.join(REPO, ".cache", "fills"),
      "folder of the saved fills, one per seed, particles, hopper, dt, physics family and code "
      "(default $SILO_FILL_CACHE, else .cache/fills in the repository)"),
 )
 SEED_MAX = 2 ** 32 - 1
-OUTPUT_FILES = ("meta.json", "record.csv", "wall_stress.csv")   # every file a run writes (meta last)
+OUTPUT_FILES = ("meta.json", "record.csv", "wall_stress.csv", "snapshots.npz")   # every file a run writes (meta last)
 
 
 def _convert(name, kind, value):
@@ -185,6 +193,15 @@ def validate(opts, out=True):
         params._check("--force-factor", opts.force_factor, 0.0, 1e6)
     if opts.vb is not None:
         params._check("--vb", opts.vb, 1e-15, 1e-6)
+    if opts.mu is not None:
+        params._check("--mu", opts.mu, 0.0, 2.0)
+    if opts.phi_w is not None:
+        params._check("--phi-w", opts.phi_w, 0.0, 60.0)
+    if opts.betan is not None:
+        if opts.law not in ("hertz", "hertz-adhesion", "scholtes"):
+            raise ValueError(f"--betan is the Hertz-Mindlin damping ratio: not for --law {opts.law}")
+        params._check("--betan", opts.betan, 0.0, 0.95)
+    params._check("--vtk-every", opts.vtk_every, opts.dt, 1000.0)
     try:
         from yade import O
         params._check("--threads", opts.threads, 1, max(1, O.numThreads))
@@ -198,6 +215,8 @@ def validate(opts, out=True):
             raise ValueError(f"--law scholtes: {err}") from None
     if out:
         check_out(opts.out)
+        if opts.vtk is not None:
+            check_out(opts.vtk)
 
 
 def calibration(opts):
@@ -228,7 +247,16 @@ def run_inputs(opts):
     if opts.scale != 1.0:                 # absent: S = 1 (records made before --scale stay valid)
         out["geometry"]["scale"] = opts.scale
     if opts.cstar > 0:
-        out["fill"]["bridges"] = params.FILL_BRIDGES if opts.law == "hertz-adhesion" else "on during fill"
+        out["fill"]["bridges"] = (params.FILL_BRIDGES if opts.law in ("hertz-adhesion", "scholtes")
+                                  else "on during fill")
+    overrides = {"mu": ("friction", "mu_st"), "phi_w": ("friction", "phi_w_deg")}
+    for name, (group, key) in overrides.items():       # absent unless given: older records stay valid
+        if getattr(opts, name) is not None:
+            out[group][key] = getattr(opts, name)
+            out.setdefault("overrides", []).append(key)
+    if opts.betan is not None:
+        out["contact_params"].update(betan=opts.betan, betas=opts.betan, Hc=opts.betan)
+        out.setdefault("overrides", []).append("betan")
     return out
 
 
@@ -577,19 +605,19 @@ def add_bridges(scene):
     scene.steps += len(scene.sphere_ids)
 
 
-def restore_friction(mat_particle, sphere_ids, c_star, mat_wall=None):
+def restore_friction(mat_particle, sphere_ids, c_star, mat_wall=None, mu=None, phi_w=None):
     """After the low-friction fill: mu_st(c*) (Sect. 4) on the particle material and on every
     existing sphere-sphere contact; phi_w(c*) (Table 1) on the wall material and, when mat_wall
     is given, on every existing sphere-wall contact (YADE's Ip2 gives a pair the smaller of
     the two friction angles, so a wall contact made during the fill carries FILL_MU until it
-    is restored here). Returns tan(phi) = mu_st."""
+    is restored here). mu, phi_w (deg): overrides of mu_st(c*) and phi_w(c*). Returns mu_st."""
     from yade import O
-    tan_mu = params.mu_st(c_star)
+    tan_mu = params.mu_st(c_star) if mu is None else mu
     mat_particle.frictionAngle = math.atan(tan_mu)
     spheres = set(sphere_ids)
     tan_w = None
     if mat_wall is not None:
-        mat_wall.frictionAngle = math.radians(params.phi_w_deg(c_star))
+        mat_wall.frictionAngle = math.radians(params.phi_w_deg(c_star) if phi_w is None else phi_w)
         tan_w = math.tan(min(mat_wall.frictionAngle, mat_particle.frictionAngle))
     for i in O.interactions:
         if not i.isReal:
@@ -601,6 +629,16 @@ def restore_friction(mat_particle, sphere_ids, c_star, mat_wall=None):
     return tan_mu
 
 
+def set_damping(ip2, betan):
+    """Hertz-Mindlin damping ratio betan = betas (eq. 2's Hc) on the Ip2 functor (new contacts)
+    and on every existing contact (YADE's Law2 reads it per contact)."""
+    from yade import O
+    ip2.betan = ip2.betas = betan
+    for i in O.interactions:
+        if i.isReal:
+            i.phys.betan = i.phys.betas = betan
+
+
 def fill(scene):
     """From the saved fill: bridges on (c* > 0), mu_st and phi_w restored on every contact,
     damping off, re-settle. Returns (h_bed, fill simulated time, re-settle simulated time)."""
@@ -608,7 +646,9 @@ def fill(scene):
         wet_contacts(scene.ip2, scene.law2, params.gamma_eff(scene.opts.cstar, scene.cal))
     if scene.opts.law == "scholtes" and scene.opts.cstar > 0:
         add_bridges(scene)
-    restore_friction(scene.mat_p, scene.sphere_ids, scene.opts.cstar, scene.mat_w)
+    restore_friction(scene.mat_p, scene.sphere_ids, scene.opts.cstar, scene.mat_w, scene.opts.mu, scene.opts.phi_w)
+    if scene.opts.betan is not None:
+        set_damping(scene.ip2, scene.opts.betan)
     scene.newton.damping = 0.0            # no artificial damping from here on
     t_rest = settle(scene, params.FILL_V_SETTLED, 0.1, params.FILL_T_MAX, label="re-settle")
     pos, rad, _, _, _ = spheres_state(scene.sphere_ids)
@@ -658,6 +698,93 @@ def wall_stress_profile(walls, samples, scale=1.0):
     return [(z, f / a, a) for z, (f, a) in sorted(bins.items())]
 
 
+class Snapshots:
+    """What a reader needs to SEE a case (issue 14), collected from the discharge loop's own
+    record frames (no extra steps): the spheres of the slice |y| < SNAPSHOT_SLICE (x, y, z,
+    radius, speed, v_z) at the opening, at each SNAPSHOT_FRACTIONS of the mass discharged and
+    at the end; and the profile of v_z across x at the PROFILE_Z heights, averaged over
+    PROFILE_FRAMES record frames from the first fraction (mass flow: flat; funnel: peaked)."""
+
+    def __init__(self, opts):
+        self.opts, self.frames, self.todo = opts, [], list(params.SNAPSHOT_FRACTIONS)
+        w = opts.scale * params.SECTION_W
+        self.x_edges = np.linspace(-0.5 * w, 0.5 * w, params.PROFILE_BINS + 1)
+        self.z = np.array(params.PROFILE_Z) * opts.scale
+        self.vz_sum = np.zeros((len(self.z), params.PROFILE_BINS))
+        self.count = np.zeros_like(self.vz_sum)
+        self.profile_t, self.profile_left = [], 0
+
+    def frame(self, name, t, fraction, pos, rad, vel):
+        sel = (np.abs(pos[:, 1]) < params.SNAPSHOT_SLICE) & (pos[:, 2] > -params.DELETE_BELOW)
+        cols = np.column_stack([pos[sel], rad[sel], np.linalg.norm(vel[sel], axis=1), vel[sel, 2]])
+        self.frames.append((name, t, fraction, cols.astype(np.float32).reshape(-1, 6)))
+
+    def __call__(self, t, fraction, pos, rad, vel):
+        """One record frame (t from the opening, s; fraction of the mass discharged)."""
+        if not self.frames:
+            self.frame("opened", t, fraction, pos, rad, vel)
+        while self.todo and fraction >= self.todo[0]:
+            if self.todo[0] == params.SNAPSHOT_FRACTIONS[0]:
+                self.profile_left = params.PROFILE_FRAMES
+            self.frame(f"{100 * self.todo.pop(0):g} % discharged", t, fraction, pos, rad, vel)
+        if self.profile_left > 0:
+            self.profile_left -= 1
+            self.profile_t.append(t)
+            b = np.digitize(pos[:, 0], self.x_edges) - 1
+            ok = (b >= 0) & (b < params.PROFILE_BINS)
+            for k, z in enumerate(self.z):
+                sel = ok & (np.abs(pos[:, 2] - z) < params.PROFILE_BAND)
+                np.add.at(self.vz_sum[k], b[sel], vel[sel, 2])
+                np.add.at(self.count[k], b[sel], 1)
+
+    def arrays(self):
+        """The contents of snapshots.npz (units: m, m/s, s)."""
+        o = self.opts
+        out = {"frame_names": np.array([f[0] for f in self.frames]),
+               "frame_t_s": np.array([f[1] for f in self.frames]),
+               "frame_fraction": np.array([f[2] for f in self.frames]),
+               "columns": np.array(["x_m", "y_m", "z_m", "r_m", "speed_m_s", "vz_m_s"]),
+               "slice_half_m": np.array(params.SNAPSHOT_SLICE),
+               "hopper": np.array(o.hopper),
+               "geometry_m": np.array([o.scale * o.outlet, o.scale * params.SECTION_W,
+                                       o.scale * params.H_HOPPER, o.scale * params.H_TOTAL]),
+               "profile_z_m": self.z, "profile_x_edges_m": self.x_edges,
+               "profile_t_s": np.array(self.profile_t),
+               "profile_vz_m_s": np.divide(self.vz_sum, self.count, out=np.full_like(self.vz_sum, np.nan),
+                                           where=self.count > 0),
+               "profile_count": self.count.astype(np.int32)}
+        for k, f in enumerate(self.frames):
+            out[f"frame{k}"] = f[3]
+        return out
+
+
+def write_npz(path, arrays):
+    """np.load-able .npz written atomically with fixed zip dates, so that the same arrays give
+    the same bytes (np.savez stamps the wall clock)."""
+    import io
+    import zipfile
+    tmp = path + ".tmp"
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, arr in arrays.items():
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, np.asarray(arr), allow_pickle=False)
+            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            z.writestr(info, buf.getvalue())
+    os.replace(tmp, path)
+
+
+def add_vtk(opts):
+    """YADE's VTKRecorder: spheres (radius, velocity, id) and the wall facets every
+    opts.vtk_every simulated s into opts.vtk/silo-<iteration>.*.vtu (ParaView)."""
+    from yade import O
+    from yade.wrapper import VTKRecorder
+    os.makedirs(opts.vtk, exist_ok=True)
+    O.engines = O.engines + [VTKRecorder(fileName=os.path.join(opts.vtk, "silo-"), label="vtk",
+                                         recorders=["spheres", "velocity", "id", "facets"],
+                                         iterPeriod=max(1, int(round(opts.vtk_every / O.dt))), initRun=True)]
+
+
 def progress_line(t, t_max, rows, mass_total, wall):
     """One discharge progress line: simulated time against t_max, mass left, rate and ETA."""
     rate = t / wall if wall > 0 else float("nan")          # simulated s per wall s
@@ -673,8 +800,9 @@ def progress_line(t, t_max, rows, mass_total, wall):
             f"h {rows[-1][1]:.4f} m, {rate:.3f} sim-s per wall-s, {eta}")
 
 
-def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
-    """Open the lock at t = 0 and discharge. Returns (rows, outcome dict, wall-stress rows).
+def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None):
+    """Open the lock at t = 0 and discharge. Returns (rows, outcome dict, wall-stress rows);
+    snapshots (a Snapshots) is given every record frame and the last one.
 
     record=False (for the overhead benchmark) runs to t_max in one O.run call:
     no rows, no deletion, no stopping test, no wall stress.
@@ -702,6 +830,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
         rows.append((round(t, 6), free_surface_height(pos, rad, hopper=opts.hopper, outlet=opts.outlet,
                                                       scale=opts.scale),
                      float(np.sum(mass[inside])), n_in))
+        if snapshots is not None:
+            snapshots(t, 1.0 - rows[-1][2] / scene.mass_total, pos, rad, vel)
         gone = [i for i, p in zip(ids, pos) if p[2] < -params.DELETE_BELOW]
         for i in gone:
             O.bodies.erase(i)
@@ -729,6 +859,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S):
             shown = time.time()
             print(progress_line(t, opts.t_max, rows, scene.mass_total, shown - wall_t0), flush=True)
     outcome["sim_end_s"] = round(t, 6)
+    if snapshots is not None:
+        snapshots.frame("end", t, 1.0 - rows[-1][2] / scene.mass_total, pos, rad, vel)
     wall = time.time() - wall_t0
     outcome["discharge_python_fraction"] = round(1.0 - (scene.run_wall - run_wall0) / wall, 4) if wall > 0 else None
     return rows, outcome, (wall_stress_profile(scene.walls, stress, opts.scale) if stress else [])
@@ -832,11 +964,16 @@ def run_case(opts):
     steps_fill = scene.steps
     print(f"[silo] filled: h_bed={h_bed:.4f} m after {t_fill:.2f}+{t_rest:.2f} s simulated "
           f"({'fill made here' if scene.fill_made else 'saved fill loaded'}), {wall_fill:.0f} s wall", flush=True)
-    rows, outcome, stress = discharge(scene)
+    if opts.vtk is not None:
+        add_vtk(opts)
+    snapshots = Snapshots(opts)
+    rows, outcome, stress = discharge(scene, snapshots=snapshots)
     wall, cpu = time.time() - wall0, time.process_time() - cpu0
     written = [os.path.join(opts.out, "record.csv")]
     write_atomic(written[0],
                  csv_text(("t_s", "h_m", "mass_in_silo_kg", "n_in_silo"), rows, ("%.4f", "%.6f", "%.6f", "%d")))
+    written.append(os.path.join(opts.out, "snapshots.npz"))
+    write_npz(written[-1], snapshots.arrays())
     if stress:
         written.append(os.path.join(opts.out, "wall_stress.csv"))
         write_atomic(written[-1], csv_text(("z_m", "sigma_n_Pa", "area_m2"), stress, ("%.4f", "%.3f", "%.6e")))
@@ -861,11 +998,16 @@ def run_case(opts):
         "engines": [type(e).__name__ for e in O.engines],
         "iphys": sorted({type(i.phys).__name__ for i in O.interactions if i.isReal}),
         "menisci": getattr(scene, "menisci", None),
+        "snapshots": {"file": "snapshots.npz", "frames": [f[0] for f in snapshots.frames],
+                      "slice_half_m": params.SNAPSHOT_SLICE, "profile_z_m": [float(z) for z in snapshots.z]},
         "threads": opts.threads, "yade_version": yade.config.revision,
         "git_commit": git_commit(), "scripts_sha256": scripts_sha256(),
         "wall_stress_window_s": list(params.WALL_STRESS_WINDOW),
         "status": "complete",
     }
+    if opts.vtk is not None:
+        meta["vtk"] = {"folder": opts.vtk, "every_s": opts.vtk_every,
+                       "files": len([f for f in os.listdir(opts.vtk) if f.endswith(".vtu")])}
     written.append(meta_path)
     write_atomic(meta_path, json.dumps(meta, indent=1, sort_keys=False) + "\n")
     left = rows[-1][3] if rows else 0
