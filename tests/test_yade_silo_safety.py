@@ -119,4 +119,4 @@ def test_bad_table_cell_exits_2_with_a_message(tmp_path, cell, message):
 
 def test_help_shows_the_defaults(run_yade):
     proc = run_yade(SILO, "--help", check=False, timeout=60)
-    assert "(default: 3000)" in proc.stdout and "(default: 2e-05)" in proc.stdout
+    assert "(default: 3000)" in proc.stdout and "(default: 4e-05)" in proc.stdout

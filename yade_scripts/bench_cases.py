@@ -57,7 +57,9 @@ def table(header, rows):
                      + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows])
 
 
-def cost_tables(before, after):
+def cost_tables(before, after, summaries=()):
+    """Per-case tables of `before` and `after`; per-group medians of each folder in summaries
+    (a campaign of many cases: grouped by law, dt, outcome and fill made / loaded)."""
     header = ["case", "law", "outcome", "fill (s)", "discharge (s)", "total (s)", "clock",
               "M particle-steps/s/core (discharge)"]
     out = []
@@ -70,6 +72,26 @@ def cost_tables(before, after):
         out.append(table(header, [cost_row(c, m) for c, m in sorted(recs.items(), key=lambda x: x[1]["cstar"])]))
         totals = [r.get("cpu_s", r["wall_s"]) for r in recs.values()]
         out.append(f"\n{len(recs)} cases, {sum(totals) / 60:.1f} min in all, median {statistics.median(totals):.0f} s\n")
+    for folder in summaries:
+        recs = metas(folder)
+        if not recs:
+            out.append(f"no complete record under {folder}\n")
+            continue
+        groups = {}
+        for case, m in recs.items():
+            key = (m.get("contact_law"), m["dt_s"], m.get("outcome"), "made" if m.get("fill_made_here") else "loaded")
+            groups.setdefault(key, []).append(cost_row(case, m))
+        rows = []
+        for (law, dt, outcome, fill), items in sorted(groups.items(), key=str):
+            def med(i):
+                v = [float(r[i].split()[0]) for r in items if r[i] != "-"]
+                return f"{statistics.median(v):.{2 if i == 7 else 0}f}" if v else "-"
+            rows.append((law, f"{dt:.0e}", outcome, fill, len(items), med(3), med(4), med(5), med(7)))
+        totals = [m.get("cpu_s", m["wall_s"]) for m in recs.values()]
+        out.append(f"Cost per case, medians by group ({os.path.relpath(folder, REPO)}, CPU s where recorded):\n")
+        out.append(table(["law", "dt (s)", "outcome", "fill", "n", "fill (s)", "discharge (s)", "total (s)",
+                          "M particle-steps/s/core"], rows))
+        out.append(f"\n{len(recs)} cases, {sum(totals) / 3600:.2f} CPU h in all\n")
     return out
 
 
@@ -93,9 +115,26 @@ def dt_table(folder):
         rows.append((f"{cstar:g}", f"{dt:.0e}", len(items), ", ".join(str(m["seed"]) for _, m in items),
                      spread(h, "{:.4f}"), spread(td, "{:.3f}"),
                      ", ".join(sorted({m["outcome"] for _, m in items})), f"{statistics.median(cost):.0f}"))
-    return ["Time-step study (3,000 spheres; mean +- sd over seeds; cost: median CPU s if recorded, else "
-            "discharge wall s on a shared machine):\n",
-            table(["c*", "dt (s)", "n", "seeds", "h_bed (m)", "T_d (s)", "outcomes", "cost (s)"], rows), ""]
+    pairs = []                                   # the same (c*, seed) at two dt: paired differences
+    dts = sorted({dt for _, dt in groups})
+    for cstar in sorted({c for c, _ in groups}):
+        by_seed = {}
+        for dt in dts:
+            for _, m in groups.get((cstar, dt), []):
+                by_seed.setdefault(m["seed"], {})[dt] = m
+        for seed, d in sorted(by_seed.items()):
+            if len(d) >= 2:
+                lo, hi = d[dts[0]], d[dts[-1]]
+                dT = (hi["T_d_s"] - lo["T_d_s"]) if None not in (hi["T_d_s"], lo["T_d_s"]) else None
+                pairs.append((f"{cstar:g}", seed, f"{1e3 * (hi['h_bed_m'] - lo['h_bed_m']):+.2f}",
+                              f"{dT:+.2f}" if dT is not None else "-", f"{lo['outcome']} / {hi['outcome']}"))
+    out = ["Time-step study (3,000 spheres; mean +- sd over seeds; cost: median CPU s if recorded, else "
+           "discharge wall s on a shared machine):\n",
+           table(["c*", "dt (s)", "n", "seeds", "h_bed (m)", "T_d (s)", "outcomes", "cost (s)"], rows), ""]
+    if pairs:
+        out += [f"Paired by seed, dt {dts[-1]:.0e} minus {dts[0]:.0e}:\n",
+                table(["c*", "seed", "h_bed (mm)", "T_d (s)", "outcomes"], pairs), ""]
+    return out
 
 
 def main(argv):
@@ -103,11 +142,14 @@ def main(argv):
     p.add_argument("--before", default=os.path.join(REPO, "results", "dem-archive", "regime-F10"))
     p.add_argument("--after", default=os.path.join(REPO, "results", "dem"))
     p.add_argument("--dt-study", default=os.path.join(REPO, "results", "bench", "dt-study"))
+    p.add_argument("--summary", nargs="*", default=[os.path.join(REPO, "results", "transition")],
+                   help="campaign folders tabulated as per-group medians (default results/transition)")
     a = p.parse_args(argv)
     for name in ("before", "after", "dt_study"):
         if not os.path.isdir(getattr(a, name)):
             p.error(f"--{name.replace('_', '-')} {getattr(a, name)!r} is not a folder")
-    print("\n".join(cost_tables(a.before, a.after) + dt_table(a.dt_study)))
+    summaries = [f for f in a.summary if os.path.isdir(f)]
+    print("\n".join(cost_tables(a.before, a.after, summaries) + dt_table(a.dt_study)))
 
 
 if __name__ == "__main__":

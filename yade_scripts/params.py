@@ -168,7 +168,11 @@ WALL_BIN_DZ = 0.01          # facet strip height = wall-stress bin (m), Fig. 5
 H_FILL_TOP = 0.80           # CHOICE: side walls extended to 0.8 m only to hold the fill cloud
 
 # --------------------------------------------------------------------------- run control
-DT = 2.0e-5                 # Sect. 2: "time step Delta t = 2e-5 s"
+DT_PAPER = 2.0e-5           # Sect. 2: "time step Delta t = 2e-5 s"
+DT = 4.0e-5                 # CHOICE (issue 11): the measured trade, results/bench/dt-study (3,000
+#                             spheres, dry and c* = 1, 3 seeds each, paired): 4e-5 s (0.81 of the
+#                             P-wave bound) moves h_bed by < 1.1 mm and T_d by <= 0.03 s (3 %), the
+#                             same outcome in every pair, at half the cost; results/dem keeps 2e-5
 GRAVITY = 9.81
 RECORD_DT = 0.01            # record period of h(t), s (DESIGN data contract)
 DELETE_BELOW = 0.06         # spheres deleted once 6 cm below the outlet plane (have left)

@@ -68,7 +68,7 @@ def parse_args(argv):
     p.add_argument("--travel-mm", type=float, default=12.0, help="shear displacement, mm, (0, 0.3 box]")
     p.add_argument("--v-mm-s", type=float, default=20.0, help="shear velocity, mm/s, (0, 100] (default 20)")
     p.add_argument("--seed", type=int, default=1, help="seed of the packing, >= 0")
-    p.add_argument("--dt", type=float, default=None, help="time step, s (default: params.DT)")
+    p.add_argument("--dt", type=float, default=None, help="time step, s (default: params.DT_PAPER, the paper's 2e-5 s, which the committed shear results used)")
     p.add_argument("--law", default=None, help="contact law: hertz (c* = 0 only), scholtes, hertz-adhesion or "
                                                "viscel; default params.default_law")
     p.add_argument("--force-factor", type=float, default=None,
@@ -88,7 +88,7 @@ def parse_args(argv):
     if a.law is None and 0.0 <= a.cstar <= 1.0:
         a.law = params.default_law(a.cstar)
     if a.dt is None:
-        a.dt = params.DT
+        a.dt = params.DT_PAPER
     if a.law in params.LAWS:
         checks.append(("--dt", a.dt, 0.0 < a.dt <= params.dt_max(a.law), f"(0, {params.dt_max(a.law):.3g}]"))
     if a.force_factor is not None:

@@ -121,7 +121,7 @@ def _scene(law, a):
     O.bodies.append(utils.sphere((0, 0, 2 * a.radius + APPROACH_GAP), a.radius, fixed=True, material=mat))
     O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]), loop] + \
                 ([cap] if cap is not None else []) + [NewtonIntegrator(gravity=(0, 0, 0))]
-    O.dt = params.DT
+    O.dt = params.DT_PAPER
     return cap
 
 
