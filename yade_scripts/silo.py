@@ -868,20 +868,26 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
 
 # ----------------------------------------------------------------------------- output
 def git_commit():
-    """HEAD commit of the repository, read from .git (no shell-out); None if unknown."""
+    """HEAD commit of the repository, read from .git (no shell-out; a `git worktree` checkout,
+    whose .git is a file naming its gitdir, too); None if unknown."""
     git = os.path.join(REPO, ".git")
     try:
+        if os.path.isfile(git):                          # worktree: "gitdir: <path>"
+            git = open(git).read().split("gitdir:", 1)[1].strip()
+        common = git
+        if os.path.exists(os.path.join(git, "commondir")):
+            common = os.path.normpath(os.path.join(git, open(os.path.join(git, "commondir")).read().strip()))
         head = open(os.path.join(git, "HEAD")).read().strip()
         if not head.startswith("ref:"):
             return head
         ref = head.split(None, 1)[1]
-        path = os.path.join(git, ref)
-        if os.path.exists(path):
-            return open(path).read().strip()
-        for line in open(os.path.join(git, "packed-refs")):
+        for base in (git, common):
+            if os.path.exists(os.path.join(base, ref)):
+                return open(os.path.join(base, ref)).read().strip()
+        for line in open(os.path.join(common, "packed-refs")):
             if line.strip().endswith(ref):
                 return line.split()[0]
-    except OSError:
+    except (OSError, IndexError):
         return None
     return None
 
