@@ -2,6 +2,7 @@
 
     python3 -m analysis --results results --figures figures [--dem results/dem]
                         [--sweep-table yade_scripts/sweep.table] [--lenient] [--refit]
+                        [--snapshots results/transition]
 
 Reads  <dem>/<case>/{record.csv, meta.json, wall_stress.csv}
 Strict by default: a refused record, a Fig. 7 c* or a sweep-table case without an accepted
@@ -14,7 +15,9 @@ place (temporary names, os.replace), so a failed run leaves the existing ones un
 Fits of a case are reused from an existing <results>/fits.json when its record, meta,
 the fracosc sources and analysis/{fitting,records,paper}.py are byte-identical (sha256 key); --refit forces.
 Writes <results>/fits.json, <results>/report.md, <figures>/{fig4_bcrit, fig5_wall_stress,
-       fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf}
+       fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf},
+       <figures>/fig_snapshots.png and fig_velocity_profile.png from <snapshots>/<case>/snapshots.npz
+       (analysis/snapshots.py; a chosen case whose file is missing or broken is a data problem)
 """
 import argparse
 import hashlib
@@ -25,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, fitting, paper, records, report, silo_theory
+from . import figures, fitting, paper, records, report, silo_theory, snapshots
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
@@ -116,11 +119,16 @@ def main(argv=None):
                       help="the default (kept for compatibility): any data problem fails the run")
     parser.add_argument("--refit", action="store_true",
                         help="refit every case even when fits.json holds fits of identical inputs")
+    parser.add_argument("--snapshots", default=None,
+                        help="case folders whose snapshots.npz the snapshot figures draw (default "
+                             "<results>/transition; a default that does not exist gives an empty section)")
     args = parser.parse_args(argv)
     results, figs = Path(args.results), Path(args.figures)
     dem = Path(args.dem) if args.dem else results / "dem"
 
     bad = check_arguments(args, results, dem)
+    if args.snapshots and not Path(args.snapshots).is_dir():
+        bad.append(f"--snapshots {args.snapshots}: no such directory (case folders with snapshots.npz)")
     if bad:
         for message in bad:
             print(f"analysis: ERROR {message}", file=sys.stderr)
@@ -130,6 +138,8 @@ def main(argv=None):
     recs, refused = records.read_all(dem)
     missing = missing_cases(recs, records.sweep_cases(args.sweep_table), refused)
     problems = data_problems(recs, refused, missing, dem)
+    snaps = snapshots.prepare(Path(args.snapshots) if args.snapshots else results / "transition")
+    problems += snaps.problems
     print(f"analysis: {len(recs)} record(s) accepted from {dem}"
           + (f", {len(refused)} refused" if refused else ""))
     for r in recs:
@@ -202,6 +212,8 @@ def main(argv=None):
         staged += figures.fig8_params(recs, fits, staging, fracosc)
         staged += figures.fig_early_warning(recs, fits, staging, fracosc)
         staged += figures.fig_bridge_force(staging)
+        snap_staged = snapshots.draw(snaps, staging)
+        staged += snap_staged
         written = [figs / path.name for path in staged]
 
         code_sha = sources_sha256()
@@ -218,7 +230,8 @@ def main(argv=None):
                             missing=missing, fits=fits, fit_problem=fit_problem,
                             table1_rows=table1_rows, fig5_summary=fig5_summary,
                             figures_written=written, code_sha=code_sha, problems=problems,
-                            shear_summary=shear_summary)
+                            shear_summary=shear_summary,
+                            snapshots_section=snapshots.section(snaps, [figs / p.name for p in snap_staged]))
         for src, dest in list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]:
             os.replace(src, dest)
     finally:

@@ -470,7 +470,7 @@ def section_liquid_bridge(records, shear_summary):
 
 
 def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem, table1_rows, fig5_summary,
-                 figures_written, code_sha, problems=(), shear_summary=None):
+                 figures_written, code_sha, problems=(), shear_summary=None, snapshots_section=None):
     """Compose and atomically write the report; return its path. `problems`: (case, reason)
     of a lenient run, listed at the top of section 1."""
     synthetic = [r.case for r in records if r.meta.get("synthetic")]
@@ -487,6 +487,7 @@ def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem,
              section_fig5(fig5_summary),
              section_early_warning(records, fits),
              section_liquid_bridge(records, shear_summary),
+             snapshots_section or "## 7c. Snapshots\n\n(not drawn)\n",
              "## 8. Figures\n",
              "\n".join(f"- `{p}`" for p in figures_written) + "\n"]
     path = Path(path)
