@@ -368,7 +368,7 @@ def velocity_profile_figure(case_dir, out_png, snap=None):
                         + p["verdict"] for p in numbers)
     ax.text(0.0, -0.2, caption, transform=ax.transAxes, fontsize=7, va="top", ha="left")
     if any(np.isfinite(p["vz_m_s"]).any() for p in numbers):
-        ax.legend(fontsize=7, loc="lower center")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     else:
         ax.text(0.5, 0.5, "no sphere at these heights during the window", transform=ax.transAxes,
                 ha="center", va="center", fontsize=9, color="0.3")
