@@ -1,0 +1,111 @@
+"""silo.py --vtk (issue 14): a tiny real scene writes a ParaView series that a plain XML reader
+can decode (YADE's VTKRecorder: base64 'appended' arrays, zlib-compressed blocks behind a
+UInt32 header), and the record is the same with and without it."""
+import base64
+import json
+import math
+import re
+import struct
+import xml.etree.ElementTree as ET
+import zlib
+
+import numpy as np
+import pytest
+
+from conftest import REPO, _run_yade, requires_yade
+
+SILO = REPO / "yade_scripts" / "silo.py"
+ARGS = ("--cstar", 0, "--particles", 200, "--seed", 3, "--t-max", 2)
+EVERY_S, DT_S = 0.04, 2e-5
+TYPES = {"Float64": "<f8", "Float32": "<f4", "Int32": "<i4", "Int64": "<i8", "UInt8": "u1", "UInt32": "<u4"}
+
+
+def read_vtu(path):
+    """(Piece attributes, {array name: (n, components) array}) of a VTK XML UnstructuredGrid
+    with base64 appended data compressed by vtkZLibDataCompressor (UInt32 headers)."""
+    root = ET.parse(path).getroot()
+    assert root.get("compressor") == "vtkZLibDataCompressor" and root.get("header_type") == "UInt32"
+    appended = root.find("AppendedData")
+    assert appended.get("encoding") == "base64"
+    text = appended.text.strip()
+    assert text.startswith("_")
+    text = text[1:]
+    arrays = {}
+    for da in root.iter("DataArray"):
+        off = int(da.get("offset"))
+        n_blocks = struct.unpack("<I", base64.b64decode(text[off:off + 8])[:4])[0]
+        head_len = 4 * math.ceil(4 * (3 + n_blocks) / 3)          # the header is encoded on its own
+        head = struct.unpack(f"<{3 + n_blocks}I", base64.b64decode(text[off:off + head_len])[:4 * (3 + n_blocks)])
+        sizes = head[3:]
+        raw = base64.b64decode(text[off + head_len:off + head_len + 4 * math.ceil(sum(sizes) / 3)])
+        blocks, pos = [], 0
+        for size in sizes:
+            blocks.append(zlib.decompress(raw[pos:pos + size]))
+            pos += size
+        values = np.frombuffer(b"".join(blocks), TYPES[da.get("type")])
+        arrays[da.get("Name")] = values.reshape(-1, int(da.get("NumberOfComponents", 1)))
+        arrays[da.get("Name") + ".range"] = tuple(float(da.get(k, "").strip() or "nan") for k in ("RangeMin", "RangeMax"))
+    return root.find("UnstructuredGrid/Piece").attrib, arrays
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    """The same tiny dry case without and with --vtk (one thread, the session's fill cache)."""
+    root = tmp_path_factory.mktemp("vtk")
+    _run_yade(SILO, *ARGS, "--out", root / "plain", timeout=400)
+    _run_yade(SILO, *ARGS, "--out", root / "vtk", "--vtk", root / "series", "--vtk-every", EVERY_S, timeout=400)
+    return root
+
+
+@requires_yade
+@pytest.mark.yade
+def test_vtk_series_is_readable(pair):
+    series = pair / "series"
+    meta = json.loads((pair / "vtk" / "meta.json").read_text())
+    files = sorted(series.glob("*.vtu"))
+    assert meta["vtk"] == {"folder": str(series), "every_s": EVERY_S, "files": len(files)}
+    spheres = sorted(series.glob("silo-spheres.*.vtu"), key=lambda p: int(p.name.split(".")[1]))
+    facets = sorted(series.glob("silo-facets.*.vtu"))
+    assert len(spheres) == len(facets) >= 2 and len(files) == 2 * len(spheres)
+    steps = np.diff([int(p.name.split(".")[1]) for p in spheres])
+    assert set(steps) == {round(EVERY_S / DT_S)}                      # every --vtk-every simulated s
+
+    piece, a = read_vtu(spheres[0])                                   # at the opening
+    record = (pair / "vtk" / "record.csv").read_text().splitlines()
+    n0 = int(dict(zip(record[0].split(","), record[1].split(",")))["n_in_silo"])
+    assert int(piece["NumberOfPoints"]) == meta["n_particles"] == n0 == 200
+    assert a["Points"].shape == (200, 3) and a["radii"].shape == (200, 1) and a["linVelVec"].shape == (200, 3)
+    assert a["radii"].min() == pytest.approx(a["radii.range"][0]) and a["radii"].max() == pytest.approx(a["radii.range"][1])
+    assert 0.0025 < a["radii"].min() and a["radii"].max() < 0.0045     # the PSD's radii (m)
+    assert np.allclose(np.linalg.norm(a["linVelVec"], axis=1), a["linVelLen"][:, 0])
+    assert np.all(np.abs(a["Points"][:, :2]) < 0.0365) and a["Points"][:, 2].min() > 0   # inside the section
+    assert len(np.unique(a["id"])) == 200
+
+    # the snapshot's opening frame is the same spheres: each has a VTK point at its centre, same radius
+    with np.load(pair / "vtk" / "snapshots.npz") as snap:
+        frame = snap["frame0"]
+    d = np.linalg.norm(frame[:, None, :3] - a["Points"][None, :, :], axis=-1)
+    nearest = d.argmin(axis=1)
+    assert len(frame) > 10 and d.min(axis=1).max() < 1e-3
+    assert np.allclose(frame[:, 3], a["radii"][nearest, 0], rtol=1e-5)
+
+    piece, f = read_vtu(facets[0])
+    assert int(piece["NumberOfCells"]) > 0 and f["Points"].shape == (3 * int(piece["NumberOfCells"]), 3)
+    assert set(f["types"][:, 0]) == {5}                               # VTK_TRIANGLE
+
+
+@requires_yade
+@pytest.mark.yade
+def test_vtk_changes_nothing_in_the_record(pair):
+    plain, vtk = pair / "plain", pair / "vtk"
+    assert (vtk / "record.csv").read_bytes() == (plain / "record.csv").read_bytes()
+    assert (vtk / "snapshots.npz").read_bytes() == (plain / "snapshots.npz").read_bytes()
+    assert (vtk / "wall_stress.csv").read_bytes() == (plain / "wall_stress.csv").read_bytes()
+    a, b = (json.loads((p / "meta.json").read_text()) for p in (plain, vtk))
+    assert "vtk" not in a and "vtk" in b
+    timing = re.compile(r"(wall|cpu|per_s|fraction|fill_made_here|fill_saved)")
+    same = lambda m: {k: v for k, v in m.items() if k not in ("vtk", "case") and not timing.search(k)}  # noqa: E731
+    # the one other difference: meta's engine list names the recorder that ran
+    assert [e for e in b["engines"] if e != "VTKRecorder"] == a["engines"] and "VTKRecorder" in b["engines"]
+    a.pop("engines"), b.pop("engines")
+    assert same(a) == same(b)
