@@ -127,6 +127,10 @@ def pick_cases(results_dir):
     for key, _ in REGIMES:
         if picks[key] is None:
             notes.append(f"{key} row missing: {what[key]} among the {len(cases)} accepted case(s) in {results_dir}")
+    old = [c.name for c in cases if c.outcome == "blocked"]
+    if old:
+        notes.append(f"not used: {len(old)} case(s) with the older outcome 'blocked' (arch and wall residue "
+                     f"not told apart): {', '.join(old)}")
     notes += [f"skipped {name}: {why}" for name, why in sorted(skipped.items())]
     return picks, notes
 

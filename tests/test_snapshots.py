@@ -74,7 +74,7 @@ def make_case(root, name, cstar, seed, outcome, K=None, frames=FLOWING, kind="fl
     """A case folder with a complete meta.json and (unless npz is False) a snapshots.npz."""
     case = root / name
     case.mkdir(parents=True)
-    blocked = outcome == "arched"
+    blocked = outcome in ("arched", "blocked")
     meta = {"cstar": cstar, "seed": seed, "h_bed_m": 0.2, "T_d_s": None if blocked else 2.0, "blocked": blocked,
             "sim_end_s": 3.0, "yade_version": "synthetic", "git_commit": "none", "status": "complete",
             "outcome": outcome, "synthetic": True}
@@ -113,6 +113,7 @@ def test_pick_cases_follows_the_rules(campaign):
 def test_pick_cases_says_what_is_missing(tmp_path):
     root = tmp_path / "only-dry"
     make_case(root, "K1-c0.00-s1", 0.0, 1, "empty")
+    make_case(root, "cstar-1", 1.0, 1, "blocked")
     (root / "broken").mkdir()
     (root / "broken" / "meta.json").write_text("{not json")
     picks, notes = snapshots.pick_cases(root)
@@ -120,6 +121,7 @@ def test_pick_cases_says_what_is_missing(tmp_path):
     assert any(n.startswith("residue row missing: no case with outcome 'empty-with-residue'") for n in notes)
     assert any(n.startswith("arched row missing") for n in notes)
     assert any(n.startswith("skipped broken:") and "not valid JSON" in n for n in notes)
+    assert any(n.startswith("not used: 1 case(s) with the older outcome 'blocked'") and "cstar-1" in n for n in notes)
     picks, notes = snapshots.pick_cases(tmp_path / "nowhere")
     assert set(picks.values()) == {None} and "no such folder" in notes[0]
 
