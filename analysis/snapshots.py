@@ -26,6 +26,7 @@ from pathlib import Path
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
@@ -256,6 +257,7 @@ def snapshot_figure(rows, out_png):
     panel_w = 1.5
     panel_h = panel_w * (z_top + Z_BELOW) / (2 * width)
     heights = [1.0 if s else 0.12 for _, s in rows]     # a row with no case: one line of text
+    last = max([i for i, (_, s) in enumerate(rows) if s], default=len(rows) - 1)   # carries the x axis
     fig, axes = plt.subplots(len(rows), len(columns), squeeze=False, layout="constrained",
                              gridspec_kw={"height_ratios": heights},
                              figsize=(panel_w * len(columns) + 1.0, panel_h * sum(heights) + 0.8))
@@ -267,11 +269,13 @@ def snapshot_figure(rows, out_png):
             ax.set_xlim(-width, width)
             ax.set_ylim(-Z_BELOW, z_top)
             ax.tick_params(labelsize=6)
-            ax.set_xticks([-0.03, 0.0, 0.03])
+            ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(3, symmetric=True))
             if j:
                 ax.set_yticklabels([])
-            if i < len(rows) - 1:
+            if i != last:
                 ax.set_xticklabels([])
+            else:
+                ax.set_xlabel("x (m)", fontsize=7)
             if snap is None:          # a regime with no case: its label, across the row
                 ax.set_axis_off()
                 if j == 0:
@@ -291,8 +295,6 @@ def snapshot_figure(rows, out_png):
             ax.set_title(f"{name}\nt = {t:.2f} s, {100 * fraction:.0f} % out", fontsize=7)
         if snap is not None:
             axes[i, 0].set_ylabel(label + "\nz above the outlet (m)", fontsize=7)
-    for ax in axes[-1]:
-        ax.set_xlabel("x (m)", fontsize=7)
     sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
     bar = fig.colorbar(sm, ax=axes.ravel().tolist(), shrink=0.4, aspect=30, pad=0.01, extend="max")
     bar.set_label("sphere speed (m/s); the free fall below the outlet is faster", fontsize=7)
