@@ -1,15 +1,14 @@
 #!/bin/sh
-# The transition campaign (issue 12) in its planned order: each block adds seeds to every part,
-# so a campaign stopped early still covers K = 1, the regime map and the dry sensitivity.
+# The transition campaign (issue 12) in its planned order: each stage adds a seed to one part,
+# so a campaign stopped early still covers the regime map, the dry sensitivity and K = 1.
 # Complete cases are skipped, so rerunning this resumes it. Extra arguments go to every run
-# (e.g. --workers 2, --scheduler tcp://host:8786).
+# (e.g. --workers 2, or --scheduler tcp://host:8786; see yade_scripts/SWEEP.md).
 set -e
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
-for t in transition-K1-s2-3 transition-map-s1; do
-  $PY yade_scripts/sweep.py run yade_scripts/tables/$t.table --out results/transition "$@"
-done
-$PY yade_scripts/sweep.py run yade_scripts/tables/dry-sensitivity.table --out results/dry-sensitivity "$@"
-for t in transition-K1-s4-5 transition-map-s2 transition-K1-s1 transition-map-s3; do
-  $PY yade_scripts/sweep.py run yade_scripts/tables/$t.table --out results/transition "$@"
+for t in transition-map-core-s1 dry-sensitivity-s1 transition-K1-s2 transition-map-core-s2 transition-K1-s3 \
+         dry-sensitivity-s2 transition-K1-s4 transition-K1-s5 transition-map-core-s3 transition-K1-s1 \
+         transition-map-extra-s1; do
+  case $t in dry-*) out=results/dry-sensitivity ;; *) out=results/transition ;; esac
+  $PY yade_scripts/sweep.py run yade_scripts/tables/$t.table --out $out "$@"
 done
