@@ -3,6 +3,7 @@
 #   make figures   the study: DEM records (run only if missing) -> fits -> figures + report
 #   make test      setup, then the whole pytest suite (fracosc, analysis, real YADE runs)
 #   make dem       the full c* sweep through the Dask sweep runner (skips complete cases)
+#   make transition  the multi-seed transition campaign (issue 12; hours; resumes where it stopped)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #
@@ -27,13 +28,13 @@ SILO        := yade_scripts/silo.py
 CASES       := $(shell [ -f $(SWEEP_TABLE) ] && awk '!/^[[:space:]]*\#/ && NF { if (!h) { for (i = 1; i <= NF; i++) if ($$i == "description") c = i; h = 1; next } if (c) print $$c }' $(SWEEP_TABLE))
 RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 
-.PHONY: all figures test dem bench setup clean-figures help
+.PHONY: all figures test dem transition bench setup clean-figures help
 .DEFAULT_GOAL := figures
 
 all: figures
 
 help:
-	@sed -n '2,11p' Makefile
+	@sed -n '2,12p' Makefile
 
 # --- setup: idempotent; installs only what is missing -------------------------
 # Debian's yade (+ its python3-numpy/scipy) through apt-get; the project's own tools
@@ -77,9 +78,12 @@ endif
 # Figures and report are remade when a record, the sweep table or the analysis /
 # fracosc sources change (analysis reuses fits whose inputs are byte-identical).
 ANALYSIS_SRC   := $(wildcard analysis/*.py fracosc/*.py)
-DEM_INPUTS     := $(wildcard results/dem/*/record.csv results/dem/*/meta.json results/dem/*/wall_stress.csv) results/bridge/two_spheres.json
+DEM_INPUTS     := $(wildcard results/dem/*/record.csv results/dem/*/meta.json results/dem/*/wall_stress.csv) results/bridge/two_spheres.json \
+                  $(wildcard results/transition/*/meta.json results/transition/*/snapshots.npz results/dry-sensitivity/*/meta.json)
 FIGURE_NAMES   := fig4_bcrit fig5_wall_stress fig6_dry_discharge fig7_height_loss fig8_alpha_lambda early_warning fig_bridge_force
-FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES),figures/$(f).png figures/$(f).pdf)
+PNG_ONLY       := $(if $(wildcard results/transition/*/snapshots.npz),fig_snapshots fig_velocity_profile)
+FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES),figures/$(f).png figures/$(f).pdf) \
+                  $(foreach f,$(PNG_ONLY),figures/$(f).png)
 
 figures: $(FIGURE_OUTPUTS)
 	@echo "figures: current: results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}"
@@ -93,6 +97,11 @@ $(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $
 dem: $(SETUP_STAMP)
 	@test -f $(SILO) -a -f $(SWEEP_TABLE) || { echo "dem: $(SILO) or $(SWEEP_TABLE) does not exist yet; nothing can be run"; exit 1; }
 	$(PY) yade_scripts/sweep.py run $(SWEEP_TABLE) --out results/dem --workers $(JOBS)
+
+# The transition campaign: K = 1 at every c* x 5 seeds, the regime map over the bridge force
+# factor K, the dry-T_d sensitivity; staged so that a stopped campaign covers every part.
+transition: $(SETUP_STAMP)
+	PY=$(PY) sh yade_scripts/tables/transition.sh --workers $(JOBS)
 
 # --- tests and benchmarks ------------------------------------------------------
 test: $(SETUP_STAMP)
