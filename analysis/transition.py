@@ -1,0 +1,1240 @@
+"""The transition over many seeds (issue 12): outcomes, P(arch), T_d, intermittency, alpha(c*),
+the arch forecast, the dry-T_d sensitivity and the stop-rule check.
+
+Inputs (the records contract of `records.py`, one folder per case):
+
+* `<transition>/<case>/`: the K x c* x seed campaign of `yade_scripts/tables/transition*.table`.
+  The coordinates come from meta.json, never from the case name: c* = meta `cstar`, seed =
+  meta `seed`, K = meta inputs.capillary.force_factor (the bridge force factor; K = 1 is the
+  calibration itself, K != 1 records carry the calibration name '<name>+override'); a dry
+  record (c* = 0, no capillary block) has no K (`K = None`: no bridge, K is irrelevant) and is
+  the dry reference of every K. The stop rule's stall window is inputs.record.stall_t_s; the
+  records with the most common window are the study, the others (`-stall3` reruns) only enter
+  the stop-rule check beside their twin (same K, c*, seed).
+* `<dry-sensitivity>/<variant>-s<seed>/`: dry c* = 0 records with contact parameters
+  changed (meta inputs.overrides names them), compared with the dry study records of the
+  same seeds.
+
+Definitions (units: s, m, kg):
+
+* outcome: meta `outcome` (records.OUTCOMES). emptied = 'empty' or 'empty-with-residue' (a
+  T_d is known); 'arched' = the flow stopped with the bed over the outlet; censored = 't_max
+  reached while flowing' (T_d > sim_end_s: counted, never dropped).
+* P(arch) = arched / seeds, with the exact Clopper-Pearson 95 % interval (scipy's
+  binomtest(k, n).proportion_ci(method='exact')). A censored record counts as not arched
+  (within its t_max).
+* T_d: median, min-max and interquartile range (numpy's linear percentiles) over the emptied
+  seeds; censored ones are given apart as T_d > sim_end_s. T_d / T_d,dry: against the dry
+  record (c* = 0) of the same seed, or when that seed has none, the median dry T_d (said so).
+  T_99: the first sample with at most 1 % of the spheres left (the bulk emptying time).
+* Intermittency: stalls of the bulk discharge (records.stalls on the samples until at most
+  1 % of the spheres are left, or to the end): intervals >= records.STALL_MIN_S = 0.05 s in
+  which no sphere left, followed by a restart. The final arrest of an arched record is not a
+  stall, nor the last few spheres trickling off the walls. Stalled time (s) and its fraction of
+  the flowing time. A record is intermittent when its stalled fraction is >= INTERMITTENT_FRACTION.
+* Irregular regime (the paper's Fig. 7b/c): a record that empties at least SLOW_FACTOR = 3
+  times slower than the dry T_d of its seed, or is still flowing at a t_max >= 3 x the dry T_d
+  (censored: at least that slow), or flows intermittently.
+* alpha(c*): eq. (8) fitted (fracosc.fit, profile=False, linearised standard errors) only
+  where the record is a flowing discharge: an emptied record on t* = t/T with h*(1) = h_bed
+  (T as in Record.T); an arched record up to its arrest (the last sphere exit, t_a) as a
+  partial record on t/t_a with h*(T) = h_bed and T >= t_a fitted; a censored record likewise
+  on t/sim_end_s. The arrest itself is the outcome 'arched', not an alpha. lambda (Sect. 4
+  convention) is kept only where identified (figures.lam_identified).
+* Forecast: at the moment a fraction f = 10 / 25 / 50 % of the initial mass has been discharged
+  (basis 'mass', what an operator can know) or at f of the record's flowing time (basis 'time':
+  T for an emptied record, t_a for an arched one, sim_end_s for a censored one: retrospective),
+  a feature of the record so far predicts arch / no arch: 'rate' = discharged fraction of the
+  initial mass per second (arch when below a threshold) or 'alpha' of eq. (8) fitted to the
+  discharged mass m0 - m(t) so far (seconds, T and the final mass free, partial record; arch when
+  below a threshold). The threshold is learnt on the training seeds (maximum of hit rate minus
+  false-alarm rate, the middle of the best interval) and scored on the held-out seed
+  (leave-one-seed-out over every K and c*). An arched record that arches before the forecast
+  point gets no forecast (counted apart: no warning came in time).
+"""
+import argparse
+import hashlib
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.stats
+
+from . import paper, records
+
+REPO = Path(__file__).resolve().parents[1]
+TABLES_DIR = REPO / "yade_scripts" / "tables"
+TRANSITION_TABLES = "transition*.table"
+DRY_TABLE = "dry-sensitivity.table"
+SUMMARY_NAME = "transition_summary.json"
+LEVEL = 0.95                 # confidence level of the Clopper-Pearson intervals
+SLOW_FACTOR = 3.0            # the irregular regime: at least this many times the dry T_d
+INTERMITTENT_FRACTION = 0.10  # stalled fraction of the flowing time that makes a record intermittent
+BULK_FRACTION = records.EMPTY_FRACTION   # T_99 and the bulk discharge: <= 1 % of the spheres left
+FORECAST_FRACTIONS = (0.1, 0.25, 0.5)
+FORECAST_BASES = ("mass", "time")
+FORECAST_FEATURES = ("rate", "alpha")
+MIN_FIT_POINTS = 6           # fracosc.fit needs at least 6 samples
+EMPTIED = ("empty", "empty-with-residue")
+ARCHED = ("arched", "blocked")
+OUTCOME_ORDER = ("empty", "empty-with-residue", records.CENSORED, "arched", "blocked")
+#: the band of the dry T_d the paper's numbers allow: the experiment 0.88 +- 0.04 s (Sect. 2)
+#: the paper's "coefficient of kinetic friction mu_dy = 0.05" (Sect. 2), tried as the sliding friction
+PAPER_MU_DY = 0.05
+T_D_BAND_S = (paper.T_D_EXP_S - paper.T_D_EXP_ERR_S, paper.T_D_EXP_S + paper.T_D_EXP_ERR_S)
+
+
+# ----------------------------------------------------------------------------- small helpers
+def clopper_pearson(k, n, level=LEVEL):
+    """(estimate k/n, lower, upper) with the exact Clopper-Pearson interval; (None,)*3 when n = 0."""
+    if n <= 0:
+        return None, None, None
+    ci = scipy.stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="exact")
+    return k / n, float(ci.low), float(ci.high)
+
+
+def rate_dict(k, n, what):
+    """{'k', 'n', 'p', 'lo', 'hi', 'text'}; p is None with text 'undefined (...)' when n = 0."""
+    p, lo, hi = clopper_pearson(k, n)
+    text = (f"undefined (no {what})" if p is None else
+            f"{k}/{n} = {p:.2f} [{lo:.2f}, {hi:.2f}]")
+    return {"k": int(k), "n": int(n), "p": p, "lo": lo, "hi": hi, "text": text}
+
+
+def spread(values):
+    """{'n', 'median', 'min', 'max', 'q25', 'q75'} of a list (None entries when it is empty)."""
+    v = np.asarray([x for x in values if x is not None], dtype=float)
+    if v.size == 0:
+        return {"n": 0, "median": None, "min": None, "max": None, "q25": None, "q75": None}
+    q25, med, q75 = np.percentile(v, [25, 50, 75])
+    return {"n": int(v.size), "median": float(med), "min": float(v.min()), "max": float(v.max()),
+            "q25": float(q25), "q75": float(q75)}
+
+
+def clean(value):
+    """JSON-safe copy: numpy scalars to Python, non-finite floats to None, tuples to lists."""
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def k_text(K):
+    """'K = 3' or 'dry' (no bridges, K irrelevant)."""
+    return "dry" if K is None else f"K = {K:g}"
+
+
+def _cell_key(K, cstar):
+    return ("dry" if K is None else f"K{K:g}") + f"-c{cstar:.2f}"
+
+
+# ----------------------------------------------------------------------------- loading
+@dataclass
+class Case:
+    """One record with its study coordinates (from meta.json)."""
+    record: records.Record
+    folder: str                  # "transition" or "dry-sensitivity"
+    K: "float | None"            # bridge force factor; None for a dry record
+    cstar: float
+    seed: int
+    stall_t: "float | None"      # stop-rule window (s)
+    overrides: tuple = ()
+    calibration: "str | None" = None
+
+    @property
+    def key(self):
+        return f"{self.folder}/{self.record.case}"
+
+
+@dataclass
+class Study:
+    """What `load` found: the study cases, the stop-rule reruns, the dry-sensitivity cases, and
+    every data problem as (case, reason) (refused, missing, inconsistent)."""
+    transition_dir: "Path | None"
+    dry_dir: "Path | None"
+    cases: list = field(default_factory=list)       # the study (primary stall window)
+    reruns: list = field(default_factory=list)      # other stall windows (stop-rule check)
+    dry_variants: list = field(default_factory=list)
+    refused: dict = field(default_factory=dict)
+    missing: list = field(default_factory=list)
+    problems: list = field(default_factory=list)
+    stall_t: "float | None" = None
+
+
+def coordinates(record, folder="transition"):
+    """`Case` of a record from its meta (K, c*, seed, stall window, overrides); raises
+    records.RecordError when the meta is inconsistent (a wet record without a force factor,
+    K != 1 without '+override' in the calibration name or K = 1 with it)."""
+    meta, where = record.meta, record.path / "meta.json"
+    inputs = meta.get("inputs") or {}
+    cap = inputs.get("capillary")
+    seed = meta.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise records.RecordError(f"{where}: seed={seed!r}, allowed an integer")
+    calibration = meta.get("calibration")
+    if isinstance(calibration, dict):
+        calibration = calibration.get("name")
+    if record.cstar > 0:
+        if not isinstance(cap, dict) or not isinstance(cap.get("force_factor"), (int, float)) \
+                or isinstance(cap.get("force_factor"), bool):
+            raise records.RecordError(f"{where}: c* = {record.cstar:g} but inputs.capillary.force_factor "
+                                      f"is missing (a wet record names its bridge force factor K)")
+        K = float(cap["force_factor"])
+        if not math.isfinite(K) or K < 0:
+            raise records.RecordError(f"{where}: inputs.capillary.force_factor={K!r}, allowed a finite "
+                                      "number >= 0")
+        cal_K = (cap.get("calibration") or {}).get("bridge_force_factor")
+        if isinstance(cal_K, (int, float)) and abs(cal_K - K) > 1e-12 * max(1, K):
+            raise records.RecordError(f"{where}: force_factor {K:g} but calibration bridge_force_factor "
+                                      f"{cal_K:g}")
+        if isinstance(calibration, str):
+            if K != 1.0 and not calibration.endswith("+override"):
+                raise records.RecordError(f"{where}: K = {K:g} but calibration {calibration!r} has no "
+                                          "'+override' (K != 1 is an override of the calibration)")
+            if K == 1.0 and calibration.endswith("+override") and not inputs.get("overrides"):
+                raise records.RecordError(f"{where}: K = 1 but calibration {calibration!r} says override")
+    else:
+        K = None
+    stall = (inputs.get("record") or {}).get("stall_t_s")
+    stall = float(stall) if isinstance(stall, (int, float)) and not isinstance(stall, bool) else None
+    return Case(record=record, folder=folder, K=K, cstar=float(record.cstar), seed=int(seed),
+                stall_t=stall, overrides=tuple(inputs.get("overrides") or ()),
+                calibration=calibration if isinstance(calibration, str) else None)
+
+
+def planned_cases(tables_dir, pattern):
+    """Case names of the tables in `tables_dir` matching `pattern` (sorted, unique)."""
+    tables_dir = Path(tables_dir) if tables_dir else None
+    if tables_dir is None or not tables_dir.is_dir():
+        return []
+    names = []
+    for table in sorted(tables_dir.glob(pattern)):
+        names += records.sweep_cases(table)
+    return sorted(set(names))
+
+
+def _read_folder(folder_dir, folder, study):
+    recs, refused = records.read_all(folder_dir)
+    for case, why in refused.items():
+        study.refused[f"{folder}/{case}"] = why
+    out = []
+    for r in recs:
+        try:
+            out.append(coordinates(r, folder))
+        except records.RecordError as err:
+            study.refused[f"{folder}/{r.case}"] = str(err)
+    return out
+
+
+def load(transition_dir, dry_dir=None, tables_dir=TABLES_DIR):
+    """Read the transition and dry-sensitivity folders (either may be None or absent) and
+    check them against the campaign tables in `tables_dir` (None: no plan, nothing missing).
+    Never raises on data: every problem goes to Study.problems."""
+    transition_dir = Path(transition_dir) if transition_dir else None
+    dry_dir = Path(dry_dir) if dry_dir else None
+    study = Study(transition_dir=transition_dir, dry_dir=dry_dir)
+    found = _read_folder(transition_dir, "transition", study) if transition_dir and transition_dir.is_dir() else []
+    windows = [c.stall_t for c in found]
+    if windows:
+        counts = {w: windows.count(w) for w in set(windows)}
+        study.stall_t = min(counts, key=lambda w: (-counts[w], math.inf if w is None else w))
+    for c in found:
+        (study.cases if c.stall_t == study.stall_t else study.reruns).append(c)
+    if dry_dir and dry_dir.is_dir():
+        study.dry_variants = _read_folder(dry_dir, "dry-sensitivity", study)
+    # what the plan names and nothing holds
+    have_t = {c.record.case for c in found} | {k.split("/", 1)[1] for k in study.refused if k.startswith("transition/")}
+    have_d = {c.record.case for c in study.dry_variants} | {k.split("/", 1)[1] for k in study.refused
+                                                           if k.startswith("dry-sensitivity/")}
+    for name in planned_cases(tables_dir, TRANSITION_TABLES):
+        if name not in have_t:
+            study.missing.append(f"transition/{name}")
+    if dry_dir is not None:
+        for name in planned_cases(tables_dir, DRY_TABLE):
+            if name not in have_d:
+                study.missing.append(f"dry-sensitivity/{name}")
+    study.problems += [(case, f"record refused: {why}") for case, why in sorted(study.refused.items())]
+    study.problems += [(case, "planned (yade_scripts/tables) but no record") for case in study.missing]
+    # consistency: one record per coordinate, one base calibration, one wet law, no friction overrides
+    seen = {}
+    for c in study.cases + study.reruns:
+        seen.setdefault((c.K, c.cstar, c.seed, c.stall_t), []).append(c.key)
+    for coords, keys in sorted(seen.items(), key=str):
+        if len(keys) > 1:
+            study.problems.append((", ".join(keys), f"same K, c*, seed and stall window {coords}: "
+                                                    "one record per seed is allowed"))
+    bases = {}
+    for c in study.cases + study.reruns:
+        if c.cstar > 0:
+            bases.setdefault(((c.calibration or "").replace("+override", ""),
+                              c.record.meta.get("contact_law")), []).append(c.key)
+    if len(bases) > 1:
+        study.problems.append(("calibration", "transition records of different calibrations or wet laws: "
+                               + "; ".join(f"{name} / {law}: {len(keys)} record(s), e.g. {keys[0]}"
+                                           for (name, law), keys in sorted(bases.items(), key=str))))
+    for c in study.cases + study.reruns:
+        if c.overrides:
+            study.problems.append((c.key, f"transition record with contact overrides {list(c.overrides)} "
+                                          "(those belong in the dry-sensitivity folder)"))
+    for c in study.dry_variants:
+        if c.cstar != 0:
+            study.problems.append((c.key, f"dry-sensitivity record at c* = {c.cstar:g} (allowed c* = 0)"))
+    return study
+
+
+# ----------------------------------------------------------------------------- per record
+def arrest_time(record):
+    """Time of the last sphere exit (s): the end of the flowing discharge of an arched record."""
+    exits = np.flatnonzero(np.diff(record.n) < 0)
+    return float(record.t[exits[-1] + 1]) if exits.size else float(record.t[0])
+
+
+def bulk_time(record):
+    """T_99 (s): the first sample with at most 1 % of the initial spheres left; None when never."""
+    idx = np.flatnonzero(record.n <= BULK_FRACTION * record.n[0])
+    return float(record.t[idx[0]]) if idx.size else None
+
+
+def flow_end(record):
+    """End of the flowing discharge (s): T (Record.T) for an emptied record, the arrest for an
+    arched one, sim_end_s (the last sample) for a censored one."""
+    if record.emptied:
+        return float(record.T)
+    if record.blocked:
+        return arrest_time(record)
+    return float(record.t[-1])
+
+
+def bulk_stalls(record):
+    """records.stalls of the bulk discharge: the samples up to T_99 (or the whole record)."""
+    t99 = bulk_time(record)
+    keep = record.t <= (t99 if t99 is not None else record.t[-1]) + 1e-9
+    out = records.stalls(record.t[keep], record.n[keep])
+    out["total_s"] = round(float(sum(out["durations_s"])), 4)
+    return out
+
+
+def flow_window(record):
+    """(t, h*, scale, how) of the flowing discharge that the alpha fit uses: samples, height
+    loss h_bed - h (m), the time scale (s) of the fit's t/scale, and a phrase."""
+    if record.emptied:
+        keep = record.window
+        return record.t[keep], record.h_bed - record.h[keep], float(record.T), "emptied: t/T, h*(1) = h_bed"
+    end = flow_end(record)
+    keep = record.t <= end + 1e-9
+    how = ("arched: up to the arrest t_a, partial on t/t_a" if record.blocked else
+           "censored: partial on t/sim_end")
+    return record.t[keep], record.h_bed - record.h[keep], end, how
+
+
+def input_key(record, fracosc):
+    """sha256 of what a record's fits depend on: record.csv, meta.json, the fracosc sources and
+    analysis/{transition,records}.py."""
+    digest = hashlib.sha256()
+    package = getattr(fracosc, "__file__", None)
+    here = Path(__file__).parent
+    sources = (sorted(Path(package).parent.glob("*.py")) if package else []) + \
+        [here / "transition.py", here / "records.py"]
+    for path in [record.path / "record.csv", record.path / "meta.json"] + sources:
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _fit(fracosc, t, y, **kw):
+    """A compact JSON-safe dict of fracosc.fit(t, y, profile=False, **kw); refusals reported."""
+    try:
+        f = fracosc.fit(t, y, profile=False, **kw)
+    except (ValueError, RuntimeError) as err:
+        return {"success": False, "message": f"fit refused: {err}", "n_points": int(len(t))}
+    out = {name: getattr(f, name, None) for name in
+           ("alpha", "alpha_se", "beta", "beta_se", "lam", "lam_se", "T", "T_se", "h_end", "rmse",
+            "success", "message", "n_points", "convention")}
+    out["at_bound"] = list(getattr(f, "at_bound", ()) or ())
+    out["arrested"] = bool(getattr(f, "arrested", False))
+    from .figures import lam_identified
+    out = clean(out)
+    out["lam_identified"], out["lam_why"] = lam_identified(out)
+    return out
+
+
+def flow_fit(fracosc, record):
+    """The alpha fit of the flowing discharge (module doc); a dict with the window."""
+    t, hstar, scale, how = flow_window(record)
+    row = {"window_end_s": float(t[-1]) if len(t) else None, "scale_s": scale, "how": how}
+    if len(t) < MIN_FIT_POINTS:
+        row.update(success=False, message=f"only {len(t)} samples of flowing discharge (< {MIN_FIT_POINTS})",
+                   n_points=int(len(t)))
+        return row
+    if record.emptied:
+        row.update(_fit(fracosc, t / scale, hstar, T=1.0, h_end=record.h_bed))
+    else:
+        row.update(_fit(fracosc, t / scale, hstar, T=None, h_end=record.h_bed, partial=True))
+    return row
+
+
+def forecast_window(record, basis, fraction):
+    """Boolean mask of the first `fraction` of the record by `basis`, or (None, why)."""
+    if basis == "mass":
+        m0 = record.mass[0]
+        gone = m0 - record.mass
+        reach = np.flatnonzero(gone >= fraction * m0 * (1 - 1e-9))
+        if m0 <= 0 or not reach.size:
+            return None, (f"arched before {fraction:.0%} of the mass left" if record.blocked else
+                          f"never {fraction:.0%} of the mass discharged")
+        mask = np.zeros(len(record.t), bool)
+        mask[:reach[0] + 1] = True
+        return mask, ""
+    if basis == "time":
+        return record.t <= fraction * flow_end(record) + 1e-9, ""
+    raise ValueError(f"basis={basis!r}: allowed {FORECAST_BASES}")
+
+
+def forecast_features(fracosc, record):
+    """{basis: {fraction: {'rate', 'alpha', 't_s', 'why'}}}: the features a forecast reads."""
+    out = {}
+    m0 = record.mass[0]
+    for basis in FORECAST_BASES:
+        out[basis] = {}
+        for fraction in FORECAST_FRACTIONS:
+            mask, why = forecast_window(record, basis, fraction)
+            row = {"rate": None, "alpha": None, "t_s": None, "why": why, "fit": None}
+            if mask is not None:
+                t, gone = record.t[mask], m0 - record.mass[mask]
+                row["t_s"] = float(t[-1])
+                if t[-1] > 0 and m0 > 0:
+                    row["rate"] = float(gone[-1] / m0 / t[-1])
+                else:
+                    row["why"] = "window of zero length"
+                if fracosc is None:
+                    row["why_alpha"] = "no fracosc"
+                elif len(t) < MIN_FIT_POINTS:
+                    row["why_alpha"] = f"only {len(t)} samples"
+                elif np.ptp(gone) <= 0:
+                    row["why_alpha"] = "no mass discharged yet"
+                else:
+                    fit = _fit(fracosc, t, gone, T=None, h_end=None, partial=True)
+                    row["fit"] = {k: fit.get(k) for k in ("alpha", "alpha_se", "success", "message")}
+                    if fit.get("success") and fit.get("alpha") is not None:
+                        row["alpha"] = fit["alpha"]
+                    else:
+                        row["why_alpha"] = "fit failed: " + str(fit.get("message"))[:120]
+            out[basis][str(fraction)] = row
+    return out
+
+
+def record_fits(fracosc, case, cache=None, progress=None):
+    """Fits of one case (flow fit and forecast features), reused from `cache` when its
+    input_sha256 matches."""
+    key = input_key(case.record, fracosc) if fracosc is not None else None
+    cached = (cache or {}).get(case.key)
+    if key is not None and isinstance(cached, dict) and cached.get("input_sha256") == key:
+        return cached
+    if progress:
+        progress(f"transition: fitting {case.key}")
+    entry = {"input_sha256": key}
+    if fracosc is not None:
+        entry["flow_fit"] = flow_fit(fracosc, case.record)
+    else:
+        entry["flow_fit"] = {"success": False, "message": "no fracosc.fit"}
+    entry["forecast"] = forecast_features(fracosc, case.record)
+    return clean(entry)
+
+
+def record_row(case, fits, dry_ref):
+    """Per-record statistics (JSON-safe dict). dry_ref: {seed: T_d,dry} plus 'median'."""
+    r = case.record
+    st = bulk_stalls(r)
+    t99 = bulk_time(r)
+    dry, ref = dry_ref.get(case.seed), "same seed"
+    if dry is None:
+        dry, ref = dry_ref.get("median"), "median of the dry seeds"
+    T_d = r.T_d
+    ratio = T_d / dry if (T_d is not None and dry) else None
+    ratio99 = t99 / dry_ref.get(f"T99-{case.seed}", dry_ref.get("T99-median") or math.nan) \
+        if (t99 is not None and r.emptied and (dry_ref.get(f"T99-{case.seed}") or dry_ref.get("T99-median"))) else None
+    slow = bool((ratio is not None and ratio >= SLOW_FACTOR) or
+                (r.censored and dry and r.sim_end >= SLOW_FACTOR * dry))
+    intermittent = bool(not r.blocked and st["n"] > 0 and st["fraction"] >= INTERMITTENT_FRACTION)
+    fit = (fits or {}).get("flow_fit") or {}
+    return clean({
+        "case": case.key, "K": case.K, "cstar": case.cstar, "seed": case.seed, "stall_t_s": case.stall_t,
+        "outcome": r.outcome, "T_d_s": T_d, "T_d_text": r.T_d_text, "T_99_s": t99, "sim_end_s": r.sim_end,
+        "n_left": r.meta.get("n_left"), "h_bed_m": r.h_bed, "arrest_s": arrest_time(r) if r.blocked else None,
+        "discharged_fraction": r.discharged_fraction,
+        "T_d_dry_s": dry, "dry_ref": ref if dry else None, "T_d_over_dry": ratio, "T_99_over_dry": ratio99,
+        "stalls": st, "slow": slow, "intermittent": intermittent, "irregular": bool((slow or intermittent)
+                                                                                    and not r.blocked),
+        "alpha": fit.get("alpha") if fit.get("success") else None,
+        "alpha_se": fit.get("alpha_se") if fit.get("success") else None,
+        "lam": fit.get("lam") if fit.get("success") and fit.get("lam_identified") else None,
+        "lam_se": fit.get("lam_se") if fit.get("success") and fit.get("lam_identified") else None,
+        "fit_how": fit.get("how"), "fit_message": fit.get("message"), "fit_success": bool(fit.get("success")),
+        "synthetic": bool(r.meta.get("synthetic")),
+    })
+
+
+def dry_reference(cases):
+    """{seed: dry T_d (s), 'T99-<seed>': T_99, 'median': ..., 'T99-median': ...} of the emptied dry
+    study records (c* = 0)."""
+    ref, t99 = {}, {}
+    for c in cases:
+        if c.cstar == 0 and c.record.emptied and not c.overrides:
+            ref[c.seed] = c.record.T_d
+            b = bulk_time(c.record)
+            if b is not None:
+                t99[f"T99-{c.seed}"] = b
+    out = dict(ref)
+    out.update(t99)
+    if ref:
+        out["median"] = float(np.median(list(ref.values())))
+    if t99:
+        out["T99-median"] = float(np.median(list(t99.values())))
+    return out
+
+
+# ----------------------------------------------------------------------------- per cell
+def cell_stats(rows):
+    """Statistics of the records of one (K, c*) (rows of `record_row`)."""
+    rows = sorted(rows, key=lambda x: x["seed"])
+    n = len(rows)
+    counts = {o: sum(1 for x in rows if x["outcome"] == o) for o in OUTCOME_ORDER}
+    counts = {o: k for o, k in counts.items() if k}
+    arched = sum(1 for x in rows if x["outcome"] in ARCHED)
+    emptied = [x for x in rows if x["outcome"] in EMPTIED]
+    censored = [x for x in rows if x["outcome"] == records.CENSORED]
+    alphas = [x for x in rows if x["alpha"] is not None]
+    lams = [x for x in rows if x["lam"] is not None]
+    stall_rows = [x for x in rows if x["outcome"] != "blocked"]
+    return {
+        "K": rows[0]["K"], "cstar": rows[0]["cstar"], "key": _cell_key(rows[0]["K"], rows[0]["cstar"]),
+        "n": n, "seeds": [x["seed"] for x in rows], "counts": counts,
+        "P_arch": rate_dict(arched, n, "record"),
+        "T_d": spread([x["T_d_s"] for x in emptied]),
+        "T_d_over_dry": spread([x["T_d_over_dry"] for x in emptied]),
+        "n_emptied": len(emptied), "n_residue": counts.get("empty-with-residue", 0),
+        "n_censored": len(censored),
+        "censored_T_d_text": [x["T_d_text"] for x in censored],
+        "stalls": {"n_total": sum(x["stalls"]["n"] for x in stall_rows),
+                   "n_per_seed": [x["stalls"]["n"] for x in rows],
+                   "stalled_s": spread([x["stalls"]["total_s"] for x in stall_rows]),
+                   "fraction": spread([x["stalls"]["fraction"] for x in stall_rows]),
+                   "longest_s": max([x["stalls"]["longest_s"] for x in rows], default=0.0)},
+        "n_slow": sum(1 for x in rows if x["slow"] and not x["outcome"] in ARCHED),
+        "n_intermittent": sum(1 for x in rows if x["intermittent"]),
+        "n_irregular": sum(1 for x in rows if x["irregular"]),
+        "alpha": spread([x["alpha"] for x in alphas]),
+        "alpha_se": spread([x["alpha_se"] for x in alphas]),
+        "alpha_per_seed": [{"seed": x["seed"], "alpha": x["alpha"], "alpha_se": x["alpha_se"],
+                            "outcome": x["outcome"]} for x in alphas],
+        "n_fitted": len(alphas),
+        "lam": spread([x["lam"] for x in lams]),
+        "lam_per_seed": [{"seed": x["seed"], "lam": x["lam"], "lam_se": x["lam_se"]} for x in lams],
+        "n_lam_identified": len(lams),
+    }
+
+
+def cells(rows):
+    """Cell statistics for every (K, c*) present, sorted by K (dry first) then c*."""
+    groups = {}
+    for x in rows:
+        groups.setdefault((x["K"], x["cstar"]), []).append(x)
+    order = sorted(groups, key=lambda kc: (-1 if kc[0] is None else kc[0], kc[1]))
+    return [cell_stats(groups[kc]) for kc in order]
+
+
+# ----------------------------------------------------------------------------- the irregular regime
+def irregular_answer(rows, cell_list, dry_ref):
+    """{'exists': bool | None, 'sentence', 'cells': [...]}: is there a (c*, K) where the silo
+    empties (or still flows at t_max) at least SLOW_FACTOR x slower than dry, or intermittently?"""
+    wet = [x for x in rows if x["cstar"] > 0]
+    if not dry_ref.get("median"):
+        return {"exists": None, "cells": [],
+                "sentence": "Undefined: no emptied dry (c* = 0) record, so no dry T_d to compare with."}
+    if not wet:
+        return {"exists": None, "cells": [], "sentence": "Undefined: no wet (c* > 0) record yet."}
+    dry_seeds = sorted(k for k in dry_ref if isinstance(k, int))
+    dry_text = (f"the dry T_d of the same seed ({', '.join(f'{dry_ref[s]:.2f}' for s in dry_seeds)} s for seeds "
+                f"{', '.join(str(s) for s in dry_seeds)}; median {dry_ref['median']:.2f} s)")
+    hits = [c for c in cell_list if c["cstar"] > 0 and c["n_irregular"] > 0]
+    Ks = sorted({x["K"] for x in wet})
+    cs = sorted({x["cstar"] for x in wet})
+    scope = (f"{len(wet)} wet records in {sum(1 for c in cell_list if c['cstar'] > 0)} (c*, K) cells, "
+             f"c* = {cs[0]:g}-{cs[-1]:g}, K = {', '.join(f'{k:g}' for k in Ks)}")
+    emptied = [x for x in wet if x["outcome"] in EMPTIED and x["T_d_over_dry"] is not None]
+    slowest = max(emptied, key=lambda x: x["T_d_over_dry"], default=None)
+    flowing = [x for x in wet if x["outcome"] != "arched" and x["outcome"] != "blocked"]
+    most_stalled = max(flowing, key=lambda x: x["stalls"]["fraction"], default=None)
+    n_arched = sum(1 for x in wet if x["outcome"] in ARCHED)
+    n_cens = sum(1 for x in wet if x["outcome"] == records.CENSORED)
+    facts = []
+    if slowest:
+        facts.append(f"the slowest emptied record is {slowest['case']} (c* = {slowest['cstar']:g}, "
+                     f"K = {slowest['K']:g}): T_d = {slowest['T_d_s']:.2f} s = {slowest['T_d_over_dry']:.2f} x dry"
+                     + (f" (bulk T_99 {slowest['T_99_over_dry']:.2f} x dry)" if slowest.get("T_99_over_dry") else ""))
+    else:
+        facts.append("no wet record emptied")
+    if most_stalled:
+        s = most_stalled["stalls"]
+        facts.append(f"the largest stalled fraction of a flowing record is {100 * s['fraction']:.1f} % "
+                     f"({most_stalled['case']}, {s['n']} stall(s) >= {s['min_s']:g} s with restart, "
+                     f"{s['total_s']:.2f} s stalled) against the {100 * INTERMITTENT_FRACTION:.0f} % that "
+                     "makes a record intermittent")
+    facts.append(f"{n_arched} of {len(wet)} wet records arched and {n_cens} were still flowing at t_max")
+    if not hits:
+        return {"exists": False, "cells": [],
+                "sentence": (f"No: within the range tried ({scope}), no record emptied {SLOW_FACTOR:g}x slower "
+                             f"than {dry_text} or more, none was still flowing at a t_max of {SLOW_FACTOR:g}x "
+                             "the dry T_d, and none flowed intermittently; " + "; ".join(facts)
+                             + ". The regime map is the evidence.")}
+    parts = []
+    for c in hits:
+        sel = [x for x in rows if x["K"] == c["K"] and x["cstar"] == c["cstar"] and x["irregular"]]
+        what = []
+        slow = [x for x in sel if x["slow"]]
+        if slow:
+            emp = [x for x in slow if x["T_d_over_dry"] is not None]
+            cen = [x for x in slow if x["outcome"] == records.CENSORED]
+            if emp:
+                what.append("emptied at " + ", ".join(f"{x['T_d_over_dry']:.1f}" for x in emp) + " x dry (T_d "
+                            + ", ".join(f"{x['T_d_s']:.2f}" for x in emp) + " s)")
+            if cen:
+                what.append("still flowing at t_max (T_d " + ", ".join(x["T_d_text"] for x in cen) + ")")
+        inter = [x for x in sel if x["intermittent"]]
+        if inter:
+            what.append("intermittent (" + ", ".join(f"{100 * x['stalls']['fraction']:.0f} % stalled"
+                                                     for x in inter) + ")")
+        parts.append(f"c* = {c['cstar']:g}, K = {c['K']:g}: {len(sel)} of {c['n']} seeds "
+                     + "; ".join(what) + f" ({c['counts'].get('arched', 0)} arched)")
+    return {"exists": True, "cells": [c["key"] for c in hits],
+            "sentence": (f"Yes: of {scope}, the irregular regime (emptying at least {SLOW_FACTOR:g}x slower than "
+                         f"{dry_text}, still flowing at t_max >= {SLOW_FACTOR:g}x that, or intermittent flow) "
+                         f"appears in {len(hits)} cell(s): " + " | ".join(parts) + ". Besides: "
+                         + "; ".join(facts) + ".")}
+
+
+# ----------------------------------------------------------------------------- the forecast
+def learn_threshold(values, labels):
+    """Threshold th of the rule 'arch when value < th' that maximises hit rate - false-alarm rate
+    on (values, labels: True = arched); the middle of the best interval. -inf (never arch) when
+    the training set has no arched or no unarched record."""
+    v = np.asarray(values, float)
+    y = np.asarray(labels, bool)
+    if y.all() or not y.any():
+        return -math.inf if not y.any() else math.inf
+    u = np.unique(v)
+    cands = np.concatenate([[u[0] - 1.0], (u[:-1] + u[1:]) / 2, [u[-1] + 1.0]])
+    score = [np.mean(v[y] < c) - np.mean(v[~y] < c) for c in cands]
+    best = np.flatnonzero(np.isclose(score, max(score)))
+    return float((cands[best[0]] + cands[best[-1]]) / 2)
+
+
+def forecast_scores(rows_feats, feature, basis, fraction):
+    """Leave-one-seed-out score of one (feature, basis, fraction): rows_feats is a list of
+    (row, features) of the study records."""
+    f = str(fraction)
+    usable, no_forecast = [], []
+    for row, feats in rows_feats:
+        value = ((feats or {}).get(basis) or {}).get(f, {}).get(feature)
+        arched = row["outcome"] in ARCHED
+        (usable if value is not None else no_forecast).append((row, value, arched))
+    seeds = sorted({row["seed"] for row, _, _ in usable})
+    hits = misses = alarms = quiet = 0
+    thresholds = {}
+    for s in seeds:
+        train = [(v, a) for row, v, a in usable if row["seed"] != s]
+        test = [(v, a) for row, v, a in usable if row["seed"] == s]
+        th = learn_threshold([v for v, _ in train], [a for _, a in train]) if train else -math.inf
+        thresholds[str(s)] = th
+        for v, a in test:
+            predicted = v < th
+            if a:
+                hits += predicted
+                misses += not predicted
+            else:
+                alarms += predicted
+                quiet += not predicted
+    arched_late = sum(1 for row, _, a in no_forecast if a)
+    whole = learn_threshold([v for _, v, _ in usable], [a for _, _, a in usable]) if usable else None
+    return {"feature": feature, "basis": basis, "fraction": fraction,
+            "n_scored": len(usable), "n_arched": hits + misses, "n_not_arched": alarms + quiet,
+            "hits": int(hits), "misses": int(misses), "false_alarms": int(alarms), "correct_quiet": int(quiet),
+            "hit_rate": rate_dict(hits, hits + misses, "arched record with a forecast"),
+            "false_alarm_rate": rate_dict(alarms, alarms + quiet, "unarched record with a forecast"),
+            "n_no_forecast": len(no_forecast), "n_arched_before_point": int(arched_late),
+            "thresholds_by_held_out_seed": thresholds, "threshold_all_seeds": whole,
+            "held_out_seeds": seeds}
+
+
+def forecast(rows_feats):
+    """Every (basis, fraction, feature) score (see `forecast_scores`)."""
+    return [forecast_scores(rows_feats, feat, basis, frac)
+            for basis in FORECAST_BASES for frac in FORECAST_FRACTIONS for feat in FORECAST_FEATURES]
+
+
+# ----------------------------------------------------------------------------- dry sensitivity
+def _param_value(meta, name):
+    inputs = meta.get("inputs") or {}
+    for group in ("friction", "contact_params"):
+        if name in (inputs.get(group) or {}):
+            return (inputs[group])[name]
+    return inputs.get(name)
+
+
+def dry_sensitivity(study):
+    """{'base', 'rows', 'sentence'}: T_d of each dry variant against the dry study records of the
+    same seeds, and whether it falls in T_D_BAND_S (the experiment's 0.88 +- 0.04 s)."""
+    base = {c.seed: c for c in study.cases if c.cstar == 0 and not c.overrides}
+    groups = {}
+    for c in study.dry_variants:
+        name = c.record.case
+        variant = name.rsplit("-s", 1)[0] if name.rsplit("-s", 1)[-1].isdigit() else name
+        groups.setdefault(variant, []).append(c)
+    lo, hi = T_D_BAND_S
+
+    def td_mean(cs):
+        v = [c.record.T_d for c in cs if c.record.T_d is not None]
+        return (float(np.mean(v)) if v else None), len(v)
+
+    rows = []
+    for variant in sorted(groups):
+        cs = sorted(groups[variant], key=lambda c: c.seed)
+        params = sorted({p for c in cs for p in c.overrides})
+        values = {p: sorted({_param_value(c.record.meta, p) for c in cs}, key=str) for p in params}
+        base_values = {p: sorted({_param_value(base[c.seed].record.meta, p) for c in cs if c.seed in base}, key=str)
+                       for p in params}
+        mean, n_emp = td_mean(cs)
+        same_base = [base[c.seed] for c in cs if c.seed in base]
+        base_mean, _ = td_mean(same_base)
+        change = (mean - base_mean) if (mean is not None and base_mean is not None) else None
+        rows.append({
+            "variant": variant, "params": params, "values": values, "base_values": base_values,
+            "T_d_per_seed": {str(c.seed): c.record.T_d_text for c in cs},
+            "outcomes": {str(c.seed): c.record.outcome for c in cs},
+            "T_d_mean_s": mean, "n_emptied": n_emp, "n": len(cs),
+            "base_T_d_mean_s": base_mean, "base_seeds": [c.seed for c in same_base],
+            "change_s": change, "change_pct": 100 * change / base_mean if change is not None else None,
+            "in_band": bool(mean is not None and n_emp == len(cs) and lo <= mean <= hi)})
+    base_all, _ = td_mean(list(base.values()))
+    base_row = {"seeds": sorted(base), "T_d_per_seed": {str(s): c.record.T_d_text for s, c in sorted(base.items())},
+                "T_d_mean_s": base_all,
+                "values": {p: sorted({_param_value(c.record.meta, p) for c in base.values()}, key=str)
+                           for p in ("mu_st", "phi_w_deg", "betan")},
+                "in_band": bool(base_all is not None and lo <= base_all <= hi)}
+    if not rows:
+        sentence = "No dry-sensitivity record yet."
+    else:
+        inside = [r for r in rows if r["in_band"]]
+        sentence = (f"Dry T_d of the base ({', '.join(f'seed {s}' for s in base_row['seeds']) or 'no base record'}): "
+                    + (f"{base_all:.3f} s (mean), " if base_all is not None else "n/a, ")
+                    + f"against the band {lo:.2f}-{hi:.2f} s (experiment {paper.T_D_EXP_S} +- {paper.T_D_EXP_ERR_S} s; "
+                    f"paper's DEM {paper.T_D_DEM_S} s). "
+                    + ("Variants whose mean T_d falls in the band: "
+                       + "; ".join(f"{r['variant']} ({_values_text(r)}: {r['T_d_mean_s']:.3f} s, "
+                                   f"{r['change_s']:+.3f} s)" if r['change_s'] is not None else
+                                   f"{r['variant']} ({r['T_d_mean_s']:.3f} s)" for r in inside)
+                       if inside else "No variant brings the mean T_d into the band")
+                    + ". ")
+        mu = [r for r in rows if r["params"] == ["mu_st"] and any(
+            isinstance(v, (int, float)) and abs(v - PAPER_MU_DY) < 1e-9 for v in r["values"].get("mu_st", []))]
+        for r in mu:
+            sentence += (f"The paper's mu_dy = 0.05 taken as the sliding friction ({r['variant']}) gives "
+                         + (f"T_d = {r['T_d_mean_s']:.3f} s ({r['change_s']:+.3f} s vs base): "
+                            if r["T_d_mean_s"] is not None and r["change_s"] is not None else
+                            f"T_d {', '.join(r['T_d_per_seed'].values())}: ")
+                         + ("inside" if r["in_band"] else "outside") + " the band. ")
+    return {"band_s": list(T_D_BAND_S), "base": base_row, "rows": rows, "sentence": sentence.strip()}
+
+
+def _values_text(row):
+    return ", ".join(f"{p} = {'/'.join(f'{v:g}' if isinstance(v, (int, float)) else str(v) for v in vs)}"
+                     for p, vs in row["values"].items())
+
+
+# ----------------------------------------------------------------------------- stop rule
+def stop_rule(study):
+    """Each rerun with another stall window beside its twin of the study (same K, c*, seed)."""
+    twins = {(c.K, c.cstar, c.seed): c for c in study.cases}
+    rows = []
+    for c in sorted(study.reruns, key=lambda c: c.key):
+        t = twins.get((c.K, c.cstar, c.seed))
+        row = {"case": c.key, "K": c.K, "cstar": c.cstar, "seed": c.seed, "stall_t_s": c.stall_t,
+               "outcome": c.record.outcome, "T_d_text": c.record.T_d_text, "n_left": c.record.meta.get("n_left"),
+               "twin": t.key if t else None, "twin_stall_t_s": t.stall_t if t else None,
+               "twin_outcome": t.record.outcome if t else None, "twin_T_d_text": t.record.T_d_text if t else None,
+               "twin_n_left": t.record.meta.get("n_left") if t else None,
+               "same_outcome": (t.record.outcome == c.record.outcome) if t else None}
+        rows.append(row)
+    paired = [r for r in rows if r["twin"]]
+    same = sum(1 for r in paired if r["same_outcome"])
+    if not rows:
+        sentence = "No rerun with another stall window yet: the stop-rule check is not done."
+    elif not paired:
+        sentence = "No rerun has a twin in the study yet: the stop-rule check is not done."
+    else:
+        windows = ", ".join(sorted({f"{r['stall_t_s']:g} s" for r in paired if r["stall_t_s"] is not None}))
+        sentence = (f"{same} of {len(paired)} rerun(s) with the stall window {windows} (instead of "
+                    f"{_f(study.stall_t, '{:g}')} s) end with the outcome of their twin")
+        diff = [r for r in paired if not r["same_outcome"]]
+        sentence += ("; different: " + ", ".join(f"{r['case']} ({r['twin_outcome']} -> {r['outcome']})"
+                                                for r in diff) + "." if diff else ".")
+    unpaired = [r["case"] for r in rows if not r["twin"]]
+    if unpaired and paired:
+        sentence += " Without a twin in the study: " + ", ".join(unpaired) + "."
+    return {"stall_t_s": study.stall_t, "rows": rows, "sentence": sentence.strip()}
+
+
+# ----------------------------------------------------------------------------- the whole analysis
+def analyse(study, fracosc=None, cache=None, progress=None):
+    """Every statistic of the transition (module doc) as a JSON-safe dict. `cache`: the 'fits'
+    of a previous summary (reused where the input hash matches)."""
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    fits = {}
+    for c in study.cases + study.reruns:
+        fits[c.key] = record_fits(fracosc, c, cache, progress)
+    dry_ref = dry_reference(study.cases)
+    rows = [record_row(c, fits[c.key], dry_ref) for c in study.cases]
+    rows.sort(key=lambda x: (-1 if x["K"] is None else x["K"], x["cstar"], x["seed"]))
+    cell_list = cells(rows)
+    rows_feats = [(row, fits[row["case"]].get("forecast")) for row in rows]
+    summary = {
+        "generated_by": "analysis.transition", "definitions": __doc__.split("\n\n", 2)[2].strip(),
+        "thresholds": {"slow_factor": SLOW_FACTOR, "intermittent_fraction": INTERMITTENT_FRACTION,
+                       "stall_min_s": records.STALL_MIN_S, "bulk_fraction": BULK_FRACTION, "level": LEVEL},
+        "folders": {"transition": str(study.transition_dir) if study.transition_dir else None,
+                    "dry_sensitivity": str(study.dry_dir) if study.dry_dir else None},
+        "n_records": len(study.cases), "n_reruns": len(study.reruns), "n_dry_variants": len(study.dry_variants),
+        "stall_t_s": study.stall_t,
+        "missing": list(study.missing), "refused": dict(study.refused),
+        "problems": [f"{case}: {why}" for case, why in study.problems],
+        "dry_reference": {str(k): v for k, v in dry_ref.items()},
+        "records": rows, "cells": cell_list,
+        "irregular": irregular_answer(rows, cell_list, dry_ref),
+        "forecast": forecast(rows_feats) if rows else [],
+        "dry_sensitivity": dry_sensitivity(study),
+        "stop_rule": stop_rule(study),
+        "fits": fits,
+    }
+    summary["cpu_s"] = round(time.process_time() - cpu0, 2)
+    summary["wall_s"] = round(time.perf_counter() - wall0, 2)
+    return clean(summary)
+
+
+def write_summary(path, summary):
+    """Strict JSON (no NaN), atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(summary, indent=1, sort_keys=True, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def read_cache(path):
+    """The 'fits' of an existing summary, or None."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        fits = json.loads(path.read_text()).get("fits")
+    except (json.JSONDecodeError, AttributeError, UnicodeDecodeError):
+        return None
+    return fits if isinstance(fits, dict) else None
+
+
+# ----------------------------------------------------------------------------- report sections
+def _f(x, fmt="{:.3g}"):
+    return "n/a" if x is None else fmt.format(x)
+
+
+def _table(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _spread_text(s, fmt="{:.2f}"):
+    if not s or not s.get("n"):
+        return "n/a"
+    text = fmt.format(s["median"])
+    if s["n"] > 1:
+        text += f" ({fmt.format(s['min'])}-{fmt.format(s['max'])}; IQR {fmt.format(s['q25'])}-{fmt.format(s['q75'])})"
+    return text
+
+
+def _counts_text(counts):
+    short = {"empty": "empty", "empty-with-residue": "residue", records.CENSORED: "censored",
+             "arched": "arched", "blocked": "blocked"}
+    return ", ".join(f"{k} {short.get(o, o)}" for o, k in counts.items()) or "none"
+
+
+def report_sections(summary, figures_written=()):
+    """Markdown sections of the report (a list of strings)."""
+    s = summary
+    out = ["## Transition over seeds (issue 12): records\n",
+           f"{s['n_records']} record(s) in the study from `{s['folders']['transition']}` (stall window "
+           f"{_f(s['stall_t_s'], '{:g}')} s), {s['n_reruns']} stop-rule rerun(s), {s['n_dry_variants']} dry-"
+           f"sensitivity record(s) from `{s['folders']['dry_sensitivity']}`. K is the bridge force factor "
+           "(inputs.capillary.force_factor; K = 1 is the calibration); c* = 0 records are dry (no bridges) and "
+           "serve every K. Statistics: P(arch) with exact Clopper-Pearson 95 % intervals; T_d median (min-max; "
+           "IQR) over emptied seeds; a case still flowing at t_max is censored (T_d > t_max), counted, never "
+           "dropped. Definitions: `analysis/transition.py` and the summary's `definitions`.\n"]
+    if s["missing"]:
+        out.append(f"**Missing ({len(s['missing'])} planned case(s) without a record):** "
+                   + ", ".join(f"`{m}`" for m in s["missing"]) + "\n")
+    if s["refused"]:
+        out.append("Refused records:\n")
+        out += [f"- `{k}`: {v}" for k, v in sorted(s["refused"].items())]
+        out.append("")
+    if s["problems"] and not s["missing"] and not s["refused"]:
+        out += [f"- {p}" for p in s["problems"]] + [""]
+    synth = [x["case"] for x in s["records"] if x.get("synthetic")]
+    if synth:
+        out.append(f"**WARNING: SYNTHETIC records in the transition study: {', '.join(synth)} (NOT DEM).**\n")
+
+    rows = []
+    for c in s["cells"]:
+        st = c["stalls"]
+        rows.append([k_text(c["K"]), f"{c['cstar']:g}", c["n"], _counts_text(c["counts"]), c["P_arch"]["text"],
+                     _spread_text(c["T_d"]), _spread_text(c["T_d_over_dry"]),
+                     ", ".join(c["censored_T_d_text"]) or "-",
+                     f"{st['n_total']} ({'/'.join(str(k) for k in st['n_per_seed'])})",
+                     _spread_text(st["stalled_s"]), _spread_text({k: (None if v is None else 100 * v) if k != "n" else v
+                                                                   for k, v in st["fraction"].items()}, "{:.1f}"),
+                     f"{c['n_irregular']}/{c['n']}"])
+    out.append("## Transition: P(arch), T_d and intermittency per (K, c*)\n")
+    out.append(_table(["K", "c*", "seeds", "outcomes", "P(arch) [95 % CI]", "T_d (s) median (min-max; IQR)",
+                       "T_d / dry T_d", "censored", "stalls >= 0.05 s (per seed)", "stalled time (s)",
+                       "% of time stalled", "irregular"], rows) if rows else "(no transition record yet)\n")
+    out.append(f"Stalls are counted on the bulk discharge (until at most {100 * BULK_FRACTION:.0f} % of the spheres "
+               f"are left); a record is intermittent at >= {100 * INTERMITTENT_FRACTION:.0f} % of its flowing time "
+               f"stalled, slow at T_d >= {SLOW_FACTOR:g} x the dry T_d of its seed; irregular = slow or "
+               "intermittent, and not arched. Figure: `figures/fig_parch.png`.\n")
+
+    out.append("## Transition: regime map and the irregular regime\n")
+    out.append(f"**Is there any (c*, K) where the silo empties but at least {SLOW_FACTOR:g}x slower than dry, or "
+               f"intermittently?** {s['irregular']['sentence']}\n")
+    out.append("Map: `figures/fig_regime_map.png` (each cell: the fractions of the outcomes over its seeds; "
+               "a thick outline marks a cell with an irregular record).\n")
+
+    out.append("## Transition: alpha(c*) over seeds (Fig. 8a)\n")
+    rows = []
+    for c in s["cells"]:
+        per = "; ".join(f"s{a['seed']} {a['alpha']:.3f}±{_f(a['alpha_se'], '{:.2g}')}"
+                        + ("" if a["outcome"] in EMPTIED else f" ({'arched' if a['outcome'] in ARCHED else 'cens.'})")
+                        for a in c["alpha_per_seed"])
+        lam = ("; ".join(f"s{x['seed']} {x['lam']:.3g}±{_f(x['lam_se'], '{:.2g}')}" for x in c["lam_per_seed"])
+               or "not identified")
+        rows.append([k_text(c["K"]), f"{c['cstar']:g}", f"{c['n_fitted']}/{c['n']}", _spread_text(c["alpha"], "{:.3f}"),
+                     _f(c["alpha_se"]["median"], "{:.2g}"), per or "-", lam])
+    out.append(_table(["K", "c*", "fitted", "alpha median (min-max; IQR)", "median se", "per seed (alpha ± se)",
+                       "lambda (sect4) where identified"], rows) if rows else "(no fits)\n")
+    out.append("Fits only of the flowing discharge (fracosc.fit, linearised standard errors, no profile "
+               "likelihood): emptied records on t/T with h*(1) = h_bed; arched records up to the arrest (the last "
+               "sphere exit) as partial records with h*(T) = h_bed; censored records as partial records. The "
+               "arrest is the outcome 'arched', not an alpha. Figure: `figures/fig8a_alpha_seeds.png`.\n")
+
+    out.append("## Transition: arch forecast from the first part of a record (held-out seeds)\n")
+    rows = []
+    for f in s["forecast"]:
+        rows.append([f["basis"], f"{100 * f['fraction']:.0f} %", f["feature"], f["n_scored"],
+                     f"{f['hits']}/{f['n_arched']}", f["hit_rate"]["text"],
+                     f"{f['false_alarms']}/{f['n_not_arched']}", f["false_alarm_rate"]["text"],
+                     f"{f['n_no_forecast']} ({f['n_arched_before_point']} arched before)",
+                     _f(f["threshold_all_seeds"], "{:.3g}")])
+    out.append(_table(["basis", "first", "feature", "scored", "hits", "hit rate [95 % CI]", "false alarms",
+                       "false-alarm rate [95 % CI]", "no forecast", "threshold (all seeds)"], rows)
+               if rows else "(no records)\n")
+    out.append("Basis 'mass': the forecast is made when the stated fraction of the initial mass has left the silo "
+               "(what an operator knows); 'time': at that fraction of the record's flowing time (retrospective). "
+               "Features: 'rate' = discharged fraction of the initial mass per second so far (the rule: arch when "
+               "below the threshold); 'alpha' = eq. (8) fitted to the discharged mass so far (arch when below). "
+               "The threshold is learnt on the other seeds (maximum of hit rate minus false-alarm rate) and "
+               "scored on the held-out seed, for every seed in turn. 'undefined' means there was no record of "
+               "that class to score, not a rate of 0. An arched record that arched before the forecast point "
+               "got no forecast (no warning in time).\n")
+
+    ds = s["dry_sensitivity"]
+    out.append("## Transition: dry T_d sensitivity to the contact parameters\n")
+    rows = [["base (study, c* = 0)", _vals(ds["base"]["values"]), ", ".join(f"s{k}: {v}" for k, v in
+                                                                             ds["base"]["T_d_per_seed"].items()),
+             _f(ds["base"]["T_d_mean_s"], "{:.3f}"), "-", "yes" if ds["base"]["in_band"] else "no"]]
+    for r in ds["rows"]:
+        rows.append([r["variant"], _vals(r["values"]) + f" (base {_vals(r['base_values'])})",
+                     ", ".join(f"s{k}: {v}" for k, v in r["T_d_per_seed"].items()),
+                     _f(r["T_d_mean_s"], "{:.3f}") + ("" if r["n_emptied"] == r["n"] else
+                                                      f" ({r['n_emptied']} of {r['n']} emptied)"),
+                     (f"{r['change_s']:+.3f} s ({r['change_pct']:+.0f} %)" if r["change_s"] is not None else "n/a"),
+                     "yes" if r["in_band"] else "no"])
+    out.append(_table(["variant", "parameter value", "T_d per seed", "mean T_d (s)", "change vs base",
+                       f"in {ds['band_s'][0]:.2f}-{ds['band_s'][1]:.2f} s"], rows))
+    out.append(ds["sentence"] + "\n")
+
+    sr = s["stop_rule"]
+    out.append("## Transition: the stop rule does not decide the outcome\n")
+    if sr["rows"]:
+        out.append(_table(["rerun", "stall window (s)", "outcome", "T_d", "n_left", "twin", "twin window (s)",
+                           "twin outcome", "twin T_d", "same"],
+                          [[r["case"], _f(r["stall_t_s"], "{:g}"), r["outcome"], r["T_d_text"], r["n_left"],
+                            r["twin"] or "none", _f(r["twin_stall_t_s"], "{:g}"), r["twin_outcome"] or "-",
+                            r["twin_T_d_text"] or "-", {True: "yes", False: "NO", None: "-"}[r["same_outcome"]]]
+                           for r in sr["rows"]]))
+    out.append(sr["sentence"] + "\n")
+    out.append(f"Transition analysis: {s['n_records'] + s['n_reruns']} record(s), {s['cpu_s']:.1f} s CPU "
+               "(fits reused from the previous summary where the inputs are byte-identical).\n")
+    if figures_written:
+        out.append("Transition figures: " + ", ".join(f"`{p}`" for p in figures_written) + "\n")
+    return out
+
+
+def _vals(values):
+    return ", ".join(f"{p} = {'/'.join(f'{v:g}' if isinstance(v, (int, float)) else str(v) for v in vs)}"
+                     for p, vs in values.items()) or "-"
+
+
+# ----------------------------------------------------------------------------- figures
+OUTCOME_COLORS = {"empty": "#4daf4a", "empty-with-residue": "#b8e186", records.CENSORED: "#ff7f00",
+                  "arched": "#e41a1c", "blocked": "#984ea3"}
+
+
+def _k_colors(Ks):
+    import matplotlib.pyplot as plt
+    cmap = plt.get_cmap("viridis")
+    Ks = sorted(k for k in Ks if k is not None)
+    return {k: cmap(0.1 + 0.8 * i / max(len(Ks) - 1, 1)) for i, k in enumerate(Ks)}
+
+
+def fig_parch(summary, figures_dir):
+    """P(arch) against c* per K with the Clopper-Pearson 95 % bars."""
+    from .figures import plt, save, _note
+    fig, ax = plt.subplots(figsize=(6.5, 4.3))
+    cl = summary["cells"]
+    Ks = sorted({c["K"] for c in cl if c["K"] is not None})
+    colors = _k_colors(Ks)
+    dry = [c for c in cl if c["K"] is None]
+    offsets = {k: 0.008 * (i - (len(Ks) - 1) / 2) for i, k in enumerate(Ks)}
+    for K in Ks:
+        sel = sorted([c for c in cl if c["K"] == K] + dry, key=lambda c: c["cstar"])
+        x = [c["cstar"] + offsets[K] for c in sel]
+        p = [c["P_arch"]["p"] for c in sel]
+        err = [[c["P_arch"]["p"] - c["P_arch"]["lo"] for c in sel], [c["P_arch"]["hi"] - c["P_arch"]["p"] for c in sel]]
+        ax.errorbar(x, p, yerr=err, fmt="o-", color=colors[K], capsize=3, ms=5, lw=1,
+                    label=f"K = {K:g} (n = {'/'.join(sorted({str(c['n']) for c in sel if c['K'] == K}))} seeds)")
+    if dry and not Ks:
+        c = dry[0]
+        ax.errorbar([0], [c["P_arch"]["p"]], yerr=[[c["P_arch"]["p"] - c["P_arch"]["lo"]],
+                                                  [c["P_arch"]["hi"] - c["P_arch"]["p"]]], fmt="ko", capsize=3)
+    if not cl:
+        _note(ax, "no transition record yet")
+    ax.set_xlabel("dimensionless capillary cohesion c* (-)")
+    ax.set_ylabel("P(arch) over seeds (-)")
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_xlim(-0.04, 1.04)
+    ax.set_title("P(arch) per c* and bridge force factor K; bars: exact 95 % (Clopper-Pearson)\n"
+                 "c* = 0 is the dry case (no bridges), shared by every K", fontsize=9)
+    if Ks:
+        ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return save(fig, figures_dir, "fig_parch")
+
+
+def fig_regime_map(summary, figures_dir):
+    """The c* x K map: each cell a bar split into its outcome fractions; irregular cells outlined."""
+    from matplotlib.patches import Rectangle
+    from .figures import plt, save, _note
+    cl = summary["cells"]
+    Ks = sorted({c["K"] for c in cl if c["K"] is not None})
+    rows_ = Ks + ([None] if any(c["K"] is None for c in cl) else [])
+    cs = sorted({c["cstar"] for c in cl})
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.75 * len(cs) + 2.5), max(3.0, 0.8 * len(rows_) + 1.8)))
+    if not cl:
+        _note(ax, "no transition record yet")
+    irregular = set(summary["irregular"].get("cells") or [])
+    for j, K in enumerate(rows_):
+        for i, c in enumerate(cs):
+            cell = next((x for x in cl if x["K"] == K and x["cstar"] == c), None)
+            if cell is None:
+                ax.add_patch(Rectangle((i + 0.05, j + 0.05), 0.9, 0.9, facecolor="none", edgecolor="0.8",
+                                       hatch="///", lw=0.5))
+                continue
+            y0 = j + 0.05
+            for outcome in OUTCOME_ORDER:
+                k = cell["counts"].get(outcome, 0)
+                if k:
+                    h = 0.9 * k / cell["n"]
+                    ax.add_patch(Rectangle((i + 0.05, y0), 0.9, h, facecolor=OUTCOME_COLORS[outcome],
+                                           edgecolor="white", lw=0.5))
+                    y0 += h
+            edge = "k" if cell["key"] in irregular else "0.5"
+            ax.add_patch(Rectangle((i + 0.05, j + 0.05), 0.9, 0.9, facecolor="none", edgecolor=edge,
+                                   lw=2.5 if cell["key"] in irregular else 0.6))
+            label = f"n={cell['n']}"
+            if cell["T_d_over_dry"]["n"]:
+                label += f"\n{cell['T_d_over_dry']['median']:.2f}x"
+            if cell["key"] in irregular:
+                label += "\nIRREG."
+            ax.text(i + 0.5, j + 0.5, label, ha="center", va="center", fontsize=6.5, color="k")
+    ax.set_xlim(0, max(len(cs), 1))
+    ax.set_ylim(0, max(len(rows_), 1))
+    ax.set_xticks([i + 0.5 for i in range(len(cs))])
+    ax.set_xticklabels([f"{c:g}" for c in cs], fontsize=8)
+    ax.set_yticks([j + 0.5 for j in range(len(rows_))])
+    ax.set_yticklabels(["dry\n(no bridges)" if K is None else f"K = {K:g}" for K in rows_], fontsize=8)
+    ax.set_xlabel("c* (-)")
+    ax.set_ylabel("bridge force factor K (K = 1: calibration)")
+    handles = [Rectangle((0, 0), 1, 1, facecolor=OUTCOME_COLORS[o], label=o) for o in OUTCOME_ORDER
+               if any(o in c["counts"] for c in cl)]
+    handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="k", lw=2.5,
+                             label=f"irregular: >= {SLOW_FACTOR:g}x dry T_d or intermittent"))
+    handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.8", hatch="///", label="no record"))
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax.set_title("Regime map: outcome fractions over seeds per (c*, K); text: seeds, median T_d / dry T_d",
+                 fontsize=9)
+    ax.set_aspect("auto")
+    fig.tight_layout()
+    return save(fig, figures_dir, "fig_regime_map")
+
+
+def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
+    """alpha against c* per K: every seed (with its fit se) and the median with the seed range."""
+    from .figures import plt, save, _note, shade_regimes
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    cl = summary["cells"]
+    Ks = sorted({c["K"] for c in cl if c["K"] is not None})
+    colors = _k_colors(Ks)
+    colors[None] = "k"
+    offsets = {k: 0.012 * (i - (len(Ks) - 1) / 2) for i, k in enumerate(Ks)}
+    offsets[None] = 0.0
+    any_pt = False
+    for K in [None] + Ks:
+        sel = sorted([c for c in cl if c["K"] == K and c["n_fitted"]], key=lambda c: c["cstar"])
+        if not sel:
+            continue
+        any_pt = True
+        for c in sel:
+            for a in c["alpha_per_seed"]:
+                open_ = a["outcome"] not in EMPTIED
+                ax.errorbar([c["cstar"] + offsets[K] + 0.003], [a["alpha"]], yerr=[a["alpha_se"] or 0], fmt="." if
+                            not open_ else "^", color=colors[K], mfc="none" if open_ else colors[K], alpha=0.6,
+                            ms=4 if not open_ else 5, elinewidth=0.6, capsize=1.5)
+        x = [c["cstar"] + offsets[K] for c in sel]
+        med = [c["alpha"]["median"] for c in sel]
+        err = [[m - c["alpha"]["min"] for m, c in zip(med, sel)], [c["alpha"]["max"] - m for m, c in zip(med, sel)]]
+        ax.errorbar(x, med, yerr=err, fmt="s-", color=colors[K], ms=6, lw=1.2, capsize=4, elinewidth=2,
+                    label=("dry" if K is None else f"K = {K:g}") + ": median, bar = seed min-max")
+    ax.plot([0], [paper.ALPHA_DRY], "r*", ms=12, label=f"paper: alpha = {paper.ALPHA_DRY} at c* = 0")
+    ax.axhline(paper.ALPHA_BLOCKED, color="r", ls="--", lw=1, label=f"paper: blockage at alpha = {paper.ALPHA_BLOCKED}")
+    ax.plot([], [], "k.", label="one seed, fit se (filled: emptied)")
+    ax.plot([], [], "k^", mfc="none", label="one seed, flowing part of an arched\nor censored record")
+    if not any_pt:
+        _note(ax, "no fitted transition record")
+    shade_regimes(ax, fracosc)
+    ax.set_xlim(-0.04, 1.04)
+    ax.set_ylim(0, 1.05)
+    ax.set_xlabel("dimensionless capillary cohesion c* (-)")
+    ax.set_ylabel("fractional order alpha of eq. (8) (-)")
+    ax.set_title("Fig. 8a over seeds: alpha of the flowing discharge per c* and K", fontsize=9)
+    ax.legend(fontsize=6.5, loc="lower left")
+    fig.tight_layout()
+    return save(fig, figures_dir, "fig8a_alpha_seeds")
+
+
+def make_figures(summary, figures_dir, fracosc=None):
+    """The three transition figures (PNG and PDF); the paths written."""
+    return (fig_parch(summary, figures_dir) + fig_regime_map(summary, figures_dir)
+            + fig8a_alpha_seeds(summary, figures_dir, fracosc))
+
+
+# ----------------------------------------------------------------------------- entry points
+def run(transition_dir, dry_dir=None, tables_dir=TABLES_DIR, results_dir="results", figures_dir="figures",
+        lenient=False, refit=False, report_path=None, progress=print):
+    """Load, analyse and write the transition outputs alone: <results>/transition_summary.json,
+    the figures, and (report_path) the report sections as markdown. Strict (default): any data
+    problem raises SystemExit-like `TransitionDataError` before anything is written.
+    Returns (summary, written paths)."""
+    from .fitting import load_fracosc
+    study = load(transition_dir, dry_dir, tables_dir)
+    if study.problems and not lenient:
+        raise TransitionDataError(study.problems)
+    fracosc, reason = load_fracosc()
+    if fracosc is None and not lenient:
+        raise TransitionDataError([("fracosc", f"no eq. (8) fits: {reason}")])
+    results_dir, figures_dir = Path(results_dir), Path(figures_dir)
+    cache = None if refit else read_cache(results_dir / SUMMARY_NAME)
+    summary = analyse(study, fracosc, cache, progress)
+    figures_dir.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".transition-staging-", dir=figures_dir))
+    try:
+        staged = make_figures(summary, staging, fracosc)
+        written = [figures_dir / p.name for p in staged]
+        for src, dest in zip(staged, written):
+            os.replace(src, dest)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    written.append(write_summary(results_dir / SUMMARY_NAME, summary))
+    if report_path:
+        report_path = Path(report_path)
+        tmp = report_path.with_name(f".{report_path.name}.tmp")
+        tmp.write_text("# Transition over seeds (issue 12)\n\n" + "\n".join(report_sections(summary, written)))
+        os.replace(tmp, report_path)
+        written.append(report_path)
+    return summary, written
+
+
+class TransitionDataError(ValueError):
+    """Data problems of a strict transition run: `.problems` = [(case, reason)]."""
+
+    def __init__(self, problems):
+        self.problems = list(problems)
+        super().__init__(f"{len(self.problems)} transition data problem(s): "
+                         + "; ".join(f"{c}: {w}" for c, w in self.problems[:5])
+                         + (" ..." if len(self.problems) > 5 else ""))
+
+
+def main(argv=None):
+    """python3 -m analysis.transition: the transition outputs alone (no Figs. 4-8, no report.md)."""
+    p = argparse.ArgumentParser(prog="python3 -m analysis.transition", description=main.__doc__)
+    p.add_argument("--transition", default="results/transition")
+    p.add_argument("--dry-sensitivity", default="results/dry-sensitivity")
+    p.add_argument("--tables", default=str(TABLES_DIR), help="campaign tables (what is planned)")
+    p.add_argument("--results", default="results")
+    p.add_argument("--figures", default="figures")
+    p.add_argument("--report", default=None, help="also write the report sections to this markdown file")
+    p.add_argument("--lenient", action="store_true")
+    p.add_argument("--refit", action="store_true")
+    a = p.parse_args(argv)
+    if not Path(a.transition).is_dir():
+        print(f"analysis.transition: ERROR --transition {a.transition}: no such directory", file=sys.stderr)
+        return 2
+    try:
+        summary, written = run(a.transition, a.dry_sensitivity, a.tables, a.results, a.figures, a.lenient,
+                               a.refit, a.report, progress=lambda m: print(f"analysis: {m}"))
+    except TransitionDataError as err:
+        for case, why in err.problems:
+            print(f"analysis.transition: ERROR {case}: {why}", file=sys.stderr)
+        print(f"analysis.transition: {len(err.problems)} problem(s); nothing written (--lenient writes anyway)",
+              file=sys.stderr)
+        return 1
+    for case in summary["problems"]:
+        print(f"analysis.transition: WARNING (lenient) {case}", file=sys.stderr)
+    print(f"analysis.transition: {summary['n_records']} record(s), {summary['cpu_s']:.1f} s CPU")
+    print(f"analysis.transition: {summary['irregular']['sentence']}")
+    for path in written:
+        print(f"analysis.transition: wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
