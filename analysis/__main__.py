@@ -15,6 +15,10 @@ Fits of a case are reused from an existing <results>/fits.json when its record, 
 the fracosc sources and analysis/{fitting,records,paper}.py are byte-identical (sha256 key); --refit forces.
 Writes <results>/fits.json, <results>/report.md, <figures>/{fig4_bcrit, fig5_wall_stress,
        fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf}
+When <results>/transition (--transition) exists, also the issue-12 transition analysis
+(analysis/transition.py; its refused or missing planned cases are data problems like the others):
+<results>/transition_summary.json, report sections and <figures>/{fig_parch, fig_regime_map,
+fig8a_alpha_seeds}.{png,pdf}.
 """
 import argparse
 import hashlib
@@ -25,7 +29,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, fitting, paper, records, report, silo_theory
+from . import figures, fitting, paper, records, report, silo_theory, transition
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
@@ -114,6 +118,12 @@ def main(argv=None):
                            "(the report lists what was left out)")
     mode.add_argument("--strict", action="store_true",
                       help="the default (kept for compatibility): any data problem fails the run")
+    parser.add_argument("--transition", default=None, help="transition campaign records, analysed when the "
+                        "folder exists (default <results>/transition; issue 12, analysis/transition.py)")
+    parser.add_argument("--dry-sensitivity", default=None, help="dry-T_d sensitivity records "
+                        "(default <results>/dry-sensitivity)")
+    parser.add_argument("--transition-tables", default=str(transition.TABLES_DIR),
+                        help="folder of the campaign tables that say which transition cases are planned")
     parser.add_argument("--refit", action="store_true",
                         help="refit every case even when fits.json holds fits of identical inputs")
     args = parser.parse_args(argv)
@@ -121,6 +131,11 @@ def main(argv=None):
     dem = Path(args.dem) if args.dem else results / "dem"
 
     bad = check_arguments(args, results, dem)
+    bad += [f"--{name} {value}: no such directory" for name, value in
+            (("transition", args.transition), ("dry-sensitivity", args.dry_sensitivity))
+            if value is not None and not Path(value).is_dir()]
+    trans_dir = Path(args.transition) if args.transition else results / "transition"
+    dry_dir = Path(args.dry_sensitivity) if args.dry_sensitivity else results / "dry-sensitivity"
     if bad:
         for message in bad:
             print(f"analysis: ERROR {message}", file=sys.stderr)
@@ -130,6 +145,10 @@ def main(argv=None):
     recs, refused = records.read_all(dem)
     missing = missing_cases(recs, records.sweep_cases(args.sweep_table), refused)
     problems = data_problems(recs, refused, missing, dem)
+    study = transition.load(trans_dir, dry_dir, args.transition_tables) if trans_dir.is_dir() else None
+    if study is not None:                  # issue 12: its problems are data problems too
+        print(f"analysis: transition: {len(study.cases)} record(s) accepted from {trans_dir}")
+        problems += study.problems
     print(f"analysis: {len(recs)} record(s) accepted from {dem}"
           + (f", {len(refused)} refused" if refused else ""))
     for r in recs:
@@ -163,6 +182,9 @@ def main(argv=None):
         problems.append(("fracosc", f"no eq. (8) fits: {fit_problem}"))
         print(f"analysis: WARNING (lenient) no eq. (8) fits: {fit_problem}", file=sys.stderr)
     fracosc, _ = fitting.load_fracosc()
+    trans = None if study is None else transition.analyse(
+        study, fracosc, None if args.refit else transition.read_cache(results / transition.SUMMARY_NAME),
+        progress=lambda m: print(f"analysis: {m}"))
 
     dry = figures.record_for(recs, 0.0)
     table1_rows = silo_theory.table1_recomputed()
@@ -202,6 +224,7 @@ def main(argv=None):
         staged += figures.fig8_params(recs, fits, staging, fracosc)
         staged += figures.fig_early_warning(recs, fits, staging, fracosc)
         staged += figures.fig_bridge_force(staging)
+        staged += transition.make_figures(trans, staging, fracosc) if trans else []
         written = [figs / path.name for path in staged]
 
         code_sha = sources_sha256()
@@ -218,12 +241,20 @@ def main(argv=None):
                             missing=missing, fits=fits, fit_problem=fit_problem,
                             table1_rows=table1_rows, fig5_summary=fig5_summary,
                             figures_written=written, code_sha=code_sha, problems=problems,
-                            shear_summary=shear_summary)
-        for src, dest in list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]:
+                            shear_summary=shear_summary,
+                            extra_sections=transition.report_sections(trans) if trans else ())
+        moves = list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]
+        if trans:
+            trans_path = results / transition.SUMMARY_NAME
+            moves.append((transition.write_summary(trans_path.with_name(f".{trans_path.name}.analysis-tmp"),
+                                                   trans), trans_path))
+            written.append(trans_path)
+        for src, dest in moves:
             os.replace(src, dest)
     finally:
         fits_tmp.unlink(missing_ok=True)
         report_tmp.unlink(missing_ok=True)
+        (results / f".{transition.SUMMARY_NAME}.analysis-tmp").unlink(missing_ok=True)
         shutil.rmtree(staging, ignore_errors=True)
     print(f"analysis: wrote {fits_path} (fits of {len(fits)} case(s))")
     print(f"analysis: wrote {report_path}")

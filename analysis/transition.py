@@ -47,7 +47,7 @@ Definitions (units: s, m, kg):
   a feature of the record so far predicts arch / no arch: 'rate' = discharged fraction of the
   initial mass per second (arch when below a threshold) or 'alpha' of eq. (8) fitted to the
   discharged mass m0 - m(t) so far (seconds, T and the final mass free, partial record; arch when
-  below a threshold). The threshold is learnt on the training seeds (maximum of hit rate minus
+  below a threshold; on the 'mass' basis only). The threshold is learnt on the training seeds (maximum of hit rate minus
   false-alarm rate, the middle of the best interval) and scored on the held-out seed
   (leave-one-seed-out over every K and c*). An arched record that arches before the forecast
   point gets no forecast (counted apart: no warning came in time).
@@ -81,6 +81,9 @@ BULK_FRACTION = records.EMPTY_FRACTION   # T_99 and the bulk discharge: <= 1 % o
 FORECAST_FRACTIONS = (0.1, 0.25, 0.5)
 FORECAST_BASES = ("mass", "time")
 FORECAST_FEATURES = ("rate", "alpha")
+#: the bases on which the alpha feature is fitted (the 'time' basis is retrospective: rate only, to keep
+#: the CPU time of ~130 records within minutes)
+FORECAST_ALPHA_BASES = ("mass",)
 MIN_FIT_POINTS = 6           # fracosc.fit needs at least 6 samples
 EMPTIED = ("empty", "empty-with-residue")
 ARCHED = ("arched", "blocked")
@@ -418,7 +421,9 @@ def forecast_features(fracosc, record):
                     row["rate"] = float(gone[-1] / m0 / t[-1])
                 else:
                     row["why"] = "window of zero length"
-                if fracosc is None:
+                if basis not in FORECAST_ALPHA_BASES:
+                    row["why_alpha"] = f"alpha is not fitted on the {basis!r} basis"
+                elif fracosc is None:
                     row["why_alpha"] = "no fracosc"
                 elif len(t) < MIN_FIT_POINTS:
                     row["why_alpha"] = f"only {len(t)} samples"
@@ -681,7 +686,8 @@ def forecast_scores(rows_feats, feature, basis, fraction):
 def forecast(rows_feats):
     """Every (basis, fraction, feature) score (see `forecast_scores`)."""
     return [forecast_scores(rows_feats, feat, basis, frac)
-            for basis in FORECAST_BASES for frac in FORECAST_FRACTIONS for feat in FORECAST_FEATURES]
+            for basis in FORECAST_BASES for frac in FORECAST_FRACTIONS for feat in FORECAST_FEATURES
+            if feat != "alpha" or basis in FORECAST_ALPHA_BASES]
 
 
 # ----------------------------------------------------------------------------- dry sensitivity
@@ -1066,6 +1072,8 @@ def fig_regime_map(summary, figures_dir):
         for i, c in enumerate(cs):
             cell = next((x for x in cl if x["K"] == K and x["cstar"] == c), None)
             if cell is None:
+                if (K is None) != (c == 0):      # the dry row has only c* = 0; K rows start at c* > 0
+                    continue
                 ax.add_patch(Rectangle((i + 0.05, j + 0.05), 0.9, 0.9, facecolor="none", edgecolor="0.8",
                                        hatch="///", lw=0.5))
                 continue
