@@ -875,7 +875,9 @@ def _spread_text(s, fmt="{:.2f}"):
     if not s or not s.get("n"):
         return "n/a"
     text = fmt.format(s["median"])
-    if s["n"] > 1:
+    if s["n"] > 1 and fmt.format(s["min"]) == fmt.format(s["max"]):
+        text += f" (all {s['n']})"
+    elif s["n"] > 1:
         text += f" ({fmt.format(s['min'])}-{fmt.format(s['max'])}; IQR {fmt.format(s['q25'])}-{fmt.format(s['q75'])})"
     return text
 
@@ -916,7 +918,7 @@ def report_sections(summary, figures_written=()):
         rows.append([k_text(c["K"]), f"{c['cstar']:g}", c["n"], _counts_text(c["counts"]), c["P_arch"]["text"],
                      _spread_text(c["T_d"]), _spread_text(c["T_d_over_dry"]),
                      ", ".join(c["censored_T_d_text"]) or "-",
-                     f"{st['n_total']} ({'/'.join(str(k) for k in st['n_per_seed'])})",
+                     f"{st['n_total']} ({', '.join(str(k) for k in st['n_per_seed'])})",
                      _spread_text(st["stalled_s"]), _spread_text({k: (None if v is None else 100 * v) if k != "n" else v
                                                                    for k, v in st["fraction"].items()}, "{:.1f}"),
                      f"{c['n_irregular']}/{c['n']}"])
