@@ -957,13 +957,13 @@ def report_sections(summary, figures_written=()):
     out.append("## Transition: arch forecast from the first part of a record (held-out seeds)\n")
     rows = []
     for f in s["forecast"]:
-        rows.append([f["basis"], f"{100 * f['fraction']:.0f} %", f["feature"], f["n_scored"],
-                     f"{f['hits']}/{f['n_arched']}", f["hit_rate"]["text"],
-                     f"{f['false_alarms']}/{f['n_not_arched']}", f["false_alarm_rate"]["text"],
+        rows.append([f["basis"], f"{100 * f['fraction']:.0f} %", f["feature"],
+                     f"{f['n_scored']} ({f['n_arched']} arched, {f['n_not_arched']} not)",
+                     f["hit_rate"]["text"], f["false_alarm_rate"]["text"],
                      f"{f['n_no_forecast']} ({f['n_arched_before_point']} arched before)",
                      _f(f["threshold_all_seeds"], "{:.3g}")])
-    out.append(_table(["basis", "first", "feature", "scored", "hits", "hit rate [95 % CI]", "false alarms",
-                       "false-alarm rate [95 % CI]", "no forecast", "threshold (all seeds)"], rows)
+    out.append(_table(["basis", "first", "feature", "scored records", "hit rate: hits/arched [95 % CI]",
+                       "false-alarm rate: alarms/unarched [95 % CI]", "no forecast", "threshold (all seeds)"], rows)
                if rows else "(no records)\n")
     out.append("Basis 'mass': the forecast is made when the stated fraction of the initial mass has left the silo "
                "(what an operator knows); 'time': at that fraction of the record's flowing time (retrospective). "
