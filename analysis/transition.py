@@ -46,8 +46,9 @@ Definitions (units: s, m, kg):
   T for an emptied record, t_a for an arched one, sim_end_s for a censored one: retrospective),
   a feature of the record so far predicts arch / no arch: 'rate' = discharged fraction of the
   initial mass per second (arch when below a threshold) or 'alpha' of eq. (8) fitted to the
-  discharged mass m0 - m(t) so far (seconds, T and the final mass free, partial record; arch when
-  below a threshold; on the 'mass' basis only). The threshold is learnt on the training seeds (maximum of hit rate minus
+  discharged mass m0 - m(t) so far (seconds, partial record: the emptying time T >= the window
+  fitted, the final discharged mass fixed at m0, which an operator knows; fracosc's plain grid
+  N = FORECAST_N, a feature, not an estimate; arch when below a threshold; on the 'mass' basis only). The threshold is learnt on the training seeds (maximum of hit rate minus
   false-alarm rate, the middle of the best interval) and scored on the held-out seed
   (leave-one-seed-out over every K and c*). An arched record that arches before the forecast
   point gets no forecast (counted apart: no warning came in time).
@@ -84,6 +85,9 @@ FORECAST_FEATURES = ("rate", "alpha")
 #: the bases on which the alpha feature is fitted (the 'time' basis is retrospective: rate only, to keep
 #: the CPU time of ~130 records within minutes)
 FORECAST_ALPHA_BASES = ("mass",)
+#: model grid of the forecast's alpha fits: fracosc's plain scheme on N intervals (no Richardson
+#: refinement; biased low in alpha, alike for training and held-out records, so fit for a feature)
+FORECAST_N = 256
 MIN_FIT_POINTS = 6           # fracosc.fit needs at least 6 samples
 EMPTIED = ("empty", "empty-with-residue")
 ARCHED = ("arched", "blocked")
@@ -430,7 +434,7 @@ def forecast_features(fracosc, record):
                 elif np.ptp(gone) <= 0:
                     row["why_alpha"] = "no mass discharged yet"
                 else:
-                    fit = _fit(fracosc, t, gone, T=None, h_end=None, partial=True)
+                    fit = _fit(fracosc, t, gone, T=None, h_end=float(m0), partial=True, N=FORECAST_N)
                     row["fit"] = {k: fit.get(k) for k in ("alpha", "alpha_se", "success", "message")}
                     if fit.get("success") and fit.get("alpha") is not None:
                         row["alpha"] = fit["alpha"]
@@ -1136,14 +1140,15 @@ def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
         for c in sel:
             for a in c["alpha_per_seed"]:
                 open_ = a["outcome"] not in EMPTIED
-                ax.errorbar([c["cstar"] + offsets[K] + 0.003], [a["alpha"]], yerr=[a["alpha_se"] or 0], fmt="." if
+                ax.errorbar([c["cstar"] + offsets[K] + 0.004], [a["alpha"]], yerr=[a["alpha_se"] or 0], fmt="." if
                             not open_ else "^", color=colors[K], mfc="none" if open_ else colors[K], alpha=0.6,
                             ms=4 if not open_ else 5, elinewidth=0.6, capsize=1.5)
         x = [c["cstar"] + offsets[K] for c in sel]
         med = [c["alpha"]["median"] for c in sel]
         err = [[m - c["alpha"]["min"] for m, c in zip(med, sel)], [c["alpha"]["max"] - m for m, c in zip(med, sel)]]
-        ax.errorbar(x, med, yerr=err, fmt="s-", color=colors[K], ms=6, lw=1.2, capsize=4, elinewidth=2,
-                    label=("dry" if K is None else f"K = {K:g}") + ": median, bar = seed min-max")
+        ax.errorbar(x, med, yerr=err, fmt="s-", color=colors[K], mfc="none", mew=1.5, ms=8, lw=1.0, capsize=4,
+                    elinewidth=2, alpha=0.8, label=("dry" if K is None else f"K = {K:g}")
+                    + ": median (open square), bar = seed min-max")
     ax.plot([0], [paper.ALPHA_DRY], "r*", ms=12, label=f"paper: alpha = {paper.ALPHA_DRY} at c* = 0")
     ax.axhline(paper.ALPHA_BLOCKED, color="r", ls="--", lw=1, label=f"paper: blockage at alpha = {paper.ALPHA_BLOCKED}")
     ax.plot([], [], "k.", label="one seed, fit se (filled: emptied)")

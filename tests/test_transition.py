@@ -363,3 +363,31 @@ def test_report_hook_puts_the_sections_before_the_figure_list(tmp_path):
     assert "extra_sections" in inspect.signature(report.write_report).parameters
     src = inspect.getsource(report.write_report)
     assert src.index("extra_sections,") < src.index('"## 8. Figures')
+
+
+def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsys):
+    """`python3 -m analysis` (fake fracosc, the synthetic DEM records of tests/data): a missing
+    planned transition case fails the strict run with nothing written; --lenient writes the
+    summary, the three figures and the report sections."""
+    import test_analysis_pipeline as pipe
+    root = tmp_path / "results" / "transition"
+    _forecast_set(root, seeds=(1, 2))
+    tables = tmp_path / "tables"
+    tables.mkdir()
+    (tables / "transition-a.table").write_text("description cstar\nK1-c0.00-s1 0\nK1-c0.10-s9 0.1\n")
+    extra = ["--transition-tables", str(tables)]
+    code, res, figs = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=extra)
+    err = capsys.readouterr().err
+    assert code == 1 and "transition/K1-c0.10-s9" in err
+    assert not (res / tr.SUMMARY_NAME).exists() and not (res / "report.md").exists()
+    code, res, figs = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=extra + ["--lenient"])
+    assert code == 0
+    summary = json.loads((res / tr.SUMMARY_NAME).read_text())
+    assert summary["n_records"] == 8 and summary["missing"] == ["transition/K1-c0.10-s9"]
+    for name in ("fig_parch", "fig_regime_map", "fig8a_alpha_seeds"):
+        assert (figs / f"{name}.png").is_file()
+    text = (res / "report.md").read_text()
+    assert "## Transition: P(arch)" in text and "transition/K1-c0.10-s9" in text
+    assert text.index("## Transition: P(arch)") < text.index("## 8. Figures")
+    code, *_ = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=["--transition", str(tmp_path / "nope")])
+    assert code == 2
