@@ -147,6 +147,12 @@ def _cell_key(K, cstar):
     return ("dry" if K is None else f"K{K:g}") + f"-c{cstar:.2f}"
 
 
+def _parse_cell_key(key):
+    """(K or None, c*) of a `_cell_key`."""
+    k, c = key.rsplit("-c", 1)
+    return (None if k == "dry" else float(k[1:])), float(c)
+
+
 # ----------------------------------------------------------------------------- loading
 @dataclass
 class Case:
@@ -178,6 +184,7 @@ class Study:
     missing: list = field(default_factory=list)
     problems: list = field(default_factory=list)
     stall_t: "float | None" = None
+    planned_cells: set = field(default_factory=set)   # cell keys the tables plan (empty: no plan)
 
 
 def coordinates(record, folder="transition"):
@@ -232,6 +239,29 @@ def planned_cases(tables_dir, pattern):
     return sorted(set(names))
 
 
+def planned_cells(tables_dir, pattern=TRANSITION_TABLES):
+    """Cell keys (see `_cell_key`) of the (K, c*) the tables plan: columns `cstar` and
+    `force_factor` (absent: K = 1, the calibration); c* = 0 is the dry cell."""
+    tables_dir = Path(tables_dir) if tables_dir else None
+    keys = set()
+    if tables_dir is None or not tables_dir.is_dir():
+        return keys
+    for table in sorted(tables_dir.glob(pattern)):
+        rows = [line.split() for line in table.read_text().splitlines()
+                if line.strip() and not line.lstrip().startswith("#")]
+        if not rows or "cstar" not in rows[0]:
+            continue
+        head = rows[0]
+        for row in rows[1:]:
+            try:
+                cstar = float(row[head.index("cstar")])
+                K = float(row[head.index("force_factor")]) if "force_factor" in head else 1.0
+            except (ValueError, IndexError):
+                continue
+            keys.add(_cell_key(None if cstar == 0 else K, cstar))
+    return keys
+
+
 def _read_folder(folder_dir, folder, study):
     recs, refused = records.read_all(folder_dir)
     for case, why in refused.items():
@@ -265,6 +295,7 @@ def load(transition_dir, dry_dir=None, tables_dir=TABLES_DIR):
     have_t = {c.record.case for c in found} | {k.split("/", 1)[1] for k in study.refused if k.startswith("transition/")}
     have_d = {c.record.case for c in study.dry_variants} | {k.split("/", 1)[1] for k in study.refused
                                                            if k.startswith("dry-sensitivity/")}
+    study.planned_cells = planned_cells(tables_dir)
     for name in planned_cases(tables_dir, TRANSITION_TABLES):
         if name not in have_t:
             study.missing.append(f"transition/{name}")
@@ -472,8 +503,8 @@ def record_row(case, fits, dry_ref):
         dry, ref = dry_ref.get("median"), "median of the dry seeds"
     T_d = r.T_d
     ratio = T_d / dry if (T_d is not None and dry) else None
-    ratio99 = t99 / dry_ref.get(f"T99-{case.seed}", dry_ref.get("T99-median") or math.nan) \
-        if (t99 is not None and r.emptied and (dry_ref.get(f"T99-{case.seed}") or dry_ref.get("T99-median"))) else None
+    dry99 = dry_ref.get(f"T99-{case.seed}") or dry_ref.get("T99-median")
+    ratio99 = t99 / dry99 if (t99 is not None and r.emptied and dry99) else None
     slow = bool((ratio is not None and ratio >= SLOW_FACTOR) or
                 (r.censored and dry and r.sim_end >= SLOW_FACTOR * dry))
     intermittent = bool(not r.blocked and st["n"] > 0 and st["fraction"] >= INTERMITTENT_FRACTION)
@@ -830,7 +861,7 @@ def analyse(study, fracosc=None, cache=None, progress=None):
         "missing": list(study.missing), "refused": dict(study.refused),
         "problems": [f"{case}: {why}" for case, why in study.problems],
         "dry_reference": {str(k): v for k, v in dry_ref.items()},
-        "records": rows, "cells": cell_list,
+        "records": rows, "cells": cell_list, "planned_cells": sorted(study.planned_cells),
         "irregular": irregular_answer(rows, cell_list, dry_ref),
         "forecast": forecast(rows_feats) if rows else [],
         "dry_sensitivity": dry_sensitivity(study),
@@ -1067,19 +1098,23 @@ def fig_regime_map(summary, figures_dir):
     from matplotlib.patches import Rectangle
     from .figures import plt, save, _note
     cl = summary["cells"]
-    Ks = sorted({c["K"] for c in cl if c["K"] is not None})
-    rows_ = Ks + ([None] if any(c["K"] is None for c in cl) else [])
-    cs = sorted({c["cstar"] for c in cl})
+    plan = [_parse_cell_key(k) for k in summary.get("planned_cells") or []]
+    Ks = sorted({c["K"] for c in cl if c["K"] is not None} | {K for K, _ in plan if K is not None})
+    rows_ = Ks + ([None] if any(c["K"] is None for c in cl) or any(K is None for K, _ in plan) else [])
+    cs = sorted({c["cstar"] for c in cl} | {c for _, c in plan})
     fig, ax = plt.subplots(figsize=(max(6.0, 0.75 * len(cs) + 2.5), max(3.0, 0.8 * len(rows_) + 1.8)))
     if not cl:
         _note(ax, "no transition record yet")
     irregular = set(summary["irregular"].get("cells") or [])
+    planned = set(summary.get("planned_cells") or [])
     for j, K in enumerate(rows_):
         for i, c in enumerate(cs):
             cell = next((x for x in cl if x["K"] == K and x["cstar"] == c), None)
             if cell is None:
                 if (K is None) != (c == 0):      # the dry row has only c* = 0; K rows start at c* > 0
                     continue
+                if planned and _cell_key(K, c) not in planned:
+                    continue                     # not in the campaign tables: left blank
                 ax.add_patch(Rectangle((i + 0.05, j + 0.05), 0.9, 0.9, facecolor="none", edgecolor="0.8",
                                        hatch="///", lw=0.5))
                 continue
@@ -1112,7 +1147,8 @@ def fig_regime_map(summary, figures_dir):
                if any(o in c["counts"] for c in cl)]
     handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="k", lw=2.5,
                              label=f"irregular: >= {SLOW_FACTOR:g}x dry T_d or intermittent"))
-    handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.8", hatch="///", label="no record"))
+    handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.8", hatch="///",
+                             label="planned, no record yet" if planned else "no record"))
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.set_title("Regime map: outcome fractions over seeds per (c*, K); text: seeds, median T_d / dry T_d",
                  fontsize=9)
