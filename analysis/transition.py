@@ -73,7 +73,7 @@ from . import paper, records
 REPO = Path(__file__).resolve().parents[1]
 TABLES_DIR = REPO / "yade_scripts" / "tables"
 TRANSITION_TABLES = "transition*.table"
-DRY_TABLE = "dry-sensitivity.table"
+DRY_TABLES = "dry-sensitivity*.table"
 SUMMARY_NAME = "transition_summary.json"
 LEVEL = 0.95                 # confidence level of the Clopper-Pearson intervals
 SLOW_FACTOR = 3.0            # the irregular regime: at least this many times the dry T_d
@@ -143,6 +143,11 @@ def k_text(K):
     return "dry" if K is None else f"K = {K:g}"
 
 
+def _n(k, noun):
+    """'1 record', '3 records'."""
+    return f"{k} {noun}{'' if k == 1 else 's'}"
+
+
 def _cell_key(K, cstar):
     return ("dry" if K is None else f"K{K:g}") + f"-c{cstar:.2f}"
 
@@ -185,6 +190,7 @@ class Study:
     problems: list = field(default_factory=list)
     stall_t: "float | None" = None
     planned_cells: set = field(default_factory=set)   # cell keys the tables plan (empty: no plan)
+    cpu_s: float = 0.0                                # CPU time of reading and checking (s)
 
 
 def coordinates(record, folder="transition"):
@@ -281,6 +287,7 @@ def load(transition_dir, dry_dir=None, tables_dir=TABLES_DIR):
     Never raises on data: every problem goes to Study.problems."""
     transition_dir = Path(transition_dir) if transition_dir else None
     dry_dir = Path(dry_dir) if dry_dir else None
+    cpu0 = time.process_time()
     study = Study(transition_dir=transition_dir, dry_dir=dry_dir)
     found = _read_folder(transition_dir, "transition", study) if transition_dir and transition_dir.is_dir() else []
     windows = [c.stall_t for c in found]
@@ -300,7 +307,7 @@ def load(transition_dir, dry_dir=None, tables_dir=TABLES_DIR):
         if name not in have_t:
             study.missing.append(f"transition/{name}")
     if dry_dir is not None:
-        for name in planned_cases(tables_dir, DRY_TABLE):
+        for name in planned_cases(tables_dir, DRY_TABLES):
             if name not in have_d:
                 study.missing.append(f"dry-sensitivity/{name}")
     study.problems += [(case, f"record refused: {why}") for case, why in sorted(study.refused.items())]
@@ -329,6 +336,7 @@ def load(transition_dir, dry_dir=None, tables_dir=TABLES_DIR):
     for c in study.dry_variants:
         if c.cstar != 0:
             study.problems.append((c.key, f"dry-sensitivity record at c* = {c.cstar:g} (allowed c* = 0)"))
+    study.cpu_s = time.process_time() - cpu0
     return study
 
 
@@ -511,6 +519,7 @@ def record_row(case, fits, dry_ref):
     fit = (fits or {}).get("flow_fit") or {}
     return clean({
         "case": case.key, "K": case.K, "cstar": case.cstar, "seed": case.seed, "stall_t_s": case.stall_t,
+        "dt_s": r.meta.get("dt_s"),
         "outcome": r.outcome, "T_d_s": T_d, "T_d_text": r.T_d_text, "T_99_s": t99, "sim_end_s": r.sim_end,
         "n_left": r.meta.get("n_left"), "h_bed_m": r.h_bed, "arrest_s": arrest_time(r) if r.blocked else None,
         "discharged_fraction": r.discharged_fraction,
@@ -606,13 +615,16 @@ def irregular_answer(rows, cell_list, dry_ref):
     if not wet:
         return {"exists": None, "cells": [], "sentence": "Undefined: no wet (c* > 0) record yet."}
     dry_seeds = sorted(k for k in dry_ref if isinstance(k, int))
-    dry_text = (f"the dry T_d of the same seed ({', '.join(f'{dry_ref[s]:.2f}' for s in dry_seeds)} s for seeds "
-                f"{', '.join(str(s) for s in dry_seeds)}; median {dry_ref['median']:.2f} s)")
+    dry_text = (f"the dry T_d of the same seed ({', '.join(f'{dry_ref[s]:.2f}' for s in dry_seeds)} s for "
+                f"seed{'s' if len(dry_seeds) > 1 else ''} {', '.join(str(s) for s in dry_seeds)}"
+                + (f"; median {dry_ref['median']:.2f} s)" if len(dry_seeds) > 1 else ")"))
     hits = [c for c in cell_list if c["cstar"] > 0 and c["n_irregular"] > 0]
     Ks = sorted({x["K"] for x in wet})
     cs = sorted({x["cstar"] for x in wet})
-    scope = (f"{len(wet)} wet records in {sum(1 for c in cell_list if c['cstar'] > 0)} (c*, K) cells, "
-             f"c* = {cs[0]:g}-{cs[-1]:g}, K = {', '.join(f'{k:g}' for k in Ks)}")
+    n_cells = sum(1 for c in cell_list if c["cstar"] > 0)
+    scope = (f"{_n(len(wet), 'wet record')} in {_n(n_cells, '(c*, K) cell')}, "
+             f"c* = {cs[0]:g}" + (f"-{cs[-1]:g}" if cs[-1] != cs[0] else "")
+             + f", K = {', '.join(f'{k:g}' for k in Ks)}")
     emptied = [x for x in wet if x["outcome"] in EMPTIED and x["T_d_over_dry"] is not None]
     slowest = max(emptied, key=lambda x: x["T_d_over_dry"], default=None)
     flowing = [x for x in wet if x["outcome"] != "arched" and x["outcome"] != "blocked"]
@@ -632,7 +644,8 @@ def irregular_answer(rows, cell_list, dry_ref):
                      f"({most_stalled['case']}, {s['n']} stall(s) >= {s['min_s']:g} s with restart, "
                      f"{s['total_s']:.2f} s stalled) against the {100 * INTERMITTENT_FRACTION:.0f} % that "
                      "makes a record intermittent")
-    facts.append(f"{n_arched} of {len(wet)} wet records arched and {n_cens} were still flowing at t_max")
+    facts.append(f"{n_arched} of {len(wet)} wet record{'s' if len(wet) != 1 else ''} arched and {n_cens} "
+                 f"{'was' if n_cens == 1 else 'were'} still flowing at t_max")
     if not hits:
         return {"exists": False, "cells": [],
                 "sentence": (f"No: within the range tried ({scope}), no record emptied {SLOW_FACTOR:g}x slower "
@@ -868,7 +881,7 @@ def analyse(study, fracosc=None, cache=None, progress=None):
         "stop_rule": stop_rule(study),
         "fits": fits,
     }
-    summary["cpu_s"] = round(time.process_time() - cpu0, 2)
+    summary["cpu_s"] = round(time.process_time() - cpu0 + study.cpu_s, 2)   # reading + statistics + fits
     summary["wall_s"] = round(time.perf_counter() - wall0, 2)
     return clean(summary)
 
@@ -934,6 +947,11 @@ def report_sections(summary, figures_written=()):
            "serve every K. Statistics: P(arch) with exact Clopper-Pearson 95 % intervals; T_d median (min-max; "
            "IQR) over emptied seeds; a case still flowing at t_max is censored (T_d > t_max), counted, never "
            "dropped. Definitions: `analysis/transition.py` and the summary's `definitions`.\n"]
+    dts = sorted({x["dt_s"] for x in s["records"] if x.get("dt_s") is not None})
+    if len(dts) > 1:
+        out.append("Time steps of the study records: " + ", ".join(
+            f"{dt:g} s ({sum(1 for x in s['records'] if x.get('dt_s') == dt)} records)" for dt in dts)
+            + " (mixed: see the time-step study of issue 11 for what that changes).\n")
     if s["missing"]:
         out.append(f"**Missing ({len(s['missing'])} planned case(s) without a record):** "
                    + ", ".join(f"`{m}`" for m in s["missing"]) + "\n")

@@ -242,7 +242,7 @@ def test_missing_planned_cases_are_reported(tmp_path):
     tables = tmp_path / "tables"
     tables.mkdir()
     (tables / "transition-K1-s1.table").write_text("description cstar seed\nK1-c0.00-s1 0 1\nK1-c0.50-s1 0.5 1\n")
-    (tables / "dry-sensitivity.table").write_text("description cstar seed mu\nmu0.05-s1 0 1 0.05\n")
+    (tables / "dry-sensitivity-s1.table").write_text("description cstar seed mu\nmu0.05-s1 0 1 0.05\n")
     study, s = _analyse(root, dry=tmp_path / "dry-sensitivity", tables=tables)
     assert study.missing == ["transition/K1-c0.50-s1", "dry-sensitivity/mu0.05-s1"]
     assert any("K1-c0.50-s1" in case and "no record" in why for case, why in study.problems)
