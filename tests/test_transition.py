@@ -391,3 +391,15 @@ def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsy
     assert text.index("## Transition: P(arch)") < text.index("## 8. Figures")
     code, *_ = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=["--transition", str(tmp_path / "nope")])
     assert code == 2
+
+
+def test_an_empty_campaign_folder_reports_everything_missing_and_draws(tmp_path):
+    (tmp_path / "transition" / "logs").mkdir(parents=True)
+    study, s = _analyse(tmp_path / "transition", dry=tmp_path / "dry-sensitivity", tables=tr.TABLES_DIR)
+    assert s["n_records"] == 0 and s["cells"] == [] and s["forecast"] == []
+    assert len(s["missing"]) == len(tr.planned_cases(tr.TABLES_DIR, tr.TRANSITION_TABLES)) + \
+        len(tr.planned_cases(tr.TABLES_DIR, tr.DRY_TABLES)) > 0
+    assert s["irregular"]["exists"] is None and s["irregular"]["sentence"].startswith("Undefined")
+    text = "\n".join(tr.report_sections(s))
+    assert "(no transition record yet)" in text and "stop-rule check is not done" in text
+    assert len(tr.make_figures(s, tmp_path / "figs")) == 6
