@@ -739,6 +739,10 @@ def forecast(rows_feats):
 
 
 # ----------------------------------------------------------------------------- dry sensitivity
+#: the contact parameters of the dry-T_d sensitivity (meta inputs.friction / inputs.contact_params)
+SENSITIVITY_PARAMS = ("mu_st", "phi_w_deg", "betan")
+
+
 def _param_value(meta, name):
     inputs = meta.get("inputs") or {}
     for group in ("friction", "contact_params"):
@@ -765,7 +769,13 @@ def dry_sensitivity(study):
     rows = []
     for variant in sorted(groups):
         cs = sorted(groups[variant], key=lambda c: c.seed)
-        params = sorted({p for c in cs for p in c.overrides})
+        # the changed parameters: those whose value differs from the base record of the same seed (a sweep
+        # table passes every column, so inputs.overrides names unchanged ones too); overrides without a base
+        named = sorted({p for c in cs for p in c.overrides} | set(SENSITIVITY_PARAMS))
+        params = [p for p in named if any(c.seed in base and _param_value(c.record.meta, p)
+                                          != _param_value(base[c.seed].record.meta, p) for c in cs)]
+        if not any(c.seed in base for c in cs):
+            params = sorted({p for c in cs for p in c.overrides})
         values = {p: sorted({_param_value(c.record.meta, p) for c in cs}, key=str) for p in params}
         base_values = {p: sorted({_param_value(base[c.seed].record.meta, p) for c in cs if c.seed in base}, key=str)
                        for p in params}
@@ -785,7 +795,7 @@ def dry_sensitivity(study):
     base_row = {"seeds": sorted(base), "T_d_per_seed": {str(s): c.record.T_d_text for s, c in sorted(base.items())},
                 "T_d_mean_s": base_all,
                 "values": {p: sorted({_param_value(c.record.meta, p) for c in base.values()}, key=str)
-                           for p in ("mu_st", "phi_w_deg", "betan")},
+                           for p in SENSITIVITY_PARAMS},
                 "in_band": bool(base_all is not None and lo <= base_all <= hi)}
     if not rows:
         sentence = "No dry-sensitivity record yet."

@@ -284,8 +284,11 @@ def test_dry_sensitivity_table(tmp_path):
     root, dry = tmp_path / "transition", tmp_path / "dry-sensitivity"
     for seed, T in ((1, 0.98), (2, 1.00)):
         write_case(root, f"K1-c0.00-s{seed}", cstar=0.0, seed=seed, T_d=T)
-        write_case(dry, f"mu0.05-s{seed}", cstar=0.0, seed=seed, T_d=T - 0.1, overrides={"mu_st": 0.05})
-        write_case(dry, f"phiw30-s{seed}", cstar=0.0, seed=seed, T_d=T + 0.1, overrides={"phi_w_deg": 30.0})
+        # as sweep.py makes them: every column of the table given, so every parameter in overrides
+        write_case(dry, f"mu0.05-s{seed}", cstar=0.0, seed=seed, T_d=T - 0.1,
+                   overrides={"mu_st": 0.05, "phi_w_deg": 21.0, "betan": 0.1})
+        write_case(dry, f"phiw30-s{seed}", cstar=0.0, seed=seed, T_d=T + 0.1,
+                   overrides={"mu_st": 0.92, "phi_w_deg": 30.0, "betan": 0.1})
     _, s = _analyse(root, dry=dry)
     ds = s["dry_sensitivity"]
     rows = {r["variant"]: r for r in ds["rows"]}
@@ -294,6 +297,7 @@ def test_dry_sensitivity_table(tmp_path):
     assert mu["params"] == ["mu_st"] and mu["values"] == {"mu_st": [0.05]} and mu["base_values"] == {"mu_st": [0.92]}
     assert mu["T_d_mean_s"] == pytest.approx(0.89, abs=0.011)
     assert mu["change_s"] == pytest.approx(-0.10, abs=0.011) and mu["in_band"]
+    assert rows["phiw30"]["params"] == ["phi_w_deg"] and rows["phiw30"]["values"] == {"phi_w_deg": [30.0]}
     assert not rows["phiw30"]["in_band"] and not ds["base"]["in_band"]
     assert "mu_dy = 0.05" in ds["sentence"] and "inside the band" in ds["sentence"]
     assert "mu0.05 (mu_st = 0.05" in ds["sentence"]
