@@ -2,6 +2,8 @@
 
     python3 -m analysis --results results --figures figures [--dem results/dem]
                         [--sweep-table yade_scripts/sweep.table] [--lenient] [--refit]
+                        [--snapshots results/transition] [--transition results/transition]
+                        [--dry-sensitivity results/dry-sensitivity] [--transition-tables DIR]
 
 Reads  <dem>/<case>/{record.csv, meta.json, wall_stress.csv}
 Strict by default: a refused record, a Fig. 7 c* or a sweep-table case without an accepted
@@ -14,7 +16,9 @@ place (temporary names, os.replace), so a failed run leaves the existing ones un
 Fits of a case are reused from an existing <results>/fits.json when its record, meta,
 the fracosc sources and analysis/{fitting,records,paper}.py are byte-identical (sha256 key); --refit forces.
 Writes <results>/fits.json, <results>/report.md, <figures>/{fig4_bcrit, fig5_wall_stress,
-       fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf}
+       fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf},
+       <figures>/fig_snapshots.png and fig_velocity_profile.png from <snapshots>/<case>/snapshots.npz
+       (analysis/snapshots.py; a chosen case whose file is missing or broken is a data problem)
 When <results>/transition (--transition) exists, also the issue-12 transition analysis
 (analysis/transition.py; its refused or missing planned cases are data problems like the others):
 <results>/transition_summary.json, report sections and <figures>/{fig_parch, fig_regime_map,
@@ -29,7 +33,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, fitting, paper, records, report, silo_theory, transition
+from . import figures, fitting, paper, records, report, silo_theory, snapshots, transition
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
@@ -126,11 +130,16 @@ def main(argv=None):
                         help="folder of the campaign tables that say which transition cases are planned")
     parser.add_argument("--refit", action="store_true",
                         help="refit every case even when fits.json holds fits of identical inputs")
+    parser.add_argument("--snapshots", default=None,
+                        help="case folders whose snapshots.npz the snapshot figures draw (default "
+                             "<results>/transition; a default that does not exist gives an empty section)")
     args = parser.parse_args(argv)
     results, figs = Path(args.results), Path(args.figures)
     dem = Path(args.dem) if args.dem else results / "dem"
 
     bad = check_arguments(args, results, dem)
+    if args.snapshots and not Path(args.snapshots).is_dir():
+        bad.append(f"--snapshots {args.snapshots}: no such directory (case folders with snapshots.npz)")
     bad += [f"--{name} {value}: no such directory" for name, value in
             (("transition", args.transition), ("dry-sensitivity", args.dry_sensitivity))
             if value is not None and not Path(value).is_dir()]
@@ -145,6 +154,8 @@ def main(argv=None):
     recs, refused = records.read_all(dem)
     missing = missing_cases(recs, records.sweep_cases(args.sweep_table), refused)
     problems = data_problems(recs, refused, missing, dem)
+    snaps = snapshots.prepare(Path(args.snapshots) if args.snapshots else results / "transition")
+    problems += snaps.problems
     study = transition.load(trans_dir, dry_dir, args.transition_tables) if trans_dir.is_dir() else None
     if study is not None:                  # issue 12: its problems are data problems too
         print(f"analysis: transition: {len(study.cases)} record(s) accepted from {trans_dir}")
@@ -224,6 +235,8 @@ def main(argv=None):
         staged += figures.fig8_params(recs, fits, staging, fracosc)
         staged += figures.fig_early_warning(recs, fits, staging, fracosc)
         staged += figures.fig_bridge_force(staging)
+        snap_staged = snapshots.draw(snaps, staging)
+        staged += snap_staged
         staged += transition.make_figures(trans, staging, fracosc) if trans else []
         written = [figs / path.name for path in staged]
 
@@ -242,6 +255,7 @@ def main(argv=None):
                             table1_rows=table1_rows, fig5_summary=fig5_summary,
                             figures_written=written, code_sha=code_sha, problems=problems,
                             shear_summary=shear_summary,
+                            snapshots_section=snapshots.section(snaps, [figs / p.name for p in snap_staged]),
                             extra_sections=transition.report_sections(trans) if trans else ())
         moves = list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]
         if trans:

@@ -470,7 +470,8 @@ def section_liquid_bridge(records, shear_summary):
 
 
 def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem, table1_rows, fig5_summary,
-                 figures_written, code_sha, problems=(), shear_summary=None, extra_sections=()):
+                 figures_written, code_sha, problems=(), shear_summary=None, snapshots_section=None,
+                 extra_sections=()):
     """Compose and atomically write the report; return its path. `problems`: (case, reason)
     of a lenient run, listed at the top of section 1; `extra_sections`: markdown strings put
     before the figure list."""
@@ -488,6 +489,7 @@ def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem,
              section_fig5(fig5_summary),
              section_early_warning(records, fits),
              section_liquid_bridge(records, shear_summary),
+             snapshots_section or "## 7c. Snapshots\n\n(not drawn)\n",
              *extra_sections,           # e.g. analysis/transition.py's (issue 12)
              "## 8. Figures\n",
              "\n".join(f"- `{p}`" for p in figures_written) + "\n"]
