@@ -615,9 +615,12 @@ def irregular_answer(rows, cell_list, dry_ref):
     if not wet:
         return {"exists": None, "cells": [], "sentence": "Undefined: no wet (c* > 0) record yet."}
     dry_seeds = sorted(k for k in dry_ref if isinstance(k, int))
+    no_dry = sorted({x["seed"] for x in wet if x["dry_ref"] == "median of the dry seeds"})
     dry_text = (f"the dry T_d of the same seed ({', '.join(f'{dry_ref[s]:.2f}' for s in dry_seeds)} s for "
                 f"seed{'s' if len(dry_seeds) > 1 else ''} {', '.join(str(s) for s in dry_seeds)}"
-                + (f"; median {dry_ref['median']:.2f} s)" if len(dry_seeds) > 1 else ")"))
+                + (f"; median {dry_ref['median']:.2f} s" if len(dry_seeds) > 1 else "")
+                + (f"; seed{'s' if len(no_dry) > 1 else ''} {', '.join(str(s) for s in no_dry)} without a dry "
+                   "record: against the median" if no_dry else "") + ")")
     hits = [c for c in cell_list if c["cstar"] > 0 and c["n_irregular"] > 0]
     Ks = sorted({x["K"] for x in wet})
     cs = sorted({x["cstar"] for x in wet})
@@ -1102,7 +1105,7 @@ def fig_parch(summary, figures_dir):
         p = [c["P_arch"]["p"] for c in sel]
         err = [[c["P_arch"]["p"] - c["P_arch"]["lo"] for c in sel], [c["P_arch"]["hi"] - c["P_arch"]["p"] for c in sel]]
         ax.errorbar(x, p, yerr=err, fmt="o-", color=colors[K], capsize=3, ms=5, lw=1,
-                    label=f"K = {K:g} (n = {'/'.join(sorted({str(c['n']) for c in sel if c['K'] == K}))} seeds)")
+                    label=f"K = {K:g} ({'/'.join(sorted({str(c['n']) for c in sel if c['K'] == K}))} seeds per c*)")
     if dry and not Ks:
         c = dry[0]
         ax.errorbar([0], [c["P_arch"]["p"]], yerr=[[c["P_arch"]["p"] - c["P_arch"]["lo"]],
@@ -1115,8 +1118,8 @@ def fig_parch(summary, figures_dir):
     ax.set_xlim(-0.04, 1.04)
     ax.set_title("P(arch) per c* and bridge force factor K; bars: exact 95 % (Clopper-Pearson)\n"
                  "c* = 0 is the dry case (no bridges), shared by every K", fontsize=9)
-    if Ks:
-        ax.legend(fontsize=7, loc="upper left")
+    if Ks:                                  # beside the axes: inside it hides the interval bars
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()
     return save(fig, figures_dir, "fig_parch")
 
