@@ -2,7 +2,8 @@
 
     python3 -m analysis --results results --figures figures [--dem results/dem]
                         [--sweep-table yade_scripts/sweep.table] [--lenient] [--refit]
-                        [--snapshots results/transition]
+                        [--snapshots results/transition] [--transition results/transition]
+                        [--dry-sensitivity results/dry-sensitivity] [--transition-tables DIR]
 
 Reads  <dem>/<case>/{record.csv, meta.json, wall_stress.csv}
 Strict by default: a refused record, a Fig. 7 c* or a sweep-table case without an accepted
@@ -18,6 +19,10 @@ Writes <results>/fits.json, <results>/report.md, <figures>/{fig4_bcrit, fig5_wal
        fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf},
        <figures>/fig_snapshots.png and fig_velocity_profile.png from <snapshots>/<case>/snapshots.npz
        (analysis/snapshots.py; a chosen case whose file is missing or broken is a data problem)
+When <results>/transition (--transition) exists, also the issue-12 transition analysis
+(analysis/transition.py; its refused or missing planned cases are data problems like the others):
+<results>/transition_summary.json, report sections and <figures>/{fig_parch, fig_regime_map,
+fig8a_alpha_seeds}.{png,pdf}.
 """
 import argparse
 import hashlib
@@ -28,7 +33,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, fitting, paper, records, report, silo_theory, snapshots
+from . import figures, fitting, paper, records, report, silo_theory, snapshots, transition
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
@@ -117,6 +122,12 @@ def main(argv=None):
                            "(the report lists what was left out)")
     mode.add_argument("--strict", action="store_true",
                       help="the default (kept for compatibility): any data problem fails the run")
+    parser.add_argument("--transition", default=None, help="transition campaign records, analysed when the "
+                        "folder exists (default <results>/transition; issue 12, analysis/transition.py)")
+    parser.add_argument("--dry-sensitivity", default=None, help="dry-T_d sensitivity records "
+                        "(default <results>/dry-sensitivity)")
+    parser.add_argument("--transition-tables", default=str(transition.TABLES_DIR),
+                        help="folder of the campaign tables that say which transition cases are planned")
     parser.add_argument("--refit", action="store_true",
                         help="refit every case even when fits.json holds fits of identical inputs")
     parser.add_argument("--snapshots", default=None,
@@ -129,6 +140,11 @@ def main(argv=None):
     bad = check_arguments(args, results, dem)
     if args.snapshots and not Path(args.snapshots).is_dir():
         bad.append(f"--snapshots {args.snapshots}: no such directory (case folders with snapshots.npz)")
+    bad += [f"--{name} {value}: no such directory" for name, value in
+            (("transition", args.transition), ("dry-sensitivity", args.dry_sensitivity))
+            if value is not None and not Path(value).is_dir()]
+    trans_dir = Path(args.transition) if args.transition else results / "transition"
+    dry_dir = Path(args.dry_sensitivity) if args.dry_sensitivity else results / "dry-sensitivity"
     if bad:
         for message in bad:
             print(f"analysis: ERROR {message}", file=sys.stderr)
@@ -140,6 +156,10 @@ def main(argv=None):
     problems = data_problems(recs, refused, missing, dem)
     snaps = snapshots.prepare(Path(args.snapshots) if args.snapshots else results / "transition")
     problems += snaps.problems
+    study = transition.load(trans_dir, dry_dir, args.transition_tables) if trans_dir.is_dir() else None
+    if study is not None:                  # issue 12: its problems are data problems too
+        print(f"analysis: transition: {len(study.cases)} record(s) accepted from {trans_dir}")
+        problems += study.problems
     print(f"analysis: {len(recs)} record(s) accepted from {dem}"
           + (f", {len(refused)} refused" if refused else ""))
     for r in recs:
@@ -173,6 +193,9 @@ def main(argv=None):
         problems.append(("fracosc", f"no eq. (8) fits: {fit_problem}"))
         print(f"analysis: WARNING (lenient) no eq. (8) fits: {fit_problem}", file=sys.stderr)
     fracosc, _ = fitting.load_fracosc()
+    trans = None if study is None else transition.analyse(
+        study, fracosc, None if args.refit else transition.read_cache(results / transition.SUMMARY_NAME),
+        progress=lambda m: print(f"analysis: {m}"))
 
     dry = figures.record_for(recs, 0.0)
     table1_rows = silo_theory.table1_recomputed()
@@ -214,6 +237,7 @@ def main(argv=None):
         staged += figures.fig_bridge_force(staging)
         snap_staged = snapshots.draw(snaps, staging)
         staged += snap_staged
+        staged += transition.make_figures(trans, staging, fracosc) if trans else []
         written = [figs / path.name for path in staged]
 
         code_sha = sources_sha256()
@@ -231,12 +255,20 @@ def main(argv=None):
                             table1_rows=table1_rows, fig5_summary=fig5_summary,
                             figures_written=written, code_sha=code_sha, problems=problems,
                             shear_summary=shear_summary,
-                            snapshots_section=snapshots.section(snaps, [figs / p.name for p in snap_staged]))
-        for src, dest in list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]:
+                            snapshots_section=snapshots.section(snaps, [figs / p.name for p in snap_staged]),
+                            extra_sections=transition.report_sections(trans) if trans else ())
+        moves = list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]
+        if trans:
+            trans_path = results / transition.SUMMARY_NAME
+            moves.append((transition.write_summary(trans_path.with_name(f".{trans_path.name}.analysis-tmp"),
+                                                   trans), trans_path))
+            written.append(trans_path)
+        for src, dest in moves:
             os.replace(src, dest)
     finally:
         fits_tmp.unlink(missing_ok=True)
         report_tmp.unlink(missing_ok=True)
+        (results / f".{transition.SUMMARY_NAME}.analysis-tmp").unlink(missing_ok=True)
         shutil.rmtree(staging, ignore_errors=True)
     print(f"analysis: wrote {fits_path} (fits of {len(fits)} case(s))")
     print(f"analysis: wrote {report_path}")
