@@ -34,7 +34,12 @@ def write_table(tmp_path, *rows, header=HEADER):
     return path
 
 
-def run_sweep(*args, timeout=55, env=None):
+# Timeouts are hang guards, not speed checks: generous, so a loaded machine (a DEM campaign on
+# both cores) does not fail them.
+HANG_S = 600
+
+
+def run_sweep(*args, timeout=HANG_S, env=None):
     return subprocess.run([sys.executable, str(SWEEP), *map(str, args)], capture_output=True, text=True,
                           timeout=timeout, cwd=REPO, stdin=subprocess.DEVNULL, env=env)
 
@@ -70,10 +75,10 @@ def test_local_cluster_runs_every_case_once(tmp_path):
     assert_records(out, ["a", "b", "c"])
     assert "3 complete, 0 skipped, 0 failed" in proc.stdout and "ETA" in proc.stdout
     before = {c: (out / c / "meta.json").stat().st_mtime_ns for c in "abc"}
-    again = run_sweep("run", table, "--out", out, "--workers", 2, timeout=20)
+    again = run_sweep("run", table, "--out", out, "--workers", 2, timeout=HANG_S)
     assert again.returncode == 0 and "3 already complete, 0 to run" in again.stdout
     assert before == {c: (out / c / "meta.json").stat().st_mtime_ns for c in "abc"}
-    status = run_sweep("status", table, "--out", out, timeout=20)
+    status = run_sweep("status", table, "--out", out, timeout=HANG_S)
     assert status.stdout.count(" complete ") == 3
 
 
@@ -103,7 +108,7 @@ def test_killed_worker_case_is_rerun_elsewhere_exactly_once(tmp_path):
         killed_case = next(c for c in victim.cmdline() if ".tmp-" in c).split("/")[-1]
         os.kill(victim.ppid(), signal.SIGKILL)          # the worker, in the middle of the case
         t_kill = time.time()
-        stdout, stderr = runner.communicate(timeout=50)
+        stdout, stderr = runner.communicate(timeout=HANG_S)
     assert runner.returncode == 0, stdout + stderr
     assert not victim.is_running() or victim.status() == psutil.STATUS_ZOMBIE   # died with its worker
     assert not [p for p in silo_children() if str(tmp_path) in " ".join(p.cmdline())]
@@ -130,7 +135,7 @@ def test_failing_case_is_named_and_others_complete(tmp_path):
     assert "1 failed case(s): broken" in proc.stderr
     assert (out / "logs" / "broken.log").exists() and not (out / "broken").exists()
     assert_records(out, ["good"])
-    assert "broken" in run_sweep("status", table, "--out", out, timeout=20).stdout
+    assert "broken" in run_sweep("status", table, "--out", out, timeout=HANG_S).stdout
 
 
 # ----------------------------------------------------------------------------- no YADE needed
@@ -148,7 +153,7 @@ def test_failing_case_is_named_and_others_complete(tmp_path):
 def test_bad_table_exits_2_before_any_cluster(tmp_path, rows, header, message):
     out = tmp_path / "out"
     t0 = time.time()
-    proc = run_sweep("run", write_table(tmp_path, *rows, header=header), "--out", out, timeout=30)
+    proc = run_sweep("run", write_table(tmp_path, *rows, header=header), "--out", out, timeout=HANG_S)
     assert proc.returncode == 2 and message in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "[sweep" not in proc.stdout
     assert not out.exists() and time.time() - t0 < 20
@@ -204,7 +209,7 @@ def test_slurm_dry_run_job_script(tmp_path):
     proc = run_sweep("run", write_table(tmp_path, tiny("a", 1)), "--out", tmp_path / "out", "--slurm-dry-run",
                      "--slurm-cores", 3, "--slurm-memory", "6GB", "--slurm-walltime", "01:30:00",
                      "--slurm-queue", "short", "--slurm-account", "proj42", "--slurm-jobs", 2,
-                     "--slurm-prologue", "module load yade", timeout=50)
+                     "--slurm-prologue", "module load yade", timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     for text in ("#SBATCH -p short", "#SBATCH -A proj42", "#SBATCH --cpus-per-task=3", "#SBATCH --mem=6G",
                  "#SBATCH -t 01:30:00", "export OMP_NUM_THREADS=1", "module load yade", "--nthreads 1",
@@ -248,8 +253,8 @@ def test_complete_record_with_other_inputs_needs_force(tmp_path):
     (out / "a").mkdir()
     (out / "a" / "meta.json").write_text(json.dumps({"status": "complete", "by": "old",
                                                      "inputs": dict(inputs, seed=99)}))
-    proc = run_sweep("run", table, "--out", out, "--yade", " ".join(cfg["yade"]), timeout=30)
+    proc = run_sweep("run", table, "--out", out, "--yade", " ".join(cfg["yade"]), timeout=HANG_S)
     assert proc.returncode == 2 and "made with other inputs than the table's: a; give --force" in proc.stderr
-    assert "other-inputs" in run_sweep("status", table, "--out", out, timeout=30).stdout
+    assert "other-inputs" in run_sweep("status", table, "--out", out, timeout=HANG_S).stdout
     forced = run_sweep("run", table, "--out", out, "--workers", 1, "--yade", " ".join(cfg["yade"]), "--force")
     assert forced.returncode == 0 and json.loads((out / "a" / "meta.json").read_text())["by"] == "fake"
