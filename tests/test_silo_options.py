@@ -1,0 +1,90 @@
+"""silo.py's sensitivity overrides, snapshots and VTK options in plain Python (no YADE):
+validation messages, what the inputs record, and the snapshots.npz writer (issues 12, 14)."""
+import argparse
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+
+sys.path.insert(0, str(REPO / "yade_scripts"))
+import params  # noqa: E402
+import silo  # noqa: E402
+
+
+def opts(tmp_path, **given):
+    """A validated option set as the command line would make it (defaults from silo.OPTIONS)."""
+    values = {name: default for name, _, default, _ in silo.OPTIONS}
+    values.update(given)
+    o = argparse.Namespace(**values, out=str(tmp_path / "case"), force=False)
+    silo.validate(o)
+    return o
+
+
+def test_no_override_leaves_the_inputs_of_older_records(tmp_path):
+    inputs = silo.run_inputs(opts(tmp_path, cstar=0.0))
+    assert "overrides" not in inputs
+    assert inputs["friction"]["mu_st"] == pytest.approx(params.mu_st(0.0))
+    assert inputs["friction"]["phi_w_deg"] == pytest.approx(params.phi_w_deg(0.0))
+    assert inputs["contact_params"]["betan"] == params.HC
+    assert inputs["dt_s"] == params.DT == 4e-5
+
+
+def test_overrides_are_recorded_where_the_physics_is(tmp_path):
+    inputs = silo.run_inputs(opts(tmp_path, cstar=0.0, mu=0.05, phi_w=10.0, betan=0.3))
+    assert inputs["friction"]["mu_st"] == 0.05 and inputs["friction"]["phi_w_deg"] == 10.0
+    assert inputs["contact_params"]["betan"] == inputs["contact_params"]["betas"] == 0.3
+    assert inputs["overrides"] == ["mu_st", "phi_w_deg", "betan"]
+
+
+def test_wet_fill_provenance_says_after_fill(tmp_path):
+    inputs = silo.run_inputs(opts(tmp_path, cstar=0.5))
+    assert inputs["contact_law"] == "scholtes" and inputs["fill"]["bridges"] == "after-fill"
+
+
+@pytest.mark.parametrize("given, message", [
+    ({"mu": 3.0}, "--mu must be in [0.0, 2.0], got 3.0"),
+    ({"phi_w": -1.0}, "--phi-w must be in [0.0, 60.0], got -1.0"),
+    ({"betan": 1.0}, "--betan must be in [0.0, 0.95], got 1.0"),
+    ({"betan": 0.2, "law": "viscel"}, "--betan is the Hertz-Mindlin damping ratio: not for --law viscel"),
+    ({"vtk_every": 0.0}, "--vtk-every must be in [4e-05, 1000.0], got 0.0"),
+])
+def test_bad_overrides_are_refused_naming_the_option(tmp_path, given, message):
+    with pytest.raises(ValueError) as err:
+        opts(tmp_path, cstar=0.0, **given)
+    assert message in str(err.value)
+
+
+def test_vtk_folder_under_a_file_is_refused(tmp_path):
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(ValueError, match="is a file"):
+        opts(tmp_path, cstar=0.0, vtk=str(tmp_path / "f" / "vtk"))
+
+
+def test_snapshots_frames_profile_and_reproducible_file(tmp_path):
+    snaps = silo.Snapshots(opts(tmp_path, cstar=0.0))
+    rng = np.random.default_rng(0)
+    n = 400
+    pos = np.column_stack([rng.uniform(-0.03, 0.03, n), rng.uniform(-0.03, 0.03, n), rng.uniform(0.0, 0.2, n)])
+    rad = np.full(n, 0.0035)
+    vel = np.zeros((n, 3))
+    vel[:, 2] = -0.1
+    for k, frac in enumerate([0.0, 0.1, 0.3, 0.31, 0.32, 0.33, 0.34, 0.35, 0.6, 0.8]):
+        snaps(0.01 * k, frac, pos, rad, vel)
+    snaps.frame("end", 0.1, 1.0, pos[:0], rad[:0], vel[:0])
+    a = snaps.arrays()
+    assert list(a["frame_names"]) == ["opened", "25 % discharged", "50 % discharged", "75 % discharged", "end"]
+    assert list(a["frame_t_s"]) == pytest.approx([0.0, 0.02, 0.08, 0.09, 0.1])
+    in_slice = np.abs(pos[:, 1]) < params.SNAPSHOT_SLICE
+    assert a["frame0"].shape == (int(in_slice.sum()), 6) and a["frame4"].shape == (0, 6)
+    assert len(a["profile_t_s"]) == params.PROFILE_FRAMES       # 5 frames from the 25 % one
+    seen = a["profile_count"] > 0
+    assert seen.any() and np.allclose(a["profile_vz_m_s"][seen], -0.1)
+    assert np.isnan(a["profile_vz_m_s"][~seen]).all()
+    p1, p2 = tmp_path / "a.npz", tmp_path / "b.npz"
+    silo.write_npz(str(p1), a)
+    silo.write_npz(str(p2), a)
+    assert p1.read_bytes() == p2.read_bytes()                   # fixed zip dates: same arrays, same bytes
+    back = np.load(p1)
+    assert np.array_equal(back["frame0"], a["frame0"]) and str(back["hopper"]) == "pyramid"
