@@ -178,8 +178,10 @@ class Case:
 
 @dataclass
 class Study:
-    """What `load` found: the study cases, the stop-rule reruns, the dry-sensitivity cases, and
-    every data problem as (case, reason) (refused, missing, inconsistent)."""
+    """What `load` found: the study cases, the stop-rule reruns, the dry-sensitivity cases,
+    every data problem as (case, reason) (refused, inconsistent), and the campaign status:
+    planned cases without a record yet (`missing`, per table in `tables`: a campaign that
+    has not finished is not a data problem, it is reported as such)."""
     transition_dir: "Path | None"
     dry_dir: "Path | None"
     cases: list = field(default_factory=list)       # the study (primary stall window)
@@ -187,6 +189,7 @@ class Study:
     dry_variants: list = field(default_factory=list)
     refused: dict = field(default_factory=dict)
     missing: list = field(default_factory=list)
+    tables: list = field(default_factory=list)        # (table, planned, with a record) per campaign table
     problems: list = field(default_factory=list)
     stall_t: "float | None" = None
     planned_cells: set = field(default_factory=set)   # cell keys the tables plan (empty: no plan)
@@ -311,7 +314,13 @@ def load(transition_dir, dry_dir=None, tables_dir=TABLES_DIR):
             if name not in have_d:
                 study.missing.append(f"dry-sensitivity/{name}")
     study.problems += [(case, f"record refused: {why}") for case, why in sorted(study.refused.items())]
-    study.problems += [(case, "planned (yade_scripts/tables) but no record") for case in study.missing]
+    missing = set(study.missing)
+    for pattern, folder in ((TRANSITION_TABLES, "transition"), (DRY_TABLES, "dry-sensitivity")):
+        if folder == "dry-sensitivity" and dry_dir is None:
+            continue
+        for table in sorted(Path(tables_dir).glob(pattern)) if tables_dir and Path(tables_dir).is_dir() else []:
+            names = records.sweep_cases(table)
+            study.tables.append((table.name, len(names), sum(f"{folder}/{n}" not in missing for n in names)))
     # consistency: one record per coordinate, one base calibration, one wet law, no friction overrides
     seen = {}
     for c in study.cases + study.reruns:
@@ -885,6 +894,7 @@ def analyse(study, fracosc=None, cache=None, progress=None):
         "n_records": len(study.cases), "n_reruns": len(study.reruns), "n_dry_variants": len(study.dry_variants),
         "stall_t_s": study.stall_t,
         "missing": list(study.missing), "refused": dict(study.refused),
+        "campaign_tables": [{"table": t, "planned": n, "done": d} for t, n, d in study.tables],
         "problems": [f"{case}: {why}" for case, why in study.problems],
         "dry_reference": {str(k): v for k, v in dry_ref.items()},
         "records": rows, "cells": cell_list, "planned_cells": sorted(study.planned_cells),
@@ -965,14 +975,20 @@ def report_sections(summary, figures_written=()):
         out.append("Time steps of the study records: " + ", ".join(
             f"{dt:g} s ({sum(1 for x in s['records'] if x.get('dt_s') == dt)} records)" for dt in dts)
             + " (mixed: see the time-step study of issue 11 for what that changes).\n")
-    if s["missing"]:
-        out.append(f"**Missing ({len(s['missing'])} planned case(s) without a record):** "
-                   + ", ".join(f"`{m}`" for m in s["missing"]) + "\n")
+    if s.get("campaign_tables"):
+        tabs = s["campaign_tables"]
+        done = ", ".join(t["table"] for t in tabs if t["done"] == t["planned"])
+        part = ", ".join(f"{t['table']} ({t['done']}/{t['planned']})" for t in tabs if 0 < t["done"] < t["planned"])
+        todo = ", ".join(t["table"] for t in tabs if t["done"] == 0)
+        out.append(f"Campaign (`yade_scripts/tables/transition.sh`): {sum(t['done'] for t in tabs)} of "
+                   f"{sum(t['planned'] for t in tabs)} planned cases have a record."
+                   + (f" Complete: {done}." if done else "") + (f" Partly run: {part}." if part else "")
+                   + (f" Not run yet: {todo}." if todo else "") + "\n")
     if s["refused"]:
         out.append("Refused records:\n")
         out += [f"- `{k}`: {v}" for k, v in sorted(s["refused"].items())]
         out.append("")
-    if s["problems"] and not s["missing"] and not s["refused"]:
+    if s["problems"] and not s["refused"]:
         out += [f"- {p}" for p in s["problems"]] + [""]
     synth = [x["case"] for x in s["records"] if x.get("synthetic")]
     if synth:

@@ -245,9 +245,11 @@ def test_missing_planned_cases_are_reported(tmp_path):
     (tables / "dry-sensitivity-s1.table").write_text("description cstar seed mu\nmu0.05-s1 0 1 0.05\n")
     study, s = _analyse(root, dry=tmp_path / "dry-sensitivity", tables=tables)
     assert study.missing == ["transition/K1-c0.50-s1", "dry-sensitivity/mu0.05-s1"]
-    assert any("K1-c0.50-s1" in case and "no record" in why for case, why in study.problems)
+    assert not study.problems                  # a campaign not yet finished is status, not a data problem
     assert "transition/K1-c0.50-s1" in s["missing"]
-    assert "Missing (2 planned case(s)" in "\n".join(tr.report_sections(s))
+    text = "\n".join(tr.report_sections(s))
+    assert "1 of 3 planned cases have a record" in text
+    assert "Partly run: transition-K1-s1.table (1/2)" in text and "Not run yet: dry-sensitivity-s1.table" in text
 
 
 def test_K_comes_from_meta_not_from_the_name_and_inconsistent_meta_is_refused(tmp_path):
@@ -319,9 +321,11 @@ def test_summary_is_strict_json_and_figures_are_byte_reproducible(tmp_path):
         assert pa.read_bytes() == pb.read_bytes(), pa.name
 
 
-def test_cli_strict_fails_on_missing_and_writes_nothing_lenient_writes(tmp_path, capsys):
+def test_cli_strict_fails_on_a_refused_record_not_on_a_campaign_in_progress(tmp_path, capsys):
     root = tmp_path / "transition"
     write_case(root, "K1-c0.00-s1", cstar=0.0, seed=1, T_d=1.0)
+    write_case(root, "K1-c0.20-s1", cstar=0.2, seed=1, T_d=1.0)
+    (root / "K1-c0.20-s1" / "meta.json").write_text("{broken")
     tables = tmp_path / "tables"
     tables.mkdir()
     (tables / "transition-x.table").write_text("description cstar\nK1-c0.00-s1 0\nK1-c0.10-s1 0.1\n")
@@ -329,11 +333,16 @@ def test_cli_strict_fails_on_missing_and_writes_nothing_lenient_writes(tmp_path,
             "--results", str(tmp_path / "res"), "--figures", str(tmp_path / "figs")]
     assert tr.main(args) == 1
     err = capsys.readouterr().err
-    assert "transition/K1-c0.10-s1" in err and "nothing written" in err
+    assert "K1-c0.20-s1" in err and "nothing written" in err
     assert not (tmp_path / "res").exists() and not (tmp_path / "figs").exists()
     assert tr.main(args + ["--lenient", "--report", str(tmp_path / "t.md")]) == 0
     summary = json.loads((tmp_path / "res" / tr.SUMMARY_NAME).read_text())
     assert summary["missing"] == ["transition/K1-c0.10-s1"]
+    import shutil
+    shutil.rmtree(root / "K1-c0.20-s1")
+    shutil.rmtree(tmp_path / "res")
+    assert tr.main(args) == 0                  # only a planned case not yet run: strict passes, says so
+    assert json.loads((tmp_path / "res" / tr.SUMMARY_NAME).read_text())["missing"] == ["transition/K1-c0.10-s1"]
     assert (tmp_path / "figs" / "fig_regime_map.png").is_file()
     assert "## Transition: regime map" in (tmp_path / "t.md").read_text()
     assert tr.main(["--transition", str(tmp_path / "nope")]) == 2
@@ -370,8 +379,8 @@ def test_report_hook_puts_the_sections_before_the_figure_list(tmp_path):
 
 
 def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsys):
-    """`python3 -m analysis` (fake fracosc, the synthetic DEM records of tests/data): a missing
-    planned transition case fails the strict run with nothing written; --lenient writes the
+    """`python3 -m analysis` (fake fracosc, the synthetic DEM records of tests/data): a planned
+    transition case not yet run is reported as campaign status (the strict run passes) with the
     summary, the three figures and the report sections."""
     import test_analysis_pipeline as pipe
     root = tmp_path / "results" / "transition"
@@ -379,19 +388,16 @@ def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsy
     tables = tmp_path / "tables"
     tables.mkdir()
     (tables / "transition-a.table").write_text("description cstar\nK1-c0.00-s1 0\nK1-c0.10-s9 0.1\n")
-    extra = ["--transition-tables", str(tables)]
+    (tmp_path / "no-snapshots").mkdir()         # these synthetic records carry no snapshots.npz
+    extra = ["--transition-tables", str(tables), "--snapshots", str(tmp_path / "no-snapshots")]
     code, res, figs = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=extra)
-    err = capsys.readouterr().err
-    assert code == 1 and "transition/K1-c0.10-s9" in err
-    assert not (res / tr.SUMMARY_NAME).exists() and not (res / "report.md").exists()
-    code, res, figs = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=extra + ["--lenient"])
     assert code == 0
     summary = json.loads((res / tr.SUMMARY_NAME).read_text())
     assert summary["n_records"] == 8 and summary["missing"] == ["transition/K1-c0.10-s9"]
     for name in ("fig_parch", "fig_regime_map", "fig8a_alpha_seeds"):
         assert (figs / f"{name}.png").is_file()
     text = (res / "report.md").read_text()
-    assert "## Transition: P(arch)" in text and "transition/K1-c0.10-s9" in text
+    assert "## Transition: P(arch)" in text and "Partly run: transition-a.table (1/2)" in text
     assert text.index("## Transition: P(arch)") < text.index("## 8. Figures")
     code, *_ = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=["--transition", str(tmp_path / "nope")])
     assert code == 2
