@@ -38,5 +38,26 @@ nice -n 10 yade -n -j1 -x $S --prepare
 nice -n 10 yade -n -j1 -x $S --steps 200 --chunk 100 --json /tmp/sch1.json
 nice -n 10 mpiexec --oversubscribe -n 3 yade -n -j1 -x $S --steps 200 --chunk 100 --json /tmp/sch3.json
 
+# 5. Second pass (2026-12-15): dt 4e-5 s (params.DT), fills in a scratch cache, every timed run
+#    with the other jobs paused (kill -STOP), ranks 1-3 at 3k / 10k / 30k, then the rates.
+export OMPI_MCA_mpi_yield_when_idle=1
+M="yade_scripts/silo_mpi.py --fill-cache /work/fills-mpi"
+for a in "1 3000" "1.5 10000" "2.15 30000"; do
+  set -- $a
+  yade -n -j1 -x $M --scale $1 --particles $2 --prepare
+done
+for a in "1 3000" "1.5 10000" "2.15 30000"; do
+  set -- $a
+  yade -n -j1 -x $M --scale $1 --particles $2 --steps 1000 --chunk 250 --json $OUT/dt4-s$1-n$2-r1-1000.json
+  for R in 2 3; do
+    mpiexec --oversubscribe -n $R yade -n -j1 -x $M --scale $1 --particles $2 --steps 1000 --chunk 250 \
+        --json $OUT/dt4-s$1-n$2-r$R-1000.json
+  done
+done
+for a in "1.5 10000" "2.15 30000"; do      # rates for Beverloo: 0.25 s simulated, one process
+  set -- $a
+  yade -n -j1 -x $M --scale $1 --particles $2 --steps 6250 --json $OUT/dt4-s$1-n$2-r1-6250.json
+done
+
 # tables
 python3 results/bench/mpi/table.py
