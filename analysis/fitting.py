@@ -171,7 +171,10 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
                     row["t_window_s"] = float(t[-1])
                     # partial: the silo is not yet empty within the fitted window
                     partial = fraction < 1.0 or not record.emptied
-                    row.update(_fit_or_error(fracosc, t, values[mask], T=None, h_end=None, partial=partial))
+                    # profile=False: a screening fit with linearised se (the Fig. 7 fits keep the
+                    # profile-likelihood intervals); 156 profiled fits took most of the analysis
+                    row.update(_fit_or_error(fracosc, t, values[mask], T=None, h_end=None, partial=partial,
+                                             profile=False))
                     ok = row.get("success") and row.get("alpha") is not None
                     row["regime"] = classify(fracosc, row["alpha"]) if ok else None
                     row["regime_sure"] = regime_sure(fracosc, row) if ok else False
