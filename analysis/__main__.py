@@ -132,7 +132,8 @@ def main(argv=None):
                         help="refit every case even when fits.json holds fits of identical inputs")
     parser.add_argument("--snapshots", default=None,
                         help="case folders whose snapshots.npz the snapshot figures draw (default "
-                             "<results>/transition; a default that does not exist gives an empty section)")
+                             "<results>/transition, then <results>/snapshot-cases for a regime it lacks; a "
+                             "default that does not exist gives an empty section)")
     args = parser.parse_args(argv)
     results, figs = Path(args.results), Path(args.figures)
     dem = Path(args.dem) if args.dem else results / "dem"
@@ -154,7 +155,8 @@ def main(argv=None):
     recs, refused = records.read_all(dem)
     missing = missing_cases(recs, records.sweep_cases(args.sweep_table), refused)
     problems = data_problems(recs, refused, missing, dem)
-    snaps = snapshots.prepare(Path(args.snapshots) if args.snapshots else results / "transition")
+    snaps = snapshots.prepare(Path(args.snapshots) if args.snapshots else results / "transition",
+                              fallback_dirs=() if args.snapshots else (results / "snapshot-cases",))
     problems += snaps.problems
     study = transition.load(trans_dir, dry_dir, args.transition_tables) if trans_dir.is_dir() else None
     if study is not None:                  # issue 12: its problems are data problems too

@@ -107,12 +107,28 @@ def _seed_key(seed):
     return (0, seed, "") if isinstance(seed, (int, float)) and not isinstance(seed, bool) else (1, 0, str(seed))
 
 
-def pick_cases(results_dir):
+def pick_cases(results_dir, fallback_dirs=()):
     """One case per regime of REGIMES from the case folders under `results_dir`:
-    ({'dry' | 'residue' | 'arched': Case or None}, [plain messages: what is missing or skipped])."""
+    ({'dry' | 'residue' | 'arched': Case or None}, [plain messages: what is missing or skipped]).
+    A regime with no case there is taken from the first of `fallback_dirs` that has one (e.g.
+    results/snapshot-cases: a case run only to be seen), and the messages say so."""
     results_dir = Path(results_dir)
     if not results_dir.is_dir():
         return {key: None for key, _ in REGIMES}, [f"{results_dir}: no such folder, so no snapshot case"]
+    picks, notes = _pick(results_dir)
+    for folder in fallback_dirs:
+        if not Path(folder).is_dir() or all(picks.values()):
+            continue
+        more, _ = _pick(Path(folder))
+        for key, case in more.items():
+            if picks[key] is None and case is not None:
+                picks[key] = case
+                notes = [n for n in notes if not n.startswith(f"{key} row missing")]
+                notes.append(f"{key} row from {folder}: {case.name} (no such case in {results_dir})")
+    return picks, notes
+
+
+def _pick(results_dir):
     cases, skipped = read_cases(results_dir)
     k = lambda c: -1.0 if c.K is None else c.K  # noqa: E731
     dry = sorted((c for c in cases if c.cstar == 0), key=lambda c: (_seed_key(c.seed), c.name))
@@ -177,11 +193,11 @@ def load_snapshots(path):
     return data
 
 
-def prepare(results_dir):
+def prepare(results_dir, fallback_dirs=()):
     """Choose the cases (pick_cases) and load their snapshots; a chosen case with a missing or
     malformed file becomes a problem (case, one-line reason) and its row stays empty."""
     plan = Plan(Path(results_dir))
-    plan.cases, plan.notes = pick_cases(results_dir)
+    plan.cases, plan.notes = pick_cases(results_dir, fallback_dirs)
     for key, _ in REGIMES:
         case = plan.cases[key]
         if case is None:

@@ -246,3 +246,15 @@ def test_analysis_main_without_a_snapshot_folder(tmp_path, monkeypatch):
     assert code == 0 and not (figs / "fig_snapshots.png").exists()
     report = (res / "report.md").read_text()
     assert "## 7c. Snapshots" in report and "transition: no such folder" in report
+
+
+def test_a_missing_regime_is_taken_from_a_fallback_folder(tmp_path):
+    root, extra = tmp_path / "transition", tmp_path / "snapshot-cases"
+    make_case(root, "K1-c0.00-s1", 0.0, 1, "empty")
+    make_case(extra, "HA10-c0.80-s1", 0.8, 1, "empty-with-residue", K=10)
+    make_case(extra, "HA10-c0.00-s9", 0.0, 9, "empty")                 # dry is already in root
+    picks, notes = snapshots.pick_cases(root, fallback_dirs=[tmp_path / "nowhere", extra])
+    assert picks["dry"].name == "K1-c0.00-s1" and picks["residue"].name == "HA10-c0.80-s1"
+    assert any(n.startswith("residue row from") and "HA10-c0.80-s1" in n for n in notes)
+    assert not any(n.startswith("residue row missing") for n in notes)
+    assert any(n.startswith("arched row missing") for n in notes)
