@@ -33,6 +33,8 @@ BETA_MAX = 1e4
 ALPHA_MIN = 1e-3
 _ALPHA_GRID = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 _BETA_GRID = (0.0, 0.3, 1.0, 2.0, 3.0, 5.0, 10.0, 30.0)
+_TOL_START = _TOL_FINAL = 1e-8
+_N_MID = 0
 _N_START = 128               # model grid of the starting-value search and the multi-start
 #: the model grid is refined until its estimated error is below this x each standard error
 GRID_ERROR_SE = 0.2
@@ -492,12 +494,12 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
         x = [a, b] + ([T_] if T_fixed is None else []) + ([h_] if h_end_fixed is None else [])
         return np.clip(np.array(x, dtype=float), lo, hi)
 
-    def local(x0, n_grid, extrapolate, max_nfev=400):
+    def local(x0, n_grid, extrapolate, max_nfev=400, tol=1e-8):
         def residual(theta):
             a, b, T_, h_ = unpack(theta)
             return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate) - hstar
         return scipy.optimize.least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi), method="trf",
-                                            x_scale="jac", max_nfev=max_nfev)
+                                            x_scale="jac", max_nfev=max_nfev, ftol=tol, xtol=tol)
 
     # 1. starting values: every (alpha, beta, T) of a grid; h_end by projection when free
     if T_fixed is not None:
@@ -526,15 +528,19 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     notes, nfev, best = [], 0, None
     try:
         for st in chosen:
-            r = local(pack(*st[1:]), _N_START, False)
+            r = local(pack(*st[1:]), _N_START, False, tol=_TOL_START)
             nfev += r.nfev
             if best is None or r.cost < best.cost:
                 best = r
         # 3. the final model: Richardson-extrapolated grid, refined until its error is small
         if auto_N:
+            if _N_MID:        # the valley walk on a cheap Richardson model first
+                mid = local(best.x, _N_MID, True, tol=_TOL_START)
+                nfev += mid.nfev
+                best = mid
             n_grid = _grid_for(best.x[0])
             while True:
-                res = local(best.x, n_grid, True)
+                res = local(best.x, n_grid, True, tol=_TOL_FINAL)
                 nfev += res.nfev
                 se, cov, weak, _ = _standard_errors(res.jac, res.cost, t.size)
                 # the shift of the estimate when the grid is doubled, by linearisation

@@ -256,14 +256,15 @@ def _convolve_trunc(a, b, m):
 
 
 def _series_inverse(c):
-    """First column of the inverse of the lower-triangular Toeplitz matrix of c (Newton, FFT)."""
+    """First column of the inverse of the lower-triangular Toeplitz matrix of c: the first
+    min(n, 256) coefficients by a dense triangular solve (exact), then Newton steps
+    y <- y - y (c y - 1), each doubling the number of exact coefficients (FFT)."""
     n = c.size
-    if n <= _DENSE_TOEPLITZ_MAX:
-        e1 = np.zeros(n)
-        e1[0] = 1.0
-        return scipy.linalg.solve_triangular(scipy.linalg.toeplitz(c, np.zeros(n)), e1, lower=True)
-    y = np.array([1.0 / c[0]])
-    while y.size < n:                             # y <- y - y (c y - 1), doubling the length
+    m0 = min(n, _DENSE_TOEPLITZ_MAX)
+    e1 = np.zeros(m0)
+    e1[0] = 1.0
+    y = scipy.linalg.solve_triangular(scipy.linalg.toeplitz(c[:m0], np.zeros(m0)), e1, lower=True)
+    while y.size < n:
         m = min(2 * y.size, n)
         nfft = scipy.fft.next_fast_len(m + y.size - 1, real=True)
         spec_y = _rfft(y, nfft)                   # shared by both products (5 FFTs a step)
@@ -322,97 +323,139 @@ def _forcing(f, N, dt):
     return vals
 
 
-def _cg(apply, g, rtol=None):
+def _cg(apply, g, rtol):
     """Conjugate gradients for the SPD system M y = g (M via `apply`), from y = 0.
 
     Written out rather than scipy.sparse.linalg.cg: scipy 1.10 and >= 1.12 differ in the
-    tolerance keyword and 1.10 stagnates above 1e-13. The recursion stops at relative
-    residual rtol or at a stall (not halved in 3 iterations: the rounding floor); then the
-    TRUE residual g - M y of the best iterate is recomputed and, if it is above rtol, CG
-    restarts from there (at most twice). Returns (best y, iterations, true residual g - M y).
+    tolerance keyword and 1.10 stagnates above 1e-13. Stops at recursive relative residual
+    rtol or at a stall (not halved in 3 iterations: the rounding floor); returns the best
+    iterate and the iteration count. The caller checks the TRUE residual of eq. (16)
+    (`_solve_fast`) and refines when it is above the target.
     """
-    rtol = CG_RTOL if rtol is None else rtol
     gnorm = _norm(g)
-    y, r, its = np.zeros_like(g), g.copy(), 0
+    y = np.zeros_like(g)
     if gnorm == 0.0:
-        return y, 0, r
-    true_rel = 1.0
-    for restart in range(3):
-        best_y, best, stalled = y, true_rel, 0
-        d, rr = r.copy(), _dot(r, r)
-        while its < CG_MAXITER:
-            its += 1
-            Md = apply(d)
-            step = rr / _dot(d, Md)
-            y = y + step * d
-            r = r - step * Md
-            rr_new = _dot(r, r)
-            rel = math.sqrt(rr_new) / gnorm
-            stalled = stalled + 1 if rel >= 0.5 * best else 0
-            if rel < best:
-                best, best_y = rel, y
-            if rel <= rtol or stalled >= 3:
-                break
-            d = r + (rr_new / rr) * d
-            rr = rr_new
-        r = g - apply(best_y)                     # true residual of the best iterate
-        new_rel = _norm(r) / gnorm
-        if restart > 0 and new_rel >= 0.5 * true_rel:   # a restart gained nothing: the floor
+        return y, 0
+    r, best_y, best, stalled, its = g.copy(), y, 1.0, 0, 0
+    d, rr = r.copy(), _dot(r, r)
+    while its < CG_MAXITER:
+        its += 1
+        Md = apply(d)
+        step = rr / _dot(d, Md)
+        y = y + step * d
+        r -= step * Md
+        rr_new = _dot(r, r)
+        rel = math.sqrt(rr_new) / gnorm
+        stalled = stalled + 1 if rel >= 0.5 * best else 0
+        if rel < best:
+            best, best_y = rel, y
+        if rel <= rtol or stalled >= 3:
             break
-        y, true_rel = best_y, new_rel
-        if true_rel <= rtol or its >= CG_MAXITER:
-            break
-    return best_y, its, r
+        d *= rr_new / rr
+        d += r
+        rr = rr_new
+    return best_y, its
+
+
+#: shifts theta of the preconditioner B = L + theta sqrt(c) I tried (the one with the smallest
+#: spread of the symbol ratio is used; theta = 1 gives the bound kappa <= 2)
+_THETAS = (0.5, 0.7, 1.0)
+
+
+def _choose_theta(l_spec, c):
+    """theta of `_THETAS` minimising max/min over the FFT grid of the symbol ratio
+    (|l^|^2 + c) / |l^ + theta sqrt(c)|^2 of A = L^T L + c I to the preconditioner B^T B:
+    a proxy for the condition number of the preconditioned system (measured: 9-10 CG
+    iterations instead of 12-14 at alpha 0.2-0.8, beta <= 3; theta = 1 stays best at
+    alpha = 1 and large beta). The choice changes only the iteration count, not the solution."""
+    if c == 0.0:
+        return 1.0
+    s = math.sqrt(c)
+    a2 = l_spec.real ** 2 + l_spec.imag ** 2
+    num = a2 + c
+    best, theta_best = math.inf, 1.0
+    for theta in _THETAS:
+        ratio = num / (a2 + (2.0 * theta * s) * l_spec.real + theta * theta * c)
+        spread = float(ratio.max() / ratio.min())
+        if spread < best * (1.0 - 1e-3):
+            best, theta_best = spread, theta
+    return theta_best
 
 
 def _solve_fast(alpha, beta, N, dt, h_end, rhs):
     """eq. (16) as (L^T L + c I + w v^T) x = dt^{2a} f - w l_0 h_end (module doc), by CG on
-    the split-preconditioned M = B^-T (L^T L + c I) B^-1, B = L + s I, s = sqrt(c).
-    With L = B - s I, M = I - s (B^-1 + B^-T) + 2 c B^-T B^-1, so one product M y costs
-    one B^-1 and one B^-T product: 4 FFTs of size 2N (the plain form costs 8)."""
+    the split-preconditioned M = B^-T (L^T L + c I) B^-1, B = L + q I, q = theta sqrt(c).
+    With L = B - q I, M = I - q (B^-1 + B^-T) + (q^2 + c) B^-T B^-1, so one product M y
+    costs one B^-1 and one B^-T product: 4 FFTs of size 2N. The rank-one column w(k, N)
+    by Sherman-Morrison; the true residual of the full eq. (16) is computed once from x,
+    and only when it is above the target one or two steps of iterative refinement follow."""
     fft0 = _FFT_CALLS[0]
     n = N - 1
     c = beta * dt ** (2.0 * alpha)
-    s = math.sqrt(c)
     l_full = l_sequence(alpha, N)                 # l_0..l_{N-1} (eq. 17, / Gamma(2-alpha))
     w = w_last_column(alpha, N)                   # w(k, N), k = 1..N-1 (eq. 18)
     v = l_full[1:][::-1]                          # v(N, j) = l_{N-j}, j = 1..N-1
+    L = _LowerToeplitz(l_full[:n])
+    l_spec = L.spec if L.dense is None else scipy.fft.rfft(l_full[:n], scipy.fft.next_fast_len(2 * n, real=True))
+    q = _choose_theta(l_spec, c) * math.sqrt(c)
     b_seq = l_full[:n].copy()
-    b_seq[0] += s
+    b_seq[0] += q
     Binv = _LowerToeplitz(_series_inverse(b_seq))
+    cq = q * q + c
 
     def apply_M(y):                               # B^-T (L^T L + c I) B^-1 y
         u = Binv.matvec(y)
-        return y - s * u - Binv.rmatvec(s * y - (2.0 * c) * u)
+        out = Binv.rmatvec(q * y - cq * u)
+        out -= y - q * u
+        out *= -1.0
+        return out
 
-    # Sherman-Morrison for the column w(k, N): with y_w = A^{-1} w and y_f = A^{-1} dt^{2a} f,
-    # x = y_f - y_w (l_0 h_end + v.y_f) / (1 + v.y_w); without forcing this is a plain scaling
-    # of y_w (no cancellation, one CG solve).
     rtol = 0.25 * residual_target(N)
-    yw, it_w, _ = _cg(apply_M, Binv.rmatvec(w), rtol)
-    x_w = Binv.matvec(yw)
-    iterations = (it_w,)
-    forced = bool(np.any(rhs != 0.0))
-    x_f = np.zeros(n)
-    if forced:
-        yf, it_f, _ = _cg(apply_M, Binv.rmatvec(dt ** (2.0 * alpha) * rhs), rtol)
-        x_f = Binv.matvec(yf)
-        iterations += (it_f,)
+    iterations = []
+
+    def solve_A(r):                               # (L^T L + c I)^-1 r
+        y, its = _cg(apply_M, Binv.rmatvec(r), rtol)
+        iterations.append(its)
+        return Binv.matvec(y)
+
+    def full_residual(x):                         # b - (L^T L + c I + w v^T) x, from x
+        Lx = L.matvec(x)
+        return b - (L.rmatvec(Lx) + c * x + w * _dot(v, x))
+
+    # Sherman-Morrison for the column w(k, N): with x_w = A^{-1} w, A_full^{-1} r = z - x_w
+    # (v.z) / (1 + v.x_w), z = A^{-1} r; without forcing x = -x_w l_0 h_end / (1 + v.x_w)
+    # (a plain scaling of x_w: no cancellation, one CG solve).
+    x_w = solve_A(w)
     vw = _dot(v, x_w)
     denominator = 1.0 + vw                        # det(full) / det(L^T L + c I); > 0 in all tests
     if not abs(denominator) > 1e-12 * (1.0 + abs(vw)):
         msg = (f"eq. (16) is numerically singular (Sherman-Morrison denominator {denominator:.3g}) "
                f"at alpha={alpha}, beta={beta}, N={N}")
-        return np.full(n, np.nan), SolveInfo("fast", iterations, math.inf, False, msg, _FFT_CALLS[0] - fft0)
-    kappa = -(l_full[0] * h_end + _dot(v, x_f)) / denominator
-    x = x_f + kappa * x_w
-    # true residual of the full eq. (16), recomputed from x: A x = B^T (B x - s x) - s B x + 2 c x
+        return np.full(n, np.nan), SolveInfo("fast", tuple(iterations), math.inf, False, msg,
+                                             _FFT_CALLS[0] - fft0)
     b = dt ** (2.0 * alpha) * rhs - w * (l_full[0] * h_end)   # (V h*)_N = v_N . x + l_0 h_end
-    B = _LowerToeplitz(b_seq)
-    Bx = B.matvec(x)
-    res = B.rmatvec(Bx - s * x) - s * Bx + (2.0 * c) * x + w * _dot(v, x) - b
-    rel = _norm(res) / max(_norm(b), np.finfo(float).tiny)
-    return x, _info("fast", iterations, rel, N, _FFT_CALLS[0] - fft0)
+    bnorm = max(_norm(b), np.finfo(float).tiny)
+    if np.any(rhs != 0.0):
+        z = solve_A(b)
+        x = z - x_w * (_dot(v, z) / denominator)
+    else:
+        x = x_w * (-(l_full[0] * h_end) / denominator)
+    res = full_residual(x)
+    rel = _norm(res) / bnorm
+    target = residual_target(N)
+    for _ in range(2):                            # iterative refinement on the true residual
+        if rel <= target:
+            break
+        z = solve_A(res)
+        x_new = x + (z - x_w * (_dot(v, z) / denominator))
+        res_new = full_residual(x_new)
+        rel_new = _norm(res_new) / bnorm
+        if not rel_new < 0.5 * rel:               # no gain: the rounding floor
+            if rel_new < rel:
+                x, res, rel = x_new, res_new, rel_new
+            break
+        x, res, rel = x_new, res_new, rel_new
+    return x, _info("fast", tuple(iterations), rel, N, _FFT_CALLS[0] - fft0)
 
 
 def residual_target(N):
@@ -465,6 +508,8 @@ def available_memory():
 def check_memory(N, method="fast"):
     """ValueError when solving with N intervals needs more memory than is available."""
     need = 8 * (N - 1) ** 2 * 3 if method == "dense" else FAST_BYTES_PER_N * N
+    if need < 2 ** 26:                            # below 64 MiB: not worth reading /proc/meminfo
+        return
     avail = available_memory()
     if avail is not None and need > avail:
         raise ValueError(f"N={N} needs about {need / 2 ** 30:.3g} GiB, more than the "

@@ -240,3 +240,28 @@ def test_time_scale_of_beta():
     t, hT = solve(alpha, beta_star / T ** (2 * alpha), N=400, T=T)
     np.testing.assert_allclose(hT, h1, rtol=1e-12, atol=1e-14)
     assert t[-1] == T
+
+
+@pytest.mark.parametrize("alpha, beta", [(0.2, 0.5), (0.6, 50.0), (1.0, 3.0)])
+def test_preconditioner_shift_changes_iterations_not_the_solution(alpha, beta, monkeypatch):
+    import fracosc.scheme as scheme
+    results = {}
+    for thetas in ((0.5,), (1.0,)):
+        monkeypatch.setattr(scheme, "_THETAS", thetas)
+        results[thetas] = solve(alpha, beta, N=20000, method="fast")
+    a, b = results[(0.5,)], results[(1.0,)]
+    assert a.success and b.success
+    np.testing.assert_allclose(a.h, b.h, rtol=0, atol=1e-12)
+
+
+def test_refinement_reaches_target_when_cg_stops_early(monkeypatch):
+    # a CG stopped far too early (rtol 1e-5) is repaired by refinement on the true residual
+    import fracosc.scheme as scheme
+    from fracosc.scheme import residual_target
+    ref = solve(0.5, 2.0, N=5000, method="fast")
+    orig_cg = scheme._cg
+    monkeypatch.setattr(scheme, "_cg", lambda apply, g, rtol: orig_cg(apply, g, 1e-5))
+    r = solve(0.5, 2.0, N=5000, method="fast")
+    assert r.success and r.residual <= residual_target(5000)
+    assert len(r.nit) >= 2                  # one CG solve plus at least one refinement
+    np.testing.assert_allclose(r.h, ref.h, rtol=0, atol=1e-12)
