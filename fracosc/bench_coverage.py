@@ -1,6 +1,11 @@
 """Coverage of fracosc.fit's standard errors on synthetic records of known truth (issue 13).
 
-    python3 -m fracosc.bench_coverage [--replicates 200] [--rows all|quick]
+    python3 -m fracosc.bench_coverage [--replicates 100] [--rows all|quick] [--jobs 2] [--log FILE]
+
+With --log every fit is appended to FILE (one JSON line) as it finishes and fits already in
+it are not redone, so an interrupted run continues where it stopped and the table can be
+built from it at any time (--summarise). The replicates run seed by seed across all rows,
+so every row has about the same number of fits when a run is stopped.
 
 Truth: eq. (8) as the scheme extrapolated to N -> inf (Richardson from N = 4096, 8192,
 16384), T = 25 s, h_end = 0.2, 200 samples; complete records (t in [0, 30] s, T and
@@ -8,9 +13,13 @@ h_end fitted) and partial ones (t in [0, 15] s, partial=True); Gaussian noise 0.
 2 % of h_end. For alpha and beta* it prints the bias (mean of estimate - truth), the
 spread over se (std of (estimate - truth) / se; 1 if the se is honest) and the fraction
 of fits with the truth inside +-1 se and +-2 se (goal 60-76 % and 90-98 %). Fits whose
-parameter is flagged not identified, or with success False, are counted apart.
+parameter is flagged not identified, or with success False, are counted apart. The
+"prof" columns use the intervals `fit` reports (`intervals`): profile likelihood, or for
+alpha within 3 se of the bound alpha <= 1 the Feldman-Cousins interval.
 """
 import argparse
+import json
+import os
 import time
 
 import numpy as np
@@ -78,6 +87,52 @@ def _row_job(job):
     return one_row(alpha, beta, kind, noise, replicates, curve=truth_curve(alpha, beta), profile=profile)
 
 
+_CURVES = {}
+
+
+def fit_one(job):
+    """One replicate (alpha, beta, kind, noise, seed, profile) -> a JSON-able dict."""
+    alpha, beta, kind, noise, seed, profile = job
+    if (alpha, beta) not in _CURVES:
+        _CURVES[alpha, beta] = truth_curve(alpha, beta)
+    tg, u = _CURVES[alpha, beta]
+    t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
+    y = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u)
+    y = y + np.random.default_rng(seed).normal(0.0, noise * H_END, t.size)
+    c0 = time.process_time()
+    r = fit(t, y, partial=(kind == "partial"), profile=profile)
+    out = dict(row=[alpha, beta, kind, noise], seed=seed, profile=profile, cpu_s=time.process_time() - c0,
+               success=bool(r.success), not_identified=list(r.not_identified))
+    for name, est, se in (("alpha", r.alpha, r.alpha_se), ("beta", r.beta, r.beta_se)):
+        iv = r.intervals.get(name, {})
+        out[name] = dict(est=est, se=se if np.isfinite(se) else None,
+                         iv=[iv.get(k) for k in ("lo", "hi", "lo2", "hi2")], method=iv.get("method", ""))
+    return out
+
+
+def summarise(fits, alpha, beta, kind, noise):
+    """The row's statistics (as `one_row`) from the fit dicts of `fit_one`."""
+    mine = [f for f in fits if f["row"] == [alpha, beta, kind, noise]]
+    out = dict(truth=(alpha, beta), kind=kind, noise=noise, n=len(mine),
+               failed=sum(not f["success"] for f in mine),
+               not_identified=sum(bool(f["not_identified"]) for f in mine if f["success"]),
+               cpu_s=float(np.mean([f["cpu_s"] for f in mine])) if mine else np.nan)
+    for name, truth in (("alpha", alpha), ("beta", beta)):
+        ok = [f for f in mine if f["success"] and name not in f["not_identified"] and f[name]["se"]]
+        ee = np.array([f[name]["est"] - truth for f in ok])
+        zz = np.array([(f[name]["est"] - truth) / f[name]["se"] for f in ok])
+        ins = np.array([(f[name]["iv"][0] <= truth <= f[name]["iv"][1], f[name]["iv"][2] <= truth <= f[name]["iv"][3])
+                        for f in ok if None not in f[name]["iv"]], dtype=float).reshape(-1, 2)
+        n_fc = sum("Feldman-Cousins" in f[name]["method"] for f in ok)
+        out[name] = dict(m=len(ok), bias=float(ee.mean()) if ee.size else np.nan,
+                         spread=float(np.std(zz)) if zz.size else np.nan,
+                         cov1=float(np.mean(np.abs(zz) <= 1)) if zz.size else np.nan,
+                         cov2=float(np.mean(np.abs(zz) <= 2)) if zz.size else np.nan,
+                         pcov1=float(ins[:, 0].mean()) if ins.size else np.nan,
+                         pcov2=float(ins[:, 1].mean()) if ins.size else np.nan, n_fc=n_fc)
+    return out
+
+
 def verdict(row, key1="pcov1", key2="pcov2"):
     reasons = []
     for name in ("alpha", "beta"):
@@ -95,41 +150,65 @@ def _pct(x):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--replicates", type=int, default=200)
+    p.add_argument("--replicates", type=int, default=100)
     p.add_argument("--rows", choices=("all", "quick"), default="all")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (rows run in parallel)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes")
     p.add_argument("--no-profile", action="store_true", help="linearised se only (fit(profile=False))")
+    p.add_argument("--log", default=None, help="append every fit to this JSON-lines file; skip fits already in it")
+    p.add_argument("--summarise", action="store_true", help="only print the table of the fits in --log")
     args = p.parse_args(argv)
     truths = TRUTHS if args.rows == "all" else TRUTHS[1:2]
     profile = not args.no_profile
-    jobs = [(a, b, kind, noise, args.replicates, profile) for a, b in truths
-            for kind in ("complete", "partial") for noise in NOISES]
-    print(f"## Coverage of fit's uncertainties ({args.replicates} replicates a row, seeds 0..{args.replicates - 1})\n")
-    print("lin: truth within +-1 / +-2 linearised se; prof: truth inside the reported 68.3 % / 95.45 % "
-          "interval (`intervals`, profile likelihood). Goal 60-76 / 90-98 %. spread/se = std((est - truth)/se).\n")
-    print("| alpha | beta* | record | noise | ok fits | alpha bias | alpha spread/se | alpha lin | alpha prof "
-          "| beta* bias | beta* spread/se | beta* lin | beta* prof | failed / not identified | verdict (prof) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    rows = [(a, b, kind, noise) for a, b in truths for kind in ("complete", "partial") for noise in NOISES]
+    fits = []
+    if args.log and os.path.exists(args.log):
+        with open(args.log) as fh:
+            fits = [json.loads(line) for line in fh if line.strip()]
+        fits = [f for f in fits if f["profile"] == profile]
+    done = {(tuple(f["row"]), f["seed"]) for f in fits}
+    jobs = [(a, b, kind, noise, seed, profile) for seed in range(args.replicates) for a, b, kind, noise in rows
+            if ((a, b, kind, noise), seed) not in done]
     t0 = time.perf_counter()
-    if args.jobs > 1:
-        import multiprocessing
-        with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
-            rows = pool.imap_unordered(_row_job, jobs)   # rows print as they finish
-            _print_rows(rows, profile)
-    else:
-        _print_rows(map(_row_job, jobs), profile)
+    if jobs and not args.summarise:
+        log = open(args.log, "a") if args.log else None
+        if args.jobs > 1:
+            import multiprocessing
+            pool = multiprocessing.get_context("fork").Pool(args.jobs)
+            results = pool.imap(fit_one, jobs)
+        else:
+            pool, results = None, map(fit_one, jobs)
+        for f in results:
+            fits.append(f)
+            if log:
+                log.write(json.dumps(f) + "\n")
+                log.flush()
+        if pool:
+            pool.close()
+    fits = [f for f in fits if f["seed"] < args.replicates]
+    print(f"## Coverage of fit's uncertainties (up to {args.replicates} replicates a row, seeds 0..{args.replicates - 1})\n")
+    print("lin: truth within +-1 / +-2 linearised se; prof: truth inside the reported 68.3 % / 95.45 % "
+          "interval (`intervals`: profile likelihood, or Feldman-Cousins for alpha near 1 (FC = how many)). "
+          "Goal 60-76 / 90-98 %. spread/se = std((est - truth)/se).\n")
+    print("| alpha | beta* | record | noise | fits | ok fits a/b | alpha bias | alpha spread/se | alpha lin "
+          "| alpha prof (FC) | beta* bias | beta* spread/se | beta* lin | beta* prof | failed / not identified "
+          "| CPU s / fit | verdict (prof) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    _print_rows((summarise(fits, *r) for r in rows), profile)
     print(f"\n({time.perf_counter() - t0:.0f} s wall)")
 
 
 def _print_rows(rows, profile):
     for r in rows:
+        if r["n"] == 0:
+            continue
         a, b = r["alpha"], r["beta"]
         ver = verdict(r) if profile else verdict(r, "cov1", "cov2")
-        print(f"| {r['truth'][0]} | {r['truth'][1]} | {r['kind']} | {100 * r['noise']:g} % | {a['m']}/{b['m']} | "
-              f"{a['bias']:+.2g} | {a['spread']:.2f} | {_pct(a['cov1'])} / {_pct(a['cov2'])} | "
-              f"{_pct(a['pcov1'])} / {_pct(a['pcov2'])} | {b['bias']:+.2g} | {b['spread']:.2f} | "
+        fc = f" ({a['n_fc']})" if a.get("n_fc") else ""
+        print(f"| {r['truth'][0]} | {r['truth'][1]} | {r['kind']} | {100 * r['noise']:g} % | {r['n']} | "
+              f"{a['m']}/{b['m']} | {a['bias']:+.2g} | {a['spread']:.2f} | {_pct(a['cov1'])} / {_pct(a['cov2'])} | "
+              f"{_pct(a['pcov1'])} / {_pct(a['pcov2'])}{fc} | {b['bias']:+.2g} | {b['spread']:.2f} | "
               f"{_pct(b['cov1'])} / {_pct(b['cov2'])} | {_pct(b['pcov1'])} / {_pct(b['pcov2'])} | "
-              f"{r['failed']} / {r['not_identified']} | {ver} |", flush=True)
+              f"{r['failed']} / {r['not_identified']} | {r.get('cpu_s', float('nan')):.2g} | {ver} |", flush=True)
 
 
 if __name__ == "__main__":

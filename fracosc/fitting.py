@@ -19,6 +19,7 @@ import numbers
 
 import numpy as np
 import scipy.optimize
+import scipy.special
 import scipy.stats
 
 from .regime import classify
@@ -33,8 +34,6 @@ BETA_MAX = 1e4
 ALPHA_MIN = 1e-3
 _ALPHA_GRID = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 _BETA_GRID = (0.0, 0.3, 1.0, 2.0, 3.0, 5.0, 10.0, 30.0)
-_TOL_START = _TOL_FINAL = 1e-8
-_N_MID = 0
 _N_START = 128               # model grid of the starting-value search and the multi-start
 #: the model grid is refined until its estimated error is below this x each standard error
 GRID_ERROR_SE = 0.2
@@ -182,7 +181,10 @@ def _unit_model(alpha, beta, N, cache, extrapolate):
             n2 = math.sqrt(float(np.einsum("i,i->", d2, d2)))
             r = min(max(n2 / n1, 0.05), 0.9) if n1 > 0 else 0.05
             cache[key] = u4 + d2 * (r / (1.0 - r))
-    return np.linspace(0.0, 1.0, N + 1), cache[key]
+    gkey = ("grid", N)
+    if gkey not in cache:
+        cache[gkey] = np.linspace(0.0, 1.0, N + 1)
+    return cache[gkey], cache[key]
 
 
 def _predict(t, alpha, beta, T, h_end, N, cache, extrapolate=False):
@@ -416,6 +418,69 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
                      f"(the fit may not sit at the global minimum)")
     return weak_profile, nfev[0]
 
+# --------------------------------------------------------------------------- alpha near its bound 1
+#: the Feldman-Cousins interval replaces the profile / linearised one for alpha when the
+#: estimate is within this many standard errors of the bound alpha = 1
+FC_WITHIN_SE = 3.0
+
+
+def _fc_acceptance(mu, level):
+    """[x1, x2]: acceptance interval of x ~ N(mu, 1) for a mean mu <= 0 under the
+    likelihood-ratio ordering of Feldman & Cousins (1998), R(x) = L(x | mu) / L(x | min(x, 0)):
+    log R = -(x - mu)^2 / 2 for x <= 0 and mu x - mu^2 / 2 for x > 0."""
+    def x12(k):
+        r = math.sqrt(-2.0 * k)
+        x1, x2 = mu - r, mu + r
+        if x2 > 0.0:
+            x2 = math.inf if mu == 0.0 else (k + 0.5 * mu * mu) / mu
+        return x1, x2
+
+    def excess(k):
+        x1, x2 = x12(k)
+        return scipy.special.ndtr(x2 - mu) - scipy.special.ndtr(x1 - mu) - level
+    return x12(scipy.optimize.brentq(excess, -50.0, -1e-12, xtol=1e-14))
+
+
+def fc_interval(u, level):
+    """(mu_lo, mu_hi), mu_hi <= 0: the Feldman-Cousins interval at `level` for a Gaussian mean
+    mu <= 0 of unit variance, observed (unconstrained) x = u. Its coverage is `level` for
+    every mu <= 0 (Neyman construction), it turns from two-sided to one-sided at the bound
+    without the flip-flop of "clip at the bound"."""
+    if not (math.isfinite(u) and 0.0 < level < 1.0):
+        raise ValueError(f"fc_interval needs a finite u and level in (0, 1); got u={u!r}, level={level!r}")
+    x1_0 = _fc_acceptance(0.0, level)[0]
+    hi = 0.0 if u >= x1_0 else scipy.optimize.brentq(lambda m: _fc_acceptance(m, level)[0] - u, u - 1e-9, 0.0,
+                                                     xtol=1e-12)
+    f = lambda m: _fc_acceptance(m, level)[1] - u   # noqa: E731 (x2 increases with mu)
+    lo = scipy.optimize.brentq(f, min(u, 0.0) - 12.0, 0.0, xtol=1e-12) if f(0.0) > 0.0 else 0.0
+    return lo, hi
+
+
+def _alpha_boundary_interval(res, se_alpha, s2):
+    """The interval of alpha near the bound alpha <= 1 (Feldman-Cousins, Gaussian with the
+    linearised se), or None when alpha is more than FC_WITHIN_SE se below 1.
+
+    u = (alpha_hat - 1) / se for an estimate inside; at the bound, the unconstrained estimate
+    is extrapolated from the profiled slope of the cost there: u = -g_alpha se / s**2 >= 0,
+    g = J^T r (the other parameters sit at their optimum, so g is the profiled slope)."""
+    a_hat = float(res.x[0])
+    if not (math.isfinite(se_alpha) and se_alpha > 0):
+        return None
+    if a_hat >= 1.0 - 1e-9:
+        g = float(res.jac[:, 0] @ res.fun)
+        u = max(-g * se_alpha / s2, 0.0)
+    else:
+        u = (a_hat - 1.0) / se_alpha
+    if u < -FC_WITHIN_SE:
+        return None
+    (lo1, hi1), (lo2, hi2) = fc_interval(u, LEVEL_1), fc_interval(u, LEVEL_2)
+    return {"lo": max(1.0 + lo1 * se_alpha, ALPHA_MIN), "hi": 1.0 + hi1 * se_alpha,
+            "lo2": max(1.0 + lo2 * se_alpha, ALPHA_MIN), "hi2": 1.0 + hi2 * se_alpha,
+            "level": LEVEL_1, "level2": LEVEL_2, "u": u, "linearised_se": float(se_alpha),
+            "method": f"Feldman-Cousins at the bound alpha <= 1 (Gaussian, linearised se; "
+                      f"unconstrained estimate {u:+.2f} se from the bound)"}
+
+
 def _grid_for(alpha):
     """Base grid N of the Richardson model (N, 2N, 4N) for an alpha (the scheme converges
     like N^-0.4 at alpha 0.2 and like N^-1 above 0.5)."""
@@ -494,12 +559,12 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
         x = [a, b] + ([T_] if T_fixed is None else []) + ([h_] if h_end_fixed is None else [])
         return np.clip(np.array(x, dtype=float), lo, hi)
 
-    def local(x0, n_grid, extrapolate, max_nfev=400, tol=1e-8):
+    def local(x0, n_grid, extrapolate, max_nfev=400):
         def residual(theta):
             a, b, T_, h_ = unpack(theta)
             return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate) - hstar
         return scipy.optimize.least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi), method="trf",
-                                            x_scale="jac", max_nfev=max_nfev, ftol=tol, xtol=tol)
+                                            x_scale="jac", max_nfev=max_nfev)
 
     # 1. starting values: every (alpha, beta, T) of a grid; h_end by projection when free
     if T_fixed is not None:
@@ -509,12 +574,17 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     else:
         T_grid = np.linspace(T_lo, T_hi, 40)
     starts = []
+    t_star = np.clip(t[None, :] / T_grid[:, None], 0.0, 1.0)      # one row per T of the grid
     for a in (_ALPHA_GRID if alpha0 is None else (alpha0,)):
         for b in (_BETA_GRID if beta0 is None else (beta0,)):
-            for T_ in T_grid:
-                shape = _predict(t, a, b, T_, 1.0, _N_START, cache)
-                h_ = h_end_fixed if h_end_fixed is not None else float(shape @ hstar / max(shape @ shape, 1e-300))
-                starts.append((float(np.sum((h_ * shape - hstar) ** 2)), a, b, float(T_), h_))
+            grid, u = _unit_model(a, b, _N_START, cache, False)
+            shapes = np.interp(t_star, grid, u)
+            if h_end_fixed is not None:
+                h_s = np.full(T_grid.size, h_end_fixed)
+            else:                                  # h_end by linear projection, per T
+                h_s = (shapes @ hstar) / np.maximum(np.einsum("ij,ij->i", shapes, shapes), 1e-300)
+            sse = np.einsum("ij,ij->i", h_s[:, None] * shapes - hstar, h_s[:, None] * shapes - hstar)
+            starts += [(float(sse[k]), a, b, float(T_grid[k]), float(h_s[k])) for k in range(T_grid.size)]
     starts.sort(key=lambda q: q[0])
     chosen = [starts[0]]
     if T_fixed is None:                       # the best start in each quarter of the T range
@@ -528,19 +598,15 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     notes, nfev, best = [], 0, None
     try:
         for st in chosen:
-            r = local(pack(*st[1:]), _N_START, False, tol=_TOL_START)
+            r = local(pack(*st[1:]), _N_START, False)
             nfev += r.nfev
             if best is None or r.cost < best.cost:
                 best = r
         # 3. the final model: Richardson-extrapolated grid, refined until its error is small
         if auto_N:
-            if _N_MID:        # the valley walk on a cheap Richardson model first
-                mid = local(best.x, _N_MID, True, tol=_TOL_START)
-                nfev += mid.nfev
-                best = mid
             n_grid = _grid_for(best.x[0])
             while True:
-                res = local(best.x, n_grid, True, tol=_TOL_FINAL)
+                res = local(best.x, n_grid, True)
                 nfev += res.nfev
                 se, cov, weak, _ = _standard_errors(res.jac, res.cost, t.size)
                 # the shift of the estimate when the grid is doubled, by linearisation
@@ -603,6 +669,11 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
             if name in weak_profile:
                 weak[i] = weak_profile[name]
         not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
+
+    if names[0] == "alpha" and not weak[0]:          # alpha near its bound: boundary-aware interval
+        fc_iv = _alpha_boundary_interval(res, float(se[0]), 2.0 * res.cost / max(t.size - len(names), 1))
+        if fc_iv is not None:
+            intervals["alpha"] = fc_iv
 
     if not_identified:
         notes.append(f"not identified from these data (near-collinear Jacobian, se or profile interval "
