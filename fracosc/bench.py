@@ -8,8 +8,12 @@ Prints, as Markdown tables:
      manufactured solutions (fracosc.exact) at alpha in {0.3, 0.6, 0.9}, with the
      observed order (least-squares slope of log error against log N);
   3. the speed-accuracy trade from N = 10 to 1e6;
-  4. the time to fit a 200-point record.
-Timings are wall-clock best-of-k on a shared machine; the load average is printed.
+  4. the time to fit a 200-point record;
+  5. the speed table of issue 13: N = 1e3..1e6, CPU time (time.process_time), FFT work in
+     full-size FFTs (machine independent), CG iterations, error against the exact solution,
+     beside the numbers of the solver before issue 13 (measured, printed as constants);
+  6. the CPU time of fit(..., profile=False) on DEM-like records (bulk analysis).
+Timings 1-4 are wall-clock best-of-k on a shared machine; the load average is printed.
 Options: --max-N (default 1e6), --repeat (default 3).
 """
 import argparse
@@ -20,9 +24,11 @@ import tracemalloc
 
 import numpy as np
 import scipy
+import scipy.fft
 
 from .exact import Manufactured, sinh_solution
 from .fitting import fit
+from . import scheme
 from .scheme import dense_system, solve, solve_info
 
 
@@ -146,20 +152,148 @@ def bench_fit(repeat):
     table(["fit", "points", "time (best)", "alpha", "beta*", "T (s)", "nfev", "success"], rows)
 
 
+#: the solver before issue 13 (commit d60637d, CG preconditioned with B = L + sqrt(c) I,
+#: a CG-internal true residual plus a separate final one, Newton series inverse from length 1),
+#: measured here with `bench_issue13_speed` on the same machine (2 cores shared with 3-4 DEM
+#: runs at nice -5: CPU times are inflated and noisy, the FFT work is exact)
+BEFORE_ISSUE13 = {  # (N, alpha, beta): (CPU s, FFT work, CG its, max error)
+    (10 ** 3, 1.0, 10.0): (0.002, 41.7, 5, 1.448e-07), (10 ** 3, 0.6, 2.0): (0.002, 73.7, 13, 7.900e-06),
+    (10 ** 3, 0.2, 0.5): (0.002, 69.7, 12, 1.141e-06), (10 ** 4, 1.0, 10.0): (0.010, 40.7, 4, 1.448e-09),
+    (10 ** 4, 0.6, 2.0): (0.016, 76.7, 13, 3.199e-07), (10 ** 4, 0.2, 0.5): (0.015, 76.7, 13, 2.038e-08),
+    (10 ** 5, 1.0, 10.0): (0.126, 35.1, 3, 1.445e-11), (10 ** 5, 0.6, 2.0): (0.266, 71.1, 12, 1.279e-08),
+    (10 ** 5, 0.2, 0.5): (0.235, 75.1, 13, 3.464e-10), (10 ** 6, 1.0, 10.0): (2.079, 33.8, 3, 7.753e-13),
+    (10 ** 6, 0.6, 2.0): (3.225, 69.8, 12, 5.095e-10), (10 ** 6, 0.2, 0.5): (3.636, 73.8, 13, 5.730e-12),
+}
+
+
+def fft_pair_time(N, repeat=3):
+    """CPU s of one rfft + irfft of full size (next_fast_len(2(N-1))) on one thread (best of k)."""
+    n = scipy.fft.next_fast_len(2 * (N - 1), real=True)
+    x = np.random.default_rng(0).random(N - 1)
+    best = float("inf")
+    for _ in range(repeat):
+        c0 = time.process_time()
+        scipy.fft.irfft(scipy.fft.rfft(x, n, workers=1), n, workers=1)
+        best = min(best, time.process_time() - c0)
+    return best
+
+
+def bench_issue13_speed(max_N):
+    """The issue-13 speed table: CPU s, FFT work, iterations and error, before and after."""
+    print("## 5. Speed of solve, before and after issue 13 (CPU s of one unforced solve, one thread)\n")
+    full = [1]
+    work = [0.0]
+    r0, i0 = scheme._rfft, scheme._irfft
+
+    def rf(x, n):
+        work[0] += n / full[0]
+        return r0(x, n)
+
+    def irf(X, n):
+        work[0] += n / full[0]
+        return i0(X, n)
+    rows = []
+    scheme._rfft, scheme._irfft = rf, irf
+    try:
+        for N in (10 ** 3, 10 ** 4, 10 ** 5, 10 ** 6):
+            if N > max_N:
+                continue
+            full[0] = scipy.fft.next_fast_len(2 * (N - 1), real=True)
+            pair = fft_pair_time(N)
+            for alpha, beta in ((1.0, 10.0), (0.6, 2.0), (0.2, 0.5)):
+                work[0] = 0.0
+                c0 = time.process_time()
+                r = solve(alpha, beta, N=N, method="fast")
+                cpu = time.process_time() - c0
+                w = work[0]
+                if alpha == 1.0:      # error against the exact solution (sinh; manufactured below 1)
+                    err = float(np.max(np.abs(r.h - sinh_solution(beta, r.t))))
+                else:
+                    m = Manufactured(alpha, beta)
+                    rf_ = solve(alpha, beta, N=N, h_end=m.h_end, f=m.f, method="fast")
+                    err = float(np.max(np.abs(rf_.h - m.h(rf_.t))))
+                b = BEFORE_ISSUE13.get((N, alpha, beta))
+                rows.append([f"{N:,}", f"{alpha}, {beta}",
+                             f"{b[0]:.3g}" if b else "-", f"{cpu:.3g}",
+                             f"{b[1]:.1f}" if b else "-", f"{w:.1f}", f"{cpu / pair:.1f}",
+                             f"{b[2]}" if b else "-", "+".join(map(str, r.nit)),
+                             f"{b[3]:.3e}" if b else "-", f"{err:.3e}", f"{r.residual:.1e}"])
+                print(f"  ... N={N:,} alpha={alpha} done", flush=True)
+    finally:
+        scheme._rfft, scheme._irfft = r0, i0
+    print()
+    table(["N", "alpha, beta", "CPU s before", "CPU s now", "FFT work before", "FFT work now",
+           "now / (rfft+irfft pair)", "CG its before", "CG its now", "error before", "error now",
+           "rel. residual now"], rows)
+    print("FFT work: the solve's FFTs in units of one full-size FFT (length next_fast_len(2(N-1))).\n"
+          "error: max over the nodes against h_end sinh(sqrt(beta) t)/sinh(sqrt(beta)) (alpha = 1) or the\n"
+          "manufactured solution g = t^2 - t^3 (fracosc.exact): the discretisation error, equal before and\n"
+          "after. 'now / pair': the solve's CPU time in units of one rfft+irfft pair of full size measured\n"
+          "in the same run, which a loaded machine inflates about as much as the solve.\n")
+
+
+def dem_like_records(seed=0):
+    """Synthetic records like the DEM ones: t in [0, 1] s every 0.01 s, h* = h_bed - h from 0 to
+    h_bed = 0.2 m, emptying at T = 0.9-0.95 s, noise 1 mm; from the solver (N = 8192)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for alpha, beta, T in ((0.99, 3.6, 0.95), (0.95, 2.0, 0.95), (0.8, 3.0, 0.9), (0.5, 1.0, 0.95),
+                           (0.3, 0.5, 0.9)):
+        tg, u = solve(alpha, beta, N=8192)
+        t = np.round(np.arange(0.0, 1.0 + 1e-9, 0.01), 10)
+        y = 0.2 * np.interp(np.clip(t / T, 0.0, 1.0), tg, u) + rng.normal(0.0, 0.001, t.size)
+        out.append((alpha, beta, T, t, y))
+    return out
+
+
+def bench_bulk_fits():
+    """CPU time of fit(..., profile=False) as the analysis calls it on ~130 DEM records."""
+    print("## 6. Bulk fits: CPU s per fit(..., profile=False) on DEM-like records\n")
+    print("Records: t in [0, 1] s every 0.01 s, h* from 0 to 0.2 m, T = 0.9-0.95 s, noise 1 mm; "
+          "(alpha, beta*) = (0.99, 3.6), (0.95, 2), (0.8, 3), (0.5, 1), (0.3, 0.5).\n")
+    kinds = {"whole, T = 1 and h_end fixed (t / T)": [], "whole, T and h_end fitted": [],
+             "first 50 %, partial": [], "first 25 %, partial": [], "first 10 %, partial": []}
+    for alpha, beta, T, t, y in dem_like_records():
+        calls = [("whole, T = 1 and h_end fixed (t / T)", t[t <= T] / T, y[t <= T], dict(T=1.0, h_end=0.2)),
+                 ("whole, T and h_end fitted", t, y, {})]
+        for frac in (0.5, 0.25, 0.1):
+            m = t <= frac * T + 1e-9
+            calls.append((f"first {100 * frac:.0f} %, partial", t[m], y[m], dict(partial=True)))
+        for label, tt, yy, kw in calls:
+            c0 = time.process_time()
+            r = fit(tt, yy, profile=False, **kw)
+            kinds[label].append((time.process_time() - c0, r.success))
+    rows = []
+    for label, vals in kinds.items():
+        cpu = np.array([v[0] for v in vals])
+        rows.append([label, str(cpu.size), f"{np.mean(cpu):.2f}", f"{np.median(cpu):.2f}", f"{np.max(cpu):.2f}",
+                     str(sum(v[1] for v in vals))])
+    table(["fit", "records", "mean CPU s", "median", "max", "success"], rows)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m fracosc.bench", description=__doc__.splitlines()[0])
     p.add_argument("--max-N", type=float, default=1e6, help="largest N in the tables (default 1e6)")
     p.add_argument("--repeat", type=int, default=3, help="best of this many timings (default 3)")
+    p.add_argument("--only", choices=("all", "issue13"), default="all",
+                   help="issue13: only tables 5 and 6 (speed before/after, bulk fits)")
     args = p.parse_args(argv)
     max_N = int(args.max_N)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
     print(f"# fracosc benchmark\n\npython {platform.python_version()}, numpy {np.__version__}, "
           f"scipy {scipy.__version__}, {os.cpu_count()} CPUs, load average {load[0]:.2f} at start\n")
     t0 = time.perf_counter()
+    if args.only == "issue13":
+        bench_issue13_speed(max_N)
+        bench_bulk_fits()
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        return
     bench_speed(max_N, args.repeat)
     bench_accuracy()
     bench_tradeoff(max_N)
     bench_fit(args.repeat)
+    bench_issue13_speed(max_N)
+    bench_bulk_fits()
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
     print(f"total {time.perf_counter() - t0:.0f} s; load average {load[0]:.2f} at end")
 

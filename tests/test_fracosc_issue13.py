@@ -236,3 +236,46 @@ def test_coverage_fast_subset_complete_record():
         assert row[name]["cov2"] >= 0.8, row            # +-2 se holds the truth (goal 90-98 %)
         assert row[name]["pcov2"] >= 0.8, row           # so does the 95 % profile interval
         assert 0.4 <= row[name]["spread"] <= 1.6, row    # se neither far too small nor too large
+
+
+# ---------------------------------------------------------------- alpha near 1: Feldman-Cousins
+def test_fc_interval_is_central_far_from_the_bound_and_one_sided_at_it():
+    from fracosc.fitting import LEVEL_1, LEVEL_2, fc_interval
+    lo, hi = fc_interval(-5.0, LEVEL_1)
+    assert lo == pytest.approx(-6.0, abs=1e-3) and hi == pytest.approx(-4.0, abs=1e-3)
+    lo, hi = fc_interval(-6.0, LEVEL_2)
+    assert lo == pytest.approx(-8.0, abs=2e-3) and hi == pytest.approx(-4.0, abs=2e-3)
+    assert fc_interval(0.0, LEVEL_1)[1] == 0.0 and fc_interval(3.0, LEVEL_2)[1] == 0.0   # reaches the bound
+    with pytest.raises(ValueError, match="level"):
+        fc_interval(0.0, 1.5)
+
+
+def test_fc_interval_covers_at_its_level_at_every_distance_from_the_bound():
+    from fracosc.fitting import LEVEL_1, LEVEL_2, fc_interval
+    rng = np.random.default_rng(7)
+    for mu in (0.0, -0.5, -1.5):
+        x = mu + rng.standard_normal(400)
+        for level in (LEVEL_1, LEVEL_2):
+            cover = np.mean([lo <= mu <= hi for lo, hi in (fc_interval(v, level) for v in x)])
+            assert abs(cover - level) < 3.5 * math.sqrt(level * (1 - level) / x.size), (mu, level, cover)
+
+
+def test_alpha_interval_at_the_bound_is_feldman_cousins():
+    t, y = record(0.99, 3.6, noise=0.004, seed=1)
+    r = fit(t, y, profile=False)
+    iv = r.intervals["alpha"]
+    assert iv["method"].startswith("Feldman-Cousins")
+    assert iv["lo2"] <= iv["lo"] < iv["hi"] <= iv["hi2"] <= 1.0
+    assert iv["lo"] <= 0.99 <= iv["hi2"]
+    t, y = record(0.5, 1.0, noise=0.004, seed=1)     # far from the bound: not used
+    assert not fit(t, y, profile=False).intervals["alpha"]["method"].startswith("Feldman-Cousins")
+
+
+def test_coverage_fast_subset_alpha_099_with_fc():
+    from fracosc.bench_coverage import fit_one, summarise
+    fits = [fit_one((0.99, 3.6, "complete", 0.02, seed, False)) for seed in range(200, 210)]
+    row = summarise(fits, 0.99, 3.6, "complete", 0.02)
+    assert row["failed"] == 0 and row["alpha"]["m"] == 10
+    assert row["alpha"]["n_fc"] >= 8                  # alpha within 3 se of 1 in (nearly) every fit
+    assert row["alpha"]["pcov2"] >= 0.8, row
+    assert 0.4 <= row["alpha"]["pcov1"] <= 0.95, row   # not the 100 % of an interval clipped wide open
