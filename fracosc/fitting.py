@@ -422,6 +422,8 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
 #: the Feldman-Cousins interval replaces the profile / linearised one for alpha when the
 #: estimate is within this many standard errors of the bound alpha = 1
 FC_WITHIN_SE = 3.0
+#: ... and (with profile=True) the profile's lower 68 % half-width is within this fraction of the se
+FC_PROFILE_AGREE = 0.3
 
 
 def _fc_acceptance(mu, level):
@@ -672,7 +674,17 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
 
     if names[0] == "alpha" and not weak[0]:          # alpha near its bound: boundary-aware interval
         fc_iv = _alpha_boundary_interval(res, float(se[0]), 2.0 * res.cost / max(t.size - len(names), 1))
-        if fc_iv is not None:
+        prof_iv = intervals["alpha"]
+        # with a profile, Feldman-Cousins (Gaussian in the linearised se) only where the profile's
+        # lower 68 % half-width confirms that scale (within FC_PROFILE_AGREE); else keep the profile
+        gaussian = True
+        if fc_iv is not None and profile and prof_iv.get("method", "").startswith("profile-likelihood"):
+            half = (float(res.x[0]) - prof_iv["lo"]) / float(se[0])
+            gaussian = abs(half - 1.0) <= FC_PROFILE_AGREE
+            if not gaussian:
+                prof_iv["method"] += (f"; Feldman-Cousins not used: the profile's lower half-width is "
+                                      f"{half:.2f} se, not Gaussian")
+        if fc_iv is not None and gaussian:
             intervals["alpha"] = fc_iv
 
     if not_identified:

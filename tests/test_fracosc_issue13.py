@@ -124,9 +124,10 @@ def test_partial_alpha_near_one_profile_interval_reaches_bound_and_says_so():
     t, y = record(0.99, 3.6, noise=0.001, t_max=15.0)
     r = fit(t, y, partial=True)
     a = r.intervals["alpha"]
-    assert a["method"].startswith("profile-likelihood")
+    # profile likelihood, or Feldman-Cousins where the profile confirms the linearised scale
+    assert a["method"].startswith(("profile-likelihood", "Feldman-Cousins at the bound alpha <= 1"))
     assert a["lo"] <= r.alpha <= a["hi"] and a["lo2"] <= 0.99 <= a["hi2"] and a["lo2"] <= a["lo"]
-    assert (a["hi2"] == 1.0) == ("bound 1" in a["method"]) or a["hi"] < 1.0   # an end at alpha = 1 is named
+    assert (a["hi2"] == 1.0) <= ("bound" in a["method"]) or a["hi"] < 1.0   # an end at alpha = 1 is named
     b = r.intervals["beta"]
     assert "beta" in r.not_identified and b["method"].startswith("not identified")
     assert b["lo2"] <= 3.6 <= b["hi2"]                    # wide, but it holds the truth
