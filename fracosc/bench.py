@@ -154,15 +154,17 @@ def bench_fit(repeat):
 
 #: the solver before issue 13 (commit d60637d, CG preconditioned with B = L + sqrt(c) I,
 #: a CG-internal true residual plus a separate final one, Newton series inverse from length 1),
-#: measured here with `bench_issue13_speed` on the same machine (2 cores shared with 3-4 DEM
-#: runs at nice -5: CPU times are inflated and noisy, the FFT work is exact)
-BEFORE_ISSUE13 = {  # (N, alpha, beta): (CPU s, FFT work, CG its, max error)
-    (10 ** 3, 1.0, 10.0): (0.002, 41.7, 5, 1.448e-07), (10 ** 3, 0.6, 2.0): (0.002, 73.7, 13, 7.900e-06),
-    (10 ** 3, 0.2, 0.5): (0.002, 69.7, 12, 1.141e-06), (10 ** 4, 1.0, 10.0): (0.010, 40.7, 4, 1.448e-09),
-    (10 ** 4, 0.6, 2.0): (0.016, 76.7, 13, 3.199e-07), (10 ** 4, 0.2, 0.5): (0.015, 76.7, 13, 2.038e-08),
-    (10 ** 5, 1.0, 10.0): (0.126, 35.1, 3, 1.445e-11), (10 ** 5, 0.6, 2.0): (0.266, 71.1, 12, 1.279e-08),
-    (10 ** 5, 0.2, 0.5): (0.235, 75.1, 13, 3.464e-10), (10 ** 6, 1.0, 10.0): (2.079, 33.8, 3, 7.753e-13),
-    (10 ** 6, 0.6, 2.0): (3.225, 69.8, 12, 5.095e-10), (10 ** 6, 0.2, 0.5): (3.636, 73.8, 13, 5.730e-12),
+#: measured with the same procedure on the same machine, old and new solver interleaved in one
+#: process (2 cores shared with 3-4 DEM runs at nice -5, load 5: CPU times are inflated and
+#: noisy; the FFT work is exact; "pair" = CPU of one rfft+irfft pair of full size, 89 ms at
+#: N = 1e6 under that load)
+BEFORE_ISSUE13 = {  # (N, alpha, beta): (CPU s, CPU in rfft+irfft pairs, FFT work, CG its, max error)
+    (10 ** 3, 1.0, 10.0): (0.001, 48.7, 41.7, 5, 1.448e-07), (10 ** 3, 0.6, 2.0): (0.002, 66.2, 73.7, 13, 7.900e-06),
+    (10 ** 3, 0.2, 0.5): (0.002, 61.9, 69.7, 12, 1.141e-06), (10 ** 4, 1.0, 10.0): (0.008, 40.1, 40.7, 4, 1.448e-09),
+    (10 ** 4, 0.6, 2.0): (0.015, 72.4, 76.7, 13, 3.199e-07), (10 ** 4, 0.2, 0.5): (0.015, 74.4, 76.7, 13, 2.038e-08),
+    (10 ** 5, 1.0, 10.0): (0.114, 21.5, 35.1, 3, 1.445e-11), (10 ** 5, 0.6, 2.0): (0.235, 44.1, 71.1, 12, 1.279e-08),
+    (10 ** 5, 0.2, 0.5): (0.247, 46.4, 75.1, 13, 3.464e-10), (10 ** 6, 1.0, 10.0): (2.062, 23.1, 33.8, 3, 7.753e-13),
+    (10 ** 6, 0.6, 2.0): (4.392, 49.2, 69.8, 12, 5.095e-10), (10 ** 6, 0.2, 0.5): (3.860, 43.2, 73.8, 13, 5.730e-12),
 }
 
 
@@ -215,20 +217,21 @@ def bench_issue13_speed(max_N):
                 b = BEFORE_ISSUE13.get((N, alpha, beta))
                 rows.append([f"{N:,}", f"{alpha}, {beta}",
                              f"{b[0]:.3g}" if b else "-", f"{cpu:.3g}",
-                             f"{b[1]:.1f}" if b else "-", f"{w:.1f}", f"{cpu / pair:.1f}",
-                             f"{b[2]}" if b else "-", "+".join(map(str, r.nit)),
-                             f"{b[3]:.3e}" if b else "-", f"{err:.3e}", f"{r.residual:.1e}"])
+                             f"{b[1]:.1f}" if b else "-", f"{cpu / pair:.1f}",
+                             f"{b[2]:.1f}" if b else "-", f"{w:.1f}",
+                             f"{b[3]}" if b else "-", "+".join(map(str, r.nit)),
+                             f"{b[4]:.3e}" if b else "-", f"{err:.3e}", f"{r.residual:.1e}"])
                 print(f"  ... N={N:,} alpha={alpha} done", flush=True)
     finally:
         scheme._rfft, scheme._irfft = r0, i0
     print()
-    table(["N", "alpha, beta", "CPU s before", "CPU s now", "FFT work before", "FFT work now",
-           "now / (rfft+irfft pair)", "CG its before", "CG its now", "error before", "error now",
+    table(["N", "alpha, beta", "CPU s before", "CPU s now", "before / pair", "now / pair",
+           "FFT work before", "FFT work now", "CG its before", "CG its now", "error before", "error now",
            "rel. residual now"], rows)
     print("FFT work: the solve's FFTs in units of one full-size FFT (length next_fast_len(2(N-1))).\n"
           "error: max over the nodes against h_end sinh(sqrt(beta) t)/sinh(sqrt(beta)) (alpha = 1) or the\n"
           "manufactured solution g = t^2 - t^3 (fracosc.exact): the discretisation error, equal before and\n"
-          "after. 'now / pair': the solve's CPU time in units of one rfft+irfft pair of full size measured\n"
+          "after. '/ pair': the solve's CPU time in units of one rfft+irfft pair of full size measured\n"
           "in the same run, which a loaded machine inflates about as much as the solve.\n")
 
 
