@@ -19,6 +19,7 @@ alpha within 3 se of the bound alpha <= 1 the Feldman-Cousins interval.
 """
 import argparse
 import json
+import math
 import os
 import time
 
@@ -134,14 +135,25 @@ def summarise(fits, alpha, beta, kind, noise):
 
 
 def verdict(row, key1="pcov1", key2="pcov2"):
-    reasons = []
+    """"ok" when both coverages of alpha and beta* lie in the goal bands (60-76 %, 90-98 %);
+    a coverage outside a band but within 2 binomial standard errors of it (sqrt(p (1-p) / m),
+    m fits) is "within sampling error" rather than "outside goal"."""
+    reasons, loose = [], []
     for name in ("alpha", "beta"):
         s = row[name]
         if s["m"] == 0:
             reasons.append(f"{name}: not identified / no usable fit")
-        elif not (0.60 <= s[key1] <= 0.76 and 0.90 <= s[key2] <= 0.98):
-            reasons.append(f"{name} outside goal")
-    return "ok" if not reasons else "; ".join(reasons)
+            continue
+        for key, lo, hi in ((key1, 0.60, 0.76), (key2, 0.90, 0.98)):
+            p = s[key]
+            if lo <= p <= hi:
+                continue
+            target = lo if p < lo else hi
+            sd = math.sqrt(target * (1.0 - target) / s["m"])
+            (loose if abs(p - target) <= 2.0 * sd else reasons).append(f"{name} {_pct(p)} %")
+    if reasons:
+        return "outside goal: " + ", ".join(reasons + loose)
+    return "ok" if not loose else "within sampling error: " + ", ".join(loose)
 
 
 def _pct(x):

@@ -280,3 +280,14 @@ def test_coverage_fast_subset_alpha_099_with_fc():
     assert row["alpha"]["n_fc"] >= 8                  # alpha within 3 se of 1 in (nearly) every fit
     assert row["alpha"]["pcov2"] >= 0.8, row
     assert 0.4 <= row["alpha"]["pcov1"] <= 0.95, row   # not the 100 % of an interval clipped wide open
+
+
+def test_coverage_verdict_separates_sampling_error_from_a_miss():
+    from fracosc.bench_coverage import verdict
+    ok = dict(m=100, pcov1=0.68, pcov2=0.95)
+    assert verdict({"alpha": ok, "beta": ok}) == "ok"
+    near = dict(m=20, pcov1=0.55, pcov2=0.95)      # 5 points below 60 %, 2 sd = 22 points at m = 20
+    assert verdict({"alpha": near, "beta": ok}).startswith("within sampling error")
+    far = dict(m=100, pcov1=0.83, pcov2=0.98)      # the over-cover of an interval clipped at alpha = 1
+    assert verdict({"alpha": far, "beta": ok}).startswith("outside goal: alpha 83 %")
+    assert "not identified" in verdict({"alpha": ok, "beta": dict(m=0, pcov1=0.0, pcov2=0.0)})
