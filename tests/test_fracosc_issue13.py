@@ -288,6 +288,6 @@ def test_coverage_verdict_separates_sampling_error_from_a_miss():
     assert verdict({"alpha": ok, "beta": ok}) == "ok"
     near = dict(m=20, pcov1=0.55, pcov2=0.95)      # 5 points below 60 %, 2 sd = 22 points at m = 20
     assert verdict({"alpha": near, "beta": ok}).startswith("within sampling error")
-    far = dict(m=100, pcov1=0.83, pcov2=0.98)      # the over-cover of an interval clipped at alpha = 1
-    assert verdict({"alpha": far, "beta": ok}).startswith("outside goal: alpha 83 %")
+    far = dict(m=100, pcov1=0.90, pcov2=0.98)      # 14 points above 76 %, 2 sd = 8.5 points at m = 100
+    assert verdict({"alpha": far, "beta": ok}).startswith("outside goal: alpha 90 %")
     assert "not identified" in verdict({"alpha": ok, "beta": dict(m=0, pcov1=0.0, pcov2=0.0)})
