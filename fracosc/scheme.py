@@ -27,12 +27,14 @@ Structure used by the fast path (x = h*_1..h*_{N-1}, all weights / Gamma(2-alpha
     v_N . x + l_0 h_end (v_N,j = l_{N-j}) is a rank-one term.
   So (L^T L + c I + w v_N^T) x = dt**(2 alpha) f - w l_0 h_end, c = beta dt**(2 alpha).
   L^T L + c I is symmetric positive definite; it is solved by preconditioned
-  conjugate gradients with the preconditioner (B^T B)^{-1}, B = L + sqrt(c) I
+  conjugate gradients with the preconditioner (B^T B)^{-1}, B = L + theta sqrt(c) I
   (lower-triangular Toeplitz, inverted by FFT-based series inversion). Because
-  L + L^T is diagonally dominant (l_0 >= sum |l_m|), A <= B^T B <= 2 A: the
-  preconditioned condition number is at most 2 for every N, alpha and beta, so CG
-  needs at most about 15-20 iterations. The rank-one term is handled by Sherman-Morrison
-  (one CG solve without forcing, two with).
+  L + L^T is diagonally dominant (l_0 >= sum |l_m|), theta = 1 gives A <= B^T B <= 2 A:
+  condition number at most 2 for every N, alpha and beta; theta in (0.5, 0.7, 1) is picked
+  per solve from the symbol (`_choose_theta`), which saves 2-4 of the 12-14 iterations at
+  alpha < 1. The rank-one term is handled by Sherman-Morrison (one CG solve without
+  forcing, two with); the true residual of eq. (16) is checked once, with iterative
+  refinement only when it is above `residual_target(N)`.
   Cost O(N log N) time, O(N) memory.
 """
 from dataclasses import dataclass
