@@ -168,10 +168,13 @@ def main(argv=None):
     p.add_argument("--no-profile", action="store_true", help="linearised se only (fit(profile=False))")
     p.add_argument("--log", default=None, help="append every fit to this JSON-lines file; skip fits already in it")
     p.add_argument("--summarise", action="store_true", help="only print the table of the fits in --log")
+    p.add_argument("--alpha", type=float, default=None, help="only the rows of this true alpha (e.g. 0.99)")
+    p.add_argument("--kind", choices=("complete", "partial"), default=None, help="only these records")
     args = p.parse_args(argv)
     truths = TRUTHS if args.rows == "all" else TRUTHS[1:2]
     profile = not args.no_profile
-    rows = [(a, b, kind, noise) for a, b in truths for kind in ("complete", "partial") for noise in NOISES]
+    rows = [(a, b, kind, noise) for a, b in truths for kind in ("complete", "partial") for noise in NOISES
+            if (args.alpha is None or a == args.alpha) and (args.kind is None or kind == args.kind)]
     fits = []
     if args.log and os.path.exists(args.log):
         with open(args.log) as fh:
