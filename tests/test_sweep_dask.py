@@ -161,7 +161,8 @@ def test_bad_table_exits_2_before_any_cluster(tmp_path, rows, header, message):
 
 def test_project_sweep_table_is_valid():
     cases = sweep.load(REPO / "yade_scripts" / "sweep.table")
-    assert cases[0][1] == "cstar-0" and cases[0][2] == ["--cstar", "0.0", "--t-max", "60.0"]
+    # the paper's dt is pinned: results/dem was made at 2e-5 s, silo.py's default is now 4e-5 s
+    assert cases[0][1] == "cstar-0" and cases[0][2] == ["--cstar", "0.0", "--t-max", "60.0", "--dt", "2e-05"]
 
 
 def test_equals_repeats_the_cell_above(tmp_path):
