@@ -182,14 +182,14 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
     return rows
 
 
-def input_key(record, fracosc):
+def input_key(record, fracosc, modules=("fitting.py", "records.py", "paper.py")):
     """sha256 of everything a case's fits depend on: record.csv, meta.json, the fracosc
-    sources and analysis/fitting.py, records.py, paper.py. Equal keys mean the cached fits are the fits of these inputs."""
+    sources and the analysis `modules` that decide what is fitted and how (by default
+    fitting.py, records.py, paper.py). Equal keys mean the cached fits are the fits of these inputs."""
     digest = hashlib.sha256()
     package = getattr(fracosc, "__file__", None)
-    here = Path(__file__).parent          # the modules that decide what is fitted and how
-    sources = (sorted(Path(package).parent.glob("*.py")) if package else []) + \
-        [here / "fitting.py", here / "records.py", here / "paper.py"]
+    here = Path(__file__).parent
+    sources = (sorted(Path(package).parent.glob("*.py")) if package else []) + [here / m for m in modules]
     for path in [record.path / "record.csv", record.path / "meta.json"] + sources:
         digest.update(path.name.encode())
         digest.update(path.read_bytes())

@@ -54,7 +54,6 @@ Definitions (units: s, m, kg):
   point gets no forecast (counted apart: no warning came in time).
 """
 import argparse
-import hashlib
 import json
 import math
 import os
@@ -68,7 +67,8 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 
-from . import paper, records
+from . import fitting, paper, records
+from .report import _table
 
 REPO = Path(__file__).resolve().parents[1]
 TABLES_DIR = REPO / "yade_scripts" / "tables"
@@ -396,16 +396,8 @@ def flow_window(record):
 
 def input_key(record, fracosc):
     """sha256 of what a record's fits depend on: record.csv, meta.json, the fracosc sources and
-    analysis/{transition,records}.py."""
-    digest = hashlib.sha256()
-    package = getattr(fracosc, "__file__", None)
-    here = Path(__file__).parent
-    sources = (sorted(Path(package).parent.glob("*.py")) if package else []) + \
-        [here / "transition.py", here / "records.py"]
-    for path in [record.path / "record.csv", record.path / "meta.json"] + sources:
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
+    analysis/{transition,records}.py (analysis.fitting.input_key with these modules)."""
+    return fitting.input_key(record, fracosc, modules=("transition.py", "records.py"))
 
 
 def _fit(fracosc, t, y, **kw):
@@ -934,12 +926,6 @@ def read_cache(path):
 # ----------------------------------------------------------------------------- report sections
 def _f(x, fmt="{:.3g}"):
     return "n/a" if x is None else fmt.format(x)
-
-
-def _table(header, rows):
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
 
 
 def _spread_text(s, fmt="{:.2f}"):
