@@ -192,7 +192,10 @@ def _predict(t, alpha, beta, T, h_end, N, cache, extrapolate=False):
     return h_end * np.interp(np.clip(t / T, 0.0, 1.0), grid, u)
 
 
-def _check_data(t, hstar):
+def _check_data(t, hstar, h_bed=None):
+    """Checked float arrays (t, hstar). A loss that falls overall is an error (h passed for
+    h*), except for a record that never moved: with h_bed known and the whole loss within
+    ARREST_FLAT h_bed (an arch at the opening, settling only), which `arrest_check` judges."""
     t = np.asarray(t, dtype=float)
     hstar = np.asarray(hstar, dtype=float)
     if t.ndim != 1 or hstar.ndim != 1 or t.shape != hstar.shape:
@@ -208,7 +211,9 @@ def _check_data(t, hstar):
         raise ValueError(f"t must be >= 0 (seconds from opening the outlet); got t[0]={t[0]!r}")
     if not np.ptp(hstar) > 0:
         raise ValueError("hstar is constant: nothing to fit")
-    if hstar[-1] < hstar[0]:
+    never_moved = (h_bed is not None and isinstance(h_bed, numbers.Real) and h_bed > 0
+                   and np.ptp(hstar) < ARREST_FLAT * h_bed)
+    if hstar[-1] < hstar[0] and not never_moved:
         raise ValueError(f"hstar must be the height LOSS h_bed - h(t) (rising overall); got hstar[0]="
                          f"{hstar[0]:.6g} > hstar[-1]={hstar[-1]:.6g} - pass h[0] - h, not h")
     return t, hstar
@@ -513,7 +518,7 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     Returns a `FitResult`; success=True only when the estimate is usable: converged, no
     parameter at a bound other than alpha = 1 or beta = 0, alpha identified, not arrested.
     """
-    t, hstar = _check_data(t, hstar)
+    t, hstar = _check_data(t, hstar, h_bed if h_bed is not None else h_end)
     _check_convention(convention)
     auto_N = N is None
     N = None if auto_N else check_N(N, minimum=8)

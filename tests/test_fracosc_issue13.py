@@ -169,6 +169,21 @@ def test_cli_arrested_dem_record_exit_3(tmp_path, capsys):
     assert "regime      arrested" in out and "mass flow" not in out
 
 
+def test_record_that_never_moved_is_arrested_not_a_sign_error():
+    # an arch at the opening: the bed only settles (the loss dips by 4 um), as in the
+    # committed results/transition/K15-c1.00-s1
+    t = np.linspace(0, 1.0, 101)
+    loss = -4e-6 * (1 - np.exp(-t / 0.05)) + 1e-7 * np.sin(37 * t)
+    r = fit(t, loss, h_bed=0.2045)
+    assert r.arrested and not r.success and classify(r) == "arrested"
+    # without h_bed nothing tells a standing bed from h passed for h*: still the clear error
+    with pytest.raises(ValueError, match="height LOSS"):
+        fit(t, loss)
+    # a real fall of the loss (h passed for h*) stays an error even with h_bed
+    with pytest.raises(ValueError, match="height LOSS"):
+        fit(t, 0.2 - 0.19 * t, h_bed=0.2)
+
+
 # ---------------------------------------------------------------- CLI input (issue 9)
 def _rec(path, sep=",", bom=False, short_rows=0):
     t = np.linspace(0, 1.0, 120)
