@@ -133,7 +133,10 @@ def grid_N(text):
     return int(x)
 
 
-def _fmt(x, se, not_identified=False):
+def _fmt(x, se, not_identified=False, interval=None):
+    if interval and "widened" in interval.get("method", "") and not not_identified:
+        return (f"{x:.6g}, 68 % interval [{interval['lo']:.6g}, {interval['hi']:.6g}] "
+                f"(linearised se {se:.3g} too small: {interval['method'].split(', ', 1)[1].replace(', ', '; ')})")
     if x is None:
         return "undefined"
     if se is None:
@@ -158,9 +161,9 @@ def _cmd_fit(args):
     print(f"alpha       {_fmt(res.alpha, res.alpha_se, 'alpha' in res.not_identified)}")
     print(f"beta*       {_fmt(res.beta, res.beta_se, 'beta' in res.not_identified)}   (dimensionless, on t* = t/T)")
     print(f"beta_T      {res.beta_T:.6g} s^(-2 alpha)   (= beta*/T^(2 alpha), t in s)")
-    print(f"lambda      {_fmt(res.lam, res.lam_se)}   (convention {res.convention})")
-    print(f"T           {_fmt(res.T, res.T_se, 'T' in res.not_identified)} s")
-    print(f"h_end       {_fmt(res.h_end, res.h_end_se, 'h_end' in res.not_identified)} {unit}")
+    print(f"lambda      {_fmt(res.lam, res.lam_se, 'beta' in res.not_identified or 'alpha' in res.not_identified)}   (convention {res.convention})")
+    print(f"T           {_fmt(res.T, res.T_se, 'T' in res.not_identified, res.intervals.get('T'))} s")
+    print(f"h_end       {_fmt(res.h_end, res.h_end_se, 'h_end' in res.not_identified, res.intervals.get('h_end'))} {unit}")
     print(f"rmse        {res.rmse:.4g} {unit}")
     print(f"at bound    {', '.join(res.at_bound) or 'none'}")
     print(f"grid        {res.grid}; se from {res.intervals.get('alpha', {}).get('method', 'n/a')}")

@@ -52,6 +52,9 @@ LEVEL_1, LEVEL_2 = 0.6827, 0.9545
 PROFILE_PARAMS = ("alpha", "beta")
 #: largest number of profile fits on each side of one parameter
 PROFILE_MAX_STEPS = 8
+#: the fit restarts from a point its profiles found when that lowers 2 cost / s**2 by more than
+#: this (1 = one standard error of a parameter; less is a flat valley, not a better minimum)
+RESTART_Z2 = 1.0
 
 
 @dataclass(frozen=True)
@@ -281,15 +284,18 @@ def _f_threshold(level, dof):
     return float(scipy.stats.f.ppf(level, 1, max(dof, 1)))
 
 
-def _profile_side(prof, i, x_hat, cost_min, s2, step, bound, direction, z_targets):
+def _profile_side(prof, i, x_hat, cost_min, s2, step, bound, direction, z_targets, path=None, low_x=None):
     """Walk the profile of parameter i from the estimate towards `bound` (direction +-1).
 
     prof(i, v, x_start) -> (cost, x) minimises the cost with parameter i fixed at v.
     Signed root z(v) = sqrt(2 (cost(v) - cost_min) / s2); returns ({target: v at which z
     reaches the target, or None when the bound is reached first}, number of profile fits,
     lowest cost seen). Points at k = 1, 2, 3, 5, 8, ... steps; v(z) interpolated linearly.
+    path: a list to which every (z, x) of the walk is appended (x: all parameters there).
+    low_x: a one-element list that receives the parameters of a point below cost_min.
     """
     zs, vs, x_prev, fits, low = [0.0], [x_hat[i]], x_hat, 0, cost_min
+    low_x = [None] if low_x is None else low_x
     k_seq = [1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 21.0, 34.0][:PROFILE_MAX_STEPS]
     hit_bound = False
     for k in k_seq:
@@ -298,9 +304,12 @@ def _profile_side(prof, i, x_hat, cost_min, s2, step, bound, direction, z_target
             v, hit_bound = bound, True
         cost, x_prev = prof(i, v, x_prev)
         fits += 1
-        low = min(low, cost)
+        if cost < low:
+            low, low_x[0] = cost, x_prev
         zs.append(math.sqrt(max(2.0 * (cost - cost_min) / s2, 0.0)))
         vs.append(v)
+        if path is not None:
+            path.append((zs[-1], x_prev))
         if zs[-1] >= max(z_targets) or hit_bound:
             break
     # brackets wider than 2 steps (the walk jumped, or reached the bound): bisect them
@@ -313,8 +322,10 @@ def _profile_side(prof, i, x_hat, cost_min, s2, step, bound, direction, z_target
             if abs(vs[j] - vs[j - 1]) <= 2.0 * step:
                 break
             v = 0.5 * (vs[j - 1] + vs[j])
-            cost, _ = prof(i, v, x_hat if j == 1 else x_prev)
+            cost, x_mid = prof(i, v, x_hat if j == 1 else x_prev)
             fits += 1
+            if path is not None:
+                path.append((math.sqrt(max(2.0 * (cost - cost_min) / s2, 0.0)), x_mid))
             low = min(low, cost)
             zs.insert(j, math.sqrt(max(2.0 * (cost - cost_min) / s2, 0.0)))
             vs.insert(j, v)
@@ -337,7 +348,15 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
     For parameter i fixed at v the others are re-optimised (scipy least_squares, warm
     started along the linearised conditional mean); the interval at level L is the set of
     v with (RSS(v) - RSS_min) / s**2 <= F(1, m - p; L), s**2 = RSS_min / (m - p).
-    Returns ({name: not identified?}, profile function evaluations).
+    Every parameter's interval (T and h_end: the linearised one) is then checked against the
+    paths of the other profiles: every point of a path at z <= z_L lies inside the profile
+    interval of each parameter at level L, so an interval is widened to the range the paths
+    reach (method "... widened to the profile path of beta") and a parameter whose widened
+    half-width exceeds its not-identified limit is not identified (issue 13: near alpha = 1
+    a partial record fixes only two combinations of beta*, T and h_end).
+    Returns ({name: not identified?}, profile function evaluations, better): better = the
+    parameters of a point the profiles found with a cost lower than the fit's by more than
+    RESTART_Z2 / 2 s**2, else None (then `fit` restarts from it, once).
     """
     m, p = t.size, len(names)
     s2 = 2.0 * res.cost / max(m - p, 1)
@@ -374,7 +393,8 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
         return float(r.cost), out
 
     weak_profile = {}
-    lowest = res.cost
+    paths = {}
+    lowest, lowest_x, found = res.cost, None, [None]
     for name in PROFILE_PARAMS:
         if name not in names:
             continue
@@ -389,10 +409,25 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
             if direction * (x_hat - bound) >= -1e-12 * max(1.0, abs(bound)):   # estimate at this bound
                 ends[direction] = ({z1: float(bound), z2: float(bound)}, True)
                 continue
-            got, _, low = _profile_side(prof, i, res.x, res.cost, s2, step, bound, direction, (z1, z2))
-            lowest = min(lowest, low)
+            got, _, low = _profile_side(prof, i, res.x, res.cost, s2, step, bound, direction, (z1, z2),
+                                        paths.setdefault(name, []), found)
+            if low < lowest:
+                lowest, lowest_x = low, found[0]
             ends[direction] = (got, False)
         (g_lo, _), (g_hi, _) = ends[-1], ends[+1]
+        # a side still below the threshold after the walk: two far probes (at 1 and 3 x the
+        # estimate's size away, inside the bounds) only to see where T and h_end go along it
+        for direction, (got, at_b) in ends.items():
+            pts = paths.get(name, [])
+            if at_b or got[z1] is not None or not pts:
+                continue
+            size = max(abs(float(x_hat)), 10.0 * step)
+            for k in (1.0, 3.0):
+                v = float(np.clip(x_hat + direction * k * size, lo[i], hi[i]))
+                cost, x_far = prof(i, v, pts[-1][1])
+                if cost < lowest:
+                    lowest, lowest_x = cost, x_far
+                pts.append((math.sqrt(max(2.0 * (cost - res.cost) / s2, 0.0)), x_far))
         lo1 = g_lo[z1] if g_lo[z1] is not None else None
         hi1 = g_hi[z1] if g_hi[z1] is not None else None
         at_lo = g_lo[z1] is not None and g_lo[z1] == lo[i]
@@ -418,10 +453,54 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
         intervals[name] = {"lo": float(lo1), "hi": float(hi1), "lo2": float(lo2), "hi2": float(hi2),
                            "level": LEVEL_1, "level2": LEVEL_2, "method": method,
                            "linearised_se": float(se[i])}
-    if 2.0 * (res.cost - lowest) / s2 > 0.1:
-        notes.append(f"the profile found a cost {res.cost - lowest:.3g} below the reported minimum "
-                     f"(the fit may not sit at the global minimum)")
-    return weak_profile, nfev[0]
+    for j, name in enumerate(names):             # T, h_end: the range the profile paths reach
+        if weak[j] or name not in intervals or intervals[name].get("lo") is None or weak_profile.get(name):
+            continue
+        iv, widened_by = intervals[name], []
+        for level_lo, level_hi, z in (("lo", "hi", z1), ("lo2", "hi2", z2)):
+            for by, pts in paths.items():
+                if by == name:
+                    continue
+                vals = [float(x[j]) for zp, x in pts if zp <= z]
+                if vals and (min(vals) < iv[level_lo] or max(vals) > iv[level_hi]):
+                    iv[level_lo], iv[level_hi] = min(iv[level_lo], min(vals)), max(iv[level_hi], max(vals))
+                    widened_by.append(by)
+        if widened_by:
+            by = ", ".join(dict.fromkeys(widened_by))
+            iv["method"] = f"{iv['method']}, widened to the profile path of {by}"
+            half = 0.5 * (iv["hi"] - iv["lo"])
+            limit = (NOT_IDENTIFIED_ALPHA_SE if name == "alpha"
+                     else NOT_IDENTIFIED_REL_SE * max(abs(float(res.x[j])), 1e-12))
+            if not half <= limit:
+                weak_profile[name] = True
+                iv["method"] = f"not identified ({iv['method']})"
+    # a parameter tied to a not-identified one follows it along its flat valley: its interval
+    # is widened by the linearised slope over that parameter's interval (capped at +-its size)
+    wide_by_profile = [by for by in PROFILE_PARAMS if weak_profile.get(by)]
+    for j, name in enumerate(names):
+        if name in PROFILE_PARAMS or weak[j] or weak_profile.get(name) \
+                or intervals.get(name, {}).get("lo") is None or not math.isfinite(cov[j, j]):
+            continue
+        iv = intervals[name]
+        for by in wide_by_profile:
+            i = names.index(by)
+            if not (math.isfinite(cov[i, i]) and cov[i, i] > 0) or intervals[by].get("lo") is None:
+                continue
+            size = max(abs(float(res.x[i])), float(se[i]))
+            ends = [max(intervals[by]["lo"], res.x[i] - size), min(intervals[by]["hi"], res.x[i] + size)]
+            moved = [float(np.clip(res.x[j] + cov[j, i] / cov[i, i] * (e - res.x[i]), lo[j], hi[j]))
+                     for e in ends]
+            if min(moved) < iv["lo"] or max(moved) > iv["hi"]:
+                for a_, b_ in (("lo", "hi"), ("lo2", "hi2")):
+                    iv[a_], iv[b_] = min(iv[a_], min(moved)), max(iv[b_], max(moved))
+                iv["method"] += f", widened along {by} (not identified) by the linearised slope"
+        limit = (NOT_IDENTIFIED_ALPHA_SE if name == "alpha"
+                 else NOT_IDENTIFIED_REL_SE * max(abs(float(res.x[j])), 1e-12))
+        if "widened along" in iv["method"] and not 0.5 * (iv["hi"] - iv["lo"]) <= limit:
+            weak_profile[name] = True
+            iv["method"] = f"not identified ({iv['method']})"
+    better = lowest_x if 2.0 * (res.cost - lowest) / s2 > RESTART_Z2 else None
+    return weak_profile, nfev[0], better
 
 # --------------------------------------------------------------------------- alpha near its bound 1
 #: the Feldman-Cousins interval replaces the profile / linearised one for alpha when the
@@ -643,39 +722,53 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
                          rmse, False, f"fit failed: {err}", t.size, N or _N_START, nfev, partial,
                          param_names=tuple(names), arrested=arrested)
 
-    se, cov, weak, _ = _standard_errors(res.jac, res.cost, t.size)
-    alpha, beta, T_, h_ = unpack(res.x)
-    for i, name in enumerate(names):           # determined by neither the data nor the noise level
-        limit = NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * abs(res.x[i])
-        if name != "beta" or res.x[i] > 0:
-            weak[i] |= not se[i] <= limit
-    at_bound = []
-    for i, name in enumerate(names):
-        if res.active_mask[i] != 0 or (np.isfinite(lo[i]) and res.x[i] <= lo[i] + 1e-9 * max(1.0, abs(lo[i])))\
-                or (np.isfinite(hi[i]) and res.x[i] >= hi[i] - 1e-9 * max(1.0, abs(hi[i]))):
-            at_bound.append(name)
-            notes.append(f"{name} at its bound {res.x[i]:.6g}")
-    not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
-    intervals = {}
-    for i, name in enumerate(names):
-        if weak[i] or not math.isfinite(se[i]):
-            intervals[name] = {"lo": None, "hi": None, "lo2": None, "hi2": None, "level": LEVEL_1,
-                               "level2": LEVEL_2, "method": "not identified"}
-            continue
-        lo_i, hi_i = max(res.x[i] - se[i], lo[i]), min(res.x[i] + se[i], hi[i])
-        method = "linearised (+-1 se)" + (", clipped at a bound" if name in at_bound or lo_i == lo[i]
-                                          or hi_i == hi[i] else "")
-        intervals[name] = {"lo": float(lo_i), "hi": float(hi_i), "lo2": float(max(res.x[i] - 2 * se[i], lo[i])),
-                           "hi2": float(min(res.x[i] + 2 * se[i], hi[i])), "level": LEVEL_1, "level2": LEVEL_2,
-                           "method": method}
-    if profile:
-        weak_profile, n_prof = _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_grid,
-                                                  cache, auto_N, intervals, notes)
-        nfev += n_prof
+    notes_before = list(notes)
+    for restart in range(2):                   # a second pass only after a restart from the profile
+        se, cov, weak, _ = _standard_errors(res.jac, res.cost, t.size)
+        alpha, beta, T_, h_ = unpack(res.x)
+        for i, name in enumerate(names):           # determined by neither the data nor the noise level
+            limit = NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * abs(res.x[i])
+            if name != "beta" or res.x[i] > 0:
+                weak[i] |= not se[i] <= limit
+        at_bound = []
         for i, name in enumerate(names):
-            if name in weak_profile:
-                weak[i] = weak_profile[name]
+            if res.active_mask[i] != 0 or (np.isfinite(lo[i]) and res.x[i] <= lo[i] + 1e-9 * max(1.0, abs(lo[i])))\
+                    or (np.isfinite(hi[i]) and res.x[i] >= hi[i] - 1e-9 * max(1.0, abs(hi[i]))):
+                at_bound.append(name)
+                notes.append(f"{name} at its bound {res.x[i]:.6g}")
         not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
+        intervals = {}
+        for i, name in enumerate(names):
+            if weak[i] or not math.isfinite(se[i]):
+                intervals[name] = {"lo": None, "hi": None, "lo2": None, "hi2": None, "level": LEVEL_1,
+                                   "level2": LEVEL_2, "method": "not identified"}
+                continue
+            lo_i, hi_i = max(res.x[i] - se[i], lo[i]), min(res.x[i] + se[i], hi[i])
+            method = "linearised (+-1 se)" + (", clipped at a bound" if name in at_bound or lo_i == lo[i]
+                                              or hi_i == hi[i] else "")
+            intervals[name] = {"lo": float(lo_i), "hi": float(hi_i), "lo2": float(max(res.x[i] - 2 * se[i], lo[i])),
+                               "hi2": float(min(res.x[i] + 2 * se[i], hi[i])), "level": LEVEL_1, "level2": LEVEL_2,
+                               "method": method}
+        better = None
+        if profile:
+            weak_profile, n_prof, better = _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar,
+                                                              n_grid, cache, auto_N, intervals, notes)
+            nfev += n_prof
+            for i, name in enumerate(names):
+                if name in weak_profile:
+                    weak[i] = weak_profile[name]
+            not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
+        if better is not None and restart == 0:     # the profile found a lower minimum: refit from it
+            r2 = local(better, n_grid, auto_N)
+            nfev += r2.nfev
+            if r2.cost < res.cost:
+                res, notes = r2, notes_before + [f"restarted from a lower minimum the profile found "
+                                                 f"(cost {r2.cost:.3g} instead of {res.cost:.3g})"]
+                continue
+        if better is not None:
+            notes.append("the profile found a lower cost than the reported minimum (the fit may not sit at "
+                         "the global minimum)")
+        break
 
     if names[0] == "alpha" and not weak[0]:          # alpha near its bound: boundary-aware interval
         fc_iv = _alpha_boundary_interval(res, float(se[0]), 2.0 * res.cost / max(t.size - len(names), 1))

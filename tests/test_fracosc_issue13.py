@@ -120,6 +120,30 @@ def test_partial_record_near_alpha_one_is_not_reported_as_precise():
         assert name in r.not_identified or abs(value - truth) < 3 * se, (name, value, se)
 
 
+def test_noise_free_partial_near_alpha_one_no_precise_wrong_T_or_h_end(capsys):
+    # reproducer 3 as the issue gives it: noise-free, alpha 0.99, the first 15 of 25 s. Only two
+    # combinations of (beta*, T, h_end) are fixed: T and h_end must not be printed as precise
+    t, y = record(0.99, 3.6, noise=0.0, t_max=15.0)
+    r = fit(t, y, partial=True)
+    assert "beta" in r.not_identified
+    for name, truth in (("T", 25.0), ("h_end", 0.2)):
+        iv = r.intervals[name]
+        assert name in r.not_identified or (iv["lo"] <= truth <= iv["hi"] and "widened" in iv["method"]), \
+            (name, iv)
+    assert "h_end" in r.not_identified or "T" in r.not_identified or r.intervals["T"]["hi"] - r.intervals["T"]["lo"] > 1.0
+
+
+def test_fit_restarts_from_a_lower_minimum_its_profile_finds():
+    # noise-free data from the plain scheme at N = 20000: the multi-start ends in a flat valley
+    # and the profile of beta walks to a cost ~10x lower; the fit must move there
+    ts, hs = solve(0.99, 3.6, N=20000)
+    t = np.linspace(0.0, 15.0, 200)
+    y = 0.2 * np.interp(t / 25.0, ts, hs)
+    r = fit(t, y, partial=True)
+    assert "restarted from a lower minimum" in r.message
+    assert r.rmse < 5e-7                                  # 7.7e-7 before the restart
+
+
 def test_partial_alpha_near_one_profile_interval_reaches_bound_and_says_so():
     t, y = record(0.99, 3.6, noise=0.001, t_max=15.0)
     r = fit(t, y, partial=True)
