@@ -10,7 +10,7 @@ OUT_ROOT=${OUT_ROOT:-results}
 PY=${PY:-.venv/bin/python}
 for t in transition-map-core-s1 transition-band-s1 transition-K1-3c dry-sensitivity-s1 transition-band-K15-c0.75 transition-K1-s2 \
          transition-band-s2 transition-map-core-s2 transition-K1-s3 dry-sensitivity-s2 transition-band-s3 \
-         transition-K1-s4 transition-K1-s5 transition-map-core-s3 transition-K1-s1 transition-map-extra-s1 transition-stoprule; do
+         transition-K1-s4 transition-K1-s5 transition-map-core-s3 transition-K1-s1 transition-map-extra-s1 transition-stoprule transition-band-K15-edges; do
   case $t in dry-*) out=$OUT_ROOT/dry-sensitivity ;; *) out=$OUT_ROOT/transition ;; esac
   $PY yade_scripts/sweep.py run yade_scripts/tables/$t.table --out $out "$@"
 done
