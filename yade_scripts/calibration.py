@@ -63,6 +63,8 @@ def run_series(a):
                    "--travel-mm", str(a.travel_mm), "--v-mm-s", str(a.v_mm_s), "--height-mm", str(a.height_mm)]
             if a.force_factor is not None:
                 cmd += ["--force-factor", str(a.force_factor)]
+            if a.mu is not None:
+                cmd += ["--mu", str(a.mu)]
             os.makedirs(out, exist_ok=True)
             print("calibration: " + " ".join(cmd), flush=True)
             with open(os.path.join(out, "shear_box.log"), "w") as log:
@@ -182,6 +184,7 @@ def main(argv):
     r.add_argument("--force-factor", type=float, default=None, help="override CALIBRATION bridge_force_factor")
     r.add_argument("--box-mm", type=float, default=100.0, help="box side, mm")
     r.add_argument("--seed", type=int, default=1, help="packing seed")
+    r.add_argument("--mu", type=float, default=None, help="sphere-sphere friction after the fill (default mu_st(c*))")
     r.add_argument("--travel-mm", type=float, default=20.0, help="shear displacement, mm (default 20)")
     r.add_argument("--v-mm-s", type=float, default=25.0, help="shear velocity, mm/s (default 25)")
     r.add_argument("--height-mm", type=float, default=44.0, help="settled sample height aimed at, mm")

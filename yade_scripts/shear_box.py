@@ -68,6 +68,9 @@ def parse_args(argv):
     p.add_argument("--travel-mm", type=float, default=12.0, help="shear displacement, mm, (0, 0.3 box]")
     p.add_argument("--v-mm-s", type=float, default=20.0, help="shear velocity, mm/s, (0, 100] (default 20)")
     p.add_argument("--seed", type=int, default=1, help="seed of the packing, >= 0")
+    p.add_argument("--mu", type=float, default=None,
+                   help="sphere-sphere friction coefficient after the fill, [0, 2] (default mu_st(c*), Sect. 4; "
+                        "the dry-T_d sensitivity of issue 12: which contact mu gives the measured angle)")
     p.add_argument("--dt", type=float, default=None, help="time step, s (default: params.DT_PAPER, the paper's 2e-5 s, which the committed shear results used)")
     p.add_argument("--law", default=None, help="contact law: hertz (c* = 0 only), scholtes, hertz-adhesion or "
                                                "viscel; default params.default_law")
@@ -85,6 +88,8 @@ def parse_args(argv):
         ("--v-mm-s", a.v_mm_s, 0.0 < a.v_mm_s <= 100.0, "(0, 100]"),
         ("--seed", a.seed, a.seed >= 0, ">= 0"),
     ]
+    if a.mu is not None:
+        checks.append(("--mu", a.mu, 0.0 <= a.mu <= 2.0, "[0, 2]"))
     if a.law is None and 0.0 <= a.cstar <= 1.0:
         a.law = params.default_law(a.cstar)
     if a.dt is None:
@@ -239,7 +244,7 @@ class DirectShear:
             wet_contacts(self.ip2, engine("contacts").lawDispatcher.functors[0], self.gamma_wet)
         if self.a.law == "scholtes" and self.a.cstar > 0:     # silo.py's own Scholtes bridges, after the fill
             self.capillary, _ = bridges_on(self.a.cstar, self.cal, check=False)   # (inside the PyRunner)
-        tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar)
+        tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar, mu=self.a.mu)
         self.phase, self.t_phase = "resettle", O.time
         print(f"shear_box: filled at t = {O.time:.3f} s (mu = {params.FILL_MU}); mu_st = {tan_mu:.3f} restored",
               flush=True)
@@ -355,6 +360,7 @@ class DirectShear:
                 "n_particles": self.n_particles, "newton_damping": NEWTON_DAMPING,
                 "fill_bridges": self.fill_bridges,
                 "physics": params.inputs(a.cstar, law=a.law, calibration=self.cal),
+                **({"mu_override": a.mu} if a.mu is not None else {}),
                 **self.summary(),
                 "sim_time_s": O.time, "wall_s": time.time() - self.wall_clock0,
                 "yade_version": yade_version(), "git_commit": git_commit()}
