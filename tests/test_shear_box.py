@@ -70,6 +70,7 @@ def test_record_is_consistent_with_the_machine(tiny_pair):
     (("--cstar", 0, "--load-kg", 25, "--travel-mm", 40), "--travel-mm must be in (0, 30]"),
     (("--cstar", 0.5, "--load-kg", 25, "--law", "hertz"), "law 'hertz' has no capillary bridge"),
     (("--cstar", 0, "--load-kg", 25, "--dt", 1e-3), "--dt must be in (0, "),
+    (("--cstar", 0, "--load-kg", 25, "--mu", 3), "--mu must be in [0, 2], got 3.0"),
 ])
 def test_bad_options_are_refused(run_yade, tmp_path, args, message):
     proc = run_yade(SHEAR_BOX, "--out", tmp_path / "case", *args, timeout=60, check=False)
