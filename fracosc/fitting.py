@@ -453,7 +453,7 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
         intervals[name] = {"lo": float(lo1), "hi": float(hi1), "lo2": float(lo2), "hi2": float(hi2),
                            "level": LEVEL_1, "level2": LEVEL_2, "method": method,
                            "linearised_se": float(se[i])}
-    for j, name in enumerate(names):             # T, h_end: the range the profile paths reach
+    for j, name in enumerate(names):             # every parameter: the range the other profiles' paths reach
         if weak[j] or name not in intervals or intervals[name].get("lo") is None or weak_profile.get(name):
             continue
         iv, widened_by = intervals[name], []
