@@ -341,6 +341,12 @@ def _profile_side(prof, i, x_hat, cost_min, s2, step, bound, direction, z_target
     return out, fits, low
 
 
+def _half_width_limit(name, value):
+    """Largest 68 % half-width of an identified parameter: NOT_IDENTIFIED_ALPHA_SE for alpha,
+    NOT_IDENTIFIED_REL_SE x |value| for the others."""
+    return NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * max(abs(float(value)), 1e-12)
+
+
 def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_grid, cache, extrapolate,
                        intervals, notes):
     """Profile-likelihood intervals of PROFILE_PARAMS (in place in `intervals`).
@@ -416,7 +422,7 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
             ends[direction] = (got, False)
         (g_lo, _), (g_hi, _) = ends[-1], ends[+1]
         # a side still below the threshold after the walk: two far probes (at 1 and 3 x the
-        # estimate's size away, inside the bounds) only to see where T and h_end go along it
+        # estimate's size away, inside the bounds) only to see where the others go along it
         for direction, (got, at_b) in ends.items():
             pts = paths.get(name, [])
             if at_b or got[z1] is not None or not pts:
@@ -439,7 +445,7 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
         lo2 = float(lo[i]) if g_lo[z2] is None else g_lo[z2]
         hi2 = float(hi[i]) if g_hi[z2] is None else g_hi[z2]
         half = 0.5 * (hi1 - lo1)
-        limit = NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * max(abs(x_hat), 1e-12)
+        limit = _half_width_limit(name, x_hat)
         wide = not half <= limit or (open_lo and open_hi)
         if name == "beta" and x_hat <= 0:
             wide = not half <= NOT_IDENTIFIED_REL_SE * max(hi1, 1e-12) and open_hi
@@ -469,9 +475,7 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
             by = ", ".join(dict.fromkeys(widened_by))
             iv["method"] = f"{iv['method']}, widened to the profile path of {by}"
             half = 0.5 * (iv["hi"] - iv["lo"])
-            limit = (NOT_IDENTIFIED_ALPHA_SE if name == "alpha"
-                     else NOT_IDENTIFIED_REL_SE * max(abs(float(res.x[j])), 1e-12))
-            if not half <= limit:
+            if not half <= _half_width_limit(name, res.x[j]):
                 weak_profile[name] = True
                 iv["method"] = f"not identified ({iv['method']})"
     # a parameter tied to a not-identified one follows it along its flat valley: its interval
@@ -494,9 +498,8 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
                 for a_, b_ in (("lo", "hi"), ("lo2", "hi2")):
                     iv[a_], iv[b_] = min(iv[a_], min(moved)), max(iv[b_], max(moved))
                 iv["method"] += f", widened along {by} (not identified) by the linearised slope"
-        limit = (NOT_IDENTIFIED_ALPHA_SE if name == "alpha"
-                 else NOT_IDENTIFIED_REL_SE * max(abs(float(res.x[j])), 1e-12))
-        if "widened along" in iv["method"] and not 0.5 * (iv["hi"] - iv["lo"]) <= limit:
+        half = 0.5 * (iv["hi"] - iv["lo"])
+        if "widened along" in iv["method"] and not half <= _half_width_limit(name, res.x[j]):
             weak_profile[name] = True
             iv["method"] = f"not identified ({iv['method']})"
     better = lowest_x if 2.0 * (res.cost - lowest) / s2 > RESTART_Z2 else None
