@@ -3,7 +3,8 @@
 #   make figures   the study: DEM records (run only if missing) -> fits -> figures + report
 #   make test      setup, then the whole pytest suite (fracosc, analysis, real YADE runs)
 #   make dem       the full c* sweep through the Dask sweep runner (skips complete cases)
-#   make transition  the multi-seed transition campaign (issue 12; hours; resumes where it stopped)
+#   make transition  the multi-seed transition campaign (hours; resumes where it stopped)
+#   make bridge-model  the bridge-model campaign: wall bridges, constant-volume bridges, vibration (hours; resumes)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #
@@ -28,7 +29,7 @@ SILO        := yade_scripts/silo.py
 CASES       := $(shell [ -f $(SWEEP_TABLE) ] && awk '!/^[[:space:]]*\#/ && NF { if (!h) { for (i = 1; i <= NF; i++) if ($$i == "description") c = i; h = 1; next } if (c) print $$c }' $(SWEEP_TABLE))
 RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 
-.PHONY: all figures test dem transition bench setup clean-figures help
+.PHONY: all figures test dem transition bridge-model bench setup clean-figures help
 .DEFAULT_GOAL := figures
 
 all: figures
@@ -102,6 +103,10 @@ dem: $(SETUP_STAMP)
 # factor K, the dry-T_d sensitivity; staged so that a stopped campaign covers every part.
 transition: $(SETUP_STAMP)
 	PY=$(PY) sh yade_scripts/tables/transition.sh --workers $(JOBS)
+
+# The bridge-model campaign (results/bridge-model/README.md: designs, criteria, plan), stage by stage.
+bridge-model: $(SETUP_STAMP)
+	PY=$(PY) sh yade_scripts/tables/bridge_model.sh --workers $(JOBS)
 
 # --- tests and benchmarks ------------------------------------------------------
 test: $(SETUP_STAMP)

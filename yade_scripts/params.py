@@ -91,7 +91,12 @@ FILL_MU = 0.1               # CHOICE: inter-particle friction during the fill (S
 
 # --------------------------------------------------------------------------- capillarity
 GAMMA = 0.0725              # Sect. 2: surface tension gamma = 0.0725 J/m^2
-CAPILLARY_TYPE = "Weigert"  # YADE's bridge closest to eq. (3)-(7) (volume-driven)
+CAPILLARY_TYPE = "Weigert"  # law "viscel": YADE's Weigert bridge (volume-driven)
+CAPILLARY_TYPE_CV = "Willett_numeric"  # law "viscel-cap": constant-volume bridge closest to the corrected
+#                             eq. (3)-(7) (4-5 %), Willett/Lian rupture S_c ~ Vb^(1/3) (1.0 mm at 1e-9 m^3)
+WALLS = ("dry", "wet")      # silo.py --walls: wet adds sphere-wall bridges (wall_bridges.py), any wet law
+VIB_GAMMA_RANGE = (0.0, 1.0)   # silo.py --vib-gamma: Gamma = A omega^2 / g of the vertical vibration
+VIB_FREQ_RANGE = (1.0, 200.0)  # silo.py --vib-freq, Hz
 C_MAX_PA = 10.6e3           # Sect. 2: c_max = 10.6 kPa at c* = 1 (c* = c / c_max, Sect. 4)
 
 # ============================ CALIBRATION ====================================
@@ -222,7 +227,8 @@ def gamma_eff(c_star, calibration=None):
     return c_star * cal["bridge_force_factor"] * GAMMA
 
 
-LAWS = ("hertz", "viscel", "hertz-adhesion", "scholtes")   # the wet default: CALIBRATION["wet_law"]
+LAWS = ("hertz", "viscel", "hertz-adhesion", "scholtes", "viscel-cap")   # wet default: CALIBRATION["wet_law"]
+VISCEL_LAWS = ("viscel", "viscel-cap")      # linear ViscElCapMat contact (tc, en from eq. 1-2)
 
 
 def default_law(c_star):
@@ -289,7 +295,7 @@ def dt_max(law):
     PWaveTimeStep, conservative for Hertz at small overlaps); viscel: tc/10
     (ten steps per collision).
     """
-    if law in ("hertz", "hertz-adhesion", "scholtes"):
+    if law not in VISCEL_LAWS:
         return 0.5 * d_range()[0] * math.sqrt(RHO_P / E_P)
     return hertz_contact_time() / 10.0
 
@@ -322,7 +328,7 @@ def inputs(c_star, law=None, fill_mu=FILL_MU, calibration=None):
                      "mu_dy": MU_DY, "mu_dy_used": False, "fill_mu": fill_mu},
         "gravity_m_s2": GRAVITY,
     }
-    if law in ("hertz", "hertz-adhesion", "scholtes"):
+    if law not in VISCEL_LAWS:
         out["contact_params"] = {"model": "Hertz-Mindlin eq. (1)", "betan": HC, "betas": HC, "Hc": HC}
     else:
         out["contact_params"] = {"model": "linear ViscEl (tc, en) from eq. (1)-(2)",
@@ -333,6 +339,13 @@ def inputs(c_star, law=None, fill_mu=FILL_MU, calibration=None):
                                       "(constant suction, Laplace-Young tables) + Hertz-Mindlin; no wall bridges"),
                             "gamma_N_m": GAMMA, **scholtes_parameters(c_star, cal),
                             "tables": tables_checksum(), "calibration": cal}
+    elif c_star > 0 and law == "viscel-cap":
+        out["capillary"] = {"model": (f"YADE ViscElCapMat CapillarType={CAPILLARY_TYPE_CV}: constant-volume bridge, "
+                                      "Willett/Lian rupture, no capillary force while spheres overlap; bridges "
+                                      "switched on after a dry fill"),
+                            "gamma_N_m": GAMMA, "gamma_eff_N_m": gamma_eff(c_star, cal), "Vb_m3": cal["Vb_m3"],
+                            "theta_deg": cal["theta_deg"], "rupture_gap_d63_m": bridge_rupture_distance(
+                                c_star, cal, r=D63_M / 2), "calibration": cal}
     elif c_star > 0:
         model = (f"YADE ViscElCapMat CapillarType={CAPILLARY_TYPE}" if law == "viscel" else
                  "Hertz-Mindlin adhesion F = 4 pi r~ gamma_eff on every contact (Ip2 gamma, includeAdhesion)")
@@ -357,12 +370,15 @@ def materials(c_star, law=None, friction=None, calibration=None):
     check_law(c_star, law)
     mu = mu_st(c_star) if friction is None else friction
     phi_w = math.radians(phi_w_deg(c_star))
-    if law in ("hertz", "hertz-adhesion", "scholtes"):   # adhesion/bridges live in the engines
+    if law not in VISCEL_LAWS:          # adhesion/bridges live in the engines
         mat_p = FrictMat(young=E_P, poisson=NU_P, density=RHO_P, frictionAngle=math.atan(mu), label="pea")
         mat_w = FrictMat(young=E_WALL, poisson=NU_WALL, density=RHO_P, frictionAngle=phi_w, label="wall")
         return mat_p, mat_w
     cal = CALIBRATION if calibration is None else calibration
     common = dict(tc=hertz_contact_time(), en=restitution(), et=restitution(), density=RHO_P)
+    if law == "viscel-cap":             # dry materials: silo.viscel_bridges_on wets the spheres after the fill
+        return (ViscElCapMat(frictionAngle=math.atan(mu), label="pea", **common),
+                ViscElCapMat(frictionAngle=phi_w, label="wall", **common))
     if c_star > 0:
         common.update(Capillar=True, CapillarType=CAPILLARY_TYPE, Vb=cal["Vb_m3"],
                       gamma=gamma_eff(c_star, cal), theta=cal["theta_deg"], dcap=cal["dcap"])
@@ -397,7 +413,7 @@ def contact_engines(c_star, law=None, calibration=None, fill=False):
                               Ip2_ViscElCapMat_ViscElCapMat_ViscElCapPhys, Law2_ScGeom_ViscElCapPhys_Basic)
     law = default_law(c_star) if law is None else law
     check_law(c_star, law)
-    reach = bridge_rupture_distance(c_star, calibration) if law == "viscel" else 0.0
+    reach = bridge_rupture_distance(c_star, calibration) if law in VISCEL_LAWS else 0.0
     enlarge = 1.0 + 1.1 * reach / d_range()[0]
     collider = InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=enlarge), Bo1_Facet_Aabb()],
                                      label="collider")

@@ -55,8 +55,14 @@ OPTIONS = (
     ("stall_t", float, params.STALL_T, "stop rule: no sphere has left for this long (s) and the rms speed "
                                        "is below V_DEAD: arched, or empty with a wall residue"),
     ("threads", int, 1, "OpenMP threads of the engines (<= yade -j)"),
-    ("law", str, None, "contact law: hertz (c* = 0 only), viscel or hertz-adhesion; "
+    ("law", str, None, "contact law: scholtes (constant-suction bridges), viscel-cap (constant-volume "
+                       "bridges, Willett), hertz (c* = 0 only), viscel (Weigert) or hertz-adhesion; "
                        "default params.default_law(c*)"),
+    ("walls", str, "dry", "dry, or wet: liquid bridges between spheres and the walls too (wall_bridges.py; "
+                          "needs c* > 0 and a wet law); quote it in a table"),
+    ("vib_gamma", float, 0.0, "vertical vibration from the opening (modulated gravity): Gamma = A omega^2 / g "
+                              "in [0, 1]; 0 = none"),
+    ("vib_freq", float, 30.0, "frequency of the vibration, Hz, in [1, 200] (used when --vib-gamma > 0)"),
     ("outlet", float, params.OUTLET_W, "outlet width, m (Fig. 1: 0.0425), before --scale"),
     ("scale", float, 1.0, "geometry scale S in [%g, %g]: every Fig. 1 length (section, outlet, hopper and "
                           "vertical heights, fill-cloud top; not the 1 cm wall strips) times S at the SAME "
@@ -197,8 +203,15 @@ def validate(opts, out=True):
         params._check("--mu", opts.mu, 0.0, 2.0)
     if opts.phi_w is not None:
         params._check("--phi-w", opts.phi_w, 0.0, 60.0)
+    if opts.walls not in params.WALLS:
+        raise ValueError(f"--walls must be one of {params.WALLS}, got {opts.walls!r}")
+    if opts.walls == "wet" and (opts.cstar == 0 or opts.law in ("hertz", "viscel")):
+        raise ValueError(f"--walls wet needs c* > 0 and a law with bridges (scholtes, viscel-cap, hertz-adhesion), "
+                         f"got c* {opts.cstar} with --law {opts.law}")
+    params._check("--vib-gamma", opts.vib_gamma, *params.VIB_GAMMA_RANGE)
+    params._check("--vib-freq", opts.vib_freq, *params.VIB_FREQ_RANGE)
     if opts.betan is not None:
-        if opts.law not in ("hertz", "hertz-adhesion", "scholtes"):
+        if opts.law in params.VISCEL_LAWS:
             raise ValueError(f"--betan is the Hertz-Mindlin damping ratio: not for --law {opts.law}")
         params._check("--betan", opts.betan, 0.0, 0.95)
     params._check("--vtk-every", opts.vtk_every, opts.dt, 1000.0)
@@ -247,8 +260,19 @@ def run_inputs(opts):
     if opts.scale != 1.0:                 # absent: S = 1 (records made before --scale stay valid)
         out["geometry"]["scale"] = opts.scale
     if opts.cstar > 0:
-        out["fill"]["bridges"] = (params.FILL_BRIDGES if opts.law in ("hertz-adhesion", "scholtes")
+        out["fill"]["bridges"] = (params.FILL_BRIDGES if opts.law in ("hertz-adhesion", "scholtes", "viscel-cap")
                                   else "on during fill")
+    if opts.walls == "wet":             # absent when dry: the records made before --walls stay valid
+        cal = calibration(opts)
+        out["wall_bridges"] = {
+            "model": ("sphere-plane constant-volume bridge, Rabinovich 2005 eq. 19-20, rupture Willett 2000 eq. 15 "
+                      "with R_eff = 2R (yade_scripts/wall_bridges.py); switched on after the fill"),
+            "gamma_eff_N_m": params.gamma_eff(opts.cstar, cal), "Vb_m3": cal["Vb_m3"],
+            "theta_deg": cal["theta_deg"]}
+    if opts.vib_gamma > 0:
+        out["vibration"] = {"model": "vertical vibration as modulated gravity g (1 + Gamma sin(2 pi f t)), "
+                                     "t from the opening", "Gamma": opts.vib_gamma, "freq_Hz": opts.vib_freq,
+                            "amplitude_m": opts.vib_gamma * params.GRAVITY / (2 * math.pi * opts.vib_freq) ** 2}
     overrides = {"mu": ("friction", "mu_st"), "phi_w": ("friction", "phi_w_deg")}
     for name, (group, key) in overrides.items():       # absent unless given: older records stay valid
         if getattr(opts, name) is not None:
@@ -335,7 +359,7 @@ def fill_family(law):
     saved scene carries its IPhys class). hertz and hertz-adhesion share the dry MindlinPhys
     fill (adhesion is switched on after it); viscel is c*-dependent (bridges during the fill)."""
     return {"hertz": "MindlinPhys", "hertz-adhesion": "MindlinPhys",
-            "scholtes": "MindlinCapillaryPhys"}.get(law, law)
+            "scholtes": "MindlinCapillaryPhys", "viscel-cap": "ViscElCapPhys-dry"}.get(law, law)
 
 
 def fill_inputs(opts):
@@ -597,6 +621,67 @@ def bridges_on(c_star, cal, threads=1, check=True):
     return law, counts
 
 
+def viscel_bridges_on(scene):
+    """Wet the spheres of a viscel-cap scene after its dry fill: the particle material gets the
+    constant-volume bridge (CapillarType, Vb, gamma = c* K gamma, theta) and every interaction is
+    dropped, so the collider rebuilds them at the next step through the Ip2 functor (which never
+    updates an existing contact) with bridges. The wall material stays dry (wall bridges: --walls)."""
+    from yade import O
+    cal, mat = scene.cal, scene.mat_p
+    mat.Capillar, mat.CapillarType = True, params.CAPILLARY_TYPE_CV
+    mat.Vb, mat.gamma, mat.theta, mat.dcap = (cal["Vb_m3"], params.gamma_eff(scene.opts.cstar, cal),
+                                              cal["theta_deg"], cal["dcap"])
+    O.interactions.clear()
+    scene.run(O.dt)
+    wet = sum(1 for i in O.interactions if i.isReal and getattr(i.phys, "Capillar", False))
+    if wet == 0:
+        raise RuntimeError("viscel-cap: no interaction carries a bridge after the switch-on")
+    scene.menisci = {"contacts": sum(1 for i in O.interactions if i.isReal), "bridges": wet}
+    print(f"[bridges] viscel-cap on: {wet} capillary interactions", flush=True)
+
+
+WALL_BRIDGES = "_silo_wall_bridges"       # names in __main__ that the PyRunners call
+VIBRATION = "_silo_vibration"
+
+
+def _before_newton(runner):
+    """Insert a PyRunner right before the NewtonIntegrator (forces added there act this step)."""
+    from yade import O
+    engines = list(O.engines)
+    at = next(k for k, e in enumerate(engines) if e.label == "newton")
+    O.engines = engines[:at] + [runner] + engines[at:]
+
+
+def wall_bridges_on(scene):
+    """Sphere-wall bridges (--walls wet): a wall_bridges.WallBridges called every step."""
+    import wall_bridges
+    from yade import O
+    from yade.wrapper import PyRunner
+    opts, cal = scene.opts, scene.cal
+    lines = wall_bridges.wall_polylines(opts.hopper, opts.scale * opts.outlet, opts.scale * params.SECTION_W,
+                                        opts.scale * params.H_HOPPER, opts.scale * params.H_FILL_TOP)
+    engine = wall_bridges.WallBridges(scene.sphere_ids, lines, params.gamma_eff(opts.cstar, cal), cal["Vb_m3"],
+                                      math.radians(cal["theta_deg"]))
+    sys.modules["__main__"].__dict__[WALL_BRIDGES] = engine
+    _before_newton(PyRunner(iterPeriod=1, command=f"{WALL_BRIDGES}()", label="wall_bridges"))
+    scene.wall_bridges = engine
+    scene.run(O.dt)
+    print(f"[bridges] wall bridges on: {engine.count()} sphere-wall bridges", flush=True)
+
+
+def vibration_on(scene):
+    """--vib-gamma > 0: modulated gravity from now (the opening) on, every step."""
+    import wall_bridges
+    from yade import O
+    from yade.wrapper import PyRunner
+    vib = wall_bridges.GravityModulation(scene.newton, params.GRAVITY, scene.opts.vib_gamma, scene.opts.vib_freq,
+                                         O.time)
+    sys.modules["__main__"].__dict__[VIBRATION] = vib
+    _before_newton(PyRunner(iterPeriod=1, command=f"{VIBRATION}()", label="vibration"))
+    print(f"[silo] vibration on: Gamma {scene.opts.vib_gamma:g} at {scene.opts.vib_freq:g} Hz "
+          f"(amplitude {1e3 * vib.amplitude_m():.3f} mm)", flush=True)
+
+
 def add_bridges(scene):
     """bridges_on for the silo scene (its engine handles refreshed)."""
     from yade import O
@@ -646,6 +731,10 @@ def fill(scene):
         wet_contacts(scene.ip2, scene.law2, params.gamma_eff(scene.opts.cstar, scene.cal))
     if scene.opts.law == "scholtes" and scene.opts.cstar > 0:
         add_bridges(scene)
+    if scene.opts.law == "viscel-cap" and scene.opts.cstar > 0:
+        viscel_bridges_on(scene)
+    if scene.opts.walls == "wet":
+        wall_bridges_on(scene)
     restore_friction(scene.mat_p, scene.sphere_ids, scene.opts.cstar, scene.mat_w, scene.opts.mu, scene.opts.phi_w)
     if scene.opts.betan is not None:
         set_damping(scene.ip2, scene.opts.betan)
@@ -811,6 +900,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
     opts = scene.opts
     for fid in scene.lock_ids:
         O.bodies.erase(fid)
+    if opts.vib_gamma > 0:
+        vibration_on(scene)
     if not record:
         scene.run(opts.t_max)
         return [], {"T_d_s": None, "blocked": False, "outcome": "no-record", "sim_end_s": opts.t_max}, []
@@ -1004,6 +1095,9 @@ def run_case(opts):
         "engines": [type(e).__name__ for e in O.engines],
         "iphys": sorted({type(i.phys).__name__ for i in O.interactions if i.isReal}),
         "menisci": getattr(scene, "menisci", None),
+        **({"wall_bridges_counts": {"formed": scene.wall_bridges.formed, "ruptured": scene.wall_bridges.ruptured,
+                                    "standing_at_end": scene.wall_bridges.count()}}
+           if getattr(scene, "wall_bridges", None) else {}),
         "snapshots": {"file": "snapshots.npz", "frames": [f[0] for f in snapshots.frames],
                       "slice_half_m": params.SNAPSHOT_SLICE, "profile_z_m": [float(z) for z in snapshots.z]},
         "threads": opts.threads, "yade_version": yade.config.revision,

@@ -13,6 +13,10 @@ upper sphere is recorded (fz < 0: attraction). Laws:
                   force the tables give (YADE's interpolation re-done in Python) and the direct
                   Laplace-Young force at that gap;
   viscel          ViscElCapMat, CapillarType "Willett_numeric", bridge volume Vb, theta 0;
+  viscel-cap      the same (silo.py's constant-volume law; its name in the JSON);
+  wall            one sphere beside a vertical wall facet (Hertz-Mindlin contact) with silo.py's wall
+                  bridge (wall_bridges.WallBridges, Vb, theta 0); the JSON adds the analytic force
+                  (wall_bridges.sphere_plane_force) and the rupture gap (wall_bridges.rupture_gap);
   hertz-adhesion  Ip2_FrictMat_FrictMat_MindlinPhys(gamma) + Mindlin(includeAdhesion=True).
 Output: one JSON with, per law, the inputs and a list of points {gap_m, fz_N, f_attr_N, ...}.
 Bad options: exit 2 with a one-line message.
@@ -33,7 +37,7 @@ import params  # noqa: E402
 import capillary  # noqa: E402
 import capillary_tables  # noqa: E402
 
-LAWS = ("scholtes", "viscel", "hertz-adhesion")
+LAWS = ("scholtes", "viscel", "viscel-cap", "hertz-adhesion", "wall")
 DEFAULT_GAPS = (-2e-5, -5e-6, 0.0, 1e-5, 5e-5, 1e-4, 2e-4, 3e-4, 3.3e-4, 3.5e-4, 5e-4, 8e-4,
                 1.0e-3, 1.2e-3)
 APPROACH_GAP = -1e-7        # first contact that creates the bridges (m)
@@ -97,7 +101,9 @@ def _scene(law, a):
     O.reset()
     gamma = a.force_factor * params.GAMMA
     cap = None
-    if law == "viscel":
+    if law == "wall":
+        return _wall_scene(a, gamma)
+    if law in ("viscel", "viscel-cap"):
         mat = ViscElCapMat(tc=params.hertz_contact_time(), en=params.restitution(), et=params.restitution(),
                            density=params.RHO_P, frictionAngle=math.atan(params.MU_ST_DRY), Capillar=True,
                            CapillarType="Willett_numeric", Vb=a.vb, gamma=gamma, theta=0.0, dcap=0.0)
@@ -125,8 +131,65 @@ def _scene(law, a):
     return cap
 
 
+WALL_X = 0.05               # the wall facet of the "wall" geometry: the plane x = WALL_X (m)
+
+
+def _wall_scene(a, gamma):
+    """A fixed sphere at the vertical wall x = WALL_X (two facets) with the wall-bridge engine."""
+    import wall_bridges
+    from yade import O, utils
+    from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Facet_Aabb, InteractionLoop,
+                              Ig2_Facet_Sphere_ScGeom, Ip2_FrictMat_FrictMat_MindlinPhys,
+                              Law2_ScGeom_MindlinPhys_Mindlin, NewtonIntegrator, PyRunner, FrictMat)
+    mat = FrictMat(young=params.E_P, poisson=params.NU_P, density=params.RHO_P,
+                   frictionAngle=math.atan(params.MU_ST_DRY))
+    O.materials.append(mat)
+    x, h = WALL_X, 0.02
+    corners = [(x, -h, -h), (x, h, -h), (x, h, h), (x, -h, h)]
+    for tri in ((corners[0], corners[1], corners[2]), (corners[0], corners[2], corners[3])):
+        O.bodies.append(utils.facet(tri, fixed=True, material=mat))
+    sid = O.bodies.append(utils.sphere((x - a.radius - APPROACH_GAP, 0, 0), a.radius, fixed=True, material=mat))
+    lines = {"+x": [((x, -1.0), (x, 1.0))]}
+    engine = wall_bridges.WallBridges([sid], lines, gamma, a.vb)
+    sys.modules["__main__"].__dict__["_two_body_wall"] = engine
+    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()]),
+                 InteractionLoop([Ig2_Facet_Sphere_ScGeom(hertzian=True)],
+                                 [Ip2_FrictMat_FrictMat_MindlinPhys(betan=params.HC, betas=params.HC)],
+                                 [Law2_ScGeom_MindlinPhys_Mindlin()]),
+                 PyRunner(iterPeriod=1, command="_two_body_wall()"), NewtonIntegrator(gravity=(0, 0, 0))]
+    O.dt = params.DT_PAPER
+    return engine
+
+
+def _measure_wall(a, gaps):
+    """Force on the sphere (x component; > 0 towards the wall) against its gap to the wall."""
+    import wall_bridges
+    from yade import O
+    engine = _scene("wall", a)
+    O.step()
+    O.step()
+    sid = len(O.bodies) - 1
+    gamma = a.force_factor * params.GAMMA
+    points = []
+    for g in gaps:
+        O.bodies[sid].state.pos = (WALL_X - a.radius - g, 0, 0)
+        O.step()
+        O.step()
+        fx = O.forces.f(sid)[0]
+        analytic = float(wall_bridges.sphere_plane_force(g, a.radius, a.vb, gamma))
+        ruptured = g >= float(wall_bridges.rupture_gap(a.radius, a.vb))
+        points.append({"gap_m": g, "fx_N": fx, "f_attr_N": fx, "bridges": engine.count(),
+                       "analytic_N": 0.0 if ruptured else analytic})
+    return {"law": "wall", "points": points, "vb_m3": a.vb, "gamma_N_m": gamma, "theta_deg": 0.0,
+            "rupture_gap_m": float(wall_bridges.rupture_gap(a.radius, a.vb)),
+            "contact_force_plane_N": float(wall_bridges.sphere_plane_force(0.0, a.radius, a.vb, gamma)),
+            "sign": "fx_N is the x force on the sphere (> 0: towards the wall, attraction)"}
+
+
 def _measure(law, a, gaps):
     from yade import O
+    if law == "wall":
+        return _measure_wall(a, gaps)
     cap = _scene(law, a)
     O.step()
     O.step()
@@ -160,7 +223,7 @@ def _measure(law, a, gaps):
                     rupture_gap_ly_m=branch[1] * a.radius, menisci_after_approach=checked,
                     bridge=capillary.bridge_properties(a.u_star, a.radius, cap.surfaceTension),
                     tables_dir=os.path.relpath(os.path.abspath(a.tables_dir), os.path.dirname(HERE)))
-    elif law == "viscel":
+    elif law in ("viscel", "viscel-cap"):
         info.update(capillar_type="Willett_numeric", vb_m3=a.vb, gamma_N_m=a.force_factor * params.GAMMA, theta_deg=0.0)
     else:
         info.update(gamma_N_m=a.force_factor * params.GAMMA,
