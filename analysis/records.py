@@ -52,19 +52,62 @@ STALL_MIN_S = 0.05      # a stall: no sphere leaves the silo for at least this l
 def stalls(t, n, min_s=STALL_MIN_S):
     """Intermittency of a discharge from n_in_silo(t): the stalls (no sphere leaves for at least
     min_s, s) that are followed by a restart (spheres leave again), their durations (s), and
-    the fraction of the flowing time (t[0] to the last exit) spent in them. A final stall with
+    the fraction of the flowing time (first exit to last exit) spent in them. The wait before
+    the first sphere leaves is the start-up delay (`startup_s`), not a stall; a final stall with
     no restart (an arch, a residue, the end of the record) is not counted. Dict of numbers."""
     t, n = np.asarray(t, float), np.asarray(n, float)
     exits = np.flatnonzero(np.diff(n) < 0) + 1           # samples at which spheres have left
     if len(exits) == 0:
-        return {"min_s": min_s, "n": 0, "durations_s": [], "fraction": 0.0, "longest_s": 0.0}
-    times = np.concatenate([[t[0]], t[exits]])
+        return {"min_s": min_s, "n": 0, "durations_s": [], "fraction": 0.0, "longest_s": 0.0, "startup_s": None}
+    times = t[exits]
     gaps = np.diff(times)
     durations = [round(float(g), 4) for g in gaps if g >= min_s - 1e-9]
-    flowing = float(times[-1] - t[0])
+    flowing = float(times[-1] - times[0])
     return {"min_s": min_s, "n": len(durations), "durations_s": durations,
             "fraction": round(sum(durations) / flowing, 4) if flowing > 0 else 0.0,
-            "longest_s": max(durations, default=0.0)}
+            "longest_s": max(durations, default=0.0), "startup_s": round(float(times[0] - t[0]), 4)}
+
+
+SLOW_WINDOW_S = 0.05    # slow_fraction: discharge rates over windows of this length ...
+SLOW_RATE = 0.25        # ... below this fraction of the dry mean rate count as slow
+
+
+def slow_fraction(t, mass, dry_rate, window=SLOW_WINDOW_S, threshold=SLOW_RATE):
+    """Hang-ups a stall rule misses: the fraction of the flowing time, cut into windows of
+    `window` s from the first exit to the last, whose mean discharge rate (kg/s, from
+    mass_in_silo) is below threshold x dry_rate (kg/s), counting only slow windows followed by a
+    faster one (a restart). Dict: fraction, slow windows, windows, flowing time (s)."""
+    t, mass = np.asarray(t, float), np.asarray(mass, float)
+    moved = np.flatnonzero(np.diff(mass) < 0)
+    if len(moved) == 0 or dry_rate <= 0:
+        return {"fraction": 0.0, "slow_windows": 0, "windows": 0, "flowing_s": 0.0}
+    t0, t1 = t[moved[0]], t[moved[-1] + 1]
+    edges = np.arange(t0, t1 + 1e-9, window)
+    if len(edges) < 2:
+        return {"fraction": 0.0, "slow_windows": 0, "windows": 0, "flowing_s": round(float(t1 - t0), 4)}
+    m = np.interp(edges, t, mass)
+    rate = -np.diff(m) / window
+    slow = rate < threshold * dry_rate
+    fast_later = np.concatenate([np.logical_or.accumulate(~slow[::-1])[::-1][1:], [False]])
+    restarted = slow & fast_later                     # a faster window follows: the flow restarted
+    return {"fraction": round(float(restarted.sum()) / len(rate), 4), "slow_windows": int(restarted.sum()),
+            "windows": int(len(rate)), "flowing_s": round(float(edges[-1] - edges[0]), 4)}
+
+
+def startup_and_steady(t, mass, first=0.1, last=0.9):
+    """Start-up delay and steady rate of a discharge from mass_in_silo(t) (kg): the time (s) until
+    `first` of the initial mass has left, and the mean rate (kg/s) between `first` and `last` of it
+    (None when the record does not reach that fraction)."""
+    t, mass = np.asarray(t, float), np.asarray(mass, float)
+    gone = 1.0 - mass / mass[0]
+
+    def reach(f):
+        i = np.flatnonzero(gone >= f)
+        return float(np.interp(f, gone[i[0] - 1:i[0] + 1], t[i[0] - 1:i[0] + 1])) if len(i) and i[0] > 0 else None
+    t_first, t_last = reach(first), reach(last)
+    rate = (last - first) * mass[0] / (t_last - t_first) if t_first is not None and t_last is not None else None
+    return {"t_first_s": None if t_first is None else round(t_first, 4),
+            "steady_rate_kg_s": None if rate is None else round(float(rate), 5), "first": first, "last": last}
 
 
 class RecordError(ValueError):

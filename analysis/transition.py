@@ -567,7 +567,7 @@ def cell_stats(rows):
     censored = [x for x in rows if x["outcome"] == records.CENSORED]
     alphas = [x for x in rows if x["alpha"] is not None]
     lams = [x for x in rows if x["lam"] is not None]
-    stall_rows = [x for x in rows if x["outcome"] != "blocked"]
+    stall_rows = [x for x in rows if x["outcome"] not in ARCHED]   # an arch's final stall is no intermittency
     return {
         "K": rows[0]["K"], "cstar": rows[0]["cstar"], "key": _cell_key(rows[0]["K"], rows[0]["cstar"]),
         "n": n, "seeds": [x["seed"] for x in rows], "counts": counts,

@@ -202,17 +202,29 @@ def bridge_properties(u_star, radius=params.D63_M / 2, gamma=params.GAMMA, r=1.0
             "delta1_contact_deg": b["delta1"], "suction_Pa": u_star * gamma / radius}
 
 
-def suction_for_volume(volume, radius=params.D63_M / 2, r=1.0):
-    """u* whose bridge at contact holds `volume` (m^3) between spheres of radii radius/r, radius."""
+def suction_for_volume(volume, radius=params.D63_M / 2, r=1.0, gap=0.0):
+    """u* whose bridge at surface gap `gap` (m) holds `volume` (m^3) between spheres of radii radius/r
+    and radius (m): the suction of a constant-volume bridge. ValueError where no u* in the tables'
+    range [1e-3, UC_MAX] holds it (at large gaps its suction turns negative)."""
     from scipy import optimize
     _check_positive("volume (m^3)", volume)
     v_star = volume / radius ** 3
     lo, hi = 1e-3, capillary_tables.UC_MAX[1.0]
-    f = lambda u: capillary_tables.bridge_at_gap(r, u, 0.0)["V"] - v_star
+
+    def f(u):
+        b = capillary_tables.bridge_at_gap(r, u, gap / radius)
+        return (0.0 if b is None else b["V"]) - v_star
     if not f(hi) < 0 < f(lo):
-        raise ValueError(f"volume {volume} m^3 (V* = {v_star:.3g}) is outside the tables' contact bridges "
-                         f"for u* in [{lo}, {hi}] at radius {radius} m")
+        raise ValueError(f"volume {volume} m^3 (V* = {v_star:.3g}) at gap {gap} m is outside the Laplace-Young "
+                         f"bridges for u* in [{lo}, {hi}] at radius {radius} m")
     return optimize.brentq(f, lo, hi, xtol=1e-10)
+
+
+def constant_volume_force(volume, radius, gap, gamma=params.GAMMA):
+    """Laplace-Young force (N) of a bridge of fixed `volume` (m^3) between two spheres of radius
+    `radius` (m) at surface gap `gap` (m): the reference for Willett's constant-volume bridge."""
+    u = suction_for_volume(volume, radius, 1.0, gap)
+    return capillary_tables.bridge_at_gap(1.0, u, gap / radius)["F"] * 2 * math.pi * gamma * radius
 
 
 def table_force(r1, r2, gap, capillary_pressure, surface_tension, tables_dir=TABLES_DIR):

@@ -59,7 +59,7 @@ OPTIONS = (
                        "bridges, Willett), hertz (c* = 0 only), viscel (Weigert) or hertz-adhesion; "
                        "default params.default_law(c*)"),
     ("walls", str, "dry", "dry, or wet: liquid bridges between spheres and the walls too (wall_bridges.py; "
-                          "needs c* > 0 and a wet law); quote it in a table"),
+                          "none at c* = 0); quote it in a table"),
     ("vib_gamma", float, 0.0, "vertical vibration from the opening (modulated gravity): Gamma = A omega^2 / g "
                               "in [0, 1]; 0 = none"),
     ("vib_freq", float, 30.0, "frequency of the vibration, Hz, in [1, 200] (used when --vib-gamma > 0)"),
@@ -205,9 +205,8 @@ def validate(opts, out=True):
         params._check("--phi-w", opts.phi_w, 0.0, 60.0)
     if opts.walls not in params.WALLS:
         raise ValueError(f"--walls must be one of {params.WALLS}, got {opts.walls!r}")
-    if opts.walls == "wet" and (opts.cstar == 0 or opts.law in ("hertz", "viscel")):
-        raise ValueError(f"--walls wet needs c* > 0 and a law with bridges (scholtes, viscel-cap, hertz-adhesion), "
-                         f"got c* {opts.cstar} with --law {opts.law}")
+    if opts.walls == "wet" and opts.cstar > 0 and opts.law == "viscel":
+        raise ValueError("--walls wet: law viscel bridges the walls itself (Weigert); use viscel-cap or scholtes")
     params._check("--vib-gamma", opts.vib_gamma, *params.VIB_GAMMA_RANGE)
     params._check("--vib-freq", opts.vib_freq, *params.VIB_FREQ_RANGE)
     if opts.betan is not None:
@@ -264,7 +263,7 @@ def run_inputs(opts):
                                   else "on during fill")
     if opts.walls == "wet":             # absent when dry: the records made before --walls stay valid
         cal = calibration(opts)
-        out["wall_bridges"] = {
+        out["wall_bridges"] = None if params.gamma_eff(opts.cstar, cal) == 0 else {
             "model": ("sphere-plane constant-volume bridge, Rabinovich 2005 eq. 19-20, rupture Willett 2000 eq. 15 "
                       "with R_eff = 2R (yade_scripts/wall_bridges.py); switched on after the fill"),
             "gamma_eff_N_m": params.gamma_eff(opts.cstar, cal), "Vb_m3": cal["Vb_m3"],
@@ -733,8 +732,8 @@ def fill(scene):
         add_bridges(scene)
     if scene.opts.law == "viscel-cap" and scene.opts.cstar > 0:
         viscel_bridges_on(scene)
-    if scene.opts.walls == "wet":
-        wall_bridges_on(scene)
+    if scene.opts.walls == "wet" and params.gamma_eff(scene.opts.cstar, scene.cal) > 0:
+        wall_bridges_on(scene)        # c* = 0 (or K = 0): no liquid, no wall bridge
     restore_friction(scene.mat_p, scene.sphere_ids, scene.opts.cstar, scene.mat_w, scene.opts.mu, scene.opts.phi_w)
     if scene.opts.betan is not None:
         set_damping(scene.ip2, scene.opts.betan)
