@@ -2,8 +2,8 @@
 
 Usage (SI units throughout):
     yade -n -j1 -x yade_scripts/silo.py --cstar 0.25 --out results/dem/cstar-0.25 \\
-         [--particles 3000] [--seed 1] [--dt 2e-5] [--hopper pyramid|wedge] \\
-         [--t-max 60] [--threads 1] [--law hertz|viscel] [--outlet 0.0425] \\
+         [--particles 3000] [--seed 1] [--dt {DT}] [--hopper pyramid|wedge] \\
+         [--t-max 60] [--threads 1] [--law hertz|hertz-adhesion|viscel|scholtes] [--outlet 0.0425] \\
          [--force-factor F] [--vb V] [--scale S] [--force]
     yade-batch -j 2 --job-threads=1 yade_scripts/sweep.table yade_scripts/silo.py
       (table mode: parameters from the table's columns, see readParamsFromTable below;
@@ -15,15 +15,25 @@ outlet plane, sigma_n_Pa averaged over WALL_STRESS_WINDOW after opening) and
 OUT/meta.json (every input, from params.py; every outcome; status "complete").
 Files are written to temporary names and renamed; meta.json is written last and
 removed first, so a killed run never looks complete. A case whose meta.json is
-complete with the same inputs is skipped (use --force to rerun).
+complete with the same inputs is skipped (use --force to rerun). One run writes a case
+folder at a time (OUT/.silo.lock holds its pid). A full disk, a folder that cannot be
+written or a corrupt saved fill ends the run with one line naming the path (exit status
+1); bad options exit with status 2.
 
 Every physical parameter comes from params.py (read its docstring for the
 contact-law mapping and the CALIBRATION block).
 """
 import argparse
+import contextlib
+import errno
+import fcntl
+import gzip
+import hashlib
 import json
 import math
 import os
+import shutil
+import socket
 import sys
 import tempfile
 import time
@@ -116,12 +126,14 @@ def parse_options(argv):
     if os.environ.get("YADE_BATCH"):                      # yade-batch sets YADE_BATCH=table:line
         opts = _table_options()
     else:
-        p = argparse.ArgumentParser(prog="yade -n -x yade_scripts/silo.py", description=__doc__,
+        p = argparse.ArgumentParser(prog="yade -n -x yade_scripts/silo.py",
+                                    description=__doc__.replace("{DT}", "%g" % params.DT),
                                     formatter_class=_HelpFormatter)
         p.add_argument("--out", required=True, help="output folder of the case (a scratch folder for trials)")
         for name, kind, default, text in OPTIONS:
-            p.add_argument("--" + name.replace("_", "-"), type=kind, default=default,
-                           required=(name == "cstar"), help=text)
+            required = name == "cstar"                    # a required option shows no default
+            p.add_argument("--" + name.replace("_", "-"), type=kind,
+                           default=argparse.SUPPRESS if required else default, required=required, help=text)
         p.add_argument("--force", action="store_true",
                        help="replace a complete record made with other inputs (its files are removed first)")
         opts = p.parse_args(argv)
@@ -150,24 +162,62 @@ def max_particles(scale=1.0):
     return per_row ** 2 * layers
 
 
-def check_out(out):
-    """Refuse an --out that cannot be a case folder, before anything is made (ValueError)."""
+class EnvironmentProblem(Exception):
+    """A full disk, a folder that cannot be written or a corrupt saved fill: one line naming the
+    path and the remedy (exit status 1)."""
+
+
+SPACE_MARGIN = 1 << 20       # bytes left free beyond a write's expected size (and the least free space)
+
+
+def nearest_folder(path):
+    """The nearest existing ancestor of path (path itself if it exists)."""
+    parent = os.path.abspath(path)
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    return parent
+
+
+def check_space(path, nbytes, option):
+    """EnvironmentProblem unless the file system of `path` has nbytes (expected size, bytes) plus a
+    margin (the larger of SPACE_MARGIN and 10 %) free: a write that would fill the disk fails
+    before it starts, not half-way."""
+    need = nbytes + max(SPACE_MARGIN, nbytes // 10)
+    free = shutil.disk_usage(nearest_folder(path)).free
+    if free < need:
+        raise EnvironmentProblem(f"{option} {path}: disk full ({free} bytes free, {need} needed): free space "
+                                 f"there or give {option} on another disk")
+
+
+def os_problem(err, path, option):
+    """An EnvironmentProblem for an OSError on `path` (one line with the remedy)."""
+    if err.errno in (errno.ENOSPC, errno.EDQUOT):
+        remedy = f"free space there or give {option} on another disk"
+    elif err.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        remedy = f"make it writable or give another {option}"
+    else:
+        remedy = f"check the path or give another {option}"
+    return EnvironmentProblem(f"{option} {path}: {err.strerror or err}: {remedy}")
+
+
+def check_out(out, option="--out"):
+    """Refuse an --out (or --vtk, named by `option`) that cannot be a case folder, before anything
+    is made: ValueError (usage), EnvironmentProblem for a disk without SPACE_MARGIN free."""
     path = os.path.abspath(out)
     if os.path.exists(path) and not os.path.isdir(path):
-        raise ValueError(f"--out {out!r} is a file, not a folder")
-    parent = path
-    while not os.path.exists(parent):                   # the nearest existing ancestor
-        parent = os.path.dirname(parent)
+        raise ValueError(f"{option} {out!r} is a file, not a folder")
+    parent = nearest_folder(path)
     if not os.path.isdir(parent):
-        raise ValueError(f"--out {out!r}: {parent!r} is a file, so no folder can be made under it")
+        raise ValueError(f"{option} {out!r}: {parent!r} is a file, so no folder can be made under it")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise ValueError(f"--out {out!r}: {parent!r} is not writable")
+        raise ValueError(f"{option} {out!r}: {parent!r} is not writable")
     try:                                                # root passes os.access; a probe does not lie
         fd, probe = tempfile.mkstemp(prefix=".silo-probe-", dir=parent)
         os.close(fd)
         os.remove(probe)
     except OSError as err:
-        raise ValueError(f"--out {out!r}: cannot write in {parent!r} ({err.strerror})") from None
+        raise ValueError(f"{option} {out!r}: cannot write in {parent!r} ({err.strerror})") from None
+    check_space(out, 0, option)
 
 
 def validate(opts, out=True):
@@ -216,7 +266,7 @@ def validate(opts, out=True):
     if out:
         check_out(opts.out)
         if opts.vtk is not None:
-            check_out(opts.vtk)
+            check_out(opts.vtk, "--vtk")
 
 
 def calibration(opts):
@@ -367,6 +417,52 @@ def fill_path(opts):
     return os.path.join(opts.fill_cache, f"fill-{key}.bin.gz"), inputs
 
 
+FILL_BYTES_PER_SPHERE = 2000    # gzip-compressed saved fill, bytes per sphere (1,400 measured at 200 spheres)
+
+
+class CorruptFill(Exception):
+    """A saved fill whose bytes do not match the checksum of its index (.json), or that cannot be read."""
+
+
+def load_fill(path, inputs):
+    """O.stringToScene of the saved fill `path` after checking it against the sha256 in its index
+    (.json beside it); returns the index. CorruptFill when unreadable, truncated or altered."""
+    from yade import O
+    try:
+        with open(path[:-len(".bin.gz")] + ".json") as f:
+            saved = json.load(f)
+        with open(path, "rb") as f:
+            data = f.read()
+    except (OSError, ValueError) as err:
+        raise CorruptFill(f"index or fill unreadable: {err}") from None
+    if not isinstance(saved, dict) or "sha256" not in saved:
+        raise CorruptFill("its index has no checksum")
+    if hashlib.sha256(data).hexdigest() != saved["sha256"]:
+        raise CorruptFill(f"sha256 of its {len(data)} bytes differs from the index's")
+    if saved.get("inputs") != json.loads(json.dumps(inputs)):
+        raise CorruptFill("its inputs differ from this case's")
+    try:
+        scene = gzip.decompress(data)
+    except (OSError, EOFError, ValueError) as err:
+        raise CorruptFill(f"gzip: {err}") from None
+    O.stringToScene(scene)
+    return saved
+
+
+def move_aside(path):
+    """Rename a corrupt fill (and its index) to *.corrupt-<unix time>.*; returns the new fill name."""
+    stem, stamp = path[:-len(".bin.gz")], int(time.time())
+    aside = f"{stem}.corrupt-{stamp}.bin.gz"
+    for src, dest in ((path, aside), (stem + ".json", f"{stem}.corrupt-{stamp}.json")):
+        try:
+            os.replace(src, dest)
+        except FileNotFoundError:
+            pass
+        except OSError as err:
+            raise os_problem(err, src, "--fill-cache") from None
+    return aside
+
+
 def build(opts, cal):
     """The fill scene: walls, lock, the sphere cloud and the engines of the fill family.
     Returns the Python-side description a saved fill carries in its .json."""
@@ -404,11 +500,22 @@ class Scene:
         if not os.path.exists(path):
             self.make_fill(path, inputs)
             self.fill_made = True
-        with open(path[:-len(".bin.gz")] + ".json") as f:
-            saved = json.load(f)
-        if saved["inputs"] != json.loads(json.dumps(inputs)):
-            raise RuntimeError(f"saved fill {path}: its inputs differ from this case's (delete it)")
-        O.load(path)
+        try:
+            saved = load_fill(path, inputs)
+        except CorruptFill as why:
+            if self.fill_made:
+                raise EnvironmentProblem(f"--fill-cache {path}: the fill just saved reads back corrupt ({why}): "
+                                         "check the disk or give another --fill-cache") from None
+            aside = move_aside(path)
+            print(f"[silo] saved fill {path} is corrupt ({why}): moved aside to {aside}; making it again",
+                  flush=True)
+            self.make_fill(path, inputs)
+            self.fill_made = True
+            try:
+                saved = load_fill(path, inputs)
+            except CorruptFill as why2:
+                raise EnvironmentProblem(f"--fill-cache {path}: corrupt again after a rebuild ({why2}): "
+                                         "check the disk or give another --fill-cache") from None
         self.fill_sim_s, self.fill_wall_s = saved["fill_sim_s"], saved["fill_wall_s"]
         self.fill_cpu_s = saved.get("fill_cpu_s")
         self.walls = [(fid, z0, z1, np.array(n), area) for fid, z0, z1, n, area in saved["walls"]]
@@ -427,16 +534,35 @@ class Scene:
         """Build the cloud, let it fall and settle on the lock at FILL_MU, save it atomically."""
         from yade import O
         wall0, cpu0 = time.time(), time.process_time()
+        folder = os.path.dirname(path)
+        try:                                       # a cache that cannot take the fill: before the work
+            os.makedirs(folder, exist_ok=True)
+            fd, probe = tempfile.mkstemp(prefix=".silo-probe-", dir=folder)
+            os.close(fd)
+            os.remove(probe)
+        except OSError as err:
+            raise os_problem(err, folder, "--fill-cache") from None
+        check_space(folder, FILL_BYTES_PER_SPHERE * self.opts.particles, "--fill-cache")
         info = build(self.opts, self.cal)
         self.sphere_ids = info["sphere_ids"]
         t_fill = settle(self, params.FILL_V_SETTLED, 0.3, params.FILL_T_MAX, label="fill")
-        os.makedirs(os.path.dirname(path), exist_ok=True)
-        tmp = f"{path[:-len('.bin.gz')]}.{os.getpid()}.tmp.bin.gz"
-        O.save(tmp)
+        # YADE's O.save loops for ever on a full disk (ENOSPC): the scene is serialised in memory
+        # (the same boost archive O.save writes, gzip-compressed) and written from Python
+        data = gzip.compress(O.sceneToString(), mtime=0)
         info.update(inputs=inputs, fill_sim_s=round(t_fill, 4), fill_wall_s=round(time.time() - wall0, 2),
-                    fill_cpu_s=round(time.process_time() - cpu0, 2))
-        write_atomic(path[:-len(".bin.gz")] + ".json", json.dumps(info) + "\n")
-        os.replace(tmp, path)                      # the .bin.gz last: it is what "exists" tests
+                    fill_cpu_s=round(time.process_time() - cpu0, 2), sha256=hashlib.sha256(data).hexdigest())
+        index = json.dumps(info) + "\n"
+        check_space(folder, len(data) + len(index), "--fill-cache")
+        tmp = f"{path[:-len('.bin.gz')]}.{os.getpid()}.tmp.bin.gz"
+        write_bytes_atomic(tmp, data, "--fill-cache", publish=False)
+        try:
+            write_atomic(path[:-len(".bin.gz")] + ".json", index, "--fill-cache")
+            os.replace(tmp, path)                  # the .bin.gz last: it is what "exists" tests
+        except OSError as err:
+            raise os_problem(err, path, "--fill-cache") from None
+        finally:
+            if os.path.exists(tmp):
+                os.remove(tmp)
         print(f"[silo] fill saved: {path} ({t_fill:.2f} s simulated, {time.time() - wall0:.0f} s wall)", flush=True)
 
     def run(self, t):
@@ -761,17 +887,22 @@ class Snapshots:
 def write_npz(path, arrays):
     """np.load-able .npz written atomically with fixed zip dates, so that the same arrays give
     the same bytes (np.savez stamps the wall clock)."""
+    write_bytes_atomic(path, npz_bytes(arrays))
+
+
+def npz_bytes(arrays):
+    """The bytes of write_npz's file (made in memory)."""
     import io
     import zipfile
-    tmp = path + ".tmp"
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
         for name, arr in arrays.items():
             buf = io.BytesIO()
             np.lib.format.write_array(buf, np.asarray(arr), allow_pickle=False)
             info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
             z.writestr(info, buf.getvalue())
-    os.replace(tmp, path)
+    return out.getvalue()
 
 
 def add_vtk(opts):
@@ -899,11 +1030,28 @@ def scripts_sha256():
             for name in ("silo.py", "params.py")}
 
 
-def write_atomic(path, text):
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
+def write_bytes_atomic(path, data, option="--out", publish=True):
+    """Write `data` (bytes) to path + ".tmp" and rename it to path (publish=False: write `path`
+    itself, a temporary name). The free space is checked first; an OSError (full disk,
+    read-only) removes what was written and becomes an EnvironmentProblem naming `option`."""
+    check_space(path, len(data), option)
+    tmp = path + ".tmp" if publish else path
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        if publish:
+            os.replace(tmp, path)
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise os_problem(err, path, option) from None
+
+
+def write_atomic(path, text, option="--out"):
+    """Text file written atomically (write_bytes_atomic)."""
+    write_bytes_atomic(path, text.encode(), option)
 
 
 def csv_text(header, rows, fmt):
@@ -930,6 +1078,55 @@ def existing_case(out):
     return meta, meta.get("status") == "complete"
 
 
+LOCK_NAME = ".silo.lock"
+
+
+def take_lock(out):
+    """One writer per case folder: an flock on out/.silo.lock holding "pid host" of this run,
+    taken before any work. ValueError naming the holder when another live run holds it; the
+    lock file of a run that died (no flock on it) is taken over with a message. Returns the
+    handle release_lock takes."""
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as err:
+        raise os_problem(err, out, "--out") from None
+    path = os.path.join(out, LOCK_NAME)
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as err:
+            raise os_problem(err, path, "--out") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 200).decode(errors="replace").split()
+            os.close(fd)
+            raise ValueError(f"--out {out} is being written by another run (pid {' on '.join(holder) or '?'}, "
+                             f"lock {path}): wait for it to end, or give another --out") from None
+        try:
+            same = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:                                # else the holder removed it meanwhile: lock the new one
+            break
+        os.close(fd)
+    old = os.read(fd, 200).decode(errors="replace").split()
+    if old:
+        print(f"[silo] {path}: stale lock of pid {' on '.join(old)} (that run is no longer running) "
+              "taken over", flush=True)
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()} {socket.gethostname()}\n".encode(), 0)
+    return fd, path
+
+
+def release_lock(lock):
+    """Remove the lock file taken by take_lock and release it."""
+    fd, path = lock
+    with contextlib.suppress(OSError):
+        os.remove(path)
+    os.close(fd)
+
+
 def prepare_out(opts, inputs):
     """Decide what to do with the case folder before any work (no file touched on refusal).
 
@@ -946,18 +1143,34 @@ def prepare_out(opts, inputs):
         raise ValueError(f"--out {opts.out} holds a complete record made with other inputs ("
                          + "; ".join(diff[:6]) + (f"; and {len(diff) - 6} more" if len(diff) > 6 else "")
                          + "): nothing was touched; give --force to replace it, or another --out")
-    os.makedirs(opts.out, exist_ok=True)
-    for name in os.listdir(opts.out):                   # meta.json first: from here on not complete
-        if name in OUTPUT_FILES or name.endswith(".tmp"):
-            os.remove(os.path.join(opts.out, name))
+    try:
+        os.makedirs(opts.out, exist_ok=True)
+        for name in os.listdir(opts.out):               # meta.json first: from here on not complete
+            if name in OUTPUT_FILES or name.endswith(".tmp"):
+                os.remove(os.path.join(opts.out, name))
+    except OSError as err:
+        raise os_problem(err, opts.out, "--out") from None
     return None
 
 
 def run_case(opts):
-    """Build, fill, discharge and write one case; returns the meta dict."""
+    """Build, fill, discharge and write one case (holding the folder's lock); returns the meta dict."""
+    inputs = run_inputs(opts)
+    made = not os.path.exists(opts.out)
+    lock = take_lock(opts.out)
+    try:
+        return _run_locked(opts, inputs)
+    finally:
+        release_lock(lock)
+        if made:                                        # a failed run leaves no empty folder behind
+            with contextlib.suppress(OSError):
+                os.rmdir(opts.out)
+
+
+def _run_locked(opts, inputs):
+    """run_case once the case folder's lock is held."""
     import yade.config
     from yade import O
-    inputs = run_inputs(opts)
     done = prepare_out(opts, inputs)
     if done is not None:
         print(f"[silo] {opts.out}: complete with the same inputs, skipped", flush=True)
@@ -975,14 +1188,11 @@ def run_case(opts):
     snapshots = Snapshots(opts)
     rows, outcome, stress = discharge(scene, snapshots=snapshots)
     wall, cpu = time.time() - wall0, time.process_time() - cpu0
-    written = [os.path.join(opts.out, "record.csv")]
-    write_atomic(written[0],
-                 csv_text(("t_s", "h_m", "mass_in_silo_kg", "n_in_silo"), rows, ("%.4f", "%.6f", "%.6f", "%d")))
-    written.append(os.path.join(opts.out, "snapshots.npz"))
-    write_npz(written[-1], snapshots.arrays())
+    files = {"record.csv": csv_text(("t_s", "h_m", "mass_in_silo_kg", "n_in_silo"), rows,
+                                    ("%.4f", "%.6f", "%.6f", "%d")).encode(),
+             "snapshots.npz": npz_bytes(snapshots.arrays())}
     if stress:
-        written.append(os.path.join(opts.out, "wall_stress.csv"))
-        write_atomic(written[-1], csv_text(("z_m", "sigma_n_Pa", "area_m2"), stress, ("%.4f", "%.3f", "%.6e")))
+        files["wall_stress.csv"] = csv_text(("z_m", "sigma_n_Pa", "area_m2"), stress, ("%.4f", "%.3f", "%.6e")).encode()
     meta = {
         "case": os.path.basename(os.path.normpath(opts.out)),
         "inputs": inputs,
@@ -1014,8 +1224,12 @@ def run_case(opts):
     if opts.vtk is not None:
         meta["vtk"] = {"folder": opts.vtk, "every_s": opts.vtk_every,
                        "files": len([f for f in os.listdir(opts.vtk) if f.endswith(".vtu")])}
-    written.append(meta_path)
-    write_atomic(meta_path, json.dumps(meta, indent=1, sort_keys=False) + "\n")
+    files["meta.json"] = (json.dumps(meta, indent=1, sort_keys=False) + "\n").encode()
+    check_space(opts.out, sum(map(len, files.values())), "--out")    # every file, before the first
+    written = []
+    for name, data in files.items():                                 # meta.json last
+        written.append(os.path.join(opts.out, name))
+        write_bytes_atomic(written[-1], data)
     left = rows[-1][3] if rows else 0
     print(f"[silo] done {meta['case']}: h_bed {h_bed:.4f} m, {outcome['outcome']}, T_d "
           f"{'%.2f s' % outcome['T_d_s'] if outcome['T_d_s'] is not None else 'none'}, {left} spheres left, "
@@ -1031,6 +1245,12 @@ def main(argv):
     except ValueError as err:       # every refusal comes before the scene is built
         print(f"silo.py: error: {err}", file=sys.stderr, flush=True)
         sys.exit(2)
+    except EnvironmentProblem as err:   # disk full, not writable, corrupt saved fill
+        print(f"silo.py: error: {err}", file=sys.stderr, flush=True)
+        sys.exit(1)
+    except OSError as err:              # any other file problem: one line, not a traceback
+        print(f"silo.py: error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr, flush=True)
+        sys.exit(1)
 
 
 if __name__ == "__main__":
