@@ -201,19 +201,7 @@ def test_strong_bridges_block_a_narrow_outlet(run_yade, tmp_path):
     assert meta["inputs"]["friction"]["mu_st"] == pytest.approx(0.81)
 
 
-@requires_yade
-@pytest.mark.yade
-@pytest.mark.parametrize("args, message", [
-    (("--cstar", 1.5), "--cstar must be in [0.0, 1.0], got 1.5"),
-    (("--cstar", 0, "--hopper", "cone"), "--hopper must be one of ('pyramid', 'wedge'), got 'cone'"),
-    (("--cstar", 0, "--dt", 1e-4), "--dt must be in [1e-08, 4.95"),
-    (("--cstar", 0.5, "--law", "hertz"), "law 'hertz' has no capillary bridge"),
-])
-def test_bad_options_are_refused(run_yade, tmp_path, args, message):
-    proc = run_yade(SILO, *args, "--out", tmp_path, timeout=60, check=False)
-    assert proc.returncode != 0
-    assert message in proc.stdout + proc.stderr
-    assert not (tmp_path / "meta.json").exists() and not (tmp_path / "record.csv").exists()
+# the option refusals run in plain Python: tests/test_reliability_silo_io.py
 
 
 def test_beverloo_check_of_the_committed_dry_record():

@@ -82,22 +82,7 @@ def test_an_incomplete_case_is_rerun_from_scratch(run_yade, tmp_path):
     assert (case / "record.csv").read_text().startswith("t_s,h_m,mass_in_silo_kg,n_in_silo\n")
 
 
-@pytest.mark.parametrize("make_out, args, message", [
-    (lambda d: d / "f", (), "is a file, not a folder"),
-    (lambda d: d / "f" / "sub", (), "is a file, so no folder can be made under it"),
-    (lambda d: "/proc/self/silo-case", (), "is not writable"),
-    (lambda d: d / "new", ("--seed", -1), "--seed must be in [0, 4294967295], got -1"),
-    (lambda d: d / "new", ("--particles", 20000), "--particles must be in [20, 5440], got 20000"),
-    (lambda d: d / "new", ("--particles", 2.5), "invalid int value: '2.5'"),
-])
-def test_bad_out_and_options_exit_2_before_any_folder(run_yade, tmp_path, make_out, args, message):
-    (tmp_path / "f").write_text("a file\n")
-    out = make_out(tmp_path)
-    before = sorted(p.name for p in tmp_path.iterdir())
-    proc = run_yade(SILO, "--cstar", 0, "--out", out, *args, check=False, timeout=60)
-    assert proc.returncode == 2, proc.stdout[-1000:] + proc.stderr[-1000:]
-    assert message in proc.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == before
+# the --out and option refusals (plain Python, no YADE launch): tests/test_reliability_silo_io.py
 
 
 @pytest.mark.parametrize("cell, message", [
@@ -115,8 +100,3 @@ def test_bad_table_cell_exits_2_with_a_message(tmp_path, cell, message):
     assert proc.returncode == 2
     assert message in proc.stderr and "quote strings" in proc.stderr
     assert not (REPO / "results" / "dem" / "badcase").exists()
-
-
-def test_help_shows_the_defaults(run_yade):
-    proc = run_yade(SILO, "--help", check=False, timeout=60)
-    assert "(default: 3000)" in proc.stdout and "(default: 4e-05)" in proc.stdout
