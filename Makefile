@@ -88,8 +88,15 @@ FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES
 figures: $(FIGURE_OUTPUTS)
 	@echo "figures: current: results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}"
 
+# The records were made by older scene code (their scripts_sha256 is not today's); rerunning
+# them is hours of DEM, so they are used with --accept-stale and the report lists them.
 $(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $(SETUP_STAMP)
-	$(PY) -m analysis --results results --figures figures
+	$(PY) -m analysis --results results --figures figures --accept-stale
+
+# An interrupted build (Ctrl-C, SIGTERM) never deletes a committed output: make removes the
+# targets of an interrupted recipe, and the analysis publishes each output by a rename, so
+# without this a signal during publishing would delete the committed report and figures.
+.PRECIOUS: $(FIGURE_OUTPUTS) $(RECORDS)
 
 # The sweep runner (dask.distributed LocalCluster, one single-threaded worker per job) skips
 # complete cases, never writes a case twice or half, and exits non-zero naming every failed
