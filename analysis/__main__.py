@@ -41,13 +41,55 @@ EXIT_USAGE = 2     # a bad argument: a directory or table that does not exist
 
 
 def sources_sha256(repo=REPO):
-    """Short sha256 of the analysis and fracosc sources: names the code that made the outputs
-    without changing them at every unrelated commit."""
-    digest = hashlib.sha256()
-    for path in sorted(list((repo / "analysis").glob("*.py")) + list((repo / "fracosc").glob("*.py"))):
-        digest.update(str(path.relative_to(repo)).encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
+    """Short sha256 of the code of the analysis and fracosc sources (fitting.code_text: comments,
+    docstrings and layout left out): names the code that made the report."""
+    paths = sorted(list((repo / "analysis").glob("*.py")) + list((repo / "fracosc").glob("*.py")))
+    return fitting.code_key([str(p.relative_to(repo)) for p in paths], repo)[:16]
+
+
+SCENE_SCRIPTS = ("silo.py", "params.py")
+
+
+def scene_sha256(repo=REPO):
+    """sha256 of today's scene code, as silo.py records it in meta.json's scripts_sha256."""
+    return {name: hashlib.sha256((repo / "yade_scripts" / name).read_bytes()).hexdigest() for name in SCENE_SCRIPTS}
+
+
+def stale_records(recs, today=None):
+    """[(case, why)] of the records made by other scene code than today's (scripts_sha256 differs)."""
+    today = scene_sha256() if today is None else today
+    out = []
+    for r in recs:
+        made = r.meta.get("scripts_sha256") or {}
+        differ = [name for name in SCENE_SCRIPTS if made.get(name) != today[name]]
+        if differ and not r.meta.get("synthetic"):
+            out.append((r.case, f"stale: made by other scene code ({', '.join(differ)} differ from today's"
+                                f"{', git commit ' + str(r.meta['git_commit']) if r.meta.get('git_commit') else ''})"))
+    return out
+
+
+def stale_section(stale, accepted):
+    """Report section listing the stale records (empty when there are none)."""
+    if not stale:
+        return ""
+    lines = [f"## Stale records\n\n{len(stale)} record(s) were made by other scene code than today's "
+             "(their meta.json `scripts_sha256` of yade_scripts/silo.py and params.py differs) and are used "
+             + ("anyway (`--accept-stale`)" if accepted else "nevertheless") + ". Rerunning them with today's code "
+             "(`sweep.py run ... --force`) would make them current.\n"]
+    lines += [f"- `{case}`: {why}" for case, why in stale]
+    return "\n".join(lines) + "\n"
+
+
+def commands_section(recs, fits, dem):
+    """Report section: the `fracosc fit` command that reproduces each Fig. 7 fit from the CLI."""
+    rows = [(r.case, fitting.cli_command(r, dem)) for r in recs
+            if (fits.get(r.case) or {}).get("fit", {}).get("success")]
+    if not rows:
+        return ""
+    return ("## The fits from the command line\n\nEach record's eq. (8) fit above (sect4) is reproduced by "
+            "`fracosc fit` given the same T, h_bed and final loss (its defaults fit T and take h_bed from "
+            "the first sample, so a bare `fracosc fit record.csv` gives another fit):\n\n"
+            + "\n".join(f"- `{case}`: `{cmd}`" for case, cmd in rows) + "\n")
 
 
 def missing_cases(records_, sweep, refused=()):
@@ -128,6 +170,9 @@ def main(argv=None):
                         "(default <results>/dry-sensitivity)")
     parser.add_argument("--transition-tables", default=str(transition.TABLES_DIR),
                         help="folder of the campaign tables that say which transition cases are planned")
+    parser.add_argument("--accept-stale", action="store_true",
+                        help="use records made by other scene code (meta.json scripts_sha256 differs from "
+                             "today's yade_scripts/silo.py, params.py); the report lists them")
     parser.add_argument("--refit", action="store_true",
                         help="refit every case even when fits.json holds fits of identical inputs")
     parser.add_argument("--snapshots", default=None,
@@ -155,6 +200,7 @@ def main(argv=None):
     recs, refused = records.read_all(dem)
     missing = missing_cases(recs, records.sweep_cases(args.sweep_table), refused)
     problems = data_problems(recs, refused, missing, dem)
+    stale = stale_records(recs)
     snaps = snapshots.prepare(Path(args.snapshots) if args.snapshots else results / "transition",
                               fallback_dirs=() if args.snapshots else (results / "snapshot-cases",))
     problems += snaps.problems
@@ -162,6 +208,11 @@ def main(argv=None):
     if study is not None:                  # issue 12: its problems are data problems too
         print(f"analysis: transition: {len(study.cases)} record(s) accepted from {trans_dir}")
         problems += study.problems
+        stale += stale_records([c.record for c in study.cases])
+    if stale and not args.accept_stale:
+        problems += [(case, why + "; --accept-stale uses it anyway") for case, why in stale]
+    for case, why in stale if args.accept_stale else ():
+        print(f"analysis: WARNING {case}: {why} (used: --accept-stale)", file=sys.stderr)
     print(f"analysis: {len(recs)} record(s) accepted from {dem}"
           + (f", {len(refused)} refused" if refused else ""))
     for r in recs:
@@ -243,7 +294,8 @@ def main(argv=None):
         written = [figs / path.name for path in staged]
 
         code_sha = sources_sha256()
-        fits_doc = {"generated_by": "python3 -m analysis", "sources_sha256": code_sha,
+        fits_doc = {"generated_by": "python -m analysis", "fit_code_sha256": fitting.code_key()[:16],
+                    "numeric_environment": fitting.numeric_environment(),
                     "conventions": fitting.__doc__.split("\n\n")[1].strip(),
                     "fit_problem": fit_problem, "cases": fits, "refused": refused, "missing": missing,
                     "lenient_problems": [f"{case}: {why}" for case, why in problems],
@@ -258,7 +310,9 @@ def main(argv=None):
                             figures_written=written, code_sha=code_sha, problems=problems,
                             shear_summary=shear_summary,
                             snapshots_section=snapshots.section(snaps, [figs / p.name for p in snap_staged]),
-                            extra_sections=transition.report_sections(trans) if trans else ())
+                            extra_sections=[x for x in [commands_section(recs, fits, dem),
+                                                        stale_section(stale, args.accept_stale)] if x]
+                            + (transition.report_sections(trans) if trans else []))
         moves = list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]
         if trans:
             trans_path = results / transition.SUMMARY_NAME

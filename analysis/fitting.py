@@ -26,6 +26,7 @@ Conventions (also written into fits.json and the report):
 """
 import dataclasses
 import hashlib
+import json
 import math
 from pathlib import Path
 
@@ -182,18 +183,84 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
     return rows
 
 
-def input_key(record, fracosc, modules=("fitting.py", "records.py", "paper.py")):
-    """sha256 of everything a case's fits depend on: record.csv, meta.json, the fracosc
-    sources and the analysis `modules` that decide what is fitted and how (by default
-    fitting.py, records.py, paper.py). Equal keys mean the cached fits are the fits of these inputs."""
+#: the modules whose code computes a fit (repository paths): not the CLI, benches, prose or figures
+FIT_SOURCES = ("fracosc/scheme.py", "fracosc/fitting.py", "fracosc/regime.py",
+               "analysis/fitting.py", "analysis/records.py", "analysis/paper.py")
+#: the options of the fits this module makes (beside the code, part of every cache key)
+FIT_OPTIONS = {"conventions": ("sect4", "sect3"), "fractions": FRACTIONS, "bases": BASES, "signals": SIGNALS,
+               "min_points": MIN_POINTS, "early_warning_profile": False}
+REPO = Path(__file__).resolve().parents[1]
+
+
+def code_text(path, only=None):
+    """The code of a Python module without its comments, docstrings or layout: ast.dump of its
+    tree with every docstring removed. `only`: top-level function / class names to keep (with
+    every other top-level statement: imports, constants), for a module that also renders."""
+    import ast
+    tree = ast.parse(Path(path).read_text())
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    if only is not None:
+        tree.body = [n for n in tree.body if not isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))
+                     or n.name in only]
+    return ast.dump(tree, annotate_fields=False)
+
+
+def numeric_environment():
+    """Versions of what the fits' floating point depends on: numpy, scipy and numpy's BLAS."""
+    import scipy
+    blas = "unknown"
+    try:                                             # numpy >= 1.26
+        info = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
+        blas = f"{info.get('name')} {info.get('version')}"
+    except (TypeError, KeyError, AttributeError):
+        try:                                         # numpy 1.24 / 1.25
+            config = np.__config__
+            info = config.get_info("blas_opt_info") or config.get_info("blas_ilp64_opt_info")
+            blas = " ".join(info.get("libraries", [])) or "unknown"
+        except AttributeError:
+            pass
+    return {"numpy": np.__version__, "scipy": scipy.__version__, "blas": blas}
+
+
+def code_key(sources=FIT_SOURCES, repo=REPO):
+    """sha256 of the code (code_text) of `sources`: repository paths, or (path, only) pairs."""
     digest = hashlib.sha256()
-    package = getattr(fracosc, "__file__", None)
-    here = Path(__file__).parent
-    sources = (sorted(Path(package).parent.glob("*.py")) if package else []) + [here / m for m in modules]
-    for path in [record.path / "record.csv", record.path / "meta.json"] + sources:
+    for source in sources:
+        path, only = (source, None) if isinstance(source, str) else source
+        digest.update(path.encode())
+        digest.update(code_text(repo / path, only).encode())
+    return digest.hexdigest()
+
+
+def input_key(record, fracosc=None, sources=FIT_SOURCES, options=None):
+    """sha256 of everything a case's fits depend on: the bytes of record.csv and meta.json, the
+    fit options, the code of the modules that compute fits (code_text: a comment, docstring or
+    layout edit leaves it) and the numeric environment. Equal keys mean the cached fits are the
+    fits of these inputs."""
+    digest = hashlib.sha256()
+    for path in (record.path / "record.csv", record.path / "meta.json"):
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
+    digest.update(json.dumps({"options": FIT_OPTIONS if options is None else options,
+                              "code": code_key(sources), "environment": numeric_environment()},
+                             sort_keys=True, default=list).encode())
     return digest.hexdigest()
+
+
+def cli_command(record, dem_dir):
+    """The `python -m fracosc fit` command line that reproduces the Fig. 7 fit (sect4) of `record`:
+    the same T (s), the same h_bed and, for an emptied record, the same fixed final loss."""
+    path = Path(dem_dir) / record.case / "record.csv"
+    cmd = f".venv/bin/python -m fracosc fit {path} --h-bed {record.h_bed!r}"
+    if record.censored:
+        return cmd + " --partial"
+    cmd += f" --T {record.T!r}"
+    return cmd if record.blocked else cmd + f" --h-end {record.h_bed!r}"
 
 
 def paper_beta(convention, alpha=paper.ALPHA_DRY, lam=paper.LAM_DRY):

@@ -394,10 +394,16 @@ def flow_window(record):
     return record.t[keep], record.h_bed - record.h[keep], end, how
 
 
+#: the functions of this module that compute a record's fits (the rest reads or renders them)
+FIT_FUNCTIONS = ("clean", "arrest_time", "bulk_time", "flow_end", "bulk_stalls", "flow_window", "_fit",
+                 "flow_fit", "forecast_window", "forecast_features", "record_fits", "lam_identified", "stalls")
+
+
 def input_key(record, fracosc):
-    """sha256 of what a record's fits depend on: record.csv, meta.json, the fracosc sources and
-    analysis/{transition,records}.py (analysis.fitting.input_key with these modules)."""
-    return fitting.input_key(record, fracosc, modules=("transition.py", "records.py"))
+    """sha256 of what a record's fits depend on: analysis.fitting.input_key with the code of
+    FIT_FUNCTIONS of this module (a figure or report edit leaves it)."""
+    return fitting.input_key(record, fracosc, sources=fitting.FIT_SOURCES + (("analysis/transition.py",
+                                                                             FIT_FUNCTIONS),))
 
 
 def _fit(fracosc, t, y, **kw):
@@ -901,12 +907,17 @@ def analyse(study, fracosc=None, cache=None, progress=None):
     return clean(summary)
 
 
+#: what a run measures of itself: printed, never written (the summary is the same at every rerun)
+RUN_COST_KEYS = ("cpu_s", "wall_s")
+
+
 def write_summary(path, summary):
-    """Strict JSON (no NaN), atomically."""
+    """Strict JSON (no NaN), atomically; without the RUN_COST_KEYS."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(summary, indent=1, sort_keys=True, allow_nan=False) + "\n")
+    kept = {k: v for k, v in summary.items() if k not in RUN_COST_KEYS}
+    tmp.write_text(json.dumps(kept, indent=1, sort_keys=True, allow_nan=False) + "\n")
     os.replace(tmp, path)
     return path
 
@@ -1068,7 +1079,7 @@ def report_sections(summary, figures_written=()):
                             r["twin_T_d_text"] or "-", {True: "yes", False: "NO", None: "-"}[r["same_outcome"]]]
                            for r in sr["rows"]]))
     out.append(sr["sentence"] + "\n")
-    out.append(f"Transition analysis: {s['n_records'] + s['n_reruns']} record(s), {s['cpu_s']:.1f} s CPU "
+    out.append(f"Transition analysis: {s['n_records'] + s['n_reruns']} record(s) "
                "(fits reused from the previous summary where the inputs are byte-identical).\n")
     if figures_written:
         out.append("Transition figures: " + ", ".join(f"`{p}`" for p in figures_written) + "\n")

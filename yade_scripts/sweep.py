@@ -52,6 +52,17 @@ class UsageError(ValueError):
     """A table, record folder or cluster the runner refuses before any case runs (exit status 2)."""
 
 
+class EnvironmentProblem(Exception):
+    """An --out that cannot be written (read-only, full): one line, exit status 1."""
+
+
+def scene_sha256(silo=SILO):
+    """sha256 of today's silo.py and params.py, as silo.py records them in meta.json's scripts_sha256."""
+    import hashlib
+    return {name: hashlib.sha256((Path(silo).parent / name).read_bytes()).hexdigest()
+            for name in ("silo.py", "params.py")}
+
+
 # ----------------------------------------------------------------------------- the table
 def _silo_module(silo=SILO):
     """A private copy of silo.py imported in plain Python (its YADE imports are lazy)."""
@@ -161,13 +172,16 @@ def is_complete(folder):
         return False
 
 
-def case_state(folder, inputs=None):
-    """'complete', 'other-inputs' (complete, but not made by `inputs`), 'incomplete' (a folder
-    without a complete meta.json) or 'missing'."""
+def case_state(folder, inputs=None, scene=None):
+    """'complete', 'other-inputs' (complete, but not made by `inputs`), 'stale' (complete with
+    these inputs, but made by other scene code than `scene`, a scene_sha256 dict), 'incomplete'
+    (a folder without a complete meta.json) or 'missing'."""
     folder = Path(folder)
     if is_complete(folder):
-        made = json.loads((folder / "meta.json").read_text()).get("inputs")
-        return "complete" if inputs is None or made == inputs else "other-inputs"
+        meta = json.loads((folder / "meta.json").read_text())
+        if inputs is not None and meta.get("inputs") != inputs:
+            return "other-inputs"
+        return "stale" if scene is not None and meta.get("scripts_sha256") != scene else "complete"
     return "incomplete" if folder.exists() else "missing"
 
 
@@ -231,6 +245,7 @@ def run_case(desc, argv, cfg):
         if status == "failed":
             result["tail"] = (tmp / "log").read_text(errors="replace").splitlines()[-15:]
         os.replace(tmp / "log", out / "logs" / f"{desc}.log")
+        (out / "logs" / f"{desc}.interrupted").unlink(missing_ok=True)    # this run's outcome replaces it
         return dict(result, status=status)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -249,6 +264,7 @@ class Progress:
         self.total, self.workers, self.stream = total, workers, stream
         self.t0 = time.time()
         self.running, self.walls, self.failed, self.done, self.over = {}, [], [], 0, set()
+        self.hosts = {}
 
     def eta(self):
         if not self.walls:
@@ -266,6 +282,7 @@ class Progress:
     def started(self, msg):
         if msg["case"] not in self.running and msg["case"] not in self.over:
             self.running[msg["case"]] = time.time()
+            self.hosts[msg["case"]] = msg["host"]
             self.line(f"{msg['case']} running on {msg['host']}")
 
     def finished(self, res):
@@ -318,21 +335,28 @@ def make_cluster(args):
 
 
 # ----------------------------------------------------------------------------- commands
-def plan(cases, out, force, sweep):
+def plan(cases, out, force, sweep, accept_stale=False):
     """Cases to run; complete ones are skipped (set aside with --force), half records removed;
-    UsageError if a complete record was made with other inputs and --force is not given."""
-    states = {c.desc: case_state(out / c.desc, c.inputs) for c in cases}
+    UsageError if a complete record was made with other inputs, or by other scene code (stale;
+    --accept-stale keeps those as they are), and --force is not given."""
+    scene = scene_sha256()
+    states = {c.desc: case_state(out / c.desc, c.inputs, scene) for c in cases}
     other = [d for d, st in states.items() if st == "other-inputs"]
     if other and not force:
         raise UsageError(f"complete records in {out} were made with other inputs than the table's: "
                          f"{', '.join(other)}; give --force to replace them")
+    stale = [d for d, st in states.items() if st == "stale"]
+    if stale and not force and not accept_stale:
+        raise UsageError(f"complete records in {out} are stale (made by other scene code: their scripts_sha256 "
+                         f"differs from today's silo.py, params.py): {', '.join(stale)}; give --accept-stale to "
+                         "keep them, or --force to rerun them")
     todo, skipped = [], []
     for line, desc, argv, _ in cases:
         state = states[desc]
-        if state == "complete" and not force:
+        if state in ("complete", "stale") and not force:
             skipped.append(desc)
             continue
-        if state in ("complete", "other-inputs"):   # --force: kept aside until the new record is in
+        if state in ("complete", "stale", "other-inputs"):   # --force: kept aside until the new record is in
             os.rename(out / desc, out / f".replaced-{sweep}-{desc}")
         elif state == "incomplete":           # a half record of a killed run: not a record
             shutil.rmtree(out / desc)
@@ -350,6 +374,29 @@ def drive(client, todo, cfg, args):
     futures = {client.submit(run_case, desc, argv, cfg, key=f"silo-case-{cfg['sweep']}-{desc}", pure=False,
                              retries=args.retries): desc for desc, argv in todo}
     ac, left, last = as_completed(futures), len(futures), time.time()
+    try:
+        _drive_loop(ac, left, last, events, futures, results, prog, out, args)
+    except KeyboardInterrupt:
+        interrupted(out, cfg["sweep"], prog)
+        raise
+    return results
+
+
+def interrupted(out, sweep, prog):
+    """On Ctrl-C / SIGTERM: one line per running case; its log of this run is kept as
+    logs/<case>.log beside a logs/<case>.interrupted marker (what `status` reports)."""
+    now = time.time()
+    for desc, t0 in sorted(prog.running.items()):
+        log = out / "logs" / f"{desc}.log"
+        for tmp_log in out.glob(f".tmp-{sweep}-{desc}-*/log"):
+            shutil.copyfile(tmp_log, log)
+        (out / "logs" / f"{desc}.interrupted").write_text(f"sweep {sweep}, after {now - t0:.0f} s\n")
+        print(f"sweep.py: interrupted {desc} after {hms(now - t0)} on {prog.hosts.get(desc, '?')}; "
+              f"its log: {log}", file=sys.stderr, flush=True)
+
+
+def _drive_loop(ac, left, last, events, futures, results, prog, out, args):
+    """drive's loop: results and start events until every case has ended."""
     while left:
         try:
             started = [events.get(timeout=0.5)[1]]
@@ -370,7 +417,6 @@ def drive(client, todo, cfg, args):
         if time.time() - last >= args.progress_every:
             prog.line("progress")
             last = time.time()
-    return results
 
 
 def tidy(out, sweep, temps):
@@ -397,8 +443,8 @@ def cmd_run(args):
               f"single-threaded workers for {len(cases)} cases")
         return 0
     out, sweep = Path(args.out).resolve(), uuid.uuid4().hex[:8]
-    (out / "logs").mkdir(parents=True, exist_ok=True)
-    todo, skipped = plan(cases, out, args.force, sweep)
+    check_out(out, args.out)
+    todo, skipped = plan(cases, out, args.force, sweep, args.accept_stale)
     print(f"[sweep {sweep}] {len(cases)} cases: {len(skipped)} already complete, {len(todo)} to run", flush=True)
     if not todo:
         return 0
@@ -406,8 +452,12 @@ def cmd_run(args):
            "yade": shlex.split(args.yade)}
     t0, finished = time.time(), False
     try:      # saturation 1: one case per worker, the rest queued on the scheduler for whoever is free
+        # the cluster's processes (and their YADE runs) ignore the terminal's Ctrl-C: this process
+        # alone handles it, closing the cluster, so an interrupt prints no worker tracebacks
+        handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
         with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}), \
                 make_cluster(args) as cluster, connect(cluster) as client:
+            signal.signal(signal.SIGINT, handler)
             if args.slurm:
                 cluster.scale(jobs=args.slurm_jobs)
             t_up = time.time() - t0
@@ -436,15 +486,36 @@ def cmd_run(args):
     return 1 if failed else 0
 
 
+def check_out(out, given):
+    """The records folder can be made and written (before any case): UsageError for a file,
+    EnvironmentProblem for a read-only or full place."""
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {given} is a file, not a folder")
+    try:
+        (out / "logs").mkdir(parents=True, exist_ok=True)
+        probe = out / "logs" / f".probe-{os.getpid()}"
+        probe.write_text("probe\n")
+        probe.unlink()
+    except NotADirectoryError:
+        raise UsageError(f"--out {given}: a file is in its path, so no folder can be made there") from None
+    except OSError as err:
+        raise EnvironmentProblem(f"--out {given}: cannot write there ({err.strerror}): give a writable --out")
+
+
 def cmd_status(args):
     """The `status` command: one line per case (complete, incomplete, missing, failed, in progress)."""
     out = Path(args.out).resolve()
+    scene = scene_sha256()
     for _, desc, _, inputs in load(args.table):
-        state = case_state(out / desc, inputs)
+        state = case_state(out / desc, inputs, scene)
         extra = ""
-        if state in ("complete", "other-inputs"):
+        if state in ("complete", "other-inputs", "stale"):
             meta = json.loads((out / desc / "meta.json").read_text())
             extra = f"{meta.get('outcome')}, T_d {meta.get('T_d_s')} s, wall {meta.get('wall_s')} s"
+            if state == "stale":
+                extra += " (made by other scene code: scripts_sha256 differs from today's silo.py, params.py)"
+        elif (out / "logs" / f"{desc}.interrupted").exists():
+            state, extra = "interrupted", f"see logs/{desc}.log"
         elif list(out.glob(f".tmp-*-{desc}-*")):
             state = "in progress (or abandoned)"
         elif (out / "logs" / f"{desc}.log").exists():
@@ -467,6 +538,8 @@ def parser():
     run.add_argument("--workers", type=int, default=None, help="local workers (default: one per core)")
     run.add_argument("--scheduler", default=None, help="address of a running dask scheduler, tcp://host:8786")
     run.add_argument("--force", action="store_true", help="rerun complete cases too (passed on to silo.py)")
+    run.add_argument("--accept-stale", action="store_true",
+                     help="keep complete records made by other scene code (scripts_sha256 differs) as they are")
     run.add_argument("--retries", type=int, default=1, help="dask retries of a case whose task raised (default 1)")
     run.add_argument("--progress-every", type=float, default=60.0, help="seconds between periodic lines")
     run.add_argument("--yade", default="yade", help="YADE command on the workers (default: yade)")
@@ -510,6 +583,9 @@ def main(argv=None):
     except UsageError as err:
         print(f"sweep.py: error: {err}", file=sys.stderr)
         return 2
+    except EnvironmentProblem as err:
+        print(f"sweep.py: error: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("sweep.py: interrupted; complete cases are kept, a rerun does the rest", file=sys.stderr)
         return 130

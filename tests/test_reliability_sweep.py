@@ -1,0 +1,115 @@
+"""sweep.py under interrupts and a hostile environment: Ctrl-C during a sweep, stale records
+(made by other scene code), an --out that is a file or read-only. The cases run a stub in
+place of YADE (--yade), so no DEM runs here."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import REPO
+
+sys.path.insert(0, str(REPO / "yade_scripts"))
+import sweep  # noqa: E402
+
+SWEEP = REPO / "yade_scripts" / "sweep.py"
+TABLE = "description cstar particles t_max\nmid-a 0 30 0.3\nmid-b 0 31 0.3\n"
+
+
+def _run(*args, **kw):
+    return subprocess.run([sys.executable, str(SWEEP), *map(str, args)], capture_output=True, text=True,
+                          cwd=REPO, timeout=300, **kw)
+
+
+@pytest.fixture
+def table(tmp_path):
+    path = tmp_path / "t.table"
+    path.write_text(TABLE)
+    return path
+
+
+def test_ctrl_c_ends_a_sweep_with_one_line_per_running_case(tmp_path, table):
+    stub = tmp_path / "slow-yade"
+    stub.write_text(f"#!{sys.executable}\nimport sys, time\nprint('stub run', sys.argv[-1], flush=True)\n"
+                    "time.sleep(120)\n")
+    stub.chmod(0o755)
+    out = tmp_path / "out"
+    (out / "logs").mkdir(parents=True)
+    (out / "logs" / "mid-b.log").write_text("a log of an earlier run\n")
+    proc = subprocess.Popen([sys.executable, str(SWEEP), "run", str(table), "--out", str(out), "--workers", "2",
+                             "--yade", str(stub)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        running = set()
+        for line in proc.stdout:
+            if " running on " in line:
+                running.add(line.split("] ", 1)[1].split()[0])
+            if running == {"mid-a", "mid-b"}:
+                break
+        assert running == {"mid-a", "mid-b"}
+        time.sleep(1.0)                                     # the stubs have started writing their logs
+        os.killpg(proc.pid, signal.SIGINT)                  # Ctrl-C in a terminal: the whole group
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert "Traceback" not in stderr, stderr
+    assert sorted(ln.split()[2] for ln in lines if ln.startswith("sweep.py: interrupted ")) == ["mid-a", "mid-b"]
+    assert len(lines) <= 3, stderr                          # one per running case, one summary
+    status = _run("status", table, "--out", out)
+    rows = {ln.split()[0]: ln.split(None, 2)[1:] for ln in status.stdout.splitlines() if ln.startswith("mid-")}
+    assert rows["mid-a"] == ["interrupted", "see logs/mid-a.log"]
+    assert rows["mid-b"] == ["interrupted", "see logs/mid-b.log"]
+    log = (out / "logs" / "mid-b.log").read_text()
+    assert "stub run" in log and "earlier run" not in log     # its own log, of this run
+    assert not list(out.glob(".tmp-*"))
+
+
+def _complete_record(folder, inputs, scripts):
+    folder.mkdir(parents=True)
+    (folder / "meta.json").write_text(json.dumps({"status": "complete", "inputs": inputs, "outcome": "empty",
+                                                  "T_d_s": 1.0, "wall_s": 1, "scripts_sha256": scripts}))
+
+
+def test_stale_records_are_flagged_and_kept_only_with_accept_stale(tmp_path, table):
+    out = tmp_path / "out"
+    cases = {c.desc: c for c in sweep.load(table)}
+    today = sweep.scene_sha256()
+    _complete_record(out / "mid-a", cases["mid-a"].inputs, today)
+    _complete_record(out / "mid-b", cases["mid-b"].inputs, dict(today, **{"silo.py": "0" * 64}))
+    status = _run("status", table, "--out", out)
+    rows = {ln.split()[0]: ln.split()[1] for ln in status.stdout.splitlines() if ln.startswith("mid-")}
+    assert rows == {"mid-a": "complete", "mid-b": "stale"}
+    refused = _run("run", table, "--out", out, "--workers", 1)
+    assert refused.returncode == 2 and "stale" in refused.stderr and "mid-b" in refused.stderr
+    assert "--accept-stale" in refused.stderr
+    kept = _run("run", table, "--out", out, "--workers", 1, "--accept-stale")
+    assert kept.returncode == 0 and "2 already complete, 0 to run" in kept.stdout
+
+
+def test_out_that_is_a_file_is_refused_in_one_line(tmp_path, table):
+    (tmp_path / "f").write_text("x")
+    for out in (tmp_path / "f", tmp_path / "f" / "sub"):
+        proc = _run("run", table, "--out", out, "--workers", 1)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr
+        assert proc.stderr.strip().splitlines() == [proc.stderr.strip()] and str(out) in proc.stderr
+
+
+def test_read_only_out_is_refused_in_one_line(tmp_path, table):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip("cannot mount a read-only tmpfs here (needs root)")
+    try:
+        proc = _run("run", table, "--out", ro / "records", "--workers", 1)
+    finally:
+        subprocess.run(["umount", str(ro)])
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == f"sweep.py: error: --out {ro / 'records'}: cannot write there (Read-only file " \
+                                  "system): give a writable --out"
