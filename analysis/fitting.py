@@ -123,6 +123,26 @@ def regime_sure(fracosc, fit, k=2.0):
     return classify(fracosc, lo) == classify(fracosc, hi)
 
 
+#: how far an early-warning fit may move in a refit under another numeric environment (numpy,
+#: scipy, BLAS): alpha by 0.02, its se by 60 % (measured: a 10 % mass fit's alpha se 0.041 -> 0.064;
+#: the Fig. 7 fits agree to 1e-6). A verdict that changes within it is reported as fragile.
+EW_TOLERANCE = {"alpha": 0.02, "alpha_se_rel": 0.6}
+
+
+def regime_fragile(fracosc, fit, tol=EW_TOLERANCE):
+    """True when the (regime, sure) verdict of `fit` changes for some alpha within tol["alpha"]
+    and se within the relative tol["alpha_se_rel"] (a refit elsewhere could give the other one)."""
+    alpha, se = fit.get("alpha"), fit.get("alpha_se")
+    if alpha is None or se is None:
+        return False
+    verdicts = set()
+    for a in (alpha - tol["alpha"], alpha, alpha + tol["alpha"]):
+        a = min(max(a, 1e-6), 1.0)
+        for s in (se * (1 - tol["alpha_se_rel"]), se, se * (1 + tol["alpha_se_rel"])):
+            verdicts.add((classify(fracosc, a), regime_sure(fracosc, {"alpha": a, "alpha_se": s})))
+    return len(verdicts) > 1
+
+
 def partial_rows(record, basis, fraction):
     """Boolean mask of the first `fraction` of the record by `basis` ("mass"/"time"),
     None when the record never gets that far (e.g. a blocked silo by mass)."""
@@ -179,6 +199,7 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
                     ok = row.get("success") and row.get("alpha") is not None
                     row["regime"] = classify(fracosc, row["alpha"]) if ok else None
                     row["regime_sure"] = regime_sure(fracosc, row) if ok else False
+                    row["regime_fragile"] = regime_fragile(fracosc, row) if ok else False
                 rows.append(row)
     return rows
 

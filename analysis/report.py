@@ -361,8 +361,11 @@ def section_early_warning(records, fits):
                 alarm = _first(ws, lambda w: w.get("regime") not in (None, "mass flow"))
                 own = ws[-1].get("regime") if ws else None       # this signal's whole-record regime
                 settled = _settled(ws, own) if own else "never"
+                fragile = [f"{100 * w['fraction']:.0f} %" for w in ws if w.get("regime_fragile")]
                 cells.append(f"alarm {alarm}; "
                              + (f"never sure of '{own}'" if settled == "never" else f"'{own}' sure from {settled}")
+                             + (f" (fragile: the verdict at {', '.join(fragile)} flips within the refit "
+                                "tolerance)" if fragile else "")
                              + (f"; {100 * unreached[0]['fraction']:.0f} % never discharged" if unreached else ""))
         summary.append(cells)
     if summary:
