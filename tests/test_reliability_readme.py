@@ -1,0 +1,67 @@
+"""Every shell command and Python snippet of the README runs. Commands that run DEM for minutes
+or hours run with tiny sizes instead; the few that cannot be made small are skipped, each with
+its reason below. A command the tables below do not know fails the test (classify it)."""
+import re
+import shlex
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO, YADE
+
+README = (REPO / "README.md").read_text()
+SH = [ln.strip() for block in re.findall(r"```sh\n(.*?)```", README, re.S) for ln in block.splitlines()
+      if ln.strip() and not ln.strip().startswith("#")]
+PY = re.findall(r"```python\n(.*?)```", README, re.S)
+
+#: commands not run, and why
+SKIP = {
+    "make figures": "would rewrite the committed results/ of this checkout (interrupting it: test_reliability_make.py)",
+    "make test": "this test is part of it",
+    ".venv/bin/python yade_scripts/sweep.py run yade_scripts/sweep.table --out results/dem --workers 2":
+        "the whole c* sweep: hours of DEM (tests/test_sweep_dask.py runs the runner on tiny tables)",
+}
+#: DEM commands run with tiny sizes into a scratch folder ({tmp}): (prefix, replacement)
+TINY = {
+    "yade -n -x yade_scripts/silo.py --cstar 0.25 --t-max 8 --out /tmp/silo-cstar-0.25":
+        "yade -n -j1 -x yade_scripts/silo.py --cstar 0.25 --particles 200 --t-max 0.3 --out {tmp}/case",
+    "yade -n -j1 -x yade_scripts/silo.py --cstar 0 --particles 200 --t-max 2 --out /tmp/silo-vtk-case --vtk /tmp/silo-vtk":
+        "yade -n -j1 -x yade_scripts/silo.py --cstar 0 --particles 200 --t-max 0.3 --out {tmp}/vtk-case "
+        "--vtk {tmp}/vtk",
+}
+
+
+def _strip(cmd):
+    return cmd.split("  #")[0].strip()
+
+
+def test_the_readme_has_commands_and_a_snippet():
+    assert len(SH) >= 5 and PY
+
+
+@pytest.mark.parametrize("cmd", [_strip(c) for c in SH])
+def test_readme_command_runs(cmd, tmp_path):
+    if cmd in SKIP:
+        pytest.skip(SKIP[cmd])
+    if cmd.startswith("yade "):
+        if YADE is None:
+            pytest.skip("yade is not installed")
+        assert cmd in TINY, f"a README YADE command with no tiny version in this test: {cmd}"
+        cmd = TINY[cmd].format(tmp=tmp_path)
+        args = shlex.split(cmd)
+        env = {"SILO_FILL_CACHE": str(tmp_path / "fills")}
+    elif cmd.startswith(".venv/bin/python -m fracosc"):
+        args, env = shlex.split(cmd), {}
+    else:
+        pytest.fail(f"README command not classified by this test: {cmd}")
+    import os
+    proc = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=600,
+                          env=dict(os.environ, OMP_NUM_THREADS="1", **env), stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, f"{cmd}\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+
+
+@pytest.mark.parametrize("snippet", PY)
+def test_readme_python_snippet_runs(snippet):
+    proc = subprocess.run([sys.executable, "-c", snippet], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
