@@ -12,5 +12,5 @@ for t in transition-map-core-s1 transition-band-s1 transition-K1-3c dry-sensitiv
          transition-band-s2 transition-map-core-s2 transition-K1-s3 dry-sensitivity-s2 transition-band-s3 \
          transition-K1-s4 transition-K1-s5 transition-map-core-s3 transition-K1-s1 transition-map-extra-s1 transition-stoprule transition-band-K15-edges; do
   case $t in dry-*) out=$OUT_ROOT/dry-sensitivity ;; *) out=$OUT_ROOT/transition ;; esac
-  $PY yade_scripts/sweep.py run yade_scripts/tables/$t.table --out $out "$@"
+  $PY yade_scripts/sweep.py run yade_scripts/tables/$t.table --out $out --accept-stale "$@"
 done
