@@ -86,8 +86,15 @@ PNG_ONLY       := $(if $(wildcard results/transition/*/snapshots.npz),fig_snapsh
 FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES),figures/$(f).png figures/$(f).pdf) \
                   $(foreach f,$(PNG_ONLY),figures/$(f).png)
 
-figures: $(FIGURE_OUTPUTS)
-	@echo "figures: current: results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}"
+BRIDGE_OUTPUTS := results/bridge_model_summary.json results/bridge_model.md figures/fig_bridge_model_map.png
+
+figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS)
+	@echo "figures: current: results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}, results/bridge_model.md"
+
+# The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
+$(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
+                     analysis/bridge_study.py analysis/records.py | $(SETUP_STAMP)
+	$(PY) -m analysis.bridge_study --results results --figures figures
 
 # The records were made by older scene code (their scripts_sha256 is not today's); rerunning
 # them is hours of DEM, so they are used with --accept-stale and the report lists them.
@@ -97,7 +104,7 @@ $(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $
 # An interrupted build (Ctrl-C, SIGTERM) never deletes a committed output: make removes the
 # targets of an interrupted recipe, and the analysis publishes each output by a rename, so
 # without this a signal during publishing would delete the committed report and figures.
-.PRECIOUS: $(FIGURE_OUTPUTS) $(RECORDS)
+.PRECIOUS: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(RECORDS)
 
 # The sweep runner (dask.distributed LocalCluster, one single-threaded worker per job) skips
 # complete cases, never writes a case twice or half, and exits non-zero naming every failed

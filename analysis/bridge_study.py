@@ -1,0 +1,334 @@
+"""The bridge-model study (results/bridge-model/README.md): four designs, the irregular-regime criteria
+and one verdict per hypothesis, generated from the records.
+
+    .venv/bin/python -m analysis.bridge_study [--bridge-model results/bridge-model]
+        [--transition results/transition] [--results results] [--figures figures]
+
+Designs: SD = Scholtès + dry walls (results/transition), SW = Scholtès + wet walls, VD = viscel-cap
+(constant-volume bridges) + dry walls, VW = viscel-cap + wet walls; a record's design comes from its
+meta.json (contact_law, inputs.wall_bridges), its vibration from inputs.vibration. Each design is
+measured against its own dry control (SD, SW: Hertz-Mindlin at c* = 0 in results/transition; VD, VW:
+viscel-cap at c* = 0 in results/bridge-model), so a change of contact law is not read as a bridge effect.
+
+Per record: outcome, T_d against the dry T_d, the start-up delay (time to 10 % of the mass) and the
+steady rate (10-90 % of the mass) against dry, the slow fraction (records.slow_fraction: 0.05 s windows
+below 25 % of the dry rate, restart required), the stalls, the arrest time of an arched record, CPU.
+Per cell (design, c* K, vibration Gamma): outcome counts, P(arch) with its Clopper-Pearson interval,
+and whether the cell shows the irregular regime. Writes results/bridge_model_summary.json,
+results/bridge_model.md and figures/fig_bridge_model_map.png.
+"""
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import records
+from .transition import clean, clopper_pearson, spread
+
+DESIGNS = ("SD", "SW", "VD", "VW")
+LAW_LETTER = {"scholtes": "S", "viscel-cap": "V"}
+# the criteria of results/bridge-model/README.md (fixed before the runs)
+MIN_SEEDS = 5                # a cell is judged with at least this many seeds ...
+MIN_IRREGULAR = 3            # ... of which at least this many empty (or flow on at t_max >= LONG_T_MAX) and
+SLOW_TD = 3.0                # ... take T_d >= SLOW_TD x dry, or
+SLOW_FRACTION = 0.20         # ... spend >= SLOW_FRACTION of the flowing time below 25 % of the dry rate
+LONG_T_MAX = 30.0            # s
+FAST_ARCH_S = 0.5            # refuted: every seed in the band arches within this of the opening ...
+FAST_EMPTY = 2.0             # ... or empties within FAST_EMPTY x the dry T_d
+HYPOTHESES = {"wall bridges": [("SW", "SD"), ("VW", "VD")],
+              "bridge range (constant volume)": [("VD", "SD"), ("VW", "SW")]}
+
+
+def design_of(meta):
+    """(design code or "dry-S"/"dry-V" for a dry control, vibration Gamma) of a record's meta."""
+    inputs = meta.get("inputs") or {}
+    law = meta.get("contact_law") or inputs.get("contact_law")
+    gamma_vib = (inputs.get("vibration") or {}).get("Gamma", 0.0)
+    if float(meta["cstar"]) == 0.0:
+        return ("dry-V" if law == "viscel-cap" else "dry-S"), gamma_vib
+    walls = "W" if inputs.get("wall_bridges") else "D"
+    return LAW_LETTER.get(law, "?") + walls, gamma_vib
+
+
+def force_factor(meta):
+    """K of a wet record (inputs.capillary.force_factor, else its calibration's)."""
+    cap = (meta.get("inputs") or {}).get("capillary") or {}
+    if "force_factor" in cap:
+        return float(cap["force_factor"])
+    return float((cap.get("calibration") or {})["bridge_force_factor"])
+
+
+def read_folder(folder, want=None):
+    """Records of a folder (every case dir with a complete meta.json); want: case-name filter."""
+    out, refused = [], {}
+    folder = Path(folder)
+    if not folder.is_dir():
+        return out, refused
+    for d in sorted(p for p in folder.iterdir() if (p / "meta.json").exists()):
+        if want is not None and not want(d.name):
+            continue
+        try:
+            out.append(records.read_case(d))
+        except records.RecordError as err:
+            refused[d.name] = str(err)
+    return out, refused
+
+
+def _arrest(rec):
+    exits = np.flatnonzero(np.diff(rec.n) < 0)
+    return float(rec.t[exits[-1] + 1]) if exits.size else float(rec.t[0])
+
+
+def dry_reference(recs):
+    """Dry T_d, start-up time and steady rate of a design family's dry controls (medians)."""
+    rows = [records.startup_and_steady(r.t, r.mass) | {"T_d": r.meta.get("T_d_s")} for r in recs]
+    med = lambda k: spread([x[k] for x in rows])["median"]
+    return {"n": len(rows), "T_d_s": med("T_d"), "t10_s": med("t_first_s"), "steady_rate_kg_s": med("steady_rate_kg_s"),
+            "cases": [r.case for r in recs]}
+
+
+def record_row(rec, folder, dry):
+    """The study's measures of one record (dry: its design's dry_reference)."""
+    meta = rec.meta
+    design, vib = design_of(meta)
+    su = records.startup_and_steady(rec.t, rec.mass)
+    slow = records.slow_fraction(rec.t, rec.mass, dry["steady_rate_kg_s"] or 0.0)
+    td = meta.get("T_d_s")
+    row = {"case": f"{folder}/{rec.case}", "design": design, "vib_gamma": vib,
+           "vib_freq_Hz": ((meta.get("inputs") or {}).get("vibration") or {}).get("freq_Hz"),
+           "cstar": rec.cstar, "K": force_factor(meta) if rec.cstar > 0 else 0.0, "seed": meta["seed"],
+           "outcome": rec.outcome, "T_d_s": td, "T_d_over_dry": td / dry["T_d_s"] if td and dry["T_d_s"] else None,
+           "t_max_s": (meta.get("inputs") or {}).get("t_max_s"), "sim_end_s": meta["sim_end_s"],
+           "arrest_s": _arrest(rec) if rec.blocked else None,
+           "startup_over_dry": su["t_first_s"] / dry["t10_s"] if su["t_first_s"] and dry["t10_s"] else None,
+           "steady_over_dry": (su["steady_rate_kg_s"] / dry["steady_rate_kg_s"]
+                               if su["steady_rate_kg_s"] and dry["steady_rate_kg_s"] else None),
+           "slow_fraction": slow["fraction"], "stalls": records.stalls(rec.t, rec.n), "cpu_s": meta.get("cpu_s"),
+           "discharge_cpu_s": (meta["cpu_s"] - meta["fill_cpu_s"]) if meta.get("cpu_s") and meta.get("fill_cpu_s")
+           is not None else None}
+    row["cstarK"] = round(row["cstar"] * row["K"], 6)
+    row["irregular_seed"] = irregular_seed(row)
+    row["fast_outcome"] = (rec.blocked and row["arrest_s"] <= FAST_ARCH_S) or (
+        td is not None and row["T_d_over_dry"] is not None and row["T_d_over_dry"] <= FAST_EMPTY)
+    return row
+
+
+def irregular_seed(row):
+    """True when one record meets the criteria's per-seed part: it empties (or is still flowing at a
+    t_max >= LONG_T_MAX) and is slow (T_d >= SLOW_TD x dry) or hangs (slow fraction >= SLOW_FRACTION)."""
+    flowing_long = row["outcome"] == records.CENSORED and (row["t_max_s"] or 0) >= LONG_T_MAX
+    emptied = row["T_d_s"] is not None
+    if not (emptied or flowing_long):
+        return False
+    slow = flowing_long or (row["T_d_over_dry"] is not None and row["T_d_over_dry"] >= SLOW_TD)
+    return bool(slow or row["slow_fraction"] >= SLOW_FRACTION)
+
+
+def cell_table(rows):
+    """Cells keyed "design|c*K|Gamma": counts, P(arch) with interval, the irregular test."""
+    cells = {}
+    for r in rows:
+        if r["design"].startswith("dry"):
+            continue
+        cells.setdefault(f"{r['design']}|{r['cstarK']:g}|{r['vib_gamma']:g}", []).append(r)
+    out = {}
+    for key, rs in sorted(cells.items(), key=lambda kv: (kv[0].split("|")[0], float(kv[0].split("|")[1]),
+                                                         float(kv[0].split("|")[2]))):
+        n, k_arch = len(rs), sum(1 for r in rs if r["outcome"] in ("arched", "blocked"))
+        p, lo, hi = clopper_pearson(k_arch, n)
+        n_irr = sum(r["irregular_seed"] for r in rs)
+        out[key] = {"design": rs[0]["design"], "cstarK": rs[0]["cstarK"], "vib_gamma": rs[0]["vib_gamma"],
+                    "n": n, "outcomes": {o: sum(1 for r in rs if r["outcome"] == o) for o in sorted({r["outcome"] for r in rs})},
+                    "p_arch": p, "p_arch_lo": lo, "p_arch_hi": hi,
+                    "T_d_over_dry": spread([r["T_d_over_dry"] for r in rs]),
+                    "slow_fraction": spread([r["slow_fraction"] for r in rs]),
+                    "n_irregular_seeds": n_irr, "judged": n >= MIN_SEEDS,
+                    "irregular": n >= MIN_SEEDS and n_irr >= MIN_IRREGULAR,
+                    "all_fast": all(r["fast_outcome"] for r in rs), "cases": [r["case"] for r in rs]}
+    return out
+
+
+def band(cells, design, gamma=0.0):
+    """c*K values of a design's band: where the arch fraction differs from a neighbour's, plus one
+    value each side (sorted); [] with fewer than 3 values."""
+    xs = sorted((c["cstarK"], c["p_arch"]) for c in cells.values() if c["design"] == design and c["vib_gamma"] == gamma)
+    if len(xs) < 3:
+        return [x for x, _ in xs]
+    core = {i for i in range(len(xs)) for j in (i - 1, i + 1)
+            if 0 <= j < len(xs) and (xs[j][1] != xs[i][1] or 0 < xs[i][1] < 1)}
+    wide = {j for i in core for j in (i - 1, i, i + 1) if 0 <= j < len(xs)}
+    return [xs[i][0] for i in sorted(wide)]
+
+
+def verdict(cells, name, pairs, gamma_with=0.0, gamma_without=0.0):
+    """One hypothesis under the criteria: supported / refuted / open, with the cells behind it."""
+    def cell(design, x, g):
+        return cells.get(f"{design}|{x:g}|{g:g}")
+    supported, band_cells, evidence = [], [], []
+    for with_h, without in pairs:
+        for x in band(cells, with_h, gamma_with):
+            c, m = cell(with_h, x, gamma_with), cell(without, x, gamma_without)
+            band_cells.append(c)
+            if c["irregular"] and m is not None and m["judged"] and not m["irregular"]:
+                supported.append(f"{with_h} c*K {x:g}")
+            evidence.append(f"{with_h} c*K {x:g}: {c['n']} seed(s), {c['n_irregular_seeds']} irregular, "
+                            f"P(arch) {c['outcomes']}" + ("" if m is None else f"; {without}: {m['n']} seed(s), "
+                                                          f"{m['n_irregular_seeds']} irregular"))
+    judged = bool(band_cells) and all(c["judged"] for c in band_cells)
+    if supported:
+        v = "supported"
+    elif judged and all(c["all_fast"] for c in band_cells):
+        v = "refuted"
+    else:
+        v = "open"
+    missing = [f"{c['design']} c*K {c['cstarK']:g} ({c['n']}/{MIN_SEEDS} seeds)" for c in band_cells if not c["judged"]]
+    if not band_cells:
+        missing = [f"no {with_h} records yet" for with_h, _ in pairs]
+    return {"hypothesis": name, "verdict": v, "supported_by": supported, "band_cells": len(band_cells),
+            "judged": judged, "cells_short_of_seeds": missing, "evidence": evidence}
+
+
+def analyse(bridge_dir, transition_dir):
+    """The summary dict of the study."""
+    bm, refused = read_folder(bridge_dir)
+    sd, ref2 = read_folder(transition_dir, want=lambda name: "stall" not in name)
+    refused.update({f"transition/{k}": v for k, v in ref2.items()})
+    dry = {"S": dry_reference([r for r in sd if r.cstar == 0]),
+           "V": dry_reference([r for r in bm if r.cstar == 0 and design_of(r.meta)[0] == "dry-V"])}
+    rows = []
+    for folder, recs in (("transition", sd), ("bridge-model", bm)):
+        for r in recs:
+            d = design_of(r.meta)[0]
+            letter = d[-1] if d.startswith("dry") else d[0]
+            if letter in dry and dry[letter]["n"]:
+                rows.append(record_row(r, folder, dry[letter]))
+    cells = cell_table(rows)
+    verdicts = [verdict(cells, name, pairs) for name, pairs in HYPOTHESES.items()]
+    vib = sorted({c["vib_gamma"] for c in cells.values() if c["vib_gamma"] > 0})
+    verdicts.append(verdict(cells, "perturbation (vibration)", [(d, d) for d in DESIGNS], vib[0], 0.0) if vib else
+                    {"hypothesis": "perturbation (vibration)", "verdict": "open", "supported_by": [], "band_cells": 0,
+                     "judged": False, "cells_short_of_seeds": ["no vibrated case yet"], "evidence": []})
+    cost = {}
+    for d in DESIGNS + ("dry-S", "dry-V"):
+        rs = [r for r in rows if r["design"] == d and r["case"].startswith("bridge-model/")]
+        if rs:
+            cost[d] = {"n": len(rs), "cpu_s": spread([r["cpu_s"] for r in rs]),
+                       "discharge_cpu_per_sim_s": spread([r["discharge_cpu_s"] / r["sim_end_s"]
+                                                          for r in rs if r["discharge_cpu_s"] and r["sim_end_s"]])}
+    return {"generated_by": "python -m analysis.bridge_study", "criteria": {
+                "min_seeds": MIN_SEEDS, "min_irregular_seeds": MIN_IRREGULAR, "slow_T_d": SLOW_TD,
+                "slow_fraction": SLOW_FRACTION, "slow_rate": records.SLOW_RATE, "slow_window_s": records.SLOW_WINDOW_S,
+                "long_t_max_s": LONG_T_MAX, "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY},
+            "dry_reference": dry, "records": rows, "cells": cells, "bands": {d: band(cells, d) for d in DESIGNS},
+            "verdicts": verdicts, "cost": cost, "refused": refused}
+
+
+def _f(x, fmt="{:.2f}"):
+    return "-" if x is None else fmt.format(x)
+
+
+def report(summary):
+    """Markdown of the study: verdicts, cells, intermittency per record, cost."""
+    out = ["# Bridge-model study: wall bridges, constant-volume bridges, vibration\n",
+           "Generated by `python -m analysis.bridge_study` from results/bridge-model and results/transition; designs, "
+           "criteria (fixed before the runs) and plan: results/bridge-model/README.md.\n",
+           "## Verdicts\n", "| hypothesis | verdict | band cells | what is missing |", "|---|---|---|---|"]
+    for v in summary["verdicts"]:
+        out.append(f"| {v['hypothesis']} | **{v['verdict']}** | {v['band_cells']} | "
+                   f"{'; '.join(v['cells_short_of_seeds']) or '-'} |")
+    out += ["", "A verdict is open while a band cell has fewer than "
+            f"{MIN_SEEDS} seeds: the irregular regime needs {MIN_IRREGULAR} of {MIN_SEEDS} seeds, and refuting needs "
+            "every seed of the band. Bands from the records: " +
+            "; ".join(f"{d}: c*K {', '.join(f'{x:g}' for x in b) or 'none yet'}" for d, b in summary["bands"].items()) + ".\n",
+            "## Dry controls\n", "| family | records | T_d (s) | time to 10 % (s) | steady rate (kg/s) |", "|---|---|---|---|---|"]
+    for k, d in summary["dry_reference"].items():
+        out.append(f"| {'Hertz-Mindlin (SD, SW)' if k == 'S' else 'viscel-cap (VD, VW)'} | {d['n']} | {_f(d['T_d_s'])} | "
+                   f"{_f(d['t10_s'], '{:.3f}')} | {_f(d['steady_rate_kg_s'], '{:.3f}')} |")
+    out += ["", "## Cells\n", "| design | c*K | Gamma | seeds | outcomes | P(arch) [95 %] | T_d/dry (median) | "
+            "slow fraction (max) | irregular seeds |", "|---|---|---|---|---|---|---|---|---|"]
+    for c in summary["cells"].values():
+        oc = ", ".join(f"{k} {v}" for k, v in c["outcomes"].items())
+        out.append(f"| {c['design']} | {c['cstarK']:g} | {c['vib_gamma']:g} | {c['n']} | {oc} | {_f(c['p_arch'])} "
+                   f"[{_f(c['p_arch_lo'])}, {_f(c['p_arch_hi'])}] | {_f(c['T_d_over_dry']['median'])} | "
+                   f"{_f(c['slow_fraction']['max'])} | {c['n_irregular_seeds']} |")
+    out += ["", "## Intermittency per record (the new designs)\n",
+            "Start-up = time to 10 % of the mass against dry; steady = rate over 10-90 % of the mass against dry; slow = "
+            f"fraction of 0.05 s windows below {100 * records.SLOW_RATE:.0f} % of the dry rate with a restart after; "
+            "stalls = no exit for >= 0.05 s, followed by a restart (the wait before the first exit is the start-up).\n",
+            "| case | outcome | T_d (s) | T_d/dry | arrest (s) | start-up/dry | steady/dry | slow | stalls | CPU (s) |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in summary["records"]:
+        if r["case"].startswith("bridge-model/"):
+            out.append(f"| {r['case'].split('/', 1)[1]} | {r['outcome']} | {_f(r['T_d_s'])} | {_f(r['T_d_over_dry'])} | "
+                       f"{_f(r['arrest_s'])} | {_f(r['startup_over_dry'])} | {_f(r['steady_over_dry'])} | "
+                       f"{_f(r['slow_fraction'])} | {r['stalls']['n']} | {_f(r['cpu_s'], '{:.0f}')} |")
+    out += ["", "## Cost per case\n", "| design | cases | CPU per case (s), median [min, max] | "
+            "discharge CPU per simulated s |", "|---|---|---|---|"]
+    for d, c in summary["cost"].items():
+        out.append(f"| {d} | {c['n']} | {_f(c['cpu_s']['median'], '{:.0f}')} [{_f(c['cpu_s']['min'], '{:.0f}')}, "
+                   f"{_f(c['cpu_s']['max'], '{:.0f}')}] | {_f(c['discharge_cpu_per_sim_s']['median'], '{:.0f}')} |")
+    return "\n".join(out) + "\n"
+
+
+COLORS = {"empty": "#4daf4a", "empty-with-residue": "#b8e186", records.CENSORED: "#ff7f00",
+          "arched": "#e41a1c", "blocked": "#984ea3"}
+
+
+def figure(summary, path):
+    """Regime map per design side by side: T_d / dry T_d (emptied) or the arch (top) against c*K."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 4, figsize=(13, 3.4), sharey=True)
+    for ax, d in zip(axes, DESIGNS):
+        rows = [r for r in summary["records"] if r["design"] == d]
+        for r in rows:
+            y = r["T_d_over_dry"] if r["T_d_over_dry"] is not None else 4.5
+            ax.scatter(max(r["cstarK"], 0.1), y, c=COLORS.get(r["outcome"], "k"), s=22,
+                       marker="v" if r["vib_gamma"] else "o", edgecolors="k", linewidths=0.3)
+        ax.axhline(SLOW_TD, ls=":", c="grey", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_title(f"{d} ({len(rows)} records)", fontsize=9)
+        ax.set_xlabel("c* K")
+    axes[0].set_ylabel("T_d / dry T_d (arched: top)")
+    axes[0].set_ylim(0, 5)
+    handles = [plt.Line2D([], [], marker="o", ls="", c=c, label=o) for o, c in COLORS.items()]
+    fig.legend(handles=handles, loc="upper center", ncol=5, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.9))
+    tmp = Path(path).with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def _write(path, text):
+    tmp = Path(str(path) + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m analysis.bridge_study", description=__doc__.split("\n")[0])
+    p.add_argument("--bridge-model", default="results/bridge-model")
+    p.add_argument("--transition", default="results/transition")
+    p.add_argument("--results", default="results")
+    p.add_argument("--figures", default="figures")
+    a = p.parse_args(argv)
+    for name in ("bridge_model", "transition"):
+        if not Path(getattr(a, name)).is_dir():
+            print(f"bridge_study: --{name.replace('_', '-')} {getattr(a, name)}: no such folder", file=sys.stderr)
+            return 2
+    summary = clean(analyse(a.bridge_model, a.transition))
+    _write(Path(a.results) / "bridge_model_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    _write(Path(a.results) / "bridge_model.md", report(summary))
+    figure(summary, Path(a.figures) / "fig_bridge_model_map.png")
+    print(f"bridge_study: {len(summary['records'])} records, {len(summary['cells'])} cells; verdicts: " +
+          ", ".join(f"{v['hypothesis']} {v['verdict']}" for v in summary["verdicts"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

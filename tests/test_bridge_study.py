@@ -1,0 +1,99 @@
+"""Intermittency measures (analysis.records) and the bridge-model criteria (analysis.bridge_study) on
+synthetic discharges whose answer is known."""
+import numpy as np
+import pytest
+
+from analysis import bridge_study as bs
+from analysis import records
+
+DT = 0.01
+
+
+def discharge(rate_of_t, t_end=3.0, m0=2.0):
+    """(t, mass, n) of a discharge whose rate (kg/s) is rate_of_t(t), n = spheres of 1 g."""
+    t = np.arange(0.0, t_end + 1e-9, DT)
+    m = np.maximum(m0 - np.concatenate([[0.0], np.cumsum([rate_of_t(x) * DT for x in t[:-1]])]), 0.0)
+    return t, m, np.round(m / 1e-3)
+
+
+def test_the_wait_before_the_first_exit_is_the_start_up_not_a_stall():
+    t, m, n = discharge(lambda x: 0.0 if x < 0.3 else 1.0)
+    st = records.stalls(t, n)
+    assert st["n"] == 0 and st["fraction"] == 0.0
+    assert st["startup_s"] == pytest.approx(0.3, abs=DT + 1e-9)
+
+
+def test_an_arch_at_the_opening_reads_no_stall():
+    # three spheres leave, then nothing: the final stall has no restart
+    n = np.array([3000] * 3 + [2999, 2998, 2997] + [2997] * 300, float)
+    t = np.arange(len(n)) * DT
+    st = records.stalls(t, n)
+    assert st["n"] == 0 and st["fraction"] == 0.0
+
+
+def test_slow_fraction_sees_a_hang_up_that_the_stall_rule_misses():
+    # 0.4 s at 10 % of the dry rate (spheres still trickle: no 0.05 s without an exit), then full speed
+    dry = 1.0
+    t, m, n = discharge(lambda x: 0.1 if 0.2 <= x < 0.6 else dry)
+    assert records.stalls(t, n)["n"] == 0                            # a sphere leaves every 10 ms
+    slow = records.slow_fraction(t, m, dry)
+    flowing = 0.2 + 0.4 + (2.0 - 0.2 - 0.04)                          # fast, slow, fast again: 2.36 s
+    assert slow["slow_windows"] == 8                                  # 0.4 s / 0.05 s
+    assert slow["fraction"] == pytest.approx(8 / slow["windows"], abs=1e-4)
+    assert 0.15 < slow["fraction"] < 0.25 and slow["flowing_s"] == pytest.approx(flowing, abs=0.1)
+    # a final slow spell with no restart (arching) is not counted
+    t2, m2, _ = discharge(lambda x: dry if x < 0.5 else 0.05, t_end=2.0)
+    assert records.slow_fraction(t2, m2, dry)["slow_windows"] == 0
+
+
+def test_start_up_delay_and_steady_rate_are_reported_apart():
+    t, m, _ = discharge(lambda x: 0.2 if x < 1.0 else 0.8)          # slow start, then 0.8 kg/s
+    su = records.startup_and_steady(t, m)
+    assert su["t_first_s"] == pytest.approx(1.0, abs=0.02)           # 10 % of 2 kg at 0.2 kg/s
+    assert su["steady_rate_kg_s"] == pytest.approx(0.8, rel=0.02)
+
+
+def row(design="SW", cstarK=10.0, outcome="empty", td=1.0, slow=0.0, arrest=None, t_max=40.0, gamma=0.0):
+    r = {"design": design, "cstarK": cstarK, "vib_gamma": gamma, "outcome": outcome, "T_d_s": td,
+         "T_d_over_dry": None if td is None else td / 1.0, "slow_fraction": slow, "t_max_s": t_max,
+         "arrest_s": arrest, "case": f"bridge-model/{design}-{cstarK}"}
+    r["irregular_seed"] = bs.irregular_seed(r)
+    r["fast_outcome"] = (outcome == "arched" and arrest <= bs.FAST_ARCH_S) or (td is not None and td <= bs.FAST_EMPTY)
+    return r
+
+
+def test_irregular_seed_follows_the_criteria():
+    assert bs.irregular_seed(row(td=3.2))                             # 3.2 x dry
+    assert not bs.irregular_seed(row(td=2.9))
+    assert bs.irregular_seed(row(td=1.2, slow=0.25))                  # hangs 25 % of the time
+    assert not bs.irregular_seed(row(outcome="arched", td=None, slow=0.6, arrest=0.8))
+    assert bs.irregular_seed(row(outcome=records.CENSORED, td=None, t_max=40.0))
+    assert not bs.irregular_seed(row(outcome=records.CENSORED, td=None, t_max=4.0))
+
+
+def cells_of(rows):
+    return bs.cell_table(rows)
+
+
+def test_a_hypothesis_is_supported_refuted_or_open_by_the_rules():
+    pairs = [("SW", "SD")]
+    # SW irregular at c*K 10 (3 of 5 slow), SD flows fast there; both arch at 20, flow at 5
+    rows = ([row("SW", 5.0) for _ in range(5)] + [row("SW", 10.0, td=3.5) for _ in range(3)] +
+            [row("SW", 10.0) for _ in range(2)] + [row("SW", 20.0, "arched", None, arrest=0.2) for _ in range(5)] +
+            [row("SD", x) for x in (5.0, 10.0) for _ in range(5)] +
+            [row("SD", 20.0, "arched", None, arrest=0.2) for _ in range(5)])
+    v = bs.verdict(cells_of(rows), "wall bridges", pairs)
+    assert v["verdict"] == "supported" and v["supported_by"] == ["SW c*K 10"]
+    # every band seed arches at once or empties within 2x dry: refuted
+    fast = [r for r in rows if not (r["design"] == "SW" and r["cstarK"] == 10.0)] + [row("SW", 10.0) for _ in range(5)]
+    assert bs.verdict(cells_of(fast), "wall bridges", pairs)["verdict"] == "refuted"
+    # the same with only 2 seeds at the band's middle: open, naming the cell short of seeds
+    short = [r for r in fast if not (r["design"] == "SW" and r["cstarK"] == 10.0)] + [row("SW", 10.0, td=2.5) for _ in range(2)]
+    v = bs.verdict(cells_of(short), "wall bridges", pairs)
+    assert v["verdict"] == "open" and any("c*K 10" in m and "2/5" in m for m in v["cells_short_of_seeds"])
+
+
+def test_the_band_is_where_outcomes_change_plus_one_each_side():
+    rows = [row("VD", x) for x in (1.0, 3.0, 6.0)] + [row("VD", 10.0, "arched", None, arrest=0.1)] + \
+           [row("VD", x, "arched", None, arrest=0.1) for x in (20.0, 40.0)]
+    assert bs.band(cells_of(rows), "VD") == [3.0, 6.0, 10.0, 20.0]
