@@ -16,6 +16,7 @@ error says how much); it is then None, with the reason in `message`.
 from dataclasses import dataclass, field
 import math
 import numbers
+import warnings
 
 import numpy as np
 import scipy.optimize
@@ -23,7 +24,8 @@ import scipy.special
 import scipy.stats
 
 from .regime import classify
-from .scheme import check_alpha, check_beta, check_memory, check_N, check_T, solve
+from .scheme import (AUTO_DENSE_MAX_N, SolveWarning, _operator, _solve_fast, check_alpha, check_beta, check_memory,
+                     check_N, check_T, residual_target, solve)
 
 __all__ = ["fit", "FitResult", "lam_from_beta", "CONVENTIONS"]
 
@@ -153,13 +155,36 @@ def _check_convention(convention):
 
 
 def _unit_solution(alpha, beta, N, cache):
-    """Unit solution (T = 1, h_end = 1) on the grid of N intervals (cached)."""
+    """Unit solution h*_0..h*_N (T = 1, h_end = 1) on the grid of N intervals (cached).
+
+    As `solve(alpha, beta, N)`, with what the fit's many nearby solves share: the operator
+    of one alpha (`scheme._operator`, with its last preconditioner) and, as the start of
+    the conjugate gradients, the last solution on the same grid (same tolerance)."""
     key = (alpha, beta, N)
     if key not in cache:
-        r = solve(alpha, beta, N=N, T=1.0, h_end=1.0)
-        if not r.success:
-            raise RuntimeError(r.message)
-        cache[key] = r.h
+        if N <= AUTO_DENSE_MAX_N:
+            r = solve(alpha, beta, N=N, T=1.0, h_end=1.0)
+            if not r.success:
+                raise RuntimeError(r.message)
+            cache[key] = r.h
+            return cache[key]
+        ops = cache.setdefault(("operators", N), {})   # the last few alphas (FD steps alternate)
+        if alpha not in ops:
+            if len(ops) >= 3:
+                del ops[next(iter(ops))]
+            ops[alpha] = _operator(alpha, N)
+        op = ops[alpha]
+        wkey = ("warm", N)
+        x, info, x_w = _solve_fast(alpha, beta, N, 1.0 / N, 1.0, np.zeros(N - 1), op, cache.get(wkey))
+        if not info.success:
+            raise RuntimeError(info.message)
+        if info.residual > residual_target(N):
+            warnings.warn(f"fracosc.solve(alpha={alpha}, beta={beta}, N={N}): {info.message}", SolveWarning,
+                          stacklevel=2)
+        cache[wkey] = x_w
+        h = np.empty(N + 1)
+        h[0], h[1:N], h[N] = 0.0, x, 1.0
+        cache[key] = h
     return cache[key]
 
 

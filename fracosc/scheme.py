@@ -252,11 +252,6 @@ class _LowerToeplitz:
         return self.matvec(x[::-1])[::-1]
 
 
-def _convolve_trunc(a, b, m):
-    nfft = scipy.fft.next_fast_len(a.size + b.size - 1, real=True)
-    return _irfft(_rfft(a, nfft) * _rfft(b, nfft), nfft)[:m]
-
-
 def _series_inverse(c):
     """First column of the inverse of the lower-triangular Toeplitz matrix of c: the first
     min(n, 256) coefficients by a dense triangular solve (exact), then Newton steps
@@ -325,20 +320,28 @@ def _forcing(f, N, dt):
     return vals
 
 
-def _cg(apply, g, rtol):
-    """Conjugate gradients for the SPD system M y = g (M via `apply`), from y = 0.
+def _cg(apply, g, rtol, y0=None):
+    """Conjugate gradients for the SPD system M y = g (M via `apply`), from y0 (default 0).
 
     Written out rather than scipy.sparse.linalg.cg: scipy 1.10 and >= 1.12 differ in the
     tolerance keyword and 1.10 stagnates above 1e-13. Stops at recursive relative residual
     rtol or at a stall (not halved in 3 iterations: the rounding floor); returns the best
     iterate and the iteration count. The caller checks the TRUE residual of eq. (16)
-    (`_solve_fast`) and refines when it is above the target.
+    (`_solve_fast`) and refines when it is above the target. The residual is relative to
+    |g| from any start, so a warm start y0 ends at the same accuracy in fewer iterations.
     """
     gnorm = _norm(g)
-    y = np.zeros_like(g)
     if gnorm == 0.0:
+        return np.zeros_like(g), 0
+    if y0 is None:
+        y, r = np.zeros_like(g), g.copy()
+    else:
+        y, r = y0, g - apply(y0)
+        if not _norm(r) < gnorm:                  # a start worse than y = 0: start from 0
+            y, r = np.zeros_like(g), g.copy()
+    best_y, best, stalled, its = y, _norm(r) / gnorm, 0, 0
+    if best <= rtol:
         return y, 0
-    r, best_y, best, stalled, its = g.copy(), y, 1.0, 0, 0
     d, rr = r.copy(), _dot(r, r)
     while its < CG_MAXITER:
         its += 1
@@ -384,25 +387,49 @@ def _choose_theta(l_spec, c):
     return theta_best
 
 
-def _solve_fast(alpha, beta, N, dt, h_end, rhs):
-    """eq. (16) as (L^T L + c I + w v^T) x = dt^{2a} f - w l_0 h_end (module doc), by CG on
-    the split-preconditioned M = B^-T (L^T L + c I) B^-1, B = L + q I, q = theta sqrt(c).
-    With L = B - q I, M = I - q (B^-1 + B^-T) + (q^2 + c) B^-T B^-1, so one product M y
-    costs one B^-1 and one B^-T product: 4 FFTs of size 2N. The rank-one column w(k, N)
-    by Sherman-Morrison; the true residual of the full eq. (16) is computed once from x,
-    and only when it is above the target one or two steps of iterative refinement follow."""
-    fft0 = _FFT_CALLS[0]
+def _operator(alpha, N):
+    """The parts of eq. (16) that depend on (alpha, N) only: (l_0..l_{N-1}, w(k, N), v(N, j),
+    L, the symbol of L on the FFT grid) - shared by every beta (`_solve_fast`'s `setup`)."""
     n = N - 1
-    c = beta * dt ** (2.0 * alpha)
     l_full = l_sequence(alpha, N)                 # l_0..l_{N-1} (eq. 17, / Gamma(2-alpha))
     w = w_last_column(alpha, N)                   # w(k, N), k = 1..N-1 (eq. 18)
     v = l_full[1:][::-1]                          # v(N, j) = l_{N-j}, j = 1..N-1
     L = _LowerToeplitz(l_full[:n])
     l_spec = L.spec if L.dense is None else scipy.fft.rfft(l_full[:n], scipy.fft.next_fast_len(2 * n, real=True))
-    q = _choose_theta(l_spec, c) * math.sqrt(c)
-    b_seq = l_full[:n].copy()
-    b_seq[0] += q
-    Binv = _LowerToeplitz(_series_inverse(b_seq))
+    return {"l_full": l_full, "w": w, "v": v, "L": L, "l_spec": l_spec, "precond": None}
+
+
+#: a preconditioner built for c' is reused for c when c / c' lies in this range (the split
+#: form below is exact for any shift q; only the CG iteration count depends on it)
+_REUSE_C = (0.99, 1.01)
+
+
+def _solve_fast(alpha, beta, N, dt, h_end, rhs, setup=None, x_w0=None):
+    """eq. (16) as (L^T L + c I + w v^T) x = dt^{2a} f - w l_0 h_end (module doc), by CG on
+    the split-preconditioned M = B^-T (L^T L + c I) B^-1, B = L + q I, q = theta sqrt(c).
+    With L = B - q I, M = I - q (B^-1 + B^-T) + (q^2 + c) B^-T B^-1, so one product M y
+    costs one B^-1 and one B^-T product: 4 FFTs of size 2N. The rank-one column w(k, N)
+    by Sherman-Morrison; the true residual of the full eq. (16) is computed once from x,
+    and only when it is above the target one or two steps of iterative refinement follow.
+
+    setup: a dict of `_operator(alpha, N)` reused between calls (it keeps the last
+    preconditioner); x_w0: a start for x_w = A^-1 w (from a nearby solve; fewer CG
+    iterations, the same tolerance). Returns (x, info, x_w)."""
+    fft0 = _FFT_CALLS[0]
+    n = N - 1
+    c = beta * dt ** (2.0 * alpha)
+    if setup is None:
+        setup = _operator(alpha, N)
+    l_full, w, v, L, l_spec = setup["l_full"], setup["w"], setup["v"], setup["L"], setup["l_spec"]
+    pre = setup["precond"]
+    if pre is not None and (pre[0] == c or (pre[0] > 0 and _REUSE_C[0] <= c / pre[0] <= _REUSE_C[1])):
+        q, Binv = pre[1], pre[2]
+    else:
+        q = _choose_theta(l_spec, c) * math.sqrt(c)
+        b_seq = l_full[:n].copy()
+        b_seq[0] += q
+        Binv = _LowerToeplitz(_series_inverse(b_seq))
+        setup["precond"] = (c, q, Binv)
     cq = q * q + c
 
     def apply_M(y):                               # B^-T (L^T L + c I) B^-1 y
@@ -415,8 +442,9 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs):
     rtol = 0.25 * residual_target(N)
     iterations = []
 
-    def solve_A(r):                               # (L^T L + c I)^-1 r
-        y, its = _cg(apply_M, Binv.rmatvec(r), rtol)
+    def solve_A(r, x0=None):                      # (L^T L + c I)^-1 r, from x0 (None: 0)
+        y0 = None if x0 is None else L.matvec(x0) + q * x0     # y = B x
+        y, its = _cg(apply_M, Binv.rmatvec(r), rtol, y0)
         iterations.append(its)
         return Binv.matvec(y)
 
@@ -427,14 +455,14 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs):
     # Sherman-Morrison for the column w(k, N): with x_w = A^{-1} w, A_full^{-1} r = z - x_w
     # (v.z) / (1 + v.x_w), z = A^{-1} r; without forcing x = -x_w l_0 h_end / (1 + v.x_w)
     # (a plain scaling of x_w: no cancellation, one CG solve).
-    x_w = solve_A(w)
+    x_w = solve_A(w, x_w0)
     vw = _dot(v, x_w)
     denominator = 1.0 + vw                        # det(full) / det(L^T L + c I); > 0 in all tests
     if not abs(denominator) > 1e-12 * (1.0 + abs(vw)):
         msg = (f"eq. (16) is numerically singular (Sherman-Morrison denominator {denominator:.3g}) "
                f"at alpha={alpha}, beta={beta}, N={N}")
         return np.full(n, np.nan), SolveInfo("fast", tuple(iterations), math.inf, False, msg,
-                                             _FFT_CALLS[0] - fft0)
+                                             _FFT_CALLS[0] - fft0), x_w
     b = dt ** (2.0 * alpha) * rhs - w * (l_full[0] * h_end)   # (V h*)_N = v_N . x + l_0 h_end
     bnorm = max(_norm(b), np.finfo(float).tiny)
     if np.any(rhs != 0.0):
@@ -457,7 +485,7 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs):
                 x, res, rel = x_new, res_new, rel_new
             break
         x, res, rel = x_new, res_new, rel_new
-    return x, _info("fast", tuple(iterations), rel, N, _FFT_CALLS[0] - fft0)
+    return x, _info("fast", tuple(iterations), rel, N, _FFT_CALLS[0] - fft0), x_w
 
 
 def residual_target(N):
@@ -560,7 +588,7 @@ def solve(alpha, beta, N=1000, T=1.0, h_end=1.0, f=None, method="auto"):
     if use_dense:
         x, info = _solve_dense(alpha, beta, N, T, h_end, rhs)
     else:
-        x, info = _solve_fast(alpha, beta, N, dt, h_end, rhs)
+        x, info, _ = _solve_fast(alpha, beta, N, dt, h_end, rhs)
     if not info.success or info.residual > residual_target(N):
         warnings.warn(f"fracosc.solve(alpha={alpha}, beta={beta}, N={N}): {info.message}", SolveWarning,
                       stacklevel=2)

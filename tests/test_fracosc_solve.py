@@ -260,8 +260,23 @@ def test_refinement_reaches_target_when_cg_stops_early(monkeypatch):
     from fracosc.scheme import residual_target
     ref = solve(0.5, 2.0, N=5000, method="fast")
     orig_cg = scheme._cg
-    monkeypatch.setattr(scheme, "_cg", lambda apply, g, rtol: orig_cg(apply, g, 1e-5))
+    monkeypatch.setattr(scheme, "_cg", lambda apply, g, rtol, y0=None: orig_cg(apply, g, 1e-5, y0))
     r = solve(0.5, 2.0, N=5000, method="fast")
     assert r.success and r.residual <= residual_target(5000)
     assert len(r.nit) >= 2                  # one CG solve plus at least one refinement
     np.testing.assert_allclose(r.h, ref.h, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("alpha, beta", [(0.2, 0.5), (0.72, 3.1), (1.0, 10.0)])
+def test_warm_started_solve_with_shared_operator_equals_cold_solve(alpha, beta):
+    # the fit's path (a finite-difference step in beta): the operator of one alpha shared, the
+    # preconditioner of the nearby beta reused, CG started from its solution: the cold solve's answer
+    from fracosc.scheme import _operator, _solve_fast, residual_target
+    N = 2000
+    ref = solve(alpha, beta, N=N)
+    op = _operator(alpha, N)
+    _, _, x_w_near = _solve_fast(alpha, (1 + 1e-6) * beta, N, 1.0 / N, 1.0, np.zeros(N - 1), op)
+    x, info, _ = _solve_fast(alpha, beta, N, 1.0 / N, 1.0, np.zeros(N - 1), op, x_w_near)
+    assert info.success and info.residual <= residual_target(N)
+    assert sum(info.cg_iterations) < sum(ref.nit)          # the warm start saves iterations
+    np.testing.assert_allclose(x, ref.h[1:N], rtol=0, atol=1e-11)
