@@ -92,7 +92,10 @@ class FitResult:
     at_bound: tuple = ()
     #: parameters the data do not determine (near-collinear Jacobian): their se are inf
     not_identified: tuple = ()
-    #: {name: {"lo", "hi", "level", "method"}}: about 68 % intervals and how each was made
+    #: {name: {"lo", "hi", "lo2", "hi2", "level", "level2", "method", "kind", "widened_by"}}:
+    #: about 68 % ("lo", "hi") and 95 % intervals; kind: "linearised", "profile",
+    #: "feldman-cousins" or "not identified"; widened_by: the parameters along whose profile
+    #: path (or not-identified valley) it was widened; method: the same in words
     intervals: dict = field(default_factory=dict)
     #: the record's loss stops well short of h_bed and stays (see `arrest_check`)
     arrested: bool = False
@@ -102,6 +105,11 @@ class FitResult:
     grid_error: dict = field(default_factory=dict)
     #: {name: (lower, upper)} bounds of the fitted parameters (None: unbounded)
     bounds: dict = field(default_factory=dict)
+    #: "ok" (success), "not usable" (converged, but see notes), "arrested" or "failed"
+    status: str = "ok"
+    #: the fit's notes (warnings, bounds, restarts), one string each; `message` is scipy's
+    #: termination text and these, joined by "; "
+    notes: tuple = ()
     _cov: object = field(default=None, repr=False, compare=False)
     _jac: object = field(default=None, repr=False, compare=False)
 
@@ -127,8 +135,8 @@ class FitResult:
 
     @property
     def regime(self):
-        """`fracosc.classify(self)` with the default thresholds ("arrested" for an arrested record)."""
-        return classify(self)
+        """The same as `verdict` (kept for existing callers)."""
+        return self.verdict
 
     def model(self, t):
         """Fitted height loss h*(t) at times t (s)."""
@@ -483,6 +491,7 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
             method = "not identified (" + method + ")"
         intervals[name] = {"lo": float(lo1), "hi": float(hi1), "lo2": float(lo2), "hi2": float(hi2),
                            "level": LEVEL_1, "level2": LEVEL_2, "method": method,
+                           "kind": "not identified" if wide else "profile", "widened_by": (),
                            "linearised_se": float(se[i])}
     for j, name in enumerate(names):             # every parameter: the range the other profiles' paths reach
         if weak[j] or name not in intervals or intervals[name].get("lo") is None or weak_profile.get(name):
@@ -497,12 +506,13 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
                     iv[level_lo], iv[level_hi] = min(iv[level_lo], min(vals)), max(iv[level_hi], max(vals))
                     widened_by.append(by)
         if widened_by:
-            by = ", ".join(dict.fromkeys(widened_by))
-            iv["method"] = f"{iv['method']}, widened to the profile path of {by}"
+            iv["widened_by"] = tuple(dict.fromkeys(widened_by))
+            iv["method"] = f"{iv['method']}, widened to the profile path of {', '.join(iv['widened_by'])}"
             half = 0.5 * (iv["hi"] - iv["lo"])
             if not half <= _half_width_limit(name, res.x[j]):
                 weak_profile[name] = True
                 iv["method"] = f"not identified ({iv['method']})"
+                iv["kind"] = "not identified"
     # a parameter tied to a not-identified one follows it along its flat valley: its interval
     # is widened by the linearised slope over that parameter's interval (capped at +-its size)
     wide_by_profile = [by for by in PROFILE_PARAMS if weak_profile.get(by)]
@@ -510,7 +520,7 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
         if name in PROFILE_PARAMS or weak[j] or weak_profile.get(name) \
                 or intervals.get(name, {}).get("lo") is None or not math.isfinite(cov[j, j]):
             continue
-        iv = intervals[name]
+        iv, along = intervals[name], False
         for by in wide_by_profile:
             i = names.index(by)
             if not (math.isfinite(cov[i, i]) and cov[i, i] > 0) or intervals[by].get("lo") is None:
@@ -523,10 +533,13 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
                 for a_, b_ in (("lo", "hi"), ("lo2", "hi2")):
                     iv[a_], iv[b_] = min(iv[a_], min(moved)), max(iv[b_], max(moved))
                 iv["method"] += f", widened along {by} (not identified) by the linearised slope"
+                iv["widened_by"] = tuple(dict.fromkeys(iv["widened_by"] + (by,)))
+                along = True
         half = 0.5 * (iv["hi"] - iv["lo"])
-        if "widened along" in iv["method"] and not half <= _half_width_limit(name, res.x[j]):
+        if along and not half <= _half_width_limit(name, res.x[j]):
             weak_profile[name] = True
             iv["method"] = f"not identified ({iv['method']})"
+            iv["kind"] = "not identified"
     better = lowest_x if 2.0 * (res.cost - lowest) / s2 > RESTART_Z2 else None
     return weak_profile, nfev[0], better
 
@@ -591,6 +604,7 @@ def _alpha_boundary_interval(res, se_alpha, s2):
     return {"lo": max(1.0 + lo1 * se_alpha, ALPHA_MIN), "hi": 1.0 + hi1 * se_alpha,
             "lo2": max(1.0 + lo2 * se_alpha, ALPHA_MIN), "hi2": 1.0 + hi2 * se_alpha,
             "level": LEVEL_1, "level2": LEVEL_2, "u": u, "linearised_se": float(se_alpha),
+            "kind": "feldman-cousins", "widened_by": (),
             "method": f"Feldman-Cousins at the bound alpha <= 1 (Gaussian, linearised se; "
                       f"unconstrained estimate {u:+.2f} se from the bound)"}
 
@@ -656,42 +670,134 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     if T_fixed is not None and partial and T_fixed < t_last:
         raise ValueError(f"T must be >= t[-1] = {t_last:.6g} s for a partial record; got T={T_fixed!r}")
     arrested, arrest_note = arrest_check(t, hstar, h_bed if h_bed is not None else h_end_fixed)
+    prob = _Problem(t, hstar, T_fixed, h_end_fixed, T_lo, T_hi)
+    names, lo, hi = prob.names, prob.lo, prob.hi
 
-    names = ["alpha", "beta"] + (["T"] if T_fixed is None else []) + (["h_end"] if h_end_fixed is None else [])
-    lo = [ALPHA_MIN, 0.0] + ([T_lo] if T_fixed is None else []) + ([-np.inf] if h_end_fixed is None else [])
-    hi = [1.0, BETA_MAX] + ([T_hi] if T_fixed is None else []) + ([np.inf] if h_end_fixed is None else [])
-    cache = {}
+    starts, chosen = _starts(prob, partial, alpha0, beta0)
+    notes, nfev = [], 0
+    try:
+        best, nfev = _best_local_fit(prob, chosen)
+        res, n_grid, grid, grid_error, nfev_grid = _refine_grid(prob, best, auto_N, N, notes)
+        nfev += nfev_grid
+    except RuntimeError as err:               # the solver refused (should not happen inside the bounds)
+        alpha, beta, T_, h_ = prob.unpack(prob.pack(*starts[0][1:]))
+        rmse = float(np.sqrt(np.mean((_predict(t, alpha, beta, T_, h_, _N_START, prob.cache) - hstar) ** 2)))
+        return FitResult(alpha, beta, math.inf, math.inf, None, None, convention, T_, h_, None, None,
+                         rmse, False, f"fit failed: {err}", t.size, N or _N_START, nfev, partial,
+                         param_names=tuple(names), arrested=arrested, status="failed",
+                         notes=(f"fit failed: {err}",))
 
-    def unpack(theta):
-        k, T_ = 2, T_fixed
+    notes_before = list(notes)
+    for restart in range(2):                   # a second pass only after a restart from the profile
+        se, cov, weak, at_bound = _identification(prob, res, notes)
+        intervals = _linearised_intervals(prob, res, se, weak, at_bound)
+        better = None
+        if profile:
+            weak_profile, n_prof, better = _profile_intervals(res, names, lo, hi, se, cov, weak, prob.unpack, t,
+                                                              hstar, n_grid, prob.cache, auto_N, intervals, notes)
+            nfev += n_prof
+            for i, name in enumerate(names):
+                if name in weak_profile:
+                    weak[i] = weak_profile[name]
+        if better is not None and restart == 0:     # the profile found a lower minimum: refit from it
+            r2 = prob.local(better, n_grid, auto_N)
+            nfev += r2.nfev
+            if r2.cost < res.cost:
+                res, notes = r2, notes_before + [f"restarted from a lower minimum the profile found "
+                                                 f"(cost {r2.cost:.3g} instead of {res.cost:.3g})"]
+                continue
+        if better is not None:
+            notes.append("the profile found a lower cost than the reported minimum (the fit may not sit at "
+                         "the global minimum)")
+        break
+    not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
+    alpha, beta, T_, h_ = prob.unpack(res.x)
+
+    if names[0] == "alpha" and not weak[0]:
+        _alpha_at_bound(res, se, intervals, profile, t.size, len(names))
+    if not_identified:
+        notes.append(f"not identified from these data (near-collinear Jacobian, se or profile interval "
+                     f"too wide): {', '.join(not_identified)}")
+    if "alpha" not in not_identified and se[0] > POORLY_DETERMINED_ALPHA_SE:
+        notes.append(f"alpha poorly determined (standard error {se[0]:.3g} > {POORLY_DETERMINED_ALPHA_SE})")
+    lam, lam_se = _lam_and_se(alpha, beta, cov, convention, notes)
+    if arrested:
+        notes.insert(0, arrest_note)
+    # usable at a bound: alpha = 1 (mass flow), beta = 0, and T = t[-1] of a complete record
+    # (the record ends as the silo empties, like the DEM records); T at t_half or 20 t[-1] is not
+    usable_bound = {"alpha", "beta"}
+    if "T" in at_bound and not partial and res.x[names.index("T")] >= T_hi - 1e-9 * T_hi:
+        usable_bound.add("T")
+    success = (bool(res.status > 0) and bool(np.all(np.isfinite(res.x))) and not arrested
+               and not (set(at_bound) - usable_bound) and "alpha" not in not_identified)
+    if not success and not arrested and res.status > 0:
+        notes.insert(0, "estimate not usable")
+    status = "ok" if success else ("arrested" if arrested else ("not usable" if res.status > 0 else "failed"))
+    T_se = float(se[names.index("T")]) if "T" in names else None
+    h_se = float(se[names.index("h_end")]) if "h_end" in names else None
+    message = "; ".join([res.message] + notes)
+    return FitResult(alpha=float(alpha), beta=float(beta), alpha_se=float(se[0]), beta_se=float(se[1]),
+                     lam=lam, lam_se=lam_se, convention=convention, T=float(T_), h_end=float(h_),
+                     T_se=T_se, h_end_se=h_se, rmse=float(np.sqrt(np.mean(res.fun ** 2))),
+                     success=success, message=message, n_points=int(t.size), N=int(n_grid),
+                     nfev=int(nfev), partial=partial, param_names=tuple(names), at_bound=tuple(at_bound),
+                     not_identified=not_identified, intervals=intervals, arrested=arrested, grid=grid,
+                     grid_error=grid_error, bounds={nm: tuple(float(v) if math.isfinite(v) else None for v in (lo[i], hi[i]))
+                             for i, nm in enumerate(names)},
+                     status=status, notes=tuple(notes), _cov=cov, _jac=res.jac)
+
+
+class _Problem:
+    """The least-squares problem of one fit: data (t in s, hstar), the fitted parameter
+    names in the order alpha, beta[, T][, h_end], their bounds, and the model cache."""
+
+    def __init__(self, t, hstar, T_fixed, h_end_fixed, T_lo, T_hi):
+        self.t, self.hstar, self.T_fixed, self.h_end_fixed = t, hstar, T_fixed, h_end_fixed
+        self.names = ["alpha", "beta"] + (["T"] if T_fixed is None else []) + (["h_end"] if h_end_fixed is None else [])
+        self.lo = [ALPHA_MIN, 0.0] + ([T_lo] if T_fixed is None else []) + ([-np.inf] if h_end_fixed is None else [])
+        self.hi = [1.0, BETA_MAX] + ([T_hi] if T_fixed is None else []) + ([np.inf] if h_end_fixed is None else [])
+        self.cache = {}
+
+    def unpack(self, theta):
+        """(alpha, beta, T, h_end) from the fitted vector theta (fixed ones filled in)."""
+        k, T_ = 2, self.T_fixed
         if T_ is None:
             T_, k = theta[k], k + 1
-        h_ = h_end_fixed if h_end_fixed is not None else theta[k]
+        h_ = self.h_end_fixed if self.h_end_fixed is not None else theta[k]
         return theta[0], theta[1], T_, h_
 
-    def pack(a, b, T_, h_):
-        x = [a, b] + ([T_] if T_fixed is None else []) + ([h_] if h_end_fixed is None else [])
-        return np.clip(np.array(x, dtype=float), lo, hi)
+    def pack(self, a, b, T_, h_):
+        """The fitted vector of (alpha, beta, T, h_end), clipped to the bounds."""
+        x = [a, b] + ([T_] if self.T_fixed is None else []) + ([h_] if self.h_end_fixed is None else [])
+        return np.clip(np.array(x, dtype=float), self.lo, self.hi)
 
-    def local(x0, n_grid, extrapolate, max_nfev=400):
+    def local(self, x0, n_grid, extrapolate, max_nfev=400):
+        """Bounded least squares (scipy trf) from x0 with the model on grid n_grid."""
+        t, hstar, cache = self.t, self.hstar, self.cache
+
         def residual(theta):
-            a, b, T_, h_ = unpack(theta)
+            a, b, T_, h_ = self.unpack(theta)
             return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate) - hstar
-        return scipy.optimize.least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi), method="trf",
-                                            x_scale="jac", max_nfev=max_nfev)
+        return scipy.optimize.least_squares(residual, np.clip(x0, self.lo, self.hi), bounds=(self.lo, self.hi),
+                                            method="trf", x_scale="jac", max_nfev=max_nfev)
 
-    # 1. starting values: every (alpha, beta, T) of a grid; h_end by projection when free
+
+def _starts(prob, partial, alpha0, beta0):
+    """Starting values: every (alpha, beta, T) of a grid on the coarse plain model (h_end by
+    linear projection when free), sorted by cost; returns (all starts, the chosen ones: the best
+    and the best in each quarter of the T range). A start is (sse, alpha, beta, T, h_end)."""
+    t, hstar, T_fixed, h_end_fixed = prob.t, prob.hstar, prob.T_fixed, prob.h_end_fixed
     if T_fixed is not None:
         T_grid = np.array([T_fixed])
     elif partial:
-        T_grid = np.geomspace(T_lo, T_hi, 40)
+        T_grid = np.geomspace(prob.lo[2], prob.hi[2], 40)
     else:
-        T_grid = np.linspace(T_lo, T_hi, 40)
+        T_grid = np.linspace(prob.lo[2], prob.hi[2], 40)
     starts = []
     t_star = np.clip(t[None, :] / T_grid[:, None], 0.0, 1.0)      # one row per T of the grid
     for a in (_ALPHA_GRID if alpha0 is None else (alpha0,)):
         for b in (_BETA_GRID if beta0 is None else (beta0,)):
-            grid, u = _unit_model(a, b, _N_START, cache, False)
+            grid, u = _unit_model(a, b, _N_START, prob.cache, False)
             shapes = np.interp(t_star, grid, u)
             if h_end_fixed is not None:
                 h_s = np.full(T_grid.size, h_end_fixed)
@@ -707,152 +813,116 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
             inside = [st for st in starts if edges[q] <= st[3] <= edges[q + 1]]
             if inside and inside[0] is not chosen[0]:
                 chosen.append(inside[0])
+    return starts, chosen
 
-    # 2. local fits from each start on the coarse plain grid; the lowest cost wins
-    notes, nfev, best = [], 0, None
-    try:
-        for st in chosen:
-            r = local(pack(*st[1:]), _N_START, False)
-            nfev += r.nfev
-            if best is None or r.cost < best.cost:
-                best = r
-        # 3. the final model: Richardson-extrapolated grid, refined until its error is small
-        if auto_N:
-            n_grid = _grid_for(best.x[0])
-            while True:
-                res = local(best.x, n_grid, True)
-                nfev += res.nfev
-                se, cov, weak, _ = _standard_errors(res.jac, res.cost, t.size)
-                # the shift of the estimate when the grid is doubled, by linearisation
-                a_, b_, T_, h_ = unpack(res.x)
-                d_model = (_predict(t, a_, b_, T_, h_, 2 * n_grid, cache, True)
-                           - _predict(t, a_, b_, T_, h_, n_grid, cache, True))
-                shift = np.linalg.lstsq(res.jac, -d_model, rcond=None)[0]
-                ratio = np.where(np.isfinite(se) & (se > 0), np.abs(shift) / np.where(se > 0, se, 1.0), 0.0)
-                if np.all(ratio[~weak] <= GRID_ERROR_SE) or 2 * n_grid > MAX_GRID:
-                    break
-                n_grid, best = 2 * n_grid, res
-            grid_error = {nm: float(abs(shift[i])) for i, nm in enumerate(names)}
-            if not np.all(ratio[~weak] <= GRID_ERROR_SE):
-                notes.append(f"model grid error up to {ratio[~weak].max():.2g} se at the largest grid "
-                             f"N = {n_grid} (MAX_GRID)")
-            grid = f"richardson {n_grid},{2 * n_grid},{4 * n_grid}"
-        else:
-            n_grid = N
-            res = local(best.x, n_grid, False)
-            nfev += res.nfev
-            grid, grid_error = "plain", {}
-    except RuntimeError as err:               # the solver refused (should not happen inside the bounds)
-        x0 = pack(*starts[0][1:])
-        alpha, beta, T_, h_ = unpack(x0)
-        rmse = float(np.sqrt(np.mean((_predict(t, alpha, beta, T_, h_, _N_START, cache) - hstar) ** 2)))
-        return FitResult(alpha, beta, math.inf, math.inf, None, None, convention, T_, h_, None, None,
-                         rmse, False, f"fit failed: {err}", t.size, N or _N_START, nfev, partial,
-                         param_names=tuple(names), arrested=arrested)
 
-    notes_before = list(notes)
-    for restart in range(2):                   # a second pass only after a restart from the profile
+def _best_local_fit(prob, chosen):
+    """(lowest-cost local fit from the chosen starts on the coarse plain grid, evaluations)."""
+    best, nfev = None, 0
+    for st in chosen:
+        r = prob.local(prob.pack(*st[1:]), _N_START, False)
+        nfev += r.nfev
+        if best is None or r.cost < best.cost:
+            best = r
+    return best, nfev
+
+
+def _refine_grid(prob, best, auto_N, N, notes):
+    """The final model from `best`: Richardson N, 2N, 4N doubled until the linearised shift of
+    the estimate on doubling is below GRID_ERROR_SE x each se (auto_N), or the plain grid N.
+    Returns (least-squares result, N, grid label, {name: grid error}, evaluations)."""
+    t, nfev = prob.t, 0
+    if not auto_N:
+        res = prob.local(best.x, N, False)
+        return res, N, "plain", {}, res.nfev
+    n_grid = _grid_for(best.x[0])
+    while True:
+        res = prob.local(best.x, n_grid, True)
+        nfev += res.nfev
         se, cov, weak, _ = _standard_errors(res.jac, res.cost, t.size)
-        alpha, beta, T_, h_ = unpack(res.x)
-        for i, name in enumerate(names):           # determined by neither the data nor the noise level
-            limit = NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * abs(res.x[i])
-            if name != "beta" or res.x[i] > 0:
-                weak[i] |= not se[i] <= limit
-        at_bound = []
-        for i, name in enumerate(names):
-            if res.active_mask[i] != 0 or (np.isfinite(lo[i]) and res.x[i] <= lo[i] + 1e-9 * max(1.0, abs(lo[i])))\
-                    or (np.isfinite(hi[i]) and res.x[i] >= hi[i] - 1e-9 * max(1.0, abs(hi[i]))):
-                at_bound.append(name)
-                notes.append(f"{name} at its bound {res.x[i]:.6g}")
-        not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
-        intervals = {}
-        for i, name in enumerate(names):
-            if weak[i] or not math.isfinite(se[i]):
-                intervals[name] = {"lo": None, "hi": None, "lo2": None, "hi2": None, "level": LEVEL_1,
-                                   "level2": LEVEL_2, "method": "not identified"}
-                continue
-            lo_i, hi_i = max(res.x[i] - se[i], lo[i]), min(res.x[i] + se[i], hi[i])
-            method = "linearised (+-1 se)" + (", clipped at a bound" if name in at_bound or lo_i == lo[i]
-                                              or hi_i == hi[i] else "")
-            intervals[name] = {"lo": float(lo_i), "hi": float(hi_i), "lo2": float(max(res.x[i] - 2 * se[i], lo[i])),
-                               "hi2": float(min(res.x[i] + 2 * se[i], hi[i])), "level": LEVEL_1, "level2": LEVEL_2,
-                               "method": method}
-        better = None
-        if profile:
-            weak_profile, n_prof, better = _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar,
-                                                              n_grid, cache, auto_N, intervals, notes)
-            nfev += n_prof
-            for i, name in enumerate(names):
-                if name in weak_profile:
-                    weak[i] = weak_profile[name]
-            not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
-        if better is not None and restart == 0:     # the profile found a lower minimum: refit from it
-            r2 = local(better, n_grid, auto_N)
-            nfev += r2.nfev
-            if r2.cost < res.cost:
-                res, notes = r2, notes_before + [f"restarted from a lower minimum the profile found "
-                                                 f"(cost {r2.cost:.3g} instead of {res.cost:.3g})"]
-                continue
-        if better is not None:
-            notes.append("the profile found a lower cost than the reported minimum (the fit may not sit at "
-                         "the global minimum)")
-        break
+        # the shift of the estimate when the grid is doubled, by linearisation
+        a_, b_, T_, h_ = prob.unpack(res.x)
+        d_model = (_predict(t, a_, b_, T_, h_, 2 * n_grid, prob.cache, True)
+                   - _predict(t, a_, b_, T_, h_, n_grid, prob.cache, True))
+        shift = np.linalg.lstsq(res.jac, -d_model, rcond=None)[0]
+        ratio = np.where(np.isfinite(se) & (se > 0), np.abs(shift) / np.where(se > 0, se, 1.0), 0.0)
+        if np.all(ratio[~weak] <= GRID_ERROR_SE) or 2 * n_grid > MAX_GRID:
+            break
+        n_grid, best = 2 * n_grid, res
+    grid_error = {nm: float(abs(shift[i])) for i, nm in enumerate(prob.names)}
+    if not np.all(ratio[~weak] <= GRID_ERROR_SE):
+        notes.append(f"model grid error up to {ratio[~weak].max():.2g} se at the largest grid "
+                     f"N = {n_grid} (MAX_GRID)")
+    return res, n_grid, f"richardson {n_grid},{2 * n_grid},{4 * n_grid}", grid_error, nfev
 
-    if names[0] == "alpha" and not weak[0]:          # alpha near its bound: boundary-aware interval
-        fc_iv = _alpha_boundary_interval(res, float(se[0]), 2.0 * res.cost / max(t.size - len(names), 1))
-        prof_iv = intervals["alpha"]
-        # with a profile, Feldman-Cousins (Gaussian in the linearised se) only where the profile's
-        # lower 68 % half-width confirms that scale (within FC_PROFILE_AGREE); else keep the profile
-        gaussian = True
-        if fc_iv is not None and profile and prof_iv.get("method", "").startswith("profile-likelihood"):
-            half = (float(res.x[0]) - prof_iv["lo"]) / float(se[0])
-            gaussian = abs(half - 1.0) <= FC_PROFILE_AGREE
-            if not gaussian:
-                prof_iv["method"] += (f"; Feldman-Cousins not used: the profile's lower half-width is "
-                                      f"{half:.2f} se, not Gaussian")
-        if fc_iv is not None and gaussian:
-            intervals["alpha"] = fc_iv
 
-    if not_identified:
-        notes.append(f"not identified from these data (near-collinear Jacobian, se or profile interval "
-                     f"too wide): {', '.join(not_identified)}")
-    if "alpha" not in not_identified and se[0] > POORLY_DETERMINED_ALPHA_SE:
-        notes.append(f"alpha poorly determined (standard error {se[0]:.3g} > {POORLY_DETERMINED_ALPHA_SE})")
+def _identification(prob, res, notes):
+    """(se, cov, weak, at_bound) at the estimate: linearised standard errors, the parameters
+    not identified (near-collinear Jacobian, or se beyond `_half_width_limit`) and those at a
+    bound (each noted in `notes`)."""
+    names, lo, hi = prob.names, prob.lo, prob.hi
+    se, cov, weak, _ = _standard_errors(res.jac, res.cost, prob.t.size)
+    for i, name in enumerate(names):           # determined by neither the data nor the noise level
+        limit = NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * abs(res.x[i])
+        if name != "beta" or res.x[i] > 0:
+            weak[i] |= not se[i] <= limit
+    at_bound = []
+    for i, name in enumerate(names):
+        if res.active_mask[i] != 0 or (np.isfinite(lo[i]) and res.x[i] <= lo[i] + 1e-9 * max(1.0, abs(lo[i])))\
+                or (np.isfinite(hi[i]) and res.x[i] >= hi[i] - 1e-9 * max(1.0, abs(hi[i]))):
+            at_bound.append(name)
+            notes.append(f"{name} at its bound {res.x[i]:.6g}")
+    return se, cov, weak, at_bound
+
+
+def _linearised_intervals(prob, res, se, weak, at_bound):
+    """{name: interval}: estimate +-1 se and +-2 se clipped at the bounds (kind "linearised"),
+    or no interval (kind "not identified")."""
+    lo, hi, intervals = prob.lo, prob.hi, {}
+    for i, name in enumerate(prob.names):
+        if weak[i] or not math.isfinite(se[i]):
+            intervals[name] = {"lo": None, "hi": None, "lo2": None, "hi2": None, "level": LEVEL_1,
+                               "level2": LEVEL_2, "method": "not identified", "kind": "not identified",
+                               "widened_by": ()}
+            continue
+        lo_i, hi_i = max(res.x[i] - se[i], lo[i]), min(res.x[i] + se[i], hi[i])
+        method = "linearised (+-1 se)" + (", clipped at a bound" if name in at_bound or lo_i == lo[i]
+                                          or hi_i == hi[i] else "")
+        intervals[name] = {"lo": float(lo_i), "hi": float(hi_i), "lo2": float(max(res.x[i] - 2 * se[i], lo[i])),
+                           "hi2": float(min(res.x[i] + 2 * se[i], hi[i])), "level": LEVEL_1, "level2": LEVEL_2,
+                           "method": method, "kind": "linearised", "widened_by": ()}
+    return intervals
+
+
+def _alpha_at_bound(res, se, intervals, profile, m, p):
+    """alpha near its bound 1: the Feldman-Cousins interval replaces the linearised one, and
+    the profile one where the profile's lower 68 % half-width confirms the se's scale (within
+    FC_PROFILE_AGREE); else the profile interval stays and its method says why (in place)."""
+    fc_iv = _alpha_boundary_interval(res, float(se[0]), 2.0 * res.cost / max(m - p, 1))
+    prof_iv = intervals["alpha"]
+    gaussian = True
+    if fc_iv is not None and profile and prof_iv.get("kind") == "profile":
+        half = (float(res.x[0]) - prof_iv["lo"]) / float(se[0])
+        gaussian = abs(half - 1.0) <= FC_PROFILE_AGREE
+        if not gaussian:
+            prof_iv["method"] += (f"; Feldman-Cousins not used: the profile's lower half-width is "
+                                  f"{half:.2f} se, not Gaussian")
+    if fc_iv is not None and gaussian:
+        intervals["alpha"] = fc_iv
+
+
+def _lam_and_se(alpha, beta, cov, convention, notes):
+    """(lam, lam_se) under `convention` by the delta method on log lam = log(beta) / expo;
+    (None, None) with a note when lam is undefined."""
     lam = lam_from_beta(alpha, beta, convention)
-    lam_se = None
     if lam is None:
         notes.append(f"lam undefined (or beyond 1e+-304) under convention {convention!r} "
                      f"at alpha={alpha:.9g}, beta={beta:.6g}")
-    else:
-        expo = 1.0 - alpha if convention == "sect4" else alpha
-        dexpo = -1.0 if convention == "sect4" else 1.0
-        # delta method on log lam = log(beta)/expo
-        grad = np.array([-math.log(beta) * dexpo / expo ** 2, 1.0 / (beta * expo)])
-        with np.errstate(invalid="ignore"):
-            var = float(grad @ cov[:2, :2] @ grad)
-        lam_se = lam * math.sqrt(var) if math.isfinite(var) and var >= 0 else math.inf
-        if not math.isfinite(lam_se):
-            lam_se = math.inf
-    if arrested:
-        notes.insert(0, arrest_note)
-    # usable at a bound: alpha = 1 (mass flow), beta = 0, and T = t[-1] of a complete record
-    # (the record ends as the silo empties, like the DEM records); T at t_half or 20 t[-1] is not
-    usable_bound = {"alpha", "beta"}
-    if "T" in at_bound and not partial and res.x[names.index("T")] >= T_hi - 1e-9 * T_hi:
-        usable_bound.add("T")
-    success = (bool(res.status > 0) and bool(np.all(np.isfinite(res.x))) and not arrested
-               and not (set(at_bound) - usable_bound) and "alpha" not in not_identified)
-    if not success and not arrested and res.status > 0:
-        notes.insert(0, "estimate not usable")
-    T_se = float(se[names.index("T")]) if "T" in names else None
-    h_se = float(se[names.index("h_end")]) if "h_end" in names else None
-    message = "; ".join([res.message] + notes)
-    return FitResult(alpha=float(alpha), beta=float(beta), alpha_se=float(se[0]), beta_se=float(se[1]),
-                     lam=lam, lam_se=lam_se, convention=convention, T=float(T_), h_end=float(h_),
-                     T_se=T_se, h_end_se=h_se, rmse=float(np.sqrt(np.mean(res.fun ** 2))),
-                     success=success, message=message, n_points=int(t.size), N=int(n_grid),
-                     nfev=int(nfev), partial=partial, param_names=tuple(names), at_bound=tuple(at_bound),
-                     not_identified=not_identified, intervals=intervals, arrested=arrested, grid=grid,
-                     grid_error=grid_error, bounds={nm: tuple(float(v) if math.isfinite(v) else None for v in (lo[i], hi[i]))
-                             for i, nm in enumerate(names)},
-                     _cov=cov, _jac=res.jac)
+        return None, None
+    expo = 1.0 - alpha if convention == "sect4" else alpha
+    dexpo = -1.0 if convention == "sect4" else 1.0
+    grad = np.array([-math.log(beta) * dexpo / expo ** 2, 1.0 / (beta * expo)])
+    with np.errstate(invalid="ignore"):
+        var = float(grad @ cov[:2, :2] @ grad)
+    lam_se = lam * math.sqrt(var) if math.isfinite(var) and var >= 0 else math.inf
+    return lam, (lam_se if math.isfinite(lam_se) else math.inf)
