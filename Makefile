@@ -2,6 +2,7 @@
 #
 #   make figures   the study: DEM records (run only if missing) -> fits -> figures + report
 #   make test      setup, then the whole pytest suite (fracosc, analysis, real YADE runs)
+#   make test-fast the inner loop: the suite without the `slow` and `yade` tests (under a minute)
 #   make dem       the full c* sweep through the Dask sweep runner (skips complete cases)
 #   make transition  the multi-seed transition campaign (issue 12; hours; resumes where it stopped)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
@@ -28,7 +29,7 @@ SILO        := yade_scripts/silo.py
 CASES       := $(shell [ -f $(SWEEP_TABLE) ] && awk '!/^[[:space:]]*\#/ && NF { if (!h) { for (i = 1; i <= NF; i++) if ($$i == "description") c = i; h = 1; next } if (c) print $$c }' $(SWEEP_TABLE))
 RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 
-.PHONY: all figures test dem transition bench setup clean-figures help
+.PHONY: all figures test test-fast dem transition bench setup clean-figures help
 .DEFAULT_GOAL := figures
 
 all: figures
@@ -106,6 +107,9 @@ transition: $(SETUP_STAMP)
 # --- tests and benchmarks ------------------------------------------------------
 test: $(SETUP_STAMP)
 	$(PY) -m pytest
+
+test-fast: $(SETUP_STAMP)
+	$(PY) -m pytest -q -m "not slow and not yade"
 
 bench: $(SETUP_STAMP)
 	$(PY) -m fracosc.bench

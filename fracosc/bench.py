@@ -1,4 +1,4 @@
-"""Speed and accuracy tables of fracosc (issue 3); run as `python3 -m fracosc.bench`.
+"""Speed and accuracy tables of fracosc (solver speed, accuracy, fit time); run as `python3 -m fracosc.bench`.
 
 Prints, as Markdown tables:
   1. speed: the fast solver at N = 4,000 against numpy.linalg.solve on the dense system
@@ -9,9 +9,9 @@ Prints, as Markdown tables:
      observed order (least-squares slope of log error against log N);
   3. the speed-accuracy trade from N = 10 to 1e6;
   4. the time to fit a 200-point record;
-  5. the speed table of issue 13: N = 1e3..1e6, CPU time (time.process_time), FFT work in
+  5. the speed table of the faster solver: N = 1e3..1e6, CPU time (time.process_time), FFT work in
      full-size FFTs (machine independent), CG iterations, error against the exact solution,
-     beside the numbers of the solver before issue 13 (measured, printed as constants);
+     beside the numbers of the solver before its rework (measured, printed as constants);
   6. the CPU time of fit(..., profile=False) on DEM-like records (bulk analysis).
 Timings 1-4 are wall-clock best-of-k on a shared machine; the load average is printed.
 Options: --max-N (default 1e6), --repeat (default 3).
@@ -152,7 +152,7 @@ def bench_fit(repeat):
     table(["fit", "points", "time (best)", "alpha", "beta*", "T (s)", "nfev", "success"], rows)
 
 
-#: the solver before issue 13 (commit d60637d, CG preconditioned with B = L + sqrt(c) I,
+#: the solver before its rework (commit d60637d, CG preconditioned with B = L + sqrt(c) I,
 #: a CG-internal true residual plus a separate final one, Newton series inverse from length 1),
 #: measured with the same procedure on the same machine, old and new solver interleaved in one
 #: process (2 cores shared with 3-4 DEM runs at nice -5, load 5: CPU times are inflated and
@@ -182,7 +182,7 @@ def fft_pair_time(N, repeat=3):
 
 def bench_issue13_speed(max_N):
     """The issue-13 speed table: CPU s, FFT work, iterations and error, before and after."""
-    print("## 5. Speed of solve, before and after issue 13 (CPU s of one unforced solve, one thread)\n")
+    print("## 5. Speed of solve, before and after the solver rework (CPU s of one unforced solve, one thread)\n")
     full = [1]
     work = [0.0]
     r0, i0 = scheme._rfft, scheme._irfft
@@ -274,19 +274,107 @@ def bench_bulk_fits():
     table(["fit", "records", "mean CPU s", "median", "max", "success"], rows)
 
 
+#: the code before the fit's shared operator and warm-started CG: commit of the "before" columns
+BASELINE_COMMIT = "6fa2f37"
+#: wall times of the test suite measured by hand on this machine (2 cores, one DEM campaign
+#: beside it): {target: (before, after)} in s; `make bench` does not rerun the suite
+TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, None),
+               "make test-fast": (None, None)}
+
+
+def _baseline_package(tmp):
+    """Import the fracosc of BASELINE_COMMIT (from git) as `fracosc_baseline`; None without git."""
+    import importlib
+    import subprocess
+    import sys
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    dest = os.path.join(tmp, "fracosc_baseline")
+    os.makedirs(dest, exist_ok=True)
+    for name in ("__init__.py", "exact.py", "fitting.py", "regime.py", "scheme.py"):
+        r = subprocess.run(["git", "-C", repo, "show", f"{BASELINE_COMMIT}:fracosc/{name}"], capture_output=True)
+        if r.returncode != 0:
+            return None
+        with open(os.path.join(dest, name), "wb") as fh:
+            fh.write(r.stdout)
+    sys.path.insert(0, tmp)
+    return importlib.import_module("fracosc_baseline")
+
+
+def bench_before_after(replicates=3):
+    """Fit and 1e6-solve CPU times of BASELINE_COMMIT and of this tree, interleaved in one
+    process (the same machine state): median over the coverage bench's records."""
+    import statistics
+    import tempfile
+    from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
+    print(f"## 7. Before ({BASELINE_COMMIT}) / after: default fit (honest intervals) and the N = 1e6 solve\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        old = _baseline_package(tmp)
+        if old is None:
+            print(f"(git or commit {BASELINE_COMMIT} not available: no before column)\n")
+        rows = []
+        for kind in ("complete", "partial"):
+            t_old, t_new, dev = [], [], 0.0
+            for alpha, beta in ((0.99, 3.6), (0.72, 3.1), (0.5, 1.0), (0.2, 0.5)):
+                tg, u = truth_curve(alpha, beta)
+                t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
+                clean = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u)
+                for seed in range(replicates):
+                    y = clean + np.random.default_rng(seed).normal(0.0, 0.005 * H_END, t.size)
+                    c0 = time.process_time()
+                    r = fit(t, y, partial=kind == "partial")
+                    t_new.append(time.process_time() - c0)
+                    if old is not None:
+                        c0 = time.process_time()
+                        r0 = old.fit(t, y, partial=kind == "partial")
+                        t_old.append(time.process_time() - c0)
+                        for name in ("alpha", "beta"):
+                            a, b = r0.intervals[name], r.intervals[name]
+                            if a.get("lo") is not None and b.get("lo") is not None and a["hi"] > a["lo"]:
+                                dev = max(dev, max(abs(a[k] - b[k]) for k in ("lo", "hi", "lo2", "hi2"))
+                                          / (a["hi"] - a["lo"]))
+            goal = "0.3" if kind == "complete" else "1"
+            rows.append([f"fit, {kind} 200-point record ({len(t_new)} fits)",
+                         f"{statistics.median(t_old):.2f}" if t_old else "-", f"{statistics.median(t_new):.2f}",
+                         f"<= {goal}", f"{dev:.1e}" if t_old else "-"])
+        for alpha, beta in ((1.0, 10.0), (0.6, 2.0), (0.2, 0.5)):
+            tn, to = [], []
+            for _ in range(2):
+                c0 = time.process_time()
+                solve(alpha, beta, N=10 ** 6)
+                tn.append(time.process_time() - c0)
+                if old is not None:
+                    c0 = time.process_time()
+                    old.solve(alpha, beta, N=10 ** 6)
+                    to.append(time.process_time() - c0)
+            rows.append([f"solve({alpha:g}, {beta:g}, N=1e6)", f"{min(to):.2f}" if to else "-", f"{min(tn):.2f}",
+                         "<= 1.5", "-"])
+    for name, (before, after) in TEST_WALL_S.items():
+        rows.append([name + " (wall, measured by hand)", f"{before:.0f}" if before else "-",
+                     f"{after:.0f}" if after else "-", "<= 300" if name == "make test" else
+                     ("<= 60" if name == "make test-fast" else "-"), "-"])
+    table(["what", "before CPU s (median)", "after CPU s (median)", "goal s", "max endpoint shift / width"], rows)
+    print("Both columns in one process, alternating; noise 0.5 % of h_end, seeds 0..replicates-1.\n")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m fracosc.bench", description=__doc__.splitlines()[0])
     p.add_argument("--max-N", type=float, default=1e6, help="largest N in the tables (default 1e6)")
     p.add_argument("--repeat", type=int, default=3, help="best of this many timings (default 3)")
-    p.add_argument("--only", choices=("all", "issue13"), default="all",
-                   help="issue13: only tables 5 and 6 (speed before/after, bulk fits)")
+    p.add_argument("--only", choices=("all", "speed", "before-after"), default="all",
+                   help="speed: only tables 5 and 6 (speed before/after, bulk fits); "
+                        "before-after: only table 7 (fit and 1e6 solve against the baseline commit)")
+    p.add_argument("--replicates", type=int, default=3, help="records per row of table 7 (default 3)")
     args = p.parse_args(argv)
     max_N = int(args.max_N)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
     print(f"# fracosc benchmark\n\npython {platform.python_version()}, numpy {np.__version__}, "
           f"scipy {scipy.__version__}, {os.cpu_count()} CPUs, load average {load[0]:.2f} at start\n")
     t0 = time.perf_counter()
-    if args.only == "issue13":
+    if args.only == "before-after":
+        bench_before_after(args.replicates)
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        return
+    if args.only == "speed":
         bench_issue13_speed(max_N)
         bench_bulk_fits()
         print(f"total {time.perf_counter() - t0:.0f} s")
@@ -297,6 +385,7 @@ def main(argv=None):
     bench_fit(args.repeat)
     bench_issue13_speed(max_N)
     bench_bulk_fits()
+    bench_before_after(args.replicates)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
     print(f"total {time.perf_counter() - t0:.0f} s; load average {load[0]:.2f} at end")
 

@@ -1,4 +1,4 @@
-"""Coverage of fracosc.fit's standard errors on synthetic records of known truth (issue 13).
+"""Coverage of fracosc.fit's standard errors and intervals on synthetic records of known truth.
 
     python3 -m fracosc.bench_coverage [--replicates 100] [--rows all|quick] [--jobs 2] [--log FILE]
 
@@ -81,11 +81,6 @@ def one_row(alpha, beta, kind, noise, replicates, seed=0, curve=None, profile=Tr
                          pcov1=float(ins[:, 0].mean()) if ins.size else np.nan,
                          pcov2=float(ins[:, 1].mean()) if ins.size else np.nan)
     return out
-
-
-def _row_job(job):
-    alpha, beta, kind, noise, replicates, profile = job
-    return one_row(alpha, beta, kind, noise, replicates, curve=truth_curve(alpha, beta), profile=profile)
 
 
 _CURVES = {}

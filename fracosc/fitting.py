@@ -391,7 +391,7 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
     paths of the other profiles: every point of a path at z <= z_L lies inside the profile
     interval of each parameter at level L, so an interval is widened to the range the paths
     reach (method "... widened to the profile path of beta") and a parameter whose widened
-    half-width exceeds its not-identified limit is not identified (issue 13: near alpha = 1
+    half-width exceeds its not-identified limit is not identified (honest intervals: near alpha = 1
     a partial record fixes only two combinations of beta*, T and h_end).
     Returns ({name: not identified?}, profile function evaluations, better): better = the
     parameters of a point the profiles found with a cost lower than the fit's by more than

@@ -55,3 +55,24 @@ def run_yade():
 @pytest.fixture(scope="session")
 def repo():
     return REPO
+
+
+_TRUTH = {}
+
+
+@pytest.fixture(scope="session")
+def record():
+    """record(alpha, beta, T=25, h_end=0.2, t_max=30, n=200, noise=0, seed=0) -> (t, y): n samples
+    on [0, t_max] s of eq. (8) as the scheme extrapolated to N -> inf (the coverage bench's
+    truth, Richardson 4096/8192/16384, cached per (alpha, beta)) with Gaussian noise (unit of h_end)."""
+    import numpy as np
+    from fracosc.bench_coverage import truth_curve
+
+    def make(alpha, beta, T=25.0, h_end=0.2, t_max=30.0, n=200, noise=0.0, seed=0):
+        if (alpha, beta) not in _TRUTH:
+            _TRUTH[alpha, beta] = truth_curve(alpha, beta)
+        tg, u = _TRUTH[alpha, beta]
+        t = np.linspace(0.0, t_max, n)
+        y = h_end * np.interp(np.clip(t / T, 0, 1), tg, u)
+        return t, y + np.random.default_rng(seed).normal(0.0, noise, n)
+    return make

@@ -75,6 +75,7 @@ def test_cli_fit_dem_record_prints_parameters_json_and_plot(tmp_path, capsys):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_cli_fit_mass_column_partial(tmp_path, capsys):
     rec = write_dem_record(tmp_path / "record.csv", t_end=0.7)
     assert main(["fit", str(rec), "--mass-col", "mass_in_silo_kg", "--partial"]) == 0
@@ -114,6 +115,7 @@ def test_runs_under_debian_python_and_agrees():
 
 
 @pytest.mark.skipif(not _debian_has_numpy_scipy(), reason="/usr/bin/python3 lacks numpy/scipy")
+@pytest.mark.slow
 def test_cli_under_debian_python(tmp_path):
     rec = write_dem_record(tmp_path / "record.csv")
     proc = subprocess.run([DEBIAN_PYTHON, "-m", "fracosc", "fit", str(rec)], capture_output=True, text=True,

@@ -38,6 +38,7 @@ def test_fits_T_and_h_end_of_a_complete_record_with_flat_tail():
     np.testing.assert_allclose(r.model(t), y, atol=5e-3)
 
 
+@pytest.mark.slow
 def test_partial_record_fits_T_and_h_end_and_reports_uncertainty():
     t, y = synthetic(0.8, 3.0, 20.0, 0.2, noise=0.0005, t_max=14.0)  # 70 % of the emptying
     r = fit(t, y, partial=True)
@@ -77,6 +78,7 @@ def test_fit_time_in_units_does_not_change_alpha():
     assert r_ms.beta == pytest.approx(r_s.beta, rel=1e-5)     # beta* is dimensionless
 
 
+@pytest.mark.slow
 def test_failed_or_unidentifiable_fit_reports_no_nan():
     t = np.linspace(0, 1, 30)
     y = np.where(t < 0.5, 0.0, 1.0)                            # a step: not eq. (8)
@@ -88,7 +90,10 @@ def test_failed_or_unidentifiable_fit_reports_no_nan():
         v = getattr(r, name)
         assert v is None or not math.isnan(v), name
     assert isinstance(r.success, bool) and r.message
-    assert "poorly determined" in r.message or not r.success
+    # a step is not eq. (8): alpha is reported poorly determined and the rest not identified
+    assert r.not_identified == ("beta", "T", "h_end")
+    assert any(note.startswith("alpha poorly determined") for note in r.notes)
+    assert r.message == "; ".join([r.message.split("; ")[0], *r.notes])   # message: scipy's text + notes
 
 
 @pytest.mark.parametrize("t, y, kw, name", [

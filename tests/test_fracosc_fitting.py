@@ -1,4 +1,7 @@
-"""Issue 13 and issue 9 (fracosc CLI part): reproducers with known truth."""
+"""fracosc.fitting against hidden truth: the global minimum over T, the model grid, honest
+intervals (profile likelihood, Feldman-Cousins at alpha = 1, not-identified parameters),
+arrested records, the solve result object and the CLI's record reading; records from the
+`truth_record` fixture (conftest)."""
 import json
 import math
 import warnings
@@ -9,21 +12,6 @@ import pytest
 from fracosc import SolveResult, arrest_check, classify, fit, solve
 from fracosc.__main__ import main
 from fracosc.scheme import residual_target
-
-
-def fine_truth(alpha, beta, N=4096):
-    """Unit solution extrapolated to N -> inf (Richardson N, 2N, 4N), on the nodes of N."""
-    u1, u2, u4 = (solve(alpha, beta, N=k)[1] for k in (N, 2 * N, 4 * N))
-    d1, d2 = u2[::2] - u1, u4[::4] - u2[::2]
-    r = np.linalg.norm(d2) / np.linalg.norm(d1)
-    return np.linspace(0, 1, N + 1), u4[::4] + d2 * r / (1 - r)
-
-
-def record(alpha, beta, T=25.0, h_end=0.2, t_max=30.0, n=200, noise=0.0, seed=0):
-    tg, u = fine_truth(alpha, beta)
-    t = np.linspace(0.0, t_max, n)
-    y = h_end * np.interp(np.clip(t / T, 0, 1), tg, u)
-    return t, y + np.random.default_rng(seed).normal(0.0, noise, n)
 
 
 # ---------------------------------------------------------------- solve: a result object
@@ -59,7 +47,8 @@ def test_solve_refuses_N_beyond_available_memory():
 
 
 # ---------------------------------------------------------------- fit: global minimum over T
-def test_noise_free_fine_grid_data_fit_to_truth_with_T_free():
+@pytest.mark.slow
+def test_noise_free_fine_grid_data_fit_to_truth_with_T_free(record):
     # reproducer 1: solve(0.2, 0.5, N=4096) gave alpha 0.233 with T at its bound 30
     t, y = record(0.2, 0.5)
     r = fit(t, y)
@@ -69,7 +58,8 @@ def test_noise_free_fine_grid_data_fit_to_truth_with_T_free():
     assert "T" not in r.at_bound
 
 
-def test_multistart_finds_global_minimum_with_noise():
+@pytest.mark.slow
+def test_multistart_finds_global_minimum_with_noise(record):
     for seed in range(3):
         t, y = record(0.72, 3.1, noise=0.004, seed=seed)
         r = fit(t, y)
@@ -78,7 +68,8 @@ def test_multistart_finds_global_minimum_with_noise():
         assert abs(r.T - 25.0) < 4 * r.T_se + 0.05
 
 
-def test_fit_keeps_cov_jac_and_bound_flags():
+@pytest.mark.slow
+def test_fit_keeps_cov_jac_and_bound_flags(record):
     t, y = record(0.72, 3.1, noise=0.001)
     r = fit(t, y)
     assert r.param_names == ("alpha", "beta", "T", "h_end")
@@ -100,7 +91,8 @@ def test_fit_keeps_cov_jac_and_bound_flags():
     assert all(r.grid_error[k] <= 0.2 * se for k, se in [("alpha", r.alpha_se), ("beta", r.beta_se)])
 
 
-def test_model_grid_error_below_se_at_small_alpha():
+@pytest.mark.slow
+def test_model_grid_error_below_se_at_small_alpha(record):
     # reproducer 2: N = 512 put beta* 12.5 % low at alpha 0.2 (T and h_end fixed)
     t, y = record(0.2, 0.5, noise=0.001)
     r = fit(t, y, T=25.0, h_end=0.2)
@@ -110,17 +102,27 @@ def test_model_grid_error_below_se_at_small_alpha():
     assert abs(plain.beta - 0.5) > 3 * plain.beta_se     # the plain grid's bias, for contrast
 
 
-def test_partial_record_near_alpha_one_is_not_reported_as_precise():
-    # reproducer 3: alpha 0.99, 60 % of the record, T and h_end free
+@pytest.fixture(scope="module")
+def partial_099(record):
+    """(t, y, fit) of reproducer 3: alpha 0.99, the first 15 of 25 s, T and h_end free."""
     t, y = record(0.99, 3.6, noise=0.001, t_max=15.0)
-    r = fit(t, y, partial=True)
-    for name, truth in (("beta", 3.6), ("T", 25.0), ("h_end", 0.2)):
-        se = {"beta": r.beta_se, "T": r.T_se, "h_end": r.h_end_se}[name]
-        value = {"beta": r.beta, "T": r.T, "h_end": r.h_end}[name]
-        assert name in r.not_identified or abs(value - truth) < 3 * se, (name, value, se)
+    return t, y, fit(t, y, partial=True)
 
 
-def test_noise_free_partial_near_alpha_one_no_precise_wrong_T_or_h_end(capsys):
+@pytest.mark.slow
+def test_partial_record_near_alpha_one_is_not_reported_as_precise(partial_099):
+    # near alpha = 1 a partial record fixes only two combinations of beta*, T and h_end: all
+    # three are reported not identified, with no interval that could be read as precise
+    _, _, r = partial_099
+    assert r.success and r.status == "ok" and r.not_identified == ("beta", "T", "h_end")
+    for name in ("beta", "T", "h_end"):
+        assert r.intervals[name]["kind"] == "not identified", (name, r.intervals[name])
+    assert r.intervals["alpha"]["kind"] != "not identified"
+    assert r.intervals["alpha"]["lo2"] <= 0.99 <= r.intervals["alpha"]["hi2"]
+
+
+@pytest.mark.slow
+def test_noise_free_partial_near_alpha_one_no_precise_wrong_T_or_h_end(record, capsys):
     # reproducer 3 as the issue gives it: noise-free, alpha 0.99, the first 15 of 25 s. Only two
     # combinations of (beta*, T, h_end) are fixed: T and h_end must not be printed as precise
     t, y = record(0.99, 3.6, noise=0.0, t_max=15.0)
@@ -133,6 +135,7 @@ def test_noise_free_partial_near_alpha_one_no_precise_wrong_T_or_h_end(capsys):
     assert "h_end" in r.not_identified or "T" in r.not_identified or r.intervals["T"]["hi"] - r.intervals["T"]["lo"] > 1.0
 
 
+@pytest.mark.slow
 def test_fit_restarts_from_a_lower_minimum_its_profile_finds():
     # noise-free data from the plain scheme at N = 20000: the multi-start ends in a flat valley
     # and the profile of beta walks to a cost ~10x lower; the fit must move there
@@ -144,9 +147,9 @@ def test_fit_restarts_from_a_lower_minimum_its_profile_finds():
     assert r.rmse < 5e-7                                  # 7.7e-7 before the restart
 
 
-def test_partial_alpha_near_one_profile_interval_reaches_bound_and_says_so():
-    t, y = record(0.99, 3.6, noise=0.001, t_max=15.0)
-    r = fit(t, y, partial=True)
+@pytest.mark.slow
+def test_partial_alpha_near_one_profile_interval_reaches_bound_and_says_so(partial_099):
+    _, _, r = partial_099
     a = r.intervals["alpha"]
     # profile likelihood, or Feldman-Cousins where the profile confirms the linearised scale
     assert a["method"].startswith(("profile-likelihood", "Feldman-Cousins at the bound alpha <= 1"))
@@ -157,16 +160,17 @@ def test_partial_alpha_near_one_profile_interval_reaches_bound_and_says_so():
     assert b["lo2"] <= 3.6 <= b["hi2"]                    # wide, but it holds the truth
 
 
-def test_profile_interval_is_asymmetric_where_the_cost_is():
-    # alpha 0.2 partial: few points constrain beta*; the profile is skewed, the se is not
-    t, y = record(0.2, 0.5, noise=0.004, t_max=15.0, seed=1)
+@pytest.mark.slow
+def test_profile_interval_is_asymmetric_where_the_cost_is(record):
+    # alpha 0.2 partial at 0.5 % noise: beta* is identified but few points constrain it; the
+    # profile is skewed (up/down 1.06 measured), the linearised +-se is not
+    t, y = record(0.2, 0.5, noise=0.001, t_max=15.0, seed=1)
     r = fit(t, y, partial=True)
     b = r.intervals["beta"]
-    if "beta" not in r.not_identified:
-        assert b["method"].startswith("profile-likelihood")
-        assert b["lo"] < r.beta < b["hi"]
-        up, down = b["hi"] - r.beta, r.beta - b["lo"]
-        assert max(up, down) / min(up, down) > 1.05           # not the symmetric +-se
+    assert "beta" not in r.not_identified and b["kind"] == "profile", (r.not_identified, b)
+    assert b["lo"] < r.beta < b["hi"] and b["lo2"] <= 0.5 <= b["hi2"]
+    up, down = b["hi"] - r.beta, r.beta - b["lo"]
+    assert max(up, down) / min(up, down) > 1.03           # not the symmetric +-se
 
 
 # ---------------------------------------------------------------- arrested records
@@ -267,6 +271,7 @@ def test_cli_json_is_strict_json(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------- coverage, fast subset (fixed seeds)
+@pytest.mark.slow
 def test_coverage_fast_subset_complete_record():
     from fracosc.bench_coverage import one_row
     row = one_row(0.72, 3.1, "complete", 0.02, replicates=10, seed=100)
@@ -300,7 +305,7 @@ def test_fc_interval_covers_at_its_level_at_every_distance_from_the_bound():
             assert abs(cover - level) < 3.5 * math.sqrt(level * (1 - level) / x.size), (mu, level, cover)
 
 
-def test_alpha_interval_at_the_bound_is_feldman_cousins():
+def test_alpha_interval_at_the_bound_is_feldman_cousins(record):
     t, y = record(0.99, 3.6, noise=0.004, seed=1)
     r = fit(t, y, profile=False)
     iv = r.intervals["alpha"]
