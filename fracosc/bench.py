@@ -276,8 +276,9 @@ def bench_bulk_fits():
 
 #: the code before the fit's shared operator and warm-started CG: commit of the "before" columns
 BASELINE_COMMIT = "6fa2f37"
-#: wall times of the test suite measured by hand on this machine (2 cores, one DEM campaign
-#: beside it): {target: (before, after)} in s; `make bench` does not rerun the suite
+#: wall times of the test suite, {target: (before, after)} in s, measured by hand (not rerun by
+#: `make bench`): make test 505 s on main (8 min 25 s); the fracosc fit test files 482 s wall
+#: under load 5-7 on 2 cores (test_fracosc_fit/_issue13/_cli); None: not measured yet
 TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, None),
                "make test-fast": (None, None)}
 
