@@ -204,14 +204,13 @@ def fig7_fits(records, fits, fracosc, figures_dir):
         record = record_for(records, cstar)
         ax.set_title(f"({letter}) c* = {cstar:g}   (paper: T = {paper.T_TOTAL_S[cstar]:.2f} s)", fontsize=9)
         ax.set_xlabel("t* = t / T (-)")
-        ax.set_ylabel("height loss h* = h_bed - h (m)")
+        ax.set_ylabel("mass-equivalent height loss h* = h_bed (1 - m/m0) (m)")
         if record is None:
             _note(ax, f"no DEM record for c* = {cstar:g}")
             continue
         entry = fits.get(record.case, {})
-        keep = record.window
-        ax.plot(record.t[keep] / record.T, record.h_bed - record.h[keep], "k.", ms=3,
-                label=record_label(record))
+        t_obs, h_obs = fitting.discharge_window(record)      # the observable the paper's curves are
+        ax.plot(t_obs / record.T, h_obs, "k.", ms=3, label=record_label(record))
         fit = entry.get("fit")
         if record.blocked:
             text = f"T = {record.T:.2f} s (blocked: simulated time)"
@@ -251,7 +250,8 @@ def fig7_fits(records, fits, fracosc, figures_dir):
                 bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
         ax.legend(fontsize=7, loc="lower right")
         ax.set_xlim(0, 1.02)
-    fig.suptitle("Fig. 7 redone: height loss over t* with the fractional oscillator eq. (8)", fontsize=10)
+    fig.suptitle("Fig. 7 redone: the mass-equivalent height loss (the observable the paper's curves match, "
+                 "analysis/observables.py) over t* with eq. (8)", fontsize=10)
     fig.tight_layout()
     return save(fig, figures_dir, "fig7_height_loss")
 

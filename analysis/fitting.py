@@ -2,7 +2,9 @@
 
 Conventions (also written into fits.json and the report):
 
-* h*(t) = h_bed - h(t), the height loss (m), h_bed from meta.json.
+* h*(t) of the Fig. 7 fits: the observable the paper's curves correspond to (analysis/observables.py,
+  PAPER_OBSERVABLE: the mass-equivalent height loss h_bed (1 - m/m0), m the mass in the silo), in m,
+  h_bed from meta.json; the early-warning "height" signal is the free-surface loss h_bed - h(t).
 * Full-record fits are made on t* = t/T (Fig. 7), T = T_d for a record that emptied to
   the last sphere, T = the first sample with at most 1 % of the spheres left for one that
   left a residue stuck on the walls (Record.T: the free surface of a few stuck spheres is
@@ -22,7 +24,8 @@ Conventions (also written into fits.json and the report):
   seconds, with T and the final loss fitted (a partial record knows neither;
   fracosc's partial=True, i.e. T >= the last sample, except for a whole emptied record);
   its alpha goes through `fracosc.classify`; the regime counts as sure when
-  alpha - 2 se and alpha + 2 se fall in the same regime.
+  alpha - 2 se and alpha + 2 se fall in the same regime and alpha is not at its bound 1 (a
+  bound-pinned alpha is no evidence of mass flow: it is never sure).
 """
 import dataclasses
 import hashlib
@@ -80,9 +83,11 @@ def _fit_or_error(fracosc, t, hstar, **kwargs):
 
 
 def discharge_window(record):
-    """Samples of the discharge, t <= T: (t in s, h* in m)."""
+    """Samples of the discharge, t <= T: (t in s, h* in m), h* the observable the paper's Fig. 7
+    curves correspond to (observables.PAPER_OBSERVABLE: the mass-equivalent loss h_bed (1 - m/m0))."""
+    from .observables import PAPER_OBSERVABLE, loss
     keep = record.window
-    return record.t[keep], record.h_bed - record.h[keep]
+    return record.t[keep], loss(record, PAPER_OBSERVABLE)[keep]
 
 
 def fit_record(fracosc, record, convention="sect4"):
@@ -114,10 +119,18 @@ def classify(fracosc, alpha):
     return None if alpha is None else regime_name(fracosc.classify(alpha))
 
 
+#: an alpha this close to 1 sits at the fit's bound alpha <= 1
+ALPHA_BOUND_TOL = 1e-6
+
+
 def regime_sure(fracosc, fit, k=2.0):
-    """True when alpha - k se and alpha + k se (clipped to (0, 1]) fall in one regime."""
+    """True when alpha - k se and alpha + k se (clipped to (0, 1]) fall in one regime, and alpha is
+    not at its bound 1: there the data are straighter or more convex than eq. (8) can follow, the
+    bound, not the data, sets alpha, and its interval is one-sided, so no regime is sure."""
     alpha, se = fit.get("alpha"), fit.get("alpha_se")
     if alpha is None or se is None:
+        return False
+    if alpha >= 1.0 - ALPHA_BOUND_TOL or "alpha" in (fit.get("at_bound") or ()):
         return False
     lo, hi = min(max(alpha - k * se, 1e-6), 1.0), min(max(alpha + k * se, 1e-6), 1.0)
     return classify(fracosc, lo) == classify(fracosc, hi)
@@ -135,6 +148,8 @@ def regime_fragile(fracosc, fit, tol=EW_TOLERANCE):
     alpha, se = fit.get("alpha"), fit.get("alpha_se")
     if alpha is None or se is None:
         return False
+    if alpha >= 1.0 - ALPHA_BOUND_TOL or "alpha" in (fit.get("at_bound") or ()):
+        return False              # a refit pins it at the bound again: 'mass flow', not sure, either way
     verdicts = set()
     for a in (alpha - tol["alpha"], alpha, alpha + tol["alpha"]):
         a = min(max(a, 1e-6), 1.0)
@@ -206,7 +221,8 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
 
 #: the modules whose code computes a fit (repository paths): not the CLI, benches, prose or figures
 FIT_SOURCES = ("fracosc/scheme.py", "fracosc/fitting.py", "fracosc/regime.py",
-               "analysis/fitting.py", "analysis/records.py", "analysis/paper.py")
+               "analysis/fitting.py", "analysis/records.py", "analysis/paper.py",
+               ("analysis/observables.py", ("loss", "PAPER_OBSERVABLE")))
 #: the options of the fits this module makes (beside the code, part of every cache key)
 FIT_OPTIONS = {"conventions": ("sect4", "sect3"), "fractions": FRACTIONS, "bases": BASES, "signals": SIGNALS,
                "min_points": MIN_POINTS, "early_warning_profile": False}
@@ -277,7 +293,8 @@ def cli_command(record, dem_dir):
     """The `python -m fracosc fit` command line that reproduces the Fig. 7 fit (sect4) of `record`:
     the same T (s), the same h_bed and, for an emptied record, the same fixed final loss."""
     path = Path(dem_dir) / record.case / "record.csv"
-    cmd = f".venv/bin/python -m fracosc fit {path} --h-bed {record.h_bed!r}"
+    from .observables import PAPER_OBSERVABLE
+    cmd = f".venv/bin/python -m fracosc fit {path} --observable {PAPER_OBSERVABLE} --h-bed {record.h_bed!r}"
     if record.censored:
         return cmd + " --partial"
     cmd += f" --T {record.T!r}"

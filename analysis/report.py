@@ -44,6 +44,13 @@ def _table(header, rows):
     return "\n".join(lines) + "\n"
 
 
+def _at_bound(fit):
+    """True when a fit's alpha sits at its bound 1 (then no regime is claimed with confidence)."""
+    from .fitting import ALPHA_BOUND_TOL
+    a = (fit or {}).get("alpha")
+    return a is not None and a >= 1.0 - ALPHA_BOUND_TOL
+
+
 def _paper_alpha(cstar, blocked):
     if abs(cstar) < 1e-9:
         return paper.ALPHA_DRY, f"Sect. 4: {paper.ALPHA_DRY}"
@@ -178,7 +185,9 @@ def section_alpha_lambda(records, fits, fit_problem):
                      _diff(fit.get("alpha"), a_paper), _pm(fit.get("beta"), fit.get("beta_se")),
                      _pm(fit.get("lam"), fit.get("lam_se")), _pm(fit3.get("lam"), fit3.get("lam_se")),
                      _f(lam_paper), _diff(fit.get("lam"), lam_paper), _f(fit.get("rmse"), "{:.2g}"),
-                     (e.get("regime") or "n/a") + ("" if e.get("regime_sure") else " (not sure at ±2 se)"),
+                     (e.get("regime") or "n/a") + ("" if e.get("regime_sure") else
+                                                   " (alpha at its bound 1: not sure)" if _at_bound(fit) else
+                                                   " (not sure at ±2 se)"),
                      _fit_note(fit)])
     if rows:
         text.append(_table(["case", "c*", "alpha ours", "alpha paper", "diff", "beta* (t*)",
@@ -204,8 +213,11 @@ def section_alpha_lambda(records, fits, fit_problem):
 def section_conventions():
     return "\n".join([
         "## 4. Conventions\n",
-        "- h*(t) = h_bed - h(t) (m), h the free-surface height above the outlet from the record, "
-        "h_bed from meta.json.",
+        "- h*(t) of the Fig. 7/8 fits = h_bed (1 - m(t)/m0) (m), the mass-equivalent height loss (m the mass "
+        "in the silo, m0 at the opening, h_bed from meta.json): the observable the paper's Fig. 7 curves "
+        "correspond to (the transition section 'Which observable' gives the evidence; "
+        "`analysis/observables.py`). The free-surface loss h_bed - h(t) (h the free-surface height above "
+        "the outlet) is the early-warning 'height' signal.",
         "- Full-record fits on t* = t/T, T = T_d (emptied), the first sample with at most 1 % of the "
         "spheres left (emptied with spheres stuck on the walls; later samples are not fitted, the free "
         "surface of a few stuck spheres being meaningless) or the simulated time sim_end_s (blocked); "
@@ -339,7 +351,12 @@ def section_early_warning(records, fits):
             "The height loss h* and the discharged mass m0 - m (the signal the paper's conclusion "
             "proposes for industry) over each record's first 10/25/50/100 % (by mass discharged, or "
             "by time against T), fitted with T and the final loss free; the regime is "
-            "`fracosc.classify(alpha)`, 'sure' when alpha ± 2 se stay in one regime.\n"]
+            "`fracosc.classify(alpha)`, 'sure' when alpha ± 2 se stay in one regime and alpha is not at its "
+            "bound 1. An alpha at its bound is set by the constraint alpha <= 1, not by the data (the loss "
+            "curve is straighter or more convex than eq. (8) can follow), so it is reported as 'mass flow "
+            "(alpha at its bound: not sure)' and never counts as a sure mass-flow verdict. How well an arch "
+            "is forecast from the first part of a record (alpha, beta*, the start-up delay and the rate, "
+            "scored on held-out seeds) is in the transition section's forecast table.\n"]
     rows, summary = [], []
     for r in records:
         e = fits.get(r.case, {})
@@ -348,12 +365,14 @@ def section_early_warning(records, fits):
             rows.append([r.case, f"{r.cstar:g}", w.get("signal", "height"), w["basis"],
                          f"{100 * w['fraction']:.0f} %", w.get("n_points", 0), _f(w.get("t_window_s"), "{:.3g}"),
                          _pm(w.get("alpha"), w.get("alpha_se")), _f(w.get("T"), "{:.3g}"),
-                         w.get("regime") or "n/a", "yes" if w.get("regime_sure") else "no", _fit_note(w)])
+                         w.get("regime") or "n/a", "yes" if w.get("regime_sure") else
+                         ("no (alpha at its bound)" if _at_bound(w) else "no"), _fit_note(w)])
         final = e.get("regime")        # of the Sect. 3 fit on t*
         if not ews:
             continue
         cells = [r.case, f"{r.cstar:g}", "blocked" if r.blocked else f"T_d {r.T_d_text}",
-                 f"{final} (alpha {_pm((e.get('fit') or {}).get('alpha'), (e.get('fit') or {}).get('alpha_se'))})"]
+                 f"{final} (alpha {_pm((e.get('fit') or {}).get('alpha'), (e.get('fit') or {}).get('alpha_se'))}"
+                 + ("; at its bound 1: not sure)" if _at_bound(e.get("fit")) else ")")]
         for name in ("height", "mass"):
             for basis in ("mass", "time"):
                 ws = [w for w in ews if w.get("signal", "height") == name and w["basis"] == basis]
@@ -361,9 +380,10 @@ def section_early_warning(records, fits):
                 alarm = _first(ws, lambda w: w.get("regime") not in (None, "mass flow"))
                 own = ws[-1].get("regime") if ws else None       # this signal's whole-record regime
                 settled = _settled(ws, own) if own else "never"
+                bound = " (alpha at its bound 1: no sure verdict)" if ws and _at_bound(ws[-1]) else ""
                 fragile = [f"{100 * w['fraction']:.0f} %" for w in ws if w.get("regime_fragile")]
                 cells.append(f"alarm {alarm}; "
-                             + (f"never sure of '{own}'" if settled == "never" else f"'{own}' sure from {settled}")
+                             + (f"never sure of '{own}'{bound}" if settled == "never" else f"'{own}' sure from {settled}")
                              + (f" (fragile: the verdict at {', '.join(fragile)} flips within the refit "
                                 "tolerance)" if fragile else "")
                              + (f"; {100 * unreached[0]['fraction']:.0f} % never discharged" if unreached else ""))

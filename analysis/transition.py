@@ -48,8 +48,12 @@ Definitions (units: s, m, kg):
   initial mass per second (arch when below a threshold) or 'alpha' of eq. (8) fitted to the
   discharged mass m0 - m(t) so far (seconds, partial record: the emptying time T >= the window
   fitted, the final discharged mass fixed at m0, which an operator knows; fracosc's plain grid
-  N = FORECAST_N, a feature, not an estimate; arch when below a threshold; on the 'mass' basis only). The threshold is learnt on the training seeds (maximum of hit rate minus
-  false-alarm rate, the middle of the best interval) and scored on the held-out seed
+  N = FORECAST_N, a feature, not an estimate; arch when below a threshold; on the 'mass' basis only),
+  'beta' = beta* of that same fit (arch when above: beta* tracks T_d), or 'delay' = the start-up
+  delay, the time until the first 10 % of the initial mass has left (records.startup_and_steady;
+  arch when above; None before 10 % has left). The threshold is learnt on the training seeds
+  (maximum of hit rate minus false-alarm rate, the middle of the best interval) and scored on
+  the held-out seed
   (leave-one-seed-out over every K and c*). An arched record that arches before the forecast
   point gets no forecast (counted apart: no warning came in time).
 """
@@ -81,7 +85,12 @@ INTERMITTENT_FRACTION = 0.10  # stalled fraction of the flowing time that makes 
 BULK_FRACTION = records.EMPTY_FRACTION   # T_99 and the bulk discharge: <= 1 % of the spheres left
 FORECAST_FRACTIONS = (0.1, 0.25, 0.5)
 FORECAST_BASES = ("mass", "time")
-FORECAST_FEATURES = ("rate", "alpha")
+FORECAST_FEATURES = ("rate", "alpha", "beta", "delay")
+#: which side of the learnt threshold forecasts an arch: a slow start, a low alpha, a high beta*
+#: (a slower discharge: beta* tracks T_d) or a long start-up delay
+FORECAST_ARCH_WHEN = {"rate": "below", "alpha": "below", "beta": "above", "delay": "above"}
+#: the features read off the partial eq. (8) fit (fitted on FORECAST_ALPHA_BASES only)
+FORECAST_FIT_FEATURES = ("alpha", "beta")
 #: the bases on which the alpha feature is fitted (the 'time' basis is retrospective: rate only, to keep
 #: the CPU time of ~130 records within minutes)
 FORECAST_ALPHA_BASES = ("mass",)
@@ -384,14 +393,16 @@ def bulk_stalls(record):
 def flow_window(record):
     """(t, h*, scale, how) of the flowing discharge that the alpha fit uses: samples, height
     loss h_bed - h (m), the time scale (s) of the fit's t/scale, and a phrase."""
+    from .observables import PAPER_OBSERVABLE, loss     # the observable of the paper's Fig. 7 / 8
+    hstar = loss(record, PAPER_OBSERVABLE)
     if record.emptied:
         keep = record.window
-        return record.t[keep], record.h_bed - record.h[keep], float(record.T), "emptied: t/T, h*(1) = h_bed"
+        return record.t[keep], hstar[keep], float(record.T), "emptied: t/T, h*(1) = h_bed"
     end = flow_end(record)
     keep = record.t <= end + 1e-9
     how = ("arched: up to the arrest t_a, partial on t/t_a" if record.blocked else
            "censored: partial on t/sim_end")
-    return record.t[keep], record.h_bed - record.h[keep], end, how
+    return record.t[keep], hstar[keep], end, how
 
 
 #: the functions of this module that compute a record's fits (the rest reads or renders them)
@@ -463,10 +474,12 @@ def forecast_features(fracosc, record):
         out[basis] = {}
         for fraction in FORECAST_FRACTIONS:
             mask, why = forecast_window(record, basis, fraction)
-            row = {"rate": None, "alpha": None, "t_s": None, "why": why, "fit": None}
+            row = {"rate": None, "alpha": None, "beta": None, "delay": None, "t_s": None, "why": why,
+                   "fit": None}
             if mask is not None:
                 t, gone = record.t[mask], m0 - record.mass[mask]
                 row["t_s"] = float(t[-1])
+                row["delay"] = records.startup_and_steady(t, record.mass[mask])["t_first_s"]
                 if t[-1] > 0 and m0 > 0:
                     row["rate"] = float(gone[-1] / m0 / t[-1])
                 else:
@@ -481,9 +494,10 @@ def forecast_features(fracosc, record):
                     row["why_alpha"] = "no mass discharged yet"
                 else:
                     fit = _fit(fracosc, t, gone, T=None, h_end=float(m0), partial=True, N=FORECAST_N)
-                    row["fit"] = {k: fit.get(k) for k in ("alpha", "alpha_se", "success", "message")}
+                    row["fit"] = {k: fit.get(k) for k in ("alpha", "alpha_se", "beta", "beta_se", "success",
+                                                          "message")}
                     if fit.get("success") and fit.get("alpha") is not None:
-                        row["alpha"] = fit["alpha"]
+                        row["alpha"], row["beta"] = fit["alpha"], fit.get("beta")
                     else:
                         row["why_alpha"] = "fit failed: " + str(fit.get("message"))[:120]
             out[basis][str(fraction)] = row
@@ -708,9 +722,11 @@ def forecast_scores(rows_feats, feature, basis, fraction):
     """Leave-one-seed-out score of one (feature, basis, fraction): rows_feats is a list of
     (row, features) of the study records."""
     f = str(fraction)
+    sign = -1.0 if FORECAST_ARCH_WHEN.get(feature) == "above" else 1.0   # 'arch when sign * value < th'
     usable, no_forecast = [], []
     for row, feats in rows_feats:
         value = ((feats or {}).get(basis) or {}).get(f, {}).get(feature)
+        value = None if value is None else sign * value
         arched = row["outcome"] in ARCHED
         (usable if value is not None else no_forecast).append((row, value, arched))
     seeds = sorted({row["seed"] for row, _, _ in usable})
@@ -731,7 +747,10 @@ def forecast_scores(rows_feats, feature, basis, fraction):
                 quiet += not predicted
     arched_late = sum(1 for row, _, a in no_forecast if a)
     whole = learn_threshold([v for _, v, _ in usable], [a for _, _, a in usable]) if usable else None
+    thresholds = {k: sign * v for k, v in thresholds.items()}          # back in the feature's unit
+    whole = None if whole is None else sign * whole
     return {"feature": feature, "basis": basis, "fraction": fraction,
+            "arch_when": FORECAST_ARCH_WHEN.get(feature, "below"),
             "n_scored": len(usable), "n_arched": hits + misses, "n_not_arched": alarms + quiet,
             "hits": int(hits), "misses": int(misses), "false_alarms": int(alarms), "correct_quiet": int(quiet),
             "hit_rate": rate_dict(hits, hits + misses, "arched record with a forecast"),
@@ -745,7 +764,7 @@ def forecast(rows_feats):
     """Every (basis, fraction, feature) score (see `forecast_scores`)."""
     return [forecast_scores(rows_feats, feat, basis, frac)
             for basis in FORECAST_BASES for frac in FORECAST_FRACTIONS for feat in FORECAST_FEATURES
-            if feat != "alpha" or basis in FORECAST_ALPHA_BASES]
+            if feat not in FORECAST_FIT_FEATURES or basis in FORECAST_ALPHA_BASES]
 
 
 # ----------------------------------------------------------------------------- dry sensitivity
@@ -878,6 +897,10 @@ def analyse(study, fracosc=None, cache=None, progress=None):
     fits = {}
     for c in study.cases + study.reruns:
         fits[c.key] = record_fits(fracosc, c, cache, progress)
+    from . import observables                # alpha and beta* per observable and window
+    for c in study.cases + study.reruns:
+        previous = ((cache or {}).get(c.key) or {}).get("observables")
+        fits[c.key]["observables"] = observables.cached_fits(fracosc, c.record, previous, progress, c.key)
     dry_ref = dry_reference(study.cases)
     rows = [record_row(c, fits[c.key], dry_ref) for c in study.cases]
     rows.sort(key=lambda x: (-1 if x["K"] is None else x["K"], x["cstar"], x["seed"]))
@@ -898,6 +921,9 @@ def analyse(study, fracosc=None, cache=None, progress=None):
         "records": rows, "cells": cell_list, "planned_cells": sorted(study.planned_cells),
         "irregular": irregular_answer(rows, cell_list, dry_ref),
         "forecast": forecast(rows_feats) if rows else [],
+        "observables": observables.summary_block(
+            rows, {k: v.get("observables") for k, v in fits.items()}, fracosc,
+            [c.record for c in study.cases if c.cstar == 0 and not c.overrides]),
         "dry_sensitivity": dry_sensitivity(study),
         "stop_rule": stop_rule(study),
         "fits": fits,
@@ -1033,21 +1059,25 @@ def report_sections(summary, figures_written=()):
                "sphere exit) as partial records with h*(T) = h_bed; censored records as partial records. The "
                "arrest is the outcome 'arched', not an alpha. Figure: `figures/fig8a_alpha_seeds.png`.\n")
 
+    from . import observables
+    out += observables.report_section(s.get("observables"))
     out.append("## Transition: arch forecast from the first part of a record (held-out seeds)\n")
     rows = []
     for f in s["forecast"]:
-        rows.append([f["basis"], f"{100 * f['fraction']:.0f} %", f["feature"],
+        rows.append([f["basis"], f"{100 * f['fraction']:.0f} %", f"{f['feature']} ({f.get('arch_when', 'below')})",
                      f"{f['n_scored']} ({f['n_arched']} arched, {f['n_not_arched']} not)",
                      f["hit_rate"]["text"], f["false_alarm_rate"]["text"],
                      f"{f['n_no_forecast']} ({f['n_arched_before_point']} arched before)",
                      _f(f["threshold_all_seeds"], "{:.3g}")])
-    out.append(_table(["basis", "first", "feature", "scored records", "hit rate: hits/arched [95 % CI]",
+    out.append(_table(["basis", "first", "feature (arch when)", "scored records", "hit rate: hits/arched [95 % CI]",
                        "false-alarm rate: alarms/unarched [95 % CI]", "no forecast", "threshold (all seeds)"], rows)
                if rows else "(no records)\n")
     out.append("Basis 'mass': the forecast is made when the stated fraction of the initial mass has left the silo "
                "(what an operator knows); 'time': at that fraction of the record's flowing time (retrospective). "
                "Features: 'rate' = discharged fraction of the initial mass per second so far (the rule: arch when "
-               "below the threshold); 'alpha' = eq. (8) fitted to the discharged mass so far (arch when below). "
+               "below the threshold); 'alpha' = eq. (8) fitted to the discharged mass so far (arch when below); "
+               "'beta' = beta* of the same fit (arch when above); 'delay' = the start-up delay, the time until the "
+               "first 10 % of the mass has left (arch when above). "
                "The threshold is learnt on the other seeds (maximum of hit rate minus false-alarm rate) and "
                "scored on the held-out seed, for every seed in turn. 'undefined' means there was no record of "
                "that class to score, not a rate of 0. An arched record that arched before the forecast point "
@@ -1240,7 +1270,8 @@ def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
     ax.set_ylim(0, 1.05)
     ax.set_xlabel("dimensionless capillary cohesion c* (-)")
     ax.set_ylabel("fractional order alpha of eq. (8) (-)")
-    ax.set_title("Fig. 8a over seeds: alpha of the flowing discharge per c* and K", fontsize=9)
+    ax.set_title("Fig. 8a over seeds: alpha of the mass-equivalent height loss h_bed (1 - m/m0) of the flowing "
+                 "discharge per c* and K", fontsize=9)
     ax.legend(fontsize=6.5, loc="lower left")
     fig.tight_layout()
     return save(fig, figures_dir, "fig8a_alpha_seeds")
@@ -1248,8 +1279,10 @@ def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
 
 def make_figures(summary, figures_dir, fracosc=None):
     """The three transition figures (PNG and PDF); the paths written."""
+    from . import observables
     return (fig_parch(summary, figures_dir) + fig_regime_map(summary, figures_dir)
-            + fig8a_alpha_seeds(summary, figures_dir, fracosc))
+            + fig8a_alpha_seeds(summary, figures_dir, fracosc)
+            + observables.figure(summary.get("observables"), figures_dir))
 
 
 # ----------------------------------------------------------------------------- entry points

@@ -2,13 +2,20 @@
 
     python3 -m fracosc solve --alpha 0.9 --beta 2 --N 1000 --T 0.88 --h-end 0.215 --out h.csv
     python3 -m fracosc fit results/dem/<case>/record.csv [--time-col t_s]
-        [--height-col h_m | --mass-col mass_in_silo_kg] [--partial] [--T s] [--h-end loss]
+        [--height-col h_m | --mass-col mass_in_silo_kg | --observable surface|mass|section]
+        [--h-hopper m] [--partial] [--T s] [--h-end loss]
         [--convention sect4|sect3] [--N 512] [--plot fit.png] [--json fit.json]
 
 `solve` writes the CSV columns t_s, hstar (height loss h*(t), unit of --h-end).
 `fit` reads a record (the project's DEM format: t_s, h_m, mass_in_silo_kg, n_in_silo),
 forms the loss h*(t) = h(t0) - h(t) (or m(t0) - m(t) with --mass-col), fits eq. (8)
-and prints alpha, beta, lambda with standard errors and the regime.
+and prints alpha, beta, lambda with standard errors and the regime. --observable names the
+loss from the silo record's columns h_m and mass_in_silo_kg (h_bed = --h-bed or the first h_m):
+  surface  the free-surface height loss h_bed - h (the default loss of h_m);
+  mass     the mass-equivalent height loss h_bed (1 - m/m0);
+  section  h_bed - h while the surface is in the vertical section (h >= --h-hopper, default the
+           meta.json beside the record, inputs.geometry.h_hopper_m, else 0.1 m of Fig. 1); unless
+           given, T = the time the surface reaches the hopper and h_end = h_bed - h_hopper.
 Exit status: 0 usable fit, 1 fit not usable (see its message), 2 bad input,
 3 arrested record (the loss stops well short of h_bed; verdict "arrested").
 """
@@ -146,15 +153,80 @@ def _fmt(x, se, not_identified=False, interval=None):
     return f"{x:.6g} +- {se:.3g}"
 
 
+OBSERVABLES = ("surface", "mass", "section")
+#: height of the hopper top above the outlet when neither --h-hopper nor a meta.json gives it (m):
+#: Fig. 1, H32 - H31 = 0.399 - 0.299
+H_HOPPER_DEFAULT_M = 0.1
+
+
+def hopper_height(record_path, given=None):
+    """--h-hopper, else inputs.geometry.h_hopper_m of the meta.json beside the record, else 0.1 m."""
+    if given is not None:
+        return float(given)
+    meta = Path(record_path).with_name("meta.json")
+    try:
+        h = json.loads(meta.read_text())["inputs"]["geometry"]["h_hopper_m"]
+        return float(h) if h and h > 0 else H_HOPPER_DEFAULT_M
+    except (OSError, ValueError, KeyError, TypeError):
+        return H_HOPPER_DEFAULT_M
+
+
+def observable_loss(path, name, time_col="t_s", h_bed=None, h_hopper=None):
+    """(t, loss in m, h_bed, T or None, h_end or None) of a silo record for observable `name`
+    (module doc); T and h_end are the section's end when the surface reaches the hopper."""
+    if name not in OBSERVABLES:
+        raise ValueError(f"--observable {name!r}: allowed {', '.join(OBSERVABLES)}")
+    t, dh, _, h0 = read_record_full(path, time_col, "h_m", None)
+    h_bed = h0 if h_bed is None else float(h_bed)
+    h = h0 - dh
+    if name == "surface":
+        return t, h_bed - h, h_bed, None, None
+    if name == "mass":
+        tm, dm, _, m0 = read_record_full(path, time_col, None, "mass_in_silo_kg")
+        if m0 <= 0 or len(tm) != len(t) or np.any(tm != t):
+            raise ValueError(f"{path}: mass_in_silo_kg must be given (> 0 at the start) on every row of h_m")
+        return t, h_bed * dm / m0, h_bed, None, None
+    top = hopper_height(path, h_hopper)
+    if not 0 < top < h_bed:
+        raise ValueError(f"--h-hopper {top!r} m: allowed 0 < h_hopper < h_bed = {h_bed!r} m")
+    below = np.flatnonzero(h < top)
+    if below.size and below[0] == 0:
+        raise ValueError(f"{path}: the surface starts below the hopper top h_hopper = {top!r} m")
+    if not below.size:
+        return t, h_bed - h, h_bed, None, h_bed - top
+    i = below[0]
+    t_s = float(np.interp(top, [h[i], h[i - 1]], [t[i], t[i - 1]]))
+    return t[:i], h_bed - h[:i], h_bed, t_s, h_bed - top
+
+
 def _cmd_fit(args):
     if args.N is not None:
         if args.N < 8:
             raise ValueError(f"--N must be an integer >= 8; got N={args.N}")
         check_memory(args.N)
-    t, hstar, unit, y0 = read_record_full(args.record, args.time_col, args.height_col, args.mass_col)
-    # h_bed: the loss of an empty silo = the first value (height above the outlet, or mass)
-    h_bed = args.h_bed if args.h_bed is not None else (y0 if y0 > 0 else None)
-    res = fit(t, hstar, T=args.T, h_end=args.h_end, partial=args.partial,
+    T, h_end, partial = args.T, args.h_end, args.partial
+    if args.observable:
+        if args.height_col or args.mass_col:
+            raise ValueError("give --observable or --height-col / --mass-col, not both")
+        t, hstar, h_bed, T_obs, h_end_obs = observable_loss(args.record, args.observable, args.time_col,
+                                                           args.h_bed, args.h_hopper)
+        unit = "m"
+        if args.observable == "section":
+            h_end = h_end_obs if h_end is None else h_end
+            if T is None and T_obs is not None:
+                T = T_obs
+            elif T_obs is None and not partial:
+                partial = True              # the surface never left the section: a partial record
+        print(f"observable  {args.observable} (h_bed {h_bed:.6g} m"
+              + (f", section ends at T = {T:.6g} s, h_end = {h_end:.6g} m" if args.observable == "section"
+                 and T is not None else "") + ")")
+    else:
+        if args.h_hopper is not None:
+            raise ValueError("--h-hopper applies to --observable section only")
+        t, hstar, unit, y0 = read_record_full(args.record, args.time_col, args.height_col, args.mass_col)
+        # h_bed: the loss of an empty silo = the first value (height above the outlet, or mass)
+        h_bed = args.h_bed if args.h_bed is not None else (y0 if y0 > 0 else None)
+    res = fit(t, hstar, T=T, h_end=h_end, partial=partial,
               convention=args.convention, N=args.N, h_bed=h_bed)
     regime = classify(res, mass_flow_min=args.mass_flow_min, blocked_max=args.blocked_max)
     print(f"record      {args.record} ({res.n_points} points, loss in {unit}{', partial' if res.partial else ''})")
@@ -223,6 +295,11 @@ def build_parser():
     g = f.add_mutually_exclusive_group()
     g.add_argument("--height-col", default=None, help="bed height column in m (default h_m)")
     g.add_argument("--mass-col", default=None, help="mass-in-silo column (e.g. mass_in_silo_kg)")
+    f.add_argument("--observable", choices=OBSERVABLES, default=None,
+                   help="loss from a silo record: surface = h_bed - h, mass = h_bed (1 - m/m0), section = "
+                        "h_bed - h while h >= --h-hopper (see the module help)")
+    f.add_argument("--h-hopper", type=float, default=None,
+                   help="hopper top above the outlet (m) for --observable section (default: meta.json, else 0.1)")
     f.add_argument("--partial", action="store_true", help="record ends before the silo is empty (fit T >= t_last)")
     f.add_argument("--T", type=float, default=None, help="fix the total emptying time T (s)")
     f.add_argument("--h-end", type=float, default=None, help="fix the final loss h*(T)")

@@ -166,6 +166,10 @@ def test_correlation_sentence_says_signal_only_when_there_is_one():
     assert all(c["rho"] == pytest.approx(1.0) and c["p"] < 0.01 for c in beta)
     text = observables.signal_sentence(corrs)
     assert "alpha: no correlation defined" in text and "beta* carries a cohesion signal" in text
+    # alphas at the bound differing only in the optimiser's last digits carry no rank information
+    rows, fits = _rows_and_fits([1 - 1e-13 * k for k in range(6)], [3, 1, 4, 1, 5, 2])
+    corrs = observables.correlations(rows, fits)
+    assert all(c["rho"] is None for c in corrs if c["param"] == "alpha")
     rows, fits = _rows_and_fits([0.8, 0.82, 0.79, 0.81, 0.80, 0.83], [3, 1, 4, 1, 5, 2])
     text = observables.signal_sentence(observables.correlations(rows, fits))
     assert "alpha carries no cohesion signal" in text and "beta* carries no cohesion signal" in text
