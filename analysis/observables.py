@@ -496,7 +496,7 @@ def figure(block, figures_dir):
                 ax.set_yscale("log")
                 ax.set_xlabel("c* K (-), symlog; 0 = dry")
             ax.set_ylabel("alpha (-)" if i == 0 else "beta* (-, on t/T)")
-            if i == 0 and j == 0:
+            if i == 0 and j == 0 and ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=7, loc="lower left")
     if not any_pt:
         for ax in axes.flat:

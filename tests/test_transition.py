@@ -315,7 +315,8 @@ def test_summary_is_strict_json_and_figures_are_byte_reproducible(tmp_path):
     json.loads(path.read_text(), parse_constant=no_constant)
     a = tr.make_figures(s, tmp_path / "a")
     b = tr.make_figures(s, tmp_path / "b")
-    assert sorted(p.name for p in a) == sorted(f"{n}.{e}" for n in ("fig_parch", "fig_regime_map", "fig8a_alpha_seeds")
+    assert sorted(p.name for p in a) == sorted(f"{n}.{e}" for n in ("fig_parch", "fig_regime_map", "fig8a_alpha_seeds",
+                                                                           "fig_alpha_beta_observables")
                                                 for e in ("png", "pdf"))
     for pa, pb in zip(a, b):
         assert pa.read_bytes() == pb.read_bytes(), pa.name
@@ -367,7 +368,8 @@ def test_alpha_fits_of_the_flowing_discharge_and_the_cache(tmp_path):
     assert called == [] and s2["fits"] == s["fits"]
     (root / "K1-c0.00-s1" / "meta.json").write_text((root / "K1-c0.00-s1" / "meta.json").read_text() + " ")
     tr.analyse(tr.load(root, None, None), fracosc, cache=s["fits"], progress=called.append)
-    assert called == ["transition: fitting transition/K1-c0.00-s1"]
+    assert called == ["transition: fitting transition/K1-c0.00-s1",
+                      "observables: fitting transition/K1-c0.00-s1 (3 observables x 2 windows)"]
 
 
 def test_report_hook_puts_the_sections_before_the_figure_list(tmp_path):
