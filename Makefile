@@ -1,6 +1,6 @@
 # The project's verbs. File-based: `make` redoes only what is missing or stale.
 #
-#   make figures   the study: DEM records (run only if missing) -> fits -> figures + report
+#   make figures   the study: DEM records (run only if missing) -> fits -> figures + report + FINDINGS.md
 #   make test      setup, then the whole pytest suite (fracosc, analysis, real YADE runs)
 #   make dem       the full c* sweep through the Dask sweep runner (skips complete cases)
 #   make transition  the multi-seed transition campaign (hours; resumes where it stopped)
@@ -86,8 +86,14 @@ PNG_ONLY       := $(if $(wildcard results/transition/*/snapshots.npz),fig_snapsh
 FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES),figures/$(f).png figures/$(f).pdf) \
                   $(foreach f,$(PNG_ONLY),figures/$(f).png)
 
-figures: $(FIGURE_OUTPUTS)
-	@echo "figures: current: results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}"
+FINDINGS := results/FINDINGS.md
+
+figures: $(FIGURE_OUTPUTS) $(FINDINGS)
+	@echo "figures: current: results/FINDINGS.md, results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}"
+
+# The study's answer on one page, every number read from the generated summaries
+$(FINDINGS): $(FIGURE_OUTPUTS) analysis/findings.py $(wildcard results/bridge_model_summary.json) | $(SETUP_STAMP)
+	$(PY) -m analysis.findings --results results
 
 # The records were made by older scene code (their scripts_sha256 is not today's); rerunning
 # them is hours of DEM, so they are used with --accept-stale and the report lists them.
@@ -97,7 +103,7 @@ $(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $
 # An interrupted build (Ctrl-C, SIGTERM) never deletes a committed output: make removes the
 # targets of an interrupted recipe, and the analysis publishes each output by a rename, so
 # without this a signal during publishing would delete the committed report and figures.
-.PRECIOUS: $(FIGURE_OUTPUTS) $(RECORDS)
+.PRECIOUS: $(FIGURE_OUTPUTS) $(RECORDS) $(FINDINGS)
 
 # The sweep runner (dask.distributed LocalCluster, one single-threaded worker per job) skips
 # complete cases, never writes a case twice or half, and exits non-zero naming every failed
