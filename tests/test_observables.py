@@ -183,3 +183,19 @@ def test_cell_table_median_and_spread():
     got = cell["observables"]["mass"]["late"]
     assert got["n_fitted"] == 2 and got["alpha"]["median"] == pytest.approx(0.85)
     assert got["beta"]["min"] == 1.0 and got["beta"]["max"] == 3.0 and cell["cK"] == 0.5
+
+
+def test_cli_observable_matches_the_analysis(rec, capsys):
+    from fracosc import __main__ as cli
+    path = rec.path / "record.csv"
+    for name in observables.OBSERVABLES:
+        t, y, h_bed, T, h_end = cli.observable_loss(path, name)
+        s = observables.series(rec, name)
+        n = len(s["t"])
+        assert h_bed == pytest.approx(H_BED)
+        assert y[:n] == pytest.approx(s["y"], abs=1e-9)
+        if name == "section":
+            assert T == pytest.approx(s["t_end"]) and h_end == pytest.approx(H_BED - H) and len(t) == n
+    assert cli.main(["fit", str(path), "--observable", "mass", "--mass-col", "mass_in_silo_kg"]) == 2
+    assert "not both" in capsys.readouterr().err
+    assert cli.main(["fit", str(path), "--observable", "section", "--h-hopper", "0.5"]) == 2
