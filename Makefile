@@ -6,6 +6,8 @@
 #   make transition  the multi-seed transition campaign (issue 12; hours; resumes where it stopped)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
+#   make slurm-test     install slurm-wlm + munge, run the sweep through a local one-node Slurm cluster
+#   make paraview-test  install paraview + xvfb, render a short VTK series with ParaView and check it
 #
 # Variables: PYTHON (the interpreter that makes the venv, default python3),
 #            VENV (default .venv), JOBS (parallel DEM cases, default 2).
@@ -28,13 +30,13 @@ SILO        := yade_scripts/silo.py
 CASES       := $(shell [ -f $(SWEEP_TABLE) ] && awk '!/^[[:space:]]*\#/ && NF { if (!h) { for (i = 1; i <= NF; i++) if ($$i == "description") c = i; h = 1; next } if (c) print $$c }' $(SWEEP_TABLE))
 RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 
-.PHONY: all figures test dem transition bench setup clean-figures help
+.PHONY: all figures test dem transition bench setup clean-figures help slurm-setup slurm-test paraview-setup paraview-test
 .DEFAULT_GOAL := figures
 
 all: figures
 
 help:
-	@sed -n '2,12p' Makefile
+	@sed -n '2,14p' Makefile
 
 # --- setup: idempotent; installs only what is missing -------------------------
 # Debian's yade (+ its python3-numpy/scipy) through apt-get; the project's own tools
@@ -106,6 +108,37 @@ transition: $(SETUP_STAMP)
 # --- tests and benchmarks ------------------------------------------------------
 test: $(SETUP_STAMP)
 	$(PY) -m pytest
+
+# --- the real Slurm and ParaView paths (never part of `make setup`) --------------
+# Each installs its Debian packages when missing (root, apt-get), then runs its tests
+# against the real thing; the tests skip with a reason when the packages are absent.
+SLURM_PKGS    := slurm-wlm munge
+PARAVIEW_PKGS := paraview python3-paraview xvfb
+define apt_missing
+missing=$$(for p in $(1); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
+if [ -z "$$missing" ]; then \
+  echo "$@: Debian packages present ($(1))"; \
+elif [ "$$(id -u)" != 0 ]; then \
+  echo "$@: missing Debian packages: $$missing; run as root or: sudo apt-get install $$missing" >&2; exit 1; \
+else \
+  echo "$@: apt-get install $$missing"; t0=$$(date +%s); \
+  export DEBIAN_FRONTEND=noninteractive; \
+  { apt-get update -qq && apt-get install -y -qq $$missing >/dev/null; } || exit 1; \
+  echo "$@: installed in $$(( $$(date +%s) - t0 )) s"; \
+fi
+endef
+
+slurm-setup:
+	@$(call apt_missing,$(SLURM_PKGS))
+
+slurm-test: slurm-setup $(SETUP_STAMP)
+	$(PY) -m pytest -x tests/test_slurm_cluster.py
+
+paraview-setup:
+	@$(call apt_missing,$(PARAVIEW_PKGS))
+
+paraview-test: paraview-setup $(SETUP_STAMP)
+	$(PY) -m pytest -x tests/test_render_vtk.py
 
 bench: $(SETUP_STAMP)
 	$(PY) -m fracosc.bench
