@@ -32,6 +32,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -50,6 +51,12 @@ Case = collections.namedtuple("Case", "line desc argv inputs")
 
 class UsageError(ValueError):
     """A table, record folder or cluster the runner refuses before any case runs (exit status 2)."""
+    status = 2
+
+
+class SlurmUnavailable(UsageError):
+    """--slurm on a machine without Slurm's commands, or whose controller or nodes are down (exit 1)."""
+    status = 1
 
 
 # ----------------------------------------------------------------------------- the table
@@ -217,6 +224,7 @@ def run_case(desc, argv, cfg):
                     proc.wait()
         result.update(rc=rc, wall_s=round(time.time() - t0, 2), started=round(t0, 2))
         if rc == 0 and is_complete(tmp / desc):
+            result.update(_stamp_slurm_job(tmp / desc))
             try:
                 os.rename(tmp / desc, final)  # atomic; fails if final already holds a record
             except OSError as err:
@@ -299,19 +307,168 @@ def connect(target):
         raise UsageError(f"cannot reach the dask scheduler {target}: {err}") from None
 
 
+# ----------------------------------------------------------------------------- Slurm
+SLURM_COMMANDS = ("sbatch", "squeue", "scancel", "sinfo")
+SLURM_UP_STATES = {"idle", "mix", "mixed", "alloc", "allocated", "comp", "completing", "plnd", "planned", "resv"}
+SLURM_ALIVE_JOBS = {"PD", "R", "CF", "S", "ST", "RQ", "RS", "RF", "RH", "RD", "SI", "SO"}   # squeue %t
+
+
+def _stamp_slurm_job(record):
+    """Add the Slurm job that ran the case (SLURM_JOB_ID, node) to record/meta.json, in place
+    and atomically (write + rename inside the unpublished record); {} outside Slurm."""
+    job = os.environ.get("SLURM_JOB_ID")
+    if not job:
+        return {}
+    meta_path = Path(record) / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    meta["slurm"] = {"job_id": job, "node": os.environ.get("SLURMD_NODENAME", socket.gethostname()),
+                     "partition": os.environ.get("SLURM_JOB_PARTITION")}
+    (meta_path.parent / "meta.json.slurm").write_text(json.dumps(meta, indent=1) + "\n")
+    os.replace(meta_path.parent / "meta.json.slurm", meta_path)
+    return {"slurm_job_id": job}
+
+
+def _slurm_kwargs(args):
+    """The SLURMCluster / SLURMJob options of the command line (one single-threaded worker per core).
+    A worker's HTTP server (health, metrics; no dashboard) listens where dask puts it (all
+    interfaces) unless the interface is the loopback (a one-node cluster): then on 127.0.0.1."""
+    http = ["--dashboard-address", "127.0.0.1:0"] if args.slurm_interface in ("lo", "lo0") else []
+    return dict(cores=args.slurm_cores, processes=args.slurm_cores, memory=args.slurm_memory,
+                queue=args.slurm_queue, account=args.slurm_account, walltime=args.slurm_walltime,
+                job_name="silo-sweep", interface=args.slurm_interface, python=args.slurm_python,
+                job_script_prologue=["export OMP_NUM_THREADS=1", *args.slurm_prologue],
+                job_extra_directives=args.slurm_directive, worker_extra_args=["--no-dashboard", *http])
+
+
+def _slurm_call(cmd, timeout=30):
+    """(exit status, stdout, first line of stderr) of a Slurm client command."""
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        return None, "", f"no answer within {timeout} s"
+    err = [x for x in proc.stderr.splitlines() if x.strip()]
+    return proc.returncode, proc.stdout, (err[0] if err else "")
+
+
+def slurm_preflight(args):
+    """Before any case: Slurm's commands exist, the controller answers, the partition has a node
+    that is up, and `sbatch --test-only` accepts the job script (partition, account, walltime,
+    memory). SlurmUnavailable (exit 1) or UsageError (exit 2) otherwise; returns sinfo's summary."""
+    missing = [c for c in SLURM_COMMANDS if shutil.which(c) is None]
+    if missing:
+        raise SlurmUnavailable(f"--slurm: {', '.join(missing)} not found on PATH: Slurm is not installed here "
+                               f"(Debian: apt-get install slurm-client; on a cluster: load its module)")
+    rc, out, err = _slurm_call(["sinfo", "--noheader", "-o", "%P %a %t %D"])
+    if rc != 0:
+        raise SlurmUnavailable(f"--slurm: the Slurm controller does not answer (sinfo: {err or 'exit %s' % rc}); "
+                               f"is slurmctld running? (SLURM_CONF={os.environ.get('SLURM_CONF', 'default')})")
+    parts = collections.defaultdict(list)
+    default = None
+    for line in out.splitlines():
+        name, avail, state, count = line.split()
+        if name.endswith("*"):
+            name = default = name[:-1]
+        parts[name].append((avail, state, int(count)))
+    part = args.slurm_queue or default
+    if part not in parts:
+        raise UsageError(f"--slurm-partition: partition {part!r} does not exist (partitions: {', '.join(sorted(parts))})"
+                         if part else f"--slurm: no default partition; give --slurm-partition ({', '.join(sorted(parts))})")
+    up = sum(n for avail, state, n in parts[part] if avail == "up" and state in SLURM_UP_STATES)
+    if not up:
+        states = ", ".join(f"{n} {state}" for _, state, n in parts[part])
+        raise SlurmUnavailable(f"--slurm: no node of partition {part!r} is up (sinfo: {states}; "
+                               f"'*' = slurmd not responding); is slurmd running?")
+    from dask_jobqueue import SLURMCluster
+    script = SLURMCluster.job_cls("tcp://127.0.0.1:1", name="preflight", **_slurm_kwargs(args)).job_script()
+    with tempfile.NamedTemporaryFile("w", suffix=".sh") as f:
+        f.write(script)
+        f.flush()
+        rc, _, err = _slurm_call(["sbatch", "--test-only", f.name])
+    if rc != 0:
+        raise UsageError(f"--slurm: Slurm refuses the job script (sbatch --test-only: {err or 'exit %s' % rc}); "
+                         f"see --slurm-dry-run")
+    return f"partition {part}: {up} node(s) up"
+
+
+class SlurmJobKeeper:
+    """Keeps `jobs` Slurm jobs of a SLURMCluster alive: every `every` s it asks squeue for the
+    cluster's jobs and replaces each one that has ended (scancel, walltime, node failure) by a
+    newly submitted job; the cases of its workers are rescheduled by dask. After `max_lost`
+    replacements it stops the sweep (jobs that die at start: see their logs)."""
+
+    def __init__(self, cluster, jobs, every, log_dir, max_lost):
+        import threading
+        self.cluster, self.jobs, self.every, self.log_dir, self.max_lost = cluster, jobs, every, log_dir, max_lost
+        self.lost, self.submitted = [], time.time()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="slurm-job-keeper", daemon=True)
+
+    def __enter__(self):
+        self.cluster.scale(jobs=self.jobs)
+        self.submitted = time.time()
+        print(f"[sweep] Slurm: {self.jobs} job(s) submitted; watch them with: squeue -n silo-sweep", flush=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join(timeout=self.every + 35)
+
+    def _ended(self):
+        """{worker-spec name: (job id, state)} of the cluster's jobs that are over."""
+        ids = {name: job.job_id for name, job in list(self.cluster.workers.items()) if getattr(job, "job_id", None)}
+        if not ids:
+            return {}
+        rc, out, err = _slurm_call(["squeue", "--noheader", "-o", "%i %t", "-j", ",".join(ids.values())])
+        if rc != 0 and "Invalid job id" not in err:
+            return {}                         # the controller is busy or restarting: ask again later
+        state = dict(line.split()[:2] for line in out.splitlines() if line.strip()) if rc == 0 else {}
+        return {name: (jid, state.get(jid, "gone")) for name, jid in ids.items()
+                if state.get(jid, "gone") not in SLURM_ALIVE_JOBS}
+
+    def _run(self):
+        import _thread
+
+        async def forget(names):
+            for name in names:
+                self.cluster.worker_spec.pop(name, None)
+                self.cluster.workers.pop(name, None)
+
+        while not self._stop.wait(self.every):
+            ended = self._ended()
+            if not ended or self._stop.is_set():
+                continue
+            self.lost += [jid for jid, _ in ended.values()]
+            for name, (jid, st) in ended.items():
+                print(f"[sweep] Slurm job {jid} ended ({st}); its cases go to the other workers and a new job "
+                      f"is submitted (job log: {self.log_dir}/silo-sweep-{jid}.err)", flush=True)
+            if len(self.lost) > self.max_lost:
+                print(f"sweep.py: error: {len(self.lost)} Slurm jobs ended before the sweep did "
+                      f"({', '.join(self.lost)}); see their logs in {self.log_dir}", file=sys.stderr, flush=True)
+                _thread.interrupt_main()
+                return
+            self.cluster.sync(forget, list(ended))
+            self.cluster.scale(jobs=self.jobs)   # new names: the lost ones are never reused
+
+
+def slurm_jobs(cluster, args, out):
+    """The context that submits and keeps the --slurm jobs (a no-op without --slurm); it ends
+    before the cluster closes, so the jobs cancelled at the end are not replaced."""
+    if not args.slurm:
+        return contextlib.nullcontext()
+    return SlurmJobKeeper(cluster, args.slurm_jobs, args.slurm_check_every, out / "logs",
+                          max_lost=2 * args.slurm_jobs + 2)
+
+
 def make_cluster(args):
     """A context manager yielding what Client() takes: an address or a cluster."""
     if args.scheduler:
         return contextlib.nullcontext(args.scheduler)
     if args.slurm or args.slurm_dry_run:
         from dask_jobqueue import SLURMCluster
-        prologue = ["export OMP_NUM_THREADS=1", *args.slurm_prologue]
-        return _started(SLURMCluster,cores=args.slurm_cores, processes=args.slurm_cores, memory=args.slurm_memory,
-                            queue=args.slurm_queue, account=args.slurm_account, walltime=args.slurm_walltime,
-                            job_name="silo-sweep", interface=args.slurm_interface, python=args.slurm_python,
-                            job_script_prologue=prologue, job_extra_directives=args.slurm_directive,
-                            log_directory=None if args.slurm_dry_run else str(Path(args.out).resolve() / "logs"),
-                            scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
+        return _started(SLURMCluster, **_slurm_kwargs(args),
+                        log_directory=None if args.slurm_dry_run else str(Path(args.out).resolve() / "logs"),
+                        scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
     from distributed import LocalCluster
     return _started(LocalCluster, n_workers=args.workers or os.cpu_count(), threads_per_worker=1, processes=True,
                         host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
@@ -396,6 +553,8 @@ def cmd_run(args):
         print(f"# --slurm would submit {args.slurm_jobs} such job(s): {args.slurm_jobs * args.slurm_cores} "
               f"single-threaded workers for {len(cases)} cases")
         return 0
+    if args.slurm:
+        print(f"[sweep] Slurm: {slurm_preflight(args)}", flush=True)
     out, sweep = Path(args.out).resolve(), uuid.uuid4().hex[:8]
     (out / "logs").mkdir(parents=True, exist_ok=True)
     todo, skipped = plan(cases, out, args.force, sweep)
@@ -407,9 +566,7 @@ def cmd_run(args):
     t0, finished = time.time(), False
     try:      # saturation 1: one case per worker, the rest queued on the scheduler for whoever is free
         with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}), \
-                make_cluster(args) as cluster, connect(cluster) as client:
-            if args.slurm:
-                cluster.scale(jobs=args.slurm_jobs)
+                make_cluster(args) as cluster, slurm_jobs(cluster, args, out), connect(cluster) as client:
             t_up = time.time() - t0
             results = drive(client, todo, cfg, args)
             t_run = time.time() - t0 - t_up
@@ -478,12 +635,15 @@ def parser():
     g.add_argument("--slurm-cores", type=int, default=4, help="cores = workers per job (default 4)")
     g.add_argument("--slurm-memory", default="8GB", help="memory per job (default 8GB)")
     g.add_argument("--slurm-walltime", default="04:00:00", help="walltime per job (default 04:00:00)")
-    g.add_argument("--slurm-queue", default=None, help="partition (-p)")
+    g.add_argument("--slurm-partition", "--slurm-queue", dest="slurm_queue", default=None,
+                   help="partition (-p; default: the cluster's default partition)")
     g.add_argument("--slurm-account", default=None, help="account (-A)")
     g.add_argument("--slurm-interface", default=None, help="network interface of the workers, e.g. ib0")
     g.add_argument("--slurm-python", default=None, help="python3 with dask on the nodes (default: this one)")
     g.add_argument("--slurm-prologue", action="append", default=[], help="shell line before the worker (repeatable)")
     g.add_argument("--slurm-directive", action="append", default=[], help="extra #SBATCH directive (repeatable)")
+    g.add_argument("--slurm-check-every", type=float, default=30.0,
+                   help="seconds between squeue checks that replace ended jobs (default 30)")
     return p
 
 
@@ -509,7 +669,7 @@ def main(argv=None):
         return cmd_run(args) if args.command == "run" else cmd_status(args)
     except UsageError as err:
         print(f"sweep.py: error: {err}", file=sys.stderr)
-        return 2
+        return err.status
     except KeyboardInterrupt:
         print("sweep.py: interrupted; complete cases are kept, a rerun does the rest", file=sys.stderr)
         return 130
