@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from matplotlib import image
 
-from conftest import REPO, YADE, _run_yade
+from conftest import REPO, _run_yade, requires_yade
 from test_yade_vtk import read_vtu
 
 SCRIPT = REPO / "yade_scripts" / "render_vtk.py"
@@ -23,7 +23,6 @@ MISSING = [b for b in ("pvbatch", "Xvfb") if shutil.which(b) is None]
 needs_paraview = pytest.mark.skipif(bool(MISSING), reason=f"ParaView is not installed ({', '.join(MISSING)} "
                                                           f"missing; `make paraview-test` installs paraview, "
                                                           f"python3-paraview and xvfb)")
-needs_yade = pytest.mark.skipif(YADE is None, reason="Debian's yade is not installed (run `make setup`)")
 W, H = 500, 1000
 VIEW_H = 0.88                           # m: the default, 1.1 x the 0.8 m of the facets
 
@@ -58,7 +57,7 @@ def run(tmp_path_factory):
 
 
 @needs_paraview
-@needs_yade
+@requires_yade
 @pytest.mark.yade
 @pytest.mark.slow
 def test_render_real_series(run):
@@ -115,7 +114,7 @@ KNOWN = """<?xml version="1.0"?>
 
 
 @needs_paraview
-@needs_yade
+@requires_yade
 @pytest.mark.yade
 @pytest.mark.slow
 def test_glyph_radius_is_the_sphere_radius(run, tmp_path):

@@ -354,6 +354,8 @@ def slurm_preflight(args):
     """Before any case: Slurm's commands exist, the controller answers, the partition has a node
     that is up, and `sbatch --test-only` accepts the job script (partition, account, walltime,
     memory). SlurmUnavailable (exit 1) or UsageError (exit 2) otherwise; returns sinfo's summary."""
+    if not args.slurm_check_every > 0:
+        raise UsageError(f"--slurm-check-every must be > 0 s, got {args.slurm_check_every}")
     missing = [c for c in SLURM_COMMANDS if shutil.which(c) is None]
     if missing:
         raise SlurmUnavailable(f"--slurm: {', '.join(missing)} not found on PATH: Slurm is not installed here "
