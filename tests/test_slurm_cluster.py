@@ -1,6 +1,6 @@
 """sweep.py --slurm against a real one-node Slurm cluster (yade_scripts/slurm/local_cluster.sh):
 real sbatch jobs running real tiny YADE cases. Every case is published once and names its Slurm
-job; a rerun skips them all; a worker's job cancelled mid-case loses and duplicates nothing (a
+job; a rerun skips them all; a worker's job cancelled mid-case loses no case and writes none twice (a
 new job is submitted, the case is rerun there and published once); a failing case is named with
 its log tail and the run exits 1; without Slurm, or with its controller down, one line (exit 1)
 comes before any case starts. Needs root, slurm-wlm and munge (`make slurm-test` installs them)."""
