@@ -11,7 +11,8 @@ import pytest
 from conftest import REPO, YADE
 
 README = (REPO / "README.md").read_text()
-SH = [ln.strip() for block in re.findall(r"```sh\n(.*?)```", README, re.S) for ln in block.splitlines()
+SH = [ln.strip() for block in re.findall(r"```sh\n(.*?)```", README, re.S)
+      for ln in block.replace("\\\n", " ").splitlines()            # a trailing backslash continues the line
       if ln.strip() and not ln.strip().startswith("#")]
 PY = re.findall(r"```python\n(.*?)```", README, re.S)
 
@@ -22,6 +23,11 @@ SKIP = {
     ".venv/bin/python yade_scripts/sweep.py run yade_scripts/sweep.table --out results/dem --workers 2":
         "the whole c* sweep: hours of DEM (tests/test_sweep_dask.py runs the runner on tiny tables)",
 }
+#: the README's Slurm and ParaView walk-throughs: run for real by `make slurm-test` (tests/test_slurm_cluster.py)
+#: and `make paraview-test` (tests/test_render_vtk.py), which install what they need; `make test` does not
+SLURM_PARAVIEW = ("make paraview-setup", "python3 yade_scripts/render_vtk.py", "make slurm-setup",
+                  "yade_scripts/slurm/local_cluster.sh", "export SLURM_CONF=", "sinfo", "squeue",
+                  ".venv/bin/python yade_scripts/sweep.py run yade_scripts/slurm/tiny.table")
 #: DEM commands run with tiny sizes into a scratch folder ({tmp}): (prefix, replacement)
 TINY = {
     "yade -n -x yade_scripts/silo.py --cstar 0.25 --t-max 8 --out /tmp/silo-cstar-0.25":
@@ -29,11 +35,16 @@ TINY = {
     "yade -n -j1 -x yade_scripts/silo.py --cstar 0 --particles 200 --t-max 2 --out /tmp/silo-vtk-case --vtk /tmp/silo-vtk":
         "yade -n -j1 -x yade_scripts/silo.py --cstar 0 --particles 200 --t-max 0.3 --out {tmp}/vtk-case "
         "--vtk {tmp}/vtk",
+    "yade -n -j1 -x yade_scripts/silo.py --cstar 0.75 --force-factor 14 --law viscel-cap --walls wet "
+    "--vib-gamma 0.2 --vib-freq 30 --particles 200 --t-max 1 --out /tmp/silo-bridge-model":
+        "yade -n -j1 -x yade_scripts/silo.py --cstar 0.75 --force-factor 14 --law viscel-cap --walls wet "
+        "--vib-gamma 0.2 --vib-freq 30 --particles 200 --t-max 0.2 --out {tmp}/bridge-model",
 }
 
 
 def _strip(cmd):
-    return cmd.split("  #")[0].strip()
+    """The command without its trailing comment, runs of blanks as one."""
+    return " ".join(cmd.split("  #")[0].split())
 
 
 def test_the_readme_has_commands_and_a_snippet():
@@ -44,6 +55,8 @@ def test_the_readme_has_commands_and_a_snippet():
 def test_readme_command_runs(cmd, tmp_path):
     if cmd in SKIP:
         pytest.skip(SKIP[cmd])
+    if cmd.startswith(SLURM_PARAVIEW):
+        pytest.skip("run for real by make slurm-test / make paraview-test, which install Slurm / ParaView")
     if cmd.startswith("yade "):
         if YADE is None:
             pytest.skip("yade is not installed")
