@@ -36,6 +36,7 @@ MIN_IRREGULAR = 3            # ... of which at least this many empty (or flow on
 SLOW_TD = 3.0                # ... take T_d >= SLOW_TD x dry, or
 SLOW_FRACTION = 0.20         # ... spend >= SLOW_FRACTION of the flowing time below 25 % of the dry rate
 LONG_T_MAX = 30.0            # s
+STUDY_STALL_S = 1.0          # the study's stop-rule window (s); records with another are stop-rule reruns
 FAST_ARCH_S = 0.5            # refuted: every seed in the band arches within this of the opening ...
 FAST_EMPTY = 2.0             # ... or empties within FAST_EMPTY x the dry T_d
 HYPOTHESES = {"wall bridges": [("SW", "SD"), ("VW", "VD")],
@@ -107,6 +108,7 @@ def record_row(rec, folder, dry):
            "steady_over_dry": (su["steady_rate_kg_s"] / dry["steady_rate_kg_s"]
                                if su["steady_rate_kg_s"] and dry["steady_rate_kg_s"] else None),
            "slow_fraction": slow["fraction"], "stalls": records.stalls(rec.t, rec.n), "cpu_s": meta.get("cpu_s"),
+           "stall_t_s": ((meta.get("inputs") or {}).get("record") or {}).get("stall_t_s"),
            "discharge_cpu_s": (meta["cpu_s"] - meta["fill_cpu_s"]) if meta.get("cpu_s") and meta.get("fill_cpu_s")
            is not None else None}
     row["cstarK"] = round(row["cstar"] * row["K"], 6)
@@ -163,12 +165,14 @@ def band(cells, design, gamma=0.0):
     return [xs[i][0] for i in sorted(wide)]
 
 
-def verdict(cells, name, pairs, gamma_with=0.0, gamma_without=0.0):
-    """One hypothesis under the criteria: supported / refuted / open, with the cells behind it."""
+def verdict(cells, name, pairs):
+    """One hypothesis under the criteria: supported / refuted / open, with the cells behind it.
+    pairs: (design with it, design without it), or (design, Gamma with, design, Gamma without)."""
     def cell(design, x, g):
         return cells.get(f"{design}|{x:g}|{g:g}")
     supported, band_cells, evidence = [], [], []
-    for with_h, without in pairs:
+    for pair in pairs:
+        with_h, gamma_with, without, gamma_without = pair if len(pair) == 4 else (pair[0], 0.0, pair[1], 0.0)
         for x in band(cells, with_h, gamma_with):
             c, m = cell(with_h, x, gamma_with), cell(without, x, gamma_without)
             band_cells.append(c)
@@ -186,7 +190,7 @@ def verdict(cells, name, pairs, gamma_with=0.0, gamma_without=0.0):
         v = "open"
     missing = [f"{c['design']} c*K {c['cstarK']:g} ({c['n']}/{MIN_SEEDS} seeds)" for c in band_cells if not c["judged"]]
     if not band_cells:
-        missing = [f"no {with_h} records yet" for with_h, _ in pairs]
+        missing = [f"no {p[0]} records yet" for p in pairs]
     return {"hypothesis": name, "verdict": v, "supported_by": supported, "band_cells": len(band_cells),
             "judged": judged, "cells_short_of_seeds": missing, "evidence": evidence}
 
@@ -205,10 +209,17 @@ def analyse(bridge_dir, transition_dir):
             letter = d[-1] if d.startswith("dry") else d[0]
             if letter in dry and dry[letter]["n"]:
                 rows.append(record_row(r, folder, dry[letter]))
+    reruns = [r for r in rows if (r["stall_t_s"] or STUDY_STALL_S) != STUDY_STALL_S]
+    rows = [r for r in rows if r not in reruns]
+    twins = {(r["design"], r["cstarK"], r["vib_gamma"], r["seed"]): r for r in rows}
+    stop_rule = [{"case": r["case"], "stall_t_s": r["stall_t_s"], "outcome": r["outcome"], "sim_end_s": r["sim_end_s"],
+                  "twin": (twins.get((r["design"], r["cstarK"], r["vib_gamma"], r["seed"])) or {}).get("case"),
+                  "twin_outcome": (twins.get((r["design"], r["cstarK"], r["vib_gamma"], r["seed"])) or {}).get("outcome")}
+                 for r in reruns]
     cells = cell_table(rows)
     verdicts = [verdict(cells, name, pairs) for name, pairs in HYPOTHESES.items()]
-    vib = sorted({c["vib_gamma"] for c in cells.values() if c["vib_gamma"] > 0})
-    verdicts.append(verdict(cells, "perturbation (vibration)", [(d, d) for d in DESIGNS], vib[0], 0.0) if vib else
+    vib = sorted({(c["design"], c["vib_gamma"]) for c in cells.values() if c["vib_gamma"] > 0})
+    verdicts.append(verdict(cells, "perturbation (vibration)", [(d, g, d, 0.0) for d, g in vib]) if vib else
                     {"hypothesis": "perturbation (vibration)", "verdict": "open", "supported_by": [], "band_cells": 0,
                      "judged": False, "cells_short_of_seeds": ["no vibrated case yet"], "evidence": []})
     cost = {}
@@ -223,7 +234,7 @@ def analyse(bridge_dir, transition_dir):
                 "slow_fraction": SLOW_FRACTION, "slow_rate": records.SLOW_RATE, "slow_window_s": records.SLOW_WINDOW_S,
                 "long_t_max_s": LONG_T_MAX, "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY},
             "dry_reference": dry, "records": rows, "cells": cells, "bands": {d: band(cells, d) for d in DESIGNS},
-            "verdicts": verdicts, "cost": cost, "refused": refused}
+            "verdicts": verdicts, "cost": cost, "stop_rule": stop_rule, "refused": refused}
 
 
 def _f(x, fmt="{:.2f}"):
@@ -265,6 +276,10 @@ def report(summary):
             out.append(f"| {r['case'].split('/', 1)[1]} | {r['outcome']} | {_f(r['T_d_s'])} | {_f(r['T_d_over_dry'])} | "
                        f"{_f(r['arrest_s'])} | {_f(r['startup_over_dry'])} | {_f(r['steady_over_dry'])} | "
                        f"{_f(r['slow_fraction'])} | {r['stalls']['n']} | {_f(r['cpu_s'], '{:.0f}')} |")
+    out += ["", "## Stop rule: arched cases rerun with a longer stall window\n",
+            "| rerun | stall window (s) | outcome | simulated (s) | twin (1 s window) | twin's outcome |", "|---|---|---|---|---|---|"]
+    out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['outcome']} | {x['sim_end_s']:.2f} | {x['twin'] or '-'} | "
+            f"{x['twin_outcome'] or '-'} |" for x in summary["stop_rule"]] or ["| (none yet) | | | | | |"]
     out += ["", "## Cost per case\n", "| design | cases | CPU per case (s), median [min, max] | "
             "discharge CPU per simulated s |", "|---|---|---|---|"]
     for d, c in summary["cost"].items():

@@ -97,3 +97,11 @@ def test_the_band_is_where_outcomes_change_plus_one_each_side():
     rows = [row("VD", x) for x in (1.0, 3.0, 6.0)] + [row("VD", 10.0, "arched", None, arrest=0.1)] + \
            [row("VD", x, "arched", None, arrest=0.1) for x in (20.0, 40.0)]
     assert bs.band(cells_of(rows), "VD") == [3.0, 6.0, 10.0, 20.0]
+
+
+def test_vibration_is_judged_against_the_same_cell_without_it():
+    rows = ([row("SD", 11.25, td=1.3) for _ in range(2)] + [row("SD", 11.25, "arched", None, arrest=0.2) for _ in range(3)] +
+            [row("SD", 11.25, td=4.0, gamma=0.2) for _ in range(3)] +
+            [row("SD", 11.25, "arched", None, arrest=2.0, gamma=0.2) for _ in range(2)])
+    v = bs.verdict(cells_of(rows), "perturbation", [("SD", 0.2, "SD", 0.0)])
+    assert v["verdict"] == "supported" and v["supported_by"] == ["SD c*K 11.25"]
