@@ -293,26 +293,35 @@ COLORS = {"empty": "#4daf4a", "empty-with-residue": "#b8e186", records.CENSORED:
 
 
 def figure(summary, path):
-    """Regime map per design side by side: T_d / dry T_d (emptied) or the arch (top) against c*K."""
+    """Per design, side by side: top, T_d / dry T_d of each record (arched: at the top) against c*K;
+    bottom, P(arch) per cell with its Clopper-Pearson 95 % interval (vibrated cells: triangles)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 4, figsize=(13, 3.4), sharey=True)
-    for ax, d in zip(axes, DESIGNS):
+    fig, axes = plt.subplots(2, 4, figsize=(13, 5.6), sharex=True, sharey="row")
+    for k, d in enumerate(DESIGNS):
+        ax, bx = axes[0, k], axes[1, k]
         rows = [r for r in summary["records"] if r["design"] == d]
         for r in rows:
             y = r["T_d_over_dry"] if r["T_d_over_dry"] is not None else 4.5
             ax.scatter(max(r["cstarK"], 0.1), y, c=COLORS.get(r["outcome"], "k"), s=22,
                        marker="v" if r["vib_gamma"] else "o", edgecolors="k", linewidths=0.3)
+        for c in summary["cells"].values():
+            if c["design"] == d:
+                x = max(c["cstarK"], 0.1)
+                bx.errorbar(x, c["p_arch"], yerr=[[c["p_arch"] - c["p_arch_lo"]], [c["p_arch_hi"] - c["p_arch"]]],
+                            fmt="v" if c["vib_gamma"] else "o", color="C1" if c["vib_gamma"] else "k", ms=4, capsize=2)
         ax.axhline(SLOW_TD, ls=":", c="grey", lw=0.8)
         ax.set_xscale("log")
         ax.set_title(f"{d} ({len(rows)} records)", fontsize=9)
-        ax.set_xlabel("c* K")
-    axes[0].set_ylabel("T_d / dry T_d (arched: top)")
-    axes[0].set_ylim(0, 5)
+        bx.set_xlabel("c* K")
+    axes[0, 0].set_ylabel("T_d / dry T_d (arched: top)")
+    axes[0, 0].set_ylim(0, 5)
+    axes[1, 0].set_ylabel("P(arch), 95 % interval")
+    axes[1, 0].set_ylim(-0.05, 1.05)
     handles = [plt.Line2D([], [], marker="o", ls="", c=c, label=o) for o, c in COLORS.items()]
     fig.legend(handles=handles, loc="upper center", ncol=5, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, 0.9))
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
     tmp = Path(path).with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
