@@ -33,7 +33,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, fitting, paper, records, report, silo_theory, snapshots, transition
+from . import figures, fitting, paper, records, report, silo_theory, snapshots, transition, transition_report
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
@@ -290,7 +290,7 @@ def main(argv=None):
         staged += figures.fig_bridge_force(staging)
         snap_staged = snapshots.draw(snaps, staging)
         staged += snap_staged
-        staged += transition.make_figures(trans, staging, fracosc) if trans else []
+        staged += transition_report.make_figures(trans, staging, fracosc) if trans else []
         written = [figs / path.name for path in staged]
 
         code_sha = sources_sha256()
@@ -312,7 +312,7 @@ def main(argv=None):
                             snapshots_section=snapshots.section(snaps, [figs / p.name for p in snap_staged]),
                             extra_sections=[x for x in [commands_section(recs, fits, dem),
                                                         stale_section(stale, args.accept_stale)] if x]
-                            + (transition.report_sections(trans) if trans else []))
+                            + (transition_report.report_sections(trans) if trans else []))
         moves = list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]
         if trans:
             trans_path = results / transition.SUMMARY_NAME
