@@ -25,8 +25,9 @@ REPO       := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
 
 SWEEP_TABLE := yade_scripts/sweep.table
 SILO        := yade_scripts/silo.py
-# Case names come from the sweep table's `description` column (one record per case).
-CASES       := $(shell [ -f $(SWEEP_TABLE) ] && awk '!/^[[:space:]]*\#/ && NF { if (!h) { for (i = 1; i <= NF; i++) if ($$i == "description") c = i; h = 1; next } if (c) print $$c }' $(SWEEP_TABLE))
+# Case names come from the sweep table's `description` column (one record per case), read by the
+# one table reader (yade_scripts/case_io.py, standard library only: any python3).
+CASES       := $(shell [ -f $(SWEEP_TABLE) ] && $(PYTHON) yade_scripts/case_io.py cases $(SWEEP_TABLE))
 RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 
 .PHONY: all figures test dem transition bridge-model bench setup clean-figures help

@@ -30,10 +30,17 @@ incomplete or not marked complete, with the file and the problem in the message.
 import csv
 import json
 import math
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+#: the folder of the scene scripts, whose plain-Python modules (case_io, params) the analysis shares
+YADE_SCRIPTS = Path(__file__).resolve().parents[1] / "yade_scripts"
+if str(YADE_SCRIPTS) not in sys.path:
+    sys.path.append(str(YADE_SCRIPTS))
+import case_io  # noqa: E402  (yade_scripts/, put on the path just above)
 
 RECORD_COLUMNS = ("t_s", "h_m", "mass_in_silo_kg", "n_in_silo")
 META_REQUIRED = ("cstar", "seed", "h_bed_m", "T_d_s", "blocked", "sim_end_s",
@@ -395,13 +402,6 @@ def read_all(dem_dir):
 
 
 def sweep_cases(table_path):
-    """Case names (`description` column) of a yade-batch table; [] when absent."""
-    table_path = Path(table_path)
-    if not table_path.is_file():
-        return []
-    rows = [line.split() for line in table_path.read_text().splitlines()
-            if line.strip() and not line.lstrip().startswith("#")]
-    if not rows or "description" not in rows[0]:
-        return []
-    col = rows[0].index("description")
-    return [row[col] for row in rows[1:] if len(row) > col]
+    """Case names (`description` column) of a yade-batch table; [] when absent (case_io.table_cases:
+    the one table reader, '=' repeat cells included)."""
+    return case_io.table_cases(table_path)

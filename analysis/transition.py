@@ -257,16 +257,17 @@ def planned_cells(tables_dir, pattern=TRANSITION_TABLES):
     if tables_dir is None or not tables_dir.is_dir():
         return keys
     for table in sorted(tables_dir.glob(pattern)):
-        rows = [line.split() for line in table.read_text().splitlines()
-                if line.strip() and not line.lstrip().startswith("#")]
-        if not rows or "cstar" not in rows[0]:
+        try:
+            _, head, rows = records.case_io.read_rows(table)
+        except records.case_io.TableError:
             continue
-        head = rows[0]
-        for row in rows[1:]:
+        if "cstar" not in head:
+            continue
+        for _, row in rows:
             try:
-                cstar = float(row[head.index("cstar")])
-                K = float(row[head.index("force_factor")]) if "force_factor" in head else 1.0
-            except (ValueError, IndexError):
+                cstar = float(row["cstar"])
+                K = float(row["force_factor"]) if "force_factor" in head else 1.0
+            except ValueError:
                 continue
             keys.add(_cell_key(None if cstar == 0 else K, cstar))
     return keys

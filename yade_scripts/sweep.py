@@ -37,6 +37,9 @@ import uuid
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+if str(HERE) not in sys.path:
+    sys.path.insert(0, str(HERE))
+import case_io  # noqa: E402  (this folder, put on the path just above)
 REPO = HERE.parent
 SILO = HERE / "silo.py"
 RESERVED = {"out": "the runner gives --out DIR/<description>",
@@ -83,29 +86,25 @@ def silo_options(silo=SILO):
 def read_table(path, options):
     """[(line, description, silo argv)] from a sweep table; UsageError names column/row/value."""
     path = Path(path)
+
+    def check_header(hline, header):
+        if "description" not in header or len(set(header)) != len(header):
+            raise UsageError(f"{path}:{hline}: the header needs one 'description' column and unique names, "
+                             f"got {header}")
+        for col in header:
+            if col in RESERVED:
+                raise UsageError(f"{path}:{hline}: column {col!r} is not allowed: {RESERVED[col]}")
+            if col != "description" and "--" + col.replace("_", "-") not in options:
+                allowed = sorted(o[2:].replace("-", "_") for o in options if o[2:] not in RESERVED)
+                raise UsageError(f"{path}:{hline}: column {col!r} is not a silo.py option "
+                                 f"(allowed: {', '.join(allowed)})")
     try:
-        text = path.read_text()
-    except OSError as err:
-        raise UsageError(f"{path}: cannot read the table ({err.strerror})") from err
-    lines = [(i, s.split()) for i, s in enumerate(text.splitlines(), 1)
-             if s.strip() and not s.lstrip().startswith("#")]
-    if not lines:
-        raise UsageError(f"{path}: no header line")
-    (hline, header), rows = lines[0], lines[1:]
-    if "description" not in header or len(set(header)) != len(header):
-        raise UsageError(f"{path}:{hline}: the header needs one 'description' column and unique names, got {header}")
-    for col in header:
-        if col in RESERVED:
-            raise UsageError(f"{path}:{hline}: column {col!r} is not allowed: {RESERVED[col]}")
-        if col != "description" and "--" + col.replace("_", "-") not in options:
-            allowed = sorted(o[2:].replace("-", "_") for o in options if o[2:] not in RESERVED)
-            raise UsageError(f"{path}:{hline}: column {col!r} is not a silo.py option (allowed: {', '.join(allowed)})")
-    cases, prev = [], {}
-    for line, cells in rows:
-        if len(cells) != len(header):
-            raise UsageError(f"{path}:{line}: {len(cells)} cells for the {len(header)} columns {header}")
-        row = {c: (prev.get(c, v) if v == "=" else v) for c, v in zip(header, cells)}
-        prev, desc = row, row["description"]
+        _, header, rows = case_io.read_rows(path, check_header)
+    except case_io.TableError as err:
+        raise UsageError(str(err)) from None
+    cases = []
+    for line, row in rows:
+        desc = row["description"]
         if desc.startswith(".") or "/" in desc or desc == "logs" or desc == "=":
             raise UsageError(f"{path}:{line}: description {desc!r} is not a usable folder name")
         if desc in (c[1] for c in cases):

@@ -1,0 +1,128 @@
+"""What every script that writes or reads a case shares: the sweep-table reader, the atomic writer
+and the provenance (git commit, sha256 of the scripts as run).
+
+Standard library only: imported by the YADE scripts (silo.py, silo_mpi.py, shear_box.py), by plain
+python3 (sweep.py, calibration.py) and by the analysis (records.py, transition.py). From the shell:
+
+    python3 yade_scripts/case_io.py cases TABLE     the `description` column of TABLE, one a line
+
+Table format (sweep.table, yade-batch): '#' comment lines and blank lines are skipped; the first
+other line is the header of column names; each further line is one row of cells split on
+whitespace, and a cell '=' repeats the cell above it.
+"""
+import contextlib
+import hashlib
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+
+
+class TableError(ValueError):
+    """A table that cannot be read: the message names the file and line."""
+
+
+def read_rows(path, check_header=None):
+    """(header line number, header, [(line number, {column: cell})]) of a table; '=' cells
+    repeat the row above. check_header(line number, header) is called before any row is read.
+    TableError for a missing file, no header, or a row whose cell count is not the header's."""
+    try:
+        with open(path) as f:
+            text = f.read()
+    except OSError as err:
+        raise TableError(f"{path}: cannot read the table ({err.strerror})") from err
+    lines = [(i, s.split()) for i, s in enumerate(text.splitlines(), 1)
+             if s.strip() and not s.lstrip().startswith("#")]
+    if not lines:
+        raise TableError(f"{path}: no header line")
+    (hline, header), rows, prev = lines[0], [], {}
+    if check_header is not None:
+        check_header(hline, header)
+    for line, cells in lines[1:]:
+        if len(cells) != len(header):
+            raise TableError(f"{path}:{line}: {len(cells)} cells for the {len(header)} columns {header}")
+        prev = {c: (prev.get(c, v) if v == "=" else v) for c, v in zip(header, cells)}
+        rows.append((line, prev))
+    return hline, header, rows
+
+
+def table_cases(path):
+    """Case names (the `description` column) of a table; [] when it is absent, unreadable or
+    has no such column."""
+    try:
+        _, header, rows = read_rows(path)
+    except TableError:
+        return []
+    return [row["description"] for _, row in rows] if "description" in header else []
+
+
+def write_atomic(path, data, publish=True):
+    """Write `data` (str or bytes) to path + '.tmp', fsync it and rename it to `path`, so a reader
+    sees the old file or the whole new one (publish=False: write `path` itself, a temporary name).
+    On an OSError the partial file is removed and the error raised."""
+    tmp = path + ".tmp" if publish else path
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+            f.flush()
+            os.fsync(f.fileno())
+        if publish:
+            os.replace(tmp, path)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
+    return path
+
+
+def git_commit(repo=REPO):
+    """HEAD commit of the repository, read from .git (no shell-out; a `git worktree` checkout,
+    whose .git is a file naming its gitdir, too); None if unknown."""
+    git = os.path.join(repo, ".git")
+    try:
+        if os.path.isfile(git):                          # worktree: "gitdir: <path>"
+            git = open(git).read().split("gitdir:", 1)[1].strip()
+        common = git
+        if os.path.exists(os.path.join(git, "commondir")):
+            common = os.path.normpath(os.path.join(git, open(os.path.join(git, "commondir")).read().strip()))
+        head = open(os.path.join(git, "HEAD")).read().strip()
+        if not head.startswith("ref:"):
+            return head
+        ref = head.split(None, 1)[1]
+        for base in (git, common):
+            if os.path.exists(os.path.join(base, ref)):
+                return open(os.path.join(base, ref)).read().strip()
+        for line in open(os.path.join(common, "packed-refs")):
+            if line.strip().endswith(ref):
+                return line.split()[0]
+    except (OSError, IndexError):
+        return None
+    return None
+
+
+def scripts_sha256(names, folder=HERE):
+    """{name: sha256 hex} of the files `names` in `folder` (the scripts as run)."""
+    out = {}
+    for name in names:
+        with open(os.path.join(folder, name), "rb") as f:
+            out[name] = hashlib.sha256(f.read()).hexdigest()
+    return out
+
+
+def provenance(scripts=()):
+    """{'git_commit', 'scripts_sha256'} of a run (scripts: file names in yade_scripts/)."""
+    return {"git_commit": git_commit(), "scripts_sha256": scripts_sha256(scripts)}
+
+
+def main(argv):
+    if len(argv) != 2 or argv[0] != "cases":
+        print("usage: python3 yade_scripts/case_io.py cases TABLE", file=sys.stderr)
+        return 2
+    for name in table_cases(argv[1]):
+        print(name)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
