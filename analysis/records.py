@@ -117,6 +117,15 @@ def startup_and_steady(t, mass, first=0.1, last=0.9):
             "steady_rate_kg_s": None if rate is None else round(float(rate), 5), "first": first, "last": last}
 
 
+def force_factor(meta):
+    """The bridge force factor K of a wet case (meta inputs.capillary.force_factor, a number), None
+    when dry (c* = 0) or not given."""
+    if not meta.get("cstar"):
+        return None
+    k = ((meta.get("inputs") or {}).get("capillary") or {}).get("force_factor")
+    return float(k) if isinstance(k, (int, float)) and not isinstance(k, bool) else None
+
+
 class RecordError(ValueError):
     """A DEM record that does not satisfy the data contract."""
 
@@ -143,6 +152,40 @@ class Record:
     wall_stress: WallStress = None
     wall_stress_problem: str = None
     outcome: str = None
+
+    @property
+    def seed(self):
+        """The packing seed (meta `seed`)."""
+        return self.meta.get("seed")
+
+    @property
+    def K(self):
+        """Bridge force factor K (meta inputs.capillary.force_factor; K = 1 is the calibration);
+        None for a dry record (c* = 0: no bridge, K is irrelevant) or one that names none."""
+        return force_factor(self.meta)
+
+    @property
+    def stall_t(self):
+        """The stop rule's stall window (s, meta inputs.record.stall_t_s), None when not recorded."""
+        stall = ((self.meta.get("inputs") or {}).get("record") or {}).get("stall_t_s")
+        return float(stall) if isinstance(stall, (int, float)) and not isinstance(stall, bool) else None
+
+    @property
+    def law(self):
+        """The contact law of the wet scene (meta `contact_law`), None when not recorded."""
+        return self.meta.get("contact_law")
+
+    @property
+    def overrides(self):
+        """Names of the contact parameters the run overrode (meta inputs.overrides), a tuple."""
+        return tuple((self.meta.get("inputs") or {}).get("overrides") or ())
+
+    @property
+    def calibration(self):
+        """Name of the capillary calibration (meta `calibration`, a name or a dict with one)."""
+        cal = self.meta.get("calibration")
+        cal = cal.get("name") if isinstance(cal, dict) else cal
+        return cal if isinstance(cal, str) else None
 
     @property
     def censored(self):

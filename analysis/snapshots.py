@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from .records import RecordError, read_meta  # noqa: E402
+from .records import RecordError, force_factor, meta_outcome, read_meta  # noqa: E402
 
 FILE = "snapshots.npz"
 COLUMNS = ("x_m", "y_m", "z_m", "r_m", "speed_m_s", "vz_m_s")
@@ -78,15 +78,6 @@ class Plan:
 
 
 # ----------------------------------------------------------------------------- reading
-def force_factor(meta):
-    """The bridge force factor K of a wet case (meta inputs.capillary.force_factor), None when dry."""
-    if not meta.get("cstar"):
-        return None
-    cap = (meta.get("inputs") or {}).get("capillary") or {}
-    k = cap.get("force_factor")
-    return float(k) if isinstance(k, (int, float)) and not isinstance(k, bool) else None
-
-
 def read_cases(results_dir):
     """Every case folder (a meta.json) under `results_dir`: ([Case], {folder name: why skipped})."""
     cases, skipped = [], {}
@@ -99,7 +90,7 @@ def read_cases(results_dir):
             skipped[path.name] = str(err)
             continue
         cases.append(Case(path.name, path, float(meta["cstar"]), meta["seed"],
-                          meta.get("outcome", "blocked" if meta["blocked"] else "empty"), force_factor(meta)))
+                          meta_outcome(path / "meta.json", meta), force_factor(meta)))
     return cases, skipped
 
 

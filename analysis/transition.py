@@ -162,19 +162,21 @@ def _parse_cell_key(key):
 # ----------------------------------------------------------------------------- loading
 @dataclass
 class Case:
-    """One record with its study coordinates (from meta.json)."""
+    """One record in its study folder; its coordinates (K, c*, seed, stall window, overrides,
+    calibration) are the Record's, read from meta.json."""
     record: records.Record
     folder: str                  # "transition" or "dry-sensitivity"
-    K: "float | None"            # bridge force factor; None for a dry record
-    cstar: float
-    seed: int
-    stall_t: "float | None"      # stop-rule window (s)
-    overrides: tuple = ()
-    calibration: "str | None" = None
 
     @property
     def key(self):
         return f"{self.folder}/{self.record.case}"
+
+    K = property(lambda self: self.record.K, doc="bridge force factor; None for a dry record")
+    cstar = property(lambda self: float(self.record.cstar))
+    seed = property(lambda self: self.record.seed)
+    stall_t = property(lambda self: self.record.stall_t, doc="stop-rule window (s)")
+    overrides = property(lambda self: self.record.overrides)
+    calibration = property(lambda self: self.record.calibration)
 
 
 @dataclass
@@ -198,24 +200,19 @@ class Study:
 
 
 def coordinates(record, folder="transition"):
-    """`Case` of a record from its meta (K, c*, seed, stall window, overrides); raises
-    records.RecordError when the meta is inconsistent (a wet record without a force factor,
-    K != 1 without '+override' in the calibration name or K = 1 with it)."""
+    """`Case` of a record; raises records.RecordError when its meta is inconsistent (a wet record
+    without a force factor, K != 1 without '+override' in the calibration name or K = 1 with it)."""
     meta, where = record.meta, record.path / "meta.json"
-    inputs = meta.get("inputs") or {}
-    cap = inputs.get("capillary")
-    seed = meta.get("seed")
+    cap = (meta.get("inputs") or {}).get("capillary")
+    seed = record.seed
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise records.RecordError(f"{where}: seed={seed!r}, allowed an integer")
-    calibration = meta.get("calibration")
-    if isinstance(calibration, dict):
-        calibration = calibration.get("name")
+    calibration = record.calibration
     if record.cstar > 0:
-        if not isinstance(cap, dict) or not isinstance(cap.get("force_factor"), (int, float)) \
-                or isinstance(cap.get("force_factor"), bool):
+        K = record.K
+        if K is None:
             raise records.RecordError(f"{where}: c* = {record.cstar:g} but inputs.capillary.force_factor "
                                       f"is missing (a wet record names its bridge force factor K)")
-        K = float(cap["force_factor"])
         if not math.isfinite(K) or K < 0:
             raise records.RecordError(f"{where}: inputs.capillary.force_factor={K!r}, allowed a finite "
                                       "number >= 0")
@@ -223,19 +220,13 @@ def coordinates(record, folder="transition"):
         if isinstance(cal_K, (int, float)) and abs(cal_K - K) > 1e-12 * max(1, K):
             raise records.RecordError(f"{where}: force_factor {K:g} but calibration bridge_force_factor "
                                       f"{cal_K:g}")
-        if isinstance(calibration, str):
+        if calibration is not None:
             if K != 1.0 and not calibration.endswith("+override"):
                 raise records.RecordError(f"{where}: K = {K:g} but calibration {calibration!r} has no "
                                           "'+override' (K != 1 is an override of the calibration)")
-            if K == 1.0 and calibration.endswith("+override") and not inputs.get("overrides"):
+            if K == 1.0 and calibration.endswith("+override") and not record.overrides:
                 raise records.RecordError(f"{where}: K = 1 but calibration {calibration!r} says override")
-    else:
-        K = None
-    stall = (inputs.get("record") or {}).get("stall_t_s")
-    stall = float(stall) if isinstance(stall, (int, float)) and not isinstance(stall, bool) else None
-    return Case(record=record, folder=folder, K=K, cstar=float(record.cstar), seed=int(seed),
-                stall_t=stall, overrides=tuple(inputs.get("overrides") or ()),
-                calibration=calibration if isinstance(calibration, str) else None)
+    return Case(record=record, folder=folder)
 
 
 def planned_cases(tables_dir, pattern):
@@ -335,7 +326,7 @@ def load(transition_dir, dry_dir=None, tables_dir=TABLES_DIR):
     for c in study.cases + study.reruns:
         if c.cstar > 0:
             bases.setdefault(((c.calibration or "").replace("+override", ""),
-                              c.record.meta.get("contact_law")), []).append(c.key)
+                              c.record.law), []).append(c.key)
     if len(bases) > 1:
         study.problems.append(("calibration", "transition records of different calibrations or wet laws: "
                                + "; ".join(f"{name} / {law}: {len(keys)} record(s), e.g. {keys[0]}"
