@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import fitting, paper, silo_theory  # noqa: E402
+from .fitting import lam_identified  # noqa: E402,F401  (a fit's property; computed in fitting.py)
 
 REGIME_MARKERS = {"mass flow": "o", "irregular flow": "s", "blocked": "X", None: "."}
 
@@ -254,23 +255,6 @@ def fig7_fits(records, fits, fracosc, figures_dir):
     fig.suptitle("Fig. 7 redone: height loss over t* with the fractional oscillator eq. (8)", fontsize=10)
     fig.tight_layout()
     return save(fig, figures_dir, "fig7_height_loss")
-
-
-def lam_identified(fit):
-    """(True, "") when the fit's lambda is identified: a value, a finite standard error
-    below the value itself, and beta (of which lambda is a power) not at a bound of the
-    fit; else (False, the reason). alpha at its bound 1 (mass flow) leaves the Sect. 3
-    lambda = beta defined; the Sect. 4 one is then undefined (no value)."""
-    lam, se = fit.get("lam"), fit.get("lam_se")
-    if not fit.get("success") or lam is None:
-        return False, "undefined"
-    if "beta at its bound" in (fit.get("message") or ""):     # lambda is a function of beta
-        return False, "beta at a bound"
-    if se is None or not math.isfinite(se):
-        return False, "se infinite"
-    if se >= abs(lam):
-        return False, "se >= lambda"
-    return True, ""
 
 
 OUTCOME_MARKERS = {"emptied": "o", "censored": "D", "blocked": "X"}

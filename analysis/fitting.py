@@ -54,9 +54,13 @@ def load_fracosc():
     return fracosc, None
 
 
-def _clean(value):
-    """JSON-safe value: numpy scalars to Python, non-finite floats to None."""
-    if isinstance(value, (np.floating, np.integer)):
+def clean(value):
+    """JSON-safe copy: numpy scalars to Python, non-finite floats to None, tuples to lists."""
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -69,14 +73,33 @@ def result_dict(result):
         raw = dataclasses.asdict(result)
     else:
         raw = {name: getattr(result, name, None) for name in FIT_FIELDS}
-    return {k: _clean(v) for k, v in raw.items() if k in FIT_FIELDS or not k.startswith("_")}
+    return {k: clean(v) for k, v in raw.items() if k in FIT_FIELDS or not k.startswith("_")}
 
 
-def _fit_or_error(fracosc, t, hstar, **kwargs):
+def fit_or_error(fracosc, t, y, **kwargs):
+    """result_dict of fracosc.fit(t, y, **kwargs); a refused fit (fracosc's bad-input errors) is
+    reported as {'success': False, 'message': 'fit refused: ...'}, so it never stops the study."""
     try:
-        return result_dict(fracosc.fit(t, hstar, **kwargs))
-    except ValueError as err:     # fracosc's bad-input errors: report, do not crash the study
+        return result_dict(fracosc.fit(t, y, **kwargs))
+    except (ValueError, RuntimeError) as err:
         return {"success": False, "message": f"fit refused: {err}", "n_points": int(len(t))}
+
+
+def lam_identified(fit):
+    """(True, "") when the fit's lambda is identified: a value, a finite standard error
+    below the value itself, and beta (of which lambda is a power) not at a bound of the
+    fit; else (False, the reason). alpha at its bound 1 (mass flow) leaves the Sect. 3
+    lambda = beta defined; the Sect. 4 one is then undefined (no value)."""
+    lam, se = fit.get("lam"), fit.get("lam_se")
+    if not fit.get("success") or lam is None:
+        return False, "undefined"
+    if "beta at its bound" in (fit.get("message") or ""):     # lambda is a function of beta
+        return False, "beta at a bound"
+    if se is None or not math.isfinite(se):
+        return False, "se infinite"
+    if se >= abs(lam):
+        return False, "se >= lambda"
+    return True, ""
 
 
 def discharge_window(record):
@@ -89,10 +112,10 @@ def fit_record(fracosc, record, convention="sect4"):
     """The Fig. 7 fit of one record on t* = t/T (module doc); a JSON-safe dict."""
     t, hstar = discharge_window(record)
     if record.censored:      # still flowing at t_max: T_d > sim_end unknown, the silo empties later
-        return _fit_or_error(fracosc, t / record.T, hstar, T=None, h_end=record.h_bed,
+        return fit_or_error(fracosc, t / record.T, hstar, T=None, h_end=record.h_bed,
                              partial=True, convention=convention)
     h_end = None if record.blocked else record.h_bed
-    return _fit_or_error(fracosc, t / record.T, hstar, T=1.0, h_end=h_end, convention=convention)
+    return fit_or_error(fracosc, t / record.T, hstar, T=1.0, h_end=h_end, convention=convention)
 
 
 def outcome_text(record):
@@ -194,7 +217,7 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
                     partial = fraction < 1.0 or not record.emptied
                     # profile=False: a screening fit with linearised se (the Fig. 7 fits keep the
                     # profile-likelihood intervals); 156 profiled fits took most of the analysis
-                    row.update(_fit_or_error(fracosc, t, values[mask], T=None, h_end=None, partial=partial,
+                    row.update(fit_or_error(fracosc, t, values[mask], T=None, h_end=None, partial=partial,
                                              profile=False))
                     ok = row.get("success") and row.get("alpha") is not None
                     row["regime"] = classify(fracosc, row["alpha"]) if ok else None

@@ -89,7 +89,6 @@ FORECAST_ALPHA_BASES = ("mass",)
 #: model grid of the forecast's alpha fits: fracosc's plain scheme on N intervals (no Richardson
 #: refinement; biased low in alpha, alike for training and held-out records, so fit for a feature)
 FORECAST_N = 256
-MIN_FIT_POINTS = 6           # fracosc.fit needs at least 6 samples
 EMPTIED = ("empty", "empty-with-residue")
 ARCHED = ("arched", "blocked")
 OUTCOME_ORDER = ("empty", "empty-with-residue", records.CENSORED, "arched", "blocked")
@@ -124,19 +123,6 @@ def spread(values):
     q25, med, q75 = np.percentile(v, [25, 50, 75])
     return {"n": int(v.size), "median": float(med), "min": float(v.min()), "max": float(v.max()),
             "q25": float(q25), "q75": float(q75)}
-
-
-def clean(value):
-    """JSON-safe copy: numpy scalars to Python, non-finite floats to None, tuples to lists."""
-    if isinstance(value, dict):
-        return {str(k): clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [clean(v) for v in value]
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def k_text(K):
@@ -388,8 +374,8 @@ def flow_window(record):
 
 
 #: the functions of this module that compute a record's fits (the rest reads or renders them)
-FIT_FUNCTIONS = ("clean", "arrest_time", "bulk_time", "flow_end", "bulk_stalls", "flow_window", "_fit",
-                 "flow_fit", "forecast_window", "forecast_features", "record_fits", "lam_identified", "stalls")
+FIT_FUNCTIONS = ("arrest_time", "bulk_time", "flow_end", "bulk_stalls", "flow_window", "_fit",
+                 "flow_fit", "forecast_window", "forecast_features", "record_fits")
 
 
 def input_key(record, fracosc):
@@ -399,20 +385,20 @@ def input_key(record, fracosc):
                                                                              FIT_FUNCTIONS),))
 
 
+#: the fit fields a transition row keeps
+FIT_KEEP = ("alpha", "alpha_se", "beta", "beta_se", "lam", "lam_se", "T", "T_se", "h_end", "rmse",
+            "success", "message", "n_points", "convention")
+
+
 def _fit(fracosc, t, y, **kw):
     """A compact JSON-safe dict of fracosc.fit(t, y, profile=False, **kw); refusals reported."""
-    try:
-        f = fracosc.fit(t, y, profile=False, **kw)
-    except (ValueError, RuntimeError) as err:
-        return {"success": False, "message": f"fit refused: {err}", "n_points": int(len(t))}
-    out = {name: getattr(f, name, None) for name in
-           ("alpha", "alpha_se", "beta", "beta_se", "lam", "lam_se", "T", "T_se", "h_end", "rmse",
-            "success", "message", "n_points", "convention")}
-    out["at_bound"] = list(getattr(f, "at_bound", ()) or ())
-    out["arrested"] = bool(getattr(f, "arrested", False))
-    from .figures import lam_identified
-    out = clean(out)
-    out["lam_identified"], out["lam_why"] = lam_identified(out)
+    f = fitting.fit_or_error(fracosc, t, y, profile=False, **kw)
+    if "alpha" not in f:                               # refused
+        return f
+    out = {name: f.get(name) for name in FIT_KEEP}
+    out["at_bound"] = list(f.get("at_bound") or ())
+    out["arrested"] = bool(f.get("arrested", False))
+    out["lam_identified"], out["lam_why"] = fitting.lam_identified(out)
     return out
 
 
@@ -420,8 +406,8 @@ def flow_fit(fracosc, record):
     """The alpha fit of the flowing discharge (module doc); a dict with the window."""
     t, hstar, scale, how = flow_window(record)
     row = {"window_end_s": float(t[-1]) if len(t) else None, "scale_s": scale, "how": how}
-    if len(t) < MIN_FIT_POINTS:
-        row.update(success=False, message=f"only {len(t)} samples of flowing discharge (< {MIN_FIT_POINTS})",
+    if len(t) < fitting.MIN_POINTS:
+        row.update(success=False, message=f"only {len(t)} samples of flowing discharge (< {fitting.MIN_POINTS})",
                    n_points=int(len(t)))
         return row
     if record.emptied:
@@ -468,7 +454,7 @@ def forecast_features(fracosc, record):
                     row["why_alpha"] = f"alpha is not fitted on the {basis!r} basis"
                 elif fracosc is None:
                     row["why_alpha"] = "no fracosc"
-                elif len(t) < MIN_FIT_POINTS:
+                elif len(t) < fitting.MIN_POINTS:
                     row["why_alpha"] = f"only {len(t)} samples"
                 elif np.ptp(gone) <= 0:
                     row["why_alpha"] = "no mass discharged yet"
@@ -498,7 +484,7 @@ def record_fits(fracosc, case, cache=None, progress=None):
     else:
         entry["flow_fit"] = {"success": False, "message": "no fracosc.fit"}
     entry["forecast"] = forecast_features(fracosc, case.record)
-    return clean(entry)
+    return fitting.clean(entry)
 
 
 def record_row(case, fits, dry_ref):
@@ -517,7 +503,7 @@ def record_row(case, fits, dry_ref):
                 (r.censored and dry and r.sim_end >= SLOW_FACTOR * dry))
     intermittent = bool(not r.blocked and st["n"] > 0 and st["fraction"] >= INTERMITTENT_FRACTION)
     fit = (fits or {}).get("flow_fit") or {}
-    return clean({
+    return fitting.clean({
         "case": case.key, "K": case.K, "cstar": case.cstar, "seed": case.seed, "stall_t_s": case.stall_t,
         "dt_s": r.meta.get("dt_s"),
         "outcome": r.outcome, "T_d_s": T_d, "T_d_text": r.T_d_text, "T_99_s": t99, "sim_end_s": r.sim_end,
@@ -898,7 +884,7 @@ def analyse(study, fracosc=None, cache=None, progress=None):
     }
     summary["cpu_s"] = round(time.process_time() - cpu0 + study.cpu_s, 2)   # reading + statistics + fits
     summary["wall_s"] = round(time.perf_counter() - wall0, 2)
-    return clean(summary)
+    return fitting.clean(summary)
 
 
 #: what a run measures of itself: printed, never written (the summary is the same at every rerun)
