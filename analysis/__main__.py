@@ -25,7 +25,6 @@ When <results>/transition (--transition) exists, also the issue-12 transition an
 fig8a_alpha_seeds}.{png,pdf}.
 """
 import argparse
-import hashlib
 import json
 import os
 import shutil
@@ -47,12 +46,12 @@ def sources_sha256(repo=REPO):
     return fitting.code_key([str(p.relative_to(repo)) for p in paths], repo)[:16]
 
 
-SCENE_SCRIPTS = ("silo.py", "params.py")
+SCENE_SCRIPTS = records.case_io.SCENE_SCRIPTS
 
 
 def scene_sha256(repo=REPO):
     """sha256 of today's scene code, as silo.py records it in meta.json's scripts_sha256."""
-    return {name: hashlib.sha256((repo / "yade_scripts" / name).read_bytes()).hexdigest() for name in SCENE_SCRIPTS}
+    return records.case_io.scripts_sha256(SCENE_SCRIPTS, str(repo / "yade_scripts"))
 
 
 def stale_records(recs, today=None):
@@ -158,12 +157,9 @@ def main(argv=None):
     parser.add_argument("--dem", default=None, help="DEM case directories (default <results>/dem)")
     parser.add_argument("--sweep-table", default=str(REPO / "yade_scripts" / "sweep.table"),
                         help="yade-batch table naming the expected cases")
-    mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--lenient", action="store_true",
-                      help="write the outputs even when records are refused or missing "
-                           "(the report lists what was left out)")
-    mode.add_argument("--strict", action="store_true",
-                      help="the default (kept for compatibility): any data problem fails the run")
+    parser.add_argument("--lenient", action="store_true",
+                        help="write the outputs even when records are refused or missing (strict, the "
+                             "default: any data problem fails the run; the report lists what was left out)")
     parser.add_argument("--transition", default=None, help="transition campaign records, analysed when the "
                         "folder exists (default <results>/transition; issue 12, analysis/transition.py)")
     parser.add_argument("--dry-sensitivity", default=None, help="dry-T_d sensitivity records "

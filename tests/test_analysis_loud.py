@@ -176,12 +176,6 @@ def test_whole_run_replaces_the_outputs(tmp_path, fake):
     assert sorted(p.name for p in res.iterdir()) == ["fits.json", "report.md"]
 
 
-def test_strict_and_lenient_are_exclusive(tmp_path, capsys):
-    with pytest.raises(SystemExit) as info:
-        entry.main(["--strict", "--lenient"])
-    assert info.value.code == 2
-
-
 # --- item 4: a censored record is kept and fitted -----------------------------------------
 
 def test_censored_record_is_read():

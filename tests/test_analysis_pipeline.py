@@ -147,7 +147,6 @@ def test_refused_record_fails_strictly_and_lenient_lists_it(tmp_path, monkeypatc
     err = capsys.readouterr().err
     assert re.search(r"ERROR broken: .*broken/meta.json: missing keys", err)
     assert not (res / "report.md").exists() and not figs.exists()
-    assert _run(tmp_path, dem, monkeypatch, extra=["--strict"])[0] == 1     # --strict: the default
     code, res, _ = _run(tmp_path, dem, monkeypatch, extra=["--lenient"])
     assert code == 0
     assert "WARNING (lenient) broken:" in capsys.readouterr().err

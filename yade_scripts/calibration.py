@@ -30,6 +30,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 SHEAR = os.path.join(REPO, "results", "shear")
 sys.path.insert(0, HERE)
+import case_io  # noqa: E402  (this folder, put on the path just above)
 import params  # noqa: E402  (pure-number part only; its YADE builders are not called here)
 
 LOADS_KG = (25.0, 50.0, 75.0, 100.0)   # Sect. 2: dry tests at 25, 50, 75, 100 kg
@@ -167,10 +168,8 @@ def summarize(a):
 
 
 def write_json(path, obj):
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(obj, f, indent=1)
-    os.replace(tmp, path)
+    """obj with the git commit it was made at, written atomically (case_io)."""
+    case_io.write_atomic(path, json.dumps({**obj, "git_commit": case_io.git_commit()}, indent=1))
     print(f"calibration: wrote {os.path.relpath(path, REPO)}")
 
 

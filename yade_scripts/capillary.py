@@ -225,14 +225,3 @@ def constant_volume_force(volume, radius, gap, gamma=params.GAMMA):
     `radius` (m) at surface gap `gap` (m): the reference for Willett's constant-volume bridge."""
     u = suction_for_volume(volume, radius, 1.0, gap)
     return capillary_tables.bridge_at_gap(1.0, u, gap / radius)["F"] * 2 * math.pi * gamma * radius
-
-
-def table_force(r1, r2, gap, capillary_pressure, surface_tension, tables_dir=TABLES_DIR):
-    """Force (N) the engine applies, interpolated from the files as YADE does (r = R2/R1 in the list)."""
-    ratio = max(r1, r2) / min(r1, r2)
-    if ratio not in capillary_tables.R_VALUES:
-        raise ValueError(f"radius ratio {ratio} must be one of the files' {capillary_tables.R_VALUES} "
-                         "(YADE interpolates between files; this helper does not)")
-    name = capillary_tables.table_name(ratio)
-    tab = capillary_tables.YadeTable(os.path.join(tables_dir, name))
-    return tab.force(r1, r2, gap, capillary_pressure, surface_tension)

@@ -17,6 +17,9 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
+#: the scene code whose sha256 a silo record carries (meta.json scripts_sha256): a record made by
+#: other scene code is stale
+SCENE_SCRIPTS = ("silo.py", "params.py")
 
 
 class TableError(ValueError):

@@ -78,6 +78,8 @@ MU_DY = 0.05                # Sect. 2: "coefficient of kinetic friction mu_dy = 
 FILL_NEWTON_DAMPING = 0.2   # CHOICE: YADE's non-viscous damping during the fill only (0 after)
 FILL_V_SETTLED = 0.01       # the fill has settled when the rms sphere speed is below this (m/s)
 FILL_T_MAX = 4.0            # give up the fill after this simulated time (s)
+FILL_T_MIN = 0.3            # the fill runs at least this simulated time before it counts as settled (s)
+RESETTLE_T_MIN = 0.1        # the re-settle after mu_st and the bridges are restored: at least this (s)
 FILL_BRIDGES = "after-fill" # CHOICE: capillary bridges (hertz-adhesion law) are switched on after
 # the fill has settled, on every existing contact, before mu_st is restored. With the bridges on
 # during the fill (at the provisional force factor) the bed builds like a cohesive powder,

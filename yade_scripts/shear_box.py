@@ -29,10 +29,10 @@ Outputs (SI units), written atomically (temporary name, then rename):
 Progress goes to stdout every few hundred steps.
 """
 import argparse
+import io
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 
@@ -41,12 +41,14 @@ from yade import O, utils
 from yade.wrapper import (Bo1_Sphere_Aabb, Bo1_Wall_Aabb, ForceResetter, Ig2_Facet_Sphere_ScGeom,
                           Ig2_Wall_Sphere_ScGeom, NewtonIntegrator, PyRunner, Sphere)
 
-HERE = os.path.dirname(os.path.abspath(sys.argv[0]))
-sys.path.insert(0, HERE)
-import params  # noqa: E402  (the one source of physical parameters, issue 4)
-from silo import bridges_on, restore_friction, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
+HERE = os.path.dirname(os.path.abspath(__file__ if __file__.endswith(".py") else sys.argv[0]))
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)
+import case_io  # noqa: E402  (this folder, put on the path just above)
+import params  # noqa: E402  (the one source of physical parameters)
+from silo import bridges_on, restore_friction, settle, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
 
-G = 9.81                  # m/s2
+G = params.GRAVITY        # m/s2
 SAMPLE_EVERY = 50         # steps between records and controller checks
 NEWTON_DAMPING = 0.2      # Cundall local damping of the TEST (quasi-static loading), not of the material
 SOLID_FRACTION_GUESS = 0.58  # used only to choose the particle count for --height-mm
@@ -144,7 +146,8 @@ def jittered_lattice(diameters, L, seed):
 
 
 class DirectShear:
-    """The test as a small state machine driven by a labelled PyRunner: settle -> load -> shear -> done."""
+    """The test: the silo's settle loop (silo.settle) for the fill and the re-settle, then a small
+    state machine driven by a labelled PyRunner: load -> shear -> done."""
 
     def __init__(self, a):
         self.a = a
@@ -153,7 +156,7 @@ class DirectShear:
         self.v = a.v_mm_s * 1e-3
         self.M = a.load_kg
         self.F_n = a.load_kg * G
-        self.phase = "settle"
+        self.phase = "fill"
         self.t_phase = 0.0
         self.rows = []
         self.x_upper0 = 0.0
@@ -213,25 +216,24 @@ class DirectShear:
         return b
 
     # ---------------- controller ----------------
+    def run(self, t):
+        """Advance by simulated time t (s) (what silo.settle drives)."""
+        O.run(max(1, int(round(t / O.dt))), True)
+
+    def fill_and_load(self):
+        """The silo's fill (silo.settle at FILL_MU; mu_st and the bridges restored; re-settle), then
+        the dead load is put on. RuntimeError when the bed does not settle within FILL_T_MAX."""
+        settle(self, params.FILL_V_SETTLED, params.FILL_T_MIN, params.FILL_T_MAX, label="shear_box fill")
+        self.restore_friction()
+        settle(self, params.FILL_V_SETTLED, params.RESETTLE_T_MIN, params.FILL_T_MAX, label="shear_box re-settle")
+        if getattr(self, "capillary", None) is not None:
+            import capillary
+            self.menisci = capillary.check_menisci(self.capillary)   # bridges really pull (not dry)
+            print(f"shear_box: bridges on: {self.menisci}", flush=True)
+        self.start_load()
+
     def step(self):
-        t = O.time
-        if self.phase in ("settle", "resettle") and O.iter % (20 * SAMPLE_EVERY) == 0:
-            print(f"shear_box: {self.phase} t = {t:.2f} s, rms speed {rms_speed(self.sphere_ids):.3g} m/s", flush=True)
-        if self.phase == "settle":
-            if t > 0.3 and rms_speed(self.sphere_ids) < params.FILL_V_SETTLED:
-                self.restore_friction()
-            elif t > params.FILL_T_MAX:
-                sys.exit(f"shear_box: bed not settled after {t:.2f} s")
-        elif self.phase == "resettle":
-            if getattr(self, "capillary", None) is not None and not getattr(self, "menisci", None):
-                import capillary
-                self.menisci = capillary.check_menisci(self.capillary)   # bridges really pull (not dry)
-                print(f"shear_box: bridges on: {self.menisci}", flush=True)
-            if t - self.t_phase > 0.1 and rms_speed(self.sphere_ids) < params.FILL_V_SETTLED:
-                self.start_load()
-            elif t - self.t_phase > params.FILL_T_MAX:
-                sys.exit(f"shear_box: bed not re-settled after {t - self.t_phase:.2f} s")
-        elif self.phase == "load":
+        if self.phase == "load":
             self.ramp_load()
         elif self.phase == "shear":
             self.record()
@@ -348,10 +350,10 @@ class DirectShear:
     def write(self):
         out = self.a.out
         os.makedirs(out, exist_ok=True)
-        tmp = os.path.join(out, "shear.csv.tmp")
-        np.savetxt(tmp, np.array(self.rows), delimiter=",", fmt="%.8g",
+        text = io.StringIO()
+        np.savetxt(text, np.array(self.rows), delimiter=",", fmt="%.8g",
                    header="t_s,disp_m,tau_Pa,sigma_n_Pa,sigma_plate_Pa,plate_z_m", comments="")
-        os.replace(tmp, os.path.join(out, "shear.csv"))
+        case_io.write_atomic(os.path.join(out, "shear.csv"), text.getvalue())
         a = self.a
         meta = {"status": "complete", "cstar": a.cstar, "load_kg": a.load_kg, "box_m": self.L,
                 "box_note": "27-T2160 square box assumed; normal force = load_kg * 9.81 N",
@@ -363,11 +365,8 @@ class DirectShear:
                 **({"mu_override": a.mu} if a.mu is not None else {}),
                 **self.summary(),
                 "sim_time_s": O.time, "wall_s": time.time() - self.wall_clock0,
-                "yade_version": yade_version(), "git_commit": git_commit()}
-        tmp = os.path.join(out, "meta.json.tmp")
-        with open(tmp, "w") as f:
-            json.dump(meta, f, indent=1)
-        os.replace(tmp, os.path.join(out, "meta.json"))
+                "yade_version": yade_version(), "git_commit": case_io.git_commit()}
+        case_io.write_atomic(os.path.join(out, "meta.json"), json.dumps(meta, indent=1))
         print(f"shear_box: wrote {out}/shear.csv and meta.json: tau_peak {meta['tau_peak_Pa'] / 1e3:.2f} kPa, "
               f"tau_res {meta['tau_residual_Pa'] / 1e3:.2f} kPa at sigma_n {meta['sigma_n_nominal_Pa'] / 1e3:.2f} kPa")
 
@@ -406,10 +405,6 @@ def engine(label):
     return next(e for e in O.engines if e.label == label)
 
 
-def rms_speed(ids):
-    return math.sqrt(sum(O.bodies[i].state.vel.squaredNorm() for i in ids) / len(ids))
-
-
 def mean_overlap_over_radius():
     vals = [i.geom.penetrationDepth / min(O.bodies[i.id1].shape.radius, O.bodies[i.id2].shape.radius)
             for i in O.interactions if i.isReal and isinstance(O.bodies[i.id1].shape, Sphere)
@@ -422,21 +417,24 @@ def yade_version():
     return yade.config.revision
 
 
-def git_commit():
+def main(argv):
+    """Run one shear test (module doc) and write its record."""
+    global shear_test                      # the PyRunner's command names it in this module's globals
+    args = parse_args(argv)
+    shear_test = DirectShear(args)
+    print(f"shear_box: c* = {args.cstar:g}, {args.load_kg:g} kg on a {args.box_mm:g} mm box "
+          f"(sigma_n = {shear_test.F_n / shear_test.L ** 2 / 1e3:.2f} kPa), {shear_test.n_particles} spheres, "
+          f"dt = {O.dt:.2e} s", flush=True)
     try:
-        return subprocess.run(["git", "-C", HERE, "rev-parse", "HEAD"], capture_output=True,
-                              text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
+        shear_test.fill_and_load()
+    except RuntimeError as err:
+        sys.exit(f"shear_box: {err}")
+    t_budget = 1.0 + 1.2 * args.travel_mm / args.v_mm_s   # load (<= 0.5 s), travel, margin
+    O.run(int(t_budget / O.dt), True)
+    if shear_test.phase != "done":
+        sys.exit(f"shear_box: stopped in phase {shear_test.phase}")
+    shear_test.write()
 
 
-args = parse_args(sys.argv[1:])
-shear_test = DirectShear(args)
-print(f"shear_box: c* = {args.cstar:g}, {args.load_kg:g} kg on a {args.box_mm:g} mm box "
-      f"(sigma_n = {shear_test.F_n / shear_test.L ** 2 / 1e3:.2f} kPa), {shear_test.n_particles} spheres, "
-      f"dt = {O.dt:.2e} s", flush=True)
-t_budget = params.FILL_T_MAX * 2 + 0.5 + 1.2 * args.travel_mm / args.v_mm_s  # fill, re-settle, load, travel
-O.run(int(t_budget / O.dt), True)
-if shear_test.phase != "done":
-    sys.exit(f"shear_box: stopped in phase {shear_test.phase}")
-shear_test.write()
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,10 +1,11 @@
 """The Fig. 1 silo in YADE: fill, open the lock at t = 0, discharge, record (paper Sect. 2, 4).
 
-Usage (SI units throughout):
+Usage (SI units throughout; every option and its default: --help):
     yade -n -j1 -x yade_scripts/silo.py --cstar 0.25 --out results/dem/cstar-0.25 \\
-         [--particles 3000] [--seed 1] [--dt {DT}] [--hopper pyramid|wedge] \\
-         [--t-max 60] [--threads 1] [--law hertz|hertz-adhesion|viscel|scholtes] [--outlet 0.0425] \\
-         [--force-factor F] [--vb V] [--scale S] [--force]
+         [--particles 3000] [--seed 1] [--dt {DT}] [--hopper pyramid|wedge] [--t-max 60] \\
+         [--threads 1] [--law {LAWS}] [--walls dry|wet] \\
+         [--vib-gamma G --vib-freq HZ] [--outlet 0.0425] [--force-factor F] [--vb V] [--scale S] [--force]
+      --law defaults to hertz at c* = 0 and to {WET_LAW} (params.CALIBRATION["wet_law"]) above.
     yade-batch -j 2 --job-threads=1 yade_scripts/sweep.table yade_scripts/silo.py
       (table mode: parameters from the table's columns, see readParamsFromTable below;
        output folder results/dem/<description>)
@@ -21,7 +22,10 @@ written or a corrupt saved fill ends the run with one line naming the path (exit
 1); bad options exit with status 2.
 
 Every physical parameter comes from params.py (read its docstring for the
-contact-law mapping and the CALIBRATION block).
+contact-law mapping and the CALIBRATION block). Provenance, the atomic writes and the table
+format are case_io.py's. (One file of about 1,300 lines: the scene, its phases and its outputs
+are one YADE script that yade-batch runs by path; its plain-Python part, the options, is
+imported by sweep.py and the tests.)
 """
 import argparse
 import contextlib
@@ -45,7 +49,8 @@ _SELF = __file__ if __file__.endswith(".py") else sys.argv[0]
 HERE = os.path.dirname(os.path.abspath(_SELF))
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
-import params  # noqa: E402  (the folder is put on the path just above)
+import case_io  # noqa: E402  (the folder is put on the path just above)
+import params  # noqa: E402
 
 REPO = os.path.dirname(HERE)
 
@@ -133,7 +138,9 @@ def parse_options(argv):
         opts = _table_options()
     else:
         p = argparse.ArgumentParser(prog="yade -n -x yade_scripts/silo.py",
-                                    description=__doc__.replace("{DT}", "%g" % params.DT),
+                                    description=__doc__.replace("{DT}", "%g" % params.DT).replace(
+                                        "{LAWS}", "|".join(params.LAWS)).replace(
+                                        "{WET_LAW}", params.CALIBRATION["wet_law"]),
                                     formatter_class=_HelpFormatter)
         p.add_argument("--out", required=True, help="output folder of the case (a scratch folder for trials)")
         for name, kind, default, text in OPTIONS:
@@ -568,7 +575,7 @@ class Scene:
         check_space(folder, FILL_BYTES_PER_SPHERE * self.opts.particles, "--fill-cache")
         info = build(self.opts, self.cal)
         self.sphere_ids = info["sphere_ids"]
-        t_fill = settle(self, params.FILL_V_SETTLED, 0.3, params.FILL_T_MAX, label="fill")
+        t_fill = settle(self, params.FILL_V_SETTLED, params.FILL_T_MIN, params.FILL_T_MAX, label="fill")
         # YADE's O.save loops for ever on a full disk (ENOSPC): the scene is serialised in memory
         # (the same boost archive O.save writes, gzip-compressed) and written from Python
         data = gzip.compress(O.sceneToString(), mtime=0)
@@ -864,7 +871,7 @@ def fill(scene):
     if scene.opts.betan is not None:
         set_damping(scene.ip2, scene.opts.betan)
     scene.newton.damping = 0.0            # no artificial damping from here on
-    t_rest = settle(scene, params.FILL_V_SETTLED, 0.1, params.FILL_T_MAX, label="re-settle")
+    t_rest = settle(scene, params.FILL_V_SETTLED, params.RESETTLE_T_MIN, params.FILL_T_MAX, label="re-settle")
     pos, rad, _, _, _ = spheres_state(scene.sphere_ids)
     return (free_surface_height(pos, rad, hopper=scene.opts.hopper, outlet=scene.opts.outlet, scale=scene.opts.scale),
             scene.fill_sim_s, t_rest)
@@ -1089,35 +1096,13 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
 
 # ----------------------------------------------------------------------------- output
 def git_commit():
-    """HEAD commit of the repository, read from .git (no shell-out; a `git worktree` checkout,
-    whose .git is a file naming its gitdir, too); None if unknown."""
-    git = os.path.join(REPO, ".git")
-    try:
-        if os.path.isfile(git):                          # worktree: "gitdir: <path>"
-            git = open(git).read().split("gitdir:", 1)[1].strip()
-        common = git
-        if os.path.exists(os.path.join(git, "commondir")):
-            common = os.path.normpath(os.path.join(git, open(os.path.join(git, "commondir")).read().strip()))
-        head = open(os.path.join(git, "HEAD")).read().strip()
-        if not head.startswith("ref:"):
-            return head
-        ref = head.split(None, 1)[1]
-        for base in (git, common):
-            if os.path.exists(os.path.join(base, ref)):
-                return open(os.path.join(base, ref)).read().strip()
-        for line in open(os.path.join(common, "packed-refs")):
-            if line.strip().endswith(ref):
-                return line.split()[0]
-    except (OSError, IndexError):
-        return None
-    return None
+    """HEAD commit of the repository (case_io.git_commit); None if unknown."""
+    return case_io.git_commit(REPO)
 
 
 def scripts_sha256():
     """sha256 of silo.py and params.py as run (provenance beside the git commit)."""
-    import hashlib
-    return {name: hashlib.sha256(open(os.path.join(HERE, name), "rb").read()).hexdigest()
-            for name in ("silo.py", "params.py")}
+    return case_io.scripts_sha256(case_io.SCENE_SCRIPTS, HERE)
 
 
 def write_bytes_atomic(path, data, option="--out", publish=True):
@@ -1125,17 +1110,9 @@ def write_bytes_atomic(path, data, option="--out", publish=True):
     itself, a temporary name). The free space is checked first; an OSError (full disk,
     read-only) removes what was written and becomes an EnvironmentProblem naming `option`."""
     check_space(path, len(data), option)
-    tmp = path + ".tmp" if publish else path
     try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        if publish:
-            os.replace(tmp, path)
+        case_io.write_atomic(path, data, publish)
     except OSError as err:
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
         raise os_problem(err, path, option) from None
 
 

@@ -36,6 +36,7 @@ HERE = os.path.dirname(os.path.abspath(_SELF))
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
 import beverloo  # noqa: E402  (the folder is put on the path just above)
+import case_io  # noqa: E402
 import params  # noqa: E402
 import silo  # noqa: E402
 
@@ -270,6 +271,7 @@ def main(argv):
           f"{out['particle_steps_per_s'] or float('nan'):.3g} particle-steps/s; {out['mass_out_kg']:.4f} kg out in "
           f"{out['sim_s']:.3f} s; conserved {out['conserved']}", flush=True)
     if opts.json:
+        out.update(case_io.provenance(case_io.SCENE_SCRIPTS + ("silo_mpi.py",)))
         silo.write_atomic(opts.json, json.dumps(out, indent=1) + "\n")
 
 

@@ -61,9 +61,7 @@ class EnvironmentProblem(Exception):
 
 def scene_sha256(silo=SILO):
     """sha256 of today's silo.py and params.py, as silo.py records them in meta.json's scripts_sha256."""
-    import hashlib
-    return {name: hashlib.sha256((Path(silo).parent / name).read_bytes()).hexdigest()
-            for name in ("silo.py", "params.py")}
+    return case_io.scripts_sha256(case_io.SCENE_SCRIPTS, str(Path(silo).parent))
 
 
 # ----------------------------------------------------------------------------- the table

@@ -1,4 +1,5 @@
-"""Two fixed spheres: the normal force of YADE's bridge laws against the gap (issue 10).
+"""Two fixed spheres: the normal force of YADE's bridge laws against the gap (the bridge model's
+check against the analytic force).
 
 Run:  yade -n -x yade_scripts/two_spheres.py --law scholtes [viscel hertz-adhesion] \
           --gaps=-2e-5,0,1e-4,... --out file.json [--u-star 9.44] [--vb 1e-9] [--radius 3.55e-3]
@@ -7,7 +8,8 @@ Two spheres of radius R (default d63/2 = 3.55 mm, params.D63_M), gamma = params.
 the peas, are held fixed; the upper one is put at each gap (m, surface to surface; negative =
 overlap) in ascending order after a first approach to overlap (-1e-7 m), since the Scholtès and
 ViscElCap bridges form on first contact. At each gap two steps are run and the z force on the
-upper sphere is recorded (fz < 0: attraction). Laws:
+upper sphere is recorded (fz < 0: attraction). The collider and contact laws are the silo's
+(params.contact_engines at c* = 1, the options' force factor and Vb). Laws:
   scholtes        Ip2_FrictMat_FrictMat_MindlinCapillaryPhys + Mindlin(neverErase=True)
                   + capillary.capillary_law at suction u* (uc = u* gamma / R); the JSON adds the
                   force the tables give (YADE's interpolation re-done in Python) and the direct
@@ -93,39 +95,30 @@ def parse(argv):
 def _scene(law, a):
     """Reset O and build the two spheres and engines of `law`; returns the capillary engine or None."""
     from yade import O, utils
-    from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, InteractionLoop,
-                              Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_MindlinCapillaryPhys,
-                              Ip2_FrictMat_FrictMat_MindlinPhys, Law2_ScGeom_MindlinPhys_Mindlin,
-                              Ip2_ViscElCapMat_ViscElCapMat_ViscElCapPhys, Law2_ScGeom_ViscElCapPhys_Basic,
-                              NewtonIntegrator, FrictMat, ViscElCapMat)
+    from yade.wrapper import ForceResetter, NewtonIntegrator, FrictMat, ViscElCapMat
     O.reset()
     gamma = a.force_factor * params.GAMMA
     cap = None
     if law == "wall":
         return _wall_scene(a, gamma)
+    # the silo's own collider and contact laws (params.contact_engines) at c* = 1 with the force
+    # factor and Vb of the options, so gamma_eff = force factor x gamma
+    cal = params.calibration_with(bridge_force_factor=a.force_factor, Vb_m3=a.vb)
+    collider, loop = params.contact_engines(1.0, law, calibration=cal)
     if law in ("viscel", "viscel-cap"):
         mat = ViscElCapMat(tc=params.hertz_contact_time(), en=params.restitution(), et=params.restitution(),
                            density=params.RHO_P, frictionAngle=math.atan(params.MU_ST_DRY), Capillar=True,
                            CapillarType="Willett_numeric", Vb=a.vb, gamma=gamma, theta=0.0, dcap=0.0)
-        loop = InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_ViscElCapMat_ViscElCapMat_ViscElCapPhys()],
-                               [Law2_ScGeom_ViscElCapPhys_Basic()])
     else:
         mat = FrictMat(young=params.E_P, poisson=params.NU_P, density=params.RHO_P,
                        frictionAngle=math.atan(params.MU_ST_DRY))
         if law == "scholtes":
-            loop = InteractionLoop([Ig2_Sphere_Sphere_ScGeom()],
-                                   [Ip2_FrictMat_FrictMat_MindlinCapillaryPhys(betan=params.HC, betas=params.HC)],
-                                   [Law2_ScGeom_MindlinPhys_Mindlin(neverErase=True)])
             lp = capillary.law_parameters(1.0, a.force_factor, a.u_star, a.radius)
             cap = capillary.capillary_law(lp["surfaceTension"], lp["capillaryPressure"], tables_dir=a.tables_dir)
-        else:
-            loop = InteractionLoop([Ig2_Sphere_Sphere_ScGeom()],
-                                   [Ip2_FrictMat_FrictMat_MindlinPhys(betan=params.HC, betas=params.HC, gamma=gamma)],
-                                   [Law2_ScGeom_MindlinPhys_Mindlin(includeAdhesion=True)])
     O.materials.append(mat)
     O.bodies.append(utils.sphere((0, 0, 0), a.radius, fixed=True, material=mat))
     O.bodies.append(utils.sphere((0, 0, 2 * a.radius + APPROACH_GAP), a.radius, fixed=True, material=mat))
-    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]), loop] + \
+    O.engines = [ForceResetter(), collider, loop] + \
                 ([cap] if cap is not None else []) + [NewtonIntegrator(gravity=(0, 0, 0))]
     O.dt = params.DT_PAPER
     return cap
