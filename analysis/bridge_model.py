@@ -166,9 +166,12 @@ def force_separation_figure(path, yade_json=None, volume=1.0e-9, radius=None, ga
     ax.plot(gaps * 1e3, np.array(ly) * mn, "C0--", label=f"Laplace-Young, const. suction u*={u_star:g}")
     ax.axhline(fisher_force(radius, gamma) * mn, color="0.6", lw=0.8, label=r"Fisher $2\pi R\gamma$")
     styles = {"scholtes": ("C0", "o", "YADE Scholtès (tables)"), "viscel": ("C3", "s", "YADE ViscElCap Willett_numeric"),
-              "hertz-adhesion": ("C2", "^", "YADE Hertz + adhesion")}
+              "hertz-adhesion": ("C2", "^", "YADE Hertz + adhesion"),
+              "viscel-cap": ("C4", "D", "YADE ViscElCap (viscel-cap)")}
     if data:
         for law, info in data["laws"].items():
+            if law not in styles:        # the sphere-wall geometry ('wall') is not a two-sphere force
+                continue
             pts = [p for p in info["points"] if p["gap_m"] >= 0]
             col, mk, lab = styles[law]
             ax.plot([p["gap_m"] * 1e3 for p in pts], [p["f_attr_N"] * mn for p in pts], mk, color=col,

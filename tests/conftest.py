@@ -1,16 +1,20 @@
-"""Shared pytest helpers: running real YADE scripts headless.
+"""Shared pytest helpers: running real YADE scripts headless, and the analysis on synthetic records.
 
 `run_yade(script, *args, timeout=...)` runs ``yade -n -x script args`` in a
 subprocess (Debian's YADE, its own Python) and returns the CompletedProcess;
 it fails the test with YADE's output when the exit code is non-zero.
+`run_analysis(tmp_path, dem, monkeypatch)` runs `python3 -m analysis` in-process on the records
+in `dem` with a stand-in fracosc (`fake_fracosc`) whose alpha is a known function of the data.
 """
+import dataclasses
 import os
 import shutil
 import subprocess
 import tempfile
-import sys
+import types
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import settings
 
@@ -55,3 +59,68 @@ def run_yade():
 @pytest.fixture(scope="session")
 def repo():
     return REPO
+
+
+# ----------------------------------------------------------------------------- the analysis
+#: the SYNTHETIC DEM records of the analysis tests
+DATA = Path(__file__).resolve().parent / "data" / "synthetic"
+FIGURES = ("fig4_bcrit", "fig5_wall_stress", "fig6_dry_discharge", "fig7_height_loss",
+           "fig8_alpha_lambda", "early_warning", "fig_bridge_force")
+
+
+@dataclasses.dataclass(frozen=True)
+class _FakeFit:
+    alpha: float
+    beta: float
+    alpha_se: float
+    beta_se: float
+    lam: float
+    lam_se: float
+    convention: str
+    T: float
+    h_end: float
+    rmse: float
+    success: bool
+    message: str
+    n_points: int
+
+
+def fake_fracosc():
+    """A stand-in with fracosc's contract whose alpha is a known function of the data."""
+    def fit(t, hstar, *, T=None, h_end=None, convention="sect4", **_):
+        t, hstar = np.asarray(t), np.asarray(hstar)
+        alpha = round(0.5 + 0.5 * float(hstar.max()) / 0.215, 4)
+        return _FakeFit(alpha, 2.0, 0.0123, 0.1, 3.0 if convention == "sect4" else 4.0, 0.5, convention,
+                        float(t[-1]) if T is None else T, float(hstar[-1]) if h_end is None else h_end,
+                        1e-3, True, "fake", len(t))
+
+    def classify(alpha, **_):
+        return "mass flow" if alpha >= 0.9 else ("blocked" if alpha <= 0.6 else "irregular flow")
+
+    def solve(alpha, beta, N=1000, T=1.0, h_end=1.0, **_):
+        t = np.linspace(0, T, N + 1)
+        return t, h_end * t / T
+
+    return types.SimpleNamespace(fit=fit, classify=classify, solve=solve)
+
+
+def write_table(path, cases):
+    """A yade-batch sweep table naming `cases`."""
+    path.write_text("description cstar\n" + "".join(f"{c} 0\n" for c in cases))
+    return path
+
+
+def run_analysis(tmp_path, dem, monkeypatch=None, fake=True, extra=(), cases=None):
+    """analysis main() on `dem` with a sweep table of `cases` (default: the case directories in
+    dem), fracosc replaced by `fake_fracosc` (fake=True); (exit code, results dir, figures dir)."""
+    from analysis import __main__ as entry, fitting
+    if monkeypatch is not None and fake:
+        monkeypatch.setattr(fitting, "load_fracosc", lambda: (fake_fracosc(), None))
+    res, figs = tmp_path / "results", tmp_path / "figures"
+    res.mkdir(exist_ok=True)
+    if cases is None:
+        cases = sorted(p.name for p in Path(dem).iterdir() if p.is_dir()) if Path(dem).is_dir() else []
+    table = write_table(tmp_path / "sweep.table", cases or ["none"])
+    code = entry.main(["--results", str(res), "--figures", str(figs), "--dem", str(dem),
+                       "--sweep-table", str(table), *extra])
+    return code, res, figs

@@ -1,14 +1,13 @@
 """Eqs. (3)-(7) of the paper, as printed and corrected (analysis/bridge_model.py)."""
+import json
 import math
-import sys
 
+import numpy as np
 import pytest
 
+import capillary_tables as ct
+from analysis import bridge_model as bm
 from conftest import REPO
-
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import capillary_tables as ct  # noqa: E402
-from analysis import bridge_model as bm  # noqa: E402
 
 R, GAMMA, VB = 3.55e-3, 0.0725, 1.0e-9
 
@@ -54,7 +53,26 @@ def test_bad_input_names_the_parameter():
         bm.corrected_model(0.0, -1.0, R, R, GAMMA)
 
 
-def test_figure_from_committed_json(tmp_path):
+def test_figure_draws_the_models_and_the_yade_points(tmp_path):
+    """The figure's curves are the models' forces (mN) and its markers the YADE points of the JSON."""
     pytest.importorskip("matplotlib")
-    out = bm.force_separation_figure(str(tmp_path / "f.png"), str(REPO / "results" / "bridge" / "two_spheres.json"))
-    assert (tmp_path / "f.png").stat().st_size > 10000 and out.endswith("f.png")
+    path = REPO / "results" / "bridge" / "two_spheres.json"
+    data = json.loads(path.read_text())
+    fig = bm.force_separation_figure(None, str(path))
+    lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+    printed = lines["eq. (3)-(7) as printed"].get_ydata()
+    assert np.ptp(printed) == 0 and printed[0] == pytest.approx(1e3 * bm.printed_model(0.0, VB, R, R, GAMMA)["force_N"])
+    gaps_mm = lines["eq. (3)-(7) corrected (C1-C5), const. V"].get_xdata()
+    corrected = lines["eq. (3)-(7) corrected (C1-C5), const. V"].get_ydata()
+    assert corrected[0] == pytest.approx(1e3 * bm.corrected_model(0.0, VB, R, R, GAMMA)["force_N"])
+    assert corrected[gaps_mm > 1e3 * 1.01 * bm.rupture_gap(VB)].max() == 0          # ruptured beyond s_c
+    assert lines[r"Fisher $2\pi R\gamma$"].get_ydata()[0] == pytest.approx(1e3 * bm.fisher_force(R, GAMMA))
+    markers = {"scholtes": "YADE Scholtès (tables)", "viscel": "YADE ViscElCap Willett_numeric",
+               "hertz-adhesion": "YADE Hertz + adhesion"}
+    for law, info in data["laws"].items():
+        pts = [p for p in info["points"] if p["gap_m"] >= 0]
+        line = lines[markers[law]]
+        assert np.allclose(line.get_xdata(), [1e3 * p["gap_m"] for p in pts])
+        assert np.allclose(line.get_ydata(), [1e3 * p["f_attr_N"] for p in pts])
+    assert bm.force_separation_figure(str(tmp_path / "f.png"), str(path)).endswith("f.png")
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

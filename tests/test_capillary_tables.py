@@ -10,8 +10,7 @@ import pytest
 
 from conftest import REPO, DEBIAN_PYTHON
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import capillary_tables as ct  # noqa: E402
+import capillary_tables as ct
 
 TABLES = REPO / "yade_scripts" / "capillary_tables"
 

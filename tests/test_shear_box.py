@@ -2,15 +2,13 @@
 import csv
 import json
 import math
-import sys
 
 import numpy as np
 import pytest
 
 from conftest import REPO, requires_yade
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import calibration  # noqa: E402  (plain python: numpy/scipy)
+import calibration  # (plain python: numpy/scipy)
 
 SHEAR_BOX = REPO / "yade_scripts" / "shear_box.py"
 TINY = ["--box-mm", 40, "--height-mm", 30, "--travel-mm", 5]   # ~160 spheres, ~10 s each

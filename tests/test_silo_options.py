@@ -1,16 +1,12 @@
 """silo.py's sensitivity overrides, snapshots and VTK options in plain Python (no YADE):
 validation messages, what the inputs record, and the snapshots.npz writer (issues 12, 14)."""
 import argparse
-import sys
 
 import numpy as np
 import pytest
 
-from conftest import REPO
-
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import params  # noqa: E402
-import silo  # noqa: E402
+import params
+import silo
 
 
 def opts(tmp_path, **given):

@@ -215,8 +215,8 @@ def test_a_chosen_case_without_file_is_a_problem_not_a_crash(tmp_path):
 
 # ----------------------------------------------------------------------------- the hook
 def test_analysis_main_draws_and_reports_snapshots(campaign, tmp_path, monkeypatch, capsys):
-    from test_analysis_pipeline import DATA, _run
-    code, res, figs = _run(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(campaign)])
+    from conftest import DATA, run_analysis
+    code, res, figs = run_analysis(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(campaign)])
     assert code == 0, capsys.readouterr().err
     assert (figs / "fig_snapshots.png").is_file() and (figs / "fig_velocity_profile.png").is_file()
     report = (res / "report.md").read_text()
@@ -225,24 +225,24 @@ def test_analysis_main_draws_and_reports_snapshots(campaign, tmp_path, monkeypat
 
 
 def test_analysis_main_strict_and_lenient_on_a_missing_file(tmp_path, monkeypatch, capsys):
-    from test_analysis_pipeline import DATA, _run
+    from conftest import DATA, run_analysis
     root = tmp_path / "t"
     make_case(root, "K1-c0.00-s1", 0.0, 1, "empty", npz=False)
-    code, res, figs = _run(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(root)])
+    code, res, figs = run_analysis(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(root)])
     err = capsys.readouterr().err
     assert code == 1 and not (res / "report.md").exists()
     assert re.search(r"analysis: ERROR K1-c0.00-s1: snapshots \(dry row\): \S+snapshots.npz: missing", err)
     assert "Traceback" not in err
-    code, res, figs = _run(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(root), "--lenient"])
+    code, res, figs = run_analysis(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(root), "--lenient"])
     assert code == 0 and "K1-c0.00-s1: snapshots (dry row)" in (res / "report.md").read_text()
-    code, *_ = _run(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(tmp_path / "nowhere")])
+    code, *_ = run_analysis(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(tmp_path / "nowhere")])
     assert code == 2 and "--snapshots" in capsys.readouterr().err
 
 
 def test_analysis_main_without_a_snapshot_folder(tmp_path, monkeypatch):
     """The default <results>/transition absent: no snapshot figure, the section says so."""
-    from test_analysis_pipeline import DATA, _run
-    code, res, figs = _run(tmp_path, DATA, monkeypatch)
+    from conftest import DATA, run_analysis
+    code, res, figs = run_analysis(tmp_path, DATA, monkeypatch)
     assert code == 0 and not (figs / "fig_snapshots.png").exists()
     report = (res / "report.md").read_text()
     assert "## 7c. Snapshots" in report and "transition: no such folder" in report

@@ -16,12 +16,11 @@ import pytest
 
 from conftest import REPO, YADE
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import sweep  # noqa: E402
+import sweep
 
 SWEEP = REPO / "yade_scripts" / "sweep.py"
 HEADER = "description cstar particles seed t_max dt"
-from conftest import requires_yade  # noqa: E402  (skips only outside CI)
+from conftest import requires_yade  # (skips only outside CI)
 
 
 def tiny(desc, seed, cstar=0.0, particles=20):

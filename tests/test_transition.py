@@ -382,7 +382,7 @@ def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsy
     """`python3 -m analysis` (fake fracosc, the synthetic DEM records of tests/data): a planned
     transition case not yet run is reported as campaign status (the strict run passes) with the
     summary, the three figures and the report sections."""
-    import test_analysis_pipeline as pipe
+    from conftest import DATA, run_analysis
     root = tmp_path / "results" / "transition"
     _forecast_set(root, seeds=(1, 2))
     tables = tmp_path / "tables"
@@ -390,7 +390,7 @@ def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsy
     (tables / "transition-a.table").write_text("description cstar\nK1-c0.00-s1 0\nK1-c0.10-s9 0.1\n")
     (tmp_path / "no-snapshots").mkdir()         # these synthetic records carry no snapshots.npz
     extra = ["--transition-tables", str(tables), "--snapshots", str(tmp_path / "no-snapshots")]
-    code, res, figs = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=extra)
+    code, res, figs = run_analysis(tmp_path, DATA, monkeypatch, extra=extra)
     assert code == 0
     summary = json.loads((res / tr.SUMMARY_NAME).read_text())
     assert summary["n_records"] == 8 and summary["missing"] == ["transition/K1-c0.10-s9"]
@@ -399,7 +399,7 @@ def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsy
     text = (res / "report.md").read_text()
     assert "## Transition: P(arch)" in text and "Partly run: transition-a.table (1/2)" in text
     assert text.index("## Transition: P(arch)") < text.index("## 8. Figures")
-    code, *_ = pipe._run(tmp_path, pipe.DATA, monkeypatch, extra=["--transition", str(tmp_path / "nope")])
+    code, *_ = run_analysis(tmp_path, DATA, monkeypatch, extra=["--transition", str(tmp_path / "nope")])
     assert code == 2
 
 

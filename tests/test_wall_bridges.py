@@ -3,16 +3,14 @@ viscel-cap and the vibration, against Laplace-Young solutions and Willett/Lian, 
 through real two-body YADE scenes (yade_scripts/two_spheres.py)."""
 import json
 import math
-import sys
 
 import numpy as np
 import pytest
 
 from conftest import REPO, requires_yade
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import capillary  # noqa: E402
-import wall_bridges as wb  # noqa: E402
+import capillary
+import wall_bridges as wb
 
 R, VB, GAMMA = 3.55e-3, 1.0e-9, 0.0725       # a d63 sphere, the calibration bridge, water
 LIAN = VB ** (1 / 3)                          # Lian 1993: rupture S_c = (1 + theta/2) V^(1/3) at theta = 0

@@ -7,8 +7,7 @@ import pytest
 
 from conftest import REPO, requires_yade
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import capillary_tables as ct  # noqa: E402
+import capillary_tables as ct
 
 SCRIPT = REPO / "yade_scripts" / "two_spheres.py"
 R, GAMMA, U = 3.55e-3, 0.0725, 9.44

@@ -1,7 +1,7 @@
 """Issue 9, items 3, 4 and 6: failures are loud and write nothing; censored records are
 kept and fitted; the figures say what the data say.
 
-Every run here uses the fake fracosc of test_analysis_pipeline (fast, known alpha)."""
+Every run here uses the fake fracosc of conftest (fast, known alpha)."""
 import json
 import math
 import shutil
@@ -13,14 +13,14 @@ import pytest
 
 from analysis import __main__ as entry, figures, fitting, records
 
-from test_analysis_pipeline import DATA, FIGURES, _fake_fracosc, write_table
+from conftest import DATA, FIGURES, fake_fracosc, write_table
 
 matplotlib.use("Agg")
 
 
 @pytest.fixture
 def fake(monkeypatch):
-    monkeypatch.setattr(fitting, "load_fracosc", lambda: (_fake_fracosc(), None))
+    monkeypatch.setattr(fitting, "load_fracosc", lambda: (fake_fracosc(), None))
 
 
 def _setup(tmp_path, cases=None):
@@ -189,7 +189,7 @@ def test_censored_record_is_read():
 
 def test_censored_record_is_fitted_as_partial(monkeypatch):
     calls = []
-    fake = _fake_fracosc()
+    fake = fake_fracosc()
     real_fit = fake.fit
 
     def spy(t, hstar, **kw):
@@ -292,7 +292,7 @@ def _records_and_fits(fake_fracosc=None):
 
 def test_fig7d_says_discharged_not_left(fake, captured, tmp_path):
     recs, fits = _records_and_fits()
-    figures.fig7_fits(recs, fits, _fake_fracosc(), tmp_path)
+    figures.fig7_fits(recs, fits, fake_fracosc(), tmp_path)
     blocked = next(r for r in recs if r.blocked)
     gone = 100 * (1 - blocked.mass[-1] / blocked.mass[0])
     texts = " ".join(t.get_text() for t in captured["fig7_height_loss"].axes[3].texts)
@@ -351,7 +351,7 @@ def _thirteen_records(tmp_path):
 def test_early_warning_gives_each_of_13_cases_its_own_colour(fake, captured, tmp_path):
     recs = _thirteen_records(tmp_path)
     fits, _ = fitting.fit_all(recs)
-    figures.fig_early_warning(recs, fits, tmp_path, _fake_fracosc())
+    figures.fig_early_warning(recs, fits, tmp_path, fake_fracosc())
     ax = captured["early_warning"].axes[1]               # h*, by time: every case has points
     colours = {matplotlib.colors.to_hex(line.get_color()) for line in ax.lines
                if line.get_linestyle() not in ("None", "") and len(line.get_xdata()) > 1
@@ -361,7 +361,7 @@ def test_early_warning_gives_each_of_13_cases_its_own_colour(fake, captured, tmp
 
 def test_early_warning_draws_a_blocked_case_at_the_mass_it_discharged(fake, captured, tmp_path):
     recs, fits = _records_and_fits()
-    figures.fig_early_warning(recs, fits, tmp_path, _fake_fracosc())
+    figures.fig_early_warning(recs, fits, tmp_path, fake_fracosc())
     blocked = next(r for r in recs if r.blocked)
     gone = 100 * blocked.discharged_fraction
     assert gone < 5

@@ -1,79 +1,17 @@
 """`python3 -m analysis` end to end on SYNTHETIC records (tests/data), and without records."""
-import dataclasses
 import json
 import re
 import shutil
-import types
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from analysis import __main__ as entry, fitting, records
-
-DATA = Path(__file__).resolve().parent / "data" / "synthetic"
-FIGURES = ("fig4_bcrit", "fig5_wall_stress", "fig6_dry_discharge", "fig7_height_loss",
-           "fig8_alpha_lambda", "early_warning", "fig_bridge_force")
-
-
-@dataclasses.dataclass(frozen=True)
-class _FakeFit:
-    alpha: float
-    beta: float
-    alpha_se: float
-    beta_se: float
-    lam: float
-    lam_se: float
-    convention: str
-    T: float
-    h_end: float
-    rmse: float
-    success: bool
-    message: str
-    n_points: int
-
-
-def _fake_fracosc():
-    """A stand-in with fracosc's contract whose alpha is a known function of the data."""
-    def fit(t, hstar, *, T=None, h_end=None, convention="sect4", **_):
-        t, hstar = np.asarray(t), np.asarray(hstar)
-        alpha = round(0.5 + 0.5 * float(hstar.max()) / 0.215, 4)
-        return _FakeFit(alpha, 2.0, 0.0123, 0.1, 3.0 if convention == "sect4" else 4.0, 0.5, convention,
-                        float(t[-1]) if T is None else T, float(hstar[-1]) if h_end is None else h_end,
-                        1e-3, True, "fake", len(t))
-
-    def classify(alpha, **_):
-        return "mass flow" if alpha >= 0.9 else ("blocked" if alpha <= 0.6 else "irregular flow")
-
-    def solve(alpha, beta, N=1000, T=1.0, h_end=1.0, **_):
-        t = np.linspace(0, T, N + 1)
-        return t, h_end * t / T
-
-    return types.SimpleNamespace(fit=fit, classify=classify, solve=solve)
-
-
-def write_table(path, cases):
-    """A yade-batch sweep table naming `cases`."""
-    path.write_text("description cstar\n" + "".join(f"{c} 0\n" for c in cases))
-    return path
-
-
-def _run(tmp_path, dem, monkeypatch=None, fake=True, extra=(), cases=None):
-    """main() on `dem` with a sweep table of `cases` (default: the case directories in dem)."""
-    if monkeypatch is not None and fake:
-        monkeypatch.setattr(fitting, "load_fracosc", lambda: (_fake_fracosc(), None))
-    res, figs = tmp_path / "results", tmp_path / "figures"
-    res.mkdir(exist_ok=True)
-    if cases is None:
-        cases = sorted(p.name for p in Path(dem).iterdir() if p.is_dir()) if Path(dem).is_dir() else []
-    table = write_table(tmp_path / "sweep.table", cases or ["none"])
-    code = entry.main(["--results", str(res), "--figures", str(figs), "--dem", str(dem),
-                       "--sweep-table", str(table), *extra])
-    return code, res, figs
-
+from conftest import DATA, FIGURES, fake_fracosc, run_analysis
 
 def test_pipeline_on_synthetic_records(tmp_path, monkeypatch, capsys):
-    code, res, figs = _run(tmp_path, DATA, monkeypatch)
+    code, res, figs = run_analysis(tmp_path, DATA, monkeypatch)
     out = capsys.readouterr()
     assert code == 0
     for name in FIGURES:
@@ -110,7 +48,7 @@ def test_pipeline_on_synthetic_records(tmp_path, monkeypatch, capsys):
 def test_pipeline_without_any_record_fails_and_writes_nothing(tmp_path, capsys):
     empty = tmp_path / "dem"
     empty.mkdir()
-    code, res, figs = _run(tmp_path, empty, cases=[])
+    code, res, figs = run_analysis(tmp_path, empty, cases=[])
     assert code == 1
     err = capsys.readouterr().err
     assert "no DEM record found or accepted" in err and "c* = 1 (Fig. 7d): no record" in err
@@ -121,7 +59,7 @@ def test_pipeline_without_any_record_fails_and_writes_nothing(tmp_path, capsys):
 def test_pipeline_without_any_record_lenient(tmp_path, capsys):
     empty = tmp_path / "dem"
     empty.mkdir()
-    code, res, figs = _run(tmp_path, empty, cases=[], extra=["--lenient"])
+    code, res, figs = run_analysis(tmp_path, empty, cases=[], extra=["--lenient"])
     assert code == 0
     captured = capsys.readouterr()
     assert "0 record(s) accepted" in captured.out
@@ -142,12 +80,12 @@ def test_refused_record_fails_strictly_and_lenient_lists_it(tmp_path, monkeypatc
     shutil.copytree(DATA, dem)
     shutil.copytree(DATA / "synthetic-cstar-0.25", dem / "broken")
     (dem / "broken" / "meta.json").write_text('{"status": "running"}')
-    code, res, figs = _run(tmp_path, dem, monkeypatch)
+    code, res, figs = run_analysis(tmp_path, dem, monkeypatch)
     assert code == 1
     err = capsys.readouterr().err
     assert re.search(r"ERROR broken: .*broken/meta.json: missing keys", err)
     assert not (res / "report.md").exists() and not figs.exists()
-    code, res, _ = _run(tmp_path, dem, monkeypatch, extra=["--lenient"])
+    code, res, _ = run_analysis(tmp_path, dem, monkeypatch, extra=["--lenient"])
     assert code == 0
     assert "WARNING (lenient) broken:" in capsys.readouterr().err
     report = (res / "report.md").read_text()
@@ -171,7 +109,7 @@ def test_real_fracosc_recovers_synthetic_alpha():
 
 
 def test_fits_are_reused_only_for_identical_inputs(tmp_path, monkeypatch):
-    monkeypatch.setattr(fitting, "load_fracosc", lambda: (_fake_fracosc(), None))
+    monkeypatch.setattr(fitting, "load_fracosc", lambda: (fake_fracosc(), None))
     dem = tmp_path / "dem"
     shutil.copytree(DATA / "synthetic-cstar-0.25", dem / "a")
     messages = []
@@ -194,7 +132,7 @@ def test_paper_beta_conventions():
 
 def test_regime_bands_follow_classify():
     from analysis import figures
-    bands = figures.regime_bands(_fake_fracosc(), n=1000)
+    bands = figures.regime_bands(fake_fracosc(), n=1000)
     assert [b[2] for b in bands] == ["blocked", "irregular flow", "mass flow"]
     assert bands[0][0] == 0.0 and bands[-1][1] == pytest.approx(1.0)
     assert bands[0][1] == pytest.approx(0.6, abs=2e-3) and bands[2][0] == pytest.approx(0.9, abs=2e-3)

@@ -6,7 +6,6 @@ import json
 import math
 import re
 import struct
-import sys
 import xml.etree.ElementTree as ET
 import zlib
 
@@ -17,8 +16,7 @@ from conftest import REPO, _run_yade, requires_yade
 
 SILO = REPO / "yade_scripts" / "silo.py"
 ARGS = ("--cstar", 0, "--particles", 200, "--seed", 3, "--t-max", 2)
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import params  # noqa: E402
+import params
 
 EVERY_S, DT_S = 0.04, params.DT          # the case runs at silo.py's default time step
 TYPES = {"Float64": "<f8", "Float32": "<f4", "Int32": "<i4", "Int64": "<i8", "UInt8": "u1", "UInt32": "<u4"}

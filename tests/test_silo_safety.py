@@ -82,7 +82,7 @@ def test_an_incomplete_case_is_rerun_from_scratch(run_yade, tmp_path):
     assert (case / "record.csv").read_text().startswith("t_s,h_m,mass_in_silo_kg,n_in_silo\n")
 
 
-# the --out and option refusals (plain Python, no YADE launch): tests/test_reliability_silo_io.py
+# the --out and option refusals (plain Python, no YADE launch): tests/test_silo_io.py
 
 
 @pytest.mark.parametrize("cell, message", [

@@ -14,9 +14,8 @@ import pytest
 
 from conftest import FILL_CACHE, REPO, YADE, _run_yade, requires_yade
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import params  # noqa: E402
-import silo  # noqa: E402
+import params
+import silo
 
 SILO_MPI = REPO / "yade_scripts" / "silo_mpi.py"
 MPIEXEC = shutil.which("mpiexec")

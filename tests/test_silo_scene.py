@@ -6,16 +6,14 @@ parameter rules and of the free-surface estimator.
 """
 import csv
 import json
-import sys
 
 import numpy as np
 import pytest
 
 from conftest import REPO, requires_yade
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import params  # noqa: E402
-import silo  # noqa: E402
+import params
+import silo
 
 SILO = REPO / "yade_scripts" / "silo.py"
 
@@ -201,7 +199,7 @@ def test_strong_bridges_block_a_narrow_outlet(run_yade, tmp_path):
     assert meta["inputs"]["friction"]["mu_st"] == pytest.approx(0.81)
 
 
-# the option refusals run in plain Python: tests/test_reliability_silo_io.py
+# the option refusals run in plain Python: tests/test_silo_io.py
 
 
 def test_beverloo_check_of_the_committed_dry_record():

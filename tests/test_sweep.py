@@ -12,8 +12,7 @@ import pytest
 
 from conftest import REPO
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import sweep  # noqa: E402
+import sweep
 
 SWEEP = REPO / "yade_scripts" / "sweep.py"
 TABLE = "description cstar particles t_max\nmid-a 0 30 0.3\nmid-b 0 31 0.3\n"

@@ -10,8 +10,7 @@ import pytest
 
 from conftest import REPO, YADE, requires_yade
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import silo  # noqa: E402
+import silo
 
 SILO = REPO / "yade_scripts" / "silo.py"
 TINY = ("--cstar", 0, "--particles", 200, "--t-max", 0.3)
@@ -150,7 +149,9 @@ def test_help_marks_cstar_required_and_takes_dt_from_params(capsys):
     cstar = text[text.index("--cstar CSTAR"):text.index("--particles PARTICLES")]
     assert "default" not in cstar
     assert f"[--dt {params.DT:g}]" in text and f"(default: {params.DT})" in text
-    assert "scholtes" in text.split("Writes")[0]
+    usage = text.split("Writes")[0]
+    assert f"[--law {'|'.join(params.LAWS)}]" in usage and "{" not in usage     # every law, no placeholder
+    assert f"to {params.CALIBRATION['wet_law']} (params" in usage                # the wet default law
 
 
 # ----------------------------------------------------------------------------- real YADE runs
