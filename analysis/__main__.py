@@ -19,7 +19,7 @@ Writes <results>/fits.json, <results>/report.md, <figures>/{fig4_bcrit, fig5_wal
        fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf},
        <figures>/fig_snapshots.png and fig_velocity_profile.png from <snapshots>/<case>/snapshots.npz
        (analysis/snapshots.py; a chosen case whose file is missing or broken is a data problem)
-When <results>/transition (--transition) exists, also the issue-12 transition analysis
+When <results>/transition (--transition) exists, also the transition analysis over seeds
 (analysis/transition.py; its refused or missing planned cases are data problems like the others):
 <results>/transition_summary.json, report sections and <figures>/{fig_parch, fig_regime_map,
 fig8a_alpha_seeds}.{png,pdf}.
@@ -117,7 +117,7 @@ def data_problems(recs, refused, missing, dem):
     for r in recs:
         if r.cstar > 0 and not r.meta.get("synthetic"):
             calibrations.setdefault(r.meta.get("calibration"), []).append(r.case)
-    if len(calibrations) > 1:                 # one report, one calibration (issue 10)
+    if len(calibrations) > 1:                 # one report, one calibration
         problems.append(("calibration", "records of different calibrations would be mixed: " + "; ".join(
             f"{name}: {', '.join(cases)}" for name, cases in sorted(calibrations.items(), key=str))))
     dry = figures.record_for(recs, 0.0)
@@ -161,7 +161,7 @@ def main(argv=None):
                         help="write the outputs even when records are refused or missing (strict, the "
                              "default: any data problem fails the run; the report lists what was left out)")
     parser.add_argument("--transition", default=None, help="transition campaign records, analysed when the "
-                        "folder exists (default <results>/transition; issue 12, analysis/transition.py)")
+                        "folder exists (default <results>/transition; analysis/transition.py)")
     parser.add_argument("--dry-sensitivity", default=None, help="dry-T_d sensitivity records "
                         "(default <results>/dry-sensitivity)")
     parser.add_argument("--transition-tables", default=str(transition.TABLES_DIR),
@@ -201,7 +201,7 @@ def main(argv=None):
                               fallback_dirs=() if args.snapshots else (results / "snapshot-cases",))
     problems += snaps.problems
     study = transition.load(trans_dir, dry_dir, args.transition_tables) if trans_dir.is_dir() else None
-    if study is not None:                  # issue 12: its problems are data problems too
+    if study is not None:                  # the transition's problems are data problems too
         print(f"analysis: transition: {len(study.cases)} record(s) accepted from {trans_dir}")
         problems += study.problems
         stale += stale_records([c.record for c in study.cases])

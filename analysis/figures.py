@@ -437,7 +437,7 @@ BRIDGE_JSON = Path(__file__).resolve().parents[1] / "results" / "bridge" / "two_
 
 
 def fig_bridge_force(figures_dir, yade_json=BRIDGE_JSON):
-    """Force against separation of one liquid bridge (issue 10): eq. (3)-(7) as printed and
+    """Force against separation of one liquid bridge: eq. (3)-(7) as printed and
     corrected, Laplace-Young at the scene's suction, and YADE's laws as two_spheres.py measured
     them (results/bridge/two_spheres.json)."""
     from . import bridge_model

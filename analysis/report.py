@@ -426,8 +426,8 @@ def _capillary(records):
 
 
 def section_liquid_bridge(records, shear_summary):
-    """Issue 10: the bridge law the records used, its force against separation, and the shear box."""
-    out = ["## 7b. Liquid bridge and what c* means (issue 10)\n"]
+    """The bridge law the records used, its force against separation, and the shear box."""
+    out = ["## 7b. Liquid bridge and what c* means\n"]
     cap = _capillary(records)
     if cap is None:
         out.append("No wet record: no capillary law to report.\n")
@@ -493,7 +493,7 @@ def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem,
              section_early_warning(records, fits),
              section_liquid_bridge(records, shear_summary),
              snapshots_section or "## 7c. Snapshots\n\n(not drawn)\n",
-             *extra_sections,           # e.g. analysis/transition.py's (issue 12)
+             *extra_sections,           # e.g. analysis/transition_report.py's
              "## 8. Figures\n",
              "\n".join(f"- `{p}`" for p in figures_written) + "\n"]
     path = Path(path)

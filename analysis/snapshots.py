@@ -1,4 +1,4 @@
-"""See the silo (issue 14): slice snapshots of three regimes and the dry velocity profile.
+"""See the silo: slice snapshots of three regimes and the dry velocity profile.
 
 Every case that yade_scripts/silo.py runs writes `<case>/snapshots.npz` (np.load-able):
 
@@ -417,8 +417,8 @@ def _num(value, fmt="{:.3f}"):
 
 
 def section(plan, figures_written=()):
-    """Markdown of the report's "Snapshots" section (issue 14)."""
-    out = ["## 7c. Snapshots: what the silo looks like (issue 14)\n",
+    """Markdown of the report's "Snapshots" section."""
+    out = ["## 7c. Snapshots: what the silo looks like\n",
            f"Cases from `{plan.folder}`; each row of `fig_snapshots.png` is a vertical slice "
            "|y| < d63/2 through the silo's axis at the saved frames (the opening, 25/50/75 % of the "
            "mass discharged, the end), spheres at their true radius coloured by speed, walls drawn. "

@@ -959,7 +959,7 @@ def run(transition_dir, dry_dir=None, tables_dir=TABLES_DIR, results_dir="result
     if report_path:
         report_path = Path(report_path)
         tmp = report_path.with_name(f".{report_path.name}.tmp")
-        tmp.write_text("# Transition over seeds (issue 12)\n\n" + "\n".join(report_sections(summary, written)))
+        tmp.write_text("# Transition over seeds\n\n" + "\n".join(report_sections(summary, written)))
         os.replace(tmp, report_path)
         written.append(report_path)
     return summary, written

@@ -29,7 +29,7 @@ def _counts_text(counts):
 def report_sections(summary, figures_written=()):
     """Markdown sections of the report (a list of strings)."""
     s = summary
-    out = ["## Transition over seeds (issue 12): records\n",
+    out = ["## Transition over seeds: records\n",
            f"{s['n_records']} record(s) in the study from `{s['folders']['transition']}` (stall window "
            f"{_f(s['stall_t_s'], '{:g}')} s), {s['n_reruns']} stop-rule rerun(s), {s['n_dry_variants']} dry-"
            f"sensitivity record(s) from `{s['folders']['dry_sensitivity']}`. K is the bridge force factor "
@@ -41,7 +41,7 @@ def report_sections(summary, figures_written=()):
     if len(dts) > 1:
         out.append("Time steps of the study records: " + ", ".join(
             f"{dt:g} s ({sum(1 for x in s['records'] if x.get('dt_s') == dt)} records)" for dt in dts)
-            + " (mixed: see the time-step study of issue 11 for what that changes).\n")
+            + " (mixed: see the time-step study, results/bench/dt-study, for what that changes).\n")
     if s.get("campaign_tables"):
         tabs = s["campaign_tables"]
         done = ", ".join(t["table"] for t in tabs if t["done"] == t["planned"])

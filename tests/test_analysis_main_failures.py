@@ -1,4 +1,4 @@
-"""Issue 9, items 3, 4 and 6: failures are loud and write nothing; censored records are
+"""`python3 -m analysis`: failures are loud and write nothing; censored records are
 kept and fitted; the figures say what the data say.
 
 Every run here uses the fake fracosc of conftest (fast, known alpha)."""
@@ -54,7 +54,7 @@ def _assert_untouched(before, res, figs):
     assert _snapshot(res, figs) == before      # same files, same bytes: no temp file left either
 
 
-# --- item 3: failures are loud at the make level ------------------------------------------
+# --- failures are loud at the make level ------------------------------------------
 
 def test_refused_record_exits_1_names_case_and_reason_and_overwrites_nothing(tmp_path, fake, capsys):
     dem, res, figs, table = _setup(tmp_path)
@@ -176,7 +176,7 @@ def test_whole_run_replaces_the_outputs(tmp_path, fake):
     assert sorted(p.name for p in res.iterdir()) == ["fits.json", "report.md"]
 
 
-# --- item 4: a censored record is kept and fitted -----------------------------------------
+# --- a censored record is kept and fitted -----------------------------------------
 
 def test_censored_record_is_read():
     rec = records.read_case(DATA / "synthetic-cstar-0.1")
@@ -270,7 +270,7 @@ def test_meta_without_outcome_still_reads(tmp_path):
     assert records.read_case(case).outcome == "blocked"
 
 
-# --- item 6: figures that mislead ----------------------------------------------------------
+# --- figures that mislead ----------------------------------------------------------
 
 @pytest.fixture
 def captured(monkeypatch):
@@ -390,7 +390,7 @@ def test_fig4_b_si_label_is_not_under_the_legend(captured, tmp_path):
 
 
 def test_records_of_two_calibrations_are_not_mixed(tmp_path, fake, capsys):
-    """Issue 10: one report, one calibration; an old-law record beside new ones is an error."""
+    """One report, one calibration: an old-law record beside new ones is an error."""
     dem, res, figs, table = _setup(tmp_path)
     for case, name in (("synthetic-cstar-0.25", "scholtes-K3"), ("synthetic-cstar-1", "regime-F10")):
         meta = json.loads((dem / case / "meta.json").read_text())

@@ -137,7 +137,7 @@ def test_time_scale_stops_where_the_silo_is_nearly_empty(tmp_path):
 
 
 def test_stalls_count_restarts_not_the_final_arrest():
-    """Intermittency (issue 12): a stall is >= 0.05 s without an exit followed by a restart."""
+    """Intermittency: a stall is >= 0.05 s without an exit followed by a restart."""
     from analysis.records import stalls
     t = np.round(np.arange(0, 3.0, 0.01), 2)
     n = np.full(len(t), 100.0)

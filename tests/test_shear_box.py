@@ -1,4 +1,4 @@
-"""Virtual direct shear test (issue 6): real YADE on a tiny box, the Mohr-Coulomb fit, bad options."""
+"""Virtual direct shear test (yade_scripts/shear_box.py, calibration.py): real YADE on a tiny box, the Mohr-Coulomb fit, bad options."""
 import csv
 import json
 import math

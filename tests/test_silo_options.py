@@ -1,5 +1,5 @@
 """silo.py's sensitivity overrides, snapshots and VTK options in plain Python (no YADE):
-validation messages, what the inputs record, and the snapshots.npz writer (issues 12, 14)."""
+validation messages, what the inputs record, and the snapshots.npz writer."""
 import argparse
 
 import numpy as np

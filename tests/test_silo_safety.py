@@ -1,6 +1,6 @@
 """silo.py is safe to follow: a committed record is never overwritten without --force,
 a rerun leaves no file of the old run, and bad options are refused with exit 2 and a
-one-line message before any folder is made (issue 9, items 2, 5, 7)."""
+one-line message before any folder is made."""
 import json
 import os
 import shutil
@@ -75,7 +75,7 @@ def test_an_incomplete_case_is_rerun_from_scratch(run_yade, tmp_path):
     (case / "record.csv").write_text("t_s,h_m\n0,1\n")           # a killed run: no meta.json
     proc = run_yade(SILO, *TINY, "--out", case, timeout=300)
     assert json.loads((case / "meta.json").read_text())["status"] == "complete"
-    # a closing line gives the outcome and names every file written (issue 9, item 7)
+    # a closing line gives the outcome and names every file written
     done = [ln for ln in proc.stdout.splitlines() if ln.startswith("[silo] done case:")]
     assert len(done) == 1 and "T_d" in done[0] and f"wrote {case / 'record.csv'}" in done[0]
     assert str(case / "meta.json") in done[0]

@@ -68,7 +68,7 @@ def test_free_surface_ignores_a_bouncer_and_sees_a_crater():
 
 
 def test_free_surface_follows_the_bed_not_a_wall_residue():
-    """Spheres stuck to the walls above a drained bed are not the surface (issue 12)."""
+    """Spheres stuck to the walls above a drained bed are not the surface."""
     r, w = 0.0035, params.SECTION_W
     # a bed 5 cm deep over the whole section: a lattice of spheres from each column's floor up
     xs = np.arange(-w / 2 + r, w / 2 - r + 1e-9, 2 * r)
@@ -101,7 +101,7 @@ def test_small_scene_writes_a_valid_record(small_case):
     assert meta["status"] == "complete" and meta["blocked"] is False
     assert meta["inputs"]["n_particles"] == 250 and meta["inputs"]["friction"]["mu_st"] == 0.92
     assert meta["inputs"]["capillary"] is None and meta["contact_law"] == "hertz"
-    # c* = 0 builds no capillary machinery at all (issue 10)
+    # c* = 0 builds no capillary machinery at all
     assert "Law2_ScGeom_CapillaryPhys_Capillarity" not in meta["engines"] and meta["menisci"] is None
     assert not any("Capillary" in name for name in meta["iphys"])
     assert meta["yade_version"] and len(meta["git_commit"] or "") == 40
@@ -133,7 +133,7 @@ def test_same_seed_one_thread_same_record(small_case, run_yade, tmp_path):
 @requires_yade
 @pytest.mark.yade
 def test_a_case_from_the_saved_fill_equals_the_case_that_made_it(small_case, run_yade, tmp_path):
-    """Fill once (issue 11): the module's case made the fill of (seed 5, 250 spheres, dry); a second
+    """Fill once per fill key: the module's case made the fill of (seed 5, 250 spheres, dry); a second
     case finds it by key, loads it and gives the same record and wall stress; another seed does not."""
     made = json.load(open(small_case / "meta.json"))
     run_yade(SILO, "--cstar", 0, "--out", tmp_path / "again", "--particles", 250, "--seed", 5, timeout=300)

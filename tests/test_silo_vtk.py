@@ -1,4 +1,4 @@
-"""silo.py --vtk (issue 14): a tiny real scene writes a ParaView series that a plain XML reader
+"""silo.py --vtk: a tiny real scene writes a ParaView series that a plain XML reader
 can decode (YADE's VTKRecorder: base64 'appended' arrays, zlib-compressed blocks behind a
 UInt32 header), and the record is the same with and without it."""
 import base64

@@ -1,4 +1,4 @@
-"""The dask sweep runner yade_scripts/sweep.py (issue 11).
+"""The dask sweep runner yade_scripts/sweep.py.
 
 Real YADE runs on the tiniest scene silo.py accepts (20 spheres, dt 4.5e-5 s,
 0.05 s of discharge: about 4 s per case), a fake `yade` for the publish logic,

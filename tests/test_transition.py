@@ -1,4 +1,4 @@
-"""analysis/transition.py on SYNTHETIC records with known outcomes (issue 12)."""
+"""analysis/transition.py on SYNTHETIC records with known outcomes."""
 import json
 import math
 from pathlib import Path

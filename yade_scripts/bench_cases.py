@@ -1,4 +1,4 @@
-"""Case-cost and time-step tables from committed DEM records (issue 11), plain Python.
+"""Case-cost and time-step tables from committed DEM records (what a case costs, which dt), plain Python.
 
     python3 yade_scripts/bench_cases.py [--before results/dem-archive/regime-F10]
                                         [--after results/dem] [--dt-study results/bench/dt-study]

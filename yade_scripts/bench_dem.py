@@ -1,4 +1,4 @@
-"""DEM speed-accuracy benchmark of the silo scene (issue 4, items 6-7). Prints tables.
+"""DEM speed-accuracy benchmark of the silo scene (cost per particle-step, accuracy against dt). Prints tables.
 
 Usage:
     yade -n -j2 -x yade_scripts/bench_dem.py [--particles 600] [--only accuracy|cost] [--out results/bench]

@@ -1,4 +1,4 @@
-"""Beverloo check of a DEM discharge record (issue 4, item 5): a sanity check, not a target.
+"""Beverloo check of a DEM discharge record (is the discharge rate plausible?): a sanity check, not a target.
 
 Usage (plain Python, no YADE):  python3 yade_scripts/beverloo.py results/dem/cstar-0 [...]
 

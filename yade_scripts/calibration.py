@@ -1,4 +1,4 @@
-"""Driver of the virtual direct shear tests (issue 6): run series, fit Mohr-Coulomb, write the summary.
+"""Driver of the virtual direct shear tests (calibrating the contact parameters against Fig. 2): run series, fit Mohr-Coulomb, write the summary.
 
 Plain python3 (numpy, scipy; no YADE import, no matplotlib). Usage:
 

@@ -1,4 +1,4 @@
-"""YADE's Scholtès liquid-bridge law, made safe to use (issue 10). Imports yade lazily.
+"""YADE's Scholtès liquid-bridge law, made safe to use (right tables, checked menisci). Imports yade lazily.
 
 The law is three engines' worth of YADE, used together from step 0:
 

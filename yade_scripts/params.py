@@ -32,7 +32,7 @@ Contact-law mapping (Sect. 2, eq. 1-2):
     a dashpot with damping ratio Hc (eq. 2). So both laws share contact time and
     dissipation at the design impact; they differ at other speeds (see bench_dem.py).
 
-Capillary bridge (Sect. 2, eq. 3-7, and Sect. 4), issue 10: YADE's Scholtes liquid bridge,
+Capillary bridge (Sect. 2, eq. 3-7, and Sect. 4), what c* means in the scene: YADE's Scholtes liquid bridge,
 law "scholtes" (CALIBRATION["wet_law"]): Law2_ScGeom_CapillaryPhys_Capillarity on
 Hertz-Mindlin, with the project's own Laplace-Young tables (yade_scripts/capillary_tables/,
 made by capillary_tables.py in ~25 s; capillary.py reads and checks them). It is driven by a
@@ -102,10 +102,10 @@ VIB_FREQ_RANGE = (1.0, 200.0)  # silo.py --vib-freq, Hz
 C_MAX_PA = 10.6e3           # Sect. 2: c_max = 10.6 kPa at c* = 1 (c* = c / c_max, Sect. 4)
 
 # ============================ CALIBRATION ====================================
-# The ONLY block the issue-6 helper (virtual direct shear test) edits: the knobs the
+# The ONLY block the shear-box calibration (virtual direct shear test) edits: the knobs the
 # paper leaves open. Every record's meta.json copies this block, so a record says
 # which calibration made it. Keep the keys; change values and NAME together.
-# CHOSEN by issue 6 (yade_scripts/shear_box.py, results/shear/calibration.json and estimates.md):
+# CHOSEN by the shear-box calibration (yade_scripts/shear_box.py, results/shear/calibration.json and estimates.md):
 # an EFFECTIVE bridge force factor of 10 on Fisher's bridge 2 pi R gamma (16 mN per contact at
 # c* = 1, Bond number ~7), wet_law "hertz-adhesion". Evidence: 60 x 60 mm virtual shear box at the
 # silo's stresses (0.5-1.7 kPa): c* = 1 peak phi 40.4 +- 1.8 deg, c 0.09 +- 0.07 kPa (paper 39.1 deg;
@@ -117,7 +117,7 @@ C_MAX_PA = 10.6e3           # Sect. 2: c_max = 10.6 kPa at c* = 1 (c* = c / c_ma
 # makes `make dem` rerun every c* > 0 case, so they keep the text the committed sweep was run with.
 CALIBRATION = {
     "name": "scholtes-K1",
-    "source": ("issue 10: Scholtes liquid bridge (Laplace-Young tables), physical force (K = 1): at c* = 1 the "
+    "source": ("bridge model: Scholtes liquid bridge (Laplace-Young tables), physical force (K = 1): at c* = 1 the "
                "60 mm shear box at 0.5-1.5 kPa gives peak phi 42.7 deg, c 0.21 kPa >= 0.115 kPa (criterion)"),
     "wet_law": "scholtes",
     # Scholtes law (Law2_ScGeom_CapillaryPhys_Capillarity): constant suction. The dimensionless
@@ -127,7 +127,7 @@ CALIBRATION = {
     "u_star": 9.44,
     "Vb_m3": 1.0e-9,                  # bridge volume at contact that u_star gives (documentation)
     # K: force at c* = 1 is K x the physical bridge (K = 1 physical). CRITERION, stated before the
-    # runs (issue 10): K is the smallest of 1, 3, 10 for which the virtual shear box at silo stresses
+    # runs (bridge model): K is the smallest of 1, 3, 10 for which the virtual shear box at silo stresses
     # (60 mm box, 0.5-1.5 kPa, calibration.py LOW series) gives at c* = 1 a peak cohesion of at least
     # 0.115 kPa: Table 1's sigma_cp = 0.484 kPa at phi = 39.1 deg is the uniaxial strength of a
     # Mohr-Coulomb material with c = sigma_cp (1 - sin phi) / (2 cos phi) = 0.115 kPa. If none does, 10.
@@ -138,7 +138,7 @@ CALIBRATION = {
     "theta_deg": 0.0,                 # wetting angle of the tables (fully wetting)
     "dcap": 0.0,                      # viscel only: capillary-phase damping, N s/m
 }
-# Earlier calibration (issue 6), kept as a named alternative and under its own name in its
+# Earlier calibration (first shear-box calibration), kept as a named alternative and under its own name in its
 # records: {"name": "regime-F10", "wet_law": "hertz-adhesion", "bridge_force_factor": 10.0,
 # "Vb_m3": 1e-9, "theta_deg": 0, "dcap": 0}; select with --law hertz-adhesion --force-factor 10.
 # ========================== end CALIBRATION ==================================
@@ -176,7 +176,7 @@ H_FILL_TOP = 0.80           # CHOICE: side walls extended to 0.8 m only to hold 
 
 # --------------------------------------------------------------------------- run control
 DT_PAPER = 2.0e-5           # Sect. 2: "time step Delta t = 2e-5 s"
-DT = 4.0e-5                 # CHOICE (issue 11): the measured trade, results/bench/dt-study (3,000
+DT = 4.0e-5                 # CHOICE (time-step study): the measured trade, results/bench/dt-study (3,000
 #                             spheres, dry and c* = 1, 3 seeds each, paired): 4e-5 s (0.81 of the
 #                             P-wave bound) moves h_bed by < 1.1 mm and T_d by <= 0.03 s (3 %), the
 #                             same outcome in every pair, at half the cost; results/dem keeps 2e-5
@@ -185,7 +185,7 @@ RECORD_DT = 0.01            # record period of h(t), s (DESIGN data contract)
 DELETE_BELOW = 0.06         # spheres deleted once 6 cm below the outlet plane (have left)
 SURFACE_GRID = 5            # free surface: 5 x 5 columns over the section (see silo.py)
 SURFACE_GAP = D63_M         # ... a column's stack ends at the first vertical gap wider than this (m)
-VTK_EVERY = 0.05            # silo.py --vtk: ParaView output period, simulated s (issue 14)
+VTK_EVERY = 0.05            # silo.py --vtk: ParaView output period, simulated s (to see the silo)
 SNAPSHOT_FRACTIONS = (0.25, 0.5, 0.75)   # snapshots.npz: at the opening, these discharged mass
 #                             fractions and the end ...
 SNAPSHOT_SLICE = 0.5 * D63_M  # ... of the spheres whose centre is within this of the plane y = 0 (m)

@@ -72,7 +72,7 @@ def parse_args(argv):
     p.add_argument("--seed", type=int, default=1, help="seed of the packing, >= 0")
     p.add_argument("--mu", type=float, default=None,
                    help="sphere-sphere friction coefficient after the fill, [0, 2] (default mu_st(c*), Sect. 4; "
-                        "the dry-T_d sensitivity of issue 12: which contact mu gives the measured angle)")
+                        "the dry-T_d sensitivity: which contact mu gives the measured angle)")
     p.add_argument("--dt", type=float, default=None, help="time step, s (default: params.DT_PAPER, the paper's 2e-5 s, which the committed shear results used)")
     p.add_argument("--law", default=None, help="contact law: hertz (c* = 0 only), scholtes, hertz-adhesion or "
                                                "viscel; default params.default_law")

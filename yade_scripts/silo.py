@@ -920,7 +920,7 @@ def wall_stress_profile(walls, samples, scale=1.0):
 
 
 class Snapshots:
-    """What a reader needs to SEE a case (issue 14), collected from the discharge loop's own
+    """What a reader needs to SEE a case (snapshots, velocity profile), collected from the discharge loop's own
     record frames (no extra steps): the spheres of the slice |y| < SNAPSHOT_SLICE (x, y, z,
     radius, speed, v_z) at the opening, at each SNAPSHOT_FRACTIONS of the mass discharged and
     at the end; and the profile of v_z across x at the PROFILE_Z heights, averaged over

@@ -1,4 +1,4 @@
-"""Run a sweep table of silo.py cases on a dask.distributed cluster (issue 11).
+"""Run a sweep table of silo.py cases on a dask.distributed cluster (one machine or many).
 
 Plain python3 with dask (not inside YADE); each case is one `yade -n -j1 -x silo.py`
 subprocess on a single-threaded dask worker:

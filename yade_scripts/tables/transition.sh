@@ -1,5 +1,5 @@
 #!/bin/sh
-# The transition campaign (issue 12) in its planned order: each stage adds a seed to one part,
+# The transition campaign in its planned order: each stage adds a seed to one part,
 # so a campaign stopped early still covers the regime map, the dry sensitivity and K = 1.
 # Complete cases are skipped, so rerunning this resumes it. Extra arguments go to every run
 # (e.g. --workers 2, or --scheduler tcp://host:8786; see yade_scripts/SWEEP.md). OUT_ROOT (default
