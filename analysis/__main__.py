@@ -129,10 +129,8 @@ def data_problems(recs, refused, missing, dem):
 
 def write_json(path, data):
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
-    return path
+    return records.case_io.write_atomic(path, json.dumps(data, indent=1, sort_keys=True) + "\n",
+                                        tmp=path.with_name(f".{path.name}.tmp"))
 
 
 def check_arguments(args, results, dem):

@@ -43,16 +43,17 @@ def shade_regimes(ax, fracosc):
                 va="center", ha="left", color="0.35")
 
 
-def save(fig, figures_dir, name):
-    """Write `name`.png and `name`.pdf atomically; return their paths."""
+def save(fig, figures_dir, name, exts=("png", "pdf"), dpi=150, png_metadata=None):
+    """Write `name`.png and `name`.pdf (or `exts`) atomically (a hidden temporary name, then a
+    rename) and close the figure; return their paths. PDFs carry no date (reproducible bytes)."""
     figures_dir = Path(figures_dir)
     figures_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for ext in ("png", "pdf"):
+    for ext in exts:
         final = figures_dir / f"{name}.{ext}"
         tmp = figures_dir / f".{name}.tmp.{ext}"
-        metadata = {"CreationDate": None} if ext == "pdf" else None   # reproducible bytes
-        fig.savefig(tmp, format=ext, dpi=150, bbox_inches="tight", metadata=metadata)
+        metadata = {"CreationDate": None} if ext == "pdf" else png_metadata
+        fig.savefig(tmp, format=ext, dpi=dpi, bbox_inches="tight", metadata=metadata)
         os.replace(tmp, final)
         written.append(final)
     plt.close(fig)

@@ -1,5 +1,4 @@
 """results/report.md: our numbers beside the paper's, per topic, with provenance."""
-import os
 from pathlib import Path
 
 from . import paper
@@ -498,7 +497,5 @@ def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem,
              "\n".join(f"- `{p}`" for p in figures_written) + "\n"]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("\n".join(parts))
-    os.replace(tmp, path)
+    records_module.case_io.write_atomic(path, "\n".join(parts), tmp=path.with_name(f".{path.name}.tmp"))
     return path

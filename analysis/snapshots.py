@@ -18,7 +18,6 @@ profile, `section` the report's "Snapshots" section. A missing or malformed snap
 raises `RecordError` naming the file (one line, no traceback).
 """
 import math
-import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -220,14 +219,10 @@ def _draw_walls(ax, geometry, z_top):
 
 # ----------------------------------------------------------------------------- figures
 def _save_png(fig, out_png):
-    """Write a PNG atomically (fixed bytes for fixed inputs: PNG has no date); return [path]."""
+    """Write a PNG atomically (figures.save; fixed bytes for fixed inputs: PNG has no date); [path]."""
+    from .figures import save
     out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_png.with_name(f".{out_png.stem}.tmp.png")
-    fig.savefig(tmp, format="png", dpi=DPI, bbox_inches="tight", metadata={"Software": None})
-    plt.close(fig)
-    os.replace(tmp, out_png)
-    return [out_png]
+    return save(fig, out_png.parent, out_png.stem, exts=("png",), dpi=DPI, png_metadata={"Software": None})
 
 
 def _column_names(rows):

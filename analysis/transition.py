@@ -701,10 +701,9 @@ def write_summary(path, summary):
     """Strict JSON (no NaN), atomically; without the RUN_COST_KEYS."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
     kept = {k: v for k, v in summary.items() if k not in RUN_COST_KEYS}
-    tmp.write_text(json.dumps(kept, indent=1, sort_keys=True, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    records.case_io.write_atomic(path, json.dumps(kept, indent=1, sort_keys=True, allow_nan=False) + "\n",
+                                 tmp=path.with_name(f".{path.name}.tmp"))
     return path
 
 
@@ -764,9 +763,9 @@ def run(transition_dir, dry_dir=None, tables_dir=TABLES_DIR, results_dir="result
     written.append(write_summary(results_dir / SUMMARY_NAME, summary))
     if report_path:
         report_path = Path(report_path)
-        tmp = report_path.with_name(f".{report_path.name}.tmp")
-        tmp.write_text("# Transition over seeds\n\n" + "\n".join(report_sections(summary, written)))
-        os.replace(tmp, report_path)
+        records.case_io.write_atomic(report_path, "# Transition over seeds\n\n"
+                                     + "\n".join(report_sections(summary, written)),
+                                     tmp=report_path.with_name(f".{report_path.name}.tmp"))
         written.append(report_path)
     return summary, written
 

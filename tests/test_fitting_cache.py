@@ -38,10 +38,18 @@ def test_comment_and_docstring_edits_leave_the_key_and_the_report_hash(tree):
 def test_figure_and_report_edits_leave_the_key(tree):
     before = fitting.code_key(KEYED, tree)
     _edit(tree / "analysis" / "figures.py", "def ", "def _a_new_figure_helper():\n    return 1\n\n\ndef ")
-    _edit(tree / "analysis" / "transition.py", "def report_sections(summary, figures_written=()):\n",
+    _edit(tree / "analysis" / "transition_report.py", "def report_sections(summary, figures_written=()):\n",
           "def report_sections(summary, figures_written=()):\n    figures_written = tuple(figures_written)\n")
+    _edit(tree / "analysis" / "transition.py", "def main(argv=None):\n", "def main(argv=None):\n    argv = argv or None\n")
     _edit(tree / "fracosc" / "__main__.py", "def ", "def _a_new_cli_helper():\n    return 1\n\n\ndef ")
     assert fitting.code_key(KEYED, tree) == before
+
+
+def test_an_edit_of_the_lambda_identification_changes_the_key(tree):
+    """lam_identified decides which lambda a fit entry keeps, so it is fit code (in fitting.py)."""
+    before = fitting.code_key(KEYED, tree)
+    _edit(tree / "analysis" / "fitting.py", "if se >= abs(lam):", "if se >= 0.5 * abs(lam):")
+    assert fitting.code_key(KEYED, tree) != before
 
 
 def test_a_code_edit_of_a_fit_module_changes_the_key(tree):

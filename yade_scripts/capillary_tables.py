@@ -46,7 +46,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -278,19 +277,10 @@ def format_table(r, blocks):
 
 
 def _write_atomic(path, text):
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".part")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """`text` to `path` atomically (case_io.write_atomic, a hidden temporary name beside it)."""
+    import case_io
+    folder, name = os.path.split(os.path.abspath(path))
+    case_io.write_atomic(path, text, tmp=os.path.join(folder, f".tmp-{name}.part"))
 
 
 def _sha256(path):

@@ -60,11 +60,13 @@ def table_cases(path):
     return [row["description"] for _, row in rows] if "description" in header else []
 
 
-def write_atomic(path, data, publish=True):
-    """Write `data` (str or bytes) to path + '.tmp', fsync it and rename it to `path`, so a reader
-    sees the old file or the whole new one (publish=False: write `path` itself, a temporary name).
-    On an OSError the partial file is removed and the error raised."""
-    tmp = path + ".tmp" if publish else path
+def write_atomic(path, data, publish=True, tmp=None):
+    """Write `data` (str or bytes) to a temporary name (`tmp`, default path + '.tmp'), fsync it and
+    rename it to `path`, so a reader sees the old file or the whole new one (publish=False: write
+    `path` itself, which is then the temporary name). Anything raised on the way (a full disk,
+    Ctrl-C) removes the partial file and is raised again. Returns path."""
+    given, path = path, os.fspath(path)
+    tmp = path if not publish else os.fspath(tmp) if tmp is not None else path + ".tmp"
     try:
         with open(tmp, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
@@ -72,11 +74,11 @@ def write_atomic(path, data, publish=True):
             os.fsync(f.fileno())
         if publish:
             os.replace(tmp, path)
-    except OSError:
+    except BaseException:
         with contextlib.suppress(OSError):
             os.remove(tmp)
         raise
-    return path
+    return given
 
 
 def git_commit(repo=REPO):
