@@ -245,7 +245,7 @@ class DirectShear:
         if self.gamma_wet > 0 and self.ip2.gamma == 0.0:   # silo.py's own wetting of every existing contact
             wet_contacts(self.ip2, engine("contacts").lawDispatcher.functors[0], self.gamma_wet)
         if self.a.law == "scholtes" and self.a.cstar > 0:     # silo.py's own Scholtes bridges, after the fill
-            self.capillary, _ = bridges_on(self.a.cstar, self.cal, check=False)   # (inside the PyRunner)
+            self.capillary, _ = bridges_on(self.a.cstar, self.cal, check=False)   # menisci checked after the re-settle
         tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar, mu=self.a.mu)
         self.phase, self.t_phase = "resettle", O.time
         print(f"shear_box: filled at t = {O.time:.3f} s (mu = {params.FILL_MU}); mu_st = {tan_mu:.3f} restored",
