@@ -19,13 +19,12 @@ Writes <results>/fits.json, <results>/report.md, <figures>/{fig4_bcrit, fig5_wal
        fig6_dry_discharge, fig7_height_loss, fig8_alpha_lambda, early_warning, fig_bridge_force}.{png,pdf},
        <figures>/fig_snapshots.png and fig_velocity_profile.png from <snapshots>/<case>/snapshots.npz
        (analysis/snapshots.py; a chosen case whose file is missing or broken is a data problem)
-When <results>/transition (--transition) exists, also the issue-12 transition analysis
+When <results>/transition (--transition) exists, also the transition analysis over seeds
 (analysis/transition.py; its refused or missing planned cases are data problems like the others):
 <results>/transition_summary.json, report sections and <figures>/{fig_parch, fig_regime_map,
 fig8a_alpha_seeds}.{png,pdf}.
 """
 import argparse
-import hashlib
 import json
 import os
 import shutil
@@ -33,7 +32,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, fitting, paper, records, report, silo_theory, snapshots, transition
+from . import figures, fitting, paper, records, report, silo_theory, snapshots, transition, transition_report
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
@@ -47,12 +46,12 @@ def sources_sha256(repo=REPO):
     return fitting.code_key([str(p.relative_to(repo)) for p in paths], repo)[:16]
 
 
-SCENE_SCRIPTS = ("silo.py", "params.py")
+SCENE_SCRIPTS = records.case_io.SCENE_SCRIPTS
 
 
 def scene_sha256(repo=REPO):
     """sha256 of today's scene code, as silo.py records it in meta.json's scripts_sha256."""
-    return {name: hashlib.sha256((repo / "yade_scripts" / name).read_bytes()).hexdigest() for name in SCENE_SCRIPTS}
+    return records.case_io.scripts_sha256(SCENE_SCRIPTS, str(repo / "yade_scripts"))
 
 
 def stale_records(recs, today=None):
@@ -118,7 +117,7 @@ def data_problems(recs, refused, missing, dem):
     for r in recs:
         if r.cstar > 0 and not r.meta.get("synthetic"):
             calibrations.setdefault(r.meta.get("calibration"), []).append(r.case)
-    if len(calibrations) > 1:                 # one report, one calibration (issue 10)
+    if len(calibrations) > 1:                 # one report, one calibration
         problems.append(("calibration", "records of different calibrations would be mixed: " + "; ".join(
             f"{name}: {', '.join(cases)}" for name, cases in sorted(calibrations.items(), key=str))))
     dry = figures.record_for(recs, 0.0)
@@ -130,10 +129,8 @@ def data_problems(recs, refused, missing, dem):
 
 def write_json(path, data):
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
-    return path
+    return records.case_io.write_atomic(path, json.dumps(data, indent=1, sort_keys=True) + "\n",
+                                        tmp=path.with_name(f".{path.name}.tmp"))
 
 
 def check_arguments(args, results, dem):
@@ -158,14 +155,11 @@ def main(argv=None):
     parser.add_argument("--dem", default=None, help="DEM case directories (default <results>/dem)")
     parser.add_argument("--sweep-table", default=str(REPO / "yade_scripts" / "sweep.table"),
                         help="yade-batch table naming the expected cases")
-    mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--lenient", action="store_true",
-                      help="write the outputs even when records are refused or missing "
-                           "(the report lists what was left out)")
-    mode.add_argument("--strict", action="store_true",
-                      help="the default (kept for compatibility): any data problem fails the run")
+    parser.add_argument("--lenient", action="store_true",
+                        help="write the outputs even when records are refused or missing (strict, the "
+                             "default: any data problem fails the run; the report lists what was left out)")
     parser.add_argument("--transition", default=None, help="transition campaign records, analysed when the "
-                        "folder exists (default <results>/transition; issue 12, analysis/transition.py)")
+                        "folder exists (default <results>/transition; analysis/transition.py)")
     parser.add_argument("--dry-sensitivity", default=None, help="dry-T_d sensitivity records "
                         "(default <results>/dry-sensitivity)")
     parser.add_argument("--transition-tables", default=str(transition.TABLES_DIR),
@@ -205,7 +199,7 @@ def main(argv=None):
                               fallback_dirs=() if args.snapshots else (results / "snapshot-cases",))
     problems += snaps.problems
     study = transition.load(trans_dir, dry_dir, args.transition_tables) if trans_dir.is_dir() else None
-    if study is not None:                  # issue 12: its problems are data problems too
+    if study is not None:                  # the transition's problems are data problems too
         print(f"analysis: transition: {len(study.cases)} record(s) accepted from {trans_dir}")
         problems += study.problems
         stale += stale_records([c.record for c in study.cases])
@@ -290,7 +284,7 @@ def main(argv=None):
         staged += figures.fig_bridge_force(staging)
         snap_staged = snapshots.draw(snaps, staging)
         staged += snap_staged
-        staged += transition.make_figures(trans, staging, fracosc) if trans else []
+        staged += transition_report.make_figures(trans, staging, fracosc) if trans else []
         written = [figs / path.name for path in staged]
 
         code_sha = sources_sha256()
@@ -312,7 +306,7 @@ def main(argv=None):
                             snapshots_section=snapshots.section(snaps, [figs / p.name for p in snap_staged]),
                             extra_sections=[x for x in [commands_section(recs, fits, dem),
                                                         stale_section(stale, args.accept_stale)] if x]
-                            + (transition.report_sections(trans) if trans else []))
+                            + (transition_report.report_sections(trans) if trans else []))
         moves = list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]
         if trans:
             trans_path = results / transition.SUMMARY_NAME

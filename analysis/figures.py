@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import fitting, paper, silo_theory  # noqa: E402
+from .fitting import lam_identified  # noqa: E402,F401  (a fit's property; computed in fitting.py)
 
 REGIME_MARKERS = {"mass flow": "o", "irregular flow": "s", "blocked": "X", None: "."}
 
@@ -42,16 +43,17 @@ def shade_regimes(ax, fracosc):
                 va="center", ha="left", color="0.35")
 
 
-def save(fig, figures_dir, name):
-    """Write `name`.png and `name`.pdf atomically; return their paths."""
+def save(fig, figures_dir, name, exts=("png", "pdf"), dpi=150, png_metadata=None):
+    """Write `name`.png and `name`.pdf (or `exts`) atomically (a hidden temporary name, then a
+    rename) and close the figure; return their paths. PDFs carry no date (reproducible bytes)."""
     figures_dir = Path(figures_dir)
     figures_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for ext in ("png", "pdf"):
+    for ext in exts:
         final = figures_dir / f"{name}.{ext}"
         tmp = figures_dir / f".{name}.tmp.{ext}"
-        metadata = {"CreationDate": None} if ext == "pdf" else None   # reproducible bytes
-        fig.savefig(tmp, format=ext, dpi=150, bbox_inches="tight", metadata=metadata)
+        metadata = {"CreationDate": None} if ext == "pdf" else png_metadata
+        fig.savefig(tmp, format=ext, dpi=dpi, bbox_inches="tight", metadata=metadata)
         os.replace(tmp, final)
         written.append(final)
     plt.close(fig)
@@ -256,23 +258,6 @@ def fig7_fits(records, fits, fracosc, figures_dir):
     return save(fig, figures_dir, "fig7_height_loss")
 
 
-def lam_identified(fit):
-    """(True, "") when the fit's lambda is identified: a value, a finite standard error
-    below the value itself, and beta (of which lambda is a power) not at a bound of the
-    fit; else (False, the reason). alpha at its bound 1 (mass flow) leaves the Sect. 3
-    lambda = beta defined; the Sect. 4 one is then undefined (no value)."""
-    lam, se = fit.get("lam"), fit.get("lam_se")
-    if not fit.get("success") or lam is None:
-        return False, "undefined"
-    if "beta at its bound" in (fit.get("message") or ""):     # lambda is a function of beta
-        return False, "beta at a bound"
-    if se is None or not math.isfinite(se):
-        return False, "se infinite"
-    if se >= abs(lam):
-        return False, "se >= lambda"
-    return True, ""
-
-
 OUTCOME_MARKERS = {"emptied": "o", "censored": "D", "blocked": "X"}
 OUTCOME_LABELS = {"emptied": "emptied", "censored": "still flowing at t_max (censored)",
                   "blocked": "blocked"}
@@ -453,7 +438,7 @@ BRIDGE_JSON = Path(__file__).resolve().parents[1] / "results" / "bridge" / "two_
 
 
 def fig_bridge_force(figures_dir, yade_json=BRIDGE_JSON):
-    """Force against separation of one liquid bridge (issue 10): eq. (3)-(7) as printed and
+    """Force against separation of one liquid bridge: eq. (3)-(7) as printed and
     corrected, Laplace-Young at the scene's suction, and YADE's laws as two_spheres.py measured
     them (results/bridge/two_spheres.json)."""
     from . import bridge_model

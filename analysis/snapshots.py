@@ -1,4 +1,4 @@
-"""See the silo (issue 14): slice snapshots of three regimes and the dry velocity profile.
+"""See the silo: slice snapshots of three regimes and the dry velocity profile.
 
 Every case that yade_scripts/silo.py runs writes `<case>/snapshots.npz` (np.load-able):
 
@@ -18,7 +18,6 @@ profile, `section` the report's "Snapshots" section. A missing or malformed snap
 raises `RecordError` naming the file (one line, no traceback).
 """
 import math
-import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +30,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from .records import RecordError, read_meta  # noqa: E402
+from .records import RecordError, force_factor, meta_outcome, read_meta  # noqa: E402
 
 FILE = "snapshots.npz"
 COLUMNS = ("x_m", "y_m", "z_m", "r_m", "speed_m_s", "vz_m_s")
@@ -78,15 +77,6 @@ class Plan:
 
 
 # ----------------------------------------------------------------------------- reading
-def force_factor(meta):
-    """The bridge force factor K of a wet case (meta inputs.capillary.force_factor), None when dry."""
-    if not meta.get("cstar"):
-        return None
-    cap = (meta.get("inputs") or {}).get("capillary") or {}
-    k = cap.get("force_factor")
-    return float(k) if isinstance(k, (int, float)) and not isinstance(k, bool) else None
-
-
 def read_cases(results_dir):
     """Every case folder (a meta.json) under `results_dir`: ([Case], {folder name: why skipped})."""
     cases, skipped = [], {}
@@ -99,7 +89,7 @@ def read_cases(results_dir):
             skipped[path.name] = str(err)
             continue
         cases.append(Case(path.name, path, float(meta["cstar"]), meta["seed"],
-                          meta.get("outcome", "blocked" if meta["blocked"] else "empty"), force_factor(meta)))
+                          meta_outcome(path / "meta.json", meta), force_factor(meta)))
     return cases, skipped
 
 
@@ -229,14 +219,10 @@ def _draw_walls(ax, geometry, z_top):
 
 # ----------------------------------------------------------------------------- figures
 def _save_png(fig, out_png):
-    """Write a PNG atomically (fixed bytes for fixed inputs: PNG has no date); return [path]."""
+    """Write a PNG atomically (figures.save; fixed bytes for fixed inputs: PNG has no date); [path]."""
+    from .figures import save
     out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_png.with_name(f".{out_png.stem}.tmp.png")
-    fig.savefig(tmp, format="png", dpi=DPI, bbox_inches="tight", metadata={"Software": None})
-    plt.close(fig)
-    os.replace(tmp, out_png)
-    return [out_png]
+    return save(fig, out_png.parent, out_png.stem, exts=("png",), dpi=DPI, png_metadata={"Software": None})
 
 
 def _column_names(rows):
@@ -426,8 +412,8 @@ def _num(value, fmt="{:.3f}"):
 
 
 def section(plan, figures_written=()):
-    """Markdown of the report's "Snapshots" section (issue 14)."""
-    out = ["## 7c. Snapshots: what the silo looks like (issue 14)\n",
+    """Markdown of the report's "Snapshots" section."""
+    out = ["## 7c. Snapshots: what the silo looks like\n",
            f"Cases from `{plan.folder}`; each row of `fig_snapshots.png` is a vertical slice "
            "|y| < d63/2 through the silo's axis at the saved frames (the opening, 25/50/75 % of the "
            "mass discharged, the end), spheres at their true radius coloured by speed, walls drawn. "

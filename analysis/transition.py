@@ -1,5 +1,9 @@
-"""The transition over many seeds (issue 12): outcomes, P(arch), T_d, intermittency, alpha(c*),
-the arch forecast, the dry-T_d sensitivity and the stop-rule check.
+"""The transition over many seeds (does an irregular regime exist between free flow and arching?):
+outcomes, P(arch), T_d, intermittency, alpha(c*), the arch forecast, the dry-T_d sensitivity and the
+stop-rule check, computed into the summary (results/transition_summary.json); the loading is in
+transition_load.py, the report sections and figures that read the summary in transition_report.py
+(all importable from here). About 800 lines: every statistic of the summary, beside the definitions
+below, which the summary carries.
 
 Inputs (the records contract of `records.py`, one folder per case):
 
@@ -65,19 +69,15 @@ import shutil
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import scipy.stats
 
 from . import fitting, paper, records
-from .report import _table
 
-REPO = Path(__file__).resolve().parents[1]
-TABLES_DIR = REPO / "yade_scripts" / "tables"
-TRANSITION_TABLES = "transition*.table"
-DRY_TABLES = "dry-sensitivity*.table"
+from .transition_load import (DRY_TABLES, REPO, TABLES_DIR, TRANSITION_TABLES, Case, Study,  # noqa: F401
+                              _cell_key, _parse_cell_key, coordinates, load, planned_cases, planned_cells)
 SUMMARY_NAME = "transition_summary.json"
 LEVEL = 0.95                 # confidence level of the Clopper-Pearson intervals
 SLOW_FACTOR = 3.0            # the irregular regime: at least this many times the dry T_d
@@ -97,7 +97,6 @@ FORECAST_ALPHA_BASES = ("mass",)
 #: model grid of the forecast's alpha fits: fracosc's plain scheme on N intervals (no Richardson
 #: refinement; biased low in alpha, alike for training and held-out records, so fit for a feature)
 FORECAST_N = 256
-MIN_FIT_POINTS = 6           # fracosc.fit needs at least 6 samples
 EMPTIED = ("empty", "empty-with-residue")
 ARCHED = ("arched", "blocked")
 OUTCOME_ORDER = ("empty", "empty-with-residue", records.CENSORED, "arched", "blocked")
@@ -134,19 +133,6 @@ def spread(values):
             "q25": float(q25), "q75": float(q75)}
 
 
-def clean(value):
-    """JSON-safe copy: numpy scalars to Python, non-finite floats to None, tuples to lists."""
-    if isinstance(value, dict):
-        return {str(k): clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [clean(v) for v in value]
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def k_text(K):
     """'K = 3' or 'dry' (no bridges, K irrelevant)."""
     return "dry" if K is None else f"K = {K:g}"
@@ -155,207 +141,6 @@ def k_text(K):
 def _n(k, noun):
     """'1 record', '3 records'."""
     return f"{k} {noun}{'' if k == 1 else 's'}"
-
-
-def _cell_key(K, cstar):
-    return ("dry" if K is None else f"K{K:g}") + f"-c{cstar:.2f}"
-
-
-def _parse_cell_key(key):
-    """(K or None, c*) of a `_cell_key`."""
-    k, c = key.rsplit("-c", 1)
-    return (None if k == "dry" else float(k[1:])), float(c)
-
-
-# ----------------------------------------------------------------------------- loading
-@dataclass
-class Case:
-    """One record with its study coordinates (from meta.json)."""
-    record: records.Record
-    folder: str                  # "transition" or "dry-sensitivity"
-    K: "float | None"            # bridge force factor; None for a dry record
-    cstar: float
-    seed: int
-    stall_t: "float | None"      # stop-rule window (s)
-    overrides: tuple = ()
-    calibration: "str | None" = None
-
-    @property
-    def key(self):
-        return f"{self.folder}/{self.record.case}"
-
-
-@dataclass
-class Study:
-    """What `load` found: the study cases, the stop-rule reruns, the dry-sensitivity cases,
-    every data problem as (case, reason) (refused, inconsistent), and the campaign status:
-    planned cases without a record yet (`missing`, per table in `tables`: a campaign that
-    has not finished is not a data problem, it is reported as such)."""
-    transition_dir: "Path | None"
-    dry_dir: "Path | None"
-    cases: list = field(default_factory=list)       # the study (primary stall window)
-    reruns: list = field(default_factory=list)      # other stall windows (stop-rule check)
-    dry_variants: list = field(default_factory=list)
-    refused: dict = field(default_factory=dict)
-    missing: list = field(default_factory=list)
-    tables: list = field(default_factory=list)        # (table, planned, with a record) per campaign table
-    problems: list = field(default_factory=list)
-    stall_t: "float | None" = None
-    planned_cells: set = field(default_factory=set)   # cell keys the tables plan (empty: no plan)
-    cpu_s: float = 0.0                                # CPU time of reading and checking (s)
-
-
-def coordinates(record, folder="transition"):
-    """`Case` of a record from its meta (K, c*, seed, stall window, overrides); raises
-    records.RecordError when the meta is inconsistent (a wet record without a force factor,
-    K != 1 without '+override' in the calibration name or K = 1 with it)."""
-    meta, where = record.meta, record.path / "meta.json"
-    inputs = meta.get("inputs") or {}
-    cap = inputs.get("capillary")
-    seed = meta.get("seed")
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise records.RecordError(f"{where}: seed={seed!r}, allowed an integer")
-    calibration = meta.get("calibration")
-    if isinstance(calibration, dict):
-        calibration = calibration.get("name")
-    if record.cstar > 0:
-        if not isinstance(cap, dict) or not isinstance(cap.get("force_factor"), (int, float)) \
-                or isinstance(cap.get("force_factor"), bool):
-            raise records.RecordError(f"{where}: c* = {record.cstar:g} but inputs.capillary.force_factor "
-                                      f"is missing (a wet record names its bridge force factor K)")
-        K = float(cap["force_factor"])
-        if not math.isfinite(K) or K < 0:
-            raise records.RecordError(f"{where}: inputs.capillary.force_factor={K!r}, allowed a finite "
-                                      "number >= 0")
-        cal_K = (cap.get("calibration") or {}).get("bridge_force_factor")
-        if isinstance(cal_K, (int, float)) and abs(cal_K - K) > 1e-12 * max(1, K):
-            raise records.RecordError(f"{where}: force_factor {K:g} but calibration bridge_force_factor "
-                                      f"{cal_K:g}")
-        if isinstance(calibration, str):
-            if K != 1.0 and not calibration.endswith("+override"):
-                raise records.RecordError(f"{where}: K = {K:g} but calibration {calibration!r} has no "
-                                          "'+override' (K != 1 is an override of the calibration)")
-            if K == 1.0 and calibration.endswith("+override") and not inputs.get("overrides"):
-                raise records.RecordError(f"{where}: K = 1 but calibration {calibration!r} says override")
-    else:
-        K = None
-    stall = (inputs.get("record") or {}).get("stall_t_s")
-    stall = float(stall) if isinstance(stall, (int, float)) and not isinstance(stall, bool) else None
-    return Case(record=record, folder=folder, K=K, cstar=float(record.cstar), seed=int(seed),
-                stall_t=stall, overrides=tuple(inputs.get("overrides") or ()),
-                calibration=calibration if isinstance(calibration, str) else None)
-
-
-def planned_cases(tables_dir, pattern):
-    """Case names of the tables in `tables_dir` matching `pattern` (sorted, unique)."""
-    tables_dir = Path(tables_dir) if tables_dir else None
-    if tables_dir is None or not tables_dir.is_dir():
-        return []
-    names = []
-    for table in sorted(tables_dir.glob(pattern)):
-        names += records.sweep_cases(table)
-    return sorted(set(names))
-
-
-def planned_cells(tables_dir, pattern=TRANSITION_TABLES):
-    """Cell keys (see `_cell_key`) of the (K, c*) the tables plan: columns `cstar` and
-    `force_factor` (absent: K = 1, the calibration); c* = 0 is the dry cell."""
-    tables_dir = Path(tables_dir) if tables_dir else None
-    keys = set()
-    if tables_dir is None or not tables_dir.is_dir():
-        return keys
-    for table in sorted(tables_dir.glob(pattern)):
-        rows = [line.split() for line in table.read_text().splitlines()
-                if line.strip() and not line.lstrip().startswith("#")]
-        if not rows or "cstar" not in rows[0]:
-            continue
-        head = rows[0]
-        for row in rows[1:]:
-            try:
-                cstar = float(row[head.index("cstar")])
-                K = float(row[head.index("force_factor")]) if "force_factor" in head else 1.0
-            except (ValueError, IndexError):
-                continue
-            keys.add(_cell_key(None if cstar == 0 else K, cstar))
-    return keys
-
-
-def _read_folder(folder_dir, folder, study):
-    recs, refused = records.read_all(folder_dir)
-    for case, why in refused.items():
-        study.refused[f"{folder}/{case}"] = why
-    out = []
-    for r in recs:
-        try:
-            out.append(coordinates(r, folder))
-        except records.RecordError as err:
-            study.refused[f"{folder}/{r.case}"] = str(err)
-    return out
-
-
-def load(transition_dir, dry_dir=None, tables_dir=TABLES_DIR):
-    """Read the transition and dry-sensitivity folders (either may be None or absent) and
-    check them against the campaign tables in `tables_dir` (None: no plan, nothing missing).
-    Never raises on data: every problem goes to Study.problems."""
-    transition_dir = Path(transition_dir) if transition_dir else None
-    dry_dir = Path(dry_dir) if dry_dir else None
-    cpu0 = time.process_time()
-    study = Study(transition_dir=transition_dir, dry_dir=dry_dir)
-    found = _read_folder(transition_dir, "transition", study) if transition_dir and transition_dir.is_dir() else []
-    windows = [c.stall_t for c in found]
-    if windows:
-        counts = {w: windows.count(w) for w in set(windows)}
-        study.stall_t = min(counts, key=lambda w: (-counts[w], math.inf if w is None else w))
-    for c in found:
-        (study.cases if c.stall_t == study.stall_t else study.reruns).append(c)
-    if dry_dir and dry_dir.is_dir():
-        study.dry_variants = _read_folder(dry_dir, "dry-sensitivity", study)
-    # what the plan names and nothing holds
-    have_t = {c.record.case for c in found} | {k.split("/", 1)[1] for k in study.refused if k.startswith("transition/")}
-    have_d = {c.record.case for c in study.dry_variants} | {k.split("/", 1)[1] for k in study.refused
-                                                           if k.startswith("dry-sensitivity/")}
-    study.planned_cells = planned_cells(tables_dir)
-    for name in planned_cases(tables_dir, TRANSITION_TABLES):
-        if name not in have_t:
-            study.missing.append(f"transition/{name}")
-    if dry_dir is not None:
-        for name in planned_cases(tables_dir, DRY_TABLES):
-            if name not in have_d:
-                study.missing.append(f"dry-sensitivity/{name}")
-    study.problems += [(case, f"record refused: {why}") for case, why in sorted(study.refused.items())]
-    missing = set(study.missing)
-    for pattern, folder in ((TRANSITION_TABLES, "transition"), (DRY_TABLES, "dry-sensitivity")):
-        if folder == "dry-sensitivity" and dry_dir is None:
-            continue
-        for table in sorted(Path(tables_dir).glob(pattern)) if tables_dir and Path(tables_dir).is_dir() else []:
-            names = records.sweep_cases(table)
-            study.tables.append((table.name, len(names), sum(f"{folder}/{n}" not in missing for n in names)))
-    # consistency: one record per coordinate, one base calibration, one wet law, no friction overrides
-    seen = {}
-    for c in study.cases + study.reruns:
-        seen.setdefault((c.K, c.cstar, c.seed, c.stall_t), []).append(c.key)
-    for coords, keys in sorted(seen.items(), key=str):
-        if len(keys) > 1:
-            study.problems.append((", ".join(keys), f"same K, c*, seed and stall window {coords}: "
-                                                    "one record per seed is allowed"))
-    bases = {}
-    for c in study.cases + study.reruns:
-        if c.cstar > 0:
-            bases.setdefault(((c.calibration or "").replace("+override", ""),
-                              c.record.meta.get("contact_law")), []).append(c.key)
-    if len(bases) > 1:
-        study.problems.append(("calibration", "transition records of different calibrations or wet laws: "
-                               + "; ".join(f"{name} / {law}: {len(keys)} record(s), e.g. {keys[0]}"
-                                           for (name, law), keys in sorted(bases.items(), key=str))))
-    for c in study.cases + study.reruns:
-        if c.overrides:
-            study.problems.append((c.key, f"transition record with contact overrides {list(c.overrides)} "
-                                          "(those belong in the dry-sensitivity folder)"))
-    for c in study.dry_variants:
-        if c.cstar != 0:
-            study.problems.append((c.key, f"dry-sensitivity record at c* = {c.cstar:g} (allowed c* = 0)"))
-    study.cpu_s = time.process_time() - cpu0
-    return study
 
 
 # ----------------------------------------------------------------------------- per record
@@ -406,8 +191,8 @@ def flow_window(record):
 
 
 #: the functions of this module that compute a record's fits (the rest reads or renders them)
-FIT_FUNCTIONS = ("clean", "arrest_time", "bulk_time", "flow_end", "bulk_stalls", "flow_window", "_fit",
-                 "flow_fit", "forecast_window", "forecast_features", "record_fits", "lam_identified", "stalls")
+FIT_FUNCTIONS = ("arrest_time", "bulk_time", "flow_end", "bulk_stalls", "flow_window", "_fit",
+                 "flow_fit", "forecast_window", "forecast_features", "record_fits")
 
 
 def input_key(record, fracosc):
@@ -417,20 +202,20 @@ def input_key(record, fracosc):
                                                                              FIT_FUNCTIONS),))
 
 
+#: the fit fields a transition row keeps
+FIT_KEEP = ("alpha", "alpha_se", "beta", "beta_se", "lam", "lam_se", "T", "T_se", "h_end", "rmse",
+            "success", "message", "n_points", "convention")
+
+
 def _fit(fracosc, t, y, **kw):
     """A compact JSON-safe dict of fracosc.fit(t, y, profile=False, **kw); refusals reported."""
-    try:
-        f = fracosc.fit(t, y, profile=False, **kw)
-    except (ValueError, RuntimeError) as err:
-        return {"success": False, "message": f"fit refused: {err}", "n_points": int(len(t))}
-    out = {name: getattr(f, name, None) for name in
-           ("alpha", "alpha_se", "beta", "beta_se", "lam", "lam_se", "T", "T_se", "h_end", "rmse",
-            "success", "message", "n_points", "convention")}
-    out["at_bound"] = list(getattr(f, "at_bound", ()) or ())
-    out["arrested"] = bool(getattr(f, "arrested", False))
-    from .figures import lam_identified
-    out = clean(out)
-    out["lam_identified"], out["lam_why"] = lam_identified(out)
+    f = fitting.fit_or_error(fracosc, t, y, profile=False, **kw)
+    if "alpha" not in f:                               # refused
+        return f
+    out = {name: f.get(name) for name in FIT_KEEP}
+    out["at_bound"] = list(f.get("at_bound") or ())
+    out["arrested"] = bool(f.get("arrested", False))
+    out["lam_identified"], out["lam_why"] = fitting.lam_identified(out)
     return out
 
 
@@ -438,8 +223,8 @@ def flow_fit(fracosc, record):
     """The alpha fit of the flowing discharge (module doc); a dict with the window."""
     t, hstar, scale, how = flow_window(record)
     row = {"window_end_s": float(t[-1]) if len(t) else None, "scale_s": scale, "how": how}
-    if len(t) < MIN_FIT_POINTS:
-        row.update(success=False, message=f"only {len(t)} samples of flowing discharge (< {MIN_FIT_POINTS})",
+    if len(t) < fitting.MIN_POINTS:
+        row.update(success=False, message=f"only {len(t)} samples of flowing discharge (< {fitting.MIN_POINTS})",
                    n_points=int(len(t)))
         return row
     if record.emptied:
@@ -488,7 +273,7 @@ def forecast_features(fracosc, record):
                     row["why_alpha"] = f"alpha is not fitted on the {basis!r} basis"
                 elif fracosc is None:
                     row["why_alpha"] = "no fracosc"
-                elif len(t) < MIN_FIT_POINTS:
+                elif len(t) < fitting.MIN_POINTS:
                     row["why_alpha"] = f"only {len(t)} samples"
                 elif np.ptp(gone) <= 0:
                     row["why_alpha"] = "no mass discharged yet"
@@ -519,7 +304,7 @@ def record_fits(fracosc, case, cache=None, progress=None):
     else:
         entry["flow_fit"] = {"success": False, "message": "no fracosc.fit"}
     entry["forecast"] = forecast_features(fracosc, case.record)
-    return clean(entry)
+    return fitting.clean(entry)
 
 
 def record_row(case, fits, dry_ref):
@@ -538,7 +323,7 @@ def record_row(case, fits, dry_ref):
                 (r.censored and dry and r.sim_end >= SLOW_FACTOR * dry))
     intermittent = bool(not r.blocked and st["n"] > 0 and st["fraction"] >= INTERMITTENT_FRACTION)
     fit = (fits or {}).get("flow_fit") or {}
-    return clean({
+    return fitting.clean({
         "case": case.key, "K": case.K, "cstar": case.cstar, "seed": case.seed, "stall_t_s": case.stall_t,
         "dt_s": r.meta.get("dt_s"),
         "outcome": r.outcome, "T_d_s": T_d, "T_d_text": r.T_d_text, "T_99_s": t99, "sim_end_s": r.sim_end,
@@ -835,7 +620,7 @@ def dry_sensitivity(study):
                     + f"against the band {lo:.2f}-{hi:.2f} s (experiment {paper.T_D_EXP_S} +- {paper.T_D_EXP_ERR_S} s; "
                     f"paper's DEM {paper.T_D_DEM_S} s). "
                     + ("Variants whose mean T_d falls in the band: "
-                       + "; ".join(f"{r['variant']} ({_values_text(r)}: {r['T_d_mean_s']:.3f} s, "
+                       + "; ".join(f"{r['variant']} ({values_text(r['values'])}: {r['T_d_mean_s']:.3f} s, "
                                    f"{r['change_s']:+.3f} s)" if r['change_s'] is not None else
                                    f"{r['variant']} ({r['T_d_mean_s']:.3f} s)" for r in inside)
                        if inside else "No variant brings the mean T_d into the band")
@@ -851,9 +636,10 @@ def dry_sensitivity(study):
     return {"band_s": list(T_D_BAND_S), "base": base_row, "rows": rows, "sentence": sentence.strip()}
 
 
-def _values_text(row):
+def values_text(values):
+    """'p = v1/v2, q = w' of {parameter: [values]} ('' when empty)."""
     return ", ".join(f"{p} = {'/'.join(f'{v:g}' if isinstance(v, (int, float)) else str(v) for v in vs)}"
-                     for p, vs in row["values"].items())
+                     for p, vs in values.items())
 
 
 # ----------------------------------------------------------------------------- stop rule
@@ -879,7 +665,7 @@ def stop_rule(study):
     else:
         windows = ", ".join(sorted({f"{r['stall_t_s']:g} s" for r in paired if r["stall_t_s"] is not None}))
         sentence = (f"{same} of {len(paired)} rerun(s) with the stall window {windows} (instead of "
-                    f"{_f(study.stall_t, '{:g}')} s) end with the outcome of their twin")
+                    f"{'n/a' if study.stall_t is None else f'{study.stall_t:g}'} s) end with the outcome of their twin")
         diff = [r for r in paired if not r["same_outcome"]]
         sentence += ("; different: " + ", ".join(f"{r['case']} ({r['twin_outcome']} -> {r['outcome']})"
                                                 for r in diff) + "." if diff else ".")
@@ -930,7 +716,7 @@ def analyse(study, fracosc=None, cache=None, progress=None):
     }
     summary["cpu_s"] = round(time.process_time() - cpu0 + study.cpu_s, 2)   # reading + statistics + fits
     summary["wall_s"] = round(time.perf_counter() - wall0, 2)
-    return clean(summary)
+    return fitting.clean(summary)
 
 
 #: what a run measures of itself: printed, never written (the summary is the same at every rerun)
@@ -941,10 +727,9 @@ def write_summary(path, summary):
     """Strict JSON (no NaN), atomically; without the RUN_COST_KEYS."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
     kept = {k: v for k, v in summary.items() if k not in RUN_COST_KEYS}
-    tmp.write_text(json.dumps(kept, indent=1, sort_keys=True, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    records.case_io.write_atomic(path, json.dumps(kept, indent=1, sort_keys=True, allow_nan=False) + "\n",
+                                 tmp=path.with_name(f".{path.name}.tmp"))
     return path
 
 
@@ -960,329 +745,18 @@ def read_cache(path):
     return fits if isinstance(fits, dict) else None
 
 
-# ----------------------------------------------------------------------------- report sections
-def _f(x, fmt="{:.3g}"):
-    return "n/a" if x is None else fmt.format(x)
+# ----------------------------------------------------------------------------- rendering
+#: the report sections and figures, in transition_report.py (they read only the summary); importable
+#: from here as before
+RENDER_NAMES = ("report_sections", "make_figures", "fig_parch", "fig_regime_map", "fig8a_alpha_seeds",
+                "OUTCOME_COLORS", "_spread_text", "_counts_text")
 
 
-def _spread_text(s, fmt="{:.2f}"):
-    if not s or not s.get("n"):
-        return "n/a"
-    text = fmt.format(s["median"])
-    if s["n"] > 1 and fmt.format(s["min"]) == fmt.format(s["max"]):
-        text += f" (all {s['n']})"
-    elif s["n"] > 1:
-        text += f" ({fmt.format(s['min'])}-{fmt.format(s['max'])}; IQR {fmt.format(s['q25'])}-{fmt.format(s['q75'])})"
-    return text
-
-
-def _counts_text(counts):
-    short = {"empty": "empty", "empty-with-residue": "residue", records.CENSORED: "censored",
-             "arched": "arched", "blocked": "blocked"}
-    return ", ".join(f"{k} {short.get(o, o)}" for o, k in counts.items()) or "none"
-
-
-def report_sections(summary, figures_written=()):
-    """Markdown sections of the report (a list of strings)."""
-    s = summary
-    out = ["## Transition over seeds (issue 12): records\n",
-           f"{s['n_records']} record(s) in the study from `{s['folders']['transition']}` (stall window "
-           f"{_f(s['stall_t_s'], '{:g}')} s), {s['n_reruns']} stop-rule rerun(s), {s['n_dry_variants']} dry-"
-           f"sensitivity record(s) from `{s['folders']['dry_sensitivity']}`. K is the bridge force factor "
-           "(inputs.capillary.force_factor; K = 1 is the calibration); c* = 0 records are dry (no bridges) and "
-           "serve every K. Statistics: P(arch) with exact Clopper-Pearson 95 % intervals; T_d median (min-max; "
-           "IQR) over emptied seeds; a case still flowing at t_max is censored (T_d > t_max), counted, never "
-           "dropped. Definitions: `analysis/transition.py` and the summary's `definitions`.\n"]
-    dts = sorted({x["dt_s"] for x in s["records"] if x.get("dt_s") is not None})
-    if len(dts) > 1:
-        out.append("Time steps of the study records: " + ", ".join(
-            f"{dt:g} s ({sum(1 for x in s['records'] if x.get('dt_s') == dt)} records)" for dt in dts)
-            + " (mixed: see the time-step study of issue 11 for what that changes).\n")
-    if s.get("campaign_tables"):
-        tabs = s["campaign_tables"]
-        done = ", ".join(t["table"] for t in tabs if t["done"] == t["planned"])
-        part = ", ".join(f"{t['table']} ({t['done']}/{t['planned']})" for t in tabs if 0 < t["done"] < t["planned"])
-        todo = ", ".join(t["table"] for t in tabs if t["done"] == 0)
-        out.append(f"Campaign (`yade_scripts/tables/transition.sh`): {sum(t['done'] for t in tabs)} of "
-                   f"{sum(t['planned'] for t in tabs)} planned cases have a record."
-                   + (f" Complete: {done}." if done else "") + (f" Partly run: {part}." if part else "")
-                   + (f" Not run yet: {todo}." if todo else "") + "\n")
-    if s["refused"]:
-        out.append("Refused records:\n")
-        out += [f"- `{k}`: {v}" for k, v in sorted(s["refused"].items())]
-        out.append("")
-    if s["problems"] and not s["refused"]:
-        out += [f"- {p}" for p in s["problems"]] + [""]
-    synth = [x["case"] for x in s["records"] if x.get("synthetic")]
-    if synth:
-        out.append(f"**WARNING: SYNTHETIC records in the transition study: {', '.join(synth)} (NOT DEM).**\n")
-
-    rows = []
-    for c in s["cells"]:
-        st = c["stalls"]
-        rows.append([k_text(c["K"]), f"{c['cstar']:g}", c["n"], _counts_text(c["counts"]), c["P_arch"]["text"],
-                     _spread_text(c["T_d"]), _spread_text(c["T_d_over_dry"]),
-                     ", ".join(c["censored_T_d_text"]) or "-",
-                     f"{st['n_total']} ({', '.join(str(k) for k in st['n_per_seed'])})",
-                     _spread_text(st["stalled_s"]), _spread_text({k: (None if v is None else 100 * v) if k != "n" else v
-                                                                   for k, v in st["fraction"].items()}, "{:.1f}"),
-                     f"{c['n_irregular']}/{c['n']}"])
-    out.append("## Transition: P(arch), T_d and intermittency per (K, c*)\n")
-    out.append(_table(["K", "c*", "seeds", "outcomes", "P(arch) [95 % CI]", "T_d (s) median (min-max; IQR)",
-                       "T_d / dry T_d", "censored", "stalls >= 0.05 s (per seed)", "stalled time (s)",
-                       "% of time stalled", "irregular"], rows) if rows else "(no transition record yet)\n")
-    out.append(f"Stalls are counted on the bulk discharge (until at most {100 * BULK_FRACTION:.0f} % of the spheres "
-               f"are left); a record is intermittent at >= {100 * INTERMITTENT_FRACTION:.0f} % of its flowing time "
-               f"stalled, slow at T_d >= {SLOW_FACTOR:g} x the dry T_d of its seed; irregular = slow or "
-               "intermittent, and not arched. Figure: `figures/fig_parch.png`.\n")
-
-    out.append("## Transition: regime map and the irregular regime\n")
-    out.append(f"**Is there any (c*, K) where the silo empties but at least {SLOW_FACTOR:g}x slower than dry, or "
-               f"intermittently?** {s['irregular']['sentence']}\n")
-    out.append("Map: `figures/fig_regime_map.png` (each cell: the fractions of the outcomes over its seeds; "
-               "a thick outline marks a cell with an irregular record).\n")
-
-    out.append("## Transition: alpha(c*) over seeds (Fig. 8a)\n")
-    rows = []
-    for c in s["cells"]:
-        per = "; ".join(f"s{a['seed']} {a['alpha']:.3f}±{_f(a['alpha_se'], '{:.2g}')}"
-                        + ("" if a["outcome"] in EMPTIED else f" ({'arched' if a['outcome'] in ARCHED else 'cens.'})")
-                        for a in c["alpha_per_seed"])
-        lam = ("; ".join(f"s{x['seed']} {x['lam']:.3g}±{_f(x['lam_se'], '{:.2g}')}" for x in c["lam_per_seed"])
-               or "not identified")
-        rows.append([k_text(c["K"]), f"{c['cstar']:g}", f"{c['n_fitted']}/{c['n']}", _spread_text(c["alpha"], "{:.3f}"),
-                     _f(c["alpha_se"]["median"], "{:.2g}"), per or "-", lam])
-    out.append(_table(["K", "c*", "fitted", "alpha median (min-max; IQR)", "median se", "per seed (alpha ± se)",
-                       "lambda (sect4) where identified"], rows) if rows else "(no fits)\n")
-    out.append("Fits only of the flowing discharge (fracosc.fit, linearised standard errors, no profile "
-               "likelihood): emptied records on t/T with h*(1) = h_bed; arched records up to the arrest (the last "
-               "sphere exit) as partial records with h*(T) = h_bed; censored records as partial records. The "
-               "arrest is the outcome 'arched', not an alpha. Figure: `figures/fig8a_alpha_seeds.png`.\n")
-
-    from . import observables
-    out += observables.report_section(s.get("observables"))
-    out.append("## Transition: arch forecast from the first part of a record (held-out seeds)\n")
-    rows = []
-    for f in s["forecast"]:
-        rows.append([f["basis"], f"{100 * f['fraction']:.0f} %", f"{f['feature']} ({f.get('arch_when', 'below')})",
-                     f"{f['n_scored']} ({f['n_arched']} arched, {f['n_not_arched']} not)",
-                     f["hit_rate"]["text"], f["false_alarm_rate"]["text"],
-                     f"{f['n_no_forecast']} ({f['n_arched_before_point']} arched before)",
-                     _f(f["threshold_all_seeds"], "{:.3g}")])
-    out.append(_table(["basis", "first", "feature (arch when)", "scored records", "hit rate: hits/arched [95 % CI]",
-                       "false-alarm rate: alarms/unarched [95 % CI]", "no forecast", "threshold (all seeds)"], rows)
-               if rows else "(no records)\n")
-    out.append("Basis 'mass': the forecast is made when the stated fraction of the initial mass has left the silo "
-               "(what an operator knows); 'time': at that fraction of the record's flowing time (retrospective). "
-               "Features: 'rate' = discharged fraction of the initial mass per second so far (the rule: arch when "
-               "below the threshold); 'alpha' = eq. (8) fitted to the discharged mass so far (arch when below); "
-               "'beta' = beta* of the same fit (arch when above); 'delay' = the start-up delay, the time until the "
-               "first 10 % of the mass has left (arch when above). "
-               "The threshold is learnt on the other seeds (maximum of hit rate minus false-alarm rate) and "
-               "scored on the held-out seed, for every seed in turn. 'undefined' means there was no record of "
-               "that class to score, not a rate of 0. An arched record that arched before the forecast point "
-               "got no forecast (no warning in time).\n")
-
-    ds = s["dry_sensitivity"]
-    out.append("## Transition: dry T_d sensitivity to the contact parameters\n")
-    rows = [["base (study, c* = 0)", _vals(ds["base"]["values"]), ", ".join(f"s{k}: {v}" for k, v in
-                                                                             ds["base"]["T_d_per_seed"].items()),
-             _f(ds["base"]["T_d_mean_s"], "{:.3f}"), "-", "yes" if ds["base"]["in_band"] else "no"]]
-    for r in ds["rows"]:
-        rows.append([r["variant"], _vals(r["values"]) + f" (base {_vals(r['base_values'])})",
-                     ", ".join(f"s{k}: {v}" for k, v in r["T_d_per_seed"].items()),
-                     _f(r["T_d_mean_s"], "{:.3f}") + ("" if r["n_emptied"] == r["n"] else
-                                                      f" ({r['n_emptied']} of {r['n']} emptied)"),
-                     (f"{r['change_s']:+.3f} s ({r['change_pct']:+.0f} %)" if r["change_s"] is not None else "n/a"),
-                     "yes" if r["in_band"] else "no"])
-    out.append(_table(["variant", "parameter value", "T_d per seed", "mean T_d (s)", "change vs base",
-                       f"in {ds['band_s'][0]:.2f}-{ds['band_s'][1]:.2f} s"], rows))
-    out.append(ds["sentence"] + "\n")
-
-    sr = s["stop_rule"]
-    out.append("## Transition: the stop rule does not decide the outcome\n")
-    if sr["rows"]:
-        out.append(_table(["rerun", "stall window (s)", "outcome", "T_d", "n_left", "twin", "twin window (s)",
-                           "twin outcome", "twin T_d", "same"],
-                          [[r["case"], _f(r["stall_t_s"], "{:g}"), r["outcome"], r["T_d_text"], r["n_left"],
-                            r["twin"] or "none", _f(r["twin_stall_t_s"], "{:g}"), r["twin_outcome"] or "-",
-                            r["twin_T_d_text"] or "-", {True: "yes", False: "NO", None: "-"}[r["same_outcome"]]]
-                           for r in sr["rows"]]))
-    out.append(sr["sentence"] + "\n")
-    out.append(f"Transition analysis: {s['n_records'] + s['n_reruns']} record(s) "
-               "(fits reused from the previous summary where the inputs are byte-identical).\n")
-    if figures_written:
-        out.append("Transition figures: " + ", ".join(f"`{p}`" for p in figures_written) + "\n")
-    return out
-
-
-def _vals(values):
-    return ", ".join(f"{p} = {'/'.join(f'{v:g}' if isinstance(v, (int, float)) else str(v) for v in vs)}"
-                     for p, vs in values.items()) or "-"
-
-
-# ----------------------------------------------------------------------------- figures
-OUTCOME_COLORS = {"empty": "#4daf4a", "empty-with-residue": "#b8e186", records.CENSORED: "#ff7f00",
-                  "arched": "#e41a1c", "blocked": "#984ea3"}
-
-
-def _k_colors(Ks):
-    import matplotlib.pyplot as plt
-    cmap = plt.get_cmap("viridis")
-    Ks = sorted(k for k in Ks if k is not None)
-    return {k: cmap(0.1 + 0.8 * i / max(len(Ks) - 1, 1)) for i, k in enumerate(Ks)}
-
-
-def fig_parch(summary, figures_dir):
-    """P(arch) against c* per K with the Clopper-Pearson 95 % bars."""
-    from .figures import plt, save, _note
-    fig, ax = plt.subplots(figsize=(6.5, 4.3))
-    cl = summary["cells"]
-    Ks = sorted({c["K"] for c in cl if c["K"] is not None})
-    colors = _k_colors(Ks)
-    dry = [c for c in cl if c["K"] is None]
-    offsets = {k: 0.008 * (i - (len(Ks) - 1) / 2) for i, k in enumerate(Ks)}
-    for K in Ks:
-        sel = sorted([c for c in cl if c["K"] == K] + dry, key=lambda c: c["cstar"])
-        x = [c["cstar"] + offsets[K] for c in sel]
-        p = [c["P_arch"]["p"] for c in sel]
-        err = [[c["P_arch"]["p"] - c["P_arch"]["lo"] for c in sel], [c["P_arch"]["hi"] - c["P_arch"]["p"] for c in sel]]
-        ax.errorbar(x, p, yerr=err, fmt="o-", color=colors[K], capsize=3, ms=5, lw=1,
-                    label=f"K = {K:g} ({'/'.join(sorted({str(c['n']) for c in sel if c['K'] == K}))} seeds per c*)")
-    if dry and not Ks:
-        c = dry[0]
-        ax.errorbar([0], [c["P_arch"]["p"]], yerr=[[c["P_arch"]["p"] - c["P_arch"]["lo"]],
-                                                  [c["P_arch"]["hi"] - c["P_arch"]["p"]]], fmt="ko", capsize=3)
-    if not cl:
-        _note(ax, "no transition record yet")
-    ax.set_xlabel("dimensionless capillary cohesion c* (-)")
-    ax.set_ylabel("P(arch) over seeds (-)")
-    ax.set_ylim(-0.03, 1.03)
-    ax.set_xlim(-0.04, 1.04)
-    ax.set_title("P(arch) per c* and bridge force factor K; bars: exact 95 % (Clopper-Pearson)\n"
-                 "c* = 0 is the dry case (no bridges), shared by every K", fontsize=9)
-    if Ks:                                  # beside the axes: inside it hides the interval bars
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    fig.tight_layout()
-    return save(fig, figures_dir, "fig_parch")
-
-
-def fig_regime_map(summary, figures_dir):
-    """The c* x K map: each cell a bar split into its outcome fractions; irregular cells outlined."""
-    from matplotlib.patches import Rectangle
-    from .figures import plt, save, _note
-    cl = summary["cells"]
-    plan = [_parse_cell_key(k) for k in summary.get("planned_cells") or []]
-    Ks = sorted({c["K"] for c in cl if c["K"] is not None} | {K for K, _ in plan if K is not None})
-    rows_ = Ks + ([None] if any(c["K"] is None for c in cl) or any(K is None for K, _ in plan) else [])
-    cs = sorted({c["cstar"] for c in cl} | {c for _, c in plan})
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.75 * len(cs) + 2.5), max(3.0, 0.8 * len(rows_) + 1.8)))
-    if not cl:
-        _note(ax, "no transition record yet")
-    irregular = set(summary["irregular"].get("cells") or [])
-    planned = set(summary.get("planned_cells") or [])
-    for j, K in enumerate(rows_):
-        for i, c in enumerate(cs):
-            cell = next((x for x in cl if x["K"] == K and x["cstar"] == c), None)
-            if cell is None:
-                if (K is None) != (c == 0):      # the dry row has only c* = 0; K rows start at c* > 0
-                    continue
-                if planned and _cell_key(K, c) not in planned:
-                    continue                     # not in the campaign tables: left blank
-                ax.add_patch(Rectangle((i + 0.05, j + 0.05), 0.9, 0.9, facecolor="none", edgecolor="0.8",
-                                       hatch="///", lw=0.5))
-                continue
-            y0 = j + 0.05
-            for outcome in OUTCOME_ORDER:
-                k = cell["counts"].get(outcome, 0)
-                if k:
-                    h = 0.9 * k / cell["n"]
-                    ax.add_patch(Rectangle((i + 0.05, y0), 0.9, h, facecolor=OUTCOME_COLORS[outcome],
-                                           edgecolor="white", lw=0.5))
-                    y0 += h
-            edge = "k" if cell["key"] in irregular else "0.5"
-            ax.add_patch(Rectangle((i + 0.05, j + 0.05), 0.9, 0.9, facecolor="none", edgecolor=edge,
-                                   lw=2.5 if cell["key"] in irregular else 0.6))
-            label = f"n={cell['n']}"
-            if cell["T_d_over_dry"]["n"]:
-                label += f"\n{cell['T_d_over_dry']['median']:.2f}x"
-            if cell["key"] in irregular:
-                label += "\nIRREG."
-            ax.text(i + 0.5, j + 0.5, label, ha="center", va="center", fontsize=6.5, color="k")
-    ax.set_xlim(0, max(len(cs), 1))
-    ax.set_ylim(0, max(len(rows_), 1))
-    ax.set_xticks([i + 0.5 for i in range(len(cs))])
-    ax.set_xticklabels([f"{c:g}" for c in cs], fontsize=8)
-    ax.set_yticks([j + 0.5 for j in range(len(rows_))])
-    ax.set_yticklabels(["dry\n(no bridges)" if K is None else f"K = {K:g}" for K in rows_], fontsize=8)
-    ax.set_xlabel("c* (-)")
-    ax.set_ylabel("bridge force factor K (K = 1: calibration)")
-    handles = [Rectangle((0, 0), 1, 1, facecolor=OUTCOME_COLORS[o], label=o) for o in OUTCOME_ORDER
-               if any(o in c["counts"] for c in cl)]
-    handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="k", lw=2.5,
-                             label=f"irregular: >= {SLOW_FACTOR:g}x dry T_d or intermittent"))
-    handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.8", hatch="///",
-                             label="planned, no record yet" if planned else "no record"))
-    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    ax.set_title("Regime map: outcome fractions over seeds per (c*, K); text: seeds, median T_d / dry T_d",
-                 fontsize=9)
-    ax.set_aspect("auto")
-    fig.tight_layout()
-    return save(fig, figures_dir, "fig_regime_map")
-
-
-def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
-    """alpha against c* per K: every seed (with its fit se) and the median with the seed range."""
-    from .figures import plt, save, _note, shade_regimes
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    cl = summary["cells"]
-    Ks = sorted({c["K"] for c in cl if c["K"] is not None})
-    colors = _k_colors(Ks)
-    colors[None] = "k"
-    offsets = {k: 0.012 * (i - (len(Ks) - 1) / 2) for i, k in enumerate(Ks)}
-    offsets[None] = 0.0
-    any_pt = False
-    for K in [None] + Ks:
-        sel = sorted([c for c in cl if c["K"] == K and c["n_fitted"]], key=lambda c: c["cstar"])
-        if not sel:
-            continue
-        any_pt = True
-        for c in sel:
-            for a in c["alpha_per_seed"]:
-                open_ = a["outcome"] not in EMPTIED
-                ax.errorbar([c["cstar"] + offsets[K] + 0.004], [a["alpha"]], yerr=[a["alpha_se"] or 0], fmt="." if
-                            not open_ else "^", color=colors[K], mfc="none" if open_ else colors[K], alpha=0.6,
-                            ms=4 if not open_ else 5, elinewidth=0.6, capsize=1.5)
-        x = [c["cstar"] + offsets[K] for c in sel]
-        med = [c["alpha"]["median"] for c in sel]
-        err = [[m - c["alpha"]["min"] for m, c in zip(med, sel)], [c["alpha"]["max"] - m for m, c in zip(med, sel)]]
-        ax.errorbar(x, med, yerr=err, fmt="s-", color=colors[K], mfc="none", mew=1.5, ms=8, lw=1.0, capsize=4,
-                    elinewidth=2, alpha=0.8, label=("dry" if K is None else f"K = {K:g}")
-                    + ": median (open square), bar = seed min-max")
-    ax.plot([0], [paper.ALPHA_DRY], "r*", ms=12, label=f"paper: alpha = {paper.ALPHA_DRY} at c* = 0")
-    ax.axhline(paper.ALPHA_BLOCKED, color="r", ls="--", lw=1, label=f"paper: blockage at alpha = {paper.ALPHA_BLOCKED}")
-    ax.plot([], [], "k.", label="one seed, fit se (filled: emptied)")
-    ax.plot([], [], "k^", mfc="none", label="one seed, flowing part of an arched\nor censored record")
-    if not any_pt:
-        _note(ax, "no fitted transition record")
-    shade_regimes(ax, fracosc)
-    ax.set_xlim(-0.04, 1.04)
-    ax.set_ylim(0, 1.05)
-    ax.set_xlabel("dimensionless capillary cohesion c* (-)")
-    ax.set_ylabel("fractional order alpha of eq. (8) (-)")
-    ax.set_title("Fig. 8a over seeds: alpha of the mass-equivalent height loss h_bed (1 - m/m0) of the flowing "
-                 "discharge per c* and K", fontsize=9)
-    ax.legend(fontsize=6.5, loc="lower left")
-    fig.tight_layout()
-    return save(fig, figures_dir, "fig8a_alpha_seeds")
-
-
-def make_figures(summary, figures_dir, fracosc=None):
-    """The three transition figures (PNG and PDF); the paths written."""
-    from . import observables
-    return (fig_parch(summary, figures_dir) + fig_regime_map(summary, figures_dir)
-            + fig8a_alpha_seeds(summary, figures_dir, fracosc)
-            + observables.figure(summary.get("observables"), figures_dir))
+def __getattr__(name):
+    if name in RENDER_NAMES:
+        from . import transition_report
+        return getattr(transition_report, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # ----------------------------------------------------------------------------- entry points
@@ -1293,6 +767,7 @@ def run(transition_dir, dry_dir=None, tables_dir=TABLES_DIR, results_dir="result
     problem raises SystemExit-like `TransitionDataError` before anything is written.
     Returns (summary, written paths)."""
     from .fitting import load_fracosc
+    from .transition_report import make_figures, report_sections
     study = load(transition_dir, dry_dir, tables_dir)
     if study.problems and not lenient:
         raise TransitionDataError(study.problems)
@@ -1314,9 +789,9 @@ def run(transition_dir, dry_dir=None, tables_dir=TABLES_DIR, results_dir="result
     written.append(write_summary(results_dir / SUMMARY_NAME, summary))
     if report_path:
         report_path = Path(report_path)
-        tmp = report_path.with_name(f".{report_path.name}.tmp")
-        tmp.write_text("# Transition over seeds (issue 12)\n\n" + "\n".join(report_sections(summary, written)))
-        os.replace(tmp, report_path)
+        records.case_io.write_atomic(report_path, "# Transition over seeds\n\n"
+                                     + "\n".join(report_sections(summary, written)),
+                                     tmp=report_path.with_name(f".{report_path.name}.tmp"))
         written.append(report_path)
     return summary, written
 

@@ -1,4 +1,4 @@
-"""The dask sweep runner yade_scripts/sweep.py (issue 11).
+"""The dask sweep runner yade_scripts/sweep.py.
 
 Real YADE runs on the tiniest scene silo.py accepts (20 spheres, dt 4.5e-5 s,
 0.05 s of discharge: about 4 s per case), a fake `yade` for the publish logic,
@@ -16,12 +16,11 @@ import pytest
 
 from conftest import REPO, YADE
 
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import sweep  # noqa: E402
+import sweep
 
 SWEEP = REPO / "yade_scripts" / "sweep.py"
 HEADER = "description cstar particles seed t_max dt"
-from conftest import requires_yade  # noqa: E402  (skips only outside CI)
+from conftest import requires_yade  # (skips only outside CI)
 
 
 def tiny(desc, seed, cstar=0.0, particles=20):
