@@ -145,5 +145,6 @@ def test_stalls_count_restarts_not_the_final_arrest():
     n = 100 - np.cumsum(flow)                              # one sphere per sample while flowing
     s = stalls(t, n)
     assert s["n"] == 1 and s["durations_s"] == [pytest.approx(0.31)]   # 0.49 -> 0.80; 0.03 s gap ignored
-    assert s["fraction"] == pytest.approx(0.31 / 1.49, rel=1e-3)       # flowing until the last exit 1.49
+    # flowing from the first exit (0.01) to the last (1.49); the wait before the first exit is the start-up
+    assert s["fraction"] == pytest.approx(0.31 / 1.48, rel=1e-3) and s["startup_s"] == pytest.approx(0.01)
     assert stalls(t, np.full(len(t), 5.0))["n"] == 0                  # no exit at all: arched from t = 0

@@ -223,7 +223,8 @@ def test_force_replaces_and_half_records_are_removed(tmp_path):
     table = write_table(tmp_path, "a 0", "b 0", header="description cstar")
     inputs = sweep.load(table)[0].inputs              # what silo.py would record for row a
     (out / "a").mkdir()
-    (out / "a" / "meta.json").write_text(json.dumps({"status": "complete", "by": "old", "inputs": inputs}))
+    (out / "a" / "meta.json").write_text(json.dumps({"status": "complete", "by": "old", "inputs": inputs,
+                                                     "scripts_sha256": sweep.scene_sha256()}))   # today's code
     (out / "b").mkdir()
     (out / "b" / "record.csv").write_text("t_s\n")            # a killed run's half record
     yade = " ".join(cfg["yade"])
