@@ -357,14 +357,106 @@ def bench_before_after(replicates=3):
     print("Both columns in one process, alternating; noise 0.5 % of h_end, seeds 0..replicates-1.\n")
 
 
+def log_cases(log_path, per_row, kinds=("complete", "partial")):
+    """The first `per_row` fits (by seed) of every row of the coverage log (JSON lines)."""
+    import json
+    rows = {}
+    with open(log_path) as fh:
+        for line in fh:
+            e = json.loads(line)
+            if e.get("profile", True) and e["row"][2] in kinds:
+                rows.setdefault(tuple(e["row"]), []).append(e)
+    return [e for key in rows for e in sorted(rows[key], key=lambda e: e["seed"])[:per_row]]
+
+
+def answer_shift(entry, r):
+    """(largest |endpoint now - endpoint in the log| / log width over alpha, beta's four
+    endpoints, names whose identification changed): 0 when every endpoint is the same."""
+    worst, changed = 0.0, []
+    for name in ("alpha", "beta"):
+        old = entry.get(name)
+        now_noid = name in r.not_identified
+        if (name in entry["not_identified"]) != now_noid:
+            changed.append(name)
+        if not old or old.get("iv") is None or not r.success or not entry["success"]:
+            continue
+        iv = r.intervals[name]
+        if iv.get("lo") is None:
+            changed.append(name)
+            continue
+        width = old["iv"][1] - old["iv"][0]
+        if width > 0:
+            worst = max(worst, max(abs(a - b) for a, b in zip(old["iv"], (iv["lo"], iv["hi"], iv["lo2"], iv["hi2"])))
+                        / width)
+    if entry["success"] != r.success:
+        changed.append("success")
+    return worst, changed
+
+
+def _refit_log_entry(entry):
+    from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
+    alpha, beta, kind, noise = entry["row"]
+    key = (alpha, beta)
+    if key not in _CURVES:
+        _CURVES[key] = truth_curve(alpha, beta)
+    tg, u = _CURVES[key]
+    t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
+    y = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u) \
+        + np.random.default_rng(entry["seed"]).normal(0.0, noise * H_END, t.size)
+    c0 = time.process_time()
+    r = fit(t, y, partial=kind == "partial")
+    cpu = time.process_time() - c0
+    return entry, cpu, answer_shift(entry, r)
+
+
+_CURVES = {}
+#: an interval endpoint counts as the same answer within this fraction of the logged width
+ANSWER_TOL = 0.01
+
+
+def bench_answers(log_path, per_row, jobs=1, kinds=("complete", "partial")):
+    """Refit the coverage log's cases (the first per_row seeds of each row) and compare every
+    alpha / beta interval endpoint with the logged one; prints a table and returns the
+    number of cases beyond ANSWER_TOL of the width (or with a changed verdict)."""
+    cases = log_cases(log_path, per_row, kinds)
+    print(f"## 8. The same answers: {len(cases)} cases of {log_path} refitted (endpoint shift / logged width)\n")
+    if jobs > 1:
+        import multiprocessing
+        with multiprocessing.get_context("fork").Pool(jobs) as pool:
+            out = pool.map(_refit_log_entry, cases, chunksize=1)
+    else:
+        out = [_refit_log_entry(e) for e in cases]
+    rows, bad = {}, 0
+    for entry, cpu, (shift, changed) in out:
+        r = rows.setdefault(tuple(entry["row"]), {"n": 0, "cpu_old": [], "cpu": [], "worst": 0.0, "bad": []})
+        r["n"] += 1
+        r["cpu_old"].append(entry["cpu_s"])
+        r["cpu"].append(cpu)
+        r["worst"] = max(r["worst"], shift)
+        if shift > ANSWER_TOL or changed:
+            r["bad"].append(f"seed {entry['seed']}: {shift:.1%}" + (f" ({', '.join(changed)} changed)" if changed else ""))
+            bad += 1
+    table(["alpha, beta*, record, noise", "cases", "log CPU s (median)", "CPU s now (median)", "largest shift / width",
+           "beyond 1 %"],
+          [[f"{k[0]}, {k[1]}, {k[2]}, {100 * k[3]:g} %", str(v["n"]), f"{np.median(v['cpu_old']):.2f}",
+            f"{np.median(v['cpu']):.2f}", f"{v['worst']:.2%}", "; ".join(v["bad"]) or "none"] for k, v in rows.items()])
+    print(f"{bad} of {len(cases)} cases beyond {ANSWER_TOL:.0%} of the width or with a changed verdict "
+          f"(the log's CPU times: another load)\n")
+    return bad
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m fracosc.bench", description=__doc__.splitlines()[0])
     p.add_argument("--max-N", type=float, default=1e6, help="largest N in the tables (default 1e6)")
     p.add_argument("--repeat", type=int, default=3, help="best of this many timings (default 3)")
-    p.add_argument("--only", choices=("all", "speed", "before-after"), default="all",
+    p.add_argument("--only", choices=("all", "speed", "before-after", "answers"), default="all",
                    help="speed: only tables 5 and 6 (speed before/after, bulk fits); "
                         "before-after: only table 7 (fit and 1e6 solve against the baseline commit)")
     p.add_argument("--replicates", type=int, default=3, help="records per row of table 7 (default 3)")
+    p.add_argument("--per-row", type=int, default=3,
+                   help="table 8 (--only answers): refit this many of each coverage-log row's cases (default 3)")
+    p.add_argument("--kinds", default="complete,partial", help="table 8: record kinds (default complete,partial)")
+    p.add_argument("--jobs", type=int, default=1, help="table 8: worker processes (default 1)")
     args = p.parse_args(argv)
     max_N = int(args.max_N)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
@@ -375,6 +467,11 @@ def main(argv=None):
         bench_before_after(args.replicates)
         print(f"total {time.perf_counter() - t0:.0f} s")
         return
+    if args.only == "answers":
+        log = os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl")
+        bad = bench_answers(log, args.per_row, args.jobs, tuple(args.kinds.split(",")))
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        raise SystemExit(1 if bad else 0)
     if args.only == "speed":
         bench_issue13_speed(max_N)
         bench_bulk_fits()

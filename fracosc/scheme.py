@@ -209,14 +209,42 @@ def dense_system(alpha, beta, N, T=1.0, h_end=1.0, f=None):
 _FFT_CALLS = [0]   # FFTs of the fast path since import (read by fracosc.bench; not thread-safe)
 
 
+def _pocketfft():
+    """scipy.fft's own pocketfft module, called directly (its r2c / c2r skip scipy.fft's
+    argument handling, about 15 us a call: as much as a transform of a few thousand points),
+    or None when this scipy's module does not give scipy.fft's results bit for bit."""
+    try:
+        from scipy.fft._pocketfft import pypocketfft as pp
+        x = np.zeros(16)
+        x[:11] = np.linspace(-1.0, 2.0, 11) ** 3
+        X = pp.r2c(x, (0,), True, 0, None, 1)
+        if np.array_equal(X, scipy.fft.rfft(x[:11], 16)) and \
+                np.array_equal(pp.c2r(X, (0,), 16, False, 2, None, 1), scipy.fft.irfft(X, 16)):
+            return pp
+    except Exception:   # noqa: BLE001 (any failure: use the public scipy.fft)
+        pass
+    return None
+
+
+_PP = _pocketfft()
+
+
 def _rfft(x, n):
+    """scipy.fft.rfft(x, n) on one thread (x zero-padded to n; len(x) <= n)."""
     _FFT_CALLS[0] += 1
-    return scipy.fft.rfft(x, n, workers=1)
+    if _PP is None or x.size > n:
+        return scipy.fft.rfft(x, n, workers=1)
+    buf = np.zeros(n)
+    buf[:x.size] = x
+    return _PP.r2c(buf, (0,), True, 0, None, 1)
 
 
 def _irfft(X, n):
+    """scipy.fft.irfft(X, n) on one thread (X of length n // 2 + 1)."""
     _FFT_CALLS[0] += 1
-    return scipy.fft.irfft(X, n, workers=1)
+    if _PP is None or X.size != n // 2 + 1:
+        return scipy.fft.irfft(X, n, workers=1)
+    return _PP.c2r(X, (0,), n, False, 2, None, 1)
 
 
 def _dot(a, b):
@@ -365,16 +393,59 @@ def _cg(apply, g, rtol, y0=None):
 #: shifts theta of the preconditioner B = L + theta sqrt(c) I tried (the one with the smallest
 #: spread of the symbol ratio is used; theta = 1 gives the bound kappa <= 2)
 _THETAS = (0.5, 0.7, 1.0)
+#: above this many symbol values the shift is chosen by a model CG run (`_predicted_iterations`)
+#: among _THETAS_LARGE; below it the spread proxy is used (cheaper than the iterations it would save)
+_PREDICT_FROM = 8192
+_THETAS_LARGE = (1.0, 0.7, 0.5, 0.35)
+_PREDICT_POINTS = 4096     # symbol values of the model CG run (every k-th of the FFT grid)
 
 
-def _choose_theta(l_spec, c):
-    """theta of `_THETAS` minimising max/min over the FFT grid of the symbol ratio
-    (|l^|^2 + c) / |l^ + theta sqrt(c)|^2 of A = L^T L + c I to the preconditioner B^T B:
-    a proxy for the condition number of the preconditioned system (measured: 9-10 CG
-    iterations instead of 12-14 at alpha 0.2-0.8, beta <= 3; theta = 1 stays best at
-    alpha = 1 and large beta). The choice changes only the iteration count, not the solution."""
+def _symbol_ratio(l_spec, c, theta):
+    """(|l^|^2 + c) / |l^ + theta sqrt(c)|^2: the symbol of B^-T A B^-1 on the FFT grid (A =
+    L^T L + c I, B = L + theta sqrt(c) I), the circulant approximation of its eigenvalues."""
+    a2 = l_spec.real ** 2 + l_spec.imag ** 2
+    return (a2 + c) / (a2 + (2.0 * theta * math.sqrt(c)) * l_spec.real + theta * theta * c)
+
+
+def _predicted_iterations(ratio, rtol, weight=None, maxiter=60):
+    """CG iterations to reach rtol on the diagonal system diag(ratio) y = sqrt(weight): a model
+    of the preconditioned system by its symbol, weight = the number of grid frequencies each
+    value stands for (measured: within 1 of the true count)."""
+    y_r = np.ones_like(ratio) if weight is None else np.sqrt(weight)
+    d = y_r.copy()
+    rr = float(y_r @ y_r)
+    stop = rtol * rtol * rr
+    for k in range(1, maxiter + 1):
+        md = ratio * d
+        step = rr / float(d @ md)
+        y_r -= step * md
+        rr_new = float(y_r @ y_r)
+        if rr_new <= stop:
+            return k
+        d *= rr_new / rr
+        d += y_r
+        rr = rr_new
+    return maxiter
+
+
+def _choose_theta(l_spec, c, rtol=CG_RTOL):
+    """theta of the preconditioner shift q = theta sqrt(c). Large grids (more than
+    _PREDICT_FROM symbol values): the theta of _THETAS_LARGE with the fewest iterations of a
+    model CG run on the symbol ratio of A to B^T B (`_predicted_iterations`; at N = 1e6 7-8
+    iterations instead of 9-10 at alpha 0.2-0.6). Smaller grids: the theta of _THETAS
+    minimising max/min of that ratio over the FFT grid (9-10 iterations instead of 12-14 at
+    alpha 0.2-0.8, beta <= 3; theta = 1 stays best at alpha = 1 and large beta). The choice
+    changes only the iteration count, not the solution."""
     if c == 0.0:
         return 1.0
+    if l_spec.size > _PREDICT_FROM:
+        # every low frequency (where c matters), then every k-th, each standing for k values
+        k = max(1, (l_spec.size - _PREDICT_POINTS) // _PREDICT_POINTS)
+        idx = np.concatenate([np.arange(_PREDICT_POINTS), np.arange(_PREDICT_POINTS, l_spec.size, k)])
+        weight = np.where(idx < _PREDICT_POINTS, 1.0, float(k))
+        sub = l_spec[idx]
+        its = [_predicted_iterations(_symbol_ratio(sub, c, th), rtol, weight) for th in _THETAS_LARGE]
+        return _THETAS_LARGE[int(np.argmin(its))]   # ties: the larger theta (first)
     s = math.sqrt(c)
     a2 = l_spec.real ** 2 + l_spec.imag ** 2
     num = a2 + c
@@ -425,7 +496,7 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs, setup=None, x_w0=None):
     if pre is not None and (pre[0] == c or (pre[0] > 0 and _REUSE_C[0] <= c / pre[0] <= _REUSE_C[1])):
         q, Binv = pre[1], pre[2]
     else:
-        q = _choose_theta(l_spec, c) * math.sqrt(c)
+        q = _choose_theta(l_spec, c, 0.25 * residual_target(N)) * math.sqrt(c)
         b_seq = l_full[:n].copy()
         b_seq[0] += q
         Binv = _LowerToeplitz(_series_inverse(b_seq))
