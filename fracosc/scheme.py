@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import math
 import numbers
 import os
+import threading
 import warnings
 
 import numpy as np
@@ -120,10 +121,28 @@ def _pow_p(m, p):
 
 def first_differences(p, M):
     """d_m = (m+1)**p - m**p for m = 0..M-1 (d_0 = 1), without cancellation."""
-    m = np.arange(M, dtype=float)
     d = np.ones(M)
-    mm = m[1:]
-    d[1:] = mm ** p * np.expm1(p * np.log1p(1.0 / mm))
+    mm = np.arange(1, min(M, _SERIES_FROM), dtype=float)
+    d[1:1 + mm.size] = mm ** p * np.expm1(p * np.log1p(1.0 / mm))
+    # from m = 32 on: m**p sum_k C(p, k) m**-k by Horner in 1/m (12 terms below m = 1024,
+    # 6 from there: the rest below 1e-17 of the first)
+    coefs, coef = [], 1.0
+    for k in range(12):
+        coef *= (p - k) / (k + 1)
+        coefs.append(coef)
+    for lo_m, hi_m, n_terms in ((_SERIES_FROM, min(M, 1024), 12), (1024, M, 6)):
+        if hi_m <= lo_m:
+            continue
+        m = np.arange(lo_m, hi_m, dtype=float)
+        x = np.reciprocal(m)
+        series = np.full_like(m, coefs[n_terms - 1])
+        for c_k in coefs[n_terms - 2::-1]:
+            series *= x
+            series += c_k
+        series *= x
+        np.power(m, p, out=m)
+        m *= series
+        d[lo_m:hi_m] = m
     return d
 
 
@@ -140,19 +159,31 @@ def l_sequence(alpha, M):
     m_direct = np.arange(1, min(M, _SERIES_FROM))
     l[1:1 + m_direct.size] = _pow_p(m_direct + 1, p) - 2.0 * _pow_p(m_direct, p) + _pow_p(m_direct - 1, p)
     if M > _SERIES_FROM:
-        m = np.arange(_SERIES_FROM, M, dtype=float)
-        x2 = 1.0 / (m * m)
-        coef, j = 1.0, 0
-        series = np.zeros_like(m)
-        power = np.ones_like(m)
-        for k in range(1, 9):  # C(p, 2k) x**(2k); x**2 <= 1/1024, 8 terms reach < 1e-20
+        coefs, coef, j = [], 1.0, 0
+        for k in range(1, 9):  # C(p, 2k), k = 1..8
             for _ in range(2):
                 coef *= (p - j) / (j + 1)
                 j += 1
-            power *= x2
-            series += coef * power
-        l[_SERIES_FROM:] = 2.0 * m ** p * series
-    return l / gamma(2.0 - alpha)
+            coefs.append(coef)
+        # sum_k C(p, 2k) x**(2k) by Horner in x**2: 8 terms below m = 1024 (x**2 <= 1/1024,
+        # the rest < 1e-20), 4 from m = 1024 on (x**2 <= 1e-6: the rest < 1e-24 of the first)
+        for lo_m, hi_m, n_terms in ((_SERIES_FROM, min(M, 1024), 8), (1024, M, 4)):
+            if hi_m <= lo_m:
+                continue
+            m = np.arange(lo_m, hi_m, dtype=float)
+            x2 = m * m
+            np.reciprocal(x2, out=x2)
+            series = np.full_like(m, coefs[n_terms - 1])
+            for c_k in coefs[n_terms - 2::-1]:
+                series *= x2
+                series += c_k
+            series *= x2
+            np.power(m, p, out=m)
+            m *= series
+            l[lo_m:hi_m] = m
+            l[lo_m:hi_m] *= 2.0
+    l /= gamma(2.0 - alpha)
+    return l
 
 
 def w_last_column(alpha, N):
@@ -229,13 +260,27 @@ def _pocketfft():
 _PP = _pocketfft()
 
 
+_BUFFERS = threading.local()   # per thread: {n: [zero-padded input buffer, length written]}
+
+
 def _rfft(x, n):
     """scipy.fft.rfft(x, n) on one thread (x zero-padded to n; len(x) <= n)."""
     _FFT_CALLS[0] += 1
     if _PP is None or x.size > n:
         return scipy.fft.rfft(x, n, workers=1)
-    buf = np.zeros(n)
+    bufs = getattr(_BUFFERS, "d", None)
+    if bufs is None:
+        bufs = _BUFFERS.d = {}
+    if n not in bufs:
+        if len(bufs) >= 8:
+            bufs.clear()
+        bufs[n] = [np.zeros(n), 0]
+    entry = bufs[n]
+    buf, written = entry
     buf[:x.size] = x
+    if written > x.size:
+        buf[x.size:written] = 0.0
+    entry[1] = x.size
     return _PP.r2c(buf, (0,), True, 0, None, 1)
 
 
@@ -272,7 +317,9 @@ class _LowerToeplitz:
     def matvec(self, x):
         if self.dense is not None:
             return self.dense @ x
-        return _irfft(self.spec * _rfft(x, self.nfft), self.nfft)[:self.n]
+        X = _rfft(x, self.nfft)
+        X *= self.spec
+        return _irfft(X, self.nfft)[:self.n]
 
     def rmatvec(self, x):  # transpose: J L J with J the reversal
         if self.dense is not None:
@@ -283,7 +330,10 @@ class _LowerToeplitz:
 def _series_inverse(c):
     """First column of the inverse of the lower-triangular Toeplitz matrix of c: the first
     min(n, 256) coefficients by a dense triangular solve (exact), then Newton steps
-    y <- y - y (c y - 1), each doubling the number of exact coefficients (FFT)."""
+    y <- y - y (c y - 1), each doubling the number of exact coefficients (FFT). Both products
+    of a step are cyclic of length >= m (the new number of coefficients): the wrapped-around
+    terms fall on coefficients below len(y) of c y, which the step does not use, and beyond
+    m - 2 of e y, which do not exist (5 FFTs of length m a step, not 1.5 m)."""
     n = c.size
     m0 = min(n, _DENSE_TOEPLITZ_MAX)
     e1 = np.zeros(m0)
@@ -291,8 +341,8 @@ def _series_inverse(c):
     y = scipy.linalg.solve_triangular(scipy.linalg.toeplitz(c[:m0], np.zeros(m0)), e1, lower=True)
     while y.size < n:
         m = min(2 * y.size, n)
-        nfft = scipy.fft.next_fast_len(m + y.size - 1, real=True)
-        spec_y = _rfft(y, nfft)                   # shared by both products (5 FFTs a step)
+        nfft = scipy.fft.next_fast_len(m, real=True)
+        spec_y = _rfft(y, nfft)                   # shared by both products
         e = _irfft(_rfft(c[:m], nfft) * spec_y, nfft)[y.size:m]   # c*y = 1 + O(x^len(y))
         y = np.concatenate([y, -_irfft(_rfft(e, nfft) * spec_y, nfft)[:m - y.size]])
     return y
@@ -494,28 +544,39 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs, setup=None, x_w0=None):
     l_full, w, v, L, l_spec = setup["l_full"], setup["w"], setup["v"], setup["L"], setup["l_spec"]
     pre = setup["precond"]
     if pre is not None and (pre[0] == c or (pre[0] > 0 and _REUSE_C[0] <= c / pre[0] <= _REUSE_C[1])):
-        q, Binv = pre[1], pre[2]
+        q, Binv, g_w = pre[1], pre[2], pre[3]
     else:
         q = _choose_theta(l_spec, c, 0.25 * residual_target(N)) * math.sqrt(c)
         b_seq = l_full[:n].copy()
         b_seq[0] += q
-        Binv = _LowerToeplitz(_series_inverse(b_seq))
-        setup["precond"] = (c, q, Binv)
+        y_inv = _series_inverse(b_seq)
+        Binv = _LowerToeplitz(y_inv)
+        # B^-T w without FFTs: w = -J d (J the reversal) with d_m = (m+1)**p - m**p (eq. 18, / Gamma)
+        # the partial sums of l (eq. 17): d = S l, S the lower-triangular matrix of ones, and
+        # Toeplitz lower-triangular matrices commute, so B^-1 d = S B^-1 L e_0 = S (e_0 - q B^-1 e_0)
+        # and B^-T w = -J B^-1 d = -J cumsum(e_0 - q y_inv)
+        e = -q * y_inv
+        e[0] += 1.0
+        g_w = -np.cumsum(e)[::-1]
+        setup["precond"] = (c, q, Binv, g_w)
     cq = q * q + c
 
     def apply_M(y):                               # B^-T (L^T L + c I) B^-1 y
         u = Binv.matvec(y)
-        out = Binv.rmatvec(q * y - cq * u)
-        out -= y - q * u
-        out *= -1.0
-        return out
+        z = u * (-cq)
+        z += q * y
+        out = Binv.rmatvec(z)                     # M y = y - q u - B^-T (q y - cq u)
+        u *= -q
+        u += y
+        u -= out
+        return u
 
     rtol = 0.25 * residual_target(N)
     iterations = []
 
-    def solve_A(r, x0=None):                      # (L^T L + c I)^-1 r, from x0 (None: 0)
+    def solve_A(r, x0=None, g=None):              # (L^T L + c I)^-1 r, from x0 (None: 0); g = B^-T r
         y0 = None if x0 is None else L.matvec(x0) + q * x0     # y = B x
-        y, its = _cg(apply_M, Binv.rmatvec(r), rtol, y0)
+        y, its = _cg(apply_M, Binv.rmatvec(r) if g is None else g, rtol, y0)
         iterations.append(its)
         return Binv.matvec(y)
 
@@ -526,7 +587,7 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs, setup=None, x_w0=None):
     # Sherman-Morrison for the column w(k, N): with x_w = A^{-1} w, A_full^{-1} r = z - x_w
     # (v.z) / (1 + v.x_w), z = A^{-1} r; without forcing x = -x_w l_0 h_end / (1 + v.x_w)
     # (a plain scaling of x_w: no cancellation, one CG solve).
-    x_w = solve_A(w, x_w0)
+    x_w = solve_A(w, x_w0, g_w)
     vw = _dot(v, x_w)
     denominator = 1.0 + vw                        # det(full) / det(L^T L + c I); > 0 in all tests
     if not abs(denominator) > 1e-12 * (1.0 + abs(vw)):
