@@ -12,9 +12,14 @@ Prints, as Markdown tables:
   5. the speed table of the faster solver: N = 1e3..1e6, CPU time (time.process_time), FFT work in
      full-size FFTs (machine independent), CG iterations, error against the exact solution,
      beside the numbers of the solver before its rework (measured, printed as constants);
-  6. the CPU time of fit(..., profile=False) on DEM-like records (bulk analysis).
+  6. the CPU time of fit(..., profile=False) on DEM-like records (bulk analysis);
+  7. before / round 1 / now: the default fit (complete and partial records) and the N = 1e6 solve
+     (CPU s and in full-size FFT pairs), the test-suite wall times (measured by hand);
+  8. the same answers: the coverage log's cases refitted, every identified alpha / beta interval
+     endpoint against the logged one and against the round-1 commit's fit (--only answers; exit 1
+     when a case moved by more than 1 % of the width against the reference).
 Timings 1-4 are wall-clock best-of-k on a shared machine; the load average is printed.
-Options: --max-N (default 1e6), --repeat (default 3).
+Options: --max-N (default 1e6), --repeat (default 3), --only, --replicates, --per-row, --jobs.
 """
 import argparse
 import os
@@ -274,8 +279,13 @@ def bench_bulk_fits():
     table(["fit", "records", "mean CPU s", "median", "max", "success"], rows)
 
 
-#: the code before the fit's shared operator and warm-started CG: commit of the "before" columns
+#: the code before the speed work (commit of the "before" columns) and after its first round
+#: (shared operator, warm-started CG: the "round 1" columns)
 BASELINE_COMMIT = "6fa2f37"
+ROUND1_COMMIT = "6093fcf"
+#: CPU s of one full-size rfft+irfft pair at N = 1e6 on one idle core (measured by hand; the
+#: "idle s" column of table 7 is the solve's CPU in pairs of the same run x this)
+IDLE_PAIR_S = 0.063
 #: wall times of the test suite, {target: (before, after)} in s, measured by hand (not rerun by
 #: `make bench`): make test 505 s on main (8 min 25 s); the fracosc fit test files 482 s wall
 #: under load 5-7 on 2 cores (test_fracosc_fit/_issue13/_cli); None: not measured yet
@@ -283,78 +293,90 @@ TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (5
                "make test-fast": (None, None)}
 
 
-def _baseline_package(tmp):
-    """Import the fracosc of BASELINE_COMMIT (from git) as `fracosc_baseline`; None without git."""
+def _baseline_package(tmp, commit=BASELINE_COMMIT):
+    """Import the fracosc of `commit` (from git) as `fracosc_<commit>`; None without git."""
     import importlib
     import subprocess
     import sys
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    dest = os.path.join(tmp, "fracosc_baseline")
+    dest = os.path.join(tmp, f"fracosc_{commit}")
     os.makedirs(dest, exist_ok=True)
     for name in ("__init__.py", "exact.py", "fitting.py", "regime.py", "scheme.py"):
-        r = subprocess.run(["git", "-C", repo, "show", f"{BASELINE_COMMIT}:fracosc/{name}"], capture_output=True)
+        r = subprocess.run(["git", "-C", repo, "show", f"{commit}:fracosc/{name}"], capture_output=True)
         if r.returncode != 0:
             return None
         with open(os.path.join(dest, name), "wb") as fh:
             fh.write(r.stdout)
-    sys.path.insert(0, tmp)
-    return importlib.import_module("fracosc_baseline")
+    if tmp not in sys.path:
+        sys.path.insert(0, tmp)
+    return importlib.import_module(f"fracosc_{commit}")
 
 
 def bench_before_after(replicates=3):
-    """Fit and 1e6-solve CPU times of BASELINE_COMMIT and of this tree, interleaved in one
-    process (the same machine state): median over the coverage bench's records."""
+    """Fit and 1e6-solve CPU times of BASELINE_COMMIT, ROUND1_COMMIT and this tree, interleaved
+    in one process (the same machine state): median over the coverage bench's records; the
+    solves also in units of one full-size rfft+irfft pair timed beside them (load-independent)."""
     import statistics
     import tempfile
     from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
-    print(f"## 7. Before ({BASELINE_COMMIT}) / after: default fit (honest intervals) and the N = 1e6 solve\n")
+    print(f"## 7. Before ({BASELINE_COMMIT}), round 1 ({ROUND1_COMMIT}) and now: default fit (honest "
+          f"intervals) and the N = 1e6 solve\n")
     with tempfile.TemporaryDirectory() as tmp:
-        old = _baseline_package(tmp)
-        if old is None:
-            print(f"(git or commit {BASELINE_COMMIT} not available: no before column)\n")
+        versions = [(c, _baseline_package(tmp, c)) for c in (BASELINE_COMMIT, ROUND1_COMMIT)]
+        for c, mod in versions:
+            if mod is None:
+                print(f"(git or commit {c} not available: no column for it)\n")
+        versions = [(c, mod) for c, mod in versions if mod is not None] + [("now", None)]
         rows = []
         for kind in ("complete", "partial"):
-            t_old, t_new, dev = [], [], 0.0
+            times = {c: [] for c, _ in versions}
+            dev = 0.0
             for alpha, beta in ((0.99, 3.6), (0.72, 3.1), (0.5, 1.0), (0.2, 0.5)):
                 tg, u = truth_curve(alpha, beta)
                 t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
                 clean = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u)
                 for seed in range(replicates):
                     y = clean + np.random.default_rng(seed).normal(0.0, 0.005 * H_END, t.size)
-                    c0 = time.process_time()
-                    r = fit(t, y, partial=kind == "partial")
-                    t_new.append(time.process_time() - c0)
-                    if old is not None:
+                    results = {}
+                    for c, mod in versions:
                         c0 = time.process_time()
-                        r0 = old.fit(t, y, partial=kind == "partial")
-                        t_old.append(time.process_time() - c0)
-                        for name in ("alpha", "beta"):
-                            a, b = r0.intervals[name], r.intervals[name]
-                            if a.get("lo") is not None and b.get("lo") is not None and a["hi"] > a["lo"]:
-                                dev = max(dev, max(abs(a[k] - b[k]) for k in ("lo", "hi", "lo2", "hi2"))
-                                          / (a["hi"] - a["lo"]))
+                        results[c] = (fit if mod is None else mod.fit)(t, y, partial=kind == "partial")
+                        times[c].append(time.process_time() - c0)
+                    r, r0 = results["now"], results[versions[0][0]]
+                    for name in ("alpha", "beta"):
+                        a, b = r0.intervals[name], r.intervals[name]
+                        if a.get("lo") is not None and b.get("lo") is not None and a["hi"] > a["lo"]:
+                            dev = max(dev, max(abs(a[k] - b[k]) for k in ("lo", "hi", "lo2", "hi2"))
+                                      / (a["hi"] - a["lo"]))
             goal = "0.3" if kind == "complete" else "1"
-            rows.append([f"fit, {kind} 200-point record ({len(t_new)} fits)",
-                         f"{statistics.median(t_old):.2f}" if t_old else "-", f"{statistics.median(t_new):.2f}",
-                         f"<= {goal}", f"{dev:.1e}" if t_old else "-"])
+            rows.append([f"fit, {kind} 200-point record ({len(times['now'])} fits)"]
+                        + [f"{statistics.median(times[c]):.2f}" for c, _ in versions] + ["-", f"<= {goal}",
+                                                                                          f"{dev:.1e}"])
         for alpha, beta in ((1.0, 10.0), (0.6, 2.0), (0.2, 0.5)):
-            tn, to = [], []
+            cpu = {c: [] for c, _ in versions}
+            pairs = []
             for _ in range(2):
-                c0 = time.process_time()
-                solve(alpha, beta, N=10 ** 6)
-                tn.append(time.process_time() - c0)
-                if old is not None:
+                pairs.append(fft_pair_time(10 ** 6, 2))
+                for c, mod in versions:
                     c0 = time.process_time()
-                    old.solve(alpha, beta, N=10 ** 6)
-                    to.append(time.process_time() - c0)
-            rows.append([f"solve({alpha:g}, {beta:g}, N=1e6)", f"{min(to):.2f}" if to else "-", f"{min(tn):.2f}",
-                         "<= 1.5", "-"])
+                    (solve if mod is None else mod.solve)(alpha, beta, N=10 ** 6)
+                    cpu[c].append(time.process_time() - c0)
+            pair = min(pairs)
+            now_pairs = min(cpu["now"]) / pair
+            rows.append([f"solve({alpha:g}, {beta:g}, N=1e6)"]
+                        + [f"{min(cpu[c]):.2f} ({min(cpu[c]) / pair:.1f} pairs)" for c, _ in versions]
+                        + [f"{now_pairs * IDLE_PAIR_S:.2f}", "<= 1.5", "-"])
     for name, (before, after) in TEST_WALL_S.items():
-        rows.append([name + " (wall, measured by hand)", f"{before:.0f}" if before else "-",
-                     f"{after:.0f}" if after else "-", "<= 300" if name == "make test" else
-                     ("<= 60" if name == "make test-fast" else "-"), "-"])
-    table(["what", "before CPU s (median)", "after CPU s (median)", "goal s", "max endpoint shift / width"], rows)
-    print("Both columns in one process, alternating; noise 0.5 % of h_end, seeds 0..replicates-1.\n")
+        rows.append([name + " (wall, measured by hand)", f"{before:.0f}" if before else "-"]
+                    + ["-"] * (len(versions) - 2) + [f"{after:.0f}" if after else "-", "-",
+                                                      "<= 300" if name == "make test" else
+                                                      ("<= 60" if name == "make test-fast" else "-"), "-"])
+    table(["what"] + [f"CPU s {c}" for c, _ in versions] + ["idle s (pairs x %.3f)" % IDLE_PAIR_S, "goal s",
+                                                             "max endpoint shift / width"], rows)
+    print(f"CPU: median over the fits (fits), best of 2 (solves); all columns in one process, alternating.\n"
+          f"pairs: the solve's CPU over that of one rfft+irfft pair of full size timed in the same run (the\n"
+          f"load inflates both alike); idle s: pairs x {IDLE_PAIR_S} s, the pair on one idle core. Fits: noise\n"
+          f"0.5 % of h_end, seeds 0..replicates-1; shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n")
 
 
 def log_cases(log_path, per_row, kinds=("complete", "partial")):
@@ -369,31 +391,46 @@ def log_cases(log_path, per_row, kinds=("complete", "partial")):
     return [e for key in rows for e in sorted(rows[key], key=lambda e: e["seed"])[:per_row]]
 
 
-def answer_shift(entry, r):
-    """(largest |endpoint now - endpoint in the log| / log width over alpha, beta's four
-    endpoints, names whose identification changed): 0 when every endpoint is the same."""
+def _iv(name, r):
+    """(lo, hi, lo2, hi2) of a FitResult's or a log entry's interval of `name`, or None when the
+    fit failed or the parameter is not identified (its interval is then not an answer)."""
+    if isinstance(r, dict):
+        e = r.get(name)
+        ok = r["success"] and e and e.get("iv") is not None and name not in r["not_identified"]
+        return tuple(e["iv"]) if ok else None
+    iv = r.intervals.get(name, {})
+    if not r.success or name in r.not_identified or iv.get("lo") is None:
+        return None
+    return iv["lo"], iv["hi"], iv["lo2"], iv["hi2"]
+
+
+def answer_shift(ref, r):
+    """(largest |endpoint of r - endpoint of ref| / ref's 68 % width over the four endpoints of
+    alpha and beta identified in both, what changed: "success" or a parameter identified in one
+    and not in the other). ref: a coverage-log entry or a FitResult."""
     worst, changed = 0.0, []
-    for name in ("alpha", "beta"):
-        old = entry.get(name)
-        now_noid = name in r.not_identified
-        if (name in entry["not_identified"]) != now_noid:
-            changed.append(name)
-        if not old or old.get("iv") is None or not r.success or not entry["success"]:
-            continue
-        iv = r.intervals[name]
-        if iv.get("lo") is None:
-            changed.append(name)
-            continue
-        width = old["iv"][1] - old["iv"][0]
-        if width > 0:
-            worst = max(worst, max(abs(a - b) for a, b in zip(old["iv"], (iv["lo"], iv["hi"], iv["lo2"], iv["hi2"])))
-                        / width)
-    if entry["success"] != r.success:
+    ok = (lambda x: x["success"]) if isinstance(ref, dict) else (lambda x: x.success)
+    if ok(ref) != r.success:
         changed.append("success")
+    for name in ("alpha", "beta"):
+        a, b = _iv(name, ref), _iv(name, r)
+        if (a is None) != (b is None) and ok(ref) and r.success:
+            changed.append(name)
+        if a is None or b is None or not a[1] > a[0]:
+            continue
+        worst = max(worst, max(abs(x - y) for x, y in zip(a, b)) / (a[1] - a[0]))
     return worst, changed
 
 
-def _refit_log_entry(entry):
+_CURVES = {}
+#: an interval endpoint counts as the same answer within this fraction of the logged width
+ANSWER_TOL = 0.01
+_REF = {}
+
+
+def _refit_log_entry(entry, reference=None):
+    """(entry, CPU s now, (shift, changed) against the log[, the same for `reference`, a
+    fracosc package of another commit, and now against it])."""
     from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
     alpha, beta, kind, noise = entry["row"]
     key = (alpha, beta)
@@ -406,42 +443,69 @@ def _refit_log_entry(entry):
     c0 = time.process_time()
     r = fit(t, y, partial=kind == "partial")
     cpu = time.process_time() - c0
-    return entry, cpu, answer_shift(entry, r)
+    if reference is None:
+        return entry, cpu, answer_shift(entry, r)
+    r0 = reference.fit(t, y, partial=kind == "partial")
+    return entry, cpu, answer_shift(entry, r), answer_shift(entry, r0), answer_shift(r0, r)
 
 
-_CURVES = {}
-#: an interval endpoint counts as the same answer within this fraction of the logged width
-ANSWER_TOL = 0.01
+def _refit_with_reference(entry):
+    return _refit_log_entry(entry, _REF.get("mod"))
 
 
-def bench_answers(log_path, per_row, jobs=1, kinds=("complete", "partial")):
+def bench_answers(log_path, per_row, jobs=1, kinds=("complete", "partial"), reference=None):
     """Refit the coverage log's cases (the first per_row seeds of each row) and compare every
-    alpha / beta interval endpoint with the logged one; prints a table and returns the
-    number of cases beyond ANSWER_TOL of the width (or with a changed verdict)."""
+    identified alpha / beta interval endpoint with the logged one (and, with reference = a commit,
+    also that commit's fit against the log and now against it); prints a table and returns the
+    number of cases now beyond ANSWER_TOL of the width (or with a changed verdict) against the
+    reference's fit, or against the log without one."""
+    import tempfile
     cases = log_cases(log_path, per_row, kinds)
-    print(f"## 8. The same answers: {len(cases)} cases of {log_path} refitted (endpoint shift / logged width)\n")
-    if jobs > 1:
-        import multiprocessing
-        with multiprocessing.get_context("fork").Pool(jobs) as pool:
-            out = pool.map(_refit_log_entry, cases, chunksize=1)
-    else:
-        out = [_refit_log_entry(e) for e in cases]
+    print(f"## 8. The same answers: {len(cases)} cases of {os.path.basename(log_path)} refitted "
+          f"(endpoint shift / 68 % width)\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        _REF["mod"] = _baseline_package(tmp, reference) if reference else None
+        if reference and _REF["mod"] is None:
+            print(f"(commit {reference} not available: no reference column)\n")
+        if jobs > 1:
+            import multiprocessing
+            with multiprocessing.get_context("fork").Pool(jobs) as pool:
+                out = pool.map(_refit_with_reference, cases, chunksize=1)
+        else:
+            out = [_refit_with_reference(e) for e in cases]
+    with_ref = _REF["mod"] is not None
     rows, bad = {}, 0
-    for entry, cpu, (shift, changed) in out:
-        r = rows.setdefault(tuple(entry["row"]), {"n": 0, "cpu_old": [], "cpu": [], "worst": 0.0, "bad": []})
+    for item in out:
+        entry, cpu, (shift, changed) = item[:3]
+        r = rows.setdefault(tuple(entry["row"]), {"n": 0, "cpu_old": [], "cpu": [], "worst": 0.0, "bad": [],
+                                                  "ref_worst": 0.0, "ref_bad": [], "vs_worst": 0.0, "vs_bad": []})
         r["n"] += 1
         r["cpu_old"].append(entry["cpu_s"])
         r["cpu"].append(cpu)
-        r["worst"] = max(r["worst"], shift)
-        if shift > ANSWER_TOL or changed:
-            r["bad"].append(f"seed {entry['seed']}: {shift:.1%}" + (f" ({', '.join(changed)} changed)" if changed else ""))
-            bad += 1
-    table(["alpha, beta*, record, noise", "cases", "log CPU s (median)", "CPU s now (median)", "largest shift / width",
-           "beyond 1 %"],
-          [[f"{k[0]}, {k[1]}, {k[2]}, {100 * k[3]:g} %", str(v["n"]), f"{np.median(v['cpu_old']):.2f}",
-            f"{np.median(v['cpu']):.2f}", f"{v['worst']:.2%}", "; ".join(v["bad"]) or "none"] for k, v in rows.items()])
+        checks = [("", shift, changed)]
+        if with_ref:
+            checks += [("ref_", *item[3]), ("vs_", *item[4])]
+        for prefix, sh, ch in checks:
+            r[prefix + "worst"] = max(r[prefix + "worst"], sh)
+            if sh > ANSWER_TOL or ch:
+                r[prefix + "bad"].append(f"s{entry['seed']} {sh:.1%}" + (f" ({', '.join(ch)})" if ch else ""))
+        decisive = r["vs_bad" if with_ref else "bad"]
+        bad += bool(decisive) and decisive[-1].startswith(f"s{entry['seed']} ")
+    header = ["alpha, beta*, record, noise", "cases", "CPU s now (median)", "now vs log: largest", "beyond 1 %"]
+    if with_ref:
+        header += [f"{reference} vs log: largest", "beyond 1 %", f"now vs {reference}: largest", "beyond 1 %"]
+    body = []
+    for k, v in rows.items():
+        row = [f"{k[0]}, {k[1]}, {k[2]}, {100 * k[3]:g} %", str(v["n"]), f"{np.median(v['cpu']):.2f}",
+               f"{v['worst']:.2%}", "; ".join(v["bad"]) or "none"]
+        if with_ref:
+            row += [f"{v['ref_worst']:.2%}", "; ".join(v["ref_bad"]) or "none", f"{v['vs_worst']:.2%}",
+                    "; ".join(v["vs_bad"]) or "none"]
+        body.append(row)
+    table(header, body)
     print(f"{bad} of {len(cases)} cases beyond {ANSWER_TOL:.0%} of the width or with a changed verdict "
-          f"(the log's CPU times: another load)\n")
+          f"(against {reference if with_ref else 'the log'}). Parameters not identified (in either fit) "
+          f"have no answer to compare; a change of identification is listed.\n")
     return bad
 
 
@@ -457,6 +521,8 @@ def main(argv=None):
                    help="table 8 (--only answers): refit this many of each coverage-log row's cases (default 3)")
     p.add_argument("--kinds", default="complete,partial", help="table 8: record kinds (default complete,partial)")
     p.add_argument("--jobs", type=int, default=1, help="table 8: worker processes (default 1)")
+    p.add_argument("--reference", default=ROUND1_COMMIT,
+                   help=f"table 8: also fit with this commit's fracosc (default {ROUND1_COMMIT}; '' for none)")
     args = p.parse_args(argv)
     max_N = int(args.max_N)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
@@ -469,7 +535,7 @@ def main(argv=None):
         return
     if args.only == "answers":
         log = os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl")
-        bad = bench_answers(log, args.per_row, args.jobs, tuple(args.kinds.split(",")))
+        bad = bench_answers(log, args.per_row, args.jobs, tuple(args.kinds.split(",")), args.reference or None)
         print(f"total {time.perf_counter() - t0:.0f} s")
         raise SystemExit(1 if bad else 0)
     if args.only == "speed":
@@ -484,6 +550,8 @@ def main(argv=None):
     bench_issue13_speed(max_N)
     bench_bulk_fits()
     bench_before_after(args.replicates)
+    bench_answers(os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl"), 1, args.jobs,
+                  tuple(args.kinds.split(",")), args.reference or None)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
     print(f"total {time.perf_counter() - t0:.0f} s; load average {load[0]:.2f} at end")
 

@@ -30,12 +30,14 @@ Structure used by the fast path (x = h*_1..h*_{N-1}, all weights / Gamma(2-alpha
   conjugate gradients with the preconditioner (B^T B)^{-1}, B = L + theta sqrt(c) I
   (lower-triangular Toeplitz, inverted by FFT-based series inversion). Because
   L + L^T is diagonally dominant (l_0 >= sum |l_m|), theta = 1 gives A <= B^T B <= 2 A:
-  condition number at most 2 for every N, alpha and beta; theta in (0.5, 0.7, 1) is picked
-  per solve from the symbol (`_choose_theta`), which saves 2-4 of the 12-14 iterations at
-  alpha < 1. The rank-one term is handled by Sherman-Morrison (one CG solve without
-  forcing, two with); the true residual of eq. (16) is checked once, with iterative
-  refinement only when it is above `residual_target(N)`.
-  Cost O(N log N) time, O(N) memory.
+  condition number at most 2 for every N, alpha and beta; theta is picked per solve from
+  the symbol (`_choose_theta`), which saves 2-5 of the 12-14 iterations at alpha < 1. The
+  rank-one term is handled by Sherman-Morrison (one CG solve without forcing, two with);
+  its right-hand side B^-T w comes from the inverse series without FFTs. The true residual
+  of eq. (16) is checked once, with iterative refinement only when it is above
+  `residual_target(N)`. Cost O(N log N) time, O(N) memory; an unforced solve at N = 1e6
+  takes 4 full-size FFTs per CG iteration (7-8 at alpha < 1, 3 at alpha = 1) and about 13
+  more (the symbol, the series inverse, the final product and the true residual).
 """
 from dataclasses import dataclass
 import math

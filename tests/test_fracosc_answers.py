@@ -1,0 +1,46 @@
+"""The speed work keeps the answers: fits of cases from the coverage log (fracosc/coverage_log.jsonl,
+made before it) give every alpha / beta interval endpoint within 1 % of the logged interval's
+width, the same identification and the same success."""
+from pathlib import Path
+
+import pytest
+
+from fracosc.bench import ANSWER_TOL, _refit_log_entry, log_cases
+
+LOG = Path(__file__).resolve().parents[1] / "fracosc" / "coverage_log.jsonl"
+
+
+def _cases(kind, per_row, alphas):
+    return [e for e in log_cases(LOG, per_row, (kind,)) if e["row"][0] in alphas]
+
+
+def _check(entry):
+    _, _, (shift, changed) = _refit_log_entry(entry)[:3]
+    assert not changed, f"{entry['row']} seed {entry['seed']}: {changed} changed"
+    assert shift <= ANSWER_TOL, f"{entry['row']} seed {entry['seed']}: endpoint shift {shift:.2%} of the width"
+
+
+@pytest.mark.parametrize("entry", _cases("complete", 1, (0.99, 0.72)), ids=lambda e: f"{e['row']}-s{e['seed']}")
+def test_complete_record_intervals_as_logged(entry):
+    _check(entry)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("entry", _cases("complete", 2, (0.5, 0.2)) + _cases("partial", 1, (0.72, 0.5)),
+                         ids=lambda e: f"{e['row']}-s{e['seed']}")
+def test_more_log_cases_as_logged(entry):
+    _check(entry)
+
+
+def test_answer_shift_sees_a_moved_endpoint():
+    class R:                      # a fit whose alpha interval moved by 2 % of its width
+        success, not_identified = True, ()
+        intervals = {"alpha": {"lo": 0.52, "hi": 1.52, "lo2": 0.0, "hi2": 2.0},
+                     "beta": {"lo": 1.0, "hi": 2.0, "lo2": 0.5, "hi2": 2.5}}
+    from fracosc.bench import answer_shift
+    entry = {"success": True, "not_identified": [], "alpha": {"iv": [0.5, 1.5, 0.0, 2.0]},
+             "beta": {"iv": [1.0, 2.0, 0.5, 2.5]}}
+    shift, changed = answer_shift(entry, R())
+    assert shift == pytest.approx(0.02) and not changed
+    entry["not_identified"] = ["beta"]
+    assert answer_shift(entry, R())[1] == ["beta"]
