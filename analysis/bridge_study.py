@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from . import records
-from .transition import clean, clopper_pearson, spread
+from .fitting import clean
+from .transition import clopper_pearson, spread
 
 DESIGNS = ("SD", "SW", "VD", "VW")
 LAW_LETTER = {"scholtes": "S", "viscel-cap": "V"}
@@ -328,12 +329,6 @@ def figure(summary, path):
     tmp.replace(path)
 
 
-def _write(path, text):
-    tmp = Path(str(path) + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m analysis.bridge_study", description=__doc__.split("\n")[0])
     p.add_argument("--bridge-model", default="results/bridge-model")
@@ -346,8 +341,9 @@ def main(argv=None):
             print(f"bridge_study: --{name.replace('_', '-')} {getattr(a, name)}: no such folder", file=sys.stderr)
             return 2
     summary = clean(analyse(a.bridge_model, a.transition))
-    _write(Path(a.results) / "bridge_model_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
-    _write(Path(a.results) / "bridge_model.md", report(summary))
+    records.case_io.write_atomic(Path(a.results) / "bridge_model_summary.json",
+                                 json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    records.case_io.write_atomic(Path(a.results) / "bridge_model.md", report(summary))
     figure(summary, Path(a.figures) / "fig_bridge_model_map.png")
     print(f"bridge_study: {len(summary['records'])} records, {len(summary['cells'])} cells; verdicts: " +
           ", ".join(f"{v['hypothesis']} {v['verdict']}" for v in summary["verdicts"]))
