@@ -19,7 +19,6 @@ results/bridge_model.md and figures/fig_bridge_model_map.png.
 """
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 

@@ -6,12 +6,17 @@ it fails the test with YADE's output when the exit code is non-zero.
 `run_analysis(tmp_path, dem, monkeypatch)` runs `python3 -m analysis` in-process on the records
 in `dem` with a stand-in fracosc (`fake_fracosc`) whose alpha is a known function of the data.
 """
+import base64
 import dataclasses
+import math
 import os
 import shutil
 import subprocess
 import tempfile
+import struct
 import types
+import xml.etree.ElementTree as ET
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -145,3 +150,35 @@ def run_analysis(tmp_path, dem, monkeypatch=None, fake=True, extra=(), cases=Non
     code = entry.main(["--results", str(res), "--figures", str(figs), "--dem", str(dem),
                        "--sweep-table", str(table), *extra])
     return code, res, figs
+
+
+# ----------------------------------------------------------------------------- VTK files
+TYPES = {"Float64": "<f8", "Float32": "<f4", "Int32": "<i4", "Int64": "<i8", "UInt8": "u1", "UInt32": "<u4"}
+
+
+def read_vtu(path):
+    """(Piece attributes, {array name: (n, components) array}) of a VTK XML UnstructuredGrid
+    with base64 appended data compressed by vtkZLibDataCompressor (UInt32 headers)."""
+    root = ET.parse(path).getroot()
+    assert root.get("compressor") == "vtkZLibDataCompressor" and root.get("header_type") == "UInt32"
+    appended = root.find("AppendedData")
+    assert appended.get("encoding") == "base64"
+    text = appended.text.strip()
+    assert text.startswith("_")
+    text = text[1:]
+    arrays = {}
+    for da in root.iter("DataArray"):
+        off = int(da.get("offset"))
+        n_blocks = struct.unpack("<I", base64.b64decode(text[off:off + 8])[:4])[0]
+        head_len = 4 * math.ceil(4 * (3 + n_blocks) / 3)          # the header is encoded on its own
+        head = struct.unpack(f"<{3 + n_blocks}I", base64.b64decode(text[off:off + head_len])[:4 * (3 + n_blocks)])
+        sizes = head[3:]
+        raw = base64.b64decode(text[off + head_len:off + head_len + 4 * math.ceil(sum(sizes) / 3)])
+        blocks, pos = [], 0
+        for size in sizes:
+            blocks.append(zlib.decompress(raw[pos:pos + size]))
+            pos += size
+        values = np.frombuffer(b"".join(blocks), TYPES[da.get("type")])
+        arrays[da.get("Name")] = values.reshape(-1, int(da.get("NumberOfComponents", 1)))
+        arrays[da.get("Name") + ".range"] = tuple(float(da.get(k, "").strip() or "nan") for k in ("RangeMin", "RangeMax"))
+    return root.find("UnstructuredGrid/Piece").attrib, arrays

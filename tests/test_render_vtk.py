@@ -14,8 +14,7 @@ import numpy as np
 import pytest
 from matplotlib import image
 
-from conftest import REPO, _run_yade, requires_yade
-from test_yade_vtk import read_vtu
+from conftest import REPO, _run_yade, read_vtu, requires_yade
 
 SCRIPT = REPO / "yade_scripts" / "render_vtk.py"
 SILO = REPO / "yade_scripts" / "silo.py"

@@ -1,55 +1,19 @@
 """silo.py --vtk: a tiny real scene writes a ParaView series that a plain XML reader
 can decode (YADE's VTKRecorder: base64 'appended' arrays, zlib-compressed blocks behind a
 UInt32 header), and the record is the same with and without it."""
-import base64
 import json
-import math
 import re
-import struct
-import xml.etree.ElementTree as ET
-import zlib
 
 import numpy as np
 import pytest
 
-from conftest import REPO, _run_yade, requires_yade
+from conftest import REPO, _run_yade, read_vtu, requires_yade
 
 SILO = REPO / "yade_scripts" / "silo.py"
 ARGS = ("--cstar", 0, "--particles", 200, "--seed", 3, "--t-max", 2)
 import params
 
 EVERY_S, DT_S = 0.04, params.DT          # the case runs at silo.py's default time step
-TYPES = {"Float64": "<f8", "Float32": "<f4", "Int32": "<i4", "Int64": "<i8", "UInt8": "u1", "UInt32": "<u4"}
-
-
-def read_vtu(path):
-    """(Piece attributes, {array name: (n, components) array}) of a VTK XML UnstructuredGrid
-    with base64 appended data compressed by vtkZLibDataCompressor (UInt32 headers)."""
-    root = ET.parse(path).getroot()
-    assert root.get("compressor") == "vtkZLibDataCompressor" and root.get("header_type") == "UInt32"
-    appended = root.find("AppendedData")
-    assert appended.get("encoding") == "base64"
-    text = appended.text.strip()
-    assert text.startswith("_")
-    text = text[1:]
-    arrays = {}
-    for da in root.iter("DataArray"):
-        off = int(da.get("offset"))
-        n_blocks = struct.unpack("<I", base64.b64decode(text[off:off + 8])[:4])[0]
-        head_len = 4 * math.ceil(4 * (3 + n_blocks) / 3)          # the header is encoded on its own
-        head = struct.unpack(f"<{3 + n_blocks}I", base64.b64decode(text[off:off + head_len])[:4 * (3 + n_blocks)])
-        sizes = head[3:]
-        raw = base64.b64decode(text[off + head_len:off + head_len + 4 * math.ceil(sum(sizes) / 3)])
-        blocks, pos = [], 0
-        for size in sizes:
-            blocks.append(zlib.decompress(raw[pos:pos + size]))
-            pos += size
-        values = np.frombuffer(b"".join(blocks), TYPES[da.get("type")])
-        arrays[da.get("Name")] = values.reshape(-1, int(da.get("NumberOfComponents", 1)))
-        arrays[da.get("Name") + ".range"] = tuple(float(da.get(k, "").strip() or "nan") for k in ("RangeMin", "RangeMax"))
-    return root.find("UnstructuredGrid/Piece").attrib, arrays
-
-
 @pytest.fixture(scope="module")
 def pair(tmp_path_factory):
     """The same tiny dry case without and with --vtk (one thread, the session's fill cache)."""
