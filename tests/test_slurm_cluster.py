@@ -173,7 +173,8 @@ def test_failing_case_is_named_with_its_log_tail(cluster, tmp_path):
     assert json.loads((out / "ok" / "meta.json").read_text())["status"] == "complete"
     assert not (out / "broken").exists()
     assert "FAILED broken: exit status 1" in stderr
-    assert f"    | FileNotFoundError: [Errno 2] No such file or directory: '{bad}'" in stderr
+    # silo.py refuses the fill folder in one line, which the sweep quotes from the case's log tail
+    assert f"    | silo.py: error: --fill-cache {bad}: No such file or directory" in stderr
     assert stderr.strip().splitlines()[-1] == "sweep.py: 1 failed case(s): broken"
     assert (out / "logs" / "broken.log").read_text().count(bad) >= 1
 
