@@ -40,7 +40,9 @@ def test_ctrl_c_ends_a_sweep_with_one_line_per_running_case(tmp_path, table):
     (out / "logs" / "mid-b.log").write_text("a log of an earlier run\n")
     proc = subprocess.Popen([sys.executable, str(SWEEP), "run", str(table), "--out", str(out), "--workers", "2",
                              "--yade", str(stub)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True,
+                            # a runner started in the background (sh's `&`) inherits SIGINT ignored; a terminal's does not
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         running = set()
         for line in proc.stdout:

@@ -414,4 +414,4 @@ def test_an_empty_campaign_folder_reports_everything_missing_and_draws(tmp_path)
     assert s["irregular"]["exists"] is None and s["irregular"]["sentence"].startswith("Undefined")
     text = "\n".join(tr.report_sections(s))
     assert "(no transition record yet)" in text and "stop-rule check is not done" in text
-    assert len(tr.make_figures(s, tmp_path / "figs")) == 6
+    assert len(tr.make_figures(s, tmp_path / "figs")) == 8     # 3 transition figures + alpha/beta* per observable
