@@ -2,7 +2,7 @@
 #
 #   make figures   the study: DEM records (run only if missing) -> fits -> figures + report + FINDINGS.md
 #   make test      setup, then the whole pytest suite (fracosc, analysis, real YADE runs)
-#   make test-fast the inner loop: the suite without the `slow` and `yade` tests (under a minute)
+#   make test-fast the inner loop: the suite without the `slow` and `yade` tests (8-9 min here: the goal of 1 min is not met yet)
 #   make dem       the full c* sweep through the Dask sweep runner (skips complete cases)
 #   make transition  the multi-seed transition campaign (hours; resumes where it stopped)
 #   make bridge-model  the bridge-model campaign: wall bridges, constant-volume bridges, vibration (hours; resumes)
