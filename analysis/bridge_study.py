@@ -26,7 +26,7 @@ import numpy as np
 
 from . import records
 from .fitting import clean
-from .transition import clopper_pearson, spread
+from .transition import arrest_time, clopper_pearson, spread
 
 DESIGNS = ("SD", "SW", "VD", "VW")
 LAW_LETTER = {"scholtes": "S", "viscel-cap": "V"}
@@ -78,11 +78,6 @@ def read_folder(folder, want=None):
     return out, refused
 
 
-def _arrest(rec):
-    exits = np.flatnonzero(np.diff(rec.n) < 0)
-    return float(rec.t[exits[-1] + 1]) if exits.size else float(rec.t[0])
-
-
 def dry_reference(recs):
     """Dry T_d, start-up time and steady rate of a design family's dry controls (medians)."""
     rows = [records.startup_and_steady(r.t, r.mass) | {"T_d": r.meta.get("T_d_s")} for r in recs]
@@ -103,7 +98,7 @@ def record_row(rec, folder, dry):
            "cstar": rec.cstar, "K": force_factor(meta) if rec.cstar > 0 else 0.0, "seed": meta["seed"],
            "outcome": rec.outcome, "T_d_s": td, "T_d_over_dry": td / dry["T_d_s"] if td and dry["T_d_s"] else None,
            "t_max_s": (meta.get("inputs") or {}).get("t_max_s"), "sim_end_s": meta["sim_end_s"],
-           "arrest_s": _arrest(rec) if rec.blocked else None,
+           "arrest_s": arrest_time(rec) if rec.blocked else None,
            "startup_over_dry": su["t_first_s"] / dry["t10_s"] if su["t_first_s"] and dry["t10_s"] else None,
            "steady_over_dry": (su["steady_rate_kg_s"] / dry["steady_rate_kg_s"]
                                if su["steady_rate_kg_s"] and dry["steady_rate_kg_s"] else None),
