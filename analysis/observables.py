@@ -27,11 +27,10 @@ Fits (fracosc.fit with its profile-likelihood intervals; alpha <= 1):
   sample) as a partial record on t / t_end with the final loss fixed and T >= 1 fitted, so
   its beta* is on t / T_fit.
 """
-import math
 
 import numpy as np
 
-from . import paper, records
+from . import fitting, paper
 
 OBSERVABLES = ("surface", "mass", "section")
 OBSERVABLE_TEXT = {
@@ -142,18 +141,6 @@ def at_bound(fit):
     return a is not None and (a >= 1.0 - ALPHA_BOUND_TOL or "alpha" in (fit.get("at_bound") or ()))
 
 
-def _clean(v):
-    if isinstance(v, dict):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, (np.floating, np.integer, np.bool_)):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
 def fit_series(fracosc, s, profile=True, N=None):
     """fracosc.fit of one `series` on t/t_end: a JSON-safe dict (alpha, beta* with the fitter's
     se and intervals, T, rmse in m, at_bound, success, message)."""
@@ -172,7 +159,7 @@ def fit_series(fracosc, s, profile=True, N=None):
     out["at_bound"] = list(getattr(f, "at_bound", ()) or ())
     out.update(t_end_s=s["t_end"], y_end_m=s["y_end"], t0_s=s["t0_s"], y0_m=s["y0_m"],
                complete=s["complete"], how=s["how"])
-    out = _clean(out)
+    out = fitting.clean(out)
     out["alpha_at_bound"] = at_bound(out)
     return out
 
@@ -359,7 +346,7 @@ def summary_block(rows, obs_fits, fracosc=None, dry_records=()):
            "significance_level": ALPHA_LEVEL, "records": per_record(rows, obs_fits)}
     if fracosc is not None:
         out["paper_match"] = paper_match(fracosc, [r for r in dry_records if r.emptied])
-    return _clean(out)
+    return fitting.clean(out)
 
 
 def per_record(rows, obs_fits):
@@ -385,14 +372,13 @@ def _compact(f):
             "at_bound": f.get("alpha_at_bound"), "rmse_m": f.get("rmse"), "complete": f.get("complete")}
 
 
-FIT_CODE = ("flow_mask", "arrest_time", "loss", "series", "fit_series", "record_fits", "at_bound", "_clean",
+FIT_CODE = ("flow_mask", "arrest_time", "loss", "series", "fit_series", "record_fits", "at_bound",
             "hopper_height")
 
 
 def input_key(record, fracosc):
     """sha256 of what a record's observable fits depend on (analysis.fitting.input_key with the fit
     code of this module): equal keys mean the cached fits are the fits of these inputs."""
-    from . import fitting
     return fitting.input_key(record, fracosc, sources=fitting.FIT_SOURCES + (("analysis/observables.py", FIT_CODE),),
                              options={"observables": OBSERVABLES, "windows": WINDOWS, "late": LATE_FRACTION,
                                       "profile": True})

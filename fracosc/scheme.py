@@ -121,6 +121,25 @@ def _pow_p(m, p):
     return np.where(m > 0, np.abs(m) ** p, 0.0)
 
 
+def _binomial_tail(out, M, p, coefs, n_terms, power):
+    """out[m] = m**p sum_k coefs[k] y**(k+1), y = m**-power, for m = _SERIES_FROM..M-1, by Horner
+    in y: n_terms = (terms below m = 1024, terms from m = 1024 on)."""
+    for lo_m, hi_m, n in ((_SERIES_FROM, min(M, 1024), n_terms[0]), (1024, M, n_terms[1])):
+        if hi_m <= lo_m:
+            continue
+        m = np.arange(lo_m, hi_m, dtype=float)
+        y = m * m if power == 2 else m.copy()
+        np.reciprocal(y, out=y)
+        series = np.full_like(m, coefs[n - 1])
+        for c_k in coefs[n - 2::-1]:
+            series *= y
+            series += c_k
+        series *= y
+        np.power(m, p, out=m)
+        m *= series
+        out[lo_m:hi_m] = m
+
+
 def first_differences(p, M):
     """d_m = (m+1)**p - m**p for m = 0..M-1 (d_0 = 1), without cancellation."""
     d = np.ones(M)
@@ -132,19 +151,7 @@ def first_differences(p, M):
     for k in range(12):
         coef *= (p - k) / (k + 1)
         coefs.append(coef)
-    for lo_m, hi_m, n_terms in ((_SERIES_FROM, min(M, 1024), 12), (1024, M, 6)):
-        if hi_m <= lo_m:
-            continue
-        m = np.arange(lo_m, hi_m, dtype=float)
-        x = np.reciprocal(m)
-        series = np.full_like(m, coefs[n_terms - 1])
-        for c_k in coefs[n_terms - 2::-1]:
-            series *= x
-            series += c_k
-        series *= x
-        np.power(m, p, out=m)
-        m *= series
-        d[lo_m:hi_m] = m
+    _binomial_tail(d, M, p, coefs, (12, 6), 1)
     return d
 
 
@@ -169,21 +176,8 @@ def l_sequence(alpha, M):
             coefs.append(coef)
         # sum_k C(p, 2k) x**(2k) by Horner in x**2: 8 terms below m = 1024 (x**2 <= 1/1024,
         # the rest < 1e-20), 4 from m = 1024 on (x**2 <= 1e-6: the rest < 1e-24 of the first)
-        for lo_m, hi_m, n_terms in ((_SERIES_FROM, min(M, 1024), 8), (1024, M, 4)):
-            if hi_m <= lo_m:
-                continue
-            m = np.arange(lo_m, hi_m, dtype=float)
-            x2 = m * m
-            np.reciprocal(x2, out=x2)
-            series = np.full_like(m, coefs[n_terms - 1])
-            for c_k in coefs[n_terms - 2::-1]:
-                series *= x2
-                series += c_k
-            series *= x2
-            np.power(m, p, out=m)
-            m *= series
-            l[lo_m:hi_m] = m
-            l[lo_m:hi_m] *= 2.0
+        _binomial_tail(l, M, p, coefs, (8, 4), 2)
+        l[_SERIES_FROM:] *= 2.0
     l /= gamma(2.0 - alpha)
     return l
 

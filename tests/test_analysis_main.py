@@ -10,6 +10,7 @@ import pytest
 from analysis import __main__ as entry, fitting, records
 from conftest import DATA, FIGURES, fake_fracosc, run_analysis
 
+@pytest.mark.slow
 def test_pipeline_on_synthetic_records(tmp_path, monkeypatch, capsys):
     code, res, figs = run_analysis(tmp_path, DATA, monkeypatch)
     out = capsys.readouterr()
@@ -56,6 +57,7 @@ def test_pipeline_without_any_record_fails_and_writes_nothing(tmp_path, capsys):
     assert list(res.iterdir()) == [] and not figs.exists()
 
 
+@pytest.mark.slow
 def test_pipeline_without_any_record_lenient(tmp_path, capsys):
     empty = tmp_path / "dem"
     empty.mkdir()
@@ -75,6 +77,7 @@ def test_pipeline_without_any_record_lenient(tmp_path, capsys):
         assert (figs / f"{name}.png").exists()
 
 
+@pytest.mark.slow
 def test_refused_record_fails_strictly_and_lenient_lists_it(tmp_path, monkeypatch, capsys):
     dem = tmp_path / "dem"
     shutil.copytree(DATA, dem)

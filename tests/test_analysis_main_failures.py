@@ -54,6 +54,16 @@ def _assert_untouched(before, res, figs):
     assert _snapshot(res, figs) == before      # same files, same bytes: no temp file left either
 
 
+def _assert_exit_1_untouched(capsys, res, figs, dem, table, *needles):
+    """python3 -m analysis exits 1, its stderr holds every needle, and no output changed."""
+    before = _snapshot(res, figs)
+    assert _main(res, figs, dem, table) == 1
+    err = capsys.readouterr().err
+    for needle in needles:
+        assert needle in err, err
+    _assert_untouched(before, res, figs)
+
+
 # --- failures are loud at the make level ------------------------------------------
 
 def test_refused_record_exits_1_names_case_and_reason_and_overwrites_nothing(tmp_path, fake, capsys):
@@ -61,14 +71,11 @@ def test_refused_record_exits_1_names_case_and_reason_and_overwrites_nothing(tmp
     meta = json.loads((dem / "synthetic-cstar-0.25" / "meta.json").read_text())
     meta["status"] = "crashed"
     (dem / "synthetic-cstar-0.25" / "meta.json").write_text(json.dumps(meta))
-    before = _snapshot(res, figs)
-    assert _main(res, figs, dem, table) == 1
-    err = capsys.readouterr().err
-    assert "ERROR synthetic-cstar-0.25: " in err and "status is 'crashed'" in err
-    assert "nothing written" in err
-    _assert_untouched(before, res, figs)
+    _assert_exit_1_untouched(capsys, res, figs, dem, table, "ERROR synthetic-cstar-0.25: ", "status is 'crashed'",
+                             "nothing written")
 
 
+@pytest.mark.slow
 def test_lenient_run_writes_and_lists_what_was_left_out(tmp_path, fake, capsys):
     dem, res, figs, table = _setup(tmp_path)
     (dem / "synthetic-cstar-0.25" / "record.csv").write_text("t_s,h_m\n")
@@ -108,53 +115,39 @@ def test_results_typo_without_dem_exits_2_and_writes_no_report(tmp_path, fake, c
 def test_sweep_case_without_record_exits_1(tmp_path, fake, capsys):
     dem, res, figs, table = _setup(tmp_path)
     write_table(table, sorted(p.name for p in dem.iterdir()) + ["cstar-0.42"])
-    before = _snapshot(res, figs)
-    assert _main(res, figs, dem, table) == 1
-    assert "ERROR missing: sweep case `cstar-0.42` (yade_scripts/sweep.table): no record" \
-        in capsys.readouterr().err
-    _assert_untouched(before, res, figs)
+    _assert_exit_1_untouched(capsys, res, figs, dem, table,
+                             "ERROR missing: sweep case `cstar-0.42` (yade_scripts/sweep.table): no record")
 
 
 def test_fig7_cstar_without_record_exits_1(tmp_path, fake, capsys):
     dem, res, figs, table = _setup(tmp_path, cases=["synthetic-cstar-0", "synthetic-cstar-0.1",
                                                     "synthetic-cstar-0.25"])
     shutil.rmtree(dem / "synthetic-cstar-1")
-    before = _snapshot(res, figs)
-    assert _main(res, figs, dem, table) == 1
-    assert "ERROR missing: c* = 1 (Fig. 7d): no record" in capsys.readouterr().err
-    _assert_untouched(before, res, figs)
+    _assert_exit_1_untouched(capsys, res, figs, dem, table, "ERROR missing: c* = 1 (Fig. 7d): no record")
 
 
 def test_missing_dry_wall_stress_exits_1(tmp_path, fake, capsys):
     dem, res, figs, table = _setup(tmp_path)
     (dem / "synthetic-cstar-0" / "wall_stress.csv").unlink()
-    before = _snapshot(res, figs)
-    assert _main(res, figs, dem, table) == 1
-    err = capsys.readouterr().err
-    assert "ERROR synthetic-cstar-0: " in err and "wall_stress.csv: missing (Fig. 5" in err
-    _assert_untouched(before, res, figs)
+    _assert_exit_1_untouched(capsys, res, figs, dem, table, "ERROR synthetic-cstar-0: ",
+                             "wall_stress.csv: missing (Fig. 5")
 
 
 @pytest.mark.parametrize("case", ["synthetic-cstar-0", "synthetic-cstar-0.25"])
 def test_broken_wall_stress_exits_1(tmp_path, fake, capsys, case):
     dem, res, figs, table = _setup(tmp_path)
     (dem / case / "wall_stress.csv").write_text("z_m,sigma_n_Pa\n0.1,oops\n0.2,3\n")
-    before = _snapshot(res, figs)
-    assert _main(res, figs, dem, table) == 1
-    err = capsys.readouterr().err
-    assert f"ERROR {case}: broken wall stress: " in err and "'oops' is not a number" in err
-    _assert_untouched(before, res, figs)
+    _assert_exit_1_untouched(capsys, res, figs, dem, table, f"ERROR {case}: broken wall stress: ",
+                             "'oops' is not a number")
 
 
 def test_no_fracosc_fit_exits_1(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(fitting, "load_fracosc", lambda: (None, "fracosc has no fit yet"))
     dem, res, figs, table = _setup(tmp_path)
-    before = _snapshot(res, figs)
-    assert _main(res, figs, dem, table) == 1
-    assert "ERROR fracosc: no eq. (8) fits: fracosc has no fit yet" in capsys.readouterr().err
-    _assert_untouched(before, res, figs)
+    _assert_exit_1_untouched(capsys, res, figs, dem, table, "ERROR fracosc: no eq. (8) fits: fracosc has no fit yet")
 
 
+@pytest.mark.slow
 def test_failure_while_drawing_leaves_every_output_untouched(tmp_path, fake, monkeypatch):
     dem, res, figs, table = _setup(tmp_path)
     before = _snapshot(res, figs)
@@ -167,6 +160,7 @@ def test_failure_while_drawing_leaves_every_output_untouched(tmp_path, fake, mon
     _assert_untouched(before, res, figs)
 
 
+@pytest.mark.slow
 def test_whole_run_replaces_the_outputs(tmp_path, fake):
     dem, res, figs, table = _setup(tmp_path)
     assert _main(res, figs, dem, table) == 0
@@ -218,6 +212,7 @@ def test_real_fracosc_fits_the_censored_record():
     assert fit["T"] * rec.T == pytest.approx(rec.meta["T_d_true_s"], rel=0.1)   # T_d beyond t_max
 
 
+@pytest.mark.slow
 def test_censored_record_is_reported_as_censored(tmp_path, fake, capsys):
     dem, res, figs, table = _setup(tmp_path)
     assert _main(res, figs, dem, table) == 0
@@ -348,6 +343,7 @@ def _thirteen_records(tmp_path):
     return recs
 
 
+@pytest.mark.slow
 def test_early_warning_gives_each_of_13_cases_its_own_colour(fake, captured, tmp_path):
     recs = _thirteen_records(tmp_path)
     fits, _ = fitting.fit_all(recs)
@@ -397,8 +393,5 @@ def test_records_of_two_calibrations_are_not_mixed(tmp_path, fake, capsys):
         meta.pop("synthetic", None)
         meta["calibration"] = name
         (dem / case / "meta.json").write_text(json.dumps(meta))
-    before = _snapshot(res, figs)
-    assert _main(res, figs, dem, table) == 1
-    err = capsys.readouterr().err
-    assert "different calibrations would be mixed" in err and "regime-F10: synthetic-cstar-1" in err
-    _assert_untouched(before, res, figs)
+    _assert_exit_1_untouched(capsys, res, figs, dem, table, "different calibrations would be mixed",
+                             "regime-F10: synthetic-cstar-1")

@@ -20,6 +20,7 @@ def test_committed_findings_is_the_generated_page(page):
     assert (RESULTS / "FINDINGS.md").read_text() == text
 
 
+@pytest.mark.slow
 def test_every_fact_equals_its_source_value(page):
     _, facts = page
     assert len(facts) >= 10

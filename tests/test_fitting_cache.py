@@ -26,6 +26,7 @@ def _edit(path, old, new):
     path.write_text(text.replace(old, new, 1))
 
 
+@pytest.mark.slow
 def test_comment_and_docstring_edits_leave_the_key_and_the_report_hash(tree):
     before, report_before = fitting.code_key(KEYED, tree), cli.sources_sha256(tree)
     _edit(tree / "fracosc" / "fitting.py", "import math\n", "import math  # a comment\n# another one\n")
@@ -75,6 +76,7 @@ MAIN_REL = {"alpha": 1e-5, "beta": 1e-5, "alpha_se": 1e-4, "beta_se": 1e-4}
 
 
 @pytest.mark.parametrize("case", ["cstar-0", "cstar-0.8"])
+@pytest.mark.slow
 def test_a_refit_from_scratch_gives_the_committed_fits(case):
     committed = json.loads((REPO / "results" / "fits.json").read_text())["cases"][case]
     recs, _ = records.read_all(REPO / "results" / "dem")

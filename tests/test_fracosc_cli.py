@@ -91,6 +91,7 @@ def _debian_has_numpy_scipy():
 
 
 @pytest.mark.skipif(not _debian_has_numpy_scipy(), reason="/usr/bin/python3 lacks numpy/scipy")
+@pytest.mark.slow
 def test_runs_under_debian_python_and_agrees():
     script = (
         "import sys, json, warnings; sys.path.insert(0, sys.argv[1]); warnings.simplefilter('error')\n"

@@ -295,6 +295,7 @@ def test_fc_interval_is_central_far_from_the_bound_and_one_sided_at_it():
         fc_interval(0.0, 1.5)
 
 
+@pytest.mark.slow
 def test_fc_interval_covers_at_its_level_at_every_distance_from_the_bound():
     from fracosc.fitting import LEVEL_1, LEVEL_2, fc_interval
     rng = np.random.default_rng(7)
@@ -316,6 +317,7 @@ def test_alpha_interval_at_the_bound_is_feldman_cousins(record):
     assert not fit(t, y, profile=False).intervals["alpha"]["method"].startswith("Feldman-Cousins")
 
 
+@pytest.mark.slow
 def test_coverage_fast_subset_alpha_099_with_fc():
     from fracosc.bench_coverage import fit_one, summarise
     fits = [fit_one((0.99, 3.6, "complete", 0.02, seed, False)) for seed in range(200, 210)]

@@ -88,6 +88,7 @@ def test_fast_equals_dense_literal_assembly(alpha, beta):
         np.testing.assert_allclose(hf, hd, rtol=0, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_fast_path_fft_branch_equals_dense():
     # N - 1 > 256 uses the FFT Toeplitz products and the Newton series inversion
     for alpha, beta in [(0.45, 7.0), (0.95, 0.2)]:

@@ -52,6 +52,7 @@ def test_the_readme_has_commands_and_a_snippet():
 
 
 @pytest.mark.parametrize("cmd", [_strip(c) for c in SH])
+@pytest.mark.slow
 def test_readme_command_runs(cmd, tmp_path):
     if cmd in SKIP:
         pytest.skip(SKIP[cmd])
@@ -75,6 +76,7 @@ def test_readme_command_runs(cmd, tmp_path):
 
 
 @pytest.mark.parametrize("snippet", PY)
+@pytest.mark.slow
 def test_readme_python_snippet_runs(snippet):
     proc = subprocess.run([sys.executable, "-c", snippet], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]

@@ -167,22 +167,16 @@ def _silo(*args, timeout=240, env=None):
 
 @requires_yade
 @pytest.mark.yade
-def test_full_fill_cache_disk_fails_in_one_line(tiny_disk, tmp_path):
-    proc = _silo(*TINY, "--seed", 99, "--fill-cache", tiny_disk / "fills", "--out", tmp_path / "x", timeout=120)
+@pytest.mark.parametrize("disk, words", [("tiny_disk", ("disk full", "--fill-cache on another disk")),
+                                         ("read_only", ("Read-only file system",))])
+def test_unwritable_fill_cache_fails_in_one_line(request, tmp_path, disk, words):
+    """A full or read-only --fill-cache folder: exit 1 with one error line, nothing left behind."""
+    where = request.getfixturevalue(disk)
+    proc = _silo(*TINY, "--seed", 99, "--fill-cache", where / "fills", "--out", tmp_path / "x", timeout=120)
     assert proc.returncode == 1, proc.stderr[-2000:]
     (line,) = error_lines(proc.stderr)
-    assert str(tiny_disk / "fills") in line and "disk full" in line and "--fill-cache on another disk" in line
-    assert "Traceback" not in proc.stderr
-    assert leftovers(tiny_disk, tmp_path) == [] and not (tmp_path / "x").exists()
-
-
-@requires_yade
-@pytest.mark.yade
-def test_read_only_fill_cache_fails_in_one_line(read_only, tmp_path):
-    proc = _silo(*TINY, "--seed", 99, "--fill-cache", read_only / "fills", "--out", tmp_path / "x", timeout=120)
-    assert proc.returncode == 1, proc.stderr[-2000:]
-    (line,) = error_lines(proc.stderr)
-    assert str(read_only / "fills") in line and "Read-only file system" in line and "Traceback" not in proc.stderr
+    assert str(where / "fills") in line and all(w in line for w in words) and "Traceback" not in proc.stderr
+    assert leftovers(where, tmp_path) == [] and not (tmp_path / "x").exists()
 
 
 @requires_yade

@@ -126,6 +126,7 @@ def test_pick_cases_says_what_is_missing(tmp_path):
     assert set(picks.values()) == {None} and "no such folder" in notes[0]
 
 
+@pytest.mark.slow
 def test_figures_from_synthetic_files(campaign, tmp_path):
     plan = snapshots.prepare(campaign)
     assert plan.problems == [] and set(plan.snaps) == {"dry", "residue", "arched"}
@@ -214,6 +215,7 @@ def test_a_chosen_case_without_file_is_a_problem_not_a_crash(tmp_path):
 
 
 # ----------------------------------------------------------------------------- the hook
+@pytest.mark.slow
 def test_analysis_main_draws_and_reports_snapshots(campaign, tmp_path, monkeypatch, capsys):
     from conftest import DATA, run_analysis
     code, res, figs = run_analysis(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(campaign)])
@@ -224,6 +226,7 @@ def test_analysis_main_draws_and_reports_snapshots(campaign, tmp_path, monkeypat
     assert re.search(r"\| 0\.14 \| (-0\.100 \(12\) \| ){8}-0\.100 \| 1\.00 \| mass flow", report)
 
 
+@pytest.mark.slow
 def test_analysis_main_strict_and_lenient_on_a_missing_file(tmp_path, monkeypatch, capsys):
     from conftest import DATA, run_analysis
     root = tmp_path / "t"
@@ -239,6 +242,7 @@ def test_analysis_main_strict_and_lenient_on_a_missing_file(tmp_path, monkeypatc
     assert code == 2 and "--snapshots" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_analysis_main_without_a_snapshot_folder(tmp_path, monkeypatch):
     """The default <results>/transition absent: no snapshot figure, the section says so."""
     from conftest import DATA, run_analysis

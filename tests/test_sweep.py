@@ -30,6 +30,7 @@ def table(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_ctrl_c_ends_a_sweep_with_one_line_per_running_case(tmp_path, table):
     stub = tmp_path / "slow-yade"
     stub.write_text(f"#!{sys.executable}\nimport sys, time\nprint('stub run', sys.argv[-1], flush=True)\n"

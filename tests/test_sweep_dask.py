@@ -158,6 +158,7 @@ def test_bad_table_exits_2_before_any_cluster(tmp_path, rows, header, message):
     assert not out.exists() and time.time() - t0 < 20
 
 
+@pytest.mark.slow
 def test_project_sweep_table_is_valid():
     cases = sweep.load(REPO / "yade_scripts" / "sweep.table")
     # the paper's dt is pinned: results/dem was made at 2e-5 s, silo.py's default is now 4e-5 s
@@ -218,6 +219,7 @@ def test_slurm_dry_run_job_script(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_force_replaces_and_half_records_are_removed(tmp_path):
     out, cfg = fake_cfg(tmp_path)
     table = write_table(tmp_path, "a 0", "b 0", header="description cstar")
@@ -246,6 +248,7 @@ def test_force_replaces_and_half_records_are_removed(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["a", "b", "logs"]
 
 
+@pytest.mark.slow
 def test_complete_record_with_other_inputs_needs_force(tmp_path):
     out, cfg = fake_cfg(tmp_path)
     table = write_table(tmp_path, "a 0.25", header="description cstar")

@@ -305,6 +305,7 @@ def test_dry_sensitivity_table(tmp_path):
     assert "mu0.05 (mu_st = 0.05" in ds["sentence"]
 
 
+@pytest.mark.slow
 def test_summary_is_strict_json_and_figures_are_byte_reproducible(tmp_path):
     _forecast_set(tmp_path / "transition", seeds=(1, 2))
     _, s = _analyse(tmp_path / "transition")
@@ -322,6 +323,7 @@ def test_summary_is_strict_json_and_figures_are_byte_reproducible(tmp_path):
         assert pa.read_bytes() == pb.read_bytes(), pa.name
 
 
+@pytest.mark.slow
 def test_cli_strict_fails_on_a_refused_record_not_on_a_campaign_in_progress(tmp_path, capsys):
     root = tmp_path / "transition"
     write_case(root, "K1-c0.00-s1", cstar=0.0, seed=1, T_d=1.0)
@@ -349,6 +351,7 @@ def test_cli_strict_fails_on_a_refused_record_not_on_a_campaign_in_progress(tmp_
     assert tr.main(["--transition", str(tmp_path / "nope")]) == 2
 
 
+@pytest.mark.slow
 def test_alpha_fits_of_the_flowing_discharge_and_the_cache(tmp_path):
     """Real fracosc: a linear emptying gives alpha near 1 (mass flow); an arched record is fitted
     only up to its arrest; a rerun with the cache refits nothing."""
@@ -380,6 +383,7 @@ def test_report_hook_puts_the_sections_before_the_figure_list(tmp_path):
     assert src.index("extra_sections,") < src.index('"## 8. Figures')
 
 
+@pytest.mark.slow
 def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsys):
     """`python3 -m analysis` (fake fracosc, the synthetic DEM records of tests/data): a planned
     transition case not yet run is reported as campaign status (the strict run passes) with the
@@ -405,6 +409,7 @@ def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsy
     assert code == 2
 
 
+@pytest.mark.slow
 def test_an_empty_campaign_folder_reports_everything_missing_and_draws(tmp_path):
     (tmp_path / "transition" / "logs").mkdir(parents=True)
     study, s = _analyse(tmp_path / "transition", dry=tmp_path / "dry-sensitivity", tables=tr.TABLES_DIR)
