@@ -92,9 +92,15 @@ FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES
 
 BRIDGE_OUTPUTS := results/bridge_model_summary.json results/bridge_model.md figures/fig_bridge_model_map.png
 FINDINGS := results/FINDINGS.md
+JENIKE_OUTPUTS := results/jenike_summary.json results/jenike.md
 
-figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS)
-	@echo "figures: current: results/FINDINGS.md, results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}, results/bridge_model.md"
+figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
+	@echo "figures: current: results/FINDINGS.md, results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}, results/bridge_model.md, results/jenike.md"
+
+# Jenike's flow properties of the DEM material and b_crit (analysis/jenike_study.py), from the yield-locus tests.
+$(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json) results/shear/summary.json \
+                     analysis/jenike.py analysis/jenike_study.py | $(SETUP_STAMP)
+	$(PY) -m analysis.jenike_study --shear results/shear --results results
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
 $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
@@ -113,7 +119,7 @@ $(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $
 # An interrupted build (Ctrl-C, SIGTERM) never deletes a committed output: make removes the
 # targets of an interrupted recipe, and the analysis publishes each output by a rename, so
 # without this a signal during publishing would delete the committed report and figures.
-.PRECIOUS: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(RECORDS) $(FINDINGS)
+.PRECIOUS: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(RECORDS) $(FINDINGS) $(JENIKE_OUTPUTS)
 
 # The sweep runner (dask.distributed LocalCluster, one single-threaded worker per job) skips
 # complete cases, never writes a case twice or half, and exits non-zero naming every failed

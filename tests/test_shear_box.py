@@ -69,12 +69,47 @@ def test_record_is_consistent_with_the_machine(tiny_pair):
     (("--cstar", 0.5, "--load-kg", 25, "--law", "hertz"), "law 'hertz' has no capillary bridge"),
     (("--cstar", 0, "--load-kg", 25, "--dt", 1e-3), "--dt must be in (0, "),
     (("--cstar", 0, "--load-kg", 25, "--mu", 3), "--mu must be in [0, 2], got 3.0"),
+    (("--cstar", 0, "--load-kg", 25, "--preshear-kg", 20), "--preshear-kg must be in (--load-kg = 25, 500]"),
+    (("--cstar", 0, "--load-kg", 1, "--preshear-kg", 2, "--box-mm", 60, "--travel-mm", 6, "--preshear-mm", 13),
+     "--preshear-mm must be in (0, 0.3 box - travel] = (0, 12]"),
 ])
 def test_bad_options_are_refused(run_yade, tmp_path, args, message):
     proc = run_yade(SHEAR_BOX, "--out", tmp_path / "case", *args, timeout=60, check=False)
     assert proc.returncode != 0
     assert message in proc.stdout + proc.stderr
     assert not (tmp_path / "case").exists()
+
+
+@pytest.fixture(scope="module")
+def tiny_locus_point(tmp_path_factory):
+    """One yield-locus test of the tiny dry sample: pre-shear under 2 kg, then shear to failure under 1 kg."""
+    from conftest import _run_yade
+    out = tmp_path_factory.mktemp("locus") / "point"
+    _run_yade(SHEAR_BOX, "--out", out, "--cstar", 0, "--load-kg", 1, "--preshear-kg", 2, "--preshear-mm", 5,
+              "--box-mm", 40, "--height-mm", 30, "--travel-mm", 4, timeout=300)
+    return (json.loads((out / "meta.json").read_text()), list(csv.DictReader(open(out / "shear.csv"))),
+            list(csv.DictReader(open(out / "preshear.csv"))))
+
+
+@requires_yade
+@pytest.mark.yade
+def test_preshear_then_failure_under_the_lower_load(tiny_locus_point):
+    """The two stages follow each other along one displacement, each under its own normal load, and the
+    steady pre-shear stress under the double load is above the failure peak under the single one."""
+    meta, rows, pre = tiny_locus_point
+    L, g = 0.040, 9.81
+    d_pre = np.array([float(r["disp_m"]) for r in pre])
+    d = np.array([float(r["disp_m"]) for r in rows])
+    assert d_pre[-1] >= 0.005 - 1e-4 and d[0] >= d_pre[-1] - 1e-9 and d[-1] >= 0.009 - 1e-4
+    for r, mass in ((pre[-1], 2.0), (rows[-1], 1.0)):   # sigma_n = F_n / A(disp), corrected area
+        assert float(r["sigma_n_Pa"]) == pytest.approx(mass * g / (L * (L - float(r["disp_m"]))), rel=1e-6)
+    # the loading frame really lowers the load: the plate's contact force follows within 20 %
+    plate = np.array([float(r["sigma_plate_Pa"]) for r in rows[len(rows) // 2:]])
+    sigma = np.array([float(r["sigma_n_Pa"]) for r in rows[len(rows) // 2:]])
+    assert abs(plate.mean() / sigma.mean() - 1.0) < 0.2
+    ps = meta["preshear"]
+    assert ps["load_kg"] == 2.0 and ps["travel_m"] == pytest.approx(0.005)
+    assert ps["tau_steady_Pa"] > meta["tau_peak_Pa"] > 0
 
 
 def test_mohr_coulomb_fit_recovers_an_exact_line():

@@ -6,6 +6,12 @@ Plain python3 (numpy, scipy; no YADE import, no matplotlib). Usage:
           [--force-factor F] [--box-mm 100] [--seed 1] [--travel-mm 20] [--v-mm-s 25] [--height-mm 44]
       runs `yade -n -j1 -x yade_scripts/shear_box.py` once per (c*, load), one at a
       time, into results/shear/<tag>/cstar-<c>/load-<kg>kg/; complete cases are skipped.
+  python3 yade_scripts/calibration.py yield-loci --tag TAG --cstar C --preshear-kg P1 P2 P3
+          [--fractions 0.25 0.5 0.75] [--force-factor F] [--preshear-mm 8] [--travel-mm 6]
+          [--box-mm 60] [--height-mm 30] [--v-mm-s 5] [--seed 1]
+      Jenike yield loci (shear_box.py --preshear-kg): for each consolidation load P, one test per
+      failure load f P, into results/shear/<tag>/cstar-<c>/pre-<P>kg/load-<fP>kg/ (analysis/jenike.py
+      reads them); complete cases are skipped.
   python3 yade_scripts/calibration.py summarize [--chosen TAG ...]
       fits tau = c + sigma_n tan(phi) (least squares, scipy.stats.linregress) through
       the peak and through the residual shear stress of every (tag, c*) series and
@@ -51,28 +57,48 @@ def is_complete(out):
         return False
 
 
+def run_case(out, a, c_star, load, extra=()):
+    """One shear_box.py test into `out` (skipped when complete): the series options of `a`, then extra."""
+    if is_complete(out):
+        print(f"calibration: {out} complete, skipped", flush=True)
+        return
+    cmd = ["yade", "-n", "-j1", "-x", os.path.join(HERE, "shear_box.py"), "--cstar", str(c_star),
+           "--load-kg", str(load), "--out", out, "--box-mm", str(a.box_mm), "--seed", str(a.seed),
+           "--travel-mm", str(a.travel_mm), "--v-mm-s", str(a.v_mm_s), "--height-mm", str(a.height_mm), *extra]
+    if a.force_factor is not None:
+        cmd += ["--force-factor", str(a.force_factor)]
+    if a.mu is not None:
+        cmd += ["--mu", str(a.mu)]
+    os.makedirs(out, exist_ok=True)
+    print("calibration: " + " ".join(cmd), flush=True)
+    with open(os.path.join(out, "shear_box.log"), "w") as log:
+        proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                              env=dict(os.environ, OMP_NUM_THREADS="1"))
+    if proc.returncode != 0 or not is_complete(out):
+        sys.exit(f"calibration: case {out} failed (exit {proc.returncode}); see its shear_box.log")
+
+
 def run_series(a):
     """Run the missing cases of one series, one YADE job at a time."""
     for c_star in a.cstar:
         for load in a.loads:
-            out = case_dir(a.tag, c_star, load)
-            if is_complete(out):
-                print(f"calibration: {out} complete, skipped", flush=True)
-                continue
-            cmd = ["yade", "-n", "-j1", "-x", os.path.join(HERE, "shear_box.py"), "--cstar", str(c_star),
-                   "--load-kg", str(load), "--out", out, "--box-mm", str(a.box_mm), "--seed", str(a.seed),
-                   "--travel-mm", str(a.travel_mm), "--v-mm-s", str(a.v_mm_s), "--height-mm", str(a.height_mm)]
-            if a.force_factor is not None:
-                cmd += ["--force-factor", str(a.force_factor)]
-            if a.mu is not None:
-                cmd += ["--mu", str(a.mu)]
-            os.makedirs(out, exist_ok=True)
-            print("calibration: " + " ".join(cmd), flush=True)
-            with open(os.path.join(out, "shear_box.log"), "w") as log:
-                proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                      env=dict(os.environ, OMP_NUM_THREADS="1"))
-            if proc.returncode != 0 or not is_complete(out):
-                sys.exit(f"calibration: case {out} failed (exit {proc.returncode}); see its shear_box.log")
+            run_case(case_dir(a.tag, c_star, load), a, c_star, load)
+
+
+def locus_dir(tag, c_star, preshear_kg, load_kg):
+    return os.path.join(SHEAR, tag, f"cstar-{c_star:g}", f"pre-{preshear_kg:g}kg", f"load-{load_kg:g}kg")
+
+
+def run_yield_loci(a):
+    """The missing tests of a set of yield loci (one per consolidation load), one YADE job at a time."""
+    n = len(a.preshear_kg) * len(a.fractions)
+    for i, pre in enumerate(a.preshear_kg):
+        for j, f in enumerate(a.fractions):
+            load = round(f * pre, 4)
+            print(f"calibration: yield locus {i + 1}/{len(a.preshear_kg)}, test {i * len(a.fractions) + j + 1}/{n}",
+                  flush=True)
+            run_case(locus_dir(a.tag, a.cstar[0], pre, load), a, a.cstar[0], load,
+                     ["--preshear-kg", str(pre), "--preshear-mm", str(a.preshear_mm)])
 
 
 def mohr_coulomb(sigma, tau):
@@ -187,6 +213,20 @@ def main(argv):
     r.add_argument("--travel-mm", type=float, default=20.0, help="shear displacement, mm (default 20)")
     r.add_argument("--v-mm-s", type=float, default=25.0, help="shear velocity, mm/s (default 25)")
     r.add_argument("--height-mm", type=float, default=44.0, help="settled sample height aimed at, mm")
+    y = sub.add_parser("yield-loci", help="Jenike yield loci: pre-shear, then shear to failure at lower loads")
+    y.add_argument("--tag", required=True, help="series name (folder under results/shear/)")
+    y.add_argument("--cstar", type=float, nargs=1, required=True, help="c*, in [0, 1]")
+    y.add_argument("--preshear-kg", type=float, nargs="+", required=True, help="consolidation loads, kg")
+    y.add_argument("--fractions", type=float, nargs="+", default=[0.25, 0.5, 0.75],
+                   help="failure loads as fractions of the consolidation load, each in (0, 1) (default 0.25 0.5 0.75)")
+    y.add_argument("--preshear-mm", type=float, default=8.0, help="pre-shear displacement, mm (default 8)")
+    y.add_argument("--force-factor", type=float, default=None, help="override CALIBRATION bridge_force_factor")
+    y.add_argument("--box-mm", type=float, default=60.0, help="box side, mm (default 60)")
+    y.add_argument("--seed", type=int, default=1, help="packing seed")
+    y.add_argument("--mu", type=float, default=None, help="sphere-sphere friction after the fill (default mu_st(c*))")
+    y.add_argument("--travel-mm", type=float, default=6.0, help="shear displacement after the pre-shear, mm (default 6)")
+    y.add_argument("--v-mm-s", type=float, default=5.0, help="shear velocity, mm/s (default 5)")
+    y.add_argument("--height-mm", type=float, default=30.0, help="settled sample height aimed at, mm (default 30)")
     s = sub.add_parser("summarize", help="fit every series; write summary.json (and calibration.json)")
     s.add_argument("--chosen", nargs="*", default=None, help="tags of the series that make the calibration")
     s.add_argument("--note", nargs="*", default=None, help="notes copied into calibration.json")
@@ -199,6 +239,16 @@ def main(argv):
         for load in a.loads:
             params._check("--loads", load, 1e-3, 500.0)
         run_series(a)
+    elif a.cmd == "yield-loci":
+        if not a.tag or os.sep in a.tag or a.tag.startswith("."):
+            raise ValueError(f"--tag must be a plain folder name, got {a.tag!r}")
+        params._check("--cstar", a.cstar[0], 0.0, 1.0)
+        for pre in a.preshear_kg:
+            params._check("--preshear-kg", pre, 1e-3, 500.0)
+        for f in a.fractions:
+            if not 0.0 < f < 1.0:
+                raise ValueError(f"--fractions must each be in (0, 1), got {f}")
+        run_yield_loci(a)
     else:
         summarize(a)
 

@@ -2,7 +2,7 @@
 
 Run:  yade -n -x yade_scripts/shear_box.py --cstar C --load-kg 50 --out DIR
           [--box-mm 100] [--height-mm 44] [--travel-mm 12] [--v-mm-s 20]
-          [--seed 1] [--dt 2e-5]
+          [--seed 1] [--dt 2e-5] [--preshear-kg P [--preshear-mm 8]]
 
 The machine (27-T2160 direct/residual shear machine, Controls): a square split
 box, box-mm x box-mm (default 100 x 100 mm, the machine's large box; 10 particle
@@ -15,6 +15,14 @@ The fill follows the silo's (silo.py fill()): settled at params.FILL_MU with the
 hertz-adhesion bridges off (params.FILL_BRIDGES), then bridges on and mu_st restored.
 The split plane is put at half the consolidated height. Horizontal flanges at
 the split plane close the gaps the displacement opens.
+
+Yield-locus point (Jenike / ring shear procedure, ASTM D6128): with --preshear-kg P the sample
+is consolidated and pre-sheared under the dead load P (> --load-kg) for --preshear-mm, to steady
+flow; the shear stops, the normal load is lowered to --load-kg (an upward support force on the
+plate), and the sample is sheared on, in the same direction, to failure. The peak of that second
+stage is the yield-locus point (sigma_n, tau) of the consolidation P; the pre-shear's steady shear
+stress is in meta.json's "preshear" and its rows in preshear.csv (same columns as shear.csv).
+Areas use the total displacement; --preshear-mm + --travel-mm must fit in 0.3 box.
 
 Outputs (SI units), written atomically (temporary name, then rename):
   DIR/shear.csv   t_s, disp_m, tau_Pa, sigma_n_Pa, sigma_plate_Pa, plate_z_m
@@ -70,6 +78,10 @@ def parse_args(argv):
     p.add_argument("--travel-mm", type=float, default=12.0, help="shear displacement, mm, (0, 0.3 box]")
     p.add_argument("--v-mm-s", type=float, default=20.0, help="shear velocity, mm/s, (0, 100] (default 20)")
     p.add_argument("--seed", type=int, default=1, help="seed of the packing, >= 0")
+    p.add_argument("--preshear-kg", type=float, default=None,
+                   help="pre-shear (consolidation) dead load, kg, (--load-kg, 500]: a yield-locus point (module doc)")
+    p.add_argument("--preshear-mm", type=float, default=8.0,
+                   help="pre-shear displacement, mm (default 8; with --preshear-kg)")
     p.add_argument("--mu", type=float, default=None,
                    help="sphere-sphere friction coefficient after the fill, [0, 2] (default mu_st(c*), Sect. 4; "
                         "the dry-T_d sensitivity: which contact mu gives the measured angle)")
@@ -92,6 +104,11 @@ def parse_args(argv):
     ]
     if a.mu is not None:
         checks.append(("--mu", a.mu, 0.0 <= a.mu <= 2.0, "[0, 2]"))
+    if a.preshear_kg is not None:
+        room = 0.3 * a.box_mm - a.travel_mm
+        checks += [("--preshear-kg", a.preshear_kg, a.load_kg < a.preshear_kg <= 500.0, f"(--load-kg = {a.load_kg:g}, 500]"),
+                   ("--preshear-mm", a.preshear_mm, 0.0 < a.preshear_mm <= room,
+                    f"(0, 0.3 box - travel] = (0, {room:g}]")]
     if a.law is None and 0.0 <= a.cstar <= 1.0:
         a.law = params.default_law(a.cstar)
     if a.dt is None:
@@ -154,8 +171,11 @@ class DirectShear:
         self.L = a.box_mm * 1e-3
         self.travel = a.travel_mm * 1e-3
         self.v = a.v_mm_s * 1e-3
-        self.M = a.load_kg
-        self.F_n = a.load_kg * G
+        self.F_n = a.load_kg * G                 # the normal force of the (failure) shear stage
+        self.pre_travel = 0.0 if a.preshear_kg is None else a.preshear_mm * 1e-3
+        self.M = a.load_kg if a.preshear_kg is None else a.preshear_kg   # the plate's mass: the first load
+        self.support = 0.0                       # fraction of M g the loading frame holds up
+        self.pre_rows = []
         self.phase = "fill"
         self.t_phase = 0.0
         self.rows = []
@@ -235,9 +255,15 @@ class DirectShear:
     def step(self):
         if self.phase == "load":
             self.ramp_load()
+        elif self.phase == "preshear":
+            self.record(self.pre_rows, self.M * G)
+            if self.disp() >= self.pre_travel:
+                self.start_unload()
+        elif self.phase == "unload":
+            self.ramp_unload()
         elif self.phase == "shear":
-            self.record()
-            if self.disp() >= self.travel:
+            self.record(self.rows, self.F_n)
+            if self.disp() - self.pre_travel >= self.travel:
                 self.finish()
 
     def restore_friction(self):
@@ -296,32 +322,54 @@ class DirectShear:
             O.bodies.erase(i)
         self.lower_ids = O.bodies.append(self.side_walls(0.0, self.z_s, 0.0, flange="lower"))
         self.upper_ids = O.bodies.append(self.side_walls(self.z_s, self.H_wall, 0.0, flange="upper"))
-        for i in self.upper_ids:
-            O.bodies[i].state.vel = (self.v, 0, 0)
-        O.bodies[self.plate_id].state.vel = (self.v, 0, O.bodies[self.plate_id].state.vel[2])
+        self.set_shear_velocity(self.v)
         self.x_upper0 = O.bodies[self.upper_ids[0]].state.pos[0]
         # weight of the spheres above the shear plane adds to the plate's normal stress on it
         self.sigma_overburden = sum(O.bodies[i].state.mass for i in self.sphere_ids
                                     if O.bodies[i].state.pos[2] > self.z_s) * G / self.L ** 2
         self.t_phase = O.time
-        self.phase = "shear"
+        self.phase = "shear" if self.a.preshear_kg is None else "preshear"
         print(f"shear_box: consolidated height {self.h_c * 1e3:.2f} mm at t = {O.time:.3f} s, "
-              f"split at {self.z_s * 1e3:.2f} mm; shearing at {self.v * 1e3:g} mm/s")
+              f"split at {self.z_s * 1e3:.2f} mm; {self.phase} at {self.v * 1e3:g} mm/s")
+
+    def set_shear_velocity(self, v):
+        """The upper box and the plate move along +x at v (m/s)."""
+        for i in self.upper_ids:
+            O.bodies[i].state.vel = (v, 0, 0)
+        O.bodies[self.plate_id].state.vel = (v, 0, O.bodies[self.plate_id].state.vel[2])
+
+    def start_unload(self):
+        """End of the pre-shear: stop the shear and lower the normal load to --load-kg."""
+        self.set_shear_velocity(0.0)
+        self.t_phase, self.phase = O.time, "unload"
+        print(f"shear_box: pre-shear done at disp {self.disp() * 1e3:.2f} mm; load {self.M:g} -> {self.a.load_kg:g} kg",
+              flush=True)
+
+    def ramp_unload(self):
+        """The support force rises linearly to (1 - load/preshear) M g over LOAD_RAMP_S; then, once the plate is
+        at rest (as ramp_load), the shear goes on at v to failure."""
+        t = O.time - self.t_phase
+        self.support = (1.0 - self.a.load_kg / self.M) * min(1.0, t / LOAD_RAMP_S)
+        self.plate_force(self.support)
+        if (t > LOAD_RAMP_S + 0.05 and abs(O.bodies[self.plate_id].state.vel[2]) < 2e-3) or t > 0.5:
+            self.set_shear_velocity(self.v)
+            self.t_phase, self.phase = O.time, "shear"
 
     def disp(self):
         return O.bodies[self.upper_ids[0]].state.pos[0] - self.x_upper0
 
-    def record(self):
-        self.plate_force(0.0)
+    def record(self, rows, F_n):
+        """One row (t in the stage, total disp, tau, sigma_n = F_n / A(disp), plate stress, plate z) to rows."""
+        self.plate_force(self.support)
         d = self.disp()
         A = self.L * (self.L - d)
         F_x = sum(O.forces.f(i)[0] for i in self.upper_ids) + O.forces.f(self.plate_id)[0]
         F_plate = O.forces.f(self.plate_id)[2]
         z = O.bodies[self.plate_id].state.pos[2]
-        self.rows.append((O.time - self.t_phase, d, -F_x / A, self.F_n / A, F_plate / A, z))
-        if len(self.rows) % 40 == 0:
-            print(f"shear_box: disp {d * 1e3:6.2f} mm  tau {-F_x / A / 1e3:7.2f} kPa  "
-                  f"sigma_n {self.F_n / A / 1e3:6.2f} kPa  plate z {z * 1e3:6.2f} mm  "
+        rows.append((O.time - self.t_phase, d, -F_x / A, F_n / A, F_plate / A, z))
+        if len(rows) % 40 == 0:
+            print(f"shear_box: {self.phase} disp {d * 1e3:6.2f} mm  tau {-F_x / A / 1e3:7.2f} kPa  "
+                  f"sigma_n {F_n / A / 1e3:6.2f} kPa  plate z {z * 1e3:6.2f} mm  "
                   f"wall {time.time() - self.wall_clock0:5.0f} s", flush=True)
 
     def finish(self):
@@ -330,30 +378,43 @@ class DirectShear:
 
     # ---------------- outputs ----------------
     def summary(self):
+        """Peak (1 mm running mean) and residual (last RESIDUAL_FRACTION of the travel, with its standard
+        error) of the shear stage; with a pre-shear, its steady state as "preshear" (Pa, m)."""
+        n_win = max(1, int(round(PEAK_WINDOW_M / (self.v * SAMPLE_EVERY * O.dt))))
         r = np.array(self.rows)
         disp, tau = r[:, 1], r[:, 2]
-        n_win = max(1, int(round(PEAK_WINDOW_M / (self.v * SAMPLE_EVERY * O.dt))))
         smooth = np.convolve(tau, np.ones(n_win) / n_win, mode="valid")
         k = int(np.argmax(smooth))
-        tail = tau[disp >= (1.0 - RESIDUAL_FRACTION) * self.travel]
-        n_eff = max(1, len(tail) // n_win)  # samples within one window are correlated
-        return {"tau_peak_Pa": float(smooth[k]), "disp_peak_m": float(disp[k + n_win // 2]),
-                "tau_residual_Pa": float(tail.mean()),
-                "tau_residual_se_Pa": float(tail.std(ddof=1) / math.sqrt(n_eff)) if len(tail) > 1 else None,
-                "sigma_n_nominal_Pa": self.F_n / self.L ** 2,
-                "sigma_overburden_Pa": self.sigma_overburden,
-                "sigma_n_at_peak_Pa": float(r[k + n_win // 2, 3]),
-                "sigma_n_residual_Pa": float(r[disp >= (1.0 - RESIDUAL_FRACTION) * self.travel, 3].mean()),
-                "sigma_plate_mean_Pa": float(r[:, 4].mean()),
-                "mean_overlap_over_radius": mean_overlap_over_radius()}
+        tail = disp - self.pre_travel >= (1.0 - RESIDUAL_FRACTION) * self.travel
+        tau_res, tau_res_se = tail_mean(tau[tail], n_win)
+        out = {"tau_peak_Pa": float(smooth[k]), "disp_peak_m": float(disp[k + n_win // 2]),
+               "tau_residual_Pa": tau_res, "tau_residual_se_Pa": tau_res_se,
+               "sigma_n_nominal_Pa": self.F_n / self.L ** 2,
+               "sigma_overburden_Pa": self.sigma_overburden,
+               "sigma_n_at_peak_Pa": float(r[k + n_win // 2, 3]),
+               "sigma_n_residual_Pa": float(r[tail, 3].mean()),
+               "sigma_plate_mean_Pa": float(r[:, 4].mean()),
+               "mean_overlap_over_radius": mean_overlap_over_radius()}
+        if self.pre_rows:
+            q = np.array(self.pre_rows)
+            steady = q[:, 1] >= (1.0 - RESIDUAL_FRACTION) * self.pre_travel
+            tau_pre, tau_pre_se = tail_mean(q[steady, 2], n_win)
+            out["preshear"] = {"load_kg": self.a.preshear_kg, "travel_m": self.pre_travel,
+                               "tau_steady_Pa": tau_pre, "tau_steady_se_Pa": tau_pre_se,
+                               "sigma_n_steady_Pa": float(q[steady, 3].mean()),
+                               "tau_end_Pa": float(np.mean(q[-n_win:, 2]))}
+        return out
 
     def write(self):
         out = self.a.out
         os.makedirs(out, exist_ok=True)
-        text = io.StringIO()
-        np.savetxt(text, np.array(self.rows), delimiter=",", fmt="%.8g",
-                   header="t_s,disp_m,tau_Pa,sigma_n_Pa,sigma_plate_Pa,plate_z_m", comments="")
-        case_io.write_atomic(os.path.join(out, "shear.csv"), text.getvalue())
+        for name, rows in (("shear.csv", self.rows), ("preshear.csv", self.pre_rows)):
+            if not rows:
+                continue
+            text = io.StringIO()
+            np.savetxt(text, np.array(rows), delimiter=",", fmt="%.8g",
+                       header="t_s,disp_m,tau_Pa,sigma_n_Pa,sigma_plate_Pa,plate_z_m", comments="")
+            case_io.write_atomic(os.path.join(out, name), text.getvalue())
         a = self.a
         meta = {"status": "complete", "cstar": a.cstar, "load_kg": a.load_kg, "box_m": self.L,
                 "box_note": "27-T2160 square box assumed; normal force = load_kg * 9.81 N",
@@ -369,6 +430,13 @@ class DirectShear:
         case_io.write_atomic(os.path.join(out, "meta.json"), json.dumps(meta, indent=1))
         print(f"shear_box: wrote {out}/shear.csv and meta.json: tau_peak {meta['tau_peak_Pa'] / 1e3:.2f} kPa, "
               f"tau_res {meta['tau_residual_Pa'] / 1e3:.2f} kPa at sigma_n {meta['sigma_n_nominal_Pa'] / 1e3:.2f} kPa")
+
+
+def tail_mean(tau, n_win):
+    """(mean, standard error) of a run of shear stresses (Pa), samples within one n_win window counted
+    as one (they are correlated); se None for fewer than two samples."""
+    n_eff = max(1, len(tau) // n_win)
+    return float(tau.mean()), (float(tau.std(ddof=1) / math.sqrt(n_eff)) if len(tau) > 1 else None)
 
 
 # ---------------- glue to params.py (the one parameter source) ----------------
@@ -429,7 +497,8 @@ def main(argv):
         shear_test.fill_and_load()
     except RuntimeError as err:
         sys.exit(f"shear_box: {err}")
-    t_budget = 1.0 + 1.2 * args.travel_mm / args.v_mm_s   # load (<= 0.5 s), travel, margin
+    pre_mm = args.preshear_mm if args.preshear_kg is not None else 0.0
+    t_budget = 1.6 + 1.2 * (args.travel_mm + pre_mm) / args.v_mm_s   # load and unload (<= 0.5 s each), travel, margin
     O.run(int(t_budget / O.dt), True)
     if shear_test.phase != "done":
         sys.exit(f"shear_box: stopped in phase {shear_test.phase}")

@@ -1,0 +1,190 @@
+"""Jenike's flow properties from virtual shear tests, and his critical outlet b_crit.
+
+A yield locus (Jenike / ring shear procedure, ASTM D6128; yade_scripts/shear_box.py
+--preshear-kg) is the pre-shear point (sigma_pre, tau_pre) at steady flow under the
+consolidation load and >= 3 failure points (sigma_i, tau_i) at lower normal stresses. From it
+(stresses in Pa, angles in deg):
+
+* the yield locus, the straight line tau = c + mu sigma through the failure points (least
+  squares), phi_i = atan(mu);
+* the steady-state Mohr circle: through the pre-shear point and tangent to the yield locus
+  (centre p, radius R = (p + c/mu) sin(phi_i); of the two such circles the one whose tangent point
+  lies at or left of the pre-shear point, where the yield locus ends), with the
+  major consolidation stress sigma_1 = p + R and the effective angle of internal friction
+  sin(delta) = R / p (the line through the origin tangent to that circle);
+* the unconfined yield strength sigma_c = 2 c cos(phi_i) / (1 - sin(phi_i)) (the circle through the
+  origin tangent to the yield locus).
+
+The flow function is the line sigma_c = sigma_c0 + a sigma_1 through the loci of one material
+(weighted least squares on sigma_c's standard errors). Jenike's critical outlet is where the stress
+in a stable arch, sigma_cs = gamma b / H(theta) (H = 1, as analysis.silo_theory reproduces Table 1),
+meets the strength the outlet's consolidation sigma_1(b) (Enstad's radial field,
+silo_theory.sigma1_outlet_enstad) gives: analysis.silo_theory.b_crit_lines.
+
+Uncertainties: the residual variance of the yield-locus fits is pooled over the loci of one
+material (each locus alone has 1 degree of freedom), and propagated by Monte Carlo (fixed seed)
+through the Mohr construction; b_crit's interval by Monte Carlo over the flow-function fit and
+delta. A steady-state point above its fitted yield locus (scatter) is put on the locus (`mohr`).
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from . import silo_theory
+
+MC_DRAWS = 4000      # Monte Carlo draws of the uncertainty propagation
+MC_SEED = 20261217   # fixed: the same records give the same numbers
+
+
+@dataclass(frozen=True)
+class YieldLocus:
+    """One consolidation: pre-shear point (sigma_pre, tau_pre, tau_pre_se, Pa) and the failure points
+    (sigma, tau: sequences in Pa, sigma < sigma_pre)."""
+    sigma_pre: float
+    tau_pre: float
+    sigma: tuple
+    tau: tuple
+    tau_pre_se: float = 0.0
+    label: str = ""
+
+    def __post_init__(self):
+        s, t = np.asarray(self.sigma, float), np.asarray(self.tau, float)
+        if s.shape != t.shape or s.ndim != 1 or s.size < 3:
+            raise ValueError(f"yield locus {self.label!r}: need >= 3 failure points (sigma, tau) of equal length; "
+                             f"got {s.size} and {t.size}")
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(t)) and math.isfinite(self.sigma_pre)
+                and math.isfinite(self.tau_pre)):
+            raise ValueError(f"yield locus {self.label!r}: stresses must be finite")
+        if np.ptp(s) <= 0:
+            raise ValueError(f"yield locus {self.label!r}: the failure points need different normal stresses")
+        if not np.all(s < self.sigma_pre):
+            raise ValueError(f"yield locus {self.label!r}: every failure point needs sigma < sigma_pre = "
+                             f"{self.sigma_pre:.6g} Pa")
+
+
+def line_fit(sigma, tau):
+    """Least-squares line tau = c + mu sigma: (c Pa, mu, residual sum of squares Pa^2, the matrix
+    (X^T X)^-1 whose product with the residual variance is the covariance of (c, mu))."""
+    X = np.column_stack([np.ones(len(sigma)), np.asarray(sigma, float)])
+    coef, *_ = np.linalg.lstsq(X, np.asarray(tau, float), rcond=None)
+    resid = np.asarray(tau, float) - X @ coef
+    return float(coef[0]), float(coef[1]), float(resid @ resid), np.linalg.inv(X.T @ X)
+
+
+def mohr(c, mu, sigma_pre, tau_pre):
+    """Jenike's construction on one yield locus tau = c + mu sigma and its pre-shear point (Pa):
+    {sigma_1, sigma_2, sigma_c, delta_deg, phi_i_deg, c, on_locus}, or None when mu <= 0.
+    Steady flow is a failure state, so its point cannot lie above the locus (the envelope of failure
+    states): a measured point above the fitted locus (scatter) is put on it, at sigma_pre
+    (on_locus True; the circle is then the one tangent there)."""
+    if not mu > 0:
+        return None
+    on_locus = tau_pre >= c + mu * sigma_pre
+    if on_locus:
+        tau_pre = c + mu * sigma_pre
+    phi = math.atan(mu)
+    sin_p, cos_p = math.sin(phi), math.cos(phi)
+    # (sigma_pre - p)^2 + tau_pre^2 = R^2, R = (mu p + c) cos(phi): a quadratic in the centre p
+    qa = cos_p ** 2
+    qb = -2.0 * (sigma_pre + c * sin_p * cos_p)
+    qc = sigma_pre ** 2 + tau_pre ** 2 - (c * cos_p) ** 2
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0 and disc > -1e-12 * qb * qb:       # a point on the locus: a double root, rounded below 0
+        disc = 0.0
+    if disc < 0:
+        return None
+    p = (-qb - math.sqrt(disc)) / (2.0 * qa)          # the circle tangent at or left of the pre-shear point
+    R = (mu * p + c) * cos_p
+    if not (R > 0 and p > 0 and R < p):
+        return None
+    return {"sigma_1": p + R, "sigma_2": p - R, "sigma_c": silo_theory.sigma_c_mohr_coulomb(c, math.degrees(phi)),
+            "delta_deg": math.degrees(math.asin(R / p)), "phi_i_deg": math.degrees(phi), "c": c,
+            "on_locus": bool(on_locus)}
+
+
+@dataclass
+class LocusResult:
+    """Flow properties of one yield locus with standard errors (Pa, deg); ok False: no Mohr circle
+    (a locus that does not rise, mu <= 0)."""
+    label: str
+    ok: bool
+    values: dict = field(default_factory=dict)
+    se: dict = field(default_factory=dict)
+    rss: float = 0.0
+
+
+def analyse_loci(loci, draws=MC_DRAWS, seed=MC_SEED):
+    """[LocusResult] of a material's loci and the pooled residual variance (s2 Pa^2, its degrees of
+    freedom): c and mu per locus; every quantity's se (half its central 68 % range) by Monte Carlo over
+    (c, mu) ~ multivariate t(dof) of the fit with covariance s2 (X^T X)^-1, and tau_pre ~ N(tau_pre, se)."""
+    fits = [line_fit(L.sigma, L.tau) for L in loci]
+    dof = sum(len(L.sigma) - 2 for L in loci)
+    s2 = sum(f[2] for f in fits) / dof if dof > 0 else math.nan
+    rng = np.random.default_rng(seed)
+    out = []
+    for L, (c, mu, rss, xtx_inv) in zip(loci, fits):
+        centre = mohr(c, mu, L.sigma_pre, L.tau_pre)
+        if centre is None:
+            out.append(LocusResult(L.label, False, {"c": c, "phi_i_deg": math.degrees(math.atan(mu))}, {}, rss))
+            continue
+        cov = s2 * xtx_inv if math.isfinite(s2) else np.zeros((2, 2))
+        # (c, mu) from the multivariate t of the pooled fit (dof degrees of freedom), tau_pre normal
+        z = rng.multivariate_normal([0.0, 0.0], cov, size=draws)
+        cm = np.array([c, mu]) + z / np.sqrt(rng.chisquare(max(dof, 1), size=draws) / max(dof, 1))[:, None]
+        tp = L.tau_pre + (L.tau_pre_se or 0.0) * rng.standard_normal(draws)
+        samples = [mohr(cc, mm, L.sigma_pre, t) for (cc, mm), t in zip(cm, tp)]
+        samples = [s_ for s_ in samples if s_ is not None]
+        se = {k: _half_width([s_[k] for s_ in samples]) for k in centre if k != "on_locus"} \
+            if len(samples) > 10 else {}
+        out.append(LocusResult(L.label, True, centre, se, rss))
+    return out, s2, dof
+
+
+def _half_width(x):
+    """Half the central 68.3 % range of samples: a standard error robust to the t tails."""
+    lo, hi = np.quantile(x, (0.15866, 0.84134))
+    return float(0.5 * (hi - lo))
+
+
+def flow_function(results):
+    """Weighted least-squares line sigma_c = sigma_c0 + a sigma_1 through the usable loci:
+    {sigma_c0, a, cov (2x2), n, ff_c (sigma_1 / sigma_c at each locus)}; None with fewer than 2 loci.
+    Weights 1/se(sigma_c)^2 (a floor of 1 Pa); the covariance is the weighted fit's, scaled by its
+    reduced chi-square when that is above 1."""
+    ok = [r for r in results if r.ok]
+    if len(ok) < 2:
+        return None
+    s1 = np.array([r.values["sigma_1"] for r in ok])
+    sc = np.array([r.values["sigma_c"] for r in ok])
+    w = 1.0 / np.maximum([r.se.get("sigma_c", 0.0) for r in ok], 1.0) ** 2
+    X = np.column_stack([np.ones_like(s1), s1])
+    A = X.T @ (w[:, None] * X)
+    coef = np.linalg.solve(A, X.T @ (w * sc))
+    cov = np.linalg.inv(A)
+    if len(ok) > 2:
+        chi2_red = float(w @ (sc - X @ coef) ** 2) / (len(ok) - 2)
+        cov = cov * max(1.0, chi2_red)
+    return {"sigma_c0": float(coef[0]), "a": float(coef[1]), "cov": cov.tolist(), "n": len(ok),
+            "ff_c": [float(a / b) if b > 0 else math.inf for a, b in zip(s1, sc)]}
+
+
+def b_crit(ff, delta_deg, delta_se, phi_x_deg, rho_b, theta_deg, b_ref, m=1, draws=MC_DRAWS, seed=MC_SEED,
+           level=0.68):
+    """Jenike's critical outlet (m) from a flow function (flow_function) and the hopper: the crossing of
+    sigma_cs(b) = rho_b g b (H = 1) with sigma_c0 + a sigma_1(b), sigma_1 from Enstad at (delta, phi_x,
+    theta; m = 1 conical, the usual reading of a square pyramid; 0 plane). Returns {b_crit, lo, hi,
+    p_no_arch}: the estimate, the central `level` interval of the Monte Carlo draws (flow function ~
+    N(fit, cov), delta ~ N(delta, delta_se)), and the fraction of draws with no crossing (a material
+    that cannot arch at any outlet, counted as b_crit = 0)."""
+    def one(sc0, a, delta):
+        s1 = silo_theory.sigma1_outlet_enstad(b_ref, rho_b, delta, phi_x_deg, theta_deg, m)
+        b = silo_theory.b_crit_lines(b_ref, s1, rho_b * silo_theory.paper.G * b_ref, sc0, a)
+        return 0.0 if b is None else b
+    est = one(ff["sigma_c0"], ff["a"], delta_deg)
+    rng = np.random.default_rng(seed)
+    coef = rng.multivariate_normal([ff["sigma_c0"], ff["a"]], np.asarray(ff["cov"]), size=draws)
+    deltas = np.clip(delta_deg + delta_se * rng.standard_normal(draws), 1.0, 89.0)
+    bs = np.array([one(s, a, d) for (s, a), d in zip(coef, deltas)])
+    q = (1.0 - level) / 2.0
+    return {"b_crit": est, "lo": float(np.quantile(bs, q)), "hi": float(np.quantile(bs, 1.0 - q)),
+            "p_no_arch": float(np.mean(bs == 0.0)), "level": level, "m": m}

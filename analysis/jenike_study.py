@@ -1,0 +1,212 @@
+"""Jenike's design rule against the DEM silo: flow functions from the virtual shear tests, b_crit(c* K).
+
+Reads the yield-locus tests (yade_scripts/calibration.py yield-loci) under results/shear/jenike-*/:
+one material per <tag>/cstar-<c>/ folder, one yield locus per pre-<P>kg/ folder, one failure point per
+load-<L>kg/meta.json. Writes results/jenike_summary.json (compute) and results/jenike.md (render from
+the summary only):
+
+* per locus: sigma_pre, tau_pre and the failure points (normal stresses include the weight of the
+  sample above the shear plane), c, phi_i, sigma_1, sigma_c, delta with standard errors (jenike.py);
+* per material: the flow function sigma_c = sigma_c0 + a sigma_1, and Jenike's b_crit for the Fig. 1
+  hopper with its 68 % interval;
+* the known-answer check of the procedure on the cohesionless material: sigma_c within 2 se of 0 and
+  delta within 2 deg of the peak friction angle of the direct-shear series at the same stresses
+  (results/shear/summary.json, series `low-dry`).
+
+Inputs of b_crit not measured here are named in the summary ("assumed"): the wall friction angle
+phi_x is the contact's wall friction (params' phi_w of the record) until a wall yield locus is run,
+and the bulk density is the DEM silo's (mass / bed volume of the c* = 0 record).
+Run: python3 -m analysis.jenike_study [--shear results/shear] [--results results]
+"""
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from . import jenike, silo_theory
+from .fitting import clean
+from .records import case_io
+
+KNOWN_DELTA_TOL_DEG = 2.0     # the procedure's known answer: delta of a cohesionless packing vs its peak phi
+KNOWN_SIGMA_C_SE = 2.0        # ... and sigma_c within this many standard errors of 0
+PEAK_SERIES = "low-dry"       # the direct-shear series at the same box and stresses (results/shear)
+DRY_SILO_RECORD = "results/transition/K1-c0.00-s1/meta.json"
+
+
+def load_material(folder):
+    """(info, [YieldLocus]) of one material folder <tag>/cstar-<c>/; info: tag, c*, K, c* K, law, phi_w."""
+    loci, info = [], None
+    for pre in sorted(Path(folder).glob("pre-*kg"), key=lambda p: float(p.name[4:-2])):
+        metas = []
+        for path in sorted(pre.glob("load-*kg/meta.json")):
+            m = json.loads(path.read_text())
+            if m.get("status") == "complete" and "preshear" in m:
+                metas.append(m)
+        if len(metas) < 3:
+            continue
+        m0 = metas[0]
+        if info is None:
+            cap = (m0["physics"].get("capillary") or {})
+            K = float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0)) if m0["cstar"] > 0 else 0.0
+            info = {"tag": Path(folder).parent.name, "cstar": m0["cstar"], "K": K, "cstar_K": m0["cstar"] * K,
+                    "law": m0["physics"]["contact_law"], "phi_w_deg": m0["physics"]["friction"]["phi_w_deg"],
+                    "box_m": m0["box_m"], "seed": m0["seed"]}
+        pres = [m["preshear"] for m in metas]
+        ob = [m.get("sigma_overburden_Pa") or 0.0 for m in metas]
+        sigma_pre = sum(p["sigma_n_steady_Pa"] + o for p, o in zip(pres, ob)) / len(metas)
+        tau_pre = sum(p["tau_steady_Pa"] for p in pres) / len(metas)
+        # the pre-shear is repeated in every test of the locus: their mean, with the scatter of the means
+        se = [p["tau_steady_se_Pa"] or 0.0 for p in pres]
+        tau_pre_se = math.sqrt(sum(s * s for s in se)) / len(se)
+        loci.append(jenike.YieldLocus(sigma_pre, tau_pre,
+                                      tuple(m["sigma_n_at_peak_Pa"] + o for m, o in zip(metas, ob)),
+                                      tuple(m["tau_peak_Pa"] for m in metas), tau_pre_se=tau_pre_se,
+                                      label=pre.name))
+    return info, loci
+
+
+def dry_bulk_density(path=DRY_SILO_RECORD):
+    """Bulk density of the DEM silo's bed (kg/m3): its mass over the volume of the Fig. 1 silo up to h_bed."""
+    m = json.loads(Path(path).read_text())
+    g = silo_theory.Geometry()
+    b, W, hh = g.b_outlet, g.w_section, g.h_hopper
+    volume = hh / 3.0 * (b * b + W * W + b * W) + W * W * (m["h_bed_m"] - hh)
+    return m["mass_total_kg"] / volume
+
+
+def peak_friction(shear):
+    """The peak Mohr-Coulomb fit of the direct-shear series PEAK_SERIES (results/shear/summary.json)."""
+    for s in json.loads((Path(shear) / "summary.json").read_text())["series"]:
+        if s["tag"] == PEAK_SERIES and s["cstar"] == 0.0 and "peak" in s:
+            return s["peak"]
+    return None
+
+
+def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD):
+    """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/."""
+    rho_b = dry_bulk_density(silo_record)
+    geom = silo_theory.Geometry()
+    materials = []
+    for folder in sorted(Path(shear).glob("jenike-*/cstar-*")):
+        info, loci = load_material(folder)
+        if not loci:
+            continue
+        results, s2, dof = jenike.analyse_loci(loci)
+        ff = jenike.flow_function(results)
+        entry = {**info, "pooled_residual_sd_Pa": math.sqrt(s2) if math.isfinite(s2) else None, "dof": dof,
+                 "loci": [{"label": L.label, "sigma_pre_Pa": L.sigma_pre, "tau_pre_Pa": L.tau_pre,
+                           "tau_pre_se_Pa": L.tau_pre_se, "sigma_Pa": list(L.sigma), "tau_Pa": list(L.tau),
+                           "ok": r.ok, "values": r.values, "se": r.se} for L, r in zip(loci, results)],
+                 "flow_function": ff}
+        ok = [r for r in results if r.ok]
+        if ok:
+            w = [1.0 / max(r.se.get("delta_deg", 0.0), 0.1) ** 2 for r in ok]
+            delta = sum(wi * r.values["delta_deg"] for wi, r in zip(w, ok)) / sum(w)
+            entry["delta_deg"], entry["delta_se_deg"] = delta, 1.0 / math.sqrt(sum(w))
+        if ff is not None and ok:
+            entry["b_crit"] = jenike.b_crit(ff, entry["delta_deg"], entry["delta_se_deg"], info["phi_w_deg"], rho_b,
+                                            geom.theta_deg, geom.b_outlet)
+        materials.append(entry)
+    known = None
+    peak = peak_friction(shear)
+    dry = [m for m in materials if m["cstar_K"] == 0.0 and "delta_deg" in m]
+    if dry and peak:
+        m = dry[0]
+        sc = [(lc["values"]["sigma_c"], lc["se"].get("sigma_c", math.inf)) for lc in m["loci"] if lc["ok"]]
+        known = {"material": f"{m['tag']}/c*={m['cstar']:g}", "peak_series": PEAK_SERIES,
+                 "peak_phi_deg": peak["phi_deg"], "peak_phi_se_deg": peak["phi_se_deg"],
+                 "delta_deg": m["delta_deg"], "delta_se_deg": m["delta_se_deg"],
+                 "d_delta_deg": m["delta_deg"] - peak["phi_deg"],
+                 "sigma_c_over_se": [v / s if s > 0 else math.inf for v, s in sc],
+                 "delta_ok": abs(m["delta_deg"] - peak["phi_deg"]) <= KNOWN_DELTA_TOL_DEG,
+                 "sigma_c_ok": all(abs(v) <= KNOWN_SIGMA_C_SE * s for v, s in sc)}
+    return {"materials": materials, "known_answer": known, "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG,
+                                                                         "sigma_c_se": KNOWN_SIGMA_C_SE},
+            "hopper": {"kind": geom.hopper, "theta_deg": geom.theta_deg, "b_outlet_m": geom.b_outlet,
+                       "enstad_m": 1, "H": 1.0},
+            "assumed": {"rho_b_kg_m3": rho_b, "rho_b_source": f"mass / bed volume of {silo_record}",
+                        "phi_x": "the contact wall friction phi_w of the shear tests' physics (no wall yield locus "
+                                 "run yet)"}}
+
+
+def _f(x, nd=0):
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{nd}f}"
+
+
+def report(summary):
+    """results/jenike.md from the summary."""
+    out = ["# Jenike's flow properties of the DEM material and his b_crit", "",
+           "Generated by `python3 -m analysis.jenike_study` from the yield-locus tests under `results/shear/jenike-*`"
+           " (`yade_scripts/calibration.py yield-loci`: pre-shear at the consolidation load, then shear to failure"
+           " at 0.25, 0.5, 0.75 of it; 60 mm box). Stresses in Pa; +- one standard error (Monte Carlo, pooled"
+           " residual variance of the loci of a material).", ""]
+    k = summary["known_answer"]
+    if k:
+        out += ["## The procedure on a material with a known answer (cohesionless packing)", "",
+                f"- delta = {k['delta_deg']:.1f} +- {k['delta_se_deg']:.1f} deg against the peak friction angle "
+                f"{k['peak_phi_deg']:.1f} +- {k['peak_phi_se_deg']:.1f} deg of the direct-shear series "
+                f"`{k['peak_series']}` (same box, loads and packing seed): difference {k['d_delta_deg']:+.1f} deg, "
+                f"criterion |d| <= {summary['tolerances']['delta_deg']:g} deg: "
+                f"**{'met' if k['delta_ok'] else 'not met'}**.",
+                f"- sigma_c / se per locus: {', '.join(f'{v:+.2f}' for v in k['sigma_c_over_se'])} (criterion: "
+                f"within +-{summary['tolerances']['sigma_c_se']:g}): **{'met' if k['sigma_c_ok'] else 'not met'}**.",
+                ""]
+    for m in summary["materials"]:
+        out += [f"## {m['tag']}, c* = {m['cstar']:g}, K = {m['K']:g} (c* K = {m['cstar_K']:g}), law {m['law']}", "",
+                f"Pooled residual sd of the yield-locus fits {_f(m['pooled_residual_sd_Pa'])} Pa ({m['dof']} dof).", "",
+                "| locus | sigma_pre | tau_pre | c | phi_i (deg) | sigma_1 | sigma_c | delta (deg) | steady point |",
+                "|---|---|---|---|---|---|---|---|---|"]
+        for lc in m["loci"]:
+            v, s = lc["values"], lc["se"]
+            if not lc["ok"]:
+                out.append(f"| {lc['label']} | {_f(lc['sigma_pre_Pa'])} | {_f(lc['tau_pre_Pa'])} | {_f(v['c'])} | "
+                           f"{_f(v['phi_i_deg'], 1)} | - | - | - | locus does not rise |")
+                continue
+            out.append(f"| {lc['label']} | {_f(lc['sigma_pre_Pa'])} | {_f(lc['tau_pre_Pa'])} +- "
+                       f"{_f(lc['tau_pre_se_Pa'])} | {_f(v['c'])} +- {_f(s.get('c'))} | {_f(v['phi_i_deg'], 1)} +- "
+                       f"{_f(s.get('phi_i_deg'), 1)} | {_f(v['sigma_1'])} +- {_f(s.get('sigma_1'))} | "
+                       f"{_f(v['sigma_c'])} +- {_f(s.get('sigma_c'))} | {_f(v['delta_deg'], 1)} +- "
+                       f"{_f(s.get('delta_deg'), 1)} | {'put on the locus' if v['on_locus'] else 'below the locus'} |")
+        ff = m["flow_function"]
+        if ff:
+            out += ["", f"Flow function: sigma_c = {ff['sigma_c0']:.0f} + {ff['a']:.3f} sigma_1 "
+                        f"(se {math.sqrt(ff['cov'][0][0]):.0f} Pa, {math.sqrt(ff['cov'][1][1]):.3f}); "
+                        f"ff_c = sigma_1 / sigma_c per locus: {', '.join(_f(x, 1) for x in ff['ff_c'])}."]
+        bc = m.get("b_crit")
+        if bc:
+            out += [f"Jenike b_crit = {bc['b_crit'] * 100:.2f} cm (68 %: {bc['lo'] * 100:.2f}-{bc['hi'] * 100:.2f} cm; "
+                    f"{bc['p_no_arch'] * 100:.0f} % of the draws cannot arch) against the outlet "
+                    f"{summary['hopper']['b_outlet_m'] * 100:.2f} cm."]
+        out.append("")
+    a = summary["assumed"]
+    out += ["## Inputs assumed, not measured", "",
+            f"- bulk density {a['rho_b_kg_m3']:.0f} kg/m3 ({a['rho_b_source']});",
+            f"- phi_x: {a['phi_x']};",
+            f"- hopper: {summary['hopper']['kind']}, half-angle {summary['hopper']['theta_deg']:.1f} deg, Enstad's "
+            f"conical field (m = {summary['hopper']['enstad_m']}), H = {summary['hopper']['H']:g}.", ""]
+    return "\n".join(out)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m analysis.jenike_study", description=__doc__.split("\n")[0])
+    p.add_argument("--shear", default="results/shear")
+    p.add_argument("--results", default="results")
+    p.add_argument("--silo-record", default=DRY_SILO_RECORD)
+    a = p.parse_args(argv)
+    for path in (Path(a.shear) / "summary.json", Path(a.silo_record)):
+        if not path.is_file():
+            print(f"jenike_study: {path}: no such file", file=sys.stderr)
+            return 2
+    summary = clean(analyse(a.shear, a.silo_record))
+    case_io.write_atomic(Path(a.results) / "jenike_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    case_io.write_atomic(Path(a.results) / "jenike.md", report(summary))
+    print(f"jenike_study: {len(summary['materials'])} materials; known answer: "
+          + ("none" if not summary["known_answer"] else
+             f"delta {'ok' if summary['known_answer']['delta_ok'] else 'NOT ok'}, "
+             f"sigma_c {'ok' if summary['known_answer']['sigma_c_ok'] else 'NOT ok'}"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""analysis/jenike_study.py on synthetic yield-locus records of known materials: the known-answer verdict,
+the flow function and b_crit in the summary and report, and a missing input."""
+import json
+import math
+
+import pytest
+
+from analysis import jenike_study
+
+
+def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), box=0.06, steady=0.95):
+    """Yield-locus records of a Mohr-Coulomb material tau = c + tan(phi) sigma (steady point 5 % below)."""
+    mu = math.tan(math.radians(phi_deg))
+    for pre in pres:
+        s_pre = pre * 9.81 / box ** 2
+        for f in (0.25, 0.5, 0.75):
+            s = f * s_pre
+            d = root / tag / f"cstar-{cstar:g}" / f"pre-{pre:g}kg" / f"load-{round(f * pre, 4):g}kg"
+            d.mkdir(parents=True)
+            meta = {"status": "complete", "cstar": cstar, "box_m": box, "seed": 1, "sigma_overburden_Pa": 0.0,
+                    "sigma_n_at_peak_Pa": s, "tau_peak_Pa": c + mu * s,
+                    "preshear": {"sigma_n_steady_Pa": s_pre, "tau_steady_Pa": steady * (c + mu * s_pre),
+                                 "tau_steady_se_Pa": 20.0},
+                    "physics": {"contact_law": "scholtes" if cstar else "hertz", "friction": {"phi_w_deg": 21.0},
+                                "capillary": {"calibration": {"bridge_force_factor": K}} if cstar else None}}
+            (d / "meta.json").write_text(json.dumps(meta))
+
+
+@pytest.fixture
+def shear(tmp_path):
+    root = tmp_path / "shear"
+    root.mkdir()
+    (root / "summary.json").write_text(json.dumps({"series": [
+        {"tag": "low-dry", "cstar": 0.0, "peak": {"phi_deg": 40.0, "phi_se_deg": 1.0}}]}))
+    silo = tmp_path / "silo.json"
+    silo.write_text(json.dumps({"h_bed_m": 0.205, "mass_total_kg": 0.677}))
+    return root, silo
+
+
+def test_cohesionless_material_meets_the_known_answer(shear, tmp_path):
+    root, silo = shear
+    _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 40.0, steady=1.0)
+    _write_material(root, "jenike-wet", 0.75, 14.0, 150.0, 38.0)
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)]) == 0
+    summary = json.loads((tmp_path / "jenike_summary.json").read_text())
+    k = summary["known_answer"]
+    assert k["delta_ok"] and k["sigma_c_ok"] and abs(k["d_delta_deg"]) < 1e-6
+    assert summary["assumed"]["rho_b_kg_m3"] == pytest.approx(751.4, abs=1.0)
+    wet = next(m for m in summary["materials"] if m["tag"] == "jenike-wet")
+    assert wet["cstar_K"] == pytest.approx(10.5) and len(wet["loci"]) == 3
+    sigma_c = 2 * 150.0 * math.cos(math.radians(38.0)) / (1 - math.sin(math.radians(38.0)))
+    assert all(lc["values"]["sigma_c"] == pytest.approx(sigma_c, rel=1e-9) for lc in wet["loci"])
+    assert wet["flow_function"]["a"] == pytest.approx(0.0, abs=1e-9)      # constant strength
+    assert wet["b_crit"]["b_crit"] == pytest.approx(sigma_c / (summary["assumed"]["rho_b_kg_m3"] * 9.81), rel=1e-6)
+    text = (tmp_path / "jenike.md").read_text()
+    assert "criterion |d| <= 2 deg: **met**" in text and "jenike-wet, c* = 0.75, K = 14 (c* K = 10.5)" in text
+
+
+def test_a_cohesive_material_called_cohesionless_fails_the_check(shear, tmp_path):
+    root, silo = shear
+    _write_material(root, "jenike-dry", 0.0, 0.0, 300.0, 20.0)
+    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)])
+    k = json.loads((tmp_path / "jenike_summary.json").read_text())["known_answer"]
+    assert not k["sigma_c_ok"] and not k["delta_ok"]
+
+
+def test_missing_direct_shear_summary_is_a_one_line_error(shear, tmp_path, capsys):
+    root, silo = shear
+    (root / "summary.json").unlink()
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)]) == 2
+    assert "summary.json: no such file" in capsys.readouterr().err
+    assert not (tmp_path / "jenike_summary.json").exists()
