@@ -2,10 +2,11 @@
 #
 #   make figures   the study: DEM records (run only if missing) -> fits -> figures + report + FINDINGS.md
 #   make test      setup, then the whole pytest suite (fracosc, analysis, real YADE runs)
-#   make test-fast the inner loop: the suite without the `slow` and `yade` tests (8-9 min here: the goal of 1 min is not met yet)
+#   make test-fast the inner loop: the suite without the `slow` and `yade` tests (under 1 min)
 #   make dem       the full c* sweep through the Dask sweep runner (skips complete cases)
 #   make transition  the multi-seed transition campaign (hours; resumes where it stopped)
 #   make bridge-model  the bridge-model campaign: wall bridges, constant-volume bridges, vibration (hours; resumes)
+#   make jenike-outlet  P(arch) against the outlet width at three c* K (Jenike vs DEM; hours; resumes)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #   make slurm-test     install slurm-wlm + munge, run the sweep through a local one-node Slurm cluster
@@ -33,7 +34,7 @@ SILO        := yade_scripts/silo.py
 CASES       := $(shell [ -f $(SWEEP_TABLE) ] && $(PYTHON) yade_scripts/case_io.py cases $(SWEEP_TABLE))
 RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 
-.PHONY: all figures test test-fast dem transition bridge-model bench setup clean-figures help slurm-setup slurm-test paraview-setup paraview-test
+.PHONY: all figures test test-fast dem transition bridge-model jenike-outlet bench setup clean-figures help slurm-setup slurm-test paraview-setup paraview-test
 .DEFAULT_GOAL := figures
 
 all: figures
@@ -136,6 +137,12 @@ transition: $(SETUP_STAMP)
 # The bridge-model campaign (results/bridge-model/README.md: designs, criteria, plan), stage by stage.
 bridge-model: $(SETUP_STAMP)
 	PY=$(PY) sh yade_scripts/tables/bridge_model.sh --workers $(JOBS)
+
+# Jenike against the DEM: the outlet-width campaign (yade_scripts/tables/jenike-outlet.table), and the
+# yield loci of the cohesionless packing (the procedure's known answer; results/shear/jenike-dry).
+jenike-outlet: $(SETUP_STAMP)
+	$(PY) yade_scripts/sweep.py run yade_scripts/tables/jenike-outlet.table --out results/jenike-outlet --workers $(JOBS)
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry --cstar 0 --preshear-kg 0.183 0.367 0.55
 
 # --- tests and benchmarks ------------------------------------------------------
 test: $(SETUP_STAMP)

@@ -30,6 +30,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.optimize
+import scipy.stats
 from . import silo_theory
 
 MC_DRAWS = 4000      # Monte Carlo draws of the uncertainty propagation
@@ -188,3 +190,50 @@ def b_crit(ff, delta_deg, delta_se, phi_x_deg, rho_b, theta_deg, b_ref, m=1, dra
     q = (1.0 - level) / 2.0
     return {"b_crit": est, "lo": float(np.quantile(bs, q)), "hi": float(np.quantile(bs, 1.0 - q)),
             "p_no_arch": float(np.mean(bs == 0.0)), "level": level, "m": m}
+
+
+def _nll_logistic(b50, log_s, b, y):
+    """Negative log-likelihood of P(arch | b) = 1 / (1 + exp((b - b50) / s)) for outcomes y (1 arched)."""
+    z = (np.asarray(b, float) - b50) / math.exp(log_s)
+    # log P = -log(1 + e^z), log (1 - P) = z - log(1 + e^z)
+    return float(np.sum(np.logaddexp(0.0, z) - (1.0 - np.asarray(y, float)) * z))
+
+
+def critical_outlet(b, arched, level=0.68, grid=400):
+    """The DEM's critical outlet b_DEM: where P(arch | b) = 0.5 under the logistic model
+    P = 1 / (1 + exp((b - b50) / s)) fitted by maximum likelihood to outcomes (b in m, arched 0/1),
+    with the profile-likelihood interval at `level` (likelihood ratio against chi2_1), b50 searched on
+    a grid over [min b - range, max b + range]. Returns {b50, lo, hi, s, n}; lo / hi None when the
+    profile does not reach the threshold inside that range (open), b50 None when every case has the
+    same outcome. Perfectly separated outcomes give the gap between the widths as the interval."""
+    b, y = np.asarray(b, float), np.asarray(arched, float)
+    if b.size < 2 or np.ptp(b) <= 0:
+        raise ValueError(f"critical_outlet needs outcomes at >= 2 different widths; got {b.size} at {np.unique(b)}")
+    n = int(b.size)
+    if y.min() == y.max():
+        return {"b50": None, "lo": None, "hi": None, "s": None, "n": n, "all": "arched" if y[0] else "flowed"}
+    span = float(np.ptp(b))
+    s_bounds = (math.log(1e-4 * span), math.log(10.0 * span))
+    s_grid = np.linspace(*s_bounds, 60)
+
+    def profile(b50):
+        vals = [_nll_logistic(b50, ls, b, y) for ls in s_grid]
+        k = int(np.argmin(vals))
+        r = scipy.optimize.minimize_scalar(lambda ls: _nll_logistic(b50, ls, b, y),
+                                           bounds=(s_grid[max(k - 1, 0)], s_grid[min(k + 1, len(s_grid) - 1)]),
+                                           method="bounded")
+        return min(float(r.fun), vals[k]), float(r.x) if r.fun <= vals[k] else float(s_grid[k])
+    b50s = np.linspace(b.min() - span, b.max() + span, grid)
+    prof = np.array([profile(v)[0] for v in b50s])
+    i = int(np.argmin(prof))
+    lo_i = max(i - 1, 0)
+    hi_i = min(i + 1, grid - 1)
+    r = scipy.optimize.minimize_scalar(lambda v: profile(v)[0], bounds=(b50s[lo_i], b50s[hi_i]), method="bounded")
+    b50, nll_min = (float(r.x), float(r.fun)) if r.fun <= prof[i] else (float(b50s[i]), float(prof[i]))
+    threshold = nll_min + 0.5 * float(scipy.stats.chi2.ppf(level, 1))
+    inside = prof <= threshold
+    left, right = np.flatnonzero(inside)[[0, -1]]
+    lo = None if left == 0 else float(np.interp(threshold, [prof[left], prof[left - 1]], [b50s[left], b50s[left - 1]]))
+    hi = None if right == grid - 1 else float(np.interp(threshold, [prof[right], prof[right + 1]],
+                                                          [b50s[right], b50s[right + 1]]))
+    return {"b50": b50, "lo": lo, "hi": hi, "s": math.exp(profile(b50)[1]), "n": n, "level": level}

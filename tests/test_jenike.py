@@ -150,3 +150,36 @@ def test_b_crit_of_a_cohesionless_material_is_zero():
 def test_bad_loci_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         jenike.YieldLocus(sigma_pre=1000.0, tau_pre=700.0, label="x", **kwargs)
+
+
+def test_critical_outlet_of_separated_outcomes_is_the_gap():
+    b = [0.035] * 5 + [0.0425] * 5 + [0.05] * 5
+    y = [1] * 5 + [1] * 5 + [0] * 5
+    out = jenike.critical_outlet(b, y)
+    assert 0.0425 <= out["lo"] < out["b50"] < out["hi"] <= 0.05 + 1e-3
+
+
+def test_critical_outlet_of_one_outcome_is_open():
+    out = jenike.critical_outlet([0.035, 0.05], [1, 1])
+    assert out["b50"] is None and out["all"] == "arched"
+    with pytest.raises(ValueError, match="at >= 2 different widths"):
+        jenike.critical_outlet([0.035, 0.035], [1, 0])
+
+
+@pytest.mark.slow
+def test_critical_outlet_interval_covers_the_truth():
+    """Logistic truth b50 = 0.045 m, s = 0.004 m, 4 widths x 10 seeds: the 68 % profile interval covers
+    b50 in 68 % of 300 replicates (binomial 3-sigma band + 0.04; open intervals count as covering)."""
+    rng = np.random.default_rng(7)
+    widths = np.repeat([0.035, 0.0425, 0.05, 0.06], 10)
+    p = 1.0 / (1.0 + np.exp((widths - 0.045) / 0.004))
+    hits = n = 0
+    for _ in range(300):
+        y = (rng.random(widths.size) < p).astype(int)
+        out = jenike.critical_outlet(widths, y, grid=120)
+        if out["b50"] is None:
+            continue
+        n += 1
+        hits += (out["lo"] is None or out["lo"] <= 0.045) and (out["hi"] is None or 0.045 <= out["hi"])
+    band = 3 * math.sqrt(0.683 * 0.317 / n)
+    assert abs(hits / n - 0.683) < band + 0.04, (hits / n, n)
