@@ -223,36 +223,9 @@ def _unit_model(alpha, beta, N, cache, extrapolate):
     return cache[gkey], cache[key]
 
 
-def _predict(t, alpha, beta, T, h_end, N, cache, extrapolate=False, correction=None):
-    """The model h(t) (units of h_end): the unit model at t/T; correction (on the nodes of N):
-    added to the plain grid N instead of extrapolating (the surrogate of `_least_squares`)."""
-    if correction is None:
-        grid, u = _unit_model(alpha, beta, N, cache, extrapolate)
-    else:
-        grid, u = _unit_model(alpha, beta, N, cache, False)
-        u = u + correction
+def _predict(t, alpha, beta, T, h_end, N, cache, extrapolate=False):
+    grid, u = _unit_model(alpha, beta, N, cache, extrapolate)
     return h_end * np.interp(np.clip(t / T, 0.0, 1.0), grid, u)
-
-
-def _least_squares(residual, x0, lo, hi, ab, n_grid, cache, extrapolate, max_nfev):
-    """Bounded least squares (scipy trf) of residual(theta) from x0 (clipped to [lo, hi]).
-
-    With the Richardson model (extrapolate=True) the minimum is first sought on a surrogate: the
-    plain grid n_grid plus the Richardson correction frozen at x0, residual(theta, correction) (one
-    solve on the smallest grid per evaluation instead of three); the result is then polished on the
-    Richardson model itself, so the minimum is that of the Richardson model. ab(theta) -> (alpha,
-    beta). The returned result's nfev counts both stages."""
-    x0 = np.clip(x0, lo, hi)
-    nfev = 0
-    if extrapolate:
-        a, b = ab(x0)
-        correction = _unit_model(a, b, n_grid, cache, True)[1] - _unit_model(a, b, n_grid, cache, False)[1]
-        r0 = scipy.optimize.least_squares(residual, x0, bounds=(lo, hi), method="trf", x_scale="jac",
-                                          max_nfev=max_nfev, kwargs={"correction": correction})
-        x0, nfev = r0.x, r0.nfev
-    r = scipy.optimize.least_squares(residual, x0, bounds=(lo, hi), method="trf", x_scale="jac", max_nfev=max_nfev)
-    r.nfev += nfev
-    return r
 
 
 def _check_data(t, hstar, h_bed=None):
@@ -439,23 +412,20 @@ def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_gr
         full = np.array(x_prev, float)
         full[i] = v
 
-        def residual(theta, correction=None):
+        def residual(theta):
             full[free] = theta
             a, b, T_, h_ = unpack(full)
-            return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate, correction) - hstar
-
-        def ab(theta):
-            full[free] = theta
-            return unpack(full)[:2]
-
-        def minimise(x0):
-            r = _least_squares(residual, x0, lo_a[free], hi_a[free], ab, n_grid, cache, extrapolate, 200)
-            nfev[0] += r.nfev
-            return r
-        x0 = np.where(np.isfinite(start[free]), start[free], np.asarray(x_prev)[free])
-        r = minimise(x0)
+            return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate) - hstar
+        x0 = np.clip(start[free], lo_a[free], hi_a[free])
+        x0 = np.where(np.isfinite(x0), x0, np.asarray(x_prev)[free])
+        r = scipy.optimize.least_squares(residual, x0, bounds=(lo_a[free], hi_a[free]), method="trf",
+                                         x_scale="jac", max_nfev=200)
+        nfev[0] += r.nfev
         if weak.any():       # a near-flat valley: the warm start may end in a local minimum
-            r2 = minimise(res.x[free])
+            r2 = scipy.optimize.least_squares(residual, np.clip(res.x[free], lo_a[free], hi_a[free]),
+                                              bounds=(lo_a[free], hi_a[free]), method="trf", x_scale="jac",
+                                              max_nfev=200)
+            nfev[0] += r2.nfev
             r = r2 if r2.cost < r.cost else r
         out = np.array(x_prev, float)
         out[free], out[i] = r.x, v
