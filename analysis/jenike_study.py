@@ -14,8 +14,8 @@ the summary only):
   (results/shear/summary.json, series `low-dry`).
 
 Inputs of b_crit not measured here are named in the summary ("assumed"): the wall friction angle
-phi_x is the contact's wall friction (params' phi_w of the record) until a wall yield locus is run,
-and the bulk density is the DEM silo's (mass / bed volume of the c* = 0 record).
+phi_x is from the material's wall yield locus (shear_box.py --wall-plate, a jenike-wall* series) or, where
+none was run, the contact's wall friction (params' phi_w of the record); the bulk density is the DEM silo's (mass / bed volume of the c* = 0 record).
 Run: python3 -m analysis.jenike_study [--shear results/shear] [--results results]
 """
 import argparse
@@ -66,6 +66,24 @@ def load_material(folder):
     return info, loci
 
 
+def wall_friction(shear, c_star):
+    """Jenike's wall friction angle phi_x (deg) of the material at c_star from its wall yield locus
+    (shear_box.py --wall-plate, series <shear>/jenike-wall*/cstar-<c>/load-*kg): the mean of
+    atan(tau_peak / sigma_wall_at_peak) over the loads, its standard error, the points; None when absent."""
+    pts = []
+    for path in sorted(Path(shear).glob(f"jenike-wall*/cstar-{c_star:g}/load-*kg/meta.json")):
+        m = json.loads(path.read_text())
+        if m.get("status") == "complete" and m.get("wall_plate") and m.get("sigma_wall_at_peak_Pa"):
+            pts.append((m["sigma_wall_at_peak_Pa"], m["tau_peak_Pa"]))
+    if len(pts) < 2:
+        return None
+    angles = [math.degrees(math.atan(t / s_)) for s_, t in pts]
+    mean = sum(angles) / len(angles)
+    sd = math.sqrt(sum((a - mean) ** 2 for a in angles) / (len(angles) - 1))
+    return {"phi_x_deg": mean, "phi_x_se_deg": sd / math.sqrt(len(angles)), "n": len(pts),
+            "points": [{"sigma_wall_Pa": s_, "tau_Pa": t} for s_, t in pts]}
+
+
 def dry_bulk_density(path=DRY_SILO_RECORD):
     """Bulk density of the DEM silo's bed (kg/m3): its mass over the volume of the Fig. 1 silo up to h_bed."""
     m = json.loads(Path(path).read_text())
@@ -104,8 +122,12 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD):
             w = [1.0 / max(r.se.get("delta_deg", 0.0), 0.1) ** 2 for r in ok]
             delta = sum(wi * r.values["delta_deg"] for wi, r in zip(w, ok)) / sum(w)
             entry["delta_deg"], entry["delta_se_deg"] = delta, 1.0 / math.sqrt(sum(w))
+        wall = wall_friction(shear, info["cstar"])
+        entry["wall"] = wall
+        entry["phi_x_deg"] = wall["phi_x_deg"] if wall else info["phi_w_deg"]
+        entry["phi_x_source"] = "wall yield locus" if wall else "assumed: the contact wall friction phi_w"
         if ff is not None and ok:
-            entry["b_crit"] = jenike.b_crit(ff, entry["delta_deg"], entry["delta_se_deg"], info["phi_w_deg"], rho_b,
+            entry["b_crit"] = jenike.b_crit(ff, entry["delta_deg"], entry["delta_se_deg"], entry["phi_x_deg"], rho_b,
                                             geom.theta_deg, geom.b_outlet)
         materials.append(entry)
     known = None
@@ -126,8 +148,9 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD):
             "hopper": {"kind": geom.hopper, "theta_deg": geom.theta_deg, "b_outlet_m": geom.b_outlet,
                        "enstad_m": 1, "H": 1.0},
             "assumed": {"rho_b_kg_m3": rho_b, "rho_b_source": f"mass / bed volume of {silo_record}",
-                        "phi_x": "the contact wall friction phi_w of the shear tests' physics (no wall yield locus "
-                                 "run yet)"}}
+                        "phi_x": "from the material's wall yield locus (jenike-wall* series) where one was run, else "
+                                 "the contact wall friction phi_w of the shear tests' physics (per material: "
+                                 "phi_x_source)"}}
 
 
 def _f(x, nd=0):
@@ -173,6 +196,8 @@ def report(summary):
             out += ["", f"Flow function: sigma_c = {ff['sigma_c0']:.0f} + {ff['a']:.3f} sigma_1 "
                         f"(se {math.sqrt(ff['cov'][0][0]):.0f} Pa, {math.sqrt(ff['cov'][1][1]):.3f}); "
                         f"ff_c = sigma_1 / sigma_c per locus: {', '.join(_f(x, 1) for x in ff['ff_c'])}."]
+        out.append(f"Wall friction angle phi_x = {m['phi_x_deg']:.1f} deg ({m['phi_x_source']}"
+                   + (f", {m['wall']['n']} loads, se {m['wall']['phi_x_se_deg']:.1f} deg)." if m.get("wall") else ")."))
         bc = m.get("b_crit")
         if bc:
             out += [f"Jenike b_crit = {bc['b_crit'] * 100:.2f} cm (68 %: {bc['lo'] * 100:.2f}-{bc['hi'] * 100:.2f} cm; "

@@ -70,3 +70,20 @@ def test_missing_direct_shear_summary_is_a_one_line_error(shear, tmp_path, capsy
     assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)]) == 2
     assert "summary.json: no such file" in capsys.readouterr().err
     assert not (tmp_path / "jenike_summary.json").exists()
+
+
+def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
+    root, silo = shear
+    _write_material(root, "jenike-wet", 0.75, 14.0, 150.0, 38.0)
+    for load, ratio in ((0.183, 0.30), (0.367, 0.31), (0.55, 0.32)):
+        d = root / "jenike-wall" / "cstar-0.75" / f"load-{load:g}kg"
+        d.mkdir(parents=True)
+        s = load * 9.81 / 0.06 ** 2
+        d.joinpath("meta.json").write_text(json.dumps({"status": "complete", "wall_plate": True, "cstar": 0.75,
+                                                       "sigma_wall_at_peak_Pa": s, "tau_peak_Pa": ratio * s}))
+    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)])
+    (wet,) = json.loads((tmp_path / "jenike_summary.json").read_text())["materials"]
+    expected = sum(math.degrees(math.atan(r)) for r in (0.30, 0.31, 0.32)) / 3
+    assert wet["phi_x_source"] == "wall yield locus" and wet["phi_x_deg"] == pytest.approx(expected)
+    assert wet["wall"]["n"] == 3 and wet["wall"]["phi_x_se_deg"] > 0
+    assert "Wall friction angle phi_x = 17.2 deg (wall yield locus, 3 loads" in (tmp_path / "jenike.md").read_text()

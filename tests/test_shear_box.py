@@ -112,6 +112,23 @@ def test_preshear_then_failure_under_the_lower_load(tiny_locus_point):
     assert ps["tau_steady_Pa"] > meta["tau_peak_Pa"] > 0
 
 
+@requires_yade
+@pytest.mark.yade
+def test_wall_plate_gives_a_wall_friction_below_the_contact_one(run_yade, tmp_path):
+    """Spheres dragged over a plate of the wall material: the plate carries most of the load (the
+    side walls some), and tau / sigma on the plate is a friction angle between 5 deg and the
+    contact's phi_w (spheres roll as well as slide); the fill's low friction is not left on."""
+    out = tmp_path / "wall"
+    run_yade(SHEAR_BOX, "--out", out, "--cstar", 0, "--load-kg", 1, "--wall-plate", "--box-mm", 40,
+             "--height-mm", 30, "--travel-mm", 5, timeout=300)
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["wall_plate"] is True
+    total = meta["sigma_n_nominal_Pa"] + meta["sigma_overburden_Pa"]
+    assert 0.7 * total < meta["sigma_wall_at_peak_Pa"] <= 1.02 * total
+    phi_x = math.degrees(math.atan(meta["tau_peak_Pa"] / meta["sigma_wall_at_peak_Pa"]))
+    assert 10.0 < phi_x <= meta["physics"]["friction"]["phi_w_deg"] + 0.5, phi_x
+
+
 def test_mohr_coulomb_fit_recovers_an_exact_line():
     sigma = np.array([24.5e3, 49.1e3, 73.6e3, 98.1e3])
     tau = 10.6e3 + sigma * math.tan(math.radians(39.1))

@@ -6,6 +6,8 @@ Plain python3 (numpy, scipy; no YADE import, no matplotlib). Usage:
           [--force-factor F] [--box-mm 100] [--seed 1] [--travel-mm 20] [--v-mm-s 25] [--height-mm 44]
       runs `yade -n -j1 -x yade_scripts/shear_box.py` once per (c*, load), one at a
       time, into results/shear/<tag>/cstar-<c>/load-<kg>kg/; complete cases are skipped.
+      --wall-plate: a wall yield locus (shear_box.py --wall-plate; analysis/jenike_study.py reads a
+      series tagged jenike-wall*).
   python3 yade_scripts/calibration.py yield-loci --tag TAG --cstar C --preshear-kg P1 P2 P3
           [--fractions 0.25 0.5 0.75] [--force-factor F] [--preshear-mm 8] [--travel-mm 6]
           [--box-mm 60] [--height-mm 30] [--v-mm-s 5] [--seed 1]
@@ -79,10 +81,10 @@ def run_case(out, a, c_star, load, extra=()):
 
 
 def run_series(a):
-    """Run the missing cases of one series, one YADE job at a time."""
+    """Run the missing cases of one series, one YADE job at a time (--wall-plate: a wall yield locus)."""
     for c_star in a.cstar:
         for load in a.loads:
-            run_case(case_dir(a.tag, c_star, load), a, c_star, load)
+            run_case(case_dir(a.tag, c_star, load), a, c_star, load, ["--wall-plate"] if a.wall_plate else [])
 
 
 def locus_dir(tag, c_star, preshear_kg, load_kg):
@@ -213,6 +215,8 @@ def main(argv):
     r.add_argument("--travel-mm", type=float, default=20.0, help="shear displacement, mm (default 20)")
     r.add_argument("--v-mm-s", type=float, default=25.0, help="shear velocity, mm/s (default 25)")
     r.add_argument("--height-mm", type=float, default=44.0, help="settled sample height aimed at, mm")
+    r.add_argument("--wall-plate", action="store_true",
+                   help="Jenike's wall friction test: the sample slides over a plate of the wall material")
     y = sub.add_parser("yield-loci", help="Jenike yield loci: pre-shear, then shear to failure at lower loads")
     y.add_argument("--tag", required=True, help="series name (folder under results/shear/)")
     y.add_argument("--cstar", type=float, nargs=1, required=True, help="c*, in [0, 1]")

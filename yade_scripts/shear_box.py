@@ -24,6 +24,13 @@ stage is the yield-locus point (sigma_n, tau) of the consolidation P; the pre-sh
 stress is in meta.json's "preshear" and its rows in preshear.csv (same columns as shear.csv).
 Areas use the total displacement; --preshear-mm + --travel-mm must fit in 0.3 box.
 
+Wall yield locus (Jenike's wall friction test): with --wall-plate the bottom of the box is a plate of
+the silo's wall material (params' wall material and friction phi_w) and the whole sample, in the
+upper box (from WALL_GAP_M above the plate), slides over it: tau is the plate's horizontal force over
+L^2, sigma_n the load over L^2 plus the whole sample's weight (sigma_overburden_Pa), and the plate's
+own normal stress (less: the side walls carry part of the weight) is in meta.json as
+sigma_wall_at_peak_Pa / sigma_wall_residual_Pa. (tau, sigma_wall) are points of the wall yield locus.
+
 Outputs (SI units), written atomically (temporary name, then rename):
   DIR/shear.csv   t_s, disp_m, tau_Pa, sigma_n_Pa, sigma_plate_Pa, plate_z_m
                   tau = shear force on the upper half / A(disp),
@@ -64,6 +71,7 @@ RESIDUAL_FRACTION = 0.3   # residual = mean tau over the last 30 % of the travel
 PEAK_WINDOW_M = 1e-3      # running mean over 1 mm of displacement before taking the peak
 LOAD_RAMP_S = 0.1         # the dead load is applied over this time (s)
 PLATE_OMEGA = 60.0        # rad/s: the loading frame's dashpot is critical for this plate mode
+WALL_GAP_M = 0.5e-3       # --wall-plate: the upper box ends this far above the wall plate (below every radius)
 
 
 def parse_args(argv):
@@ -82,6 +90,8 @@ def parse_args(argv):
                    help="pre-shear (consolidation) dead load, kg, (--load-kg, 500]: a yield-locus point (module doc)")
     p.add_argument("--preshear-mm", type=float, default=8.0,
                    help="pre-shear displacement, mm (default 8; with --preshear-kg)")
+    p.add_argument("--wall-plate", action="store_true",
+                   help="wall friction test: the sample slides over a plate of the wall material (module doc)")
     p.add_argument("--mu", type=float, default=None,
                    help="sphere-sphere friction coefficient after the fill, [0, 2] (default mu_st(c*), Sect. 4; "
                         "the dry-T_d sensitivity: which contact mu gives the measured angle)")
@@ -176,6 +186,7 @@ class DirectShear:
         self.M = a.load_kg if a.preshear_kg is None else a.preshear_kg   # the plate's mass: the first load
         self.support = 0.0                       # fraction of M g the loading frame holds up
         self.pre_rows = []
+        self.bottom_sigma = []                   # --wall-plate: normal stress on the wall plate, per row (Pa)
         self.phase = "fill"
         self.t_phase = 0.0
         self.rows = []
@@ -200,7 +211,8 @@ class DirectShear:
         # bottom (rough: particle material, like the machine's grooved plate) and full-height side walls
         e = self.travel + 0.01
         self.bottom_ids = O.bodies.append(rect([(-L / 2 - e, -L / 2, 0), (L / 2 + e, -L / 2, 0),
-                                                (L / 2 + e, L / 2, 0), (-L / 2 - e, L / 2, 0)], self.mat_particle))
+                                                (L / 2 + e, L / 2, 0), (-L / 2 - e, L / 2, 0)],
+                                               self.mat_wall if a.wall_plate else self.mat_particle))
         self.side_ids = O.bodies.append(self.side_walls(0.0, self.H_wall, 0.0))
         self.sphere_ids = [O.bodies.append(utils.sphere(tuple(c), float(r), material=self.mat_particle))
                            for c, r in zip(centres, radii)]
@@ -272,7 +284,10 @@ class DirectShear:
             wet_contacts(self.ip2, engine("contacts").lawDispatcher.functors[0], self.gamma_wet)
         if self.a.law == "scholtes" and self.a.cstar > 0:     # silo.py's own Scholtes bridges, after the fill
             self.capillary, _ = bridges_on(self.a.cstar, self.cal, check=False)   # menisci checked after the re-settle
-        tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar, mu=self.a.mu)
+        # --wall-plate: phi_w also back on the wall material and on every sphere-wall contact of the fill
+        # (YADE gives a contact the smaller friction of its two materials: FILL_MU during the fill)
+        tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar, mu=self.a.mu,
+                                  mat_wall=self.mat_wall if self.a.wall_plate else None)
         self.phase, self.t_phase = "resettle", O.time
         print(f"shear_box: filled at t = {O.time:.3f} s (mu = {params.FILL_MU}); mu_st = {tan_mu:.3f} restored",
               flush=True)
@@ -317,10 +332,11 @@ class DirectShear:
     def start_shear(self):
         """Cut the side walls at half the consolidated height into a fixed lower and a moving upper box."""
         self.h_c = O.bodies[self.plate_id].state.pos[2]
-        self.z_s = 0.5 * self.h_c
+        self.z_s = WALL_GAP_M if self.a.wall_plate else 0.5 * self.h_c
         for i in self.side_ids:
             O.bodies.erase(i)
-        self.lower_ids = O.bodies.append(self.side_walls(0.0, self.z_s, 0.0, flange="lower"))
+        if not self.a.wall_plate:
+            self.lower_ids = O.bodies.append(self.side_walls(0.0, self.z_s, 0.0, flange="lower"))
         self.upper_ids = O.bodies.append(self.side_walls(self.z_s, self.H_wall, 0.0, flange="upper"))
         self.set_shear_velocity(self.v)
         self.x_upper0 = O.bodies[self.upper_ids[0]].state.pos[0]
@@ -362,8 +378,13 @@ class DirectShear:
         """One row (t in the stage, total disp, tau, sigma_n = F_n / A(disp), plate stress, plate z) to rows."""
         self.plate_force(self.support)
         d = self.disp()
-        A = self.L * (self.L - d)
-        F_x = sum(O.forces.f(i)[0] for i in self.upper_ids) + O.forces.f(self.plate_id)[0]
+        if self.a.wall_plate:      # the plate is under the whole sample: its area, its drag and its normal load
+            A = self.L * self.L
+            F_x = -sum(O.forces.f(i)[0] for i in self.bottom_ids)
+            self.bottom_sigma.append(-sum(O.forces.f(i)[2] for i in self.bottom_ids) / A)
+        else:
+            A = self.L * (self.L - d)
+            F_x = sum(O.forces.f(i)[0] for i in self.upper_ids) + O.forces.f(self.plate_id)[0]
         F_plate = O.forces.f(self.plate_id)[2]
         z = O.bodies[self.plate_id].state.pos[2]
         rows.append((O.time - self.t_phase, d, -F_x / A, F_n / A, F_plate / A, z))
@@ -395,6 +416,10 @@ class DirectShear:
                "sigma_n_residual_Pa": float(r[tail, 3].mean()),
                "sigma_plate_mean_Pa": float(r[:, 4].mean()),
                "mean_overlap_over_radius": mean_overlap_over_radius()}
+        if self.bottom_sigma:      # the wall plate's own normal stress (side-wall friction carries the rest)
+            sb = np.array(self.bottom_sigma)
+            out["sigma_wall_at_peak_Pa"] = float(sb[k + n_win // 2])
+            out["sigma_wall_residual_Pa"] = float(sb[tail].mean())
         if self.pre_rows:
             q = np.array(self.pre_rows)
             steady = q[:, 1] >= (1.0 - RESIDUAL_FRACTION) * self.pre_travel
@@ -421,7 +446,7 @@ class DirectShear:
                 "height_target_m": a.height_mm * 1e-3, "h_consolidated_m": self.h_c, "z_split_m": self.z_s,
                 "travel_m": self.travel, "v_m_s": self.v, "seed": a.seed, "dt_s": O.dt,
                 "n_particles": self.n_particles, "newton_damping": NEWTON_DAMPING,
-                "fill_bridges": self.fill_bridges,
+                "fill_bridges": self.fill_bridges, "wall_plate": bool(a.wall_plate),
                 "physics": params.inputs(a.cstar, law=a.law, calibration=self.cal),
                 **({"mu_override": a.mu} if a.mu is not None else {}),
                 **self.summary(),
