@@ -93,15 +93,16 @@ FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES
 
 BRIDGE_OUTPUTS := results/bridge_model_summary.json results/bridge_model.md figures/fig_bridge_model_map.png
 FINDINGS := results/FINDINGS.md
-JENIKE_OUTPUTS := results/jenike_summary.json results/jenike.md
+JENIKE_OUTPUTS := results/jenike_summary.json results/jenike.md figures/fig_jenike.png
 
 figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
-	@echo "figures: current: results/FINDINGS.md, results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}, results/bridge_model.md, results/jenike.md"
+	@echo "figures: current: results/FINDINGS.md, results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}, results/bridge_model.md, results/jenike.md, figures/fig_jenike.png"
 
 # Jenike's flow properties of the DEM material and b_crit (analysis/jenike_study.py), from the yield-locus tests.
-$(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json) results/shear/summary.json \
+$(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/shear/jenike-wall*/*/*/meta.json) \
+                     $(wildcard results/jenike-outlet/*/meta.json results/transition/*/meta.json) results/shear/summary.json \
                      analysis/jenike.py analysis/jenike_study.py | $(SETUP_STAMP)
-	$(PY) -m analysis.jenike_study --shear results/shear --results results
+	$(PY) -m analysis.jenike_study --shear results/shear --results results --figures figures
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
 $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \

@@ -2,8 +2,8 @@
 
 Reads the yield-locus tests (yade_scripts/calibration.py yield-loci) under results/shear/jenike-*/:
 one material per <tag>/cstar-<c>/ folder, one yield locus per pre-<P>kg/ folder, one failure point per
-load-<L>kg/meta.json. Writes results/jenike_summary.json (compute) and results/jenike.md (render from
-the summary only):
+load-<L>kg/meta.json. Writes results/jenike_summary.json (compute), results/jenike.md and
+figures/fig_jenike.png (render, from the summary only):
 
 * per locus: sigma_pre, tau_pre and the failure points (normal stresses include the weight of the
   sample above the shear plane), c, phi_i, sigma_1, sigma_c, delta with standard errors (jenike.py);
@@ -24,7 +24,7 @@ import math
 import sys
 from pathlib import Path
 
-from . import jenike, silo_theory
+from . import figures, jenike, silo_theory
 from .fitting import clean
 from .records import case_io
 
@@ -32,6 +32,10 @@ KNOWN_DELTA_TOL_DEG = 2.0     # the procedure's known answer: delta of a cohesio
 KNOWN_SIGMA_C_SE = 2.0        # ... and sigma_c within this many standard errors of 0
 PEAK_SERIES = "low-dry"       # the direct-shear series at the same box and stresses (results/shear)
 DRY_SILO_RECORD = "results/transition/K1-c0.00-s1/meta.json"
+#: the c* K of the outlet campaign (yade_scripts/tables/jenike-outlet.table: c* = 0.75, K = 10, 15, 20)
+OUTLET_CSTAR = 0.75
+OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
+OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
 
 
 def load_material(folder):
@@ -84,6 +88,46 @@ def wall_friction(shear, c_star):
             "points": [{"sigma_wall_Pa": s_, "tau_Pa": t} for s_, t in pts]}
 
 
+def outlet_outcomes(folders):
+    """{c* K: [(outlet width m, arched 0/1, case)]} of the silo records (meta.json with an outcome) of
+    the scene's own design (Scholtes bridges, dry walls, no vibration) at c* = OUTLET_CSTAR in `folders`: one record per
+    (c* K, width, seed), the one with the shortest stall window (a stop-rule rerun is not a new seed)."""
+    cells, seen = {}, {}
+    for folder in folders:
+        for path in sorted(Path(folder).glob("*/meta.json")):
+            m = json.loads(path.read_text())
+            inputs = m.get("inputs") or {}
+            if m.get("status") != "complete" or "outcome" not in m or inputs.get("contact_law", "scholtes") not in \
+                    ("scholtes", "hertz") or inputs.get("walls", "dry") != "dry" or inputs.get("vib_gamma"):
+                continue
+            cap = inputs.get("capillary") or {}
+            K = float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0)) if m["cstar"] > 0 else 0.0
+            b = float((inputs.get("geometry") or {}).get("outlet_w_m", silo_theory.Geometry().b_outlet))
+            if m["cstar"] != OUTLET_CSTAR:
+                continue
+            key = (round(m["cstar"] * K, 6), b, inputs.get("seed", m.get("seed")))
+            stall = (inputs.get("record") or {}).get("stall_t_s", 0.0)
+            if key not in seen or stall < seen[key][0]:
+                seen[key] = (stall, (b, int(m["outcome"] == "arched"), m["case"]))
+    for (cK, _, _), (_, row) in sorted(seen.items(), key=lambda kv: kv[1][1][2]):
+        cells.setdefault(cK, []).append(row)
+    return cells
+
+
+def dem_critical_outlets(folders, cstar_K_values):
+    """{c* K: critical_outlet(...) with the counts per width} at the c* K of the outlet campaign."""
+    out = {}
+    for cK, rows in sorted(outlet_outcomes(folders).items()):
+        if cK not in cstar_K_values:
+            continue
+        widths = sorted({b for b, _, _ in rows})
+        counts = {f"{b:g}": [sum(a for bb, a, _ in rows if bb == b), sum(1 for bb, _, _ in rows if bb == b)]
+                  for b in widths}
+        fit = jenike.critical_outlet([b for b, _, _ in rows], [a for _, a, _ in rows]) if len(widths) >= 2 else None
+        out[f"{cK:g}"] = {"cstar_K": cK, "arched_of_n": counts, "fit": fit}
+    return out
+
+
 def dry_bulk_density(path=DRY_SILO_RECORD):
     """Bulk density of the DEM silo's bed (kg/m3): its mass over the volume of the Fig. 1 silo up to h_bed."""
     m = json.loads(Path(path).read_text())
@@ -101,8 +145,11 @@ def peak_friction(shear):
     return None
 
 
-def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD):
-    """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/."""
+
+
+def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=OUTLET_FOLDERS):
+    """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/, and the DEM's
+    critical outlet at OUTLET_CSTAR_K from the silo records in outlet_folders."""
     rho_b = dry_bulk_density(silo_record)
     geom = silo_theory.Geometry()
     materials = []
@@ -143,7 +190,8 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD):
                  "sigma_c_over_se": [v / s if s > 0 else math.inf for v, s in sc],
                  "delta_ok": abs(m["delta_deg"] - peak["phi_deg"]) <= KNOWN_DELTA_TOL_DEG,
                  "sigma_c_ok": all(abs(v) <= KNOWN_SIGMA_C_SE * s for v, s in sc)}
-    return {"materials": materials, "known_answer": known, "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG,
+    return {"materials": materials, "known_answer": known,
+            "dem_critical_outlet": dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K), "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG,
                                                                          "sigma_c_se": KNOWN_SIGMA_C_SE},
             "hopper": {"kind": geom.hopper, "theta_deg": geom.theta_deg, "b_outlet_m": geom.b_outlet,
                        "enstad_m": 1, "H": 1.0},
@@ -204,6 +252,16 @@ def report(summary):
                     f"{bc['p_no_arch'] * 100:.0f} % of the draws cannot arch) against the outlet "
                     f"{summary['hopper']['b_outlet_m'] * 100:.2f} cm."]
         out.append("")
+    out += ["## The DEM's critical outlet b_DEM (P(arch) = 0.5, logistic fit, 68 % profile interval)", "",
+            "| c* K | arched / cases per outlet width (m) | b_DEM (cm) | 68 % (cm) |", "|---|---|---|---|"]
+    for cell in summary["dem_critical_outlet"].values():
+        f = cell["fit"] or {}
+        counts = ", ".join(f"{b}: {k}/{n}" for b, (k, n) in cell["arched_of_n"].items())
+        cm = (lambda x: "open" if x is None else f"{x * 100:.2f}")
+        b50 = "-" if not f else (f"all {f['all']}" if f.get("b50") is None else cm(f["b50"]))
+        iv = "-" if not f or f.get("b50") is None else f"{cm(f['lo'])}-{cm(f['hi'])}"
+        out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} |")
+    out.append("")
     a = summary["assumed"]
     out += ["## Inputs assumed, not measured", "",
             f"- bulk density {a['rho_b_kg_m3']:.0f} kg/m3 ({a['rho_b_source']});",
@@ -213,19 +271,60 @@ def report(summary):
     return "\n".join(out)
 
 
+def figure(summary, path):
+    """figures/fig_jenike.png: Jenike's b_crit (per material, 68 % interval) and the DEM's b_DEM (P(arch) =
+    0.5, 68 % profile interval; an open side drawn to the frame) against c* K, with the Fig. 1 outlet."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    for m in summary["materials"]:
+        bc = m.get("b_crit")
+        if bc:
+            ax.errorbar([m["cstar_K"]], [bc["b_crit"] * 100], yerr=[[(bc["b_crit"] - bc["lo"]) * 100],
+                                                                   [(bc["hi"] - bc["b_crit"]) * 100]],
+                        fmt="s", color="tab:blue", capsize=3, label="Jenike b_crit (DEM flow function)")
+    top = 10.0
+    for cell in summary["dem_critical_outlet"].values():
+        f = cell["fit"]
+        if f and f.get("b50") is not None:
+            lo = 0.0 if f["lo"] is None else f["lo"] * 100
+            hi = top if f["hi"] is None else f["hi"] * 100
+            ax.errorbar([cell["cstar_K"]], [f["b50"] * 100], yerr=[[f["b50"] * 100 - lo], [hi - f["b50"] * 100]],
+                        fmt="o", color="tab:red", capsize=3, label="DEM b_DEM (P(arch) = 0.5)")
+    ax.axhline(summary["hopper"]["b_outlet_m"] * 100, color="0.5", ls="--", lw=1, label="Fig. 1 outlet")
+    handles, labels = ax.get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    ax.legend(uniq.values(), uniq.keys(), fontsize=8, loc="upper left")
+    ax.set_xlabel("c* K (bridge force / physical bridge at c* = 1)")
+    ax.set_ylabel("critical outlet width (cm)")
+    ax.set_ylim(0.0, top)
+    ax.set_title("Jenike's b_crit against the DEM silo's critical outlet", fontsize=9)
+    fig.tight_layout()
+    figures.save(fig, Path(path).parent, Path(path).stem, exts=("png",), dpi=120, png_metadata={"Software": None})
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m analysis.jenike_study", description=__doc__.split("\n")[0])
     p.add_argument("--shear", default="results/shear")
     p.add_argument("--results", default="results")
+    p.add_argument("--figures", default="figures")
     p.add_argument("--silo-record", default=DRY_SILO_RECORD)
+    p.add_argument("--outlet-folders", nargs="*", default=list(OUTLET_FOLDERS),
+                   help="folders of silo records for the DEM's critical outlet (missing ones are skipped)")
     a = p.parse_args(argv)
     for path in (Path(a.shear) / "summary.json", Path(a.silo_record)):
         if not path.is_file():
             print(f"jenike_study: {path}: no such file", file=sys.stderr)
             return 2
-    summary = clean(analyse(a.shear, a.silo_record))
+    for name in ("results", "figures"):
+        if not Path(getattr(a, name)).is_dir():
+            print(f"jenike_study: --{name} {getattr(a, name)}: no such folder", file=sys.stderr)
+            return 2
+    summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders))
     case_io.write_atomic(Path(a.results) / "jenike_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
     case_io.write_atomic(Path(a.results) / "jenike.md", report(summary))
+    figure(summary, Path(a.figures) / "fig_jenike.png")
     print(f"jenike_study: {len(summary['materials'])} materials; known answer: "
           + ("none" if not summary["known_answer"] else
              f"delta {'ok' if summary['known_answer']['delta_ok'] else 'NOT ok'}, "

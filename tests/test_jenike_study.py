@@ -41,7 +41,7 @@ def test_cohesionless_material_meets_the_known_answer(shear, tmp_path):
     root, silo = shear
     _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 40.0, steady=1.0)
     _write_material(root, "jenike-wet", 0.75, 14.0, 150.0, 38.0)
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)]) == 0
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"]) == 0
     summary = json.loads((tmp_path / "jenike_summary.json").read_text())
     k = summary["known_answer"]
     assert k["delta_ok"] and k["sigma_c_ok"] and abs(k["d_delta_deg"]) < 1e-6
@@ -53,13 +53,14 @@ def test_cohesionless_material_meets_the_known_answer(shear, tmp_path):
     assert wet["flow_function"]["a"] == pytest.approx(0.0, abs=1e-9)      # constant strength
     assert wet["b_crit"]["b_crit"] == pytest.approx(sigma_c / (summary["assumed"]["rho_b_kg_m3"] * 9.81), rel=1e-6)
     text = (tmp_path / "jenike.md").read_text()
+    assert (tmp_path / "fig_jenike.png").read_bytes().startswith(b"\x89PNG")
     assert "criterion |d| <= 2 deg: **met**" in text and "jenike-wet, c* = 0.75, K = 14 (c* K = 10.5)" in text
 
 
 def test_a_cohesive_material_called_cohesionless_fails_the_check(shear, tmp_path):
     root, silo = shear
     _write_material(root, "jenike-dry", 0.0, 0.0, 300.0, 20.0)
-    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)])
+    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"])
     k = json.loads((tmp_path / "jenike_summary.json").read_text())["known_answer"]
     assert not k["sigma_c_ok"] and not k["delta_ok"]
 
@@ -67,9 +68,9 @@ def test_a_cohesive_material_called_cohesionless_fails_the_check(shear, tmp_path
 def test_missing_direct_shear_summary_is_a_one_line_error(shear, tmp_path, capsys):
     root, silo = shear
     (root / "summary.json").unlink()
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)]) == 2
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"]) == 2
     assert "summary.json: no such file" in capsys.readouterr().err
-    assert not (tmp_path / "jenike_summary.json").exists()
+    assert not (tmp_path / "jenike_summary.json").exists() and not (tmp_path / "fig_jenike.png").exists()
 
 
 def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
@@ -81,9 +82,37 @@ def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
         s = load * 9.81 / 0.06 ** 2
         d.joinpath("meta.json").write_text(json.dumps({"status": "complete", "wall_plate": True, "cstar": 0.75,
                                                        "sigma_wall_at_peak_Pa": s, "tau_peak_Pa": ratio * s}))
-    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo)])
+    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"])
     (wet,) = json.loads((tmp_path / "jenike_summary.json").read_text())["materials"]
     expected = sum(math.degrees(math.atan(r)) for r in (0.30, 0.31, 0.32)) / 3
     assert wet["phi_x_source"] == "wall yield locus" and wet["phi_x_deg"] == pytest.approx(expected)
     assert wet["wall"]["n"] == 3 and wet["wall"]["phi_x_se_deg"] > 0
     assert "Wall friction angle phi_x = 17.2 deg (wall yield locus, 3 loads" in (tmp_path / "jenike.md").read_text()
+
+
+def test_dem_critical_outlet_from_silo_records(shear, tmp_path):
+    """Silo records at c* = 0.75: one per (c* K, width, seed), a stop-rule rerun of a seed not counted twice,
+    other designs (wet walls) and other c* left out; the logistic b_DEM lies between the widths."""
+    root, silo = shear
+    rec = tmp_path / "outlet"
+    def case(name, K, b, seed, arched, walls="dry", stall=1.0, cstar=0.75):
+        d = rec / name
+        d.mkdir(parents=True)
+        d.joinpath("meta.json").write_text(json.dumps({
+            "status": "complete", "case": name, "cstar": cstar, "outcome": "arched" if arched else "empty",
+            "inputs": {"contact_law": "scholtes", "walls": walls, "seed": seed, "record": {"stall_t_s": stall},
+                       "geometry": {"outlet_w_m": b}, "capillary": {"calibration": {"bridge_force_factor": K}}}}))
+    for seed in range(1, 6):
+        case(f"a{seed}", 15.0, 0.035, seed, True)
+        case(f"b{seed}", 15.0, 0.05, seed, seed <= 2)
+        case(f"c{seed}", 15.0, 0.06, seed, False)
+    case("b1-stall5", 15.0, 0.05, 1, False, stall=5.0)       # a rerun of seed 1: not a sixth case
+    case("w1", 15.0, 0.05, 1, False, walls="wet")
+    case("o1", 20.0, 0.05, 1, True, cstar=0.5)
+    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                       "--figures", str(tmp_path), "--outlet-folders", str(rec)])
+    cell = json.loads((tmp_path / "jenike_summary.json").read_text())["dem_critical_outlet"]["11.25"]
+    assert cell["arched_of_n"] == {"0.035": [5, 5], "0.05": [2, 5], "0.06": [0, 5]}
+    f = cell["fit"]
+    assert 0.035 < f["lo"] < f["b50"] < f["hi"] < 0.06
+    assert "| 11.25 | 0.035: 5/5, 0.05: 2/5, 0.06: 0/5 |" in (tmp_path / "jenike.md").read_text()
