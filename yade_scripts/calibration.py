@@ -71,6 +71,8 @@ def run_case(out, a, c_star, load, extra=()):
         cmd += ["--force-factor", str(a.force_factor)]
     if a.mu is not None:
         cmd += ["--mu", str(a.mu)]
+    if getattr(a, "law", None):
+        cmd += ["--law", a.law]
     os.makedirs(out, exist_ok=True)
     print("calibration: " + " ".join(cmd), flush=True)
     with open(os.path.join(out, "shear_box.log"), "w") as log:
@@ -215,6 +217,7 @@ def main(argv):
     r.add_argument("--travel-mm", type=float, default=20.0, help="shear displacement, mm (default 20)")
     r.add_argument("--v-mm-s", type=float, default=25.0, help="shear velocity, mm/s (default 25)")
     r.add_argument("--height-mm", type=float, default=44.0, help="settled sample height aimed at, mm")
+    r.add_argument("--law", default=None, help="contact law (shear_box.py --law; default: params' law for c*)")
     r.add_argument("--wall-plate", action="store_true",
                    help="Jenike's wall friction test: the sample slides over a plate of the wall material")
     y = sub.add_parser("yield-loci", help="Jenike yield loci: pre-shear, then shear to failure at lower loads")
@@ -225,6 +228,7 @@ def main(argv):
                    help="failure loads as fractions of the consolidation load, each in (0, 1) (default 0.25 0.5 0.75)")
     y.add_argument("--preshear-mm", type=float, default=8.0, help="pre-shear displacement, mm (default 8)")
     y.add_argument("--force-factor", type=float, default=None, help="override CALIBRATION bridge_force_factor")
+    y.add_argument("--law", default=None, help="contact law (shear_box.py --law; default: params' law for c*)")
     y.add_argument("--box-mm", type=float, default=60.0, help="box side, mm (default 60)")
     y.add_argument("--seed", type=int, default=1, help="packing seed")
     y.add_argument("--mu", type=float, default=None, help="sphere-sphere friction after the fill (default mu_st(c*))")

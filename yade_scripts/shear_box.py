@@ -61,7 +61,7 @@ if HERE not in sys.path:
     sys.path.insert(0, HERE)
 import case_io  # noqa: E402  (this folder, put on the path just above)
 import params  # noqa: E402  (the one source of physical parameters)
-from silo import bridges_on, restore_friction, settle, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
+from silo import bridges_on, restore_friction, settle, viscel_bridges_on, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
 
 G = params.GRAVITY        # m/s2
 SAMPLE_EVERY = 50         # steps between records and controller checks
@@ -96,7 +96,7 @@ def parse_args(argv):
                    help="sphere-sphere friction coefficient after the fill, [0, 2] (default mu_st(c*), Sect. 4; "
                         "the dry-T_d sensitivity: which contact mu gives the measured angle)")
     p.add_argument("--dt", type=float, default=None, help="time step, s (default: params.DT_PAPER, the paper's 2e-5 s, which the committed shear results used)")
-    p.add_argument("--law", default=None, help="contact law: hertz (c* = 0 only), scholtes, hertz-adhesion or "
+    p.add_argument("--law", default=None, help="contact law: hertz (c* = 0 only), scholtes, hertz-adhesion, viscel-cap or "
                                                "viscel; default params.default_law")
     p.add_argument("--force-factor", type=float, default=None,
                    help="override CALIBRATION bridge_force_factor (calibration scans; recorded in meta)")
@@ -288,6 +288,9 @@ class DirectShear:
         # (YADE gives a contact the smaller friction of its two materials: FILL_MU during the fill)
         tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar, mu=self.a.mu,
                                   mat_wall=self.mat_wall if self.a.wall_plate else None)
+        if self.a.law == "viscel-cap" and self.a.cstar > 0:   # the silo's own switch-on of the constant-volume bridges
+            self.mat_p, self.opts = self.mat_particle, self.a           # (the names silo.viscel_bridges_on reads)
+            viscel_bridges_on(self)
         self.phase, self.t_phase = "resettle", O.time
         print(f"shear_box: filled at t = {O.time:.3f} s (mu = {params.FILL_MU}); mu_st = {tan_mu:.3f} restored",
               flush=True)
