@@ -129,6 +129,17 @@ def test_wall_plate_gives_a_wall_friction_below_the_contact_one(run_yade, tmp_pa
     assert 10.0 < phi_x <= meta["physics"]["friction"]["phi_w_deg"] + 0.5, phi_x
 
 
+@requires_yade
+@pytest.mark.yade
+def test_viscel_cap_box_switches_its_bridges_on_after_the_fill(run_yade, tmp_path):
+    out = tmp_path / "vcap"
+    run_yade(SHEAR_BOX, "--out", out, "--cstar", 1, "--force-factor", 14, "--law", "viscel-cap", "--load-kg", 1,
+             "--box-mm", 40, "--height-mm", 30, "--travel-mm", 3, timeout=300)
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["physics"]["contact_law"] == "viscel-cap" and "Willett_numeric" in meta["physics"]["capillary"]["model"]
+    assert meta["menisci"]["bridges"] > 0.5 * meta["n_particles"]
+
+
 def test_mohr_coulomb_fit_recovers_an_exact_line():
     sigma = np.array([24.5e3, 49.1e3, 73.6e3, 98.1e3])
     tau = 10.6e3 + sigma * math.tan(math.radians(39.1))

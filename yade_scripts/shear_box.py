@@ -450,6 +450,7 @@ class DirectShear:
                 "travel_m": self.travel, "v_m_s": self.v, "seed": a.seed, "dt_s": O.dt,
                 "n_particles": self.n_particles, "newton_damping": NEWTON_DAMPING,
                 "fill_bridges": self.fill_bridges, "wall_plate": bool(a.wall_plate),
+                "menisci": getattr(self, "menisci", None),
                 "physics": params.inputs(a.cstar, law=a.law, calibration=self.cal),
                 **({"mu_override": a.mu} if a.mu is not None else {}),
                 **self.summary(),
