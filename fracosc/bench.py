@@ -163,7 +163,7 @@ def bench_fit(repeat):
 #: process (2 cores shared with 3-4 DEM runs at nice -5, load 5: CPU times are inflated and
 #: noisy; the FFT work is exact; "pair" = CPU of one rfft+irfft pair of full size, 89 ms at
 #: N = 1e6 under that load)
-BEFORE_ISSUE13 = {  # (N, alpha, beta): (CPU s, CPU in rfft+irfft pairs, FFT work, CG its, max error)
+BEFORE_REWORK = {  # (N, alpha, beta): (CPU s, CPU in rfft+irfft pairs, FFT work, CG its, max error)
     (10 ** 3, 1.0, 10.0): (0.001, 48.7, 41.7, 5, 1.448e-07), (10 ** 3, 0.6, 2.0): (0.002, 66.2, 73.7, 13, 7.900e-06),
     (10 ** 3, 0.2, 0.5): (0.002, 61.9, 69.7, 12, 1.141e-06), (10 ** 4, 1.0, 10.0): (0.008, 40.1, 40.7, 4, 1.448e-09),
     (10 ** 4, 0.6, 2.0): (0.015, 72.4, 76.7, 13, 3.199e-07), (10 ** 4, 0.2, 0.5): (0.015, 74.4, 76.7, 13, 2.038e-08),
@@ -185,7 +185,7 @@ def fft_pair_time(N, repeat=3):
     return best
 
 
-def bench_issue13_speed(max_N):
+def bench_solver_rework(max_N):
     """The issue-13 speed table: CPU s, FFT work, iterations and error, before and after."""
     print("## 5. Speed of solve, before and after the solver rework (CPU s of one unforced solve, one thread)\n")
     full = [1]
@@ -219,7 +219,7 @@ def bench_issue13_speed(max_N):
                     m = Manufactured(alpha, beta)
                     rf_ = solve(alpha, beta, N=N, h_end=m.h_end, f=m.f, method="fast")
                     err = float(np.max(np.abs(rf_.h - m.h(rf_.t))))
-                b = BEFORE_ISSUE13.get((N, alpha, beta))
+                b = BEFORE_REWORK.get((N, alpha, beta))
                 rows.append([f"{N:,}", f"{alpha}, {beta}",
                              f"{b[0]:.3g}" if b else "-", f"{cpu:.3g}",
                              f"{b[1]:.1f}" if b else "-", f"{cpu / pair:.1f}",
@@ -288,7 +288,7 @@ ROUND1_COMMIT = "6093fcf"
 IDLE_PAIR_S = 0.063
 #: wall times of the test suite, {target: (before, after)} in s, measured by hand (not rerun by
 #: `make bench`): make test 505 s on main (8 min 25 s); the fracosc fit test files 482 s wall
-#: under load 5-7 on 2 cores (test_fracosc_fit/_issue13/_cli); None: not measured yet
+#: under load 5-7 on 2 cores (the fracosc fit test files of that time); None: not measured yet
 TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, None),
                "make test-fast": (None, None)}
 
@@ -539,7 +539,7 @@ def main(argv=None):
         print(f"total {time.perf_counter() - t0:.0f} s")
         raise SystemExit(1 if bad else 0)
     if args.only == "speed":
-        bench_issue13_speed(max_N)
+        bench_solver_rework(max_N)
         bench_bulk_fits()
         print(f"total {time.perf_counter() - t0:.0f} s")
         return
@@ -547,7 +547,7 @@ def main(argv=None):
     bench_accuracy()
     bench_tradeoff(max_N)
     bench_fit(args.repeat)
-    bench_issue13_speed(max_N)
+    bench_solver_rework(max_N)
     bench_bulk_fits()
     bench_before_after(args.replicates)
     bench_answers(os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl"), 1, args.jobs,

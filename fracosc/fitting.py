@@ -12,6 +12,10 @@ lambda comes from (alpha, beta*) under a named convention:
   "sect3" (Sect. 3):                 beta = lam**alpha        ->  lam = beta**(1/alpha).
 Under "sect4" lam is undefined at alpha = 1 and ill-determined near it (its standard
 error says how much); it is then None, with the reason in `message`.
+
+One module of about 900 lines: the fit, its starts, grid refinement and its interval methods
+(profile likelihood, Feldman-Cousins at alpha = 1, widening along other profiles) share the
+problem and its model cache; split, they would pass that state between modules.
 """
 from dataclasses import dataclass, field
 import math

@@ -38,6 +38,9 @@ Structure used by the fast path (x = h*_1..h*_{N-1}, all weights / Gamma(2-alpha
   `residual_target(N)`. Cost O(N log N) time, O(N) memory; an unforced solve at N = 1e6
   takes 4 full-size FFTs per CG iteration (7-8 at alpha < 1, 3 at alpha = 1) and about 13
   more (the symbol, the series inverse, the final product and the true residual).
+
+About 700 lines: the weights, the dense and fast solvers, the FFT products and the
+preconditioner share private helpers and are tested together.
 """
 from dataclasses import dataclass
 import math

@@ -212,7 +212,7 @@ def test_record_that_never_moved_is_arrested_not_a_sign_error():
         fit(t, 0.2 - 0.19 * t, h_bed=0.2)
 
 
-# ---------------------------------------------------------------- CLI input (issue 9)
+# ---------------------------------------------------------------- CLI input
 def _rec(path, sep=",", bom=False, short_rows=0):
     t = np.linspace(0, 1.0, 120)
     ts, hs = solve(0.8, 3.0, N=2000)

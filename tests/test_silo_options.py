@@ -44,7 +44,7 @@ def test_wet_fill_provenance_says_after_fill(tmp_path):
     ({"phi_w": -1.0}, "--phi-w must be in [0.0, 60.0], got -1.0"),
     ({"betan": 1.0}, "--betan must be in [0.0, 0.95], got 1.0"),
     ({"betan": 0.2, "law": "viscel"}, "--betan is the Hertz-Mindlin damping ratio: not for --law viscel"),
-    ({"vtk_every": 0.0}, "--vtk-every must be in [4e-05, 1000.0], got 0.0"),
+    ({"vtk_every": 0.0}, f"--vtk-every must be in [{params.DT}, 1000.0], got 0.0"),
 ])
 def test_bad_overrides_are_refused_naming_the_option(tmp_path, given, message):
     with pytest.raises(ValueError) as err:

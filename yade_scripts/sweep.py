@@ -12,6 +12,9 @@ strings quoted ('wedge'), '=' repeats the cell above. A case runs in a private f
 DIR/.tmp-<sweep>-<description>-<uuid>/<description> and is published by one atomic
 rename to DIR/<description> when its meta.json says "complete"; a rename onto an
 existing record fails, so a case is never written twice. See SWEEP.md.
+
+About 750 lines: the table reader, the cluster choices (local, address, Slurm), the case runner
+and the publishing of records, which a reader of one needs beside the others.
 """
 import argparse
 import ast
