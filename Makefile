@@ -146,11 +146,14 @@ jenike-outlet: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry --cstar 0 --preshear-kg 0.183 0.367 0.55
 
 # --- tests and benchmarks ------------------------------------------------------
+# The suite on JOBS pytest-xdist workers, a test file per worker at a time (--dist loadfile: a file's
+# module fixtures and its order stay in one process); TEST_ARGS= -p no:xdist runs it in one process.
+TEST_ARGS ?= -n $(JOBS) --dist loadfile
 test: $(SETUP_STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest $(TEST_ARGS)
 
 test-fast: $(SETUP_STAMP)
-	$(PY) -m pytest -q -m "not slow and not yade"
+	$(PY) -m pytest -q -m "not slow and not yade" $(TEST_ARGS)
 
 # --- the real Slurm and ParaView paths (never part of `make setup`) --------------
 # Each installs its Debian packages when missing (root, apt-get), then runs its tests
