@@ -130,6 +130,14 @@ def fake_fracosc():
     return types.SimpleNamespace(fit=fit, classify=classify, solve=solve)
 
 
+def assert_refused(proc, code, needles, absent):
+    """A run refused before any work: exit `code`, every needle in its stderr, `absent` not created."""
+    assert proc.returncode == code, proc.stderr[-2000:]
+    for needle in needles:
+        assert needle in proc.stderr, proc.stderr[-2000:]
+    assert not Path(absent).exists()
+
+
 def write_table(path, cases):
     """A yade-batch sweep table naming `cases`."""
     path.write_text("description cstar\n" + "".join(f"{c} 0\n" for c in cases))

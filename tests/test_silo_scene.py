@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import REPO, requires_yade
+from conftest import REPO, assert_refused, requires_yade
 
 import params
 import silo
@@ -171,9 +171,7 @@ def test_missing_capillary_tables_are_an_error_not_a_dry_run(tmp_path):
     env = dict(os.environ, CAPILLARY_TABLES=str(tmp_path / "no-tables"), OMP_NUM_THREADS="1")
     cmd = [YADE, "-n", "-j1", "-x", str(SILO), "--cstar", "0.5", "--particles", "50", "--out", str(tmp_path / "case")]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120, stdin=subprocess.DEVNULL)
-    assert proc.returncode == 2
-    assert "--law scholtes: capillary tables folder" in proc.stderr and "does not exist" in proc.stderr
-    assert not (tmp_path / "case").exists()
+    assert_refused(proc, 2, ("--law scholtes: capillary tables folder", "does not exist"), tmp_path / "case")
 
 
 @requires_yade

@@ -1,11 +1,10 @@
 """YADE's Scholtès law with our tables, through yade_scripts/two_spheres.py and capillary.py."""
 import json
 import math
-import sys
 
 import pytest
 
-from conftest import REPO, requires_yade
+from conftest import REPO, assert_refused, requires_yade
 
 import capillary_tables as ct
 
@@ -54,9 +53,7 @@ def test_bridge_breaks_at_its_rupture_distance(scholtes):
 def test_missing_tables_is_an_error_not_a_dry_run(run_yade, tmp_path):
     proc = run_yade(SCRIPT, "--law", "scholtes", "--tables-dir", tmp_path, "--out", tmp_path / "x.json",
                     timeout=60, check=False)
-    assert proc.returncode == 2
-    assert "M(r=1)" in proc.stderr and "capillary_tables.py generate" in proc.stderr
-    assert not (tmp_path / "x.json").exists()
+    assert_refused(proc, 2, ("M(r=1)", "capillary_tables.py generate"), tmp_path / "x.json")
 
 
 @requires_yade

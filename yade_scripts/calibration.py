@@ -203,38 +203,37 @@ def write_json(path, obj):
     print(f"calibration: wrote {os.path.relpath(path, REPO)}")
 
 
+def _test_options(parser, box_mm, travel_mm, v_mm_s, height_mm, travel_what="shear displacement"):
+    """The options every series passes to shear_box.py (the defaults differ by series kind)."""
+    parser.add_argument("--tag", required=True, help="series name (folder under results/shear/)")
+    parser.add_argument("--force-factor", type=float, default=None, help="override CALIBRATION bridge_force_factor")
+    parser.add_argument("--law", default=None, help="contact law (shear_box.py --law; default: params' law for c*)")
+    parser.add_argument("--box-mm", type=float, default=box_mm, help=f"box side, mm (default {box_mm:g})")
+    parser.add_argument("--seed", type=int, default=1, help="packing seed")
+    parser.add_argument("--mu", type=float, default=None,
+                        help="sphere-sphere friction after the fill (default mu_st(c*))")
+    parser.add_argument("--travel-mm", type=float, default=travel_mm, help=f"{travel_what}, mm (default {travel_mm:g})")
+    parser.add_argument("--v-mm-s", type=float, default=v_mm_s, help=f"shear velocity, mm/s (default {v_mm_s:g})")
+    parser.add_argument("--height-mm", type=float, default=height_mm,
+                        help=f"settled sample height aimed at, mm (default {height_mm:g})")
+
+
 def main(argv):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run one series of shear tests")
-    r.add_argument("--tag", required=True, help="series name (folder under results/shear/)")
+    _test_options(r, 100.0, 20.0, 25.0, 44.0)
     r.add_argument("--cstar", type=float, nargs="+", required=True, help="c* values, each in [0, 1]")
     r.add_argument("--loads", type=float, nargs="+", default=list(LOADS_KG), help="normal loads, kg")
-    r.add_argument("--force-factor", type=float, default=None, help="override CALIBRATION bridge_force_factor")
-    r.add_argument("--box-mm", type=float, default=100.0, help="box side, mm")
-    r.add_argument("--seed", type=int, default=1, help="packing seed")
-    r.add_argument("--mu", type=float, default=None, help="sphere-sphere friction after the fill (default mu_st(c*))")
-    r.add_argument("--travel-mm", type=float, default=20.0, help="shear displacement, mm (default 20)")
-    r.add_argument("--v-mm-s", type=float, default=25.0, help="shear velocity, mm/s (default 25)")
-    r.add_argument("--height-mm", type=float, default=44.0, help="settled sample height aimed at, mm")
-    r.add_argument("--law", default=None, help="contact law (shear_box.py --law; default: params' law for c*)")
     r.add_argument("--wall-plate", action="store_true",
                    help="Jenike's wall friction test: the sample slides over a plate of the wall material")
     y = sub.add_parser("yield-loci", help="Jenike yield loci: pre-shear, then shear to failure at lower loads")
-    y.add_argument("--tag", required=True, help="series name (folder under results/shear/)")
+    _test_options(y, 60.0, 6.0, 5.0, 30.0, travel_what="shear displacement after the pre-shear")
     y.add_argument("--cstar", type=float, nargs=1, required=True, help="c*, in [0, 1]")
     y.add_argument("--preshear-kg", type=float, nargs="+", required=True, help="consolidation loads, kg")
     y.add_argument("--fractions", type=float, nargs="+", default=[0.25, 0.5, 0.75],
                    help="failure loads as fractions of the consolidation load, each in (0, 1) (default 0.25 0.5 0.75)")
     y.add_argument("--preshear-mm", type=float, default=8.0, help="pre-shear displacement, mm (default 8)")
-    y.add_argument("--force-factor", type=float, default=None, help="override CALIBRATION bridge_force_factor")
-    y.add_argument("--law", default=None, help="contact law (shear_box.py --law; default: params' law for c*)")
-    y.add_argument("--box-mm", type=float, default=60.0, help="box side, mm (default 60)")
-    y.add_argument("--seed", type=int, default=1, help="packing seed")
-    y.add_argument("--mu", type=float, default=None, help="sphere-sphere friction after the fill (default mu_st(c*))")
-    y.add_argument("--travel-mm", type=float, default=6.0, help="shear displacement after the pre-shear, mm (default 6)")
-    y.add_argument("--v-mm-s", type=float, default=5.0, help="shear velocity, mm/s (default 5)")
-    y.add_argument("--height-mm", type=float, default=30.0, help="settled sample height aimed at, mm (default 30)")
     s = sub.add_parser("summarize", help="fit every series; write summary.json (and calibration.json)")
     s.add_argument("--chosen", nargs="*", default=None, help="tags of the series that make the calibration")
     s.add_argument("--note", nargs="*", default=None, help="notes copied into calibration.json")
