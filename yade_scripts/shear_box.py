@@ -388,7 +388,7 @@ class DirectShear:
         else:
             A = self.L * (self.L - d)
             F_x = sum(O.forces.f(i)[0] for i in self.upper_ids) + O.forces.f(self.plate_id)[0]
-        F_plate = O.forces.f(self.plate_id)[2]
+        F_plate = O.forces.f(self.plate_id)[2] - O.forces.permF(self.plate_id)[2]   # contacts only (f holds permF)
         z = O.bodies[self.plate_id].state.pos[2]
         rows.append((O.time - self.t_phase, d, -F_x / A, F_n / A, F_plate / A, z))
         if len(rows) % 40 == 0:
