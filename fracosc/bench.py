@@ -287,10 +287,12 @@ ROUND1_COMMIT = "6093fcf"
 #: "idle s" column of table 7 is the solve's CPU in pairs of the same run x this)
 IDLE_PAIR_S = 0.063
 #: wall times of the test suite, {target: (before, after)} in s, measured by hand (not rerun by
-#: `make bench`): make test 505 s on main (8 min 25 s); the fracosc fit test files 482 s wall
-#: under load 5-7 on 2 cores (the fracosc fit test files of that time); None: not measured yet
-TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, None),
-               "make test-fast": (None, None)}
+#: `make bench`): before, make test 505 s (8 min 25 s, 434 tests), make test-fast 530 s (462 tests,
+#: load 5-8), the fracosc fit test files 482 s wall under load 5-7 on 2 cores; after, make test
+#: 604 s (580 tests on 2 xdist workers, two DEM processes beside it), make test-fast 44 s (449 tests,
+#: one process, load 4); None: not measured
+TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 604.0),
+               "make test-fast": (530.0, 44.0)}
 
 
 def _baseline_package(tmp, commit=BASELINE_COMMIT):
