@@ -138,11 +138,12 @@ def dry_bulk_density(path=DRY_SILO_RECORD):
 
 
 def peak_friction(shear):
-    """The peak Mohr-Coulomb fit of the direct-shear series PEAK_SERIES (results/shear/summary.json)."""
+    """The peak and residual Mohr-Coulomb fits of the direct-shear series PEAK_SERIES
+    (results/shear/summary.json): (peak, residual), or (None, None)."""
     for s in json.loads((Path(shear) / "summary.json").read_text())["series"]:
         if s["tag"] == PEAK_SERIES and s["cstar"] == 0.0 and "peak" in s:
-            return s["peak"]
-    return None
+            return s["peak"], s.get("residual")
+    return None, None
 
 
 
@@ -166,9 +167,14 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                  "flow_function": ff}
         ok = [r for r in results if r.ok]
         if ok:
+            # weighted mean of the loci's delta; its se scaled by the Birge ratio when the loci disagree
+            # by more than their errors (scatter between loci the within-locus errors do not hold)
             w = [1.0 / max(r.se.get("delta_deg", 0.0), 0.1) ** 2 for r in ok]
             delta = sum(wi * r.values["delta_deg"] for wi, r in zip(w, ok)) / sum(w)
-            entry["delta_deg"], entry["delta_se_deg"] = delta, 1.0 / math.sqrt(sum(w))
+            chi2 = sum(wi * (r.values["delta_deg"] - delta) ** 2 for wi, r in zip(w, ok))
+            birge = math.sqrt(chi2 / (len(ok) - 1)) if len(ok) > 1 else 1.0
+            entry["delta_deg"], entry["delta_se_deg"] = delta, max(1.0, birge) / math.sqrt(sum(w))
+            entry["delta_birge_ratio"] = birge
         wall = wall_friction(shear, info["cstar"])
         entry["wall"] = wall
         entry["phi_x_deg"] = wall["phi_x_deg"] if wall else info["phi_w_deg"]
@@ -178,7 +184,7 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                                             geom.theta_deg, geom.b_outlet)
         materials.append(entry)
     known = None
-    peak = peak_friction(shear)
+    peak, residual = peak_friction(shear)
     dry = [m for m in materials if m["cstar_K"] == 0.0 and "delta_deg" in m]
     if dry and peak:
         m = dry[0]
@@ -189,7 +195,11 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                  "d_delta_deg": m["delta_deg"] - peak["phi_deg"],
                  "sigma_c_over_se": [v / s if s > 0 else math.inf for v, s in sc],
                  "delta_ok": abs(m["delta_deg"] - peak["phi_deg"]) <= KNOWN_DELTA_TOL_DEG,
-                 "sigma_c_ok": all(abs(v) <= KNOWN_SIGMA_C_SE * s for v, s in sc)}
+                 "sigma_c_ok": all(abs(v) <= KNOWN_SIGMA_C_SE * s for v, s in sc),
+                 # beside the criterion: Jenike's delta of a cohesionless material is its steady-state angle,
+                 # which the residual (critical-state) line of the direct shear measures
+                 "residual_phi_deg": (residual or {}).get("phi_deg"),
+                 "residual_phi_se_deg": (residual or {}).get("phi_se_deg")}
     return {"materials": materials, "known_answer": known,
             "dem_critical_outlet": dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K), "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG,
                                                                          "sigma_c_se": KNOWN_SIGMA_C_SE},
@@ -222,6 +232,11 @@ def report(summary):
                 f"`{k['peak_series']}` (same box, loads and packing seed): difference {k['d_delta_deg']:+.1f} deg, "
                 f"criterion |d| <= {summary['tolerances']['delta_deg']:g} deg: "
                 f"**{'met' if k['delta_ok'] else 'not met'}**.",
+                (f"- Beside the criterion: against the residual (steady-state) friction angle of the same series, "
+                 f"{k['residual_phi_deg']:.1f} +- {k['residual_phi_se_deg']:.1f} deg, the difference is "
+                 f"{k['delta_deg'] - k['residual_phi_deg']:+.1f} deg (Jenike's delta of a cohesionless material is its "
+                 f"steady-state angle; the peak of a dense sample is higher by its dilatancy)."
+                 if k.get("residual_phi_deg") is not None else "- (no residual line in the direct-shear series)"),
                 f"- sigma_c / se per locus: {', '.join(f'{v:+.2f}' for v in k['sigma_c_over_se'])} (criterion: "
                 f"within +-{summary['tolerances']['sigma_c_se']:g}): **{'met' if k['sigma_c_ok'] else 'not met'}**.",
                 ""]
