@@ -316,6 +316,8 @@ def figure(summary, path):
     ax.set_xlabel("c* K (bridge force / physical bridge at c* = 1)")
     ax.set_ylabel("critical outlet width (cm)")
     ax.set_ylim(0.0, top)
+    xs = [m["cstar_K"] for m in summary["materials"]] + [c["cstar_K"] for c in summary["dem_critical_outlet"].values()]
+    ax.set_xlim(-0.5, max([16.0] + [x + 1.0 for x in xs]))
     ax.set_title("Jenike's b_crit against the DEM silo's critical outlet", fontsize=9)
     fig.tight_layout()
     figures.save(fig, Path(path).parent, Path(path).stem, exts=("png",), dpi=120, png_metadata={"Software": None})
