@@ -71,7 +71,7 @@ def run_case(out, a, c_star, load, extra=()):
         cmd += ["--force-factor", str(a.force_factor)]
     if a.mu is not None:
         cmd += ["--mu", str(a.mu)]
-    if getattr(a, "law", None):
+    if a.law:
         cmd += ["--law", a.law]
     os.makedirs(out, exist_ok=True)
     print("calibration: " + " ".join(cmd), flush=True)
@@ -238,17 +238,15 @@ def main(argv):
     s.add_argument("--chosen", nargs="*", default=None, help="tags of the series that make the calibration")
     s.add_argument("--note", nargs="*", default=None, help="notes copied into calibration.json")
     a = p.parse_args(argv)
+    if a.cmd in ("run", "yield-loci") and (not a.tag or os.sep in a.tag or a.tag.startswith(".")):
+        raise ValueError(f"--tag must be a plain folder name, got {a.tag!r}")
     if a.cmd == "run":
-        if not a.tag or os.sep in a.tag or a.tag.startswith("."):
-            raise ValueError(f"--tag must be a plain folder name, got {a.tag!r}")
         for c in a.cstar:
             params._check("--cstar", c, 0.0, 1.0)
         for load in a.loads:
             params._check("--loads", load, 1e-3, 500.0)
         run_series(a)
     elif a.cmd == "yield-loci":
-        if not a.tag or os.sep in a.tag or a.tag.startswith("."):
-            raise ValueError(f"--tag must be a plain folder name, got {a.tag!r}")
         params._check("--cstar", a.cstar[0], 0.0, 1.0)
         for pre in a.preshear_kg:
             params._check("--preshear-kg", pre, 1e-3, 500.0)

@@ -321,8 +321,13 @@ class DirectShear:
         if O.iter % (20 * SAMPLE_EVERY) == 0:
             print(f"shear_box: load t = {t:.2f} s, plate z {O.bodies[self.plate_id].state.pos[2] * 1e3:.2f} mm, "
                   f"v_z {v_z * 1e3:.2f} mm/s", flush=True)
-        if (t > LOAD_RAMP_S + 0.05 and abs(v_z) < 2e-3) or t > 0.5:
+        if self.plate_at_rest(t):
             self.start_shear()
+
+    def plate_at_rest(self, t):
+        """After a load change begun t s ago: True once the ramp (+ 0.05 s) is over and the plate moves
+        at |v_z| < 2 mm/s, or after 0.5 s at most."""
+        return (t > LOAD_RAMP_S + 0.05 and abs(O.bodies[self.plate_id].state.vel[2]) < 2e-3) or t > 0.5
 
     def plate_force(self, support):
         """External force on the plate: `support` x M g upward (load ramp) and the loading frame's
@@ -370,7 +375,7 @@ class DirectShear:
         t = O.time - self.t_phase
         self.support = (1.0 - self.a.load_kg / self.M) * min(1.0, t / LOAD_RAMP_S)
         self.plate_force(self.support)
-        if (t > LOAD_RAMP_S + 0.05 and abs(O.bodies[self.plate_id].state.vel[2]) < 2e-3) or t > 0.5:
+        if self.plate_at_rest(t):
             self.set_shear_velocity(self.v)
             self.t_phase, self.phase = O.time, "shear"
 
@@ -526,8 +531,8 @@ def main(argv):
         shear_test.fill_and_load()
     except RuntimeError as err:
         sys.exit(f"shear_box: {err}")
-    pre_mm = args.preshear_mm if args.preshear_kg is not None else 0.0
-    t_budget = 1.6 + 1.2 * (args.travel_mm + pre_mm) / args.v_mm_s   # load and unload (<= 0.5 s each), travel, margin
+    # load and unload (<= 0.5 s each), pre-shear and shear travel, margin
+    t_budget = 1.6 + 1.2 * (shear_test.pre_travel + shear_test.travel) / shear_test.v
     O.run(int(t_budget / O.dt), True)
     if shear_test.phase != "done":
         sys.exit(f"shear_box: stopped in phase {shear_test.phase}")
