@@ -140,10 +140,15 @@ bridge-model: $(SETUP_STAMP)
 	PY=$(PY) sh yade_scripts/tables/bridge_model.sh --workers $(JOBS)
 
 # Jenike against the DEM: the outlet-width campaign (yade_scripts/tables/jenike-outlet.table), and the
-# yield loci of the cohesionless packing (the procedure's known answer; results/shear/jenike-dry).
+# shear tests Jenike's side reads (complete tests are skipped): the yield loci of the cohesionless packing
+# (the procedure's known answer) and of the scene's material at c* K = 11.25, the dry wall yield locus.
+JENIKE_LOADS := --preshear-kg 0.183 0.367 0.55
 jenike-outlet: $(SETUP_STAMP)
 	$(PY) yade_scripts/sweep.py run yade_scripts/tables/jenike-outlet.table --out results/jenike-outlet --workers $(JOBS)
-	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry --cstar 0 --preshear-kg 0.183 0.367 0.55
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry --cstar 0 $(JENIKE_LOADS)
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K15 --cstar 0.75 --force-factor 15 $(JENIKE_LOADS)
+	$(PY) yade_scripts/calibration.py run --tag jenike-wall --cstar 0 --wall-plate --loads 0.183 0.367 0.55 \
+	  --box-mm 60 --travel-mm 10 --v-mm-s 5 --height-mm 30
 
 # --- tests and benchmarks ------------------------------------------------------
 # The suite on JOBS pytest-xdist workers, a test file per worker at a time (--dist loadfile: a file's
