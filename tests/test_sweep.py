@@ -115,3 +115,25 @@ def test_read_only_out_is_refused_in_one_line(tmp_path, table):
     assert proc.returncode == 1 and "Traceback" not in proc.stderr
     assert proc.stderr.strip() == f"sweep.py: error: --out {ro / 'records'}: cannot write there (Read-only file " \
                                   "system): give a writable --out"
+
+
+def test_status_tells_a_running_case_from_an_abandoned_folder(tmp_path, table):
+    """A case folder whose silo lock is flocked by a live process reads "in progress" with that
+    pid; the same folder once the lock is free (its run died) reads "abandoned"."""
+    import fcntl
+    out = tmp_path / "out"
+    for desc in ("mid-a", "mid-b"):
+        case = out / f".tmp-0000-{desc}-1234" / desc
+        case.mkdir(parents=True)
+        (case / ".silo.lock").write_text(f"{os.getpid() if desc == 'mid-a' else 99999} vm\n")
+    fd = os.open(out / ".tmp-0000-mid-a-1234" / "mid-a" / ".silo.lock", os.O_RDWR)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    try:
+        status = _run("status", table, "--out", out)
+    finally:
+        os.close(fd)
+    rows = {ln.split()[0]: ln.split(None, 1)[1] for ln in status.stdout.splitlines()}
+    assert rows["mid-a"].split()[:3] == ["in", "progress", "pid"] and str(os.getpid()) in rows["mid-a"]
+    assert rows["mid-b"].startswith("abandoned")
+    asides = {k: v for k, v in rows.items() if k.startswith("(")}
+    assert sorted(v.split()[0] for v in asides.values()) == ["being", "left"]

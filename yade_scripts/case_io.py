@@ -81,6 +81,27 @@ def write_atomic(path, data, publish=True, tmp=None):
     return given
 
 
+#: the case folder's writer lock of silo.py (its take_lock: an flock on this file holding "pid host")
+SILO_LOCK = ".silo.lock"
+
+
+def lock_holder(folder):
+    """"pid host" of the live run that holds folder/.silo.lock (flocked), else None (no lock
+    file, or the file of a run that died)."""
+    import fcntl
+    try:
+        fd = os.open(os.path.join(folder, SILO_LOCK), os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        return None
+    except BlockingIOError:
+        return os.read(fd, 200).decode(errors="replace").strip() or "?"
+    finally:
+        os.close(fd)
+
+
 def git_commit(repo=REPO):
     """HEAD commit of the repository, read from .git (no shell-out; a `git worktree` checkout,
     whose .git is a file naming its gitdir, too); None if unknown."""

@@ -676,13 +676,16 @@ def cmd_status(args):
         elif (out / "logs" / f"{desc}.interrupted").exists():
             state, extra = "interrupted", f"see logs/{desc}.log"
         elif list(out.glob(f".tmp-*-{desc}-*")):
-            state = "in progress (or abandoned)"
+            running = [h for h in map(case_io.lock_holder, out.glob(f".tmp-*-{desc}-*/{desc}")) if h]
+            state, extra = ("in progress", f"pid {running[0]}") if running else ("abandoned", "an interrupted sweep's folder")
         elif (out / "logs" / f"{desc}.log").exists():
             state = "failed" if state == "missing" else state
             extra = f"see logs/{desc}.log"
         print(f"{desc:24s} {state:12s} {extra}")
     for aside in sorted(out.glob(".*-*")):
-        print(f"{'(' + aside.name + ')':24s} left by an interrupted sweep")
+        holders = [h for h in map(case_io.lock_holder, [aside] + sorted(aside.glob("*/"))) if h]
+        print(f"{'(' + aside.name + ')':24s} " + (f"being written by a running case (pid {holders[0]})"
+                                                   if holders else "left by an interrupted sweep"))
     return 0
 
 
