@@ -15,9 +15,12 @@ Prints, as Markdown tables:
   6. the CPU time of fit(..., profile=False) on DEM-like records (bulk analysis);
   7. before / round 1 / now: the default fit (complete and partial records) and the N = 1e6 solve
      (CPU s and in full-size FFT pairs), the test-suite wall times (measured by hand);
+  7b. where the default fit's CPU goes: per phase (multi-start, local fits, grid refinement,
+     profile intervals, refit) its CPU, its model solves and their mean cost;
   8. the same answers: the coverage log's cases refitted, every identified alpha / beta interval
      endpoint against the logged one and against the round-1 commit's fit (--only answers; exit 1
-     when a case moved by more than 1 % of the width against the reference).
+     when a case moved by more than 1 % of the width against the reference);
+  8b. the resolution of 8: the same fits with every model solution x (1 + 1e-12).
 Timings 1-4 are wall-clock best-of-k on a shared machine; the load average is printed.
 Options: --max-N (default 1e6), --repeat (default 3), --only, --replicates, --per-row, --jobs.
 """
@@ -314,13 +317,25 @@ def _baseline_package(tmp, commit=BASELINE_COMMIT):
     return importlib.import_module(f"fracosc_{commit}")
 
 
+def table7_records(kind, replicates):
+    """The records of tables 7, 7b and 8b: (alpha, beta, t, y) for the truths (0.99, 3.6), (0.72, 3.1),
+    (0.5, 1.0), (0.2, 0.5) of the coverage bench, complete (t to 30 s) or partial (to 15 s), 200
+    points, noise 0.5 % of h_end from seeds 0..replicates-1."""
+    from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
+    for alpha, beta in ((0.99, 3.6), (0.72, 3.1), (0.5, 1.0), (0.2, 0.5)):
+        tg, u = truth_curve(alpha, beta)
+        t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
+        clean = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u)
+        for seed in range(replicates):
+            yield alpha, beta, t, clean + np.random.default_rng(seed).normal(0.0, 0.005 * H_END, t.size)
+
+
 def bench_before_after(replicates=3):
     """Fit and 1e6-solve CPU times of BASELINE_COMMIT, ROUND1_COMMIT and this tree, interleaved
     in one process (the same machine state): median over the coverage bench's records; the
     solves also in units of one full-size rfft+irfft pair timed beside them (load-independent)."""
     import statistics
     import tempfile
-    from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
     print(f"## 7. Before ({BASELINE_COMMIT}), round 1 ({ROUND1_COMMIT}) and now: default fit (honest "
           f"intervals) and the N = 1e6 solve\n")
     with tempfile.TemporaryDirectory() as tmp:
@@ -333,23 +348,13 @@ def bench_before_after(replicates=3):
         for kind in ("complete", "partial"):
             times = {c: [] for c, _ in versions}
             dev = 0.0
-            for alpha, beta in ((0.99, 3.6), (0.72, 3.1), (0.5, 1.0), (0.2, 0.5)):
-                tg, u = truth_curve(alpha, beta)
-                t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
-                clean = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u)
-                for seed in range(replicates):
-                    y = clean + np.random.default_rng(seed).normal(0.0, 0.005 * H_END, t.size)
-                    results = {}
-                    for c, mod in versions:
-                        c0 = time.process_time()
-                        results[c] = (fit if mod is None else mod.fit)(t, y, partial=kind == "partial")
-                        times[c].append(time.process_time() - c0)
-                    r, r0 = results["now"], results[versions[0][0]]
-                    for name in ("alpha", "beta"):
-                        a, b = r0.intervals[name], r.intervals[name]
-                        if a.get("lo") is not None and b.get("lo") is not None and a["hi"] > a["lo"]:
-                            dev = max(dev, max(abs(a[k] - b[k]) for k in ("lo", "hi", "lo2", "hi2"))
-                                      / (a["hi"] - a["lo"]))
+            for _, _, t, y in table7_records(kind, replicates):
+                results = {}
+                for c, mod in versions:
+                    c0 = time.process_time()
+                    results[c] = (fit if mod is None else mod.fit)(t, y, partial=kind == "partial")
+                    times[c].append(time.process_time() - c0)
+                dev = max(dev, interval_shift(results[versions[0][0]], results["now"]))
             goal = "0.3" if kind == "complete" else "1"
             rows.append([f"fit, {kind} 200-point record ({len(times['now'])} fits)"]
                         + [f"{statistics.median(times[c]):.2f}" for c, _ in versions] + ["-", f"<= {goal}",
@@ -379,6 +384,102 @@ def bench_before_after(replicates=3):
           f"pairs: the solve's CPU over that of one rfft+irfft pair of full size timed in the same run (the\n"
           f"load inflates both alike); idle s: pairs x {IDLE_PAIR_S} s, the pair on one idle core. Fits: noise\n"
           f"0.5 % of h_end, seeds 0..replicates-1; shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n")
+
+
+#: the phases of `fit`, in call order: the function of fracosc.fitting that each one is
+FIT_PHASES = (("multi-start grid", "_starts"), ("local fits from the starts", "_best_local_fit"),
+              ("Richardson grid refinement", "_refine_grid"), ("profile intervals", "_profile_intervals"))
+
+
+def bench_fit_phases(replicates=2):
+    """Where the default fit's CPU goes: per phase (FIT_PHASES; "refit" = the restart from a
+    lower minimum a profile found) its share of the CPU, the number of model solves (new
+    (alpha, beta, N), i.e. not cached) and their mean CPU; on the records of table 7."""
+    import collections
+    from contextlib import ExitStack
+    from unittest import mock
+    from . import fitting
+    print("## 7b. Where the default fit's time goes (CPU per phase; solves: new (alpha, beta, N) of the model)\n")
+    cpu, solves, solve_cpu, phase = collections.Counter(), collections.Counter(), collections.Counter(), ["refit"]
+    unit_solution = fitting._unit_solution
+
+    def counted_solution(alpha, beta, N, cache):
+        if (alpha, beta, N) in cache:
+            return cache[(alpha, beta, N)]
+        c0 = time.process_time()
+        try:
+            return unit_solution(alpha, beta, N, cache)
+        finally:
+            solve_cpu[phase[0]] += time.process_time() - c0
+            solves[phase[0]] += 1
+
+    def timed(name, fn):
+        def run(*a, **k):
+            outer, phase[0], c0 = phase[0], name, time.process_time()
+            try:
+                return fn(*a, **k)
+            finally:
+                cpu[name] += time.process_time() - c0
+                phase[0] = outer
+        return run
+    rows = []
+    for kind in ("complete", "partial"):
+        cpu.clear(), solves.clear(), solve_cpu.clear()
+        total, n = 0.0, 0
+        with ExitStack() as stack:
+            stack.enter_context(mock.patch.object(fitting, "_unit_solution", counted_solution))
+            for label, fn in FIT_PHASES:
+                stack.enter_context(mock.patch.object(fitting, fn, timed(label, getattr(fitting, fn))))
+            for _, _, t, y in table7_records(kind, replicates):
+                c0 = time.process_time()
+                fitting.fit(t, y, partial=kind == "partial")
+                total, n = total + time.process_time() - c0, n + 1
+        cpu["refit"] = total - sum(cpu[label] for label, _ in FIT_PHASES)
+        for label in [lb for lb, _ in FIT_PHASES] + ["refit"]:
+            k = solves[label]
+            rows.append([f"{kind} ({n} fits)", label, f"{cpu[label] / n:.3f}", f"{100 * cpu[label] / total:.0f} %",
+                         f"{k / n:.0f}", f"{1e3 * solve_cpu[label] / k:.2f}" if k else "-"])
+    table(["record", "phase", "CPU s per fit", "share", "solves per fit", "ms per solve"], rows)
+    print("refit: the rest of the fit, mostly the local refit from a lower minimum a profile found and the\n"
+          "identification; a Richardson model evaluation is three solves (N, 2N, 4N).\n")
+
+
+def interval_shift(ref, r):
+    """Largest |endpoint of r - endpoint of ref| / ref's 68 % width over the 68 and 95 % endpoints
+    of alpha and beta, where both fits give an interval (FitResults)."""
+    dev = 0.0
+    for name in ("alpha", "beta"):
+        a, b = ref.intervals[name], r.intervals[name]
+        if a.get("lo") is not None and b.get("lo") is not None and a["hi"] > a["lo"]:
+            dev = max(dev, max(abs(a[k] - b[k]) for k in ("lo", "hi", "lo2", "hi2")) / (a["hi"] - a["lo"]))
+    return dev
+
+
+def bench_answer_sensitivity(replicates=2, eps=1e-12):
+    """How far the fit's intervals move when every model solution is multiplied by (1 + eps): the
+    resolution of the "same answers" test (table 8) for any change of the solve's arithmetic."""
+    from unittest import mock
+    from . import fitting
+    print(f"## 8b. The answers under a rounding-size change of the model (every solution x (1 + {eps:g}))\n")
+    unit_solution = fitting._unit_solution
+
+    def perturbed(alpha, beta, N, cache):
+        if (alpha, beta, N) not in cache:
+            cache[(alpha, beta, N)] = unit_solution(alpha, beta, N, cache) * (1.0 + eps)
+        return cache[(alpha, beta, N)]
+    rows = []
+    for kind in ("complete", "partial"):
+        shifts = []
+        for _, _, t, y in table7_records(kind, replicates):
+            r0 = fit(t, y, partial=kind == "partial")
+            with mock.patch.object(fitting, "_unit_solution", perturbed):
+                shifts.append(interval_shift(r0, fit(t, y, partial=kind == "partial")))
+        rows.append([f"{kind} ({len(shifts)} fits)", f"{np.median(shifts):.1e}", f"{max(shifts):.1e}",
+                     f"{sum(x > ANSWER_TOL for x in shifts)}"])
+    table(["record", "median endpoint shift / width", "max", f"fits moved > {ANSWER_TOL:g} width"], rows)
+    print("The fit is the same code both times; only the last digits of the model differ. A partial record's\n"
+          "profile (a flat valley along beta, T and h_end) amplifies them: any change of the solve's arithmetic\n"
+          "(another preconditioner, tolerance or surrogate) moves its intervals at least this much.\n")
 
 
 def log_cases(log_path, per_row, kinds=("complete", "partial")):
@@ -515,9 +616,11 @@ def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m fracosc.bench", description=__doc__.splitlines()[0])
     p.add_argument("--max-N", type=float, default=1e6, help="largest N in the tables (default 1e6)")
     p.add_argument("--repeat", type=int, default=3, help="best of this many timings (default 3)")
-    p.add_argument("--only", choices=("all", "speed", "before-after", "answers"), default="all",
+    p.add_argument("--only", choices=("all", "speed", "before-after", "phases", "sensitivity", "answers"),
+                   default="all",
                    help="speed: only tables 5 and 6 (speed before/after, bulk fits); "
-                        "before-after: only table 7 (fit and 1e6 solve against the baseline commit)")
+                        "before-after: only table 7 (fit and 1e6 solve against the baseline commit); "
+                        "phases: only table 7b (the fit's CPU per phase); sensitivity: only table 8b")
     p.add_argument("--replicates", type=int, default=3, help="records per row of table 7 (default 3)")
     p.add_argument("--per-row", type=int, default=3,
                    help="table 8 (--only answers): refit this many of each coverage-log row's cases (default 3)")
@@ -533,6 +636,10 @@ def main(argv=None):
     t0 = time.perf_counter()
     if args.only == "before-after":
         bench_before_after(args.replicates)
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        return
+    if args.only in ("phases", "sensitivity"):
+        (bench_fit_phases if args.only == "phases" else bench_answer_sensitivity)(args.replicates)
         print(f"total {time.perf_counter() - t0:.0f} s")
         return
     if args.only == "answers":
@@ -552,8 +659,10 @@ def main(argv=None):
     bench_solver_rework(max_N)
     bench_bulk_fits()
     bench_before_after(args.replicates)
+    bench_fit_phases(args.replicates)
     bench_answers(os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl"), 1, args.jobs,
                   tuple(args.kinds.split(",")), args.reference or None)
+    bench_answer_sensitivity(args.replicates)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
     print(f"total {time.perf_counter() - t0:.0f} s; load average {load[0]:.2f} at end")
 

@@ -44,3 +44,17 @@ def test_answer_shift_sees_a_moved_endpoint():
     assert shift == pytest.approx(0.02) and not changed
     entry["not_identified"] = ["beta"]
     assert answer_shift(entry, R())[1] == ["beta"]
+
+
+def test_interval_shift_is_the_largest_endpoint_move_in_widths():
+    from fracosc.bench import interval_shift
+
+    class R:
+        def __init__(self, a, b):
+            self.intervals = {"alpha": dict(zip(("lo", "hi", "lo2", "hi2"), a)),
+                              "beta": dict(zip(("lo", "hi", "lo2", "hi2"), b))}
+    ref = R((0.5, 0.7, 0.4, 0.8), (1.0, 3.0, 0.5, 4.0))
+    assert interval_shift(ref, R((0.5, 0.7, 0.4, 0.8), (1.0, 3.0, 0.5, 4.0))) == 0.0
+    assert interval_shift(ref, R((0.5, 0.7, 0.41, 0.8), (1.0, 3.0, 0.5, 4.1))) == pytest.approx(0.05)
+    ref.intervals["beta"] = {"lo": None}             # beta without an interval: alpha alone counts
+    assert interval_shift(ref, R((0.5, 0.7, 0.41, 0.8), (1.0, 3.0, 0.5, 9.0))) == pytest.approx(0.05)
