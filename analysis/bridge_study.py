@@ -165,7 +165,7 @@ def verdict(cells, name, pairs):
     pairs: (design with it, design without it), or (design, Gamma with, design, Gamma without)."""
     def cell(design, x, g):
         return cells.get(f"{design}|{x:g}|{g:g}")
-    supported, band_cells, evidence = [], [], []
+    supported, band_cells, evidence, unjudged_twins = [], [], [], []
     for pair in pairs:
         with_h, gamma_with, without, gamma_without = pair if len(pair) == 4 else (pair[0], 0.0, pair[1], 0.0)
         for x in band(cells, with_h, gamma_with):
@@ -173,6 +173,9 @@ def verdict(cells, name, pairs):
             band_cells.append(c)
             if c["irregular"] and m is not None and m["judged"] and not m["irregular"]:
                 supported.append(f"{with_h} c*K {x:g}")
+            if c["irregular"] and (m is None or not m["judged"]):     # support waits on the matched cell
+                unjudged_twins.append(f"{without} c*K {x:g} ({0 if m is None else m['n']}/{MIN_SEEDS} seeds, "
+                                      f"the matched cell of irregular {with_h})")
             evidence.append(f"{with_h} c*K {x:g}: {c['n']} seed(s), {c['n_irregular_seeds']} irregular, "
                             f"P(arch) {c['outcomes']}" + ("" if m is None else f"; {without}: {m['n']} seed(s), "
                                                           f"{m['n_irregular_seeds']} irregular"))
@@ -184,6 +187,7 @@ def verdict(cells, name, pairs):
     else:
         v = "open"
     missing = [f"{c['design']} c*K {c['cstarK']:g} ({c['n']}/{MIN_SEEDS} seeds)" for c in band_cells if not c["judged"]]
+    missing += [] if supported else unjudged_twins
     if not band_cells:
         missing = [f"no {p[0]} records yet" for p in pairs]
     return {"hypothesis": name, "verdict": v, "supported_by": supported, "band_cells": len(band_cells),
@@ -255,7 +259,8 @@ def report(summary):
                    f"{'; '.join(v['cells_short_of_seeds']) or '-'} |")
     out += ["", "A verdict is open while a band cell has fewer than "
             f"{MIN_SEEDS} seeds: the irregular regime needs {MIN_IRREGULAR} of {MIN_SEEDS} seeds, and refuting needs "
-            "every seed of the band. Bands from the records: " +
+            "every seed of the band; support also needs the matched cell without the hypothesis judged on "
+            f"{MIN_SEEDS} seeds. Bands from the records: " +
             "; ".join(f"{d}: c*K {', '.join(f'{x:g}' for x in b) or 'none yet'}" for d, b in summary["bands"].items()) + ".\n",
             "## Dry controls\n", "| family | records | T_d (s) | time to 10 % (s) | steady rate (kg/s) |", "|---|---|---|---|---|"]
     for k, d in summary["dry_reference"].items():

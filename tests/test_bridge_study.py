@@ -91,6 +91,10 @@ def test_a_hypothesis_is_supported_refuted_or_open_by_the_rules():
     short = [r for r in fast if not (r["design"] == "SW" and r["cstarK"] == 10.0)] + [row("SW", 10.0, td=2.5) for _ in range(2)]
     v = bs.verdict(cells_of(short), "wall bridges", pairs)
     assert v["verdict"] == "open" and any("c*K 10" in m and "2/5" in m for m in v["cells_short_of_seeds"])
+    # SW irregular at 10 but the matched SD cell has 1 seed: open, and what is missing names SD there
+    twin_short = [r for r in rows if not (r["design"] == "SD" and r["cstarK"] == 10.0)] + [row("SD", 10.0)]
+    v = bs.verdict(cells_of(twin_short), "wall bridges", pairs)
+    assert v["verdict"] == "open" and v["cells_short_of_seeds"] == ["SD c*K 10 (1/5 seeds, the matched cell of irregular SW)"]
 
 
 def test_the_band_is_where_outcomes_change_plus_one_each_side():
