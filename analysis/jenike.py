@@ -216,13 +216,16 @@ def critical_outlet(b, arched, level=0.68, grid=400):
     s_bounds = (math.log(1e-4 * span), math.log(10.0 * span))
     s_grid = np.linspace(*s_bounds, 60)
 
+    inv_s = np.exp(-s_grid)[:, None]
+
     def profile(b50):
-        vals = [_nll_logistic(b50, ls, b, y) for ls in s_grid]
+        z = (b[None, :] - b50) * inv_s                      # the s grid at once (as _nll_logistic, row-wise)
+        vals = np.sum(np.logaddexp(0.0, z) - (1.0 - y) * z, axis=1)
         k = int(np.argmin(vals))
         r = scipy.optimize.minimize_scalar(lambda ls: _nll_logistic(b50, ls, b, y),
                                            bounds=(s_grid[max(k - 1, 0)], s_grid[min(k + 1, len(s_grid) - 1)]),
                                            method="bounded")
-        return min(float(r.fun), vals[k]), float(r.x) if r.fun <= vals[k] else float(s_grid[k])
+        return min(float(r.fun), float(vals[k])), float(r.x) if r.fun <= vals[k] else float(s_grid[k])
     b50s = np.linspace(b.min() - span, b.max() + span, grid)
     prof = np.array([profile(v)[0] for v in b50s])
     i = int(np.argmin(prof))
