@@ -137,3 +137,11 @@ def test_status_tells_a_running_case_from_an_abandoned_folder(tmp_path, table):
     assert rows["mid-b"].startswith("abandoned")
     asides = {k: v for k, v in rows.items() if k.startswith("(")}
     assert sorted(v.split()[0] for v in asides.values()) == ["being", "left"]
+
+
+def test_status_piped_into_a_reader_that_stops_early_prints_no_traceback(tmp_path):
+    long_table = tmp_path / "long.table"
+    long_table.write_text("description cstar\n" + "".join(f"case-{i} 0\n" for i in range(3000)))
+    proc = subprocess.run(f"{sys.executable} {SWEEP} status {long_table} --out {tmp_path / 'out'} | head -1",
+                          shell=True, capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert proc.stdout.startswith("case-0") and "Traceback" not in proc.stderr, proc.stderr

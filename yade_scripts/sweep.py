@@ -754,6 +754,9 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("sweep.py: interrupted; complete cases are kept, a rerun does the rest", file=sys.stderr)
         return 130
+    except BrokenPipeError:                     # `status | head`: the reader has gone; nothing to report
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":
