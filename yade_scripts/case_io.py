@@ -11,6 +11,7 @@ other line is the header of column names; each further line is one row of cells 
 whitespace, and a cell '=' repeats the cell above it.
 """
 import contextlib
+import fcntl
 import hashlib
 import os
 import sys
@@ -88,7 +89,6 @@ SILO_LOCK = ".silo.lock"
 def lock_holder(folder):
     """"pid host" of the live run that holds folder/.silo.lock (flocked), else None (no lock
     file, or the file of a run that died)."""
-    import fcntl
     try:
         fd = os.open(os.path.join(folder, SILO_LOCK), os.O_RDONLY)
     except OSError:
