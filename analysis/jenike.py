@@ -193,10 +193,12 @@ def b_crit(ff, delta_deg, delta_se, phi_x_deg, rho_b, theta_deg, b_ref, m=1, dra
 
 
 def _nll_logistic(b50, log_s, b, y):
-    """Negative log-likelihood of P(arch | b) = 1 / (1 + exp((b - b50) / s)) for outcomes y (1 arched)."""
-    z = (np.asarray(b, float) - b50) / math.exp(log_s)
+    """Negative log-likelihood of P(arch | b) = 1 / (1 + exp((b - b50) / s)) for outcomes y (1 arched);
+    log_s a number (a float returned) or an array (one value per element)."""
+    z = (np.asarray(b, float) - b50) / np.exp(np.asarray(log_s, float))[..., None]
     # log P = -log(1 + e^z), log (1 - P) = z - log(1 + e^z)
-    return float(np.sum(np.logaddexp(0.0, z) - (1.0 - np.asarray(y, float)) * z))
+    nll = np.sum(np.logaddexp(0.0, z) - (1.0 - np.asarray(y, float)) * z, axis=-1)
+    return float(nll) if nll.ndim == 0 else nll
 
 
 def critical_outlet(b, arched, level=0.68, grid=400):
@@ -216,11 +218,8 @@ def critical_outlet(b, arched, level=0.68, grid=400):
     s_bounds = (math.log(1e-4 * span), math.log(10.0 * span))
     s_grid = np.linspace(*s_bounds, 60)
 
-    inv_s = np.exp(-s_grid)[:, None]
-
     def profile(b50):
-        z = (b[None, :] - b50) * inv_s                      # the s grid at once (as _nll_logistic, row-wise)
-        vals = np.sum(np.logaddexp(0.0, z) - (1.0 - y) * z, axis=1)
+        vals = _nll_logistic(b50, s_grid, b, y)            # the whole s grid in one array operation
         k = int(np.argmin(vals))
         r = scipy.optimize.minimize_scalar(lambda ls: _nll_logistic(b50, ls, b, y),
                                            bounds=(s_grid[max(k - 1, 0)], s_grid[min(k + 1, len(s_grid) - 1)]),
