@@ -683,7 +683,7 @@ def cmd_status(args):
             extra = f"see logs/{desc}.log"
         print(f"{desc:24s} {state:12s} {extra}")
     for aside in sorted(out.glob(".*-*")):
-        holders = [h for h in map(case_io.lock_holder, [aside] + sorted(aside.glob("*/"))) if h]
+        holders = [h for h in map(case_io.lock_holder, aside.glob("*/")) if h]
         print(f"{'(' + aside.name + ')':24s} " + (f"being written by a running case (pid {holders[0]})"
                                                    if holders else "left by an interrupted sweep"))
     return 0
