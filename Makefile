@@ -155,8 +155,9 @@ jenike-outlet: $(SETUP_STAMP)
 
 # --- tests and benchmarks ------------------------------------------------------
 # The suite on JOBS pytest-xdist workers, a test file per worker at a time (--dist loadfile: a file's
-# module fixtures and its order stay in one process); TEST_ARGS= -p no:xdist runs it in one process.
-TEST_ARGS ?= -n $(JOBS) --dist loadfile
+# module fixtures and its order stay in one process), the files in tests/conftest.py's order (longest
+# first, --no-loadscope-reorder); TEST_ARGS= -p no:xdist runs it in one process.
+TEST_ARGS ?= -n $(JOBS) --dist loadfile --no-loadscope-reorder
 test: $(SETUP_STAMP)
 	$(PY) -m pytest $(TEST_ARGS)
 

@@ -17,6 +17,8 @@ Prints, as Markdown tables:
      (CPU s and in full-size FFT pairs), the test-suite wall times (measured by hand);
   7b. where the default fit's CPU goes: per phase (multi-start, local fits, grid refinement,
      profile intervals, refit) its CPU, its model solves and their mean cost;
+  7c. the N = 1e6 solve's full-size FFTs by part, and the CG iterations a looser residual target
+     or a warm start from a coarse solve would save (with the accuracy lost);
   8. the same answers: the coverage log's cases refitted, every identified alpha / beta interval
      endpoint against the logged one and against the round-1 commit's fit (--only answers; exit 1
      when a case moved by more than 1 % of the width against the reference);
@@ -319,7 +321,7 @@ def _baseline_package(tmp, commit=BASELINE_COMMIT):
 
 
 def table7_records(kind, replicates):
-    """The records of tables 7, 7b and 8b: (alpha, beta, t, y) for the truths (0.99, 3.6), (0.72, 3.1),
+    """The records of tables 7, 7b and 8b: (t, y) for the truths (0.99, 3.6), (0.72, 3.1),
     (0.5, 1.0), (0.2, 0.5) of the coverage bench, complete (t to 30 s) or partial (to 15 s), 200
     points, noise 0.5 % of h_end from seeds 0..replicates-1."""
     from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
@@ -328,7 +330,7 @@ def table7_records(kind, replicates):
         t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
         clean = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u)
         for seed in range(replicates):
-            yield alpha, beta, t, clean + np.random.default_rng(seed).normal(0.0, 0.005 * H_END, t.size)
+            yield t, clean + np.random.default_rng(seed).normal(0.0, 0.005 * H_END, t.size)
 
 
 def bench_before_after(replicates=3):
@@ -349,13 +351,13 @@ def bench_before_after(replicates=3):
         for kind in ("complete", "partial"):
             times = {c: [] for c, _ in versions}
             dev = 0.0
-            for _, _, t, y in table7_records(kind, replicates):
+            for t, y in table7_records(kind, replicates):
                 results = {}
                 for c, mod in versions:
                     c0 = time.process_time()
                     results[c] = (fit if mod is None else mod.fit)(t, y, partial=kind == "partial")
                     times[c].append(time.process_time() - c0)
-                dev = max(dev, interval_shift(results[versions[0][0]], results["now"]))
+                dev = max(dev, answer_shift(results[versions[0][0]], results["now"])[0])
             goal = "0.3" if kind == "complete" else "1"
             rows.append([f"fit, {kind} 200-point record ({len(times['now'])} fits)"]
                         + [f"{statistics.median(times[c]):.2f}" for c, _ in versions] + ["-", f"<= {goal}",
@@ -385,6 +387,82 @@ def bench_before_after(replicates=3):
           f"pairs: the solve's CPU over that of one rfft+irfft pair of full size timed in the same run (the\n"
           f"load inflates both alike); idle s: pairs x {IDLE_PAIR_S} s, the pair on one idle core. Fits: noise\n"
           f"0.5 % of h_end, seeds 0..replicates-1; shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n")
+
+
+def bench_solve_floor(N=10 ** 6, looser=100.0):
+    """Where the N = 1e6 solve's work goes and what the two ways to fewer CG iterations buy: its
+    full-size FFTs by part (series inverse of the preconditioner, CG, the rest: symbols, the last
+    B^-1 product and the true-residual check of eq. 16), and the CG iterations with a residual target
+    `looser` times wider (with the error against the exact solution) or warm-started from the
+    N/8 solution (interpolated, scaled by its best factor: a bound for any such start)."""
+    from unittest import mock
+    print(f"## 7c. The N = {N:.0e} solve: where its FFTs go, and what fewer CG iterations would cost\n")
+    full = scipy.fft.next_fast_len(2 * (N - 1), real=True)
+    work, part = {}, ["rest"]
+    r0, i0, cg0, si0, target0 = scheme._rfft, scheme._irfft, scheme._cg, scheme._series_inverse, scheme.residual_target
+
+    def counted(fn):
+        def run(x, n):
+            work[part[0]] = work.get(part[0], 0.0) + n / full
+            return fn(x, n)
+        return run
+
+    def in_part(name, fn):
+        def run(*a, **k):
+            outer, part[0] = part[0], name
+            try:
+                return fn(*a, **k)
+            finally:
+                part[0] = outer
+        return run
+
+    def exact_error(alpha, beta):
+        if alpha == 1.0:
+            r = solve(alpha, beta, N=N)
+            return float(np.max(np.abs(r.h - sinh_solution(beta, r.t))))
+        m = Manufactured(alpha, beta)
+        r = solve(alpha, beta, N=N, h_end=m.h_end, f=m.f)
+        return float(np.max(np.abs(r.h - m.h(r.t))))
+    rows, saved = [], []
+    for alpha, beta in ((1.0, 10.0), (0.6, 2.0), (0.2, 0.5)):
+        cpu = []
+        for _ in range(2):
+            c0 = time.process_time()
+            solve(alpha, beta, N=N)
+            cpu.append(time.process_time() - c0)
+        work.clear()
+        with mock.patch.object(scheme, "_rfft", counted(r0)), mock.patch.object(scheme, "_irfft", counted(i0)), \
+                mock.patch.object(scheme, "_cg", in_part("cg", cg0)), \
+                mock.patch.object(scheme, "_series_inverse", in_part("series", si0)):
+            x, info, x_w = scheme._solve_fast(alpha, beta, N, 1.0 / N, 1.0, np.zeros(N - 1))
+        err = exact_error(alpha, beta)
+        with mock.patch.object(scheme, "residual_target", lambda n: looser * target0(n)):
+            its_loose = scheme._solve_fast(alpha, beta, N, 1.0 / N, 1.0, np.zeros(N - 1))[1].cg_iterations[0]
+            err_loose = exact_error(alpha, beta)
+        coarse = solve(alpha, beta, N=N // 8)
+        start = np.interp(np.linspace(0.0, 1.0, N + 1)[1:N], coarse.t, coarse.h)
+        start *= _dot_ratio(start, x_w)
+        its_warm = scheme._solve_fast(alpha, beta, N, 1.0 / N, 1.0, np.zeros(N - 1), x_w0=start)[1].cg_iterations[0]
+        its = info.cg_iterations[0]
+        saved.append((work.get("cg", 0.0), sum(work.values()), its - its_loose, its - its_warm, err_loose / err))
+        rows.append([f"{alpha:g}, {beta:g}", f"{min(cpu):.2f}", f"{work.get('series', 0):.1f}",
+                     f"{work.get('cg', 0):.1f}", f"{work.get('rest', 0):.1f}", str(info.cg_iterations[0]),
+                     f"{err:.1e}", f"{its_loose} ({err_loose:.1e})", str(its_warm)])
+    table(["alpha, beta", "CPU s (best of 2)", "FFTs: series inverse", "FFTs: CG", "FFTs: rest", "CG its",
+           "error vs exact", f"CG its at {looser:g} x the residual target (error)", "CG its from N/8, best scale"],
+          rows)
+    share = sum(r[0] for r in saved) / sum(r[1] for r in saved)
+    print(f"FFTs in units of one of full size ({full:,}); CG: 4 per iteration, {share:.0%} of all FFTs here.\n"
+          f"A {looser:g} x looser target saves {min(r[2] for r in saved)}-{max(r[2] for r in saved)} CG iterations "
+          f"and multiplies the error against the exact\nsolution by {min(r[4] for r in saved):.2g}-"
+          f"{max(r[4] for r in saved):.2g}; the best-scaled start from the N/8 solution saves "
+          f"{min(r[3] for r in saved)}-{max(r[3] for r in saved)}\n(and costs that solve). The error is that of the "
+          f"forced manufactured solution at alpha < 1.\n")
+
+
+def _dot_ratio(a, b):
+    """The factor s minimising |s a - b| (least squares)."""
+    return float(a @ b) / float(a @ a)
 
 
 #: the phases of `fit`, in call order: the function of fracosc.fitting that each one is
@@ -431,7 +509,7 @@ def bench_fit_phases(replicates=2):
             stack.enter_context(mock.patch.object(fitting, "_unit_solution", counted_solution))
             for label, fn in FIT_PHASES:
                 stack.enter_context(mock.patch.object(fitting, fn, timed(label, getattr(fitting, fn))))
-            for _, _, t, y in table7_records(kind, replicates):
+            for t, y in table7_records(kind, replicates):
                 c0 = time.process_time()
                 fitting.fit(t, y, partial=kind == "partial")
                 total, n = total + time.process_time() - c0, n + 1
@@ -443,17 +521,6 @@ def bench_fit_phases(replicates=2):
     table(["record", "phase", "CPU s per fit", "share", "solves per fit", "ms per solve"], rows)
     print("refit: the rest of the fit, mostly the local refit from a lower minimum a profile found and the\n"
           "identification; a Richardson model evaluation is three solves (N, 2N, 4N).\n")
-
-
-def interval_shift(ref, r):
-    """Largest |endpoint of r - endpoint of ref| / ref's 68 % width over the 68 and 95 % endpoints
-    of alpha and beta, where both fits give an interval (FitResults)."""
-    dev = 0.0
-    for name in ("alpha", "beta"):
-        a, b = ref.intervals[name], r.intervals[name]
-        if a.get("lo") is not None and b.get("lo") is not None and a["hi"] > a["lo"]:
-            dev = max(dev, max(abs(a[k] - b[k]) for k in ("lo", "hi", "lo2", "hi2")) / (a["hi"] - a["lo"]))
-    return dev
 
 
 def bench_answer_sensitivity(replicates=2, eps=1e-12):
@@ -471,10 +538,10 @@ def bench_answer_sensitivity(replicates=2, eps=1e-12):
     rows = []
     for kind in ("complete", "partial"):
         shifts = []
-        for _, _, t, y in table7_records(kind, replicates):
+        for t, y in table7_records(kind, replicates):
             r0 = fit(t, y, partial=kind == "partial")
             with mock.patch.object(fitting, "_unit_solution", perturbed):
-                shifts.append(interval_shift(r0, fit(t, y, partial=kind == "partial")))
+                shifts.append(answer_shift(r0, fit(t, y, partial=kind == "partial"))[0])
         rows.append([f"{kind} ({len(shifts)} fits)", f"{np.median(shifts):.1e}", f"{max(shifts):.1e}",
                      f"{sum(x > ANSWER_TOL for x in shifts)}"])
     table(["record", "median endpoint shift / width", "max", f"fits moved > {ANSWER_TOL:g} width"], rows)
@@ -617,10 +684,12 @@ def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m fracosc.bench", description=__doc__.splitlines()[0])
     p.add_argument("--max-N", type=float, default=1e6, help="largest N in the tables (default 1e6)")
     p.add_argument("--repeat", type=int, default=3, help="best of this many timings (default 3)")
-    p.add_argument("--only", choices=("all", "speed", "before-after", "phases", "sensitivity", "answers"),
+    p.add_argument("--only", choices=("all", "speed", "before-after", "solve-floor", "phases", "sensitivity",
+                                      "answers"),
                    default="all",
                    help="speed: only tables 5 and 6 (speed before/after, bulk fits); "
                         "before-after: only table 7 (fit and 1e6 solve against the baseline commit); "
+                        "solve-floor: only table 7c (the 1e6 solve's FFTs by part, fewer CG iterations); "
                         "phases: only table 7b (the fit's CPU per phase); sensitivity: only table 8b")
     p.add_argument("--replicates", type=int, default=3, help="records per row of table 7 (default 3)")
     p.add_argument("--per-row", type=int, default=3,
@@ -637,6 +706,10 @@ def main(argv=None):
     t0 = time.perf_counter()
     if args.only == "before-after":
         bench_before_after(args.replicates)
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        return
+    if args.only == "solve-floor":
+        bench_solve_floor(max_N)
         print(f"total {time.perf_counter() - t0:.0f} s")
         return
     if args.only in ("phases", "sensitivity"):
@@ -661,6 +734,7 @@ def main(argv=None):
     bench_bulk_fits()
     bench_before_after(args.replicates)
     bench_fit_phases(args.replicates)
+    bench_solve_floor(max_N)
     bench_answers(os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl"), 1, args.jobs,
                   tuple(args.kinds.split(",")), args.reference or None)
     bench_answer_sensitivity(args.replicates)

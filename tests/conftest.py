@@ -190,3 +190,16 @@ def read_vtu(path):
         arrays[da.get("Name")] = values.reshape(-1, int(da.get("NumberOfComponents", 1)))
         arrays[da.get("Name") + ".range"] = tuple(float(da.get(k, "").strip() or "nan") for k in ("RangeMin", "RangeMax"))
     return root.find("UnstructuredGrid/Piece").attrib, arrays
+
+
+#: the test files that take a minute or more of CPU, longest first (measured with --durations=0 on
+#: the 2-core machine): collected first, so that the xdist workers of `make test` (--dist loadfile
+#: --no-loadscope-reorder) start with them and finish together; the other files follow by name
+LONGEST_FILES = ("test_shear_box.py", "test_transition.py", "test_sweep_dask.py", "test_silo_scene.py",
+                 "test_fracosc_fitting.py", "test_analysis_main_failures.py", "test_slurm_cluster.py",
+                 "test_readme.py", "test_fracosc_answers.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(LONGEST_FILES)))   # stable: a file's order kept

@@ -46,15 +46,32 @@ def test_answer_shift_sees_a_moved_endpoint():
     assert answer_shift(entry, R())[1] == ["beta"]
 
 
-def test_interval_shift_is_the_largest_endpoint_move_in_widths():
-    from fracosc.bench import interval_shift
+def test_answer_shift_between_two_fits_is_the_largest_endpoint_move_in_widths():
+    from fracosc.bench import answer_shift
 
     class R:
+        success, not_identified = True, ()
+
         def __init__(self, a, b):
             self.intervals = {"alpha": dict(zip(("lo", "hi", "lo2", "hi2"), a)),
                               "beta": dict(zip(("lo", "hi", "lo2", "hi2"), b))}
     ref = R((0.5, 0.7, 0.4, 0.8), (1.0, 3.0, 0.5, 4.0))
-    assert interval_shift(ref, R((0.5, 0.7, 0.4, 0.8), (1.0, 3.0, 0.5, 4.0))) == 0.0
-    assert interval_shift(ref, R((0.5, 0.7, 0.41, 0.8), (1.0, 3.0, 0.5, 4.1))) == pytest.approx(0.05)
+    assert answer_shift(ref, R((0.5, 0.7, 0.4, 0.8), (1.0, 3.0, 0.5, 4.0)))[0] == 0.0
+    assert answer_shift(ref, R((0.5, 0.7, 0.41, 0.8), (1.0, 3.0, 0.5, 4.1)))[0] == pytest.approx(0.05)
     ref.intervals["beta"] = {"lo": None}             # beta without an interval: alpha alone counts
-    assert interval_shift(ref, R((0.5, 0.7, 0.41, 0.8), (1.0, 3.0, 0.5, 9.0))) == pytest.approx(0.05)
+    assert answer_shift(ref, R((0.5, 0.7, 0.41, 0.8), (1.0, 3.0, 0.5, 9.0)))[0] == pytest.approx(0.05)
+    ref.not_identified = ("alpha",)     # nor an alpha not identified: nothing compared, both named
+    assert answer_shift(ref, R((0.5, 0.7, 0.9, 0.8), (1.0, 3.0, 0.5, 9.0))) == (0.0, ["alpha", "beta"])
+
+
+def test_solve_floor_table_counts_four_ffts_per_cg_iteration(capsys):
+    """Table 7c on a small grid: the CG part is 4 full-size FFTs per iteration, the rest the two
+    symbols, the last B^-1 product and the residual check (8), the series inverse about 5 (Newton steps doubling to N)."""
+    from fracosc.bench import bench_solve_floor
+    bench_solve_floor(N=5000)
+    rows = [line.split("|")[1:-1] for line in capsys.readouterr().out.splitlines()
+            if line.startswith("| ") and line[2].isdigit()]
+    assert len(rows) == 3
+    for r in rows:
+        series, cg, rest, its = float(r[2]), float(r[3]), float(r[4]), int(r[5])
+        assert cg == 4 * its and rest == 8 and 0 < series < 8

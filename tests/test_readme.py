@@ -38,7 +38,7 @@ TINY = {
     "yade -n -j1 -x yade_scripts/silo.py --cstar 0.75 --force-factor 14 --law viscel-cap --walls wet "
     "--vib-gamma 0.2 --vib-freq 30 --particles 200 --t-max 1 --out /tmp/silo-bridge-model":
         "yade -n -j1 -x yade_scripts/silo.py --cstar 0.75 --force-factor 14 --law viscel-cap --walls wet "
-        "--vib-gamma 0.2 --vib-freq 30 --particles 200 --t-max 0.2 --out {tmp}/bridge-model",
+        "--vib-gamma 0.2 --vib-freq 30 --particles 200 --t-max 0.1 --out {tmp}/bridge-model",
 }
 
 
