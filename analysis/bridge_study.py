@@ -82,8 +82,9 @@ def dry_reference(recs):
     """Dry T_d, start-up time and steady rate of a design family's dry controls (medians)."""
     rows = [records.startup_and_steady(r.t, r.mass) | {"T_d": r.meta.get("T_d_s")} for r in recs]
     med = lambda k: spread([x[k] for x in rows])["median"]
-    return {"n": len(rows), "T_d_s": med("T_d"), "t10_s": med("t_first_s"), "steady_rate_kg_s": med("steady_rate_kg_s"),
-            "cases": [r.case for r in recs]}
+    td = spread([x["T_d"] for x in rows])
+    return {"n": len(rows), "T_d_s": td["median"], "T_d_min_s": td["min"], "T_d_max_s": td["max"],
+            "t10_s": med("t_first_s"), "steady_rate_kg_s": med("steady_rate_kg_s"), "cases": [r.case for r in recs]}
 
 
 def record_row(rec, folder, dry):
@@ -262,9 +263,12 @@ def report(summary):
             "every seed of the band; support also needs the matched cell without the hypothesis judged on "
             f"{MIN_SEEDS} seeds. Bands from the records: " +
             "; ".join(f"{d}: c*K {', '.join(f'{x:g}' for x in b) or 'none yet'}" for d, b in summary["bands"].items()) + ".\n",
-            "## Dry controls\n", "| family | records | T_d (s) | time to 10 % (s) | steady rate (kg/s) |", "|---|---|---|---|---|"]
+            "## Dry controls\n", "| family | records | T_d (s), median | T_d range (s) | time to 10 % (s) | "
+            "steady rate (kg/s) |", "|---|---|---|---|---|---|"]
     for k, d in summary["dry_reference"].items():
+        rng = f"{_f(d.get('T_d_min_s'))}-{_f(d.get('T_d_max_s'))}" if d.get("T_d_min_s") is not None else "-"
         out.append(f"| {'Hertz-Mindlin (SD, SW)' if k == 'S' else 'viscel-cap (VD, VW)'} | {d['n']} | {_f(d['T_d_s'])} | "
+                   f"{rng} | "
                    f"{_f(d['t10_s'], '{:.3f}')} | {_f(d['steady_rate_kg_s'], '{:.3f}')} |")
     out += ["", "## Cells\n", "| design | c*K | Gamma | seeds | outcomes | P(arch) [95 %] | T_d/dry (median) | "
             "slow fraction (max) | irregular seeds |", "|---|---|---|---|---|---|---|---|---|"]

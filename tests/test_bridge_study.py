@@ -109,3 +109,14 @@ def test_vibration_is_judged_against_the_same_cell_without_it():
             [row("SD", 11.25, "arched", None, arrest=2.0, gamma=0.2) for _ in range(2)])
     v = bs.verdict(cells_of(rows), "perturbation", [("SD", 0.2, "SD", 0.0)])
     assert v["verdict"] == "supported" and v["supported_by"] == ["SD c*K 11.25"]
+
+
+def test_dry_reference_gives_the_median_and_range_of_its_seeds():
+    class Rec:
+        def __init__(self, td, rate):
+            self.t, self.mass, _ = discharge(lambda x: rate, t_end=2.0 / rate + 0.2)
+            self.meta, self.case = {"T_d_s": td}, f"dry-{td}"
+    ref = bs.dry_reference([Rec(1.02, 1.0), Rec(0.98, 1.1), Rec(1.10, 0.9)])
+    assert ref["n"] == 3 and ref["T_d_s"] == 1.02
+    assert (ref["T_d_min_s"], ref["T_d_max_s"]) == (0.98, 1.10)
+    assert ref["steady_rate_kg_s"] == pytest.approx(1.0, rel=0.02)
