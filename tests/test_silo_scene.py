@@ -187,11 +187,11 @@ def test_complete_case_is_skipped(small_case, run_yade):
 @pytest.mark.yade
 def test_strong_bridges_block_a_narrow_outlet(run_yade, tmp_path):
     run_yade(SILO, "--cstar", 1, "--out", tmp_path, "--particles", 250, "--outlet", 0.02,
-             "--force-factor", 3000, "--t-max", 5, timeout=400)
+             "--force-factor", 3000, "--t-max", 5, "--stall-t", 0.3, timeout=400)
     meta = json.load(open(tmp_path / "meta.json"))
     rec = read_record(tmp_path)
     assert meta["blocked"] is True and meta["T_d_s"] is None and meta["outcome"] == "arched"
-    assert meta["sim_end_s"] < 5.0                      # stopped by the stall test, not by t_max
+    assert meta["sim_end_s"] < 1.0                      # stopped by the 0.3 s stall test, not by t_max
     assert rec["n_in_silo"][-1] > 0.5 * 250
     assert meta["inputs"]["capillary"]["calibration"]["bridge_force_factor"] == 3000
     assert meta["inputs"]["friction"]["mu_st"] == pytest.approx(0.81)
