@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import records
+from . import paper, records
 from .fitting import clean
 from .transition import arrest_time, clopper_pearson, spread
 
@@ -195,6 +195,31 @@ def verdict(cells, name, pairs):
             "judged": judged, "cells_short_of_seeds": missing, "evidence": evidence}
 
 
+#: the c* of the physical row (K = 1), the paper's Fig. 7 values and the stage-3 table's 0.5
+PHYSICAL_CSTARS = (0.1, 0.25, 0.5, 1.0)
+
+
+def physical_row(rows):
+    """The calibrated bridge (K = 1, no vibration) at the paper's c*, per design, beside the paper's
+    emptying time T (Sect. 4) and its ratio to the dry T (0.88 s): {c*: {"paper_T_s", "paper_over_dry",
+    design: {"n", "outcomes", "T_d_s", "T_d_over_dry"} (spreads over the seeds)}}."""
+    dry_T = paper.T_TOTAL_S[0.0]
+    out = {}
+    for c in PHYSICAL_CSTARS:
+        T = paper.T_TOTAL_S.get(c)
+        entry = {"paper_T_s": T, "paper_over_dry": None if T is None else T / dry_T}
+        for d in DESIGNS:
+            rs = [r for r in rows if r["design"] == d and r["K"] == 1.0 and r["vib_gamma"] == 0
+                  and abs(r["cstar"] - c) < 1e-9]
+            if rs:
+                entry[d] = {"n": len(rs), "outcomes": {o: sum(1 for r in rs if r["outcome"] == o)
+                                                       for o in sorted({r["outcome"] for r in rs})},
+                            "T_d_s": spread([r["T_d_s"] for r in rs]),
+                            "T_d_over_dry": spread([r["T_d_over_dry"] for r in rs])}
+        out[f"{c:g}"] = entry
+    return out
+
+
 def analyse(bridge_dir, transition_dir):
     """The summary dict of the study."""
     bm, refused = read_folder(bridge_dir)
@@ -241,7 +266,8 @@ def analyse(bridge_dir, transition_dir):
                 "slow_fraction": SLOW_FRACTION, "slow_rate": records.SLOW_RATE, "slow_window_s": records.SLOW_WINDOW_S,
                 "long_t_max_s": LONG_T_MAX, "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY},
             "dry_reference": dry, "records": rows, "cells": cells, "bands": {d: band(cells, d) for d in DESIGNS},
-            "verdicts": verdicts, "cost": cost, "stop_rule": stop_rule, "refused": refused}
+            "verdicts": verdicts, "physical_row": physical_row(rows), "cost": cost, "stop_rule": stop_rule,
+            "refused": refused}
 
 
 def _f(x, fmt="{:.2f}"):
@@ -277,6 +303,32 @@ def report(summary):
         out.append(f"| {c['design']} | {c['cstarK']:g} | {c['vib_gamma']:g} | {c['n']} | {oc} | {_f(c['p_arch'])} "
                    f"[{_f(c['p_arch_lo'])}, {_f(c['p_arch_hi'])}] | {_f(c['T_d_over_dry']['median'])} | "
                    f"{_f(c['slow_fraction']['max'])} | {c['n_irregular_seeds']} |")
+    out += ["", "## The calibrated bridge (K = 1) against the paper\n",
+            "The paper's emptying time T (Sect. 4) at its c*, and its ratio to its dry T of "
+            f"{paper.T_TOTAL_S[0.0]:g} s, beside each design's records at K = 1 (no vibration): T_d median "
+            "(min-max) in s and T_d over the design's own dry T_d; an arched or unfinished record has no T_d.\n",
+            "| c* | paper T (s) | paper T/dry | " + " | ".join(DESIGNS) + " |", "|---|---|---|" + "---|" * len(DESIGNS)]
+    for c, e in summary.get("physical_row", {}).items():
+        cols = []
+        for d in DESIGNS:
+            x = e.get(d)
+            if not x:
+                cols.append("-")
+                continue
+            td, ratio = x["T_d_s"], x["T_d_over_dry"]
+            oc = ", ".join(f"{k} {v}" for k, v in x["outcomes"].items())
+            cols.append(f"{oc}: {_f(td['median'])} ({_f(td['min'])}-{_f(td['max'])}) s, {_f(ratio['median'])} x dry"
+                        if td["n"] else oc)
+        out.append(f"| {c} | {_f(e['paper_T_s'])} | {_f(e['paper_over_dry'], '{:.1f}')} | " + " | ".join(cols) + " |")
+    ratios = [(x["T_d_over_dry"]["max"], d, c) for c, e in summary.get("physical_row", {}).items() for d in DESIGNS
+              if e.get(d) and e[d]["T_d_over_dry"]["n"]]
+    paper_irr = [e["paper_over_dry"] for c, e in summary.get("physical_row", {}).items()
+                 if e["paper_over_dry"] and float(c) < 1.0]
+    if ratios and paper_irr:
+        top = max(ratios)
+        out.append(f"\nAt c* < 1 the paper's T is {min(paper_irr):.1f}-{max(paper_irr):.1f} x its dry T (c* = 1 is its "
+                   f"blockage, c = c_max); the slowest emptied K = 1 record of any design here took {top[0]:.2f} x its "
+                   f"dry T_d ({top[1]}, c* {top[2]}).")
     out += ["", "## Intermittency per record (the new designs)\n",
             "Start-up = time to 10 % of the mass against dry; steady = rate over 10-90 % of the mass against dry; slow = "
             f"fraction of 0.05 s windows below {100 * records.SLOW_RATE:.0f} % of the dry rate with a restart after; "

@@ -120,3 +120,17 @@ def test_dry_reference_gives_the_median_and_range_of_its_seeds():
     assert ref["n"] == 3 and ref["T_d_s"] == 1.02
     assert (ref["T_d_min_s"], ref["T_d_max_s"]) == (0.98, 1.10)
     assert ref["steady_rate_kg_s"] == pytest.approx(1.0, rel=0.02)
+
+
+def test_physical_row_sets_the_k1_records_beside_the_paper():
+    def r(design, cstar, K, td, outcome="empty", gamma=0.0):
+        return {"design": design, "cstar": cstar, "K": K, "vib_gamma": gamma, "outcome": outcome, "T_d_s": td,
+                "T_d_over_dry": None if td is None else td / 1.0}
+    rows = [r("VW", 0.1, 1.0, 1.0), r("VW", 0.1, 1.0, 1.2), r("VW", 0.1, 14.0, 5.0),    # K 14: not the row
+            r("VW", 0.1, 1.0, 9.0, gamma=0.2), r("SW", 0.25, 1.0, None, "arched")]
+    row = bs.physical_row(rows)
+    assert row["0.1"]["paper_T_s"] == 25.34 and row["0.1"]["paper_over_dry"] == pytest.approx(25.34 / 0.88)
+    vw = row["0.1"]["VW"]
+    assert vw["n"] == 2 and vw["T_d_s"]["median"] == pytest.approx(1.1) and vw["T_d_over_dry"]["max"] == 1.2
+    assert row["0.25"]["SW"]["outcomes"] == {"arched": 1} and row["0.25"]["SW"]["T_d_s"]["n"] == 0
+    assert row["0.5"]["paper_T_s"] is None and "VW" not in row["0.5"]
