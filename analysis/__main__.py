@@ -60,7 +60,7 @@ def stale_records(recs, today=None):
     out = []
     for r in recs:
         made = r.meta.get("scripts_sha256") or {}
-        differ = [name for name in SCENE_SCRIPTS if made.get(name) != today[name]]
+        differ = records.case_io.scene_differs(made, today)
         if differ and not r.meta.get("synthetic"):
             out.append((r.case, f"stale: made by other scene code ({', '.join(differ)} differ from today's"
                                 f"{', git commit ' + str(r.meta['git_commit']) if r.meta.get('git_commit') else ''})"))
@@ -72,7 +72,7 @@ def stale_section(stale, accepted):
     if not stale:
         return ""
     lines = [f"## Stale records\n\n{len(stale)} record(s) were made by other scene code than today's "
-             "(their meta.json `scripts_sha256` of yade_scripts/silo.py and params.py differs) and are used "
+             "(their meta.json `scripts_sha256` of the scene scripts, yade_scripts/silo.py, params.py and wall_bridges.py, differs) and are used "
              + ("anyway (`--accept-stale`)" if accepted else "nevertheless") + ". Rerunning them with today's code "
              "(`sweep.py run ... --force`) would make them current.\n"]
     lines += [f"- `{case}`: {why}" for case, why in stale]
@@ -166,7 +166,7 @@ def main(argv=None):
                         help="folder of the campaign tables that say which transition cases are planned")
     parser.add_argument("--accept-stale", action="store_true",
                         help="use records made by other scene code (meta.json scripts_sha256 differs from "
-                             "today's yade_scripts/silo.py, params.py); the report lists them")
+                             "today's yade_scripts/silo.py, params.py, wall_bridges.py); the report lists them")
     parser.add_argument("--refit", action="store_true",
                         help="refit every case even when fits.json holds fits of identical inputs")
     parser.add_argument("--snapshots", default=None,

@@ -72,4 +72,13 @@ def test_git_commit_is_head():
     if head.returncode != 0:
         pytest.skip("not a git checkout")
     assert case_io.git_commit(str(REPO)) == head.stdout.strip()
-    assert set(case_io.provenance(case_io.SCENE_SCRIPTS)["scripts_sha256"]) == {"silo.py", "params.py"}
+    assert set(case_io.provenance(case_io.SCENE_SCRIPTS)["scripts_sha256"]) == {"silo.py", "params.py", "wall_bridges.py"}
+
+
+def test_a_record_is_judged_on_the_scene_scripts_it_hashed():
+    today = {"silo.py": "a", "params.py": "b", "wall_bridges.py": "c"}
+    assert case_io.scene_differs(dict(today), today) == []
+    assert case_io.scene_differs({"silo.py": "a", "params.py": "b"}, today) == []        # before the engine was hashed
+    assert case_io.scene_differs({"silo.py": "a", "params.py": "b", "wall_bridges.py": "x"}, today) == ["wall_bridges.py"]
+    assert case_io.scene_differs({"silo.py": "a"}, today) == ["params.py"]                 # always hashed: missing differs
+    assert case_io.scene_differs(None, today) == ["silo.py", "params.py"]

@@ -82,11 +82,13 @@ def test_stale_records_are_flagged_and_kept_only_with_accept_stale(tmp_path, tab
     out = tmp_path / "out"
     cases = {c.desc: c for c in sweep.load(table)}
     today = sweep.scene_sha256()
-    _complete_record(out / "mid-a", cases["mid-a"].inputs, today)
+    # mid-a was made before wall_bridges.py was hashed (today's silo.py and params.py): still complete
+    _complete_record(out / "mid-a", cases["mid-a"].inputs, {k: v for k, v in today.items() if k != "wall_bridges.py"})
     _complete_record(out / "mid-b", cases["mid-b"].inputs, dict(today, **{"silo.py": "0" * 64}))
     status = _run("status", table, "--out", out)
     rows = {ln.split()[0]: ln.split()[1] for ln in status.stdout.splitlines() if ln.startswith("mid-")}
     assert rows == {"mid-a": "complete", "mid-b": "stale"}
+    assert "scripts_sha256 of silo.py differs" in next(ln for ln in status.stdout.splitlines() if ln.startswith("mid-b"))
     refused = _run("run", table, "--out", out, "--workers", 1)
     assert refused.returncode == 2 and "stale" in refused.stderr and "mid-b" in refused.stderr
     assert "--accept-stale" in refused.stderr

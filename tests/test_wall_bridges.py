@@ -134,3 +134,48 @@ def test_silo_wet_walls_build_bridges_only_with_liquid(run_yade, tmp_path, cstar
         assert meta["inputs"]["wall_bridges"] is None and "wall_bridges_counts" not in meta
     if law == "viscel-cap" and cstar > 0:
         assert meta["menisci"]["bridges"] > 0 and meta["iphys"] == ["ViscElCapPhys"]
+
+
+ENGINE_SCRIPT = r'''
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import wall_bridges as wb
+from yade import O, utils
+from yade.wrapper import ForceResetter, NewtonIntegrator, PyRunner
+lines = wb.wall_polylines("pyramid", 0.0425, 0.073, 0.1, 0.8)
+R, gap = 3.55e-3, 2e-4
+# one sphere touching (1 um into) the +x vertical wall (it bridges), one next to it (it does not: never touched)
+ids = O.bodies.append([utils.sphere((0.0365 - R + 1e-6, 0.0, 0.2), R), utils.sphere((0.0365 - R - 1e-3, 0.02, 0.3), R)])
+wall_engine = wb.WallBridges(ids, lines, 0.0725, 1e-9)
+# the scene's engine order; Newton's sync consumes the step's forces (without it they pile up); nothing moves
+O.engines = [ForceResetter(), PyRunner(iterPeriod=1, initRun=True, command="wall_engine()"),
+             NewtonIntegrator(gravity=(0, 0, 0))]
+for i in ids:
+    O.bodies[i].state.blockedDOFs = "xyzXYZ"
+O.dt = 1e-6
+O.step()
+out = {"touching": {"bridges": wall_engine.count(), "fx": O.forces.f(ids[0])[0], "fx_other": O.forces.f(ids[1])[0]}}
+O.bodies[ids[0]].state.pos = (0.0365 - R - gap, 0.0, 0.2)     # pulled 0.2 mm off the wall: still bridged
+O.step()
+out["apart"] = {"bridges": wall_engine.count(), "fx": O.forces.f(ids[0])[0]}
+O.bodies.erase(ids[0])                                          # the bridged sphere leaves the scene
+O.step()
+out["erased"] = {"bridges": wall_engine.count(), "ruptured": wall_engine.ruptured, "fx_other": O.forces.f(ids[1])[0]}
+json.dump(out, open(sys.argv[2], "w"))
+'''
+
+
+@requires_yade
+@pytest.mark.yade
+def test_engine_pulls_a_bridged_sphere_and_drops_an_erased_one(run_yade, tmp_path):
+    """WallBridges in a YADE scene: the touching sphere gets the contact-value pull towards the wall,
+    then the force at its gap; once erased, its bridge is gone without error and nothing else moves."""
+    script = tmp_path / "engine.py"
+    script.write_text(ENGINE_SCRIPT)
+    run_yade(script, REPO / "yade_scripts", tmp_path / "out.json", timeout=60)
+    out = json.load(open(tmp_path / "out.json"))
+    assert out["touching"]["bridges"] == 1 and out["touching"]["fx_other"] == 0.0
+    assert out["touching"]["fx"] == pytest.approx(float(wb.sphere_plane_force(0.0, R, VB, GAMMA)), rel=1e-12)
+    assert out["apart"]["bridges"] == 1
+    assert out["apart"]["fx"] == pytest.approx(float(wb.sphere_plane_force(2e-4, R, VB, GAMMA)), rel=1e-12)
+    assert out["erased"] == {"bridges": 0, "ruptured": 1, "fx_other": 0.0}

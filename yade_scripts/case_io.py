@@ -20,7 +20,17 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 #: the scene code whose sha256 a silo record carries (meta.json scripts_sha256): a record made by
 #: other scene code is stale
-SCENE_SCRIPTS = ("silo.py", "params.py")
+SCENE_SCRIPTS = ("silo.py", "params.py", "wall_bridges.py")
+#: the scripts every record hashed; wall_bridges.py (the wall-bridge engine, --walls wet) is hashed
+#: since 2026-12-18, and a record made before is judged on the scripts it hashed
+ALWAYS_HASHED = ("silo.py", "params.py")
+
+
+def scene_differs(made, today):
+    """Names of the scene scripts whose sha256 in a record (made: its meta.json scripts_sha256) is not
+    today's (today: {name: sha256}); a script the record did not hash counts only if it is in ALWAYS_HASHED."""
+    made = made or {}
+    return [name for name in today if (name in made or name in ALWAYS_HASHED) and made.get(name) != today[name]]
 
 
 class TableError(ValueError):

@@ -70,7 +70,8 @@ class EnvironmentProblem(Exception):
 
 
 def scene_sha256(silo=SILO):
-    """sha256 of today's silo.py and params.py, as silo.py records them in meta.json's scripts_sha256."""
+    """sha256 of today's scene scripts (case_io.SCENE_SCRIPTS), as silo.py records them in meta.json's
+    scripts_sha256."""
     return case_io.scripts_sha256(case_io.SCENE_SCRIPTS, str(Path(silo).parent))
 
 
@@ -188,7 +189,7 @@ def case_state(folder, inputs=None, scene=None):
         meta = json.loads((folder / "meta.json").read_text())
         if inputs is not None and meta.get("inputs") != inputs:
             return "other-inputs"
-        return "stale" if scene is not None and meta.get("scripts_sha256") != scene else "complete"
+        return "stale" if scene is not None and case_io.scene_differs(meta.get("scripts_sha256"), scene) else "complete"
     return "incomplete" if folder.exists() else "missing"
 
 
@@ -507,7 +508,7 @@ def plan(cases, out, force, sweep, accept_stale=False):
     stale = [d for d, st in states.items() if st == "stale"]
     if stale and not force and not accept_stale:
         raise UsageError(f"complete records in {out} are stale (made by other scene code: their scripts_sha256 "
-                         f"differs from today's silo.py, params.py): {', '.join(stale)}; give --accept-stale to "
+                         f"differs from today's scene scripts): {', '.join(stale)}; give --accept-stale to "
                          "keep them, or --force to rerun them")
     todo, skipped = [], []
     for line, desc, argv, _ in cases:
@@ -672,7 +673,8 @@ def cmd_status(args):
             meta = json.loads((out / desc / "meta.json").read_text())
             extra = f"{meta.get('outcome')}, T_d {meta.get('T_d_s')} s, wall {meta.get('wall_s')} s"
             if state == "stale":
-                extra += " (made by other scene code: scripts_sha256 differs from today's silo.py, params.py)"
+                differ = case_io.scene_differs(meta.get("scripts_sha256"), scene)
+                extra += f" (made by other scene code: scripts_sha256 of {', '.join(differ)} differs from today's)"
         elif (out / "logs" / f"{desc}.interrupted").exists():
             state, extra = "interrupted", f"see logs/{desc}.log"
         elif list(out.glob(f".tmp-*-{desc}-*")):
