@@ -422,7 +422,7 @@ def fill_inputs(opts):
     """Everything that decides the settled bed before the lock opens (the fill key's content).
 
     c* enters only through the physics family (and for viscel, whose bridges act during
-    the fill). The sha256 of the scene scripts (case_io.SCENE_SCRIPTS) is part of it, so any change of the code
+    the fill). The sha256 of silo.py and params.py is part of it, so any change of the code
     makes a new fill: a stale fill cannot be picked up (stale detection by key)."""
     import yade.config
     family = fill_family(opts.law)
@@ -1101,7 +1101,7 @@ def git_commit():
 
 
 def scripts_sha256():
-    """sha256 of the scene scripts (silo.py, params.py, wall_bridges.py) as run (provenance beside the git commit)."""
+    """sha256 of silo.py and params.py as run (provenance beside the git commit)."""
     return case_io.scripts_sha256(case_io.SCENE_SCRIPTS, HERE)
 
 
