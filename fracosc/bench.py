@@ -385,8 +385,10 @@ def bench_before_after(replicates=3):
                                                              "max endpoint shift / width"], rows)
     print(f"CPU: median over the fits (fits), best of 2 (solves); all columns in one process, alternating.\n"
           f"pairs: the solve's CPU over that of one rfft+irfft pair of full size timed in the same run (the\n"
-          f"load inflates both alike); idle s: pairs x {IDLE_PAIR_S} s, the pair on one idle core. Fits: noise\n"
-          f"0.5 % of h_end, seeds 0..replicates-1; shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n")
+          f"load inflates both alike); idle s: pairs x {IDLE_PAIR_S} s, the pair on one idle core, an estimate (an\n"
+          f"isolated pair on warm buffers can be cheaper than the solve's own FFTs; table 7c times the solve directly,\n"
+          f"and fracosc/README.md quotes it on an idle core). Fits: noise 0.5 % of h_end, seeds 0..replicates-1;\n"
+          f"shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n")
 
 
 def bench_solve_floor(N=10 ** 6, looser=100.0):
