@@ -22,6 +22,9 @@ PY         := $(VENV)/bin/python
 YADE       ?= yade
 YADE_BATCH ?= yade-batch
 JOBS       ?= 2
+# OpenMP threads that wait for work sleep instead of spinning: one case on 2 threads otherwise burns
+# the second core while it waits (yade_scripts/bench_threads.py; one-thread runs are unaffected)
+export OMP_WAIT_POLICY ?= PASSIVE
 # fracosc coverage table in make bench: the full grid (--rows all) at 100 replicates takes hours
 COVERAGE_ROWS       ?= quick
 COVERAGE_REPLICATES ?= 100
@@ -200,6 +203,7 @@ bench: $(SETUP_STAMP)
 	$(PY) -m fracosc.bench_coverage --rows $(COVERAGE_ROWS) --replicates $(COVERAGE_REPLICATES) --jobs $(JOBS)
 	$(PY) yade_scripts/bench_cases.py
 	$(YADE) -n -j2 -x yade_scripts/bench_dem.py
+	$(PY) yade_scripts/bench_threads.py
 
 clean-figures:
 	rm -f figures/*.png figures/*.pdf results/fits.json results/report.md

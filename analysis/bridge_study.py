@@ -261,12 +261,20 @@ def analyse(bridge_dir, transition_dir):
                 + "; ".join(f"{v['hypothesis']} {v['verdict']}" for v in verdicts)
                 + ("" if slowest is None else f"; the slowest emptied one so far, {slowest['case'].split('/', 1)[1]}, "
                    f"took {slowest['T_d_over_dry']:.2f} x its dry T_d") + ".")
+    phys = physical_row(rows)
+    k1 = [(e[d]["T_d_over_dry"]["max"], d) for e in phys.values() for d in DESIGNS
+          if e.get(d) and e[d]["T_d_over_dry"]["n"]]
+    paper_slow = [e["paper_over_dry"] for c, e in phys.items() if e["paper_over_dry"] and float(c) < 1.0]
+    if k1 and paper_slow:
+        sentence = sentence[:-1] + (f"; at the calibrated bridge (K = 1) and the paper's c* no record of any design took "
+                                    f"more than {max(k1)[0]:.2f} x its dry T_d, where the paper's T is "
+                                    f"{min(paper_slow):.1f}-{max(paper_slow):.1f} x its dry one.")
     return {"generated_by": "python -m analysis.bridge_study", "sentence": sentence, "criteria": {
                 "min_seeds": MIN_SEEDS, "min_irregular_seeds": MIN_IRREGULAR, "slow_T_d": SLOW_TD,
                 "slow_fraction": SLOW_FRACTION, "slow_rate": records.SLOW_RATE, "slow_window_s": records.SLOW_WINDOW_S,
                 "long_t_max_s": LONG_T_MAX, "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY},
             "dry_reference": dry, "records": rows, "cells": cells, "bands": {d: band(cells, d) for d in DESIGNS},
-            "verdicts": verdicts, "physical_row": physical_row(rows), "cost": cost, "stop_rule": stop_rule,
+            "verdicts": verdicts, "physical_row": phys, "cost": cost, "stop_rule": stop_rule,
             "refused": refused}
 
 
