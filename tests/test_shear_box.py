@@ -60,9 +60,7 @@ def test_record_is_consistent_with_the_machine(tiny_pair):
     assert meta["tau_residual_Pa"] <= meta["tau_peak_Pa"] * 1.05
 
 
-@requires_yade
-@pytest.mark.yade
-@pytest.mark.parametrize("args, message", [
+BAD_OPTIONS = [
     (("--cstar", 1.5, "--load-kg", 25), "--cstar must be in [0, 1], got 1.5"),
     (("--cstar", 0, "--load-kg", 0), "--load-kg must be in (0, 500], got 0.0"),
     (("--cstar", 0, "--load-kg", 25, "--travel-mm", 40), "--travel-mm must be in (0, 30]"),
@@ -72,11 +70,58 @@ def test_record_is_consistent_with_the_machine(tiny_pair):
     (("--cstar", 0, "--load-kg", 25, "--preshear-kg", 20), "--preshear-kg must be in (--load-kg = 25, 500]"),
     (("--cstar", 0, "--load-kg", 1, "--preshear-kg", 2, "--box-mm", 60, "--travel-mm", 6, "--preshear-mm", 13),
      "--preshear-mm must be in (0, 0.3 box - travel] = (0, 12]"),
-])
-def test_bad_options_are_refused(run_yade, tmp_path, args, message):
-    proc = run_yade(SHEAR_BOX, "--out", tmp_path / "case", *args, timeout=60, check=False)
-    assert proc.returncode != 0
-    assert message in proc.stdout + proc.stderr
+]
+# every bad command line through shear_box.main in ONE YADE process (one start-up, not eight): the
+# exit code and what it printed on stderr, per case
+REFUSALS_SCRIPT = r'''
+import contextlib, io, json, sys
+sys.path.insert(0, sys.argv[1])
+from yade import O
+import shear_box
+cases, out = json.loads(open(sys.argv[2]).read()), []
+for argv in cases:
+    O.reset()
+    err, code = io.StringIO(), 0
+    with contextlib.redirect_stderr(err):
+        try:
+            shear_box.main(argv)
+        except SystemExit as e:
+            code = e.code
+    text = err.getvalue() + (code if isinstance(code, str) else "")
+    out.append({"code": 1 if isinstance(code, str) else code, "text": text})
+json.dump(out, open(sys.argv[3], "w"))
+'''
+
+
+@pytest.fixture(scope="module")
+def refusals(tmp_path_factory):
+    from conftest import _run_yade
+    tmp = tmp_path_factory.mktemp("refusals")
+    cases = [["--out", str(tmp / f"case{k}"), *map(str, args)] for k, (args, _) in enumerate(BAD_OPTIONS)]
+    (tmp / "cases.json").write_text(json.dumps(cases))
+    (tmp / "refusals.py").write_text(REFUSALS_SCRIPT)
+    _run_yade(tmp / "refusals.py", REPO / "yade_scripts", tmp / "cases.json", tmp / "out.json", timeout=120)
+    return tmp, json.loads((tmp / "out.json").read_text())
+
+
+@requires_yade
+@pytest.mark.yade
+@pytest.mark.parametrize("k", range(len(BAD_OPTIONS)), ids=[m for _, m in BAD_OPTIONS])
+def test_bad_options_are_refused(refusals, k):
+    tmp, out = refusals
+    assert out[k]["code"] not in (0, None)
+    assert BAD_OPTIONS[k][1] in out[k]["text"]
+    assert not (tmp / f"case{k}").exists()
+
+
+@requires_yade
+@pytest.mark.yade
+def test_a_bad_option_ends_the_real_command_with_one_line(run_yade, tmp_path):
+    """The command line itself (not only shear_box.main): a non-zero exit, the message as the last line
+    on stderr (no traceback), no output folder."""
+    proc = run_yade(SHEAR_BOX, "--out", tmp_path / "case", *BAD_OPTIONS[0][0], timeout=60, check=False)
+    assert proc.returncode != 0 and proc.stderr.strip().splitlines()[-1] == f"shear_box: {BAD_OPTIONS[0][1]}"
+    assert "Traceback" not in proc.stderr
     assert not (tmp_path / "case").exists()
 
 

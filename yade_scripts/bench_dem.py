@@ -34,11 +34,10 @@ SEEDS = (1, 2)
 
 
 def case_opts(out, particles, dt, law, seed, t_max=5.0, threads=1):
-    opts = argparse.Namespace(cstar=0.0, out=out, particles=particles, seed=seed, dt=dt, hopper=params.HOPPER_DEFAULT,
-                              t_max=t_max, threads=threads, law=law, outlet=params.OUTLET_W,
-                              force_factor=None, vb=None, force=False)
-    silo.validate(opts)
-    return opts
+    """silo.py's options for a dry case, through its own parser (every other option at its default)."""
+    return silo.parse_options(["--cstar", "0", "--out", out, "--particles", str(particles), "--dt", repr(dt),
+                               "--law", law, "--seed", str(seed), "--t-max", repr(t_max), "--threads", str(threads),
+                               "--hopper", params.HOPPER_DEFAULT])
 
 
 def accuracy(root, particles):
