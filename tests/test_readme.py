@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from conftest import REPO, YADE
+from conftest import FILL_CACHE, REPO, YADE
 
 README = (REPO / "README.md").read_text()
 SH = [ln.strip() for block in re.findall(r"```sh\n(.*?)```", README, re.S)
@@ -64,7 +64,7 @@ def test_readme_command_runs(cmd, tmp_path):
         assert cmd in TINY, f"a README YADE command with no tiny version in this test: {cmd}"
         cmd = TINY[cmd].format(tmp=tmp_path)
         args = shlex.split(cmd)
-        env = {"SILO_FILL_CACHE": str(tmp_path / "fills")}
+        env = {"SILO_FILL_CACHE": str(FILL_CACHE)}     # the session's saved fills: a fill made once is loaded
     elif cmd.startswith(".venv/bin/python -m fracosc"):
         args, env = shlex.split(cmd), {}
     else:
