@@ -198,11 +198,13 @@ paraview-setup:
 paraview-test: paraview-setup $(SETUP_STAMP)
 	$(PY) -m pytest -x tests/test_render_vtk.py
 
+# The benchmarks print their tables; the DEM ones run their cases into .cache/bench (resumable), so the
+# committed references under results/bench are never rewritten. bench_threads wants an idle machine.
 bench: $(SETUP_STAMP)
 	$(PY) -m fracosc.bench
 	$(PY) -m fracosc.bench_coverage --rows $(COVERAGE_ROWS) --replicates $(COVERAGE_REPLICATES) --jobs $(JOBS)
 	$(PY) yade_scripts/bench_cases.py
-	$(YADE) -n -j2 -x yade_scripts/bench_dem.py
+	$(YADE) -n -j2 -x yade_scripts/bench_dem.py --out .cache/bench
 	$(PY) yade_scripts/bench_threads.py
 
 clean-figures:

@@ -115,4 +115,8 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    try:
+        main(sys.argv[1:])
+    except ValueError as err:      # e.g. an --out holding records of other inputs: one line, nothing touched
+        print(f"bench_dem.py: error: {err}", file=sys.stderr, flush=True)
+        sys.exit(2)
