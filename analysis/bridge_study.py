@@ -328,7 +328,7 @@ def report(summary):
             cols.append(f"{oc}: {_f(td['median'])} ({_f(td['min'])}-{_f(td['max'])}) s, {_f(ratio['median'])} x dry"
                         if td["n"] else oc)
         out.append(f"| {c} | {_f(e['paper_T_s'])} | {_f(e['paper_over_dry'], '{:.1f}')} | " + " | ".join(cols) + " |")
-    ratios = [(x["T_d_over_dry"]["max"], d, c) for c, e in summary.get("physical_row", {}).items() for d in DESIGNS
+    ratios = [(e[d]["T_d_over_dry"]["max"], d, c) for c, e in summary.get("physical_row", {}).items() for d in DESIGNS
               if e.get(d) and e[d]["T_d_over_dry"]["n"]]
     paper_irr = [e["paper_over_dry"] for c, e in summary.get("physical_row", {}).items()
                  if e["paper_over_dry"] and float(c) < 1.0]

@@ -134,3 +134,16 @@ def test_physical_row_sets_the_k1_records_beside_the_paper():
     assert vw["n"] == 2 and vw["T_d_s"]["median"] == pytest.approx(1.1) and vw["T_d_over_dry"]["max"] == 1.2
     assert row["0.25"]["SW"]["outcomes"] == {"arched": 1} and row["0.25"]["SW"]["T_d_s"]["n"] == 0
     assert row["0.5"]["paper_T_s"] is None and "VW" not in row["0.5"]
+
+
+def test_report_names_the_slowest_k1_record_of_any_design(tmp_path):
+    def r(design, cstar, td):
+        return {"design": design, "cstar": cstar, "K": 1.0, "vib_gamma": 0.0, "outcome": "empty", "T_d_s": td,
+                "T_d_over_dry": td}
+    # the slowest (SW at c* 1) is not the last design of the last row (VW): the sentence must find it
+    summary = {"physical_row": bs.physical_row([r("SW", 1.0, 1.19), r("VW", 1.0, 1.03), r("VW", 0.1, 1.0)])}
+    (tmp_path / "bm").mkdir()
+    (tmp_path / "tr").mkdir()
+    text = bs.report(dict(bs.analyse(tmp_path / "bm", tmp_path / "tr"), **summary))
+    text = text if isinstance(text, str) else "\n".join(text)
+    assert "took 1.19 x its dry T_d (SW, c* 1)" in text
