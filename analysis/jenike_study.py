@@ -70,13 +70,18 @@ def load_material(folder):
     return info, loci
 
 
-def wall_friction(shear, c_star):
-    """Jenike's wall friction angle phi_x (deg) of the material at c_star from its wall yield locus
-    (shear_box.py --wall-plate, series <shear>/jenike-wall*/cstar-<c>/load-*kg): the mean of
+def wall_friction(shear, c_star, K=0.0, walls="dry"):
+    """Jenike's wall friction angle phi_x (deg) of the material (c_star, bridge force factor K) against
+    a dry or wet wall from its wall yield locus (shear_box.py --wall-plate [--walls wet], series
+    <shear>/jenike-wall*/cstar-<c>/load-*kg; a record without "walls" is dry): the mean of
     atan(tau_peak / sigma_wall_at_peak) over the loads, its standard error, the points; None when absent."""
     pts = []
     for path in sorted(Path(shear).glob(f"jenike-wall*/cstar-{c_star:g}/load-*kg/meta.json")):
         m = json.loads(path.read_text())
+        cap = (m.get("physics") or {}).get("capillary") or {}
+        k = float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0)) if c_star > 0 else 0.0
+        if m.get("walls", "dry") != walls or abs(k - K) > 1e-9:
+            continue
         if m.get("status") == "complete" and m.get("wall_plate") and m.get("sigma_wall_at_peak_Pa"):
             pts.append((m["sigma_wall_at_peak_Pa"], m["tau_peak_Pa"]))
     if len(pts) < 2:
@@ -175,7 +180,7 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
             birge = math.sqrt(chi2 / (len(ok) - 1)) if len(ok) > 1 else 1.0
             entry["delta_deg"], entry["delta_se_deg"] = delta, max(1.0, birge) / math.sqrt(sum(w))
             entry["delta_birge_ratio"] = birge
-        wall = wall_friction(shear, info["cstar"])
+        wall = wall_friction(shear, info["cstar"], info["K"])      # the scene's design: dry walls
         entry["wall"] = wall
         entry["phi_x_deg"] = wall["phi_x_deg"] if wall else info["phi_w_deg"]
         entry["phi_x_source"] = "wall yield locus" if wall else "assumed: the contact wall friction phi_w"

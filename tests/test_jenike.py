@@ -183,3 +183,28 @@ def test_critical_outlet_interval_covers_the_truth():
         hits += (out["lo"] is None or out["lo"] <= 0.045) and (out["hi"] is None or 0.045 <= out["hi"])
     band = 3 * math.sqrt(0.683 * 0.317 / n)
     assert abs(hits / n - 0.683) < band + 0.04, (hits / n, n)
+
+
+def test_wall_friction_is_read_per_material_and_wall(tmp_path):
+    """jenike_study.wall_friction: only the wall loci of the same c*, force factor K and wall (dry
+    unless "walls" says wet) count."""
+    import json as _json
+    from analysis import jenike_study as js
+
+    def case(tag, cstar, K, load, tau, sigma, walls=None):
+        d = tmp_path / tag / f"cstar-{cstar:g}" / f"load-{load:g}kg"
+        d.mkdir(parents=True)
+        m = {"status": "complete", "wall_plate": True, "tau_peak_Pa": tau, "sigma_wall_at_peak_Pa": sigma,
+             "physics": {"capillary": {"calibration": {"bridge_force_factor": K}}}}
+        if walls:
+            m["walls"] = walls
+        (d / "meta.json").write_text(_json.dumps(m))
+    for load, tau in ((0.2, 360.0), (0.4, 730.0)):
+        case("jenike-wall-K15", 0.75, 15.0, load, tau, 1000.0)                 # dry wall, K 15: ~20 deg
+        case("jenike-wall-K15-wet", 0.75, 15.0, load, 2 * tau, 1000.0, "wet")  # wet wall: other angle
+        case("jenike-wall-K10", 0.75, 10.0, load, 0.1 * tau, 1000.0)           # another material
+    dry = js.wall_friction(tmp_path, 0.75, 15.0)
+    wet = js.wall_friction(tmp_path, 0.75, 15.0, walls="wet")
+    assert dry["n"] == 2 and 19.0 < dry["phi_x_deg"] < 37.0 and wet["n"] == 2 and wet["phi_x_deg"] > dry["phi_x_deg"]
+    assert js.wall_friction(tmp_path, 0.75, 20.0) is None
+    assert js.wall_friction(tmp_path, 0.75, 10.0)["phi_x_deg"] < 5.0

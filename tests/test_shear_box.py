@@ -70,6 +70,7 @@ BAD_OPTIONS = [
     (("--cstar", 0, "--load-kg", 25, "--preshear-kg", 20), "--preshear-kg must be in (--load-kg = 25, 500]"),
     (("--cstar", 0, "--load-kg", 1, "--preshear-kg", 2, "--box-mm", 60, "--travel-mm", 6, "--preshear-mm", 13),
      "--preshear-mm must be in (0, 0.3 box - travel] = (0, 12]"),
+    (("--cstar", 0.5, "--load-kg", 25, "--walls", "wet"), "--walls wet needs --wall-plate"),
 ]
 # every bad command line through shear_box.main in ONE YADE process (one start-up, not eight): the
 # exit code and what it printed on stderr, per case

@@ -179,3 +179,16 @@ def test_engine_pulls_a_bridged_sphere_and_drops_an_erased_one(run_yade, tmp_pat
     assert out["apart"]["bridges"] == 1
     assert out["apart"]["fx"] == pytest.approx(float(wb.sphere_plane_force(2e-4, R, VB, GAMMA)), rel=1e-12)
     assert out["erased"] == {"bridges": 0, "ruptured": 1, "fx_other": 0.0}
+
+
+def test_a_horizontal_plate_is_a_segment_whose_bridges_pull_down():
+    """The shear box's wet wall plate (shear_box.py --walls wet): one segment along x at z = 0 of the
+    engine's side "+x": the gap is the height of the sphere's bottom, the pull is straight down, and
+    a sphere beyond the plate's ends has none."""
+    plate = {"+x": [((-0.03, 0.0), (0.03, 0.0))]}
+    pos = np.array([[0.0, 0.01, R + 2e-4], [0.02, -0.01, R], [0.05, 0.0, R]])
+    gaps, normals = wb.wall_gaps(pos, np.full(3, R), plate)
+    assert gaps.shape == (3, 1)
+    assert gaps[0, 0] == pytest.approx(2e-4, abs=1e-12) and gaps[1, 0] == pytest.approx(0.0, abs=1e-12)
+    assert np.isinf(gaps[2, 0])
+    assert normals[0] == pytest.approx([0.0, 0.0, -1.0])

@@ -86,7 +86,8 @@ def run_series(a):
     """Run the missing cases of one series, one YADE job at a time (--wall-plate: a wall yield locus)."""
     for c_star in a.cstar:
         for load in a.loads:
-            run_case(case_dir(a.tag, c_star, load), a, c_star, load, ["--wall-plate"] if a.wall_plate else [])
+            run_case(case_dir(a.tag, c_star, load), a, c_star, load,
+                     (["--wall-plate", "--walls", a.walls] if a.wall_plate else []))
 
 
 def locus_dir(tag, c_star, preshear_kg, load_kg):
@@ -227,6 +228,8 @@ def main(argv):
     r.add_argument("--loads", type=float, nargs="+", default=list(LOADS_KG), help="normal loads, kg")
     r.add_argument("--wall-plate", action="store_true",
                    help="Jenike's wall friction test: the sample slides over a plate of the wall material")
+    r.add_argument("--walls", choices=("dry", "wet"), default="dry",
+                   help="with --wall-plate: wet = liquid bridges to the plate (shear_box.py --walls wet)")
     y = sub.add_parser("yield-loci", help="Jenike yield loci: pre-shear, then shear to failure at lower loads")
     _test_options(y, 60.0, 6.0, 5.0, 30.0, travel_what="shear displacement after the pre-shear")
     y.add_argument("--cstar", type=float, nargs=1, required=True, help="c*, in [0, 1]")

@@ -30,6 +30,8 @@ upper box (from WALL_GAP_M above the plate), slides over it: tau is the plate's 
 L^2, sigma_n the load over L^2 plus the whole sample's weight (sigma_overburden_Pa), and the plate's
 own normal stress (less: the side walls carry part of the weight) is in meta.json as
 sigma_wall_at_peak_Pa / sigma_wall_residual_Pa. (tau, sigma_wall) are points of the wall yield locus.
+--walls wet adds liquid bridges between the spheres and the plate: the silo's --walls wet engine
+(wall_bridges.WallBridges, the same liquid and c* K scaling), for the wet-wall designs' phi_x.
 
 Outputs (SI units), written atomically (temporary name, then rename):
   DIR/shear.csv   t_s, disp_m, tau_Pa, sigma_n_Pa, sigma_plate_Pa, plate_z_m
@@ -92,6 +94,9 @@ def parse_args(argv):
                    help="pre-shear displacement, mm (default 8; with --preshear-kg)")
     p.add_argument("--wall-plate", action="store_true",
                    help="wall friction test: the sample slides over a plate of the wall material (module doc)")
+    p.add_argument("--walls", choices=("dry", "wet"), default="dry",
+                   help="with --wall-plate: wet = liquid bridges between the spheres and the plate, the silo's "
+                        "--walls wet engine (wall_bridges.py: same liquid, c* K scaling); default dry")
     p.add_argument("--mu", type=float, default=None,
                    help="sphere-sphere friction coefficient after the fill, [0, 2] (default mu_st(c*), Sect. 4; "
                         "the dry-T_d sensitivity: which contact mu gives the measured angle)")
@@ -134,6 +139,8 @@ def parse_args(argv):
     for name, value, ok, allowed in checks:
         if not (ok and math.isfinite(float(value))):
             sys.exit(f"shear_box: {name} must be in {allowed}, got {value}")
+    if a.walls == "wet" and not a.wall_plate:
+        sys.exit("shear_box: --walls wet needs --wall-plate (the plate is the only wall a bridge is made to)")
     try:
         params.check_law(a.cstar, a.law)
     except ValueError as err:
@@ -291,9 +298,31 @@ class DirectShear:
         if self.a.law == "viscel-cap" and self.a.cstar > 0:   # the silo's own switch-on of the constant-volume bridges
             self.mat_p, self.opts = self.mat_particle, self.a           # (the names silo.viscel_bridges_on reads)
             viscel_bridges_on(self)
+        if self.a.walls == "wet":
+            self.plate_bridges_on()
         self.phase, self.t_phase = "resettle", O.time
         print(f"shear_box: filled at t = {O.time:.3f} s (mu = {params.FILL_MU}); mu_st = {tan_mu:.3f} restored",
               flush=True)
+
+    def plate_bridges_on(self):
+        """--walls wet: the silo's sphere-wall bridge (wall_bridges.WallBridges, gamma_eff = c* K gamma, the
+        calibration's volume and contact angle) between the spheres and the plate at z = 0: one horizontal
+        segment over the plate's length in x (the engine's side "+x", normal pulling down), a PyRunner
+        every step before the NewtonIntegrator. None at c* = 0 (no liquid)."""
+        import wall_bridges
+        gamma = params.gamma_eff(self.a.cstar, self.cal)
+        self.wall_bridges = None
+        if gamma <= 0.0:
+            return
+        e = self.travel + 0.01
+        plate = {"+x": [((-self.L / 2 - e, 0.0), (self.L / 2 + e, 0.0))]}
+        self.wall_bridges = wall_bridges.WallBridges(self.sphere_ids, plate, gamma, self.cal["Vb_m3"],
+                                                     math.radians(self.cal["theta_deg"]))
+        sys.modules["__main__"].__dict__["_shear_plate_bridges"] = self.wall_bridges
+        engines = list(O.engines)
+        at = next(k for k, eng in enumerate(engines) if eng.label == "newton")
+        O.engines = engines[:at] + [PyRunner(iterPeriod=1, command="_shear_plate_bridges()", label="plate_bridges")] \
+            + engines[at:]
 
     def top_of_bed(self):
         return max(b.state.pos[2] + b.shape.radius for b in O.bodies if isinstance(b.shape, Sphere))
@@ -454,7 +483,10 @@ class DirectShear:
                 "height_target_m": a.height_mm * 1e-3, "h_consolidated_m": self.h_c, "z_split_m": self.z_s,
                 "travel_m": self.travel, "v_m_s": self.v, "seed": a.seed, "dt_s": O.dt,
                 "n_particles": self.n_particles, "newton_damping": NEWTON_DAMPING,
-                "fill_bridges": self.fill_bridges, "wall_plate": bool(a.wall_plate),
+                "fill_bridges": self.fill_bridges, "wall_plate": bool(a.wall_plate), "walls": a.walls,
+                **({"plate_bridges": {"standing": self.wall_bridges.count(), "formed": self.wall_bridges.formed,
+                                      "ruptured": self.wall_bridges.ruptured}}
+                   if getattr(self, "wall_bridges", None) is not None else {}),
                 "menisci": getattr(self, "menisci", None),
                 "physics": params.inputs(a.cstar, law=a.law, calibration=self.cal),
                 **({"mu_override": a.mu} if a.mu is not None else {}),
