@@ -145,16 +145,19 @@ bridge-model: $(SETUP_STAMP)
 # Jenike against the DEM: the outlet-width campaign (yade_scripts/tables/jenike-outlet.table), and the
 # shear tests Jenike's side reads (complete tests are skipped): the yield loci of the cohesionless packing
 # (the procedure's known answer), of the scene's material at the outlet campaign's c* K = 7.5, 11.25 and
-# 15 (c* 0.75, K 10, 15, 20), and the dry wall yield locus.
+# 15 (c* 0.75, K 10, 15, 20), and the wall yield loci of the dry packing and of those three materials
+# (the scene's dry wall; about 3 x 3 min each).
 JENIKE_LOADS := --preshear-kg 0.183 0.367 0.55
+JENIKE_WALL  := --loads 0.183 0.367 0.55 --box-mm 60 --travel-mm 10 --v-mm-s 5 --height-mm 30
 jenike-outlet: $(SETUP_STAMP)
 	$(PY) yade_scripts/sweep.py run yade_scripts/tables/jenike-outlet.table --out results/jenike-outlet --workers $(JOBS)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry --cstar 0 $(JENIKE_LOADS)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K15 --cstar 0.75 --force-factor 15 $(JENIKE_LOADS)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K10 --cstar 0.75 --force-factor 10 $(JENIKE_LOADS)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K20 --cstar 0.75 --force-factor 20 $(JENIKE_LOADS)
-	$(PY) yade_scripts/calibration.py run --tag jenike-wall --cstar 0 --wall-plate --loads 0.183 0.367 0.55 \
-	  --box-mm 60 --travel-mm 10 --v-mm-s 5 --height-mm 30
+	$(PY) yade_scripts/calibration.py run --tag jenike-wall --cstar 0 --wall-plate $(JENIKE_WALL)
+	for K in 10 15 20; do $(PY) yade_scripts/calibration.py run --tag jenike-wall-K$$K --cstar 0.75 --force-factor $$K \
+	  --wall-plate $(JENIKE_WALL) || exit 1; done
 
 # --- tests and benchmarks ------------------------------------------------------
 # The suite on JOBS pytest-xdist workers, a test file per worker at a time (--dist loadfile: a file's
