@@ -81,7 +81,9 @@ def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
         d.mkdir(parents=True)
         s = load * 9.81 / 0.06 ** 2
         d.joinpath("meta.json").write_text(json.dumps({"status": "complete", "wall_plate": True, "cstar": 0.75,
-                                                       "sigma_wall_at_peak_Pa": s, "tau_peak_Pa": ratio * s}))
+                                                       "sigma_wall_at_peak_Pa": s, "tau_peak_Pa": ratio * s,
+                                                       "physics": {"capillary": {"calibration": {
+                                                           "bridge_force_factor": 14.0}}}}))
     jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"])
     (wet,) = json.loads((tmp_path / "jenike_summary.json").read_text())["materials"]
     expected = sum(math.degrees(math.atan(r)) for r in (0.30, 0.31, 0.32)) / 3
