@@ -294,10 +294,10 @@ IDLE_PAIR_S = 0.063
 #: wall times of the test suite, {target: (before, after)} in s, measured by hand (not rerun by
 #: `make bench`): before, make test 505 s (8 min 25 s, 434 tests), make test-fast 530 s (462 tests,
 #: load 5-8), the fracosc fit test files 482 s wall under load 5-7 on 2 cores; after, make test
-#: 309 s (583 tests on 2 xdist workers, a clean clone's CI run, nothing else running; 395 and 508 s
-#: in earlier ones; 604 s with two DEM processes beside it), make test-fast 44 s (449 tests, one
-#: process, load 4); None: not measured
-TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 309.0),
+#: 303 s, the median of four clean clones' CI runs with nothing else running (289, 302, 304 and 309 s,
+#: 576-580 tests on 2 xdist workers, the longest files first; 604 s with two DEM processes beside it),
+#: make test-fast 44 s (449 tests, one process, load 4); None: not measured
+TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 303.0),
                "make test-fast": (530.0, 44.0)}
 
 
