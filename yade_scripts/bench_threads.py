@@ -43,15 +43,19 @@ def run(yade, work, jobs, threads, policy, n, particles, t_max, tag):
         shutil.rmtree(out, ignore_errors=True)
         cmd = [yade, "-n", f"-j{jobs}", "-x", os.path.join(HERE, "silo.py"), "--cstar", "0", "--particles",
                str(particles), "--t-max", str(t_max), "--threads", str(threads), "--out", out]
-        procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                      stdin=subprocess.DEVNULL))
+        err = open(out + ".stderr", "w+")          # a file, not a pipe: a chatty case cannot block on it
+        procs.append((subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err,
+                                       stdin=subprocess.DEVNULL), err))
     cpu = 0.0
-    for p in procs:
+    for p, err in procs:
         _, status, usage = os.wait4(p.pid, 0)
         p.returncode = os.waitstatus_to_exitcode(status)
         cpu += usage.ru_utime + usage.ru_stime
+        err.seek(0)
+        tail = err.read()[-400:]
+        err.close()
         if p.returncode != 0:
-            raise SystemExit(f"bench_threads: a case failed (exit {p.returncode}): {p.stderr.read().decode()[-400:]}")
+            raise SystemExit(f"bench_threads: a case failed (exit {p.returncode}): {tail}")
     return time.perf_counter() - t0, cpu
 
 
