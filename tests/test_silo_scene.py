@@ -141,7 +141,8 @@ def test_a_case_from_the_saved_fill_equals_the_case_that_made_it(small_case, run
     assert again["fill_file"] == made["fill_file"] and again["fill_made_here"] is False
     for name in ("record.csv", "wall_stress.csv"):
         assert (tmp_path / "again" / name).read_bytes() == (small_case / name).read_bytes()
-    run_yade(SILO, "--cstar", 0, "--out", tmp_path / "other", "--particles", 250, "--seed", 6, timeout=300)
+    run_yade(SILO, "--cstar", 0, "--out", tmp_path / "other", "--particles", 250, "--seed", 6, "--t-max", 0.05,
+             timeout=300)                                     # only its fill matters: a short discharge
     other = json.load(open(tmp_path / "other" / "meta.json"))
     assert other["fill_file"] != made["fill_file"] and other["fill_made_here"] is True
 
