@@ -199,6 +199,15 @@ def verdict(cells, name, pairs):
 PHYSICAL_CSTARS = (0.1, 0.25, 0.5, 1.0)
 
 
+def physical_extremes(phys):
+    """(slowest emptied K = 1 record of any design as (T_d/dry, design, c*) or None, the paper's T/dry range
+    (lo, hi) at c* < 1 (c* = 1 is its blockage) or None) of a physical_row dict."""
+    k1 = [(e[d]["T_d_over_dry"]["max"], d, c) for c, e in phys.items() for d in DESIGNS
+          if e.get(d) and e[d]["T_d_over_dry"]["n"]]
+    paper = [e["paper_over_dry"] for c, e in phys.items() if e["paper_over_dry"] and float(c) < 1.0]
+    return (max(k1) if k1 else None), ((min(paper), max(paper)) if paper else None)
+
+
 def physical_row(rows):
     """The calibrated bridge (K = 1, no vibration) at the paper's c*, per design, beside the paper's
     emptying time T (Sect. 4) and its ratio to the dry T (0.88 s): {c*: {"paper_T_s", "paper_over_dry",
@@ -262,13 +271,11 @@ def analyse(bridge_dir, transition_dir):
                 + ("" if slowest is None else f"; the slowest emptied one so far, {slowest['case'].split('/', 1)[1]}, "
                    f"took {slowest['T_d_over_dry']:.2f} x its dry T_d") + ".")
     phys = physical_row(rows)
-    k1 = [(e[d]["T_d_over_dry"]["max"], d) for e in phys.values() for d in DESIGNS
-          if e.get(d) and e[d]["T_d_over_dry"]["n"]]
-    paper_slow = [e["paper_over_dry"] for c, e in phys.items() if e["paper_over_dry"] and float(c) < 1.0]
-    if k1 and paper_slow:
+    top, paper_range = physical_extremes(phys)
+    if top and paper_range:
         sentence = sentence[:-1] + (f"; at the calibrated bridge (K = 1) and the paper's c* no record of any design took "
-                                    f"more than {max(k1)[0]:.2f} x its dry T_d, where the paper's T is "
-                                    f"{min(paper_slow):.1f}-{max(paper_slow):.1f} x its dry one.")
+                                    f"more than {top[0]:.2f} x its dry T_d, where the paper's T is "
+                                    f"{paper_range[0]:.1f}-{paper_range[1]:.1f} x its dry one.")
     return {"generated_by": "python -m analysis.bridge_study", "sentence": sentence, "criteria": {
                 "min_seeds": MIN_SEEDS, "min_irregular_seeds": MIN_IRREGULAR, "slow_T_d": SLOW_TD,
                 "slow_fraction": SLOW_FRACTION, "slow_rate": records.SLOW_RATE, "slow_window_s": records.SLOW_WINDOW_S,
@@ -328,13 +335,9 @@ def report(summary):
             cols.append(f"{oc}: {_f(td['median'])} ({_f(td['min'])}-{_f(td['max'])}) s, {_f(ratio['median'])} x dry"
                         if td["n"] else oc)
         out.append(f"| {c} | {_f(e['paper_T_s'])} | {_f(e['paper_over_dry'], '{:.1f}')} | " + " | ".join(cols) + " |")
-    ratios = [(e[d]["T_d_over_dry"]["max"], d, c) for c, e in summary.get("physical_row", {}).items() for d in DESIGNS
-              if e.get(d) and e[d]["T_d_over_dry"]["n"]]
-    paper_irr = [e["paper_over_dry"] for c, e in summary.get("physical_row", {}).items()
-                 if e["paper_over_dry"] and float(c) < 1.0]
-    if ratios and paper_irr:
-        top = max(ratios)
-        out.append(f"\nAt c* < 1 the paper's T is {min(paper_irr):.1f}-{max(paper_irr):.1f} x its dry T (c* = 1 is its "
+    top, paper_range = physical_extremes(summary.get("physical_row", {}))
+    if top and paper_range:
+        out.append(f"\nAt c* < 1 the paper's T is {paper_range[0]:.1f}-{paper_range[1]:.1f} x its dry T (c* = 1 is its "
                    f"blockage, c = c_max); the slowest emptied K = 1 record of any design here took {top[0]:.2f} x its "
                    f"dry T_d ({top[1]}, c* {top[2]}).")
     out += ["", "## Intermittency per record (the new designs)\n",

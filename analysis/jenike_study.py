@@ -51,8 +51,7 @@ def load_material(folder):
             continue
         m0 = metas[0]
         if info is None:
-            cap = (m0["physics"].get("capillary") or {})
-            K = float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0)) if m0["cstar"] > 0 else 0.0
+            K = shear_force_factor(m0)
             info = {"tag": Path(folder).parent.name, "cstar": m0["cstar"], "K": K, "cstar_K": m0["cstar"] * K,
                     "law": m0["physics"]["contact_law"], "phi_w_deg": m0["physics"]["friction"]["phi_w_deg"],
                     "box_m": m0["box_m"], "seed": m0["seed"]}
@@ -70,6 +69,14 @@ def load_material(folder):
     return info, loci
 
 
+def shear_force_factor(meta):
+    """The bridge force factor K of a shear test's record (physics.capillary.calibration); 0 when dry."""
+    if not meta.get("cstar"):
+        return 0.0
+    cap = (meta.get("physics") or {}).get("capillary") or {}
+    return float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0))
+
+
 def wall_friction(shear, c_star, K=0.0, walls="dry"):
     """Jenike's wall friction angle phi_x (deg) of the material (c_star, bridge force factor K) against
     a dry or wet wall from its wall yield locus (shear_box.py --wall-plate [--walls wet], series
@@ -78,9 +85,7 @@ def wall_friction(shear, c_star, K=0.0, walls="dry"):
     pts = []
     for path in sorted(Path(shear).glob(f"jenike-wall*/cstar-{c_star:g}/load-*kg/meta.json")):
         m = json.loads(path.read_text())
-        cap = (m.get("physics") or {}).get("capillary") or {}
-        k = float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0)) if c_star > 0 else 0.0
-        if m.get("walls", "dry") != walls or abs(k - K) > 1e-9:
+        if m.get("walls", "dry") != walls or abs(shear_force_factor(m) - K) > 1e-9:
             continue
         if m.get("status") == "complete" and m.get("wall_plate") and m.get("sigma_wall_at_peak_Pa"):
             pts.append((m["sigma_wall_at_peak_Pa"], m["tau_peak_Pa"]))

@@ -194,7 +194,7 @@ def test_wall_friction_is_read_per_material_and_wall(tmp_path):
     def case(tag, cstar, K, load, tau, sigma, walls=None):
         d = tmp_path / tag / f"cstar-{cstar:g}" / f"load-{load:g}kg"
         d.mkdir(parents=True)
-        m = {"status": "complete", "wall_plate": True, "tau_peak_Pa": tau, "sigma_wall_at_peak_Pa": sigma,
+        m = {"status": "complete", "wall_plate": True, "cstar": cstar, "tau_peak_Pa": tau, "sigma_wall_at_peak_Pa": sigma,
              "physics": {"capillary": {"calibration": {"bridge_force_factor": K}}}}
         if walls:
             m["walls"] = walls

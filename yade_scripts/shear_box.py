@@ -63,7 +63,7 @@ if HERE not in sys.path:
     sys.path.insert(0, HERE)
 import case_io  # noqa: E402  (this folder, put on the path just above)
 import params  # noqa: E402  (the one source of physical parameters)
-from silo import bridges_on, restore_friction, settle, viscel_bridges_on, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
+from silo import _before_newton, bridges_on, restore_friction, settle, viscel_bridges_on, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
 
 G = params.GRAVITY        # m/s2
 SAMPLE_EVERY = 50         # steps between records and controller checks
@@ -319,10 +319,7 @@ class DirectShear:
         self.wall_bridges = wall_bridges.WallBridges(self.sphere_ids, plate, gamma, self.cal["Vb_m3"],
                                                      math.radians(self.cal["theta_deg"]))
         sys.modules["__main__"].__dict__["_shear_plate_bridges"] = self.wall_bridges
-        engines = list(O.engines)
-        at = next(k for k, eng in enumerate(engines) if eng.label == "newton")
-        O.engines = engines[:at] + [PyRunner(iterPeriod=1, command="_shear_plate_bridges()", label="plate_bridges")] \
-            + engines[at:]
+        _before_newton(PyRunner(iterPeriod=1, command="_shear_plate_bridges()", label="plate_bridges"))
 
     def top_of_bed(self):
         return max(b.state.pos[2] + b.shape.radius for b in O.bodies if isinstance(b.shape, Sphere))
