@@ -255,9 +255,21 @@ REPO = Path(__file__).resolve().parents[1]
 def code_text(path, only=None):
     """The code of a Python module without its comments, docstrings or layout: ast.dump of its
     tree with every docstring removed. `only`: top-level function / class names to keep (with
-    every other top-level statement: imports, constants), for a module that also renders."""
+    every other top-level statement: imports, constants), for a module that also renders.
+    Memoised on the file's bytes: a file read again unchanged is not parsed again."""
+    source = Path(path).read_bytes()
+    key = (hashlib.sha256(source).digest(), None if only is None else tuple(only))
+    if key not in _CODE_TEXT:
+        _CODE_TEXT[key] = _code_text(source, only)
+    return _CODE_TEXT[key]
+
+
+_CODE_TEXT = {}     # (sha256 of the file's bytes, only) -> code_text
+
+
+def _code_text(source, only):
     import ast
-    tree = ast.parse(Path(path).read_text())
+    tree = ast.parse(source)
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
         if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body

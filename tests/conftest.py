@@ -6,6 +6,7 @@ it fails the test with YADE's output when the exit code is non-zero.
 `run_analysis(tmp_path, dem, monkeypatch)` runs `python3 -m analysis` in-process on the records
 in `dem` with a stand-in fracosc (`fake_fracosc`) whose alpha is a known function of the data.
 """
+import atexit
 import base64
 import dataclasses
 import math
@@ -34,6 +35,7 @@ YADE = shutil.which("yade")
 DEBIAN_PYTHON = "/usr/bin/python3"
 # saved fills of the test scenes: one folder per test session, never the repository's cache
 FILL_CACHE = Path(tempfile.mkdtemp(prefix="silo-test-fills-"))
+atexit.register(shutil.rmtree, FILL_CACHE, ignore_errors=True)      # not left behind in /tmp
 
 requires_yade = pytest.mark.skipif(
     YADE is None and not os.environ.get("CI"),
