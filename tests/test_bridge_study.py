@@ -103,6 +103,45 @@ def test_the_band_is_where_outcomes_change_plus_one_each_side():
     assert bs.band(cells_of(rows), "VD") == [3.0, 6.0, 10.0, 20.0]
 
 
+def test_band_plan_fills_every_band_cell_and_its_matched_cell_to_five_seeds(tmp_path):
+    def seeded(design, x, seed, cstar=0.5, **kw):
+        r = row(design, x, **kw)
+        r.update(seed=seed, cstar=cstar, K=x / cstar)
+        return r
+    arch = dict(outcome="arched", td=None, arrest=0.2)
+    rows = ([seeded("SW", 2.0, 1), seeded("SW", 5.0, 1), seeded("SW", 10.0, 1, td=3.5), seeded("SW", 10.0, 3, td=3.5),
+             seeded("SW", 20.0, 1, **arch), seeded("SW", 40.0, 1, **arch)] +
+            [seeded("SD", 10.0, s, cstar=0.75) for s in range(1, 6)] + [seeded("SD", 20.0, 2, **arch)])
+    cells = cells_of(rows)
+    assert bs.band(cells, "SW") == [5.0, 10.0, 20.0, 40.0]
+    plan = bs.band_plan(rows, cells, planned={"SW-K40-c0.50-s2"})
+    by = lambda d, x: [(c, k, s) for dd, c, k, s in plan if dd == d and c * k == x]
+    assert by("SW", 10.0) == [(0.5, 20.0, 2), (0.5, 20.0, 4), (0.5, 20.0, 5)]        # seeds 1 and 3 exist
+    assert by("SW", 20.0) == [(0.5, 40.0, 3), (0.5, 40.0, 4), (0.5, 40.0, 5)]        # s2 is in another table
+    assert by("SW", 2.0) == []                                                        # outside the band
+    assert by("SD", 10.0) == []                                                       # 5 seeds already
+    assert by("SD", 5.0) == [(0.5, 10.0, s) for s in range(1, 6)]                     # no record: SW's (c*, K)
+    assert by("SD", 20.0) == [(0.5, 40.0, s) for s in (1, 3, 4, 5)]
+    text, cpu = bs.plan_table(plan, {"SW": {"cpu_s": {"median": 360.0}}})
+    lines = [ln for ln in text.splitlines() if not ln.startswith("#")]
+    assert lines[0].split() == ["description", "cstar", "seed", "law", "walls", "force_factor", "t_max", "stall_t"]
+    assert "SW-K20-c0.50-s2 0.50 2 'scholtes' 'wet' 20.0 40.0 1.0".split() in [ln.split() for ln in lines]
+    assert len(lines) == len(plan) + 1 and cpu == pytest.approx(360.0 * sum(d == "SW" for d, *_ in plan))
+    # the planner leaves out the cases of the other tables and refuses to overwrite its own without --force
+    import sweep                                   # the sweep runner reads the table: one silo.py command per case
+    (tmp_path / "plan.table").write_text(text)
+    cases = sweep.read_table(tmp_path / "plan.table", sweep.silo_options())
+    assert [c[1] for c in cases] == [bs.plan_case_name(*p) for p in plan]
+    assert cases[0][2][:4] == ["--cstar", "0.5", "--seed", str(plan[0][3])]
+    (tmp_path / "bridge-model-4-x.table").write_text("# x\ndescription cstar\nSW-K20-c0.50-s3 0.5\n")
+    assert bs.planned_cases(tmp_path) == {"SW-K20-c0.50-s3"}
+    # --plan never replaces a table without --force (before any reading of records)
+    for d in ("bm", "tr"):
+        (tmp_path / d).mkdir()
+    args = ["--bridge-model", str(tmp_path / "bm"), "--transition", str(tmp_path / "tr"), "--plan", str(tmp_path / "plan.table")]
+    assert bs.main(args) == 2 and (tmp_path / "plan.table").read_text() == text
+
+
 def test_vibration_is_judged_against_the_same_cell_without_it():
     rows = ([row("SD", 11.25, td=1.3) for _ in range(2)] + [row("SD", 11.25, "arched", None, arrest=0.2) for _ in range(3)] +
             [row("SD", 11.25, td=4.0, gamma=0.2) for _ in range(3)] +
