@@ -187,6 +187,7 @@ class DirectShear:
         self.a = a
         self.L = a.box_mm * 1e-3
         self.travel = a.travel_mm * 1e-3
+        self.overhang = self.travel + 0.01       # reach of the bottom plate and y-walls beyond the box in x (m)
         self.v = a.v_mm_s * 1e-3
         self.F_n = a.load_kg * G                 # the normal force of the (failure) shear stage
         self.pre_travel = 0.0 if a.preshear_kg is None else a.preshear_mm * 1e-3
@@ -216,7 +217,7 @@ class DirectShear:
         centres = jittered_lattice(2 * radii, L, a.seed)
         self.H_wall = float(centres[:, 2].max() + 2 * radii.max())
         # bottom (rough: particle material, like the machine's grooved plate) and full-height side walls
-        e = self.travel + 0.01
+        e = self.overhang
         self.bottom_ids = O.bodies.append(rect([(-L / 2 - e, -L / 2, 0), (L / 2 + e, -L / 2, 0),
                                                 (L / 2 + e, L / 2, 0), (-L / 2 - e, L / 2, 0)],
                                                self.mat_wall if a.wall_plate else self.mat_particle))
@@ -241,7 +242,7 @@ class DirectShear:
 
     def side_walls(self, z0, z1, dx, flange=None):
         """Four vertical side walls between z0 and z1, shifted by dx in x; y-walls are long in x."""
-        L, e = self.L, self.travel + 0.01
+        L, e = self.L, self.overhang
         m, b = self.mat_wall, []
         xm, xp = -L / 2 + dx, L / 2 + dx
         b += rect([(xm, -L / 2, z0), (xm, L / 2, z0), (xm, L / 2, z1), (xm, -L / 2, z1)], m)
@@ -314,7 +315,7 @@ class DirectShear:
         self.wall_bridges = None
         if gamma <= 0.0:
             return
-        e = self.travel + 0.01
+        e = self.overhang
         plate = {"+x": [((-self.L / 2 - e, 0.0), (self.L / 2 + e, 0.0))]}
         self.wall_bridges = wall_bridges.WallBridges(self.sphere_ids, plate, gamma, self.cal["Vb_m3"],
                                                      math.radians(self.cal["theta_deg"]))
