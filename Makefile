@@ -109,7 +109,8 @@ $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/s
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
 $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
-                     analysis/bridge_study.py analysis/records.py | $(SETUP_STAMP)
+                     analysis/bridge_study.py analysis/records.py analysis/observables.py analysis/fitting.py \
+                     fracosc/fitting.py fracosc/scheme.py fracosc/regime.py | $(SETUP_STAMP)
 	$(PY) -m analysis.bridge_study --results results --figures figures
 
 # The study's answer on one page, every number read from the generated summaries

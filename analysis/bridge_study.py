@@ -15,7 +15,9 @@ Per record: outcome, T_d against the dry T_d, the start-up delay (time to 10 % o
 steady rate (10-90 % of the mass) against dry, the slow fraction (records.slow_fraction: 0.05 s windows
 below 25 % of the dry rate, restart required), the stalls, the arrest time of an arched record, CPU.
 Per cell (design, c* K, vibration Gamma): outcome counts, P(arch) with its Clopper-Pearson interval,
-and whether the cell shows the irregular regime. Writes results/bridge_model_summary.json,
+and whether the cell shows the irregular regime. Alpha (fracosc.fit, analysis.observables) of every
+SW, VD and VW record and their dry controls, with the README's two alpha answers per design; the fits
+are kept in the summary and reused per record by input key. Writes results/bridge_model_summary.json,
 results/bridge_model.md and figures/fig_bridge_model_map.png.
 """
 import argparse
@@ -25,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper, records
+from . import fitting, observables, paper, records
 from .fitting import clean
 from .transition import arrest_time, clopper_pearson, spread
 
@@ -196,6 +198,84 @@ def verdict(cells, name, pairs):
             "judged": judged, "cells_short_of_seeds": missing, "evidence": evidence}
 
 
+#: the designs whose alpha is fitted (results/bridge-model/README.md, "Alpha on the new designs"), each with
+#: its family's dry controls; SD's alpha is the transition study's
+ALPHA_DESIGNS = {"SW": "dry-S", "VD": "dry-V", "VW": "dry-V"}
+ALPHA_P = observables.ALPHA_LEVEL     # the rank correlation's two-sided level
+
+
+def alpha_cases(rows):
+    """Cases the alpha study fits: every unvibrated record of ALPHA_DESIGNS and their dry controls."""
+    families = set(ALPHA_DESIGNS) | set(ALPHA_DESIGNS.values())
+    return sorted(r["case"] for r in rows if r["design"] in families and r["vib_gamma"] == 0.0)
+
+
+def _paper_fit(fits, case):
+    return ((fits.get(case) or {}).get("fits") or {}).get(observables.PAPER_OBSERVABLE, {}).get("whole", {})
+
+
+def alpha_block(rows, fits, fracosc=None):
+    """Per design of ALPHA_DESIGNS: the two alpha answers of the README's criteria on the paper's
+    observable (mass, whole record), the per-cell alpha, the irregular seeds' alpha with their 95 %
+    profile intervals, and every observable/window's rank correlations beside it."""
+    out = {}
+    for design, dry in ALPHA_DESIGNS.items():
+        sel = [r for r in rows if r["design"] in (design, dry) and r["vib_gamma"] == 0.0 and r["case"] in fits]
+        corrs = observables.correlations(sel, fits)
+        main = next(c for c in corrs if (c["observable"], c["window"], c["param"], c["target"]) ==
+                    (observables.PAPER_OBSERVABLE, "whole", "alpha", "cK"))
+        emptied = [r for r in sel if r["T_d_s"] is not None and _paper_fit(fits, r["case"]).get("success")]
+        if len(emptied) < 3 or len({r["cstarK"] for r in emptied}) < 2:
+            falls = None
+        else:
+            falls = bool(main["rho"] is not None and main["rho"] < 0 and main["p"] < ALPHA_P)
+
+        def bounds(r):
+            iv = (_paper_fit(fits, r["case"]).get("intervals") or {}).get("alpha") or {}
+            return iv.get("lo2"), iv.get("hi2")
+        irr = [r for r in emptied if r["irregular_seed"]]
+        calm = [r for r in emptied if not r["irregular_seed"]]
+        hi_irr = [bounds(r)[1] for r in irr]
+        lo_calm = [bounds(r)[0] for r in calm]
+        if not irr or not calm or None in hi_irr or None in lo_calm:
+            apart = None
+        else:
+            apart = bool(max(hi_irr) < min(lo_calm))
+        cells = {}
+        for r in sel:
+            cells.setdefault(r["cstarK"], []).append(r)
+        cell_rows = []
+        for x in sorted(cells):
+            fs = [_paper_fit(fits, r["case"]) for r in cells[x]]
+            ok = [f for f in fs if f.get("success") and f.get("alpha") is not None]
+            regimes = [fitting.classify(fracosc, f["alpha"]) for f in ok] if fracosc is not None else []
+            cell_rows.append({"cstarK": x, "n": len(cells[x]), "n_fitted": len(ok),
+                              "n_emptied": sum(r["T_d_s"] is not None for r in cells[x]),
+                              "n_at_bound": sum(bool(f.get("alpha_at_bound")) for f in ok),
+                              "alpha": spread([f["alpha"] for f in ok]),
+                              "regimes": {g: regimes.count(g) for g in sorted(set(regimes))}})
+        out[design] = {"dry": dry, "n_fitted": sum(bool(_paper_fit(fits, r["case"]).get("success")) for r in sel),
+                       "n_emptied": len(emptied), "rank_alpha_cK": main, "falls_towards_blockage": falls,
+                       "irregular_apart": apart, "cells": cell_rows, "correlations": corrs,
+                       "irregular": [{"case": r["case"], "cstarK": r["cstarK"], "T_d_over_dry": r["T_d_over_dry"],
+                                      "alpha": _paper_fit(fits, r["case"]).get("alpha"), "lo2": bounds(r)[0],
+                                      "hi2": bounds(r)[1]} for r in irr],
+                       "calm_lowest_lo2": min(lo_calm) if calm and None not in lo_calm else None}
+    return out
+
+
+def alpha_sentence(block):
+    """One line per design: does alpha fall towards blockage, does it tell the irregular seeds apart."""
+    word = {True: "yes", False: "no", None: "undefined (too few emptied records)"}
+    parts = []
+    for d, b in block.items():
+        c = b["rank_alpha_cK"]
+        rho = "-" if c["rho"] is None else f"rho = {c['rho']:+.2f}, p = {c['p']:.2g}"
+        parts.append(f"{d}: alpha falls towards blockage: {word[b['falls_towards_blockage']]} ({rho}, n = {c['n']}); "
+                     f"tells the irregular seeds apart: {word[b['irregular_apart']] if b['irregular'] else 'no irregular seed'}")
+    return "; ".join(parts) + "."
+
+
 LAW_OF = {"S": "scholtes", "V": "viscel-cap"}
 WALLS_OF = {"D": "dry", "W": "wet"}
 PLAN_T_MAX, PLAN_STALL_S = 40.0, STUDY_STALL_S       # the campaign's t_max and stop-rule window (s)
@@ -292,8 +372,9 @@ def physical_row(rows):
     return out
 
 
-def analyse(bridge_dir, transition_dir):
-    """The summary dict of the study."""
+def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None):
+    """The summary dict of the study. fracosc: fit alpha (alpha_block); cache: the 'fits' of an
+    earlier summary, reused per record when its input key matches."""
     bm, refused = read_folder(bridge_dir)
     sd, ref2 = read_folder(transition_dir, want=lambda name: "stall" not in name)
     refused.update({f"transition/{k}": v for k, v in ref2.items()})
@@ -339,7 +420,15 @@ def analyse(bridge_dir, transition_dir):
         sentence = sentence[:-1] + (f"; at the calibrated bridge (K = 1) and the paper's c* no record of any design took "
                                     f"more than {top[0]:.2f} x its dry T_d, where the paper's T is "
                                     f"{paper_range[0]:.1f}-{paper_range[1]:.1f} x its dry one.")
-    return {"generated_by": "python -m analysis.bridge_study", "sentence": sentence, "criteria": {
+    fits, alpha = {}, None
+    if fracosc is not None:
+        by_case = {f"{folder}/{r.case}": r for folder, recs in (("transition", sd), ("bridge-model", bm)) for r in recs}
+        for case in alpha_cases(rows):
+            fits[case] = observables.cached_fits(fracosc, by_case[case], (cache or {}).get(case), progress, case)
+        alpha = alpha_block(rows, fits, fracosc)
+    return {"generated_by": "python -m analysis.bridge_study", "sentence": sentence, "fits": fits, "alpha": alpha,
+            "alpha_sentence": alpha_sentence(alpha) if alpha else None,
+            "criteria": {
                 "min_seeds": MIN_SEEDS, "min_irregular_seeds": MIN_IRREGULAR, "slow_T_d": SLOW_TD,
                 "slow_fraction": SLOW_FRACTION, "slow_rate": records.SLOW_RATE, "slow_window_s": records.SLOW_WINDOW_S,
                 "long_t_max_s": LONG_T_MAX, "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY},
@@ -350,6 +439,34 @@ def analyse(bridge_dir, transition_dir):
 
 def _f(x, fmt="{:.2f}"):
     return "-" if x is None else fmt.format(x)
+
+
+def alpha_report(block):
+    """The report's alpha section (criteria: results/bridge-model/README.md)."""
+    out = ["", "## Alpha on the new designs\n"]
+    if not block:
+        return out + ["No alpha fits (fracosc not loaded).\n"]
+    out += [f"fracosc.fit with profile-likelihood intervals on the paper's observable ({observables.PAPER_OBSERVABLE}-"
+            "equivalent height loss, whole record; emptied: complete on t/T, arched: partial to the arrest). "
+            "Criteria fixed before the fits: results/bridge-model/README.md. " + alpha_sentence(block) + "\n",
+            "| design | c*K | records | emptied | alpha, median [min, max] | at bound 1 | fracosc regime |",
+            "|---|---|---|---|---|---|---|"]
+    for d, b in block.items():
+        for c in b["cells"]:
+            a = c["alpha"]
+            out.append(f"| {d if c['cstarK'] else b['dry']} | {c['cstarK']:g} | {c['n']} | {c['n_emptied']} | "
+                       f"{_f(a['median'], '{:.3f}')} [{_f(a['min'], '{:.3f}')}, {_f(a['max'], '{:.3f}')}] | "
+                       f"{c['n_at_bound']} | {', '.join(f'{k} {v}' for k, v in c['regimes'].items()) or '-'} |")
+    irr = [(d, x) for d, b in block.items() for x in b["irregular"]]
+    if irr:
+        out += ["", "The irregular seeds' alpha with its 95 % profile interval, against the lowest lower 95 % bound of "
+                "the same design's emptied seeds that are not irregular:\n",
+                "| case | c*K | T_d/dry | alpha [95 %] | lowest 95 % bound of the others |", "|---|---|---|---|---|"]
+        for d, x in irr:
+            out.append(f"| {x['case'].split('/', 1)[1]} | {x['cstarK']:g} | {_f(x['T_d_over_dry'])} | "
+                       f"{_f(x['alpha'], '{:.3f}')} [{_f(x['lo2'], '{:.3f}')}, {_f(x['hi2'], '{:.3f}')}] | "
+                       f"{_f(block[d]['calm_lowest_lo2'], '{:.3f}')} |")
+    return out
 
 
 def report(summary):
@@ -414,6 +531,7 @@ def report(summary):
             out.append(f"| {r['case'].split('/', 1)[1]} | {r['outcome']} | {_f(r['T_d_s'])} | {_f(r['T_d_over_dry'])} | "
                        f"{_f(r['arrest_s'])} | {_f(r['startup_over_dry'])} | {_f(r['steady_over_dry'])} | "
                        f"{_f(r['slow_fraction'])} | {r['stalls']['n']} | {_f(r['cpu_s'], '{:.0f}')} |")
+    out += alpha_report(summary.get("alpha"))
     out += ["", "## Stop rule: arched cases rerun with a longer stall window\n",
             "| rerun | stall window (s) | outcome | simulated (s) | twin (1 s window) | twin's outcome |", "|---|---|---|---|---|---|"]
     out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['outcome']} | {x['sim_end_s']:.2f} | {x['twin'] or '-'} | "
@@ -430,18 +548,26 @@ COLORS = {"empty": "#4daf4a", "empty-with-residue": "#b8e186", records.CENSORED:
           "arched": "#e41a1c", "blocked": "#984ea3"}
 
 
+DRY_X = 0.05          # c*K axis position of the dry controls in the alpha panels (log axis: 0 cannot be drawn)
+
+
 def figure(summary, path):
     """Per design, side by side: top, T_d / dry T_d of each record (arched: at the top) against c*K;
-    bottom, P(arch) per cell with its Clopper-Pearson 95 % interval (vibrated cells: triangles)."""
+    middle, P(arch) per cell with its Clopper-Pearson 95 % interval (vibrated cells: triangles);
+    bottom, alpha (paper's observable) of each fitted record with its 95 % profile interval, the
+    design's dry controls at the left edge (irregular seeds: red)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(2, 4, figsize=(13, 5.6), sharex=True, sharey="row")
+    fig, axes = plt.subplots(3, 4, figsize=(13, 8.0), sharex=True, sharey="row")
+    ratios = [r["T_d_over_dry"] for r in summary["records"] if r["T_d_over_dry"] is not None]
+    top = max([5.0] + [1.1 * x for x in ratios])
+    fits = summary.get("fits") or {}
     for k, d in enumerate(DESIGNS):
-        ax, bx = axes[0, k], axes[1, k]
+        ax, bx, cx = axes[0, k], axes[1, k], axes[2, k]
         rows = [r for r in summary["records"] if r["design"] == d]
         for r in rows:
-            y = r["T_d_over_dry"] if r["T_d_over_dry"] is not None else 4.5
+            y = r["T_d_over_dry"] if r["T_d_over_dry"] is not None else top - 0.5
             ax.scatter(max(r["cstarK"], 0.1), y, c=COLORS.get(r["outcome"], "k"), s=22,
                        marker="v" if r["vib_gamma"] else "o", edgecolors="k", linewidths=0.3)
         for c in summary["cells"].values():
@@ -452,11 +578,26 @@ def figure(summary, path):
         ax.axhline(SLOW_TD, ls=":", c="grey", lw=0.8)
         ax.set_xscale("log")
         ax.set_title(f"{d} ({len(rows)} records)", fontsize=9)
-        bx.set_xlabel("c* K")
+        cx.set_xlabel("c* K")
+        if d not in ALPHA_DESIGNS:
+            cx.text(0.5, 0.5, "alpha: the transition study", transform=cx.transAxes, ha="center", fontsize=8, color="0.4")
+            continue
+        for r in summary["records"]:
+            f = _paper_fit(fits, r["case"])
+            if r["design"] not in (d, ALPHA_DESIGNS[d]) or r["vib_gamma"] or not f.get("success"):
+                continue
+            iv = (f.get("intervals") or {}).get("alpha") or {}
+            lo, hi = iv.get("lo2"), iv.get("hi2")
+            yerr = None if lo is None or hi is None else [[f["alpha"] - lo], [hi - f["alpha"]]]
+            cx.errorbar(r["cstarK"] or DRY_X, f["alpha"], yerr=yerr, fmt="o" if r["T_d_s"] is not None else "x",
+                        color="#e41a1c" if r["irregular_seed"] else "k", ms=4, capsize=2, lw=0.8)
+        cx.text(DRY_X, 0.05, "dry", ha="center", fontsize=7, color="0.4")
     axes[0, 0].set_ylabel("T_d / dry T_d (arched: top)")
-    axes[0, 0].set_ylim(0, 5)
+    axes[0, 0].set_ylim(0, top)
     axes[1, 0].set_ylabel("P(arch), 95 % interval")
     axes[1, 0].set_ylim(-0.05, 1.05)
+    axes[2, 0].set_ylabel("alpha (mass, whole), 95 %")
+    axes[2, 0].set_ylim(0, 1.05)
     handles = [plt.Line2D([], [], marker="o", ls="", c=c, label=o) for o, c in COLORS.items()]
     fig.legend(handles=handles, loc="upper center", ncol=5, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
@@ -464,6 +605,15 @@ def figure(summary, path):
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
     tmp.replace(path)
+
+
+def read_fits(path):
+    """The 'fits' of an earlier summary (reused per record by input key), or None when absent or unreadable."""
+    try:
+        fits = json.loads(Path(path).read_text()).get("fits")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return fits if isinstance(fits, dict) else None
 
 
 def main(argv=None):
@@ -483,7 +633,14 @@ def main(argv=None):
     if a.plan and Path(a.plan).exists() and not a.force:
         print(f"bridge_study: --plan {a.plan}: exists (--force replaces it)", file=sys.stderr)
         return 2
-    summary = clean(analyse(a.bridge_model, a.transition))
+    fracosc, cache = None, None
+    if not a.plan:
+        fracosc, why = fitting.load_fracosc()
+        if fracosc is None:
+            print(f"bridge_study: no alpha fits: {why}", file=sys.stderr)
+            return 2
+        cache = read_fits(Path(a.results) / "bridge_model_summary.json")
+    summary = clean(analyse(a.bridge_model, a.transition, fracosc, cache, progress=lambda m: print(m, flush=True)))
     if a.plan:
         plan = band_plan(summary["records"], summary["cells"], planned_cases(Path(a.plan).parent, skip=a.plan))
         text, cpu = plan_table(plan, summary["cost"])

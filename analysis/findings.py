@@ -292,6 +292,9 @@ def build(results="results", repo=REPO):
         brel = str(results / BRIDGE_SUMMARY)
         ans.append("Bridge-model campaign (`results/bridge-model`): " + p.f("bridge.sentence", "/sentence", source=brel)
                    if "sentence" in b else "The bridge-model campaign's summary has no sentence yet.")
+        if b.get("alpha_sentence"):
+            ans.append("Alpha on its designs (paper's observable; criteria fixed before the fits): "
+                       + p.f("bridge.alpha", "/alpha_sentence", source=brel))
         claims.append(("bridge-model campaign", f"`{BRIDGE_SUMMARY}`", None))
     else:
         ans.append("The bridge-model campaign (wall bridges, constant-volume bridges, vibration; "

@@ -9,7 +9,8 @@ h the free-surface height above the outlet, m the mass in the silo, m0 = m at t 
 * "surface": the free-surface height loss h* = h_bed - h(t) (Fig. 7 as the text reads it; what
   the study fitted first). Ends at h_bed when the silo is empty.
 * "mass": the mass-equivalent height loss h_bed (1 - m/m0): the height the discharged mass
-  would take off a bed of constant section. Ends at h_bed.
+  would take off a bed of constant section. Ends at h_bed, or at h_bed (1 - m_end/m0) when more
+  than records.EMPTY_FRACTION of the mass stays stuck on the walls (wet walls).
 * "section": the free-surface loss h_bed - h(t) only while the surface is in the vertical
   section (h >= h_hopper, meta inputs.geometry.h_hopper_m; Fig. 1: H32 - H31 = 0.1 m): the
   part of the record the hopper's section change does not shape. Ends at h_bed - h_hopper
@@ -30,7 +31,7 @@ Fits (fracosc.fit with its profile-likelihood intervals; alpha <= 1):
 
 import numpy as np
 
-from . import fitting, paper
+from . import fitting, paper, records
 
 OBSERVABLES = ("surface", "mass", "section")
 OBSERVABLE_TEXT = {
@@ -100,6 +101,12 @@ def series(record, name, window="whole"):
     y_end = record.h_bed
     how = "emptied: h*(T) = h_bed" if complete else (
         "arched: partial up to the arrest" if record.blocked else "censored: partial to t_max")
+    stuck = float(record.mass[-1] / record.mass[0]) if record.residue else 0.0
+    if name == "mass" and stuck > records.EMPTY_FRACTION:
+        # more than 1 % of the mass stays stuck on the (wet) walls: the loss ends at the discharged
+        # fraction, and eq. (15) is imposed there, not at h_bed
+        y_end = record.h_bed * (1.0 - stuck)
+        how = f"emptied with {stuck:.1%} of the mass stuck on the walls: h*(T) = h_bed (1 - {stuck:.3f})"
     if name == "section":
         h_top = hopper_height(record)
         y_end = record.h_bed - h_top

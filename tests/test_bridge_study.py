@@ -186,3 +186,35 @@ def test_report_names_the_slowest_k1_record_of_any_design(tmp_path):
     text = bs.report(dict(bs.analyse(tmp_path / "bm", tmp_path / "tr"), **summary))
     text = text if isinstance(text, str) else "\n".join(text)
     assert "took 1.19 x its dry T_d (SW, c* 1)" in text
+
+
+def test_alpha_answers_follow_the_criteria():
+    """Alpha falls towards blockage: rank correlation with c*K < 0 at p < 0.05 over the emptied records and
+    the dry controls; the irregular seeds are apart when every one's 95 % upper bound is below every other
+    emptied seed's lower bound."""
+    def rec(design, x, alpha, seed, irregular=False, td=1.0, half=0.01):
+        case = f"bridge-model/{design}-{x}-s{seed}"
+        r = {"case": case, "design": design, "cstarK": x, "K": x / 0.75 if x else 0.0, "cstar": 0.75 if x else 0.0,
+             "T_d_s": td, "irregular_seed": irregular, "vib_gamma": 0.0, "T_d_over_dry": td}
+        f = {"success": True, "alpha": alpha, "intervals": {"alpha": {"lo2": alpha - half, "hi2": min(alpha + half, 1.0)}}}
+        return r, {case: {"fits": {"mass": {"whole": f}}}}
+    parts = ([rec("dry-V", 0.0, 1.0, s) for s in range(1, 4)] + [rec("VW", 1.0, 0.99, 1), rec("VW", 4.5, 0.9, 1)] +
+             [rec("VW", 10.5, a, s, irregular=True, td=4.0) for s, a in ((1, 0.7), (2, 0.6), (3, 0.8))])
+    rows = [r for r, _ in parts]
+    fits = {k: v for _, f in parts for k, v in f.items()}
+    b = bs.alpha_block(rows, fits)["VW"]
+    assert b["falls_towards_blockage"] is True and b["rank_alpha_cK"]["rho"] < 0 and b["rank_alpha_cK"]["n"] == 8
+    assert b["irregular_apart"] is True and b["calm_lowest_lo2"] == pytest.approx(0.89)
+    # one irregular seed at alpha 1 (interval reaching the others'): not apart
+    r, f = rec("VW", 10.5, 1.0, 4, irregular=True, td=4.0)
+    b2 = bs.alpha_block(rows + [r], fits | f)["VW"]
+    assert b2["irregular_apart"] is False
+    # alpha rising with c*K: no; VD with only its dry controls at one c*K: undefined
+    up = [(dict(r, case=r["case"] + "u"), {r["case"] + "u": {"fits": {"mass": {"whole": dict(
+        fits[r["case"]]["fits"]["mass"]["whole"], alpha=1.0 - fits[r["case"]]["fits"]["mass"]["whole"]["alpha"] + 0.5)}}}})
+          for r in rows if r["design"] == "VW"]
+    rows_up = [r for r in rows if r["design"] == "dry-V"] + [r for r, _ in up]
+    fits_up = fits | {k: v for _, f in up for k, v in f.items()}
+    assert bs.alpha_block(rows_up, fits_up)["VW"]["falls_towards_blockage"] is False
+    assert bs.alpha_block(rows, fits)["VD"]["falls_towards_blockage"] is None
+    assert "VW: alpha falls towards blockage: yes" in bs.alpha_sentence(bs.alpha_block(rows, fits))

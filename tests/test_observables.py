@@ -33,15 +33,15 @@ def height_of(v):
     return np.interp(v, volume(z), z)
 
 
-def write_record(folder, T=1.0, dt=0.01, arch_at=None, name="synthetic-hopper"):
-    """A constant-rate discharge emptying the bed in T s (or stopping at t = arch_at: an arch);
-    returns the read Record."""
+def write_record(folder, T=1.0, dt=0.01, arch_at=None, name="synthetic-hopper", residue=0.0, t_end=None):
+    """A constant-rate discharge emptying the bed in T s (or stopping at t = arch_at: an arch; or
+    leaving the fraction `residue` of the bed stuck at T, recorded to t_end); returns the read Record."""
     folder.mkdir(parents=True, exist_ok=True)
-    t = np.round(np.arange(0, T + dt / 2, dt), 10)
+    t = np.round(np.arange(0, (t_end or T) + dt / 2, dt), 10)
     v0 = float(volume(H_BED))
-    q = v0 / T                                          # constant volume rate (m^3/s)
+    q = v0 * (1 - residue) / T                          # constant volume rate (m^3/s)
     tt = np.minimum(t, arch_at) if arch_at else t
-    v = np.clip(v0 - q * tt, 0, None)
+    v = np.clip(v0 - q * tt, residue * v0, None)
     h = height_of(v)
     mass = RHO * v
     n = np.round(3000 * v / v0)
@@ -49,7 +49,8 @@ def write_record(folder, T=1.0, dt=0.01, arch_at=None, name="synthetic-hopper"):
                                                      for a, b, c, d in zip(t, h, mass, n)]
     (folder / "record.csv").write_text("\n".join(rows) + "\n")
     meta = {"case": name, "cstar": 0.0, "seed": 1, "h_bed_m": H_BED, "synthetic": True,
-            "T_d_s": None if arch_at else T, "blocked": bool(arch_at), "outcome": "arched" if arch_at else "empty",
+            "T_d_s": None if arch_at else T, "blocked": bool(arch_at),
+            "outcome": "arched" if arch_at else "empty-with-residue" if residue else "empty",
             "sim_end_s": float(t[-1]), "yade_version": "none", "git_commit": "none", "status": "complete",
             "inputs": {"geometry": {"outlet_w_m": B, "section_w_m": W, "h_hopper_m": H}}}
     (folder / "meta.json").write_text(json.dumps(meta))
@@ -70,6 +71,19 @@ def test_mass_equivalent_loss_of_a_constant_rate_discharge_is_linear(rec):
     f = observables.fit_series(fracosc, s, profile=False)
     assert f["success"] and f["alpha"] > 0.999
     assert f["beta"] < 0.01 and f["rmse"] < 1e-4
+
+
+def test_a_residue_on_the_walls_ends_the_mass_loss_at_the_discharged_fraction(tmp_path):
+    """11 % of the bed stuck on wet walls: the mass loss ends at 0.89 h_bed and eq. (15) is imposed there
+    (imposing h_bed, the fit would be refused); a residue within 1 % keeps h*(T) = h_bed."""
+    rec = write_record(tmp_path / "wet", T=2.0, residue=0.11, t_end=3.0)
+    assert rec.residue and rec.T == pytest.approx(2.0)
+    s = observables.series(rec, "mass")
+    assert s["complete"] and s["y_end"] == pytest.approx(0.89 * H_BED, rel=1e-6) and "stuck" in s["how"]
+    f = observables.fit_series(fracosc, s, profile=False)
+    assert f["success"] and f["alpha"] > 0.999                  # a straight line to its own end
+    few = write_record(tmp_path / "few", T=2.0, residue=0.005, t_end=3.0)
+    assert few.residue and observables.series(few, "mass")["y_end"] == H_BED
 
 
 def test_free_surface_loss_shows_the_hopper_speed_up(rec):
