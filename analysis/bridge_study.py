@@ -214,6 +214,12 @@ def _paper_fit(fits, case):
     return ((fits.get(case) or {}).get("fits") or {}).get(observables.PAPER_OBSERVABLE, {}).get("whole", {})
 
 
+def _rmse_rel(fits, row):
+    """rmse of the paper-observable fit over the series' final loss (a fraction of the bed height)."""
+    f = _paper_fit(fits, row["case"])
+    return f["rmse"] / f["y_end_m"] if f.get("rmse") is not None and f.get("y_end_m") else None
+
+
 def alpha_block(rows, fits, fracosc=None):
     """Per design of ALPHA_DESIGNS: the two alpha answers of the README's criteria on the paper's
     observable (mass, whole record), the per-cell alpha, the irregular seeds' alpha with their 95 %
@@ -259,7 +265,9 @@ def alpha_block(rows, fits, fracosc=None):
                        "irregular_apart": apart, "cells": cell_rows, "correlations": corrs,
                        "irregular": [{"case": r["case"], "cstarK": r["cstarK"], "T_d_over_dry": r["T_d_over_dry"],
                                       "alpha": _paper_fit(fits, r["case"]).get("alpha"), "lo2": bounds(r)[0],
-                                      "hi2": bounds(r)[1]} for r in irr],
+                                      "hi2": bounds(r)[1], "beta": _paper_fit(fits, r["case"]).get("beta"),
+                                      "rmse_rel": _rmse_rel(fits, r)} for r in irr],
+                       "calm_rmse_rel": spread([_rmse_rel(fits, r) for r in calm]),
                        "calm_lowest_lo2": min(lo_calm) if calm and None not in lo_calm else None}
     return out
 
@@ -461,11 +469,18 @@ def alpha_report(block):
     if irr:
         out += ["", "The irregular seeds' alpha with its 95 % profile interval, against the lowest lower 95 % bound of "
                 "the same design's emptied seeds that are not irregular:\n",
-                "| case | c*K | T_d/dry | alpha [95 %] | lowest 95 % bound of the others |", "|---|---|---|---|---|"]
+                "| case | c*K | T_d/dry | alpha [95 %] | beta* | rmse / h_bed | lowest 95 % bound of the others |",
+                "|---|---|---|---|---|---|---|"]
         for d, x in irr:
             out.append(f"| {x['case'].split('/', 1)[1]} | {x['cstarK']:g} | {_f(x['T_d_over_dry'])} | "
                        f"{_f(x['alpha'], '{:.3f}')} [{_f(x['lo2'], '{:.3f}')}, {_f(x['hi2'], '{:.3f}')}] | "
+                       f"{_f(x['beta'], '{:.3g}')} | {_f(x['rmse_rel'], '{:.3f}')} | "
                        f"{_f(block[d]['calm_lowest_lo2'], '{:.3f}')} |")
+        calm = [b["calm_rmse_rel"] for b in block.values() if b["calm_rmse_rel"]["n"]]
+        out.append("\nA large rmse / h_bed says eq. (8) does not follow the record's shape, whatever its alpha; "
+                   "the emptied seeds that are not irregular: rmse / h_bed " +
+                   ", ".join(f"{d} {_f(b['calm_rmse_rel']['median'], '{:.3f}')} (max {_f(b['calm_rmse_rel']['max'], '{:.3f}')})"
+                             for d, b in block.items() if b["calm_rmse_rel"]["n"]) + ".")
     return out
 
 
