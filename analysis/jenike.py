@@ -218,13 +218,19 @@ def critical_outlet(b, arched, level=0.68, grid=400):
     s_bounds = (math.log(1e-4 * span), math.log(10.0 * span))
     s_grid = np.linspace(*s_bounds, 60)
 
+    h = float(s_grid[1] - s_grid[0])
+
     def profile(b50):
-        vals = _nll_logistic(b50, s_grid, b, y)            # the whole s grid in one array operation
+        """(min over log s of the nll at b50, its log s): the s grid in one array operation, then the
+        vertex of the parabola through the three grid values around its minimum (one more evaluation)."""
+        vals = _nll_logistic(b50, s_grid, b, y)
         k = int(np.argmin(vals))
-        r = scipy.optimize.minimize_scalar(lambda ls: _nll_logistic(b50, ls, b, y),
-                                           bounds=(s_grid[max(k - 1, 0)], s_grid[min(k + 1, len(s_grid) - 1)]),
-                                           method="bounded")
-        return min(float(r.fun), float(vals[k])), float(r.x) if r.fun <= vals[k] else float(s_grid[k])
+        j = min(max(k, 1), len(s_grid) - 2)
+        curv = vals[j - 1] - 2.0 * vals[j] + vals[j + 1]
+        ls = s_grid[j] + (0.5 * h * (vals[j - 1] - vals[j + 1]) / curv if curv > 0 else 0.0)
+        ls = float(np.clip(ls, s_grid[j - 1], s_grid[j + 1]))
+        v = _nll_logistic(b50, ls, b, y)
+        return (v, ls) if v <= vals[k] else (float(vals[k]), float(s_grid[k]))
     b50s = np.linspace(b.min() - span, b.max() + span, grid)
     prof = np.array([profile(v)[0] for v in b50s])
     i = int(np.argmin(prof))
