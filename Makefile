@@ -94,7 +94,7 @@ PNG_ONLY       := $(if $(wildcard results/transition/*/snapshots.npz),fig_snapsh
 FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES),figures/$(f).png figures/$(f).pdf) \
                   $(foreach f,$(PNG_ONLY),figures/$(f).png)
 
-BRIDGE_OUTPUTS := results/bridge_model_summary.json results/bridge_model.md figures/fig_bridge_model_map.png
+BRIDGE_OUTPUTS := results/bridge_model_summary.json results/bridge_model.md figures/fig_bridge_model_map.png figures/fig_bridge_model_alpha.png
 FINDINGS := results/FINDINGS.md
 JENIKE_OUTPUTS := results/jenike_summary.json results/jenike.md figures/fig_jenike.png
 

@@ -94,7 +94,8 @@ def record_row(rec, folder, dry):
     """The study's measures of one record (dry: its design's dry_reference)."""
     meta = rec.meta
     design, vib = design_of(meta)
-    su = records.startup_and_steady(rec.t, rec.mass)
+    # steady rate over 10-90 % of the mass; of the mass that left when a residue stays on the walls
+    su = records.startup_and_steady(rec.t, rec.mass, last=0.9 * rec.discharged_fraction if rec.residue else 0.9)
     slow = records.slow_fraction(rec.t, rec.mass, dry["steady_rate_kg_s"] or 0.0)
     td = meta.get("T_d_s")
     row = {"case": f"{folder}/{rec.case}", "design": design, "vib_gamma": vib,
@@ -477,7 +478,8 @@ def alpha_report(block):
                        f"{_f(x['beta'], '{:.3g}')} | {_f(x['rmse_rel'], '{:.3f}')} | "
                        f"{_f(block[d]['calm_lowest_lo2'], '{:.3f}')} |")
         calm = [b["calm_rmse_rel"] for b in block.values() if b["calm_rmse_rel"]["n"]]
-        out.append("\nA large rmse / h_bed says eq. (8) does not follow the record's shape, whatever its alpha; "
+        out.append("\nfigures/fig_bridge_model_alpha.png draws them beside their fits. "
+                   "A large rmse / h_bed says eq. (8) does not follow the record's shape, whatever its alpha; "
                    "the emptied seeds that are not irregular: rmse / h_bed " +
                    ", ".join(f"{d} {_f(b['calm_rmse_rel']['median'], '{:.3f}')} (max {_f(b['calm_rmse_rel']['max'], '{:.3f}')})"
                              for d, b in block.items() if b["calm_rmse_rel"]["n"]) + ".")
@@ -536,7 +538,8 @@ def report(summary):
                    f"blockage, c = c_max); the slowest emptied K = 1 record of any design here took {top[0]:.2f} x its "
                    f"dry T_d ({top[1]}, c* {top[2]}).")
     out += ["", "## Intermittency per record (the new designs)\n",
-            "Start-up = time to 10 % of the mass against dry; steady = rate over 10-90 % of the mass against dry; slow = "
+            "Start-up = time to 10 % of the mass against dry; steady = rate over 10-90 % of the mass (of the mass that left, "
+            "when a residue stays on the walls) against dry; slow = "
             f"fraction of 0.05 s windows below {100 * records.SLOW_RATE:.0f} % of the dry rate with a restart after; "
             "stalls = no exit for >= 0.05 s, followed by a restart (the wait before the first exit is the start-up).\n",
             "| case | outcome | T_d (s) | T_d/dry | arrest (s) | start-up/dry | steady/dry | slow | stalls | CPU (s) |",
@@ -622,6 +625,40 @@ def figure(summary, path):
     tmp.replace(path)
 
 
+def alpha_fit_figure(summary, folders, fracosc, path, most=6):
+    """Fig. 7 for the irregular seeds: each one's mass-equivalent loss / its final value against t/T
+    beside its eq. (8) fit (fracosc.solve at the fitted alpha, beta*), and a dry control of the same
+    family, so that an alpha can be read beside how well eq. (8) follows the record."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    block = summary.get("alpha") or {}
+    fits = summary.get("fits") or {}
+    chosen = [x["case"] for b in block.values() for x in b["irregular"]][:most]
+    dry = [r["case"] for r in summary["records"] if r["design"] == "dry-V" and r["case"] in fits][:1]
+    cases = dry + chosen
+    fig, axes = plt.subplots(1, max(len(cases), 1), figsize=(2.6 * max(len(cases), 1), 3.0), sharey=True,
+                             squeeze=False)
+    for ax, case in zip(axes[0], cases):
+        folder, name = case.split("/", 1)
+        rec = records.read_case(Path(folders[folder]) / name)
+        s_, f = observables.series(rec, observables.PAPER_OBSERVABLE, "whole"), _paper_fit(fits, case)
+        ax.plot(s_["t"] / s_["t_end"], s_["y"] / s_["y_end"], ".", ms=2, c="0.3", label="DEM")
+        if f.get("success"):
+            curve = fracosc.solve(f["alpha"], f["beta"], N=400, T=1.0, h_end=1.0)
+            ax.plot(curve.t, curve.h, c="#e41a1c", lw=1.2, label=f"eq. (8): alpha {f['alpha']:.2f}")
+            ax.text(0.03, 0.93, f"rmse / end {f['rmse'] / f['y_end_m']:.3f}", transform=ax.transAxes, fontsize=7)
+        ax.set_title(f"{name}\nT = {rec.T:.2f} s", fontsize=7)
+        ax.set_xlabel("t / T")
+        ax.legend(fontsize=6, loc="lower right", frameon=False)
+    axes[0, 0].set_ylabel("mass loss / its final value")
+    fig.tight_layout()
+    tmp = Path(path).with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+
+
 def read_fits(path):
     """The 'fits' of an earlier summary (reused per record by input key), or None when absent or unreadable."""
     try:
@@ -667,6 +704,8 @@ def main(argv=None):
                                  json.dumps(summary, indent=1, sort_keys=True) + "\n")
     records.case_io.write_atomic(Path(a.results) / "bridge_model.md", report(summary))
     figure(summary, Path(a.figures) / "fig_bridge_model_map.png")
+    alpha_fit_figure(summary, {"bridge-model": a.bridge_model, "transition": a.transition}, fracosc,
+                     Path(a.figures) / "fig_bridge_model_alpha.png")
     print(f"bridge_study: {len(summary['records'])} records, {len(summary['cells'])} cells; verdicts: " +
           ", ".join(f"{v['hypothesis']} {v['verdict']}" for v in summary["verdicts"]))
     return 0

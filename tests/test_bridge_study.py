@@ -218,3 +218,15 @@ def test_alpha_answers_follow_the_criteria():
     assert bs.alpha_block(rows_up, fits_up)["VW"]["falls_towards_blockage"] is False
     assert bs.alpha_block(rows, fits)["VD"]["falls_towards_blockage"] is None
     assert "VW: alpha falls towards blockage: yes" in bs.alpha_sentence(bs.alpha_block(rows, fits))
+
+
+def test_steady_rate_of_a_record_with_a_wall_residue_is_over_the_mass_that_left(tmp_path):
+    """11 % of the mass stays on the walls: the 10-90 % steady rate is taken over the mass that left
+    (over the initial mass, 90 % is never reached and the rate was undefined)."""
+    from test_observables import write_record
+    rec = write_record(tmp_path / "wet", T=2.0, residue=0.11, t_end=3.0)
+    rate = 0.89 * rec.mass[0] / 2.0                         # constant rate of the synthetic discharge (kg/s)
+    assert records.startup_and_steady(rec.t, rec.mass)["steady_rate_kg_s"] is None
+    dry = {"T_d_s": 2.0, "t10_s": 0.2, "steady_rate_kg_s": rate}
+    row = bs.record_row(rec, "bridge-model", dry)
+    assert row["steady_over_dry"] == pytest.approx(1.0, rel=0.02) and row["T_d_over_dry"] == pytest.approx(1.0)
