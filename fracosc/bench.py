@@ -296,8 +296,10 @@ IDLE_PAIR_S = 0.063
 #: load 5-8), the fracosc fit test files 482 s wall under load 5-7 on 2 cores; after, make test
 #: 303 s, the median of four clean clones' CI runs with nothing else running (289, 302, 304 and 309 s,
 #: 576-580 tests on 2 xdist workers, the longest files first; 604 s with two DEM processes beside it),
-#: make test-fast 44 s (449 tests, one process, load 4); None: not measured
-TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 303.0),
+#: make test-fast 44 s (449 tests, one process, load 4); None: not measured. A later clean clone
+#: (584 tests) took 318 s idle on a day the 1e6 solve at (0.6, 2) took 2.2 s against 2.0 s: this
+#: VM's speed varies by about 10 % from day to day, so 300 s is not reliably met
+TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 318.0),
                "make test-fast": (530.0, 44.0)}
 
 
