@@ -280,8 +280,14 @@ def alpha_sentence(block):
     for d, b in block.items():
         c = b["rank_alpha_cK"]
         rho = "-" if c["rho"] is None else f"rho = {c['rho']:+.2f}, p = {c['p']:.2g}"
-        parts.append(f"{d}: alpha falls towards blockage: {word[b['falls_towards_blockage']]} ({rho}, n = {c['n']}); "
-                     f"tells the irregular seeds apart: {word[b['irregular_apart']] if b['irregular'] else 'no irregular seed'}")
+        text = (f"{d}: alpha falls towards blockage: {word[b['falls_towards_blockage']]} ({rho}, n = {c['n']}); "
+                f"tells the irregular seeds apart: {word[b['irregular_apart']] if b['irregular'] else 'no irregular seed'}")
+        miss = [x["rmse_rel"] for x in b["irregular"] if x["rmse_rel"] is not None]
+        if miss and b["calm_rmse_rel"]["n"]:
+            span = f"{100 * min(miss):.0f}" + ("" if round(100 * min(miss)) == round(100 * max(miss)) else f"-{100 * max(miss):.0f}")
+            text += (f" (their eq. (8) fits miss by an rmse of {span} % of the final "
+                     f"loss, the other emptied seeds' by {100 * b['calm_rmse_rel']['median']:.1f} %)")
+        parts.append(text)
     return "; ".join(parts) + "."
 
 
