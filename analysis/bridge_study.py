@@ -285,7 +285,7 @@ def alpha_sentence(block):
         miss = [x["rmse_rel"] for x in b["irregular"] if x["rmse_rel"] is not None]
         if miss and b["calm_rmse_rel"]["n"]:
             span = f"{100 * min(miss):.0f}" + ("" if round(100 * min(miss)) == round(100 * max(miss)) else f"-{100 * max(miss):.0f}")
-            text += (f" (their eq. (8) fits miss by an rmse of {span} % of the final "
+            text += (f" (their fits miss by an rmse of {span} % of the final "
                      f"loss, the other emptied seeds' by {100 * b['calm_rmse_rel']['median']:.1f} %)")
         parts.append(text)
     return "; ".join(parts) + "."
