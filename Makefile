@@ -7,6 +7,7 @@
 #   make transition  the multi-seed transition campaign (hours; resumes where it stopped)
 #   make bridge-model  the bridge-model campaign: wall bridges, constant-volume bridges, vibration (hours; resumes)
 #   make jenike-outlet  P(arch) against the outlet width at three c* K (Jenike vs DEM; hours; resumes)
+#   make jenike-shear   the shear series Jenike's side reads, JOBS at a time (part of jenike-outlet; resumes)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #   make slurm-test     install slurm-wlm + munge, run the sweep through a local one-node Slurm cluster
@@ -150,15 +151,23 @@ bridge-model: $(SETUP_STAMP)
 # (the scene's dry wall; about 3 x 3 min each).
 JENIKE_LOADS := --preshear-kg 0.183 0.367 0.55
 JENIKE_WALL  := --loads 0.183 0.367 0.55 --box-mm 60 --travel-mm 10 --v-mm-s 5 --height-mm 30
+# The shear series are independent (one tag each, one test at a time inside a series): `jenike-shear`
+# runs JOBS of them side by side, so both cores work (the outlet sweep first, never beside them).
+JENIKE_K     := 10 15 20
+JENIKE_SHEAR := jenike-loci-dry $(addprefix jenike-loci-K,$(JENIKE_K)) jenike-wall-dry $(addprefix jenike-wall-K,$(JENIKE_K))
 jenike-outlet: $(SETUP_STAMP)
 	$(PY) yade_scripts/sweep.py run yade_scripts/tables/jenike-outlet.table --out results/jenike-outlet --workers $(JOBS)
+	$(MAKE) -j$(JOBS) jenike-shear
+.PHONY: jenike-shear $(JENIKE_SHEAR)
+jenike-shear: $(JENIKE_SHEAR)
+jenike-loci-dry: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry --cstar 0 $(JENIKE_LOADS)
-	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K15 --cstar 0.75 --force-factor 15 $(JENIKE_LOADS)
-	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K10 --cstar 0.75 --force-factor 10 $(JENIKE_LOADS)
-	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K20 --cstar 0.75 --force-factor 20 $(JENIKE_LOADS)
+$(addprefix jenike-loci-K,$(JENIKE_K)): jenike-loci-K%: $(SETUP_STAMP)
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K$* --cstar 0.75 --force-factor $* $(JENIKE_LOADS)
+jenike-wall-dry: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py run --tag jenike-wall --cstar 0 --wall-plate $(JENIKE_WALL)
-	for K in 10 15 20; do $(PY) yade_scripts/calibration.py run --tag jenike-wall-K$$K --cstar 0.75 --force-factor $$K \
-	  --wall-plate $(JENIKE_WALL) || exit 1; done
+$(addprefix jenike-wall-K,$(JENIKE_K)): jenike-wall-K%: $(SETUP_STAMP)
+	$(PY) yade_scripts/calibration.py run --tag jenike-wall-K$* --cstar 0.75 --force-factor $* --wall-plate $(JENIKE_WALL)
 
 # --- tests and benchmarks ------------------------------------------------------
 # The suite on JOBS pytest-xdist workers, a test file per worker at a time (--dist loadfile: a file's
