@@ -29,7 +29,7 @@ import numpy as np
 
 from . import fitting, observables, paper, records
 from .fitting import clean
-from .transition import arrest_time, clopper_pearson, spread
+from .transition import arrest_time, clopper_pearson, read_cache, spread
 
 DESIGNS = ("SD", "SW", "VD", "VW")
 LAW_LETTER = {"scholtes": "S", "viscel-cap": "V"}
@@ -665,15 +665,6 @@ def alpha_fit_figure(summary, folders, fracosc, path, most=6):
     tmp.replace(path)
 
 
-def read_fits(path):
-    """The 'fits' of an earlier summary (reused per record by input key), or None when absent or unreadable."""
-    try:
-        fits = json.loads(Path(path).read_text()).get("fits")
-    except (OSError, ValueError, AttributeError):
-        return None
-    return fits if isinstance(fits, dict) else None
-
-
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m analysis.bridge_study", description=__doc__.split("\n")[0])
     p.add_argument("--bridge-model", default="results/bridge-model")
@@ -697,7 +688,7 @@ def main(argv=None):
         if fracosc is None:
             print(f"bridge_study: no alpha fits: {why}", file=sys.stderr)
             return 2
-        cache = read_fits(Path(a.results) / "bridge_model_summary.json")
+        cache = read_cache(Path(a.results) / "bridge_model_summary.json")     # the transition study's reader
     summary = clean(analyse(a.bridge_model, a.transition, fracosc, cache, progress=lambda m: print(m, flush=True)))
     if a.plan:
         plan = band_plan(summary["records"], summary["cells"], planned_cases(Path(a.plan).parent, skip=a.plan))
