@@ -8,6 +8,7 @@
 #   make bridge-model  the bridge-model campaign: wall bridges, constant-volume bridges, vibration (hours; resumes)
 #   make jenike-outlet  P(arch) against the outlet width at three c* K (Jenike vs DEM; hours; resumes)
 #   make jenike-shear   the shear series Jenike's side reads, JOBS at a time (part of jenike-outlet; resumes)
+#   make jenike-known   the cohesionless known answer on packing seeds 2-5 (about 4 h of CPU; resumes)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #   make slurm-test     install slurm-wlm + munge, run the sweep through a local one-node Slurm cluster
@@ -44,7 +45,7 @@ RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 all: figures
 
 help:
-	@sed -n '2,14p' Makefile
+	@sed -n '2,15p' Makefile
 
 # --- setup: idempotent; installs only what is missing -------------------------
 # Debian's yade (+ its python3-numpy/scipy) through apt-get; the project's own tools
@@ -158,6 +159,18 @@ JENIKE_SHEAR := jenike-loci-dry $(addprefix jenike-loci-K,$(JENIKE_K)) jenike-wa
 jenike-outlet: $(SETUP_STAMP)
 	$(PY) yade_scripts/sweep.py run yade_scripts/tables/jenike-outlet.table --out results/jenike-outlet --workers $(JOBS)
 	$(MAKE) -j$(JOBS) jenike-shear
+# The known answer with the packing as the replicate: seeds 2-5 of the cohesionless packing (seed 1 is the
+# jenike-dry and low-dry series), each a yield-locus series and a direct-shear peak series in the same box at
+# the same stresses (about 55 min of CPU a seed); analysis/jenike_study.py pools <tag>-s<N> with <tag>.
+JENIKE_SEEDS := 2 3 4 5
+JENIKE_LOW   := --box-mm 60 --height-mm 30 --travel-mm 10 --v-mm-s 5 --loads 0.183 0.367 0.55
+JENIKE_KNOWN := $(addprefix jenike-known-s,$(JENIKE_SEEDS))
+.PHONY: jenike-known $(JENIKE_KNOWN)
+jenike-known: $(JENIKE_KNOWN)
+	$(PY) yade_scripts/calibration.py summarize
+$(JENIKE_KNOWN): jenike-known-s%: $(SETUP_STAMP)
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry-s$* --cstar 0 --seed $* $(JENIKE_LOADS)
+	$(PY) yade_scripts/calibration.py run --tag low-dry-s$* --cstar 0 --seed $* $(JENIKE_LOW)
 .PHONY: jenike-shear $(JENIKE_SHEAR)
 jenike-shear: $(JENIKE_SHEAR)
 jenike-loci-dry: $(SETUP_STAMP)

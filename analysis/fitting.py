@@ -162,6 +162,8 @@ def regime_sure(fracosc, fit, k=2.0):
 #: how far an early-warning fit may move in a refit under another numeric environment (numpy,
 #: scipy, BLAS): alpha by 0.02, its se by 60 % (measured: a 10 % mass fit's alpha se 0.041 -> 0.064;
 #: the Fig. 7 fits agree to 1e-6). A verdict that changes within it is reported as fragile.
+#: At the bound alpha = 1 the se is not held to it: there it moved 6x on another CPU (0.094 ->
+#: 0.015) with alpha and the verdict unchanged.
 EW_TOLERANCE = {"alpha": 0.02, "alpha_se_rel": 0.6}
 
 

@@ -1,8 +1,8 @@
 """Jenike's design rule against the DEM silo: flow functions from the virtual shear tests, b_crit(c* K).
 
 Reads the yield-locus tests (yade_scripts/calibration.py yield-loci) under results/shear/jenike-*/:
-one material per <tag>/cstar-<c>/ folder, one yield locus per pre-<P>kg/ folder, one failure point per
-load-<L>kg/meta.json. Writes results/jenike_summary.json (compute), results/jenike.md and
+one material per <tag>/cstar-<c>/ folder (the packing seeds <tag>-s<N> of one box side pooled into one), one
+yield locus per pre-<P>kg/ folder, one failure point per load-<L>kg/meta.json. Writes results/jenike_summary.json (compute), results/jenike.md and
 figures/fig_jenike.png (render, from the summary only):
 
 * per locus: sigma_pre, tau_pre and the failure points (normal stresses include the weight of the
@@ -19,10 +19,14 @@ none was run, the contact's wall friction (params' phi_w of the record); the bul
 Run: python3 -m analysis.jenike_study [--shear results/shear] [--results results]
 """
 import argparse
+import dataclasses
 import json
 import math
+import re
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from . import figures, jenike, silo_theory
 from .fitting import clean
@@ -36,6 +40,13 @@ DRY_SILO_RECORD = "results/transition/K1-c0.00-s1/meta.json"
 OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
+#: a series tag's packing-seed suffix: jenike-dry-s2 is seed 2 of the material jenike-dry
+SEED_SUFFIX = re.compile(r"-s(\d+)$")
+
+
+def base_tag(tag):
+    """The material's tag without its packing-seed suffix (jenike-dry-s2 -> jenike-dry)."""
+    return SEED_SUFFIX.sub("", tag)
 
 
 def load_material(folder):
@@ -147,13 +158,76 @@ def dry_bulk_density(path=DRY_SILO_RECORD):
     return m["mass_total_kg"] / volume
 
 
-def peak_friction(shear):
-    """The peak and residual Mohr-Coulomb fits of the direct-shear series PEAK_SERIES
-    (results/shear/summary.json): (peak, residual), or (None, None)."""
-    for s in json.loads((Path(shear) / "summary.json").read_text())["series"]:
-        if s["tag"] == PEAK_SERIES and s["cstar"] == 0.0 and "peak" in s:
-            return s["peak"], s.get("residual")
-    return None, None
+def peak_friction(shear, box_m=None):
+    """The peak and residual Mohr-Coulomb fits of the dry direct-shear series PEAK_SERIES (results/shear/
+    summary.json) in the box of side box_m (m; PEAK_SERIES-b<mm> for another box than its own), its seeds
+    (-s<N>) pooled: (peak, residual, [tags]), or (None, None, []). One series: its own fits; several: one
+    line through all their points (phi_deg, phi_se_deg, c_Pa, c_se_Pa, n)."""
+    names = {PEAK_SERIES} | ({f"{PEAK_SERIES}-b{box_m * 1000:g}"} if box_m else set())
+    series = [s for s in json.loads((Path(shear) / "summary.json").read_text())["series"]
+              if base_tag(s["tag"]) in names and s["cstar"] == 0.0 and "peak" in s
+              and (box_m is None or s.get("box_m", box_m) == box_m)]
+    if len(series) <= 1:
+        return (series[0]["peak"], series[0].get("residual"), [series[0]["tag"]]) if series else (None, None, [])
+    fits = []
+    for at in ("at_peak", "residual"):
+        pts = [(p[f"sigma_n_{at}_Pa"] + (p.get("sigma_overburden_Pa") or 0.0),
+                p["tau_peak_Pa" if at == "at_peak" else "tau_residual_Pa"]) for s in series for p in s["points"]]
+        c, mu, rss, xtx_inv = jenike.line_fit([a for a, _ in pts], [b for _, b in pts])
+        s2 = rss / (len(pts) - 2)
+        fits.append({"phi_deg": math.degrees(math.atan(mu)),
+                     "phi_se_deg": math.degrees(math.sqrt(s2 * xtx_inv[1, 1]) / (1.0 + mu * mu)),
+                     "c_Pa": c, "c_se_Pa": math.sqrt(s2 * xtx_inv[0, 0]), "n": len(pts)})
+    return fits[0], fits[1], sorted(s["tag"] for s in series)
+
+
+def load_materials(shear):
+    """[(info, [YieldLocus])] of every material under <shear>/jenike-*/cstar-*/: the seeds of a material
+    (tags <tag>-s<N>, one box side) pooled, their loci labelled s<seed> <pre-...> when there are several:
+    (info with "seeds", loci, the seed of each locus)."""
+    groups = {}
+    for folder in sorted(Path(shear).glob("jenike-*/cstar-*")):
+        info, loci = load_material(folder)
+        if loci:
+            key = (base_tag(info["tag"]), folder.name, info["box_m"])
+            groups.setdefault(key, []).append((info, loci))
+    out = []
+    for (tag, _, _), members in sorted(groups.items()):
+        members.sort(key=lambda m: m[0]["seed"])
+        info = {**members[0][0], "tag": tag, "seeds": [i["seed"] for i, _ in members]}
+        relabel = (lambda i, L: dataclasses.replace(L, label=f"s{i['seed']} {L.label}")) if len(members) > 1 \
+            else (lambda i, L: L)
+        out.append((info, [relabel(i, L) for i, loci in members for L in loci],
+                    [i["seed"] for i, loci in members for _ in loci]))
+    return out
+
+
+def weighted_mean(values, ses, floor=0.1):
+    """(mean weighted by 1/se^2 (se floored at `floor`), its se scaled by the Birge ratio when that is
+    above 1 (scatter the errors do not hold), the Birge ratio)."""
+    w = [1.0 / max(se, floor) ** 2 for se in ses]
+    mean = sum(wi * v for wi, v in zip(w, values)) / sum(w)
+    birge = math.sqrt(sum(wi * (v - mean) ** 2 for wi, v in zip(w, values)) / (len(w) - 1)) if len(w) > 1 else 1.0
+    return mean, max(1.0, birge) / math.sqrt(sum(w)), birge
+
+
+def seeds_flow_function(results, locus_seed):
+    """The flow function of a material run on several packing seeds: the mean of each seed's own
+    (jenike.flow_function), so that the packing, not the locus, is the replicate; its covariance the
+    larger (by trace) of the seeds' scatter / n and the mean of their covariances / n. None when a seed
+    has no flow function."""
+    seeds = sorted(set(locus_seed))
+    per = [jenike.flow_function([r for r, s_ in zip(results, locus_seed) if s_ == seed]) for seed in seeds]
+    if any(f is None for f in per):
+        return None
+    n = len(per)
+    coef = np.array([[f["sigma_c0"], f["a"]] for f in per])
+    within = sum(np.array(f["cov"]) for f in per) / n / n
+    between = np.cov(coef.T) / n
+    cov = between if np.trace(between) > np.trace(within) else within
+    return {"sigma_c0": float(coef[:, 0].mean()), "a": float(coef[:, 1].mean()), "cov": cov.tolist(),
+            "n": sum(f["n"] for f in per), "ff_c": [x for f in per for x in f["ff_c"]],
+            "per_seed": [{"seed": seed, "sigma_c0": f["sigma_c0"], "a": f["a"]} for seed, f in zip(seeds, per)]}
 
 
 
@@ -164,27 +238,29 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     rho_b = dry_bulk_density(silo_record)
     geom = silo_theory.Geometry()
     materials = []
-    for folder in sorted(Path(shear).glob("jenike-*/cstar-*")):
-        info, loci = load_material(folder)
-        if not loci:
-            continue
+    for info, loci, locus_seed in load_materials(shear):
         results, s2, dof = jenike.analyse_loci(loci)
-        ff = jenike.flow_function(results)
+        several = len(info["seeds"]) > 1
+        ff = seeds_flow_function(results, locus_seed) if several else jenike.flow_function(results)
         entry = {**info, "pooled_residual_sd_Pa": math.sqrt(s2) if math.isfinite(s2) else None, "dof": dof,
                  "loci": [{"label": L.label, "sigma_pre_Pa": L.sigma_pre, "tau_pre_Pa": L.tau_pre,
                            "tau_pre_se_Pa": L.tau_pre_se, "sigma_Pa": list(L.sigma), "tau_Pa": list(L.tau),
                            "ok": r.ok, "values": r.values, "se": r.se} for L, r in zip(loci, results)],
                  "flow_function": ff}
-        ok = [r for r in results if r.ok]
-        if ok:
-            # weighted mean of the loci's delta; its se scaled by the Birge ratio when the loci disagree
-            # by more than their errors (scatter between loci the within-locus errors do not hold)
-            w = [1.0 / max(r.se.get("delta_deg", 0.0), 0.1) ** 2 for r in ok]
-            delta = sum(wi * r.values["delta_deg"] for wi, r in zip(w, ok)) / sum(w)
-            chi2 = sum(wi * (r.values["delta_deg"] - delta) ** 2 for wi, r in zip(w, ok))
-            birge = math.sqrt(chi2 / (len(ok) - 1)) if len(ok) > 1 else 1.0
-            entry["delta_deg"], entry["delta_se_deg"] = delta, max(1.0, birge) / math.sqrt(sum(w))
-            entry["delta_birge_ratio"] = birge
+        # delta: the weighted mean of the loci's (per seed), its se scaled by the Birge ratio when they
+        # disagree by more than their errors; over several seeds the seeds' means combined the same way
+        per_seed = []
+        for seed in info["seeds"]:
+            ok = [r for r, s_ in zip(results, locus_seed) if s_ == seed and r.ok]
+            if ok:
+                per_seed.append(weighted_mean([r.values["delta_deg"] for r in ok],
+                                              [r.se.get("delta_deg", 0.0) for r in ok]))
+        if per_seed:
+            delta, se, birge = per_seed[0] if len(per_seed) == 1 else \
+                weighted_mean([d for d, _, _ in per_seed], [e for _, e, _ in per_seed])
+            entry["delta_deg"], entry["delta_se_deg"], entry["delta_birge_ratio"] = delta, se, birge
+            if several:
+                entry["delta_per_seed_deg"] = [d for d, _, _ in per_seed]
         wall = wall_friction(shear, info["cstar"], info["K"])      # the scene's design: dry walls
         entry["wall"] = wall
         entry["phi_x_deg"] = wall["phi_x_deg"] if wall else info["phi_w_deg"]
@@ -194,12 +270,15 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                                             geom.theta_deg, geom.b_outlet)
         materials.append(entry)
     known = None
-    peak, residual = peak_friction(shear)
-    dry = [m for m in materials if m["cstar_K"] == 0.0 and "delta_deg" in m]
+    # the cohesionless material with the most seeds (then the largest box) answers the known case
+    dry = sorted((m for m in materials if m["cstar_K"] == 0.0 and "delta_deg" in m),
+                 key=lambda m: (-len(m["seeds"]), -m["box_m"]))
+    peak, residual, peak_tags = peak_friction(shear, dry[0]["box_m"]) if dry else (None, None, [])
     if dry and peak:
         m = dry[0]
         sc = [(lc["values"]["sigma_c"], lc["se"].get("sigma_c", math.inf)) for lc in m["loci"] if lc["ok"]]
-        known = {"material": f"{m['tag']}/c*={m['cstar']:g}", "peak_series": PEAK_SERIES,
+        known = {"material": f"{m['tag']}/c*={m['cstar']:g}", "peak_series": ", ".join(peak_tags),
+                 "seeds": m["seeds"], "box_m": m["box_m"],
                  "peak_phi_deg": peak["phi_deg"], "peak_phi_se_deg": peak["phi_se_deg"],
                  "delta_deg": m["delta_deg"], "delta_se_deg": m["delta_se_deg"],
                  "d_delta_deg": m["delta_deg"] - peak["phi_deg"],
@@ -230,16 +309,18 @@ def report(summary):
     out = ["# Jenike's flow properties of the DEM material and his b_crit", "",
            "Generated by `python3 -m analysis.jenike_study` from the yield-locus tests under `results/shear/jenike-*`"
            " (`yade_scripts/calibration.py yield-loci`: pre-shear at the consolidation load, then shear to failure"
-           " at 0.25, 0.5, 0.75 of it; 60 mm box). Stresses in Pa; +- one standard error (Monte Carlo, pooled"
-           " residual variance of the loci of a material). The tests of one material share one packing (one"
-           " seed), and those of a locus one pre-shear: the errors hold the scatter about each locus's line, not"
-           " the scatter between packings, which replicate seeds would measure.", ""]
+           " at 0.25, 0.5, 0.75 of it). Stresses in Pa; +- one standard error (Monte Carlo, pooled"
+           " residual variance of the loci of a material). The tests of a locus share one pre-shear. A material"
+           " run on one packing seed holds only the scatter about each locus's line; for one run on several (tags"
+           " <tag>-s<N>) the packing is the replicate: delta and the flow function are the means of the seeds'"
+           " own, with errors that hold the scatter between packings.", ""]
     k = summary["known_answer"]
     if k:
         out += ["## The procedure on a material with a known answer (cohesionless packing)", "",
                 f"- delta = {k['delta_deg']:.1f} +- {k['delta_se_deg']:.1f} deg against the peak friction angle "
                 f"{k['peak_phi_deg']:.1f} +- {k['peak_phi_se_deg']:.1f} deg of the direct-shear series "
-                f"`{k['peak_series']}` (same box, loads and packing seed): difference {k['d_delta_deg']:+.1f} deg, "
+                f"`{k['peak_series']}` (the same {k['box_m'] * 1000:g} mm box and loads; packing seeds "
+                f"{', '.join(str(x) for x in k['seeds'])}): difference {k['d_delta_deg']:+.1f} deg, "
                 f"criterion |d| <= {summary['tolerances']['delta_deg']:g} deg: "
                 f"**{'met' if k['delta_ok'] else 'not met'}**.",
                 (f"- Beside the criterion: against the residual (steady-state) friction angle of the same series, "
@@ -251,7 +332,9 @@ def report(summary):
                 f"within +-{summary['tolerances']['sigma_c_se']:g}): **{'met' if k['sigma_c_ok'] else 'not met'}**.",
                 ""]
     for m in summary["materials"]:
-        out += [f"## {m['tag']}, c* = {m['cstar']:g}, K = {m['K']:g} (c* K = {m['cstar_K']:g}), law {m['law']}", "",
+        seeds = f", seeds {', '.join(str(x) for x in m['seeds'])} pooled" if len(m["seeds"]) > 1 else ""
+        out += [f"## {m['tag']}, c* = {m['cstar']:g}, K = {m['K']:g} (c* K = {m['cstar_K']:g}), law {m['law']}, "
+                f"{m['box_m'] * 1000:g} mm box{seeds}", "",
                 f"Pooled residual sd of the yield-locus fits {_f(m['pooled_residual_sd_Pa'])} Pa ({m['dof']} dof).", "",
                 "| locus | sigma_pre | tau_pre | c | phi_i (deg) | sigma_1 | sigma_c | delta (deg) | steady point |",
                 "|---|---|---|---|---|---|---|---|---|"]

@@ -94,6 +94,10 @@ def test_a_refit_from_scratch_gives_the_committed_fits(case):
             assert got.get("alpha") == want.get("alpha"), where
             continue
         assert abs(got["alpha"] - want["alpha"]) <= tol["alpha"], where
-        assert abs(got["alpha_se"] - want["alpha_se"]) <= tol["alpha_se_rel"] * want["alpha_se"], where
+        # at the bound alpha = 1 the linearised se comes from a one-sided Jacobian along a flat
+        # valley: on another CPU it moved 6x (0.094 -> 0.015, cstar-0.8 mass/time 25 %) while
+        # alpha and the verdict ('mass flow', not sure) stayed; regime_fragile ignores it there too
+        if max(got["alpha"], want["alpha"]) < 1.0 - fitting.ALPHA_BOUND_TOL:
+            assert abs(got["alpha_se"] - want["alpha_se"]) <= tol["alpha_se_rel"] * want["alpha_se"], where
         if not (got["regime_fragile"] or want.get("regime_fragile")):
             assert (got["regime"], got["regime_sure"]) == (want["regime"], want["regime_sure"]), where

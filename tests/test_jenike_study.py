@@ -8,7 +8,7 @@ import pytest
 from analysis import jenike_study
 
 
-def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), box=0.06, steady=0.95):
+def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), box=0.06, steady=0.95, seed=1):
     """Yield-locus records of a Mohr-Coulomb material tau = c + tan(phi) sigma (steady point 5 % below)."""
     mu = math.tan(math.radians(phi_deg))
     for pre in pres:
@@ -17,7 +17,7 @@ def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), 
             s = f * s_pre
             d = root / tag / f"cstar-{cstar:g}" / f"pre-{pre:g}kg" / f"load-{round(f * pre, 4):g}kg"
             d.mkdir(parents=True)
-            meta = {"status": "complete", "cstar": cstar, "box_m": box, "seed": 1, "sigma_overburden_Pa": 0.0,
+            meta = {"status": "complete", "cstar": cstar, "box_m": box, "seed": seed, "sigma_overburden_Pa": 0.0,
                     "sigma_n_at_peak_Pa": s, "tau_peak_Pa": c + mu * s,
                     "preshear": {"sigma_n_steady_Pa": s_pre, "tau_steady_Pa": steady * (c + mu * s_pre),
                                  "tau_steady_se_Pa": 20.0},
@@ -118,3 +118,63 @@ def test_dem_critical_outlet_from_silo_records(shear, tmp_path):
     f = cell["fit"]
     assert 0.035 < f["lo"] < f["b50"] < f["hi"] < 0.06
     assert "| 11.25 | 0.035: 5/5, 0.05: 2/5, 0.06: 0/5 |" in (tmp_path / "jenike.md").read_text()
+
+
+def test_seeds_of_a_material_are_pooled_for_the_known_answer(shear, tmp_path):
+    """Three packing seeds of a 100 mm dry material (tags -s1..-s3, friction 38, 40, 42 deg) make one
+    material of 9 loci; the known answer takes it (most seeds) against the pooled peak line of the
+    same box's direct-shear seeds, not the 60 mm series; the scatter between seeds widens delta's se."""
+    root, silo = shear
+    _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 30.0, steady=1.0)
+    series = [{"tag": "low-dry", "cstar": 0.0, "box_m": 0.06, "peak": {"phi_deg": 30.0, "phi_se_deg": 1.0}}]
+    pres = (0.508, 1.019, 1.528)
+    for seed, phi in ((1, 38.0), (2, 40.0), (3, 42.0)):
+        _write_material(root, f"jenike-dry-b100-s{seed}", 0.0, 0.0, 0.0, phi, pres=pres, box=0.1, steady=1.0,
+                        seed=seed)
+        mu = math.tan(math.radians(phi))
+        pts = [{"sigma_n_at_peak_Pa": s_, "tau_peak_Pa": mu * s_, "sigma_n_residual_Pa": s_,
+                "tau_residual_Pa": 0.9 * mu * s_, "sigma_overburden_Pa": 0.0} for s_ in (500.0, 1000.0, 1500.0)]
+        series.append({"tag": f"low-dry-b100-s{seed}", "cstar": 0.0, "box_m": 0.1, "points": pts,
+                       "peak": {"phi_deg": phi, "phi_se_deg": 0.0}})
+    (root / "summary.json").write_text(json.dumps({"series": series}))
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                              "--figures", str(tmp_path), "--outlet-folders"]) == 0
+    summary = json.loads((tmp_path / "jenike_summary.json").read_text())
+    pooled = next(m for m in summary["materials"] if m["tag"] == "jenike-dry-b100")
+    assert pooled["seeds"] == [1, 2, 3] and len(pooled["loci"]) == 9 and pooled["loci"][0]["label"].startswith("s1 pre-")
+    assert [m["tag"] for m in summary["materials"]] == ["jenike-dry", "jenike-dry-b100"]
+    k = summary["known_answer"]
+    assert k["material"] == "jenike-dry-b100/c*=0" and k["seeds"] == [1, 2, 3] and k["box_m"] == 0.1
+    assert k["peak_series"] == "low-dry-b100-s1, low-dry-b100-s2, low-dry-b100-s3"
+    mean_mu = sum(math.tan(math.radians(p)) for p in (38.0, 40.0, 42.0)) / 3
+    assert k["peak_phi_deg"] == pytest.approx(math.degrees(math.atan(mean_mu)), abs=1e-9)
+    assert k["peak_phi_se_deg"] > 0.5                   # the seeds' scatter, not the 0 of each series
+    assert abs(k["d_delta_deg"]) < 0.5 and k["delta_ok"]
+    # the packing is the replicate: delta's se is that of 3 seed means (sd 2 deg / sqrt 3), not of 9 loci
+    assert pooled["delta_per_seed_deg"] == pytest.approx([38.0, 40.0, 42.0], abs=0.05)
+    assert pooled["delta_se_deg"] == pytest.approx(2.0 / math.sqrt(3.0), rel=0.05)
+    ff = pooled["flow_function"]
+    assert [p["seed"] for p in ff["per_seed"]] == [1, 2, 3] and ff["n"] == 9
+    assert ff["sigma_c0"] == pytest.approx(0.0, abs=1e-6) and ff["a"] == pytest.approx(0.0, abs=1e-9)
+    assert "jenike-dry-b100, c* = 0, K = 0 (c* K = 0), law hertz, 100 mm box, seeds 1, 2, 3 pooled" in \
+        (tmp_path / "jenike.md").read_text()
+
+
+def test_a_pooled_flow_function_carries_the_scatter_between_seeds(shear, tmp_path):
+    """Seeds of a wet material with cohesion 100, 150, 200 Pa: sigma_c0 is the mean of the seeds' and its
+    se their scatter over sqrt 3 (each seed's own fit is exact, so only the packings differ)."""
+    root, silo = shear
+    for seed, c in ((1, 100.0), (2, 150.0), (3, 200.0)):
+        _write_material(root, f"jenike-wet-s{seed}", 0.75, 14.0, c, 38.0, seed=seed)
+    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                       "--figures", str(tmp_path), "--outlet-folders"])
+    (wet,) = json.loads((tmp_path / "jenike_summary.json").read_text())["materials"]
+    k = 2 * math.cos(math.radians(38.0)) / (1 - math.sin(math.radians(38.0)))     # sigma_c per Pa of c
+    ff = wet["flow_function"]
+    assert wet["seeds"] == [1, 2, 3] and ff["sigma_c0"] == pytest.approx(150.0 * k, rel=1e-6)
+    assert math.sqrt(ff["cov"][0][0]) == pytest.approx(50.0 * k / math.sqrt(3.0), rel=1e-6)
+    assert wet["b_crit"]["b_crit"] == pytest.approx(150.0 * k / (wet_rho(tmp_path) * 9.81), rel=0.05)
+
+
+def wet_rho(tmp_path):
+    return json.loads((tmp_path / "jenike_summary.json").read_text())["assumed"]["rho_b_kg_m3"]

@@ -93,7 +93,8 @@ def test_render_real_series(run):
     R, B = a[..., 0], a[..., 2]
     sphere = (a.max(axis=-1) - a.min(axis=-1) > 40)
     sphere[:, int(W * 0.7):] = False
-    blue, warm = sphere & (B - R > 60), sphere & (R - B > 20)
+    # (the lighting desaturates the map: spheres at rest render with B - R of 41-74, not the map's 133)
+    blue, warm = sphere & (B - R > 30), sphere & (R - B > 20)
     assert blue.sum() > 20 and warm.sum() > 20, (blue.sum(), warm.sum())
     assert np.nonzero(warm)[0].mean() > np.nonzero(blue)[0].mean() + 5       # image rows grow downwards
 
