@@ -6,10 +6,13 @@ its log tail and the run exits 1; without Slurm, or with its controller down, on
 comes before any case starts. Needs root, slurm-wlm and munge (`make slurm-test` installs them)."""
 import json
 import os
+import re
 import shutil
+import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import psutil
 import pytest
@@ -188,11 +191,17 @@ def test_no_slurm_or_controller_down_fails_before_any_case(cluster, tmp_path):
         "sweep.py: error: --slurm: sbatch, squeue, scancel, sinfo not found on PATH: Slurm is not installed "
         "here (Debian: apt-get install slurm-client; on a cluster: load its module)"]
 
-    cluster_cmd("stop")
-    try:
-        rc, stdout, stderr = finish(sweep(table, tmp_path / "out2", cluster, *SLURM_ARGS))
-    finally:
-        cluster_cmd("start")
+    # a controller that does not answer, as a stopped slurmctld looks to a client: the cluster's own
+    # configuration pointed at a port nothing listens on (MessageTimeout 2 s: sinfo gives up after about
+    # 1 s instead of 9, and the cluster need not be stopped and restarted)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    dead = tmp_path / "dead.conf"
+    conf = re.sub(r"^SlurmctldPort=\d+$", f"SlurmctldPort={port}", Path(cluster["SLURM_CONF"]).read_text(), flags=re.M)
+    assert f"SlurmctldPort={port}" in conf
+    dead.write_text(conf + "MessageTimeout=2\n")
+    rc, stdout, stderr = finish(sweep(table, tmp_path / "out2", dict(cluster, SLURM_CONF=str(dead)), *SLURM_ARGS))
     assert rc == 1 and stdout == "" and not (tmp_path / "out2").exists()
     assert len(stderr.splitlines()) == 1, stderr
     assert stderr.startswith("sweep.py: error: --slurm: the Slurm controller does not answer (sinfo: ")
