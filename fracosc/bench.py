@@ -298,9 +298,13 @@ IDLE_PAIR_S = 0.063
 #: 576-580 tests on 2 xdist workers, the longest files first; 604 s with two DEM processes beside it),
 #: make test-fast 44 s (449 tests, one process, load 4); None: not measured. A later clean clone
 #: (584 tests) took 318 s idle on a day the 1e6 solve at (0.6, 2) took 2.2 s against 2.0 s: this
-#: VM's speed varies by about 10 % from day to day, so 300 s is not reliably met
-TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 318.0),
-               "make test-fast": (530.0, 44.0)}
+#: VM's speed varies by about 10 % from day to day, so 300 s is not reliably met. Latest (an AMD EPYC
+#: VM, solve index 2.20 s, idle): 313 s with Slurm and ParaView installed (586 passed, 13 skipped),
+#: 270 s as CI runs it, before `make slurm-test` installs them (577 passed, 19 skipped; 290 s on 3
+#: workers); make test-fast 24 s (465 tests, 2 workers)
+TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 313.0),
+               "make test (as CI runs it: no Slurm, no ParaView)": (None, 270.0),
+               "make test-fast": (530.0, 24.0)}
 
 
 def _baseline_package(tmp, commit=BASELINE_COMMIT):
@@ -381,7 +385,7 @@ def bench_before_after(replicates=3):
     for name, (before, after) in TEST_WALL_S.items():
         rows.append([name + " (wall, measured by hand)", f"{before:.0f}" if before else "-"]
                     + ["-"] * (len(versions) - 2) + [f"{after:.0f}" if after else "-", "-",
-                                                      "<= 300" if name == "make test" else
+                                                      "<= 300" if name.split(" (")[0] == "make test" else
                                                       ("<= 60" if name == "make test-fast" else "-"), "-"])
     table(["what"] + [f"CPU s {c}" for c, _ in versions] + ["idle s (pairs x %.3f)" % IDLE_PAIR_S, "goal s",
                                                              "max endpoint shift / width"], rows)
