@@ -8,7 +8,8 @@
 #   make bridge-model  the bridge-model campaign: wall bridges, constant-volume bridges, vibration (hours; resumes)
 #   make jenike-outlet  P(arch) against the outlet width at three c* K (Jenike vs DEM; hours; resumes)
 #   make jenike-shear   the shear series Jenike's side reads, JOBS at a time (part of jenike-outlet; resumes)
-#   make jenike-known   the cohesionless known answer on packing seeds 2-5 (about 4 h of CPU; resumes)
+#   make jenike-known   the cohesionless known answer on packing seeds 2-5 (about 4 h of CPU; resumes);
+#                       make jenike-known-adhesion the constant-adhesion one against Rumpf (45 min)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #   make slurm-test     install slurm-wlm + munge, run the sweep through a local one-node Slurm cluster
@@ -45,7 +46,7 @@ RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 all: figures
 
 help:
-	@sed -n '2,15p' Makefile
+	@sed -n '2,16p' Makefile
 
 # --- setup: idempotent; installs only what is missing -------------------------
 # Debian's yade (+ its python3-numpy/scipy) through apt-get; the project's own tools
@@ -168,6 +169,11 @@ JENIKE_KNOWN := $(addprefix jenike-known-s,$(JENIKE_SEEDS))
 .PHONY: jenike-known $(JENIKE_KNOWN)
 jenike-known: $(JENIKE_KNOWN)
 	$(PY) yade_scripts/calibration.py summarize
+# The second known case: a constant adhesion (hertz-adhesion, c* = 1, factor 10) against Rumpf's estimate
+# (results/shear/README.md; about 45 min of CPU)
+.PHONY: jenike-known-adhesion
+jenike-known-adhesion: $(SETUP_STAMP)
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-adh-F10 --cstar 1 --law hertz-adhesion --force-factor 10 $(JENIKE_LOADS)
 $(JENIKE_KNOWN): jenike-known-s%: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry-s$* --cstar 0 --seed $* $(JENIKE_LOADS)
 	$(PY) yade_scripts/calibration.py run --tag low-dry-s$* --cstar 0 --seed $* $(JENIKE_LOW)

@@ -192,6 +192,21 @@ def b_crit(ff, delta_deg, delta_se, phi_x_deg, rho_b, theta_deg, b_ref, m=1, dra
             "p_no_arch": float(np.mean(bs == 0.0)), "level": level, "m": m}
 
 
+def rumpf_sigma_c(pull_off_N, d_m, porosity, phi_i_deg):
+    """Rumpf's (1958) estimate for a packing of equal spheres of diameter d_m (m) and porosity eps with a
+    pull-off force F (N) at every contact: the tensile strength sigma_t = (1 - eps) / eps F / d^2 (Pa; a
+    coordination number k with k eps ~ pi), the cohesion c = sigma_t tan(phi_i) of a Mohr-Coulomb locus
+    through (-sigma_t, 0), and the unconfined yield strength sigma_c = 2 c cos(phi_i) / (1 - sin(phi_i)) of
+    that locus (Pa). Returns {"sigma_t", "c", "sigma_c"}."""
+    if not (pull_off_N >= 0 and d_m > 0 and 0 < porosity < 1 and 0 < phi_i_deg < 90):
+        raise ValueError(f"rumpf_sigma_c: need F >= 0, d > 0, 0 < porosity < 1, 0 < phi_i < 90 deg; got "
+                         f"{pull_off_N!r}, {d_m!r}, {porosity!r}, {phi_i_deg!r}")
+    sigma_t = (1.0 - porosity) / porosity * pull_off_N / d_m ** 2
+    phi = math.radians(phi_i_deg)
+    c = sigma_t * math.tan(phi)
+    return {"sigma_t": sigma_t, "c": c, "sigma_c": 2.0 * c * math.cos(phi) / (1.0 - math.sin(phi))}
+
+
 def _nll_logistic(b50, log_s, b, y):
     """Negative log-likelihood of P(arch | b) = 1 / (1 + exp((b - b50) / s)) for outcomes y (1 arched);
     log_s a number (a float returned) or an array (one value per element)."""

@@ -34,6 +34,7 @@ from .records import case_io
 
 KNOWN_DELTA_TOL_DEG = 2.0     # the procedure's known answer: delta of a cohesionless packing vs its peak phi
 KNOWN_SIGMA_C_SE = 2.0        # ... and sigma_c within this many standard errors of 0
+KNOWN_ADHESION_FACTOR = 2.0   # the second known case: constant adhesion's sigma_c within this factor of Rumpf's
 PEAK_SERIES = "low-dry"       # the direct-shear series at the same box and stresses (results/shear)
 DRY_SILO_RECORD = "results/transition/K1-c0.00-s1/meta.json"
 #: the c* K of the outlet campaign (yade_scripts/tables/jenike-outlet.table: c* = 0.75, K = 10, 15, 20)
@@ -65,7 +66,8 @@ def load_material(folder):
             K = shear_force_factor(m0)
             info = {"tag": Path(folder).parent.name, "cstar": m0["cstar"], "K": K, "cstar_K": m0["cstar"] * K,
                     "law": m0["physics"]["contact_law"], "phi_w_deg": m0["physics"]["friction"]["phi_w_deg"],
-                    "box_m": m0["box_m"], "seed": m0["seed"]}
+                    "box_m": m0["box_m"], "seed": m0["seed"], "psd": m0["physics"].get("psd"),
+                    "gamma_eff_N_m": (m0["physics"].get("capillary") or {}).get("gamma_eff_N_m")}
         pres = [m["preshear"] for m in metas]
         ob = [m.get("sigma_overburden_Pa") or 0.0 for m in metas]
         sigma_pre = sum(p["sigma_n_steady_Pa"] + o for p, o in zip(pres, ob)) / len(metas)
@@ -73,11 +75,63 @@ def load_material(folder):
         # the pre-shear is repeated in every test of the locus: their mean, with the scatter of the means
         se = [p["tau_steady_se_Pa"] or 0.0 for p in pres]
         tau_pre_se = math.sqrt(sum(s * s for s in se)) / len(se)
+        porosity = [sample_porosity(m) for m in metas]
+        info.setdefault("porosity_per_locus", []).append(
+            sum(porosity) / len(porosity) if all(x is not None for x in porosity) else None)
         loci.append(jenike.YieldLocus(sigma_pre, tau_pre,
                                       tuple(m["sigma_n_at_peak_Pa"] + o for m, o in zip(metas, ob)),
                                       tuple(m["tau_peak_Pa"] for m in metas), tau_pre_se=tau_pre_se,
                                       label=pre.name))
     return info, loci
+
+
+def sauter_diameter(psd):
+    """The Sauter mean diameter d32 (m) of the Rosin-Rammler size distribution of a record's physics.psd
+    (d63, n): d63 Gamma(1 + 3/n) / Gamma(1 + 2/n), the tails of the sampled quantiles ignored."""
+    return psd["d63_m"] * math.gamma(1.0 + 3.0 / psd["n"]) / math.gamma(1.0 + 2.0 / psd["n"])
+
+
+def sample_porosity(meta):
+    """Porosity of a shear test's consolidated sample: 1 - n E[V] / (box^2 h_consolidated), E[V] from the
+    Rosin-Rammler distribution (pi / 6 d63^3 Gamma(1 + 3/n)); None when the record lacks an input."""
+    psd = (meta.get("physics") or {}).get("psd") or {}
+    if not (meta.get("n_particles") and meta.get("box_m") and meta.get("h_consolidated_m") and psd.get("d63_m")):
+        return None
+    solid = meta["n_particles"] * math.pi / 6.0 * psd["d63_m"] ** 3 * math.gamma(1.0 + 3.0 / psd["n"])
+    return 1.0 - solid / (meta["box_m"] ** 2 * meta["h_consolidated_m"])
+
+
+def adhesion_known_answer(materials, dry):
+    """The second known case: a constant-adhesion material (law hertz-adhesion, YADE's DMT pull-off
+    F = 4 pi R* gamma_eff, R* = d32 / 4 for equal spheres) against Rumpf's estimate (jenike.rumpf_sigma_c at
+    the locus's own phi_i and the sample's porosity): per locus the adhesion's part of sigma_c (its sigma_c
+    less the cohesionless packing's at the same consolidation, the box's own apparent strength) over Rumpf's,
+    ok within a factor KNOWN_ADHESION_FACTOR. None without such a material or the dry one."""
+    wet = [m for m in materials if m["law"] == "hertz-adhesion" and m["cstar"] > 0 and m.get("gamma_eff_N_m")]
+    if not wet or dry is None:
+        return None
+    m = max(wet, key=lambda x: (len(x["seeds"]), x["cstar_K"]))
+    d32 = sauter_diameter(m["psd"])
+    pull_off = 4.0 * math.pi * (d32 / 4.0) * m["gamma_eff_N_m"]
+    pre = lambda lc: lc["label"].split()[-1]       # the consolidation (pre-<P>kg), whatever the seed
+    dry_sc = {}
+    for lc in dry["loci"]:
+        if lc["ok"]:
+            dry_sc.setdefault(pre(lc), []).append(lc["values"]["sigma_c"])
+    dry_sc = {k: sum(v) / len(v) for k, v in dry_sc.items()}      # over the dry seeds
+    rows = []
+    for lc, eps in zip(m["loci"], m["porosity_per_locus"]):
+        if not lc["ok"] or eps is None or pre(lc) not in dry_sc:
+            continue
+        r = jenike.rumpf_sigma_c(pull_off, d32, eps, lc["values"]["phi_i_deg"])
+        part = lc["values"]["sigma_c"] - dry_sc[pre(lc)]
+        ratio = part / r["sigma_c"] if r["sigma_c"] > 0 else math.inf
+        rows.append({"label": lc["label"], "porosity": eps, "rumpf_sigma_c_Pa": r["sigma_c"],
+                     "sigma_c_Pa": lc["values"]["sigma_c"], "dry_sigma_c_Pa": dry_sc[pre(lc)],
+                     "ratio": ratio, "ok": 1.0 / KNOWN_ADHESION_FACTOR <= ratio <= KNOWN_ADHESION_FACTOR})
+    return {"material": f"{m['tag']}/c*={m['cstar']:g}", "dry_material": dry["tag"], "d32_m": d32,
+            "pull_off_N": pull_off, "gamma_eff_N_m": m["gamma_eff_N_m"], "loci": rows,
+            "ok": bool(rows) and all(r["ok"] for r in rows)}
 
 
 def shear_force_factor(meta):
@@ -194,7 +248,8 @@ def load_materials(shear):
     out = []
     for (tag, _, _), members in sorted(groups.items()):
         members.sort(key=lambda m: m[0]["seed"])
-        info = {**members[0][0], "tag": tag, "seeds": [i["seed"] for i, _ in members]}
+        info = {**members[0][0], "tag": tag, "seeds": [i["seed"] for i, _ in members],
+                "porosity_per_locus": [x for i, _ in members for x in i["porosity_per_locus"]]}
         relabel = (lambda i, L: dataclasses.replace(L, label=f"s{i['seed']} {L.label}")) if len(members) > 1 \
             else (lambda i, L: L)
         out.append((info, [relabel(i, L) for i, loci in members for L in loci],
@@ -290,8 +345,10 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                  "residual_phi_deg": (residual or {}).get("phi_deg"),
                  "residual_phi_se_deg": (residual or {}).get("phi_se_deg")}
     return {"materials": materials, "known_answer": known,
-            "dem_critical_outlet": dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K), "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG,
-                                                                         "sigma_c_se": KNOWN_SIGMA_C_SE},
+            "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
+            "dem_critical_outlet": dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K),
+            "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG, "sigma_c_se": KNOWN_SIGMA_C_SE,
+                           "adhesion_factor": KNOWN_ADHESION_FACTOR},
             "hopper": {"kind": geom.hopper, "theta_deg": geom.theta_deg, "b_outlet_m": geom.b_outlet,
                        "enstad_m": 1, "H": 1.0},
             "assumed": {"rho_b_kg_m3": rho_b, "rho_b_source": f"mass / bed volume of {silo_record}",
@@ -331,6 +388,22 @@ def report(summary):
                 f"- sigma_c / se per locus: {', '.join(f'{v:+.2f}' for v in k['sigma_c_over_se'])} (criterion: "
                 f"within +-{summary['tolerances']['sigma_c_se']:g}): **{'met' if k['sigma_c_ok'] else 'not met'}**.",
                 ""]
+    ka = summary.get("known_adhesion")
+    if ka:
+        out += ["## The procedure on a second known case (constant adhesion against Rumpf)", "",
+                f"`{ka['material']}`: YADE's DMT adhesion, a pull-off force F = 4 pi R* gamma_eff = "
+                f"{ka['pull_off_N'] * 1e3:.1f} mN per contact (R* = d32 / 4, d32 = {ka['d32_m'] * 1e3:.2f} mm). Rumpf: "
+                f"sigma_t = (1 - eps) / eps F / d32^2 at the sample's porosity eps, c = sigma_t tan(phi_i) with the "
+                f"locus's own phi_i, sigma_c = 2 c cos(phi_i) / (1 - sin(phi_i)). The adhesion's part of sigma_c is the "
+                f"material's less that of the cohesionless packing `{ka['dry_material']}` at the same consolidation (the "
+                f"box's own apparent strength). Criterion: within a factor "
+                f"{summary['tolerances']['adhesion_factor']:g} of Rumpf's at every locus: "
+                f"**{'met' if ka['ok'] else 'not met'}**.", "",
+                "| locus | porosity | sigma_c | dry sigma_c | Rumpf's sigma_c | adhesion's part / Rumpf's |",
+                "|---|---|---|---|---|---|"]
+        out += [f"| {r['label']} | {r['porosity']:.3f} | {_f(r['sigma_c_Pa'])} | {_f(r['dry_sigma_c_Pa'])} | "
+                f"{_f(r['rumpf_sigma_c_Pa'])} | {_f(r['ratio'], 2)} |" for r in ka["loci"]]
+        out.append("")
     for m in summary["materials"]:
         seeds = f", seeds {', '.join(str(x) for x in m['seeds'])} pooled" if len(m["seeds"]) > 1 else ""
         out += [f"## {m['tag']}, c* = {m['cstar']:g}, K = {m['K']:g} (c* K = {m['cstar_K']:g}), law {m['law']}, "

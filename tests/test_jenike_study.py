@@ -5,10 +5,11 @@ import math
 
 import pytest
 
-from analysis import jenike_study
+from analysis import jenike, jenike_study
 
 
-def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), box=0.06, steady=0.95, seed=1):
+def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), box=0.06, steady=0.95, seed=1,
+                    law=None, physics=None, sample=None):
     """Yield-locus records of a Mohr-Coulomb material tau = c + tan(phi) sigma (steady point 5 % below)."""
     mu = math.tan(math.radians(phi_deg))
     for pre in pres:
@@ -21,8 +22,9 @@ def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), 
                     "sigma_n_at_peak_Pa": s, "tau_peak_Pa": c + mu * s,
                     "preshear": {"sigma_n_steady_Pa": s_pre, "tau_steady_Pa": steady * (c + mu * s_pre),
                                  "tau_steady_se_Pa": 20.0},
-                    "physics": {"contact_law": "scholtes" if cstar else "hertz", "friction": {"phi_w_deg": 21.0},
-                                "capillary": {"calibration": {"bridge_force_factor": K}} if cstar else None}}
+                    "physics": {"contact_law": law or ("scholtes" if cstar else "hertz"), "friction": {"phi_w_deg": 21.0},
+                                "capillary": {"calibration": {"bridge_force_factor": K}} if cstar else None,
+                                **(physics or {})}, **(sample or {})}
             (d / "meta.json").write_text(json.dumps(meta))
 
 
@@ -178,3 +180,36 @@ def test_a_pooled_flow_function_carries_the_scatter_between_seeds(shear, tmp_pat
 
 def wet_rho(tmp_path):
     return json.loads((tmp_path / "jenike_summary.json").read_text())["assumed"]["rho_b_kg_m3"]
+
+
+def test_constant_adhesion_against_rumpf(shear, tmp_path):
+    """The second known case: a hertz-adhesion material whose loci carry exactly Rumpf's cohesion (at the
+    sample's porosity and the loci's phi) meets it with ratio 1; one with 0.3 x that cohesion does not."""
+    root, silo = shear
+    psd = {"d63_m": 0.0071, "n": 18.0}
+    sample = {"n_particles": 359, "box_m": 0.06, "h_consolidated_m": 0.0332}
+    gamma = 1.45                                          # N/m: c* = 1 x factor 20 x 0.0725
+    d32 = jenike_study.sauter_diameter(psd)
+    eps = jenike_study.sample_porosity({**sample, "physics": {"psd": psd}})
+    assert 0.47 < eps < 0.49 and 0.0069 < d32 < 0.0071          # a narrow distribution: d32 just below d63
+    c = jenike.rumpf_sigma_c(math.pi * d32 * gamma, d32, eps, 40.0)["c"]
+    assert c == pytest.approx((1 - eps) / eps * math.pi * gamma / d32 * math.tan(math.radians(40.0)))
+    _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 40.0, steady=1.0, physics={"psd": psd}, sample=sample,
+                    pres=(0.367, 0.55, 0.733))
+    phys = {"psd": psd, "capillary": {"gamma_eff_N_m": gamma, "calibration": {"bridge_force_factor": 20.0}}}
+    for tag, factor in (("jenike-adh", 1.0), ("jenike-adh-weak", 0.3)):
+        case = tmp_path / tag
+        (case / "shear").mkdir(parents=True)
+        (case / "shear" / "summary.json").write_text((root / "summary.json").read_text())
+        import shutil
+        shutil.copytree(root / "jenike-dry", case / "shear" / "jenike-dry")
+        _write_material(case / "shear", tag, 1.0, 20.0, factor * c, 40.0, law="hertz-adhesion", physics=phys,
+                        sample=sample, pres=(0.367, 0.55, 0.733))
+        assert jenike_study.main(["--shear", str(case / "shear"), "--results", str(case), "--silo-record", str(silo),
+                                  "--figures", str(case), "--outlet-folders"]) == 0
+        ka = json.loads((case / "jenike_summary.json").read_text())["known_adhesion"]
+        assert ka["material"] == f"{tag}/c*=1" and len(ka["loci"]) == 3
+        assert ka["pull_off_N"] == pytest.approx(math.pi * d32 * gamma)
+        assert all(r["ratio"] == pytest.approx(factor, rel=1e-6) for r in ka["loci"]), ka["loci"]
+        assert ka["ok"] is (factor == 1.0)
+        assert ("constant adhesion against Rumpf" in (case / "jenike.md").read_text())
