@@ -63,7 +63,8 @@ def test_record_is_consistent_with_the_machine(tiny_pair):
 BAD_OPTIONS = [
     (("--cstar", 1.5, "--load-kg", 25), "--cstar must be in [0, 1], got 1.5"),
     (("--cstar", 0, "--load-kg", 0), "--load-kg must be in (0, 500], got 0.0"),
-    (("--cstar", 0, "--load-kg", 25, "--travel-mm", 40), "--travel-mm must be in (0, 30]"),
+    (("--cstar", 0, "--load-kg", 25, "--travel-mm", 40), "--travel-mm must be in (1, 30]"),
+    (("--cstar", 0, "--load-kg", 25, "--travel-mm", 0.5), "--travel-mm must be in (1, 30]"),   # shorter than the peak's window
     (("--cstar", 0.5, "--load-kg", 25, "--law", "hertz"), "law 'hertz' has no capillary bridge"),
     (("--cstar", 0, "--load-kg", 25, "--dt", 1e-3), "--dt must be in (0, "),
     (("--cstar", 0, "--load-kg", 25, "--mu", 3), "--mu must be in [0, 2], got 3.0"),

@@ -85,7 +85,7 @@ def parse_args(argv):
     p.add_argument("--box-mm", type=float, default=100.0, help="box side, mm, [30, 300] (default 100)")
     p.add_argument("--height-mm", type=float, default=44.0,
                    help="settled sample height the particle count aims at, mm, [20, 120] (default 44)")
-    p.add_argument("--travel-mm", type=float, default=12.0, help="shear displacement, mm, (0, 0.3 box]")
+    p.add_argument("--travel-mm", type=float, default=12.0, help="shear displacement, mm, (1, 0.3 box]")
     p.add_argument("--v-mm-s", type=float, default=20.0, help="shear velocity, mm/s, (0, 100] (default 20)")
     p.add_argument("--seed", type=int, default=1, help="seed of the packing, >= 0")
     p.add_argument("--preshear-kg", type=float, default=None,
@@ -113,7 +113,9 @@ def parse_args(argv):
         ("--load-kg", a.load_kg, 0.0 < a.load_kg <= 500.0, "(0, 500]"),
         ("--box-mm", a.box_mm, 30.0 <= a.box_mm <= 300.0, "[30, 300]"),
         ("--height-mm", a.height_mm, 20.0 <= a.height_mm <= 120.0, "[20, 120]"),
-        ("--travel-mm", a.travel_mm, 0.0 < a.travel_mm <= 0.3 * a.box_mm, f"(0, {0.3 * a.box_mm:g}]"),
+        # the peak is a running mean over PEAK_WINDOW_M of displacement: a shorter travel has no peak
+        ("--travel-mm", a.travel_mm, PEAK_WINDOW_M * 1e3 < a.travel_mm <= 0.3 * a.box_mm,
+         f"({PEAK_WINDOW_M * 1e3:g}, {0.3 * a.box_mm:g}]"),
         ("--v-mm-s", a.v_mm_s, 0.0 < a.v_mm_s <= 100.0, "(0, 100]"),
         ("--seed", a.seed, a.seed >= 0, ">= 0"),
     ]
