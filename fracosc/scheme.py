@@ -262,9 +262,55 @@ _PP = _pocketfft()
 _BUFFERS = threading.local()   # per thread: {n: [zero-padded input buffer, length written]}
 
 
+#: transforms of at least this many points go through FFTW (pyFFTW, the optional extra `fast`), when it is
+#: installed: 2.7x faster than pocketfft at the 2,000,000 points of the N = 1e6 solve on one core. Shorter
+#: ones stay on pocketfft bit for bit, and with them every solve of a fit (N <= 4 x 8192 intervals,
+#: transforms of at most 65,536 points), so the fits' answers do not depend on whether it is installed.
+FFTW_MIN = 1 << 18
+_FFTW = {}      # "module": pyfftw or None, imported at the first long transform
+_PLANS = threading.local()     # per thread: {n: [real in, complex out, forward, complex in, real out, backward, written]}
+
+
+def _fftw_plan(n):
+    """The single-thread FFTW plans (FFTW_ESTIMATE: 0.1 s to make at 2e6 points) and buffers of length
+    n, or None without pyFFTW."""
+    if "module" not in _FFTW:
+        try:
+            import pyfftw
+            _FFTW["module"] = pyfftw
+        except ImportError:
+            _FFTW["module"] = None
+    fftw = _FFTW["module"]
+    if fftw is None:
+        return None
+    plans = getattr(_PLANS, "d", None)
+    if plans is None:
+        plans = _PLANS.d = {}
+    if n not in plans:
+        if len(plans) >= 2:
+            plans.clear()
+        a, b = fftw.empty_aligned(n, dtype="float64"), fftw.empty_aligned(n // 2 + 1, dtype="complex128")
+        c, d = fftw.empty_aligned(n // 2 + 1, dtype="complex128"), fftw.empty_aligned(n, dtype="float64")
+        a[:] = 0.0
+        fwd = fftw.FFTW(a, b, flags=("FFTW_ESTIMATE",), threads=1)
+        bwd = fftw.FFTW(c, d, direction="FFTW_BACKWARD", flags=("FFTW_ESTIMATE",), threads=1)
+        plans[n] = [a, b, fwd, c, d, bwd, 0]
+    return plans[n]
+
+
 def _rfft(x, n):
     """scipy.fft.rfft(x, n) on one thread (x zero-padded to n; len(x) <= n)."""
     _FFT_CALLS[0] += 1
+    if n >= FFTW_MIN and x.size <= n:
+        plan = _fftw_plan(n)
+        if plan is not None:
+            a, b, fwd, written = plan[0], plan[1], plan[2], plan[6]
+            a[:x.size] = x
+            if written > x.size:
+                a[x.size:written] = 0.0
+            plan[6] = x.size
+            fwd()
+            return b.copy()
     if _PP is None or x.size > n:
         return scipy.fft.rfft(x, n, workers=1)
     bufs = getattr(_BUFFERS, "d", None)
@@ -286,6 +332,13 @@ def _rfft(x, n):
 def _irfft(X, n):
     """scipy.fft.irfft(X, n) on one thread (X of length n // 2 + 1)."""
     _FFT_CALLS[0] += 1
+    if n >= FFTW_MIN and X.size == n // 2 + 1:
+        plan = _fftw_plan(n)
+        if plan is not None:
+            c, d, bwd = plan[3], plan[4], plan[5]
+            c[:] = X
+            bwd(normalise_idft=True)          # FFTW's c2r overwrites c: it is this call's copy of X
+            return d.copy()
     if _PP is None or X.size != n // 2 + 1:
         return scipy.fft.irfft(X, n, workers=1)
     return _PP.c2r(X, (0,), n, False, 2, None, 1)

@@ -281,3 +281,36 @@ def test_warm_started_solve_with_shared_operator_equals_cold_solve(alpha, beta):
     assert info.success and info.residual <= residual_target(N)
     assert sum(info.cg_iterations) < sum(ref.nit)          # the warm start saves iterations
     np.testing.assert_allclose(x, ref.h[1:N], rtol=0, atol=1e-11)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("alpha, beta", [(0.6, 2.0), (0.2, 0.5), (1.0, 10.0)])
+def test_long_transforms_through_fftw_equal_pocketfft(alpha, beta, monkeypatch):
+    # N = 150,000: transforms of 300,000 points >= FFTW_MIN go through FFTW when pyFFTW is installed
+    pytest.importorskip("pyfftw")
+    from fracosc import scheme
+    N = 150_000
+    assert scipy_fast_len(2 * (N - 1)) >= scheme.FFTW_MIN
+    calls = []
+    real_plan = scheme._fftw_plan
+    monkeypatch.setattr(scheme, "_fftw_plan", lambda n: calls.append(n) or real_plan(n))
+    r_fftw = solve(alpha, beta, N=N)
+    assert calls and min(calls) >= scheme.FFTW_MIN
+    monkeypatch.setitem(scheme._FFTW, "module", None)          # as without pyFFTW
+    r_pocket = solve(alpha, beta, N=N)
+    assert r_fftw.info.success and r_pocket.info.success
+    np.testing.assert_allclose(r_fftw.h, r_pocket.h, rtol=0, atol=1e-12)
+    if alpha == 1.0:
+        assert np.max(np.abs(r_fftw.h - sinh_solution(beta, r_fftw.t))) < 1e-9
+
+
+def test_the_fits_grids_never_reach_fftw():
+    # the largest solve of a fit (Richardson 4 x MAX_GRID intervals) transforms fewer than FFTW_MIN points,
+    # so a fit's answers are the same with and without pyFFTW
+    from fracosc import fitting, scheme
+    assert scipy_fast_len(2 * (4 * fitting.MAX_GRID)) < scheme.FFTW_MIN
+
+
+def scipy_fast_len(n):
+    import scipy.fft
+    return scipy.fft.next_fast_len(n, real=True)
