@@ -297,7 +297,7 @@ IDLE_PAIR_S = 0.063
 #: 303 s, the median of four clean clones' CI runs with nothing else running (289, 302, 304 and 309 s,
 #: 576-580 tests on 2 xdist workers, the longest files first; 604 s with two DEM processes beside it),
 #: make test-fast 44 s (449 tests, one process, load 4); None: not measured. A later clean clone
-#: (584 tests) took 318 s idle on a day the 1e6 solve at (0.6, 2) took 2.2 s against 2.0 s: this
+#: (584 tests) took 318 s idle on a day the 1e6 solve at (0.6, 2) took 2.2 s against 2.0 s (pocketfft): this
 #: VM's speed varies by about 10 % from day to day, so 300 s is not reliably met. Latest (an AMD EPYC
 #: VM, solve index 2.20 s, idle): 313 s with Slurm and ParaView installed (586 passed, 13 skipped),
 #: 270 s as CI runs it, before `make slurm-test` installs them (577 passed, 19 skipped; 290 s on 3
@@ -394,7 +394,9 @@ def bench_before_after(replicates=3):
           f"load inflates both alike); idle s: pairs x {IDLE_PAIR_S} s, the pair on one idle core, an estimate (an\n"
           f"isolated pair on warm buffers can be cheaper than the solve's own FFTs; table 7c times the solve directly,\n"
           f"and fracosc/README.md quotes it on an idle core). Fits: noise 0.5 % of h_end, seeds 0..replicates-1;\n"
-          f"shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n")
+          f"shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n"
+          f"now: transforms of >= {scheme.FFTW_MIN:,} points through "
+          f"{'FFTW (pyFFTW)' if scheme._fftw_plan(scheme.FFTW_MIN) is not None else 'pocketfft (pyFFTW not installed)'}.\n")
 
 
 def bench_solve_floor(N=10 ** 6, looser=100.0):
