@@ -283,19 +283,28 @@ def _fftw_plan(n):
     fftw = _FFTW["module"]
     if fftw is None:
         return None
-    plans = getattr(_PLANS, "d", None)
-    if plans is None:
-        plans = _PLANS.d = {}
-    if n not in plans:
-        if len(plans) >= 2:
-            plans.clear()
+
+    def make():
         a, b = fftw.empty_aligned(n, dtype="float64"), fftw.empty_aligned(n // 2 + 1, dtype="complex128")
         c, d = fftw.empty_aligned(n // 2 + 1, dtype="complex128"), fftw.empty_aligned(n, dtype="float64")
         a[:] = 0.0
         fwd = fftw.FFTW(a, b, flags=("FFTW_ESTIMATE",), threads=1)
         bwd = fftw.FFTW(c, d, direction="FFTW_BACKWARD", flags=("FFTW_ESTIMATE",), threads=1)
-        plans[n] = [a, b, fwd, c, d, bwd, 0]
-    return plans[n]
+        return [a, b, fwd, c, d, bwd, 0]
+    return _thread_cache(_PLANS, n, 2, make)
+
+
+def _thread_cache(local, n, keep, make):
+    """This thread's entry n of the cache `local` (a threading.local), made by make() when missing;
+    the cache is emptied first when it already holds `keep` entries."""
+    entries = getattr(local, "d", None)
+    if entries is None:
+        entries = local.d = {}
+    if n not in entries:
+        if len(entries) >= keep:
+            entries.clear()
+        entries[n] = make()
+    return entries[n]
 
 
 def _rfft(x, n):
@@ -304,29 +313,23 @@ def _rfft(x, n):
     if n >= FFTW_MIN and x.size <= n:
         plan = _fftw_plan(n)
         if plan is not None:
-            a, b, fwd, written = plan[0], plan[1], plan[2], plan[6]
-            a[:x.size] = x
-            if written > x.size:
-                a[x.size:written] = 0.0
-            plan[6] = x.size
-            fwd()
-            return b.copy()
+            plan[6] = _pad_into(plan[0], x, plan[6])
+            plan[2]()
+            return plan[1].copy()
     if _PP is None or x.size > n:
         return scipy.fft.rfft(x, n, workers=1)
-    bufs = getattr(_BUFFERS, "d", None)
-    if bufs is None:
-        bufs = _BUFFERS.d = {}
-    if n not in bufs:
-        if len(bufs) >= 8:
-            bufs.clear()
-        bufs[n] = [np.zeros(n), 0]
-    entry = bufs[n]
-    buf, written = entry
+    entry = _thread_cache(_BUFFERS, n, 8, lambda: [np.zeros(n), 0])
+    entry[1] = _pad_into(entry[0], x, entry[1])
+    return _PP.r2c(entry[0], (0,), True, 0, None, 1)
+
+
+def _pad_into(buf, x, written):
+    """x into the start of buf, zeros after it (clearing only what an earlier, longer x of the
+    `written` points left); returns len(x), the new `written`."""
     buf[:x.size] = x
     if written > x.size:
         buf[x.size:written] = 0.0
-    entry[1] = x.size
-    return _PP.r2c(buf, (0,), True, 0, None, 1)
+    return x.size
 
 
 def _irfft(X, n):
