@@ -1,9 +1,10 @@
 """Jenike's design rule against the DEM silo: flow functions from the virtual shear tests, b_crit(c* K).
 
 Reads the yield-locus tests (yade_scripts/calibration.py yield-loci) under results/shear/jenike-*/:
-one material per <tag>/cstar-<c>/ folder (the packing seeds <tag>-s<N> of one box side pooled into one), one
-yield locus per pre-<P>kg/ folder, one failure point per load-<L>kg/meta.json. Writes results/jenike_summary.json (compute), results/jenike.md and
-figures/fig_jenike.png (render, from the summary only):
+one material per <tag>/cstar-<c>/ folder (the packing seeds <tag>-s<N> of one box side pooled into one),
+one yield locus per pre-<P>kg/ folder, one failure point per load-<L>kg/meta.json. Writes
+results/jenike_summary.json (compute), results/jenike.md and figures/fig_jenike.png (render, from the
+summary only):
 
 * per locus: sigma_pre, tau_pre and the failure points (normal stresses include the weight of the
   sample above the shear plane), c, phi_i, sigma_1, sigma_c, delta with standard errors (jenike.py);
@@ -236,9 +237,9 @@ def peak_friction(shear, box_m=None):
 
 
 def load_materials(shear):
-    """[(info, [YieldLocus])] of every material under <shear>/jenike-*/cstar-*/: the seeds of a material
-    (tags <tag>-s<N>, one box side) pooled, their loci labelled s<seed> <pre-...> when there are several:
-    (info with "seeds", loci, the seed of each locus)."""
+    """[(info, [YieldLocus], [the seed of each locus])] of every material under <shear>/jenike-*/cstar-*/:
+    the seeds of a material (tags <tag>-s<N>, one box side) pooled, their loci labelled s<seed> <pre-...>
+    when there are several; info gains "seeds" and the porosity of every locus."""
     groups = {}
     for folder in sorted(Path(shear).glob("jenike-*/cstar-*")):
         info, loci = load_material(folder)
