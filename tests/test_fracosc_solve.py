@@ -4,6 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
+import scipy.fft
 from hypothesis import given, settings, strategies as st
 from scipy.special import gamma
 
@@ -312,5 +313,4 @@ def test_the_fits_grids_never_reach_fftw():
 
 
 def scipy_fast_len(n):
-    import scipy.fft
     return scipy.fft.next_fast_len(n, real=True)

@@ -2,6 +2,7 @@
 the flow function and b_crit in the summary and report, and a missing input."""
 import json
 import math
+import shutil
 
 import pytest
 
@@ -175,11 +176,8 @@ def test_a_pooled_flow_function_carries_the_scatter_between_seeds(shear, tmp_pat
     ff = wet["flow_function"]
     assert wet["seeds"] == [1, 2, 3] and ff["sigma_c0"] == pytest.approx(150.0 * k, rel=1e-6)
     assert math.sqrt(ff["cov"][0][0]) == pytest.approx(50.0 * k / math.sqrt(3.0), rel=1e-6)
-    assert wet["b_crit"]["b_crit"] == pytest.approx(150.0 * k / (wet_rho(tmp_path) * 9.81), rel=0.05)
-
-
-def wet_rho(tmp_path):
-    return json.loads((tmp_path / "jenike_summary.json").read_text())["assumed"]["rho_b_kg_m3"]
+    rho_b = json.loads((tmp_path / "jenike_summary.json").read_text())["assumed"]["rho_b_kg_m3"]
+    assert wet["b_crit"]["b_crit"] == pytest.approx(150.0 * k / (rho_b * 9.81), rel=0.05)
 
 
 def test_constant_adhesion_against_rumpf(shear, tmp_path):
@@ -201,7 +199,6 @@ def test_constant_adhesion_against_rumpf(shear, tmp_path):
         case = tmp_path / tag
         (case / "shear").mkdir(parents=True)
         (case / "shear" / "summary.json").write_text((root / "summary.json").read_text())
-        import shutil
         shutil.copytree(root / "jenike-dry", case / "shear" / "jenike-dry")
         _write_material(case / "shear", tag, 1.0, 20.0, factor * c, 40.0, law="hertz-adhesion", physics=phys,
                         sample=sample, pres=(0.367, 0.55, 0.733))
