@@ -149,7 +149,8 @@ def cell_table(rows):
                     "slow_fraction": spread([r["slow_fraction"] for r in rs]),
                     "n_irregular_seeds": n_irr, "judged": n >= MIN_SEEDS,
                     "irregular": n >= MIN_SEEDS and n_irr >= MIN_IRREGULAR,
-                    "all_fast": all(r["fast_outcome"] for r in rs), "cases": [r["case"] for r in rs]}
+                    "all_fast": all(r["fast_outcome"] for r in rs),
+                    "n_not_fast": sum(not r["fast_outcome"] for r in rs), "cases": [r["case"] for r in rs]}
     return out
 
 
@@ -193,6 +194,11 @@ def verdict(cells, name, pairs):
         v = "open"
     missing = [f"{c['design']} c*K {c['cstarK']:g} ({c['n']}/{MIN_SEEDS} seeds)" for c in band_cells if not c["judged"]]
     missing += [] if supported else unjudged_twins
+    if v == "open":     # judged cells that neither support (too few irregular seeds) nor refute (a seed not fast)
+        missing += [f"{c['design']} c*K {c['cstarK']:g}" + (f" Gamma {c['vib_gamma']:g}" if c["vib_gamma"] else "")
+                    + f" undecided: {c['n_irregular_seeds']} of {c['n']} seeds irregular ({MIN_IRREGULAR} support),"
+                    f" {c['n_not_fast']} neither arched within {FAST_ARCH_S:g} s nor emptied within {FAST_EMPTY:g}x dry"
+                    f" (0 refute)" for c in band_cells if c["judged"] and not c["irregular"] and not c["all_fast"]]
     if not band_cells:
         missing = [f"no {p[0]} records yet" for p in pairs]
     return {"hypothesis": name, "verdict": v, "supported_by": supported, "band_cells": len(band_cells),

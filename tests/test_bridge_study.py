@@ -148,6 +148,13 @@ def test_vibration_is_judged_against_the_same_cell_without_it():
             [row("SD", 11.25, "arched", None, arrest=2.0, gamma=0.2) for _ in range(2)])
     v = bs.verdict(cells_of(rows), "perturbation", [("SD", 0.2, "SD", 0.0)])
     assert v["verdict"] == "supported" and v["supported_by"] == ["SD c*K 11.25"]
+    # 2 of 5 vibrated seeds irregular, 3 arched late: judged but undecided, and the verdict says why
+    rows = [r for r in rows if r["vib_gamma"] == 0.0] + [row("SD", 11.25, td=4.0, gamma=0.2) for _ in range(2)] + \
+        [row("SD", 11.25, "arched", None, arrest=2.0, gamma=0.2) for _ in range(3)]
+    v = bs.verdict(cells_of(rows), "perturbation", [("SD", 0.2, "SD", 0.0)])
+    assert v["verdict"] == "open" and v["cells_short_of_seeds"] == [
+        "SD c*K 11.25 Gamma 0.2 undecided: 2 of 5 seeds irregular (3 support), 5 neither arched within 0.5 s nor "
+        "emptied within 2x dry (0 refute)"]
 
 
 def test_dry_reference_gives_the_median_and_range_of_its_seeds():
