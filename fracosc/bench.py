@@ -178,14 +178,17 @@ BEFORE_REWORK = {  # (N, alpha, beta): (CPU s, CPU in rfft+irfft pairs, FFT work
 }
 
 
-def fft_pair_time(N, repeat=3):
-    """CPU s of one rfft + irfft of full size (next_fast_len(2(N-1))) on one thread (best of k)."""
+def fft_pair_time(N, repeat=3, through_scheme=False):
+    """CPU s of one rfft + irfft of full size (next_fast_len(2(N-1))) on one thread (best of k):
+    scipy's pocketfft, or (through_scheme) the transforms the solver uses (FFTW when installed)."""
     n = scipy.fft.next_fast_len(2 * (N - 1), real=True)
     x = np.random.default_rng(0).random(N - 1)
+    rfft, irfft = ((scheme._rfft, scheme._irfft) if through_scheme else
+                   (lambda v, m: scipy.fft.rfft(v, m, workers=1), lambda v, m: scipy.fft.irfft(v, m, workers=1)))
     best = float("inf")
     for _ in range(repeat):
         c0 = time.process_time()
-        scipy.fft.irfft(scipy.fft.rfft(x, n, workers=1), n, workers=1)
+        irfft(rfft(x, n), n)
         best = min(best, time.process_time() - c0)
     return best
 
@@ -288,9 +291,10 @@ def bench_bulk_fits():
 #: (shared operator, warm-started CG: the "round 1" columns)
 BASELINE_COMMIT = "6fa2f37"
 ROUND1_COMMIT = "6093fcf"
-#: CPU s of one full-size rfft+irfft pair at N = 1e6 on one idle core (measured by hand; the
-#: "idle s" column of table 7 is the solve's CPU in pairs of the same run x this)
-IDLE_PAIR_S = 0.063
+#: CPU s of one full-size rfft+irfft pair at N = 1e6 on one idle core, in pocketfft and in FFTW (the
+#: solver's path with pyFFTW; measured by hand on the AMD EPYC VM, best of 7); the "idle s" column of
+#: table 7 is the solve's CPU in pairs of its own transforms, timed in the same run, x the idle pair
+IDLE_PAIR_S = {"pocketfft": 0.083, "FFTW": 0.047}
 #: wall times of the test suite, {target: (before, after)} in s, measured by hand (not rerun by
 #: `make bench`): before, make test 505 s (8 min 25 s, 434 tests), make test-fast 530 s (462 tests,
 #: load 5-8), the fracosc fit test files 482 s wall under load 5-7 on 2 cores; after, make test
@@ -368,30 +372,33 @@ def bench_before_after(replicates=3):
             rows.append([f"fit, {kind} 200-point record ({len(times['now'])} fits)"]
                         + [f"{statistics.median(times[c]):.2f}" for c, _ in versions] + ["-", f"<= {goal}",
                                                                                           f"{dev:.1e}"])
+        backend = "FFTW" if scheme._fftw_plan(scheme.FFTW_MIN) is not None else "pocketfft"
         for alpha, beta in ((1.0, 10.0), (0.6, 2.0), (0.2, 0.5)):
             cpu = {c: [] for c, _ in versions}
-            pairs = []
+            pairs, own_pairs = [], []
             for _ in range(2):
                 pairs.append(fft_pair_time(10 ** 6, 2))
+                own_pairs.append(fft_pair_time(10 ** 6, 2, through_scheme=True))
                 for c, mod in versions:
                     c0 = time.process_time()
                     (solve if mod is None else mod.solve)(alpha, beta, N=10 ** 6)
                     cpu[c].append(time.process_time() - c0)
-            pair = min(pairs)
-            now_pairs = min(cpu["now"]) / pair
+            pair, own_pair = min(pairs), min(own_pairs)
             rows.append([f"solve({alpha:g}, {beta:g}, N=1e6)"]
-                        + [f"{min(cpu[c]):.2f} ({min(cpu[c]) / pair:.1f} pairs)" for c, _ in versions]
-                        + [f"{now_pairs * IDLE_PAIR_S:.2f}", "<= 1.5", "-"])
+                        + [f"{min(cpu[c]):.2f} ({min(cpu[c]) / pair:.1f} pairs)" for c, _ in versions[:-1]]
+                        + [f"{min(cpu['now']):.2f} ({min(cpu['now']) / own_pair:.1f} {backend} pairs)",
+                           f"{min(cpu['now']) / own_pair * IDLE_PAIR_S[backend]:.2f}", "<= 1.5", "-"])
     for name, (before, after) in TEST_WALL_S.items():
         rows.append([name + " (wall, measured by hand)", f"{before:.0f}" if before else "-"]
                     + ["-"] * (len(versions) - 2) + [f"{after:.0f}" if after else "-", "-",
                                                       "<= 300" if name.split(" (")[0] == "make test" else
                                                       ("<= 60" if name == "make test-fast" else "-"), "-"])
-    table(["what"] + [f"CPU s {c}" for c, _ in versions] + ["idle s (pairs x %.3f)" % IDLE_PAIR_S, "goal s",
+    table(["what"] + [f"CPU s {c}" for c, _ in versions] + ["idle s (now's pairs x idle pair)", "goal s",
                                                              "max endpoint shift / width"], rows)
     print(f"CPU: median over the fits (fits), best of 2 (solves); all columns in one process, alternating.\n"
           f"pairs: the solve's CPU over that of one rfft+irfft pair of full size timed in the same run (the\n"
-          f"load inflates both alike); idle s: pairs x {IDLE_PAIR_S} s, the pair on one idle core, an estimate (an\n"
+          f"load inflates both alike), in pocketfft for the old code and in the solver's own transforms for now;\n"
+          f"idle s: now's pairs x the idle pair ({IDLE_PAIR_S['pocketfft']} s pocketfft, {IDLE_PAIR_S['FFTW']} s FFTW), an estimate (an\n"
           f"isolated pair on warm buffers can be cheaper than the solve's own FFTs; table 7c times the solve directly,\n"
           f"and fracosc/README.md quotes it on an idle core). Fits: noise 0.5 % of h_end, seeds 0..replicates-1;\n"
           f"shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n"
