@@ -402,6 +402,11 @@ def bench_before_after(replicates=3):
           f"isolated pair on warm buffers can be cheaper than the solve's own FFTs; table 7c times the solve directly,\n"
           f"and fracosc/README.md quotes it on an idle core). Fits: noise 0.5 % of h_end, seeds 0..replicates-1;\n"
           f"shift: endpoints of alpha and beta now against {BASELINE_COMMIT}.\n"
+          f"Fits above their goal: the floor under the same-answers test (endpoints within 1 % of their width;\n"
+          f"fracosc/README.md, 'The default fit'). Partial records' endpoints move up to 7 % of their width when\n"
+          f"every model solution is scaled by 1 + 1e-12 (table 8b), so no change of the arithmetic passes there;\n"
+          f"on complete records a profile tolerance of 1e-5 reaches 0.3 s (-26 % CPU) but moves one endpoint by\n"
+          f"8.6 % of its width (the walk bisects another bracket), so the default tolerance stays.\n"
           f"now: transforms of >= {scheme.FFTW_MIN:,} points through "
           f"{'FFTW (pyFFTW)' if scheme._fftw_plan(scheme.FFTW_MIN) is not None else 'pocketfft (pyFFTW not installed)'}.\n")
 
