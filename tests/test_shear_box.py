@@ -221,3 +221,14 @@ def test_verdict_uses_the_issue_tolerances():
     assert ok["phi_ok"] and ok["c_ok"]
     bad = calibration.verdict({"phi_deg": 43.0, "c_Pa": 8.0e3}, target)
     assert not bad["phi_ok"] and not bad["c_ok"]
+
+
+def test_series_progress_gives_an_eta_from_the_tests_run(capsys):
+    progress = calibration.Progress(4)
+    progress.done(None)                      # complete, skipped: no time, no ETA yet
+    progress.done(600.0)
+    progress.done(1200.0)
+    progress.done(300.0)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines == ["calibration: test 1/4 done", "calibration: test 2/4 done in 10.0 min, ETA 20 min",
+                     "calibration: test 3/4 done in 20.0 min, ETA 15 min", "calibration: test 4/4 done in 5.0 min"]

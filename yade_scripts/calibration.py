@@ -30,6 +30,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 from scipy import stats
@@ -60,10 +61,11 @@ def is_complete(out):
 
 
 def run_case(out, a, c_star, load, extra=()):
-    """One shear_box.py test into `out` (skipped when complete): the series options of `a`, then extra."""
+    """One shear_box.py test into `out` (skipped when complete): the series options of `a`, then extra.
+    Returns its wall time (s), or None when it was skipped."""
     if is_complete(out):
         print(f"calibration: {out} complete, skipped", flush=True)
-        return
+        return None
     cmd = ["yade", "-n", "-j1", "-x", os.path.join(HERE, "shear_box.py"), "--cstar", str(c_star),
            "--load-kg", str(load), "--out", out, "--box-mm", str(a.box_mm), "--seed", str(a.seed),
            "--travel-mm", str(a.travel_mm), "--v-mm-s", str(a.v_mm_s), "--height-mm", str(a.height_mm), *extra]
@@ -75,19 +77,39 @@ def run_case(out, a, c_star, load, extra=()):
         cmd += ["--law", a.law]
     os.makedirs(out, exist_ok=True)
     print("calibration: " + " ".join(cmd), flush=True)
+    t0 = time.monotonic()
     with open(os.path.join(out, "shear_box.log"), "w") as log:
         proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                               env=dict(os.environ, OMP_NUM_THREADS="1"))
     if proc.returncode != 0 or not is_complete(out):
         sys.exit(f"calibration: case {out} failed (exit {proc.returncode}); see its shear_box.log")
+    return time.monotonic() - t0
+
+
+class Progress:
+    """'test k/n' lines with an ETA: the tests left times the mean wall time of those run so far."""
+
+    def __init__(self, n):
+        self.n, self.k, self.times = n, 0, []
+
+    def done(self, wall_s):
+        self.k += 1
+        if wall_s is not None:
+            self.times.append(wall_s)
+        left = self.n - self.k
+        eta = (f", ETA {left * sum(self.times) / len(self.times) / 60:.0f} min" if self.times and left
+               else "")
+        took = "" if wall_s is None else f" in {wall_s / 60:.1f} min"
+        print(f"calibration: test {self.k}/{self.n} done{took}{eta}", flush=True)
 
 
 def run_series(a):
     """Run the missing cases of one series, one YADE job at a time (--wall-plate: a wall yield locus)."""
+    progress = Progress(len(a.cstar) * len(a.loads))
     for c_star in a.cstar:
         for load in a.loads:
-            run_case(case_dir(a.tag, c_star, load), a, c_star, load,
-                     (["--wall-plate", "--walls", a.walls] if a.wall_plate else []))
+            progress.done(run_case(case_dir(a.tag, c_star, load), a, c_star, load,
+                                   (["--wall-plate", "--walls", a.walls] if a.wall_plate else [])))
 
 
 def locus_dir(tag, c_star, preshear_kg, load_kg):
@@ -96,14 +118,13 @@ def locus_dir(tag, c_star, preshear_kg, load_kg):
 
 def run_yield_loci(a):
     """The missing tests of a set of yield loci (one per consolidation load), one YADE job at a time."""
-    n = len(a.preshear_kg) * len(a.fractions)
+    progress = Progress(len(a.preshear_kg) * len(a.fractions))
     for i, pre in enumerate(a.preshear_kg):
         for j, f in enumerate(a.fractions):
             load = round(f * pre, 4)
-            print(f"calibration: yield locus {i + 1}/{len(a.preshear_kg)}, test {i * len(a.fractions) + j + 1}/{n}",
-                  flush=True)
-            run_case(locus_dir(a.tag, a.cstar[0], pre, load), a, a.cstar[0], load,
-                     ["--preshear-kg", str(pre), "--preshear-mm", str(a.preshear_mm)])
+            print(f"calibration: yield locus {i + 1}/{len(a.preshear_kg)}, failure load {load:g} kg", flush=True)
+            progress.done(run_case(locus_dir(a.tag, a.cstar[0], pre, load), a, a.cstar[0], load,
+                                   ["--preshear-kg", str(pre), "--preshear-mm", str(a.preshear_mm)]))
 
 
 def mohr_coulomb(sigma, tau):
