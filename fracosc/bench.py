@@ -305,8 +305,10 @@ IDLE_PAIR_S = {"pocketfft": 0.083, "FFTW": 0.047}
 #: VM's speed varies by about 10 % from day to day, so 300 s is not reliably met. Latest (an AMD EPYC
 #: VM, solve index 2.20 s, idle): 313 s with Slurm and ParaView installed (586 passed, 13 skipped),
 #: 270 s as CI runs it, before `make slurm-test` installs them (577 passed, 19 skipped; 290 s on 3
-#: workers); make test-fast 24 s (465 tests, 2 workers)
-TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 313.0),
+#: workers); make test-fast 24 s (465 tests, 2 workers). The next idle run there, with Slurm and ParaView:
+#: 297 s (594 passed, 12 skipped; make's wall 303 s with the venv's reinstall after a pyproject change),
+#: so the two idle runs with everything installed straddle 300 s (297, 313 s)
+TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (505.0, 297.0),
                "make test (as CI runs it: no Slurm, no ParaView)": (None, 270.0),
                "make test-fast": (530.0, 24.0)}
 
