@@ -150,7 +150,8 @@ def cell_table(rows):
                     "n_irregular_seeds": n_irr, "judged": n >= MIN_SEEDS,
                     "irregular": n >= MIN_SEEDS and n_irr >= MIN_IRREGULAR,
                     "all_fast": all(r["fast_outcome"] for r in rs),
-                    "n_not_fast": sum(not r["fast_outcome"] for r in rs), "cases": [r["case"] for r in rs]}
+                    "n_not_fast": sum(not r["fast_outcome"] for r in rs),
+                    "cpu_s": spread([r.get("cpu_s") for r in rs])["median"], "cases": [r["case"] for r in rs]}
     return out
 
 
@@ -198,7 +199,9 @@ def verdict(cells, name, pairs):
         missing += [f"{c['design']} c*K {c['cstarK']:g}" + (f" Gamma {c['vib_gamma']:g}" if c["vib_gamma"] else "")
                     + f" undecided: {c['n_irregular_seeds']} of {c['n']} seeds irregular ({MIN_IRREGULAR} support),"
                     f" {c['n_not_fast']} neither arched within {FAST_ARCH_S:g} s nor emptied within {FAST_EMPTY:g}x dry"
-                    f" (0 refute)" for c in band_cells if c["judged"] and not c["irregular"] and not c["all_fast"]]
+                    f" (0 refute)" + ("" if not c["cpu_s"] else
+                                      f"; {MIN_SEEDS} more seeds: about {MIN_SEEDS * c['cpu_s'] / 3600:.1f} CPU-h")
+                    for c in band_cells if c["judged"] and not c["irregular"] and not c["all_fast"]]
     if not band_cells:
         missing = [f"no {p[0]} records yet" for p in pairs]
     return {"hypothesis": name, "verdict": v, "supported_by": supported, "band_cells": len(band_cells),

@@ -155,6 +155,10 @@ def test_vibration_is_judged_against_the_same_cell_without_it():
     assert v["verdict"] == "open" and v["cells_short_of_seeds"] == [
         "SD c*K 11.25 Gamma 0.2 undecided: 2 of 5 seeds irregular (3 support), 5 neither arched within 0.5 s nor "
         "emptied within 2x dry (0 refute)"]
+    for i, r in enumerate(rows):
+        r["cpu_s"] = 1800.0 + 360.0 * (i % 3)       # median 2160 s: 5 more seeds 3 CPU-h
+    (text,) = bs.verdict(cells_of(rows), "perturbation", [("SD", 0.2, "SD", 0.0)])["cells_short_of_seeds"]
+    assert text.endswith("(0 refute); 5 more seeds: about 3.0 CPU-h")
 
 
 def test_dry_reference_gives_the_median_and_range_of_its_seeds():
