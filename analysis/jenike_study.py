@@ -249,7 +249,12 @@ def load_materials(shear):
     out = []
     for (tag, _, _), members in sorted(groups.items()):
         members.sort(key=lambda m: m[0]["seed"])
+        # a seed whose loci are not all complete yet (a campaign under way) is left out of the pool
+        n_loci = max(len(loci) for _, loci in members)
+        in_progress = [i["seed"] for i, loci in members if len(loci) < n_loci]
+        members = [(i, loci) for i, loci in members if len(loci) == n_loci]
         info = {**members[0][0], "tag": tag, "seeds": [i["seed"] for i, _ in members],
+                "seeds_in_progress": in_progress,
                 "porosity_per_locus": [x for i, _ in members for x in i["porosity_per_locus"]]}
         relabel = (lambda i, L: dataclasses.replace(L, label=f"s{i['seed']} {L.label}")) if len(members) > 1 \
             else (lambda i, L: L)
@@ -265,6 +270,26 @@ def weighted_mean(values, ses, floor=0.1):
     mean = sum(wi * v for wi, v in zip(w, values)) / sum(w)
     birge = math.sqrt(sum(wi * (v - mean) ** 2 for wi, v in zip(w, values)) / (len(w) - 1)) if len(w) > 1 else 1.0
     return mean, max(1.0, birge) / math.sqrt(sum(w)), birge
+
+
+def consolidation_sigma_c(loci):
+    """[(consolidation pre-<P>kg, n seeds, sigma_c, se)] (Pa) of a material's loci, one per consolidation
+    load: one seed, its locus's own; several, the packing is the replicate as for delta and the flow
+    function: their mean, se^2 = the larger of their variance and their mean se^2, over n."""
+    by_pre = {}
+    for lc in loci:
+        if lc["ok"]:
+            by_pre.setdefault(lc["label"].split()[-1], []).append((lc["values"]["sigma_c"],
+                                                                   lc["se"].get("sigma_c", math.inf)))
+    out = []
+    for pre, vs in sorted(by_pre.items(), key=lambda kv: float(kv[0][4:-2])):
+        v, e = np.array([x for x, _ in vs]), np.array([x for _, x in vs])
+        if len(vs) == 1:
+            out.append((pre, 1, float(v[0]), float(e[0])))
+        else:
+            var = max(float(np.var(v, ddof=1)), float(np.mean(e ** 2)))
+            out.append((pre, len(vs), float(v.mean()), math.sqrt(var / len(vs))))
+    return out
 
 
 def seeds_flow_function(results, locus_seed):
@@ -332,15 +357,17 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     peak, residual, peak_tags = peak_friction(shear, dry[0]["box_m"]) if dry else (None, None, [])
     if dry and peak:
         m = dry[0]
-        sc = [(lc["values"]["sigma_c"], lc["se"].get("sigma_c", math.inf)) for lc in m["loci"] if lc["ok"]]
+        sc = consolidation_sigma_c(m["loci"])
         known = {"material": f"{m['tag']}/c*={m['cstar']:g}", "peak_series": ", ".join(peak_tags),
                  "seeds": m["seeds"], "box_m": m["box_m"],
                  "peak_phi_deg": peak["phi_deg"], "peak_phi_se_deg": peak["phi_se_deg"],
                  "delta_deg": m["delta_deg"], "delta_se_deg": m["delta_se_deg"],
                  "d_delta_deg": m["delta_deg"] - peak["phi_deg"],
-                 "sigma_c_over_se": [v / s if s > 0 else math.inf for v, s in sc],
+                 "sigma_c_per_consolidation": [{"consolidation": pre, "n_seeds": n, "sigma_c_Pa": v, "se_Pa": e}
+                                               for pre, n, v, e in sc],
+                 "sigma_c_over_se": [v / e if e > 0 else math.inf for _, _, v, e in sc],
                  "delta_ok": abs(m["delta_deg"] - peak["phi_deg"]) <= KNOWN_DELTA_TOL_DEG,
-                 "sigma_c_ok": all(abs(v) <= KNOWN_SIGMA_C_SE * s for v, s in sc),
+                 "sigma_c_ok": all(abs(v) <= KNOWN_SIGMA_C_SE * e for _, _, v, e in sc),
                  # beside the criterion: Jenike's delta of a cohesionless material is its steady-state angle,
                  # which the residual (critical-state) line of the direct shear measures
                  "residual_phi_deg": (residual or {}).get("phi_deg"),
@@ -386,8 +413,12 @@ def report(summary):
                  f"{k['delta_deg'] - k['residual_phi_deg']:+.1f} deg (Jenike's delta of a cohesionless material is its "
                  f"steady-state angle; the peak of a dense sample is higher by its dilatancy)."
                  if k.get("residual_phi_deg") is not None else "- (no residual line in the direct-shear series)"),
-                f"- sigma_c / se per locus: {', '.join(f'{v:+.2f}' for v in k['sigma_c_over_se'])} (criterion: "
-                f"within +-{summary['tolerances']['sigma_c_se']:g}): **{'met' if k['sigma_c_ok'] else 'not met'}**.",
+                f"- sigma_c / se per locus (consolidation load; over the seeds, their mean and the se of it): "
+                + ", ".join(f"{c['consolidation']} {round(c['sigma_c_Pa']) + 0:.0f} +- {c['se_Pa']:.0f} Pa = {v:+.2f}"
+                            + (f" ({c['n_seeds']} seeds)" if c["n_seeds"] > 1 else "")
+                            for c, v in zip(k["sigma_c_per_consolidation"], k["sigma_c_over_se"]))
+                + f" (criterion: within +-{summary['tolerances']['sigma_c_se']:g}): "
+                  f"**{'met' if k['sigma_c_ok'] else 'not met'}**.",
                 ""]
     ka = summary.get("known_adhesion")
     if ka:
@@ -407,6 +438,8 @@ def report(summary):
         out.append("")
     for m in summary["materials"]:
         seeds = f", seeds {', '.join(str(x) for x in m['seeds'])} pooled" if len(m["seeds"]) > 1 else ""
+        if m.get("seeds_in_progress"):
+            seeds += f" (seeds {', '.join(str(x) for x in m['seeds_in_progress'])} under way: not all loci yet, left out)"
         out += [f"## {m['tag']}, c* = {m['cstar']:g}, K = {m['K']:g} (c* K = {m['cstar_K']:g}), law {m['law']}, "
                 f"{m['box_m'] * 1000:g} mm box{seeds}", "",
                 f"Pooled residual sd of the yield-locus fits {_f(m['pooled_residual_sd_Pa'])} Pa ({m['dof']} dof).", "",

@@ -210,3 +210,29 @@ def test_constant_adhesion_against_rumpf(shear, tmp_path):
         assert all(r["ratio"] == pytest.approx(factor, rel=1e-6) for r in ka["loci"]), ka["loci"]
         assert ka["ok"] is (factor == 1.0)
         assert ("constant adhesion against Rumpf" in (case / "jenike.md").read_text())
+
+
+def test_seeds_are_the_replicate_of_each_locus_and_a_seed_under_way_is_left_out(shear, tmp_path):
+    """Two dry packings with apparent cohesions of +40 and -40 Pa (exact loci, so each locus's own se is
+    ~0): each consolidation's sigma_c is their mean, 0, with the se of their scatter, so the known answer
+    holds; a third seed with one locus of three is listed as under way and pooled nowhere."""
+    root, silo = shear
+    for seed, c in ((1, 40.0), (2, -40.0)):
+        _write_material(root, f"jenike-dry-s{seed}", 0.0, 0.0, c, 40.0, steady=1.0, seed=seed)
+    _write_material(root, "jenike-dry-s3", 0.0, 0.0, 500.0, 40.0, pres=(0.183,), steady=1.0, seed=3)
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                              "--figures", str(tmp_path), "--outlet-folders"]) == 0
+    summary = json.loads((tmp_path / "jenike_summary.json").read_text())
+    (dry,) = summary["materials"]
+    assert dry["seeds"] == [1, 2] and dry["seeds_in_progress"] == [3] and len(dry["loci"]) == 6
+    k = summary["known_answer"]
+    per = k["sigma_c_per_consolidation"]
+    assert [c["consolidation"] for c in per] == ["pre-0.183kg", "pre-0.367kg", "pre-0.55kg"]
+    sc40 = 2 * 40.0 * math.cos(math.radians(40.0)) / (1 - math.sin(math.radians(40.0)))
+    for c in per:
+        assert c["n_seeds"] == 2 and c["sigma_c_Pa"] == pytest.approx(0.0, abs=1e-6)
+        assert c["se_Pa"] == pytest.approx(sc40, rel=1e-6)          # sd of (+sc40, -sc40) / sqrt 2
+    assert k["sigma_c_ok"] and k["seeds"] == [1, 2]
+    text = (tmp_path / "jenike.md").read_text()
+    assert "seeds 1, 2 pooled (seeds 3 under way: not all loci yet, left out)" in text
+    assert "pre-0.183kg 0 +- " in text and "(2 seeds)" in text
