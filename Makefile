@@ -155,8 +155,14 @@ JENIKE_LOADS := --preshear-kg 0.183 0.367 0.55
 JENIKE_WALL  := --loads 0.183 0.367 0.55 --box-mm 60 --travel-mm 10 --v-mm-s 5 --height-mm 30
 # The shear series are independent (one tag each, one test at a time inside a series): `jenike-shear`
 # runs JOBS of them side by side, so both cores work (the outlet sweep first, never beside them).
+# The wet materials' loci also on packing seeds JENIKE_FF_SEEDS (tags jenike-sch-K<K>-s<N>, pooled with seed 1 by
+# analysis/jenike_study.py): the cohesionless seeds scatter by about 0.6 kPa in sigma_c per locus from packing to
+# packing, as much as the wet materials' sigma_c exceeds it, so one packing cannot carry b_crit's uncertainty.
 JENIKE_K     := 10 15 20
-JENIKE_SHEAR := jenike-loci-dry $(addprefix jenike-loci-K,$(JENIKE_K)) jenike-wall-dry $(addprefix jenike-wall-K,$(JENIKE_K))
+JENIKE_FF_SEEDS := 2 3
+JENIKE_FF    := $(foreach K,$(JENIKE_K),$(foreach s,$(JENIKE_FF_SEEDS),jenike-loci-K$(K)-s$(s)))
+JENIKE_SHEAR := jenike-loci-dry $(addprefix jenike-loci-K,$(JENIKE_K)) jenike-wall-dry $(addprefix jenike-wall-K,$(JENIKE_K)) \
+                $(JENIKE_FF)
 jenike-outlet: $(SETUP_STAMP)
 	$(PY) yade_scripts/sweep.py run yade_scripts/tables/jenike-outlet.table --out results/jenike-outlet --workers $(JOBS)
 	$(MAKE) -j$(JOBS) jenike-shear
@@ -183,6 +189,12 @@ jenike-loci-dry: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry --cstar 0 $(JENIKE_LOADS)
 $(addprefix jenike-loci-K,$(JENIKE_K)): jenike-loci-K%: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K$* --cstar 0.75 --force-factor $* $(JENIKE_LOADS)
+define jenike_ff_seed
+.PHONY: jenike-loci-K$(1)-s$(2)
+jenike-loci-K$(1)-s$(2): $$(SETUP_STAMP)
+	$$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K$(1)-s$(2) --cstar 0.75 --force-factor $(1) --seed $(2) $$(JENIKE_LOADS)
+endef
+$(foreach K,$(JENIKE_K),$(foreach s,$(JENIKE_FF_SEEDS),$(eval $(call jenike_ff_seed,$(K),$(s)))))
 jenike-wall-dry: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py run --tag jenike-wall --cstar 0 --wall-plate $(JENIKE_WALL)
 $(addprefix jenike-wall-K,$(JENIKE_K)): jenike-wall-K%: $(SETUP_STAMP)
