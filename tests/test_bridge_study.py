@@ -159,6 +159,11 @@ def test_vibration_is_judged_against_the_same_cell_without_it():
         r["cpu_s"] = 1800.0 + 360.0 * (i % 3)       # median 2160 s: 5 more seeds 3 CPU-h
     (text,) = bs.verdict(cells_of(rows), "perturbation", [("SD", 0.2, "SD", 0.0)])["cells_short_of_seeds"]
     assert text.endswith("(0 refute); 5 more seeds: about 3.0 CPU-h")
+    # irregular with vibration and without it: not a test of the vibration, and the verdict says so
+    rows = [row("SD", 11.25, td=4.0, gamma=g) for g in (0.0, 0.2) for _ in range(5)]
+    v = bs.verdict(cells_of(rows), "perturbation", [("SD", 0.2, "SD", 0.0)])
+    assert v["verdict"] == "open" and v["cells_short_of_seeds"] == [
+        "SD c*K 11.25 Gamma 0.2 irregular (5 of 5), and so is SD without it (5 of 5): no test of it"]
 
 
 def test_dry_reference_gives_the_median_and_range_of_its_seeds():
