@@ -115,11 +115,7 @@ def adhesion_known_answer(materials, dry):
     d32 = sauter_diameter(m["psd"])
     pull_off = 4.0 * math.pi * (d32 / 4.0) * m["gamma_eff_N_m"]
     pre = lambda lc: lc["label"].split()[-1]       # the consolidation (pre-<P>kg), whatever the seed
-    dry_sc = {}
-    for lc in dry["loci"]:
-        if lc["ok"]:
-            dry_sc.setdefault(pre(lc), []).append(lc["values"]["sigma_c"])
-    dry_sc = {k: sum(v) / len(v) for k, v in dry_sc.items()}      # over the dry seeds
+    dry_sc = {c: sigma_c for c, _, sigma_c, _ in consolidation_sigma_c(dry["loci"])}   # over the dry seeds
     rows = []
     for lc, eps in zip(m["loci"], m["porosity_per_locus"]):
         if not lc["ok"] or eps is None or pre(lc) not in dry_sc:
