@@ -115,17 +115,23 @@ def adhesion_known_answer(materials, dry):
     d32 = sauter_diameter(m["psd"])
     pull_off = 4.0 * math.pi * (d32 / 4.0) * m["gamma_eff_N_m"]
     pre = lambda lc: lc["label"].split()[-1]       # the consolidation (pre-<P>kg), whatever the seed
-    dry_sc = {c: sigma_c for c, _, sigma_c, _ in consolidation_sigma_c(dry["loci"])}   # over the dry seeds
+    dry_sc = {c: (sigma_c, n, se) for c, n, sigma_c, se in consolidation_sigma_c(dry["loci"])}   # over the dry seeds
     rows = []
     for lc, eps in zip(m["loci"], m["porosity_per_locus"]):
         if not lc["ok"] or eps is None or pre(lc) not in dry_sc:
             continue
         r = jenike.rumpf_sigma_c(pull_off, d32, eps, lc["values"]["phi_i_deg"])
-        part = lc["values"]["sigma_c"] - dry_sc[pre(lc)]
+        dry_mean, n_dry, dry_se = dry_sc[pre(lc)]
+        part = lc["values"]["sigma_c"] - dry_mean
+        # se of the part: one packing of the adhesion material, whose scatter between packings is taken as
+        # the dry seeds' (n_dry se^2, the spread of one packing about their mean) when that exceeds its own
+        # fit's se, and the se of the dry mean
+        part_se = math.sqrt(max(lc["se"].get("sigma_c", 0.0) ** 2, n_dry * dry_se ** 2) + dry_se ** 2)
         ratio = part / r["sigma_c"] if r["sigma_c"] > 0 else math.inf
         rows.append({"label": lc["label"], "porosity": eps, "rumpf_sigma_c_Pa": r["sigma_c"],
-                     "sigma_c_Pa": lc["values"]["sigma_c"], "dry_sigma_c_Pa": dry_sc[pre(lc)],
-                     "ratio": ratio, "ok": 1.0 / KNOWN_ADHESION_FACTOR <= ratio <= KNOWN_ADHESION_FACTOR})
+                     "sigma_c_Pa": lc["values"]["sigma_c"], "dry_sigma_c_Pa": dry_mean,
+                     "ratio": ratio, "ratio_se": part_se / r["sigma_c"] if r["sigma_c"] > 0 else math.inf,
+                     "ok": 1.0 / KNOWN_ADHESION_FACTOR <= ratio <= KNOWN_ADHESION_FACTOR})
     return {"material": f"{m['tag']}/c*={m['cstar']:g}", "dry_material": dry["tag"], "d32_m": d32,
             "pull_off_N": pull_off, "gamma_eff_N_m": m["gamma_eff_N_m"], "loci": rows,
             "ok": bool(rows) and all(r["ok"] for r in rows)}
@@ -198,6 +204,42 @@ def dem_critical_outlets(folders, cstar_K_values):
         fit = jenike.critical_outlet([b for b, _, _ in rows], [a for _, a, _ in rows]) if len(widths) >= 2 else None
         out[f"{cK:g}"] = {"cstar_K": cK, "arched_of_n": counts, "fit": fit}
     return out
+
+
+def dem_outlet_bounds(cell):
+    """(b_DEM, lo, hi) in m of a critical-outlet cell, an unbounded side as 0 or inf: all outcomes flowed puts
+    b_DEM below the narrowest width tried, all arched above the widest. None without a fit."""
+    f = cell.get("fit")
+    if not f:
+        return None
+    widths = [float(b) for b in cell["arched_of_n"]]
+    if f.get("b50") is None:
+        return (None, 0.0, min(widths)) if f.get("all") == "flowed" else (None, max(widths), math.inf)
+    return f["b50"], 0.0 if f["lo"] is None else f["lo"], math.inf if f["hi"] is None else f["hi"]
+
+
+def compare(materials, dem_cells):
+    """Jenike's b_crit against the DEM's b_DEM at each c* K that has both, with the verdict fixed before the
+    outlet campaign: Jenike is conservative where his 68 % interval lies wholly above b_DEM's (the rule asks for a
+    wider outlet than the silo needs), unsafe where wholly below, else the two agree within their intervals. The
+    gap is b_crit / b_DEM (its range from the two intervals); the widths also in units of the particles' d63."""
+    rows = []
+    for cell in dem_cells.values():
+        dem = dem_outlet_bounds(cell)
+        m = next((m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cell["cstar_K"]) < 1e-9), None)
+        if dem is None or m is None:
+            continue
+        b50, lo, hi = dem
+        bc = m["b_crit"]
+        verdict = "conservative" if bc["lo"] > hi else "unsafe" if bc["hi"] < lo else "agree within the intervals"
+        d63 = (m.get("psd") or {}).get("d63_m")
+        rows.append({"cstar_K": cell["cstar_K"], "material": m["tag"], "b_crit_m": bc["b_crit"],
+                     "b_crit_68_m": [bc["lo"], bc["hi"]], "b_DEM_m": b50, "b_DEM_68_m": [lo, hi], "verdict": verdict,
+                     "ratio": bc["b_crit"] / b50 if b50 else None,
+                     "ratio_range": [bc["lo"] / hi if hi > 0 else 0.0, bc["hi"] / lo if lo > 0 else math.inf],
+                     "d63_m": d63, "b_DEM_over_d63": b50 / d63 if b50 and d63 else None,
+                     "b_crit_over_d63": bc["b_crit"] / d63 if d63 else None})
+    return rows
 
 
 def dry_bulk_density(path=DRY_SILO_RECORD):
@@ -368,9 +410,11 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                  # which the residual (critical-state) line of the direct shear measures
                  "residual_phi_deg": (residual or {}).get("phi_deg"),
                  "residual_phi_se_deg": (residual or {}).get("phi_se_deg")}
+    dem_cells = dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K)
     return {"materials": materials, "known_answer": known,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
-            "dem_critical_outlet": dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K),
+            "dem_critical_outlet": dem_cells,
+            "comparison": compare(materials, dem_cells),
             "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG, "sigma_c_se": KNOWN_SIGMA_C_SE,
                            "adhesion_factor": KNOWN_ADHESION_FACTOR},
             "hopper": {"kind": geom.hopper, "theta_deg": geom.theta_deg, "b_outlet_m": geom.b_outlet,
@@ -426,11 +470,13 @@ def report(summary):
                 f"material's less that of the cohesionless packing `{ka['dry_material']}` at the same consolidation (the "
                 f"box's own apparent strength). Criterion: within a factor "
                 f"{summary['tolerances']['adhesion_factor']:g} of Rumpf's at every locus: "
-                f"**{'met' if ka['ok'] else 'not met'}**.", "",
+                f"**{'met' if ka['ok'] else 'not met'}**. The ratio's se: the adhesion material is one packing, "
+                f"its scatter between packings taken as the dry seeds'.", "",
                 "| locus | porosity | sigma_c | dry sigma_c | Rumpf's sigma_c | adhesion's part / Rumpf's |",
                 "|---|---|---|---|---|---|"]
         out += [f"| {r['label']} | {r['porosity']:.3f} | {_f(r['sigma_c_Pa'])} | {_f(r['dry_sigma_c_Pa'])} | "
-                f"{_f(r['rumpf_sigma_c_Pa'])} | {_f(r['ratio'], 2)} |" for r in ka["loci"]]
+                f"{_f(r['rumpf_sigma_c_Pa'])} | {_f(r['ratio'], 2)} +- {_f(r.get('ratio_se'), 2)} |"
+                for r in ka["loci"]]
         out.append("")
     for m in summary["materials"]:
         seeds = f", seeds {', '.join(str(x) for x in m['seeds'])} pooled" if len(m["seeds"]) > 1 else ""
@@ -475,6 +521,7 @@ def report(summary):
         iv = "-" if not f or f.get("b50") is None else f"{cm(f['lo'])}-{cm(f['hi'])}"
         out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} |")
     out.append("")
+    out += comparison_section(summary.get("comparison") or [])
     a = summary["assumed"]
     out += ["## Inputs assumed, not measured", "",
             f"- bulk density {a['rho_b_kg_m3']:.0f} kg/m3 ({a['rho_b_source']});",
@@ -482,6 +529,39 @@ def report(summary):
             f"- hopper: {summary['hopper']['kind']}, half-angle {summary['hopper']['theta_deg']:.1f} deg, Enstad's "
             f"conical field (m = {summary['hopper']['enstad_m']}), H = {summary['hopper']['H']:g}.", ""]
     return "\n".join(out)
+
+
+def comparison_section(rows):
+    """The report's 'Jenike against the DEM' section from compare()'s rows (after clean(): an open side None)."""
+    out = ["## Jenike against the DEM", "",
+           "Verdict per c* K, fixed before the outlet campaign: Jenike is **conservative** where his b_crit's 68 % "
+           "interval lies wholly above the DEM's b_DEM's (his rule asks for a wider outlet than this silo needs), "
+           "**unsafe** where wholly below, and the two agree where the intervals overlap. The clogging literature "
+           "finds that discreteness dominates below an outlet of about 10 particle diameters.", ""]
+    if not rows:
+        return out + ["No c* K has both a Jenike b_crit and a fitted b_DEM yet.", ""]
+    cm = (lambda x: "open" if x is None else f"{x * 100:.2f}")
+    out += ["| c* K | material | Jenike b_crit (cm) [68 %] | b_DEM (cm) [68 %] | b_crit / b_DEM [range] | "
+            "b_DEM / d63 | b_crit / d63 | verdict |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lo, hi = r["b_DEM_68_m"]
+        bdem = (cm(r["b_DEM_m"]) if r["b_DEM_m"] is not None else "-") + f" [{cm(lo)}, {cm(hi)}]"
+        rr = r["ratio_range"]
+        ratio = ("-" if r["ratio"] is None else f"{r['ratio']:.1f}") + \
+            f" [{_f(rr[0], 1)}, {'open' if rr[1] is None else _f(rr[1], 1)}]"
+        out.append(f"| {r['cstar_K']:g} | {r['material']} | {cm(r['b_crit_m'])} [{cm(r['b_crit_68_m'][0])}, "
+                   f"{cm(r['b_crit_68_m'][1])}] | {bdem} | {ratio} | {_f(r['b_DEM_over_d63'], 1)} | "
+                   f"{_f(r['b_crit_over_d63'], 1)} | {r['verdict']} |")
+    fitted = [r for r in rows if r["ratio"] is not None]
+    out += ["", f"{sum(r['verdict'] == 'conservative' for r in rows)} of {len(rows)} c* K conservative, "
+                f"{sum(r['verdict'] == 'unsafe' for r in rows)} unsafe. "
+            + ("Whether the gap follows the outlet / particle ratio: "
+               + ", ".join(f"b_crit / b_DEM {r['ratio']:.1f} at b_DEM = {r['b_DEM_over_d63']:.1f} d63"
+                           for r in fitted)
+               + (" (fewer than 4 c* K: no trend can be claimed)." if len(fitted) < 4 else ".")
+               if fitted and all(r["b_DEM_over_d63"] for r in fitted) else
+               "No c* K has a b_DEM inside the widths tried, so the gap has only bounds."), ""]
+    return out
 
 
 def figure(summary, path):
@@ -497,7 +577,8 @@ def figure(summary, path):
             ax.errorbar([m["cstar_K"]], [bc["b_crit"] * 100], yerr=[[(bc["b_crit"] - bc["lo"]) * 100],
                                                                    [(bc["hi"] - bc["b_crit"]) * 100]],
                         fmt="s", color="tab:blue", capsize=3, label="Jenike b_crit (DEM flow function)")
-    top = 10.0
+    # the frame holds every estimate and closed interval side (Jenike's b_crit can be many outlets wide)
+    top = max([10.0] + [m["b_crit"]["hi"] * 110 for m in summary["materials"] if m.get("b_crit")])
     for cell in summary["dem_critical_outlet"].values():
         f = cell["fit"]
         if f and f.get("b50") is not None:

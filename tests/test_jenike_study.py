@@ -7,6 +7,7 @@ import shutil
 import pytest
 
 from analysis import jenike, jenike_study
+from analysis.fitting import clean
 
 
 def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), box=0.06, steady=0.95, seed=1,
@@ -236,3 +237,50 @@ def test_seeds_are_the_replicate_of_each_locus_and_a_seed_under_way_is_left_out(
     text = (tmp_path / "jenike.md").read_text()
     assert "seeds 1, 2 pooled (seeds 3 under way: not all loci yet, left out)" in text
     assert "pre-0.183kg 0 +- " in text and "(2 seeds)" in text
+
+
+def test_jenike_against_the_dem_verdicts_and_their_bounds():
+    """compare(): conservative / unsafe / agree from the two 68 % intervals, an all-flowed cell as the bound
+    b_DEM < narrowest width, a c* K without a Jenike b_crit left out; the report's table and counts."""
+    def mat(cK, b, lo, hi):
+        return {"tag": f"m{cK:g}", "cstar_K": cK, "psd": {"d63_m": 0.005},
+                "b_crit": {"b_crit": b, "lo": lo, "hi": hi}}
+    def cell(cK, fit, counts):
+        return {"cstar_K": cK, "arched_of_n": counts, "fit": fit}
+    fit = {"b50": 0.045, "lo": 0.04, "hi": 0.05}
+    counts = {"0.035": [5, 5], "0.05": [2, 5], "0.06": [0, 5]}
+    materials = [mat(5.0, 0.25, 0.20, 0.30), mat(7.5, 0.02, 0.01, 0.03), mat(10.0, 0.05, 0.03, 0.07),
+                 mat(15.0, 0.25, 0.2, 0.3)]
+    cells = {"5": cell(5.0, fit, counts), "7.5": cell(7.5, fit, counts), "10": cell(10.0, fit, counts),
+             "15": cell(15.0, {"b50": None, "lo": None, "hi": None, "all": "flowed"}, counts),
+             "20": cell(20.0, fit, counts)}
+    rows = jenike_study.compare(materials, cells)
+    assert [r["cstar_K"] for r in rows] == [5.0, 7.5, 10.0, 15.0]
+    assert [r["verdict"] for r in rows] == ["conservative", "unsafe", "agree within the intervals", "conservative"]
+    assert rows[0]["ratio"] == pytest.approx(0.25 / 0.045)
+    assert rows[0]["ratio_range"] == pytest.approx([0.20 / 0.05, 0.30 / 0.04])
+    assert rows[0]["b_DEM_over_d63"] == pytest.approx(9.0)
+    assert rows[3]["b_DEM_m"] is None and rows[3]["b_DEM_68_m"] == [0.0, 0.035]
+    assert rows[3]["ratio_range"][1] == math.inf
+    text = "\n".join(jenike_study.comparison_section(clean(rows)))
+    assert "| 5 | m5 | 25.00 [20.00, 30.00] | 4.50 [4.00, 5.00] | 5.6 [4.0, 7.5] | 9.0 | 50.0 | conservative |" in text
+    assert "| 15 | m15 | 25.00 [20.00, 30.00] | - [0.00, 3.50] | - [5.7, open] |" in text
+    assert "2 of 4 c* K conservative, 1 unsafe." in text
+    assert "no trend can be claimed" in text
+
+
+def test_adhesion_ratio_se_carries_the_dry_seeds_scatter():
+    """One adhesion packing against two dry seeds 200 Pa apart: the part's se is the spread of one packing
+    (their sd) and the se of their mean, over Rumpf's sigma_c; the adhesion's own fit se wins when larger."""
+    def locus(label, sc, se):
+        return {"label": label, "ok": True, "values": {"sigma_c": sc, "phi_i_deg": 40.0}, "se": {"sigma_c": se}}
+    dry = {"tag": "jenike-dry", "loci": [locus("s1 pre-0.367kg", 100.0, 10.0), locus("s2 pre-0.367kg", 300.0, 10.0)]}
+    for own_se in (10.0, 500.0):
+        wet = {"tag": "jenike-adh", "law": "hertz-adhesion", "cstar": 1.0, "cstar_K": 10.0, "seeds": [1],
+               "gamma_eff_N_m": 1.0, "psd": {"d63_m": 0.0071, "n": 18.0}, "porosity_per_locus": [0.48],
+               "loci": [locus("pre-0.367kg", 2000.0, own_se)]}
+        (r,) = jenike_study.adhesion_known_answer([wet], dry)["loci"]
+        sd = math.sqrt(2.0) * 100.0                       # the dry seeds' sd: 141 Pa
+        one = max(own_se, sd)
+        assert r["dry_sigma_c_Pa"] == pytest.approx(200.0)
+        assert r["ratio_se"] == pytest.approx(math.sqrt(one ** 2 + sd ** 2 / 2) / r["rumpf_sigma_c_Pa"])
