@@ -237,6 +237,7 @@ def compare(materials, dem_cells):
                      "b_crit_68_m": [bc["lo"], bc["hi"]], "b_DEM_m": b50, "b_DEM_68_m": [lo, hi], "verdict": verdict,
                      "ratio": bc["b_crit"] / b50 if b50 else None,
                      "ratio_range": [bc["lo"] / hi if hi > 0 else 0.0, bc["hi"] / lo if lo > 0 else math.inf],
+                     "b_crit_net_m": (m.get("b_crit_net") or {}).get("b_crit"),
                      "d63_m": d63, "b_DEM_over_d63": b50 / d63 if b50 and d63 else None,
                      "b_crit_over_d63": bc["b_crit"] / d63 if d63 else None})
     return rows
@@ -392,6 +393,15 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     # the cohesionless material with the most seeds (then the largest box) answers the known case
     dry = sorted((m for m in materials if m["cstar_K"] == 0.0 and "delta_deg" in m),
                  key=lambda m: (-len(m["seeds"]), -m["box_m"]))
+    for m in materials:
+        # beside Jenike's b_crit: the material's strength less the cohesionless packing's apparent one (the
+        # box's and procedure's own, which the known answer measures), how much of b_crit that could explain
+        if dry and m["cstar_K"] > 0 and m.get("b_crit") and dry[0]["flow_function"]:
+            w, d = m["flow_function"], dry[0]["flow_function"]
+            net = {"sigma_c0": w["sigma_c0"] - d["sigma_c0"], "a": w["a"] - d["a"],
+                   "cov": (np.asarray(w["cov"]) + np.asarray(d["cov"])).tolist()}
+            m["b_crit_net"] = jenike.b_crit(net, m["delta_deg"], m["delta_se_deg"], m["phi_x_deg"], rho_b,
+                                            geom.theta_deg, geom.b_outlet)
     peak, residual, peak_tags = peak_friction(shear, dry[0]["box_m"]) if dry else (None, None, [])
     if dry and peak:
         m = dry[0]
@@ -510,6 +520,10 @@ def report(summary):
             out += [f"Jenike b_crit = {bc['b_crit'] * 100:.2f} cm (68 %: {bc['lo'] * 100:.2f}-{bc['hi'] * 100:.2f} cm; "
                     f"{bc['p_no_arch'] * 100:.0f} % of the draws cannot arch) against the outlet "
                     f"{summary['hopper']['b_outlet_m'] * 100:.2f} cm."]
+        bn = m.get("b_crit_net")
+        if bn:
+            out += [f"Less the cohesionless packing's apparent strength (its flow function subtracted): b_crit = "
+                    f"{bn['b_crit'] * 100:.2f} cm (68 %: {bn['lo'] * 100:.2f}-{bn['hi'] * 100:.2f} cm)."]
         out.append("")
     out += ["## The DEM's critical outlet b_DEM (P(arch) = 0.5, logistic fit, 68 % profile interval)", "",
             "| c* K | arched / cases per outlet width (m) | b_DEM (cm) | 68 % (cm) |", "|---|---|---|---|"]
@@ -542,7 +556,8 @@ def comparison_section(rows):
         return out + ["No c* K has both a Jenike b_crit and a fitted b_DEM yet.", ""]
     cm = (lambda x: "open" if x is None else f"{x * 100:.2f}")
     out += ["| c* K | material | Jenike b_crit (cm) [68 %] | b_DEM (cm) [68 %] | b_crit / b_DEM [range] | "
-            "b_DEM / d63 | b_crit / d63 | verdict |", "|---|---|---|---|---|---|---|---|"]
+            "b_DEM / d63 | b_crit / d63 | b_crit less the dry packing's strength (cm) | verdict |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lo, hi = r["b_DEM_68_m"]
         bdem = (cm(r["b_DEM_m"]) if r["b_DEM_m"] is not None else "-") + f" [{cm(lo)}, {cm(hi)}]"
@@ -551,7 +566,8 @@ def comparison_section(rows):
             f" [{_f(rr[0], 1)}, {'open' if rr[1] is None else _f(rr[1], 1)}]"
         out.append(f"| {r['cstar_K']:g} | {r['material']} | {cm(r['b_crit_m'])} [{cm(r['b_crit_68_m'][0])}, "
                    f"{cm(r['b_crit_68_m'][1])}] | {bdem} | {ratio} | {_f(r['b_DEM_over_d63'], 1)} | "
-                   f"{_f(r['b_crit_over_d63'], 1)} | {r['verdict']} |")
+                   f"{_f(r['b_crit_over_d63'], 1)} | {cm(r.get('b_crit_net_m')) if r.get('b_crit_net_m') is not None else '-'} | "
+                   f"{r['verdict']} |")
     fitted = [r for r in rows if r["ratio"] is not None]
     out += ["", f"{sum(r['verdict'] == 'conservative' for r in rows)} of {len(rows)} c* K conservative, "
                 f"{sum(r['verdict'] == 'unsafe' for r in rows)} unsafe. "

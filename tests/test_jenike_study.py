@@ -263,7 +263,7 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     assert rows[3]["b_DEM_m"] is None and rows[3]["b_DEM_68_m"] == [0.0, 0.035]
     assert rows[3]["ratio_range"][1] == math.inf
     text = "\n".join(jenike_study.comparison_section(clean(rows)))
-    assert "| 5 | m5 | 25.00 [20.00, 30.00] | 4.50 [4.00, 5.00] | 5.6 [4.0, 7.5] | 9.0 | 50.0 | conservative |" in text
+    assert "| 5 | m5 | 25.00 [20.00, 30.00] | 4.50 [4.00, 5.00] | 5.6 [4.0, 7.5] | 9.0 | 50.0 | - | conservative |" in text
     assert "| 15 | m15 | 25.00 [20.00, 30.00] | - [0.00, 3.50] | - [5.7, open] |" in text
     assert "2 of 4 c* K conservative, 1 unsafe." in text
     assert "no trend can be claimed" in text
@@ -284,3 +284,23 @@ def test_adhesion_ratio_se_carries_the_dry_seeds_scatter():
         one = max(own_se, sd)
         assert r["dry_sigma_c_Pa"] == pytest.approx(200.0)
         assert r["ratio_se"] == pytest.approx(math.sqrt(one ** 2 + sd ** 2 / 2) / r["rumpf_sigma_c_Pa"])
+
+
+def test_b_crit_less_the_dry_packings_strength(shear, tmp_path):
+    """A wet material whose loci are the dry packing's plus a cohesion: b_crit_net is computed from the flow
+    function less the dry one's, so a dry packing with an apparent strength lowers it, one with none does not."""
+    root, silo = shear
+    _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 40.0, steady=1.0)
+    _write_material(root, "jenike-sch-K10", 0.75, 10.0, 400.0, 40.0, steady=1.0)
+    args = ["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path),
+            "--outlet-folders"]
+    assert jenike_study.main(args) == 0
+    (wet,) = [m for m in json.loads((tmp_path / "jenike_summary.json").read_text())["materials"] if m["cstar_K"] > 0]
+    assert wet["b_crit_net"]["b_crit"] == pytest.approx(wet["b_crit"]["b_crit"], rel=1e-3)
+    shutil.rmtree(root / "jenike-dry")
+    _write_material(root, "jenike-dry", 0.0, 0.0, 200.0, 40.0, steady=1.0)     # an apparent strength of its own
+    assert jenike_study.main(args) == 0
+    (wet2,) = [m for m in json.loads((tmp_path / "jenike_summary.json").read_text())["materials"] if m["cstar_K"] > 0]
+    assert wet2["b_crit"]["b_crit"] == pytest.approx(wet["b_crit"]["b_crit"])
+    assert 0.3 * wet["b_crit"]["b_crit"] < wet2["b_crit_net"]["b_crit"] < 0.7 * wet["b_crit"]["b_crit"]
+    assert "Less the cohesionless packing's apparent strength" in (tmp_path / "jenike.md").read_text()
