@@ -352,6 +352,30 @@ def seeds_flow_function(results, locus_seed):
 
 
 
+def known_answer(m, shear):
+    """The known-answer check of a cohesionless material m against the peak series of its box: |delta - peak
+    phi| <= KNOWN_DELTA_TOL_DEG and sigma_c within KNOWN_SIGMA_C_SE se of 0 at every consolidation; None
+    without a peak series in that box."""
+    peak, residual, peak_tags = peak_friction(shear, m["box_m"])
+    if not peak:
+        return None
+    sc = consolidation_sigma_c(m["loci"])
+    return {"material": f"{m['tag']}/c*={m['cstar']:g}", "peak_series": ", ".join(peak_tags),
+            "seeds": m["seeds"], "box_m": m["box_m"],
+            "peak_phi_deg": peak["phi_deg"], "peak_phi_se_deg": peak["phi_se_deg"],
+            "delta_deg": m["delta_deg"], "delta_se_deg": m["delta_se_deg"],
+            "d_delta_deg": m["delta_deg"] - peak["phi_deg"],
+            "sigma_c_per_consolidation": [{"consolidation": pre, "n_seeds": n, "sigma_c_Pa": v, "se_Pa": e}
+                                          for pre, n, v, e in sc],
+            "sigma_c_over_se": [v / e if e > 0 else math.inf for _, _, v, e in sc],
+            "delta_ok": abs(m["delta_deg"] - peak["phi_deg"]) <= KNOWN_DELTA_TOL_DEG,
+            "sigma_c_ok": all(abs(v) <= KNOWN_SIGMA_C_SE * e for _, _, v, e in sc),
+            # beside the criterion: Jenike's delta of a cohesionless material is its steady-state angle,
+            # which the residual (critical-state) line of the direct shear measures
+            "residual_phi_deg": (residual or {}).get("phi_deg"),
+            "residual_phi_se_deg": (residual or {}).get("phi_se_deg")}
+
+
 def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=OUTLET_FOLDERS):
     """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/, and the DEM's
     critical outlet at OUTLET_CSTAR_K from the silo records in outlet_folders."""
@@ -402,26 +426,10 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                    "cov": (np.asarray(w["cov"]) + np.asarray(d["cov"])).tolist()}
             m["b_crit_net"] = jenike.b_crit(net, m["delta_deg"], m["delta_se_deg"], m["phi_x_deg"], rho_b,
                                             geom.theta_deg, geom.b_outlet)
-    peak, residual, peak_tags = peak_friction(shear, dry[0]["box_m"]) if dry else (None, None, [])
-    if dry and peak:
-        m = dry[0]
-        sc = consolidation_sigma_c(m["loci"])
-        known = {"material": f"{m['tag']}/c*={m['cstar']:g}", "peak_series": ", ".join(peak_tags),
-                 "seeds": m["seeds"], "box_m": m["box_m"],
-                 "peak_phi_deg": peak["phi_deg"], "peak_phi_se_deg": peak["phi_se_deg"],
-                 "delta_deg": m["delta_deg"], "delta_se_deg": m["delta_se_deg"],
-                 "d_delta_deg": m["delta_deg"] - peak["phi_deg"],
-                 "sigma_c_per_consolidation": [{"consolidation": pre, "n_seeds": n, "sigma_c_Pa": v, "se_Pa": e}
-                                               for pre, n, v, e in sc],
-                 "sigma_c_over_se": [v / e if e > 0 else math.inf for _, _, v, e in sc],
-                 "delta_ok": abs(m["delta_deg"] - peak["phi_deg"]) <= KNOWN_DELTA_TOL_DEG,
-                 "sigma_c_ok": all(abs(v) <= KNOWN_SIGMA_C_SE * e for _, _, v, e in sc),
-                 # beside the criterion: Jenike's delta of a cohesionless material is its steady-state angle,
-                 # which the residual (critical-state) line of the direct shear measures
-                 "residual_phi_deg": (residual or {}).get("phi_deg"),
-                 "residual_phi_se_deg": (residual or {}).get("phi_se_deg")}
+    checks = [k for k in (known_answer(m, shear) for m in dry) if k]
+    known, other_boxes = (checks[0], checks[1:]) if checks else (None, [])
     dem_cells = dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K)
-    return {"materials": materials, "known_answer": known,
+    return {"materials": materials, "known_answer": known, "known_answer_other_boxes": other_boxes,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
             "dem_critical_outlet": dem_cells,
             "comparison": compare(materials, dem_cells),
@@ -449,9 +457,11 @@ def report(summary):
            " run on one packing seed holds only the scatter about each locus's line; for one run on several (tags"
            " <tag>-s<N>) the packing is the replicate: delta and the flow function are the means of the seeds'"
            " own, with errors that hold the scatter between packings.", ""]
-    k = summary["known_answer"]
-    if k:
-        out += ["## The procedure on a material with a known answer (cohesionless packing)", "",
+    for i, k in enumerate([summary["known_answer"]] + list(summary.get("known_answer_other_boxes") or [])):
+        if not k:
+            continue
+        out += [f"## The procedure on a material with a known answer (cohesionless packing"
+                f"{'' if i == 0 else ', ' + format(k['box_m'] * 1000, 'g') + ' mm box'})", "",
                 f"- delta = {k['delta_deg']:.1f} +- {k['delta_se_deg']:.1f} deg against the peak friction angle "
                 f"{k['peak_phi_deg']:.1f} +- {k['peak_phi_se_deg']:.1f} deg of the direct-shear series "
                 f"`{k['peak_series']}` (the same {k['box_m'] * 1000:g} mm box and loads; packing seeds "

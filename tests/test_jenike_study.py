@@ -304,3 +304,26 @@ def test_b_crit_less_the_dry_packings_strength(shear, tmp_path):
     assert wet2["b_crit"]["b_crit"] == pytest.approx(wet["b_crit"]["b_crit"])
     assert 0.3 * wet["b_crit"]["b_crit"] < wet2["b_crit_net"]["b_crit"] < 0.7 * wet["b_crit"]["b_crit"]
     assert "Less the cohesionless packing's apparent strength" in (tmp_path / "jenike.md").read_text()
+
+
+def test_a_cohesionless_packing_in_another_box_gets_its_own_known_answer(shear, tmp_path):
+    """jenike-dry (60 mm, peak series low-dry) and jenike-dry-b100 (100 mm, low-dry-b100): each is checked
+    against its own box's peak; the one with the most seeds stays the known answer."""
+    root, silo = shear
+    (root / "summary.json").write_text(json.dumps({"series": [
+        {"tag": "low-dry", "cstar": 0.0, "box_m": 0.06, "peak": {"phi_deg": 40.0, "phi_se_deg": 1.0}},
+        {"tag": "low-dry-b100", "cstar": 0.0, "box_m": 0.1, "peak": {"phi_deg": 30.0, "phi_se_deg": 1.0}}]}))
+    for seed in (1, 2):
+        _write_material(root, "jenike-dry" + ("" if seed == 1 else f"-s{seed}"), 0.0, 0.0, 0.0, 40.0, steady=1.0,
+                        seed=seed)
+    _write_material(root, "jenike-dry-b100", 0.0, 0.0, 0.0, 40.0, steady=1.0, box=0.1,
+                    pres=tuple(round(x * (100 / 60) ** 2, 3) for x in (0.183, 0.367, 0.55)))
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                              "--figures", str(tmp_path), "--outlet-folders"]) == 0
+    s = json.loads((tmp_path / "jenike_summary.json").read_text())
+    assert s["known_answer"]["box_m"] == 0.06 and s["known_answer"]["delta_ok"]
+    (other,) = s["known_answer_other_boxes"]
+    assert other["box_m"] == 0.1 and other["peak_series"] == "low-dry-b100"
+    assert other["d_delta_deg"] == pytest.approx(10.0, abs=0.5) and not other["delta_ok"]
+    assert "## The procedure on a material with a known answer (cohesionless packing, 100 mm box)" in \
+        (tmp_path / "jenike.md").read_text()
