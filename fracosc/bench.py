@@ -410,7 +410,7 @@ def bench_before_after(replicates=3):
           f"on complete records a profile tolerance of 1e-5 reaches 0.3 s (-26 % CPU) but moves one endpoint by\n"
           f"8.6 % of its width (the walk bisects another bracket), so the default tolerance stays.\n"
           f"now: transforms of >= {scheme.FFTW_MIN:,} points through "
-          f"{'FFTW (pyFFTW)' if scheme._fftw_plan(scheme.FFTW_MIN) is not None else 'pocketfft (pyFFTW not installed)'}.\n")
+          f"{'FFTW (pyFFTW)' if backend == 'FFTW' else 'pocketfft (pyFFTW not installed)'}.\n")
 
 
 def bench_solve_floor(N=10 ** 6, looser=100.0):
