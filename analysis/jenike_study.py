@@ -42,6 +42,7 @@ DRY_SILO_RECORD = "results/transition/K1-c0.00-s1/meta.json"
 OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
+OUTLET_MIN_SEEDS = 5          # seeds at every width before the comparison's verdict is given
 #: a series tag's packing-seed suffix: jenike-dry-s2 is seed 2 of the material jenike-dry
 SEED_SUFFIX = re.compile(r"-s(\d+)$")
 
@@ -221,7 +222,8 @@ def dem_outlet_bounds(cell):
 def compare(materials, dem_cells):
     """Jenike's b_crit against the DEM's b_DEM at each c* K that has both, with the verdict fixed before the
     outlet campaign: Jenike is conservative where his 68 % interval lies wholly above b_DEM's (the rule asks for a
-    wider outlet than the silo needs), unsafe where wholly below, else the two agree within their intervals. The
+    wider outlet than the silo needs), unsafe where wholly below, else the two agree within their intervals;
+    pending while a width has fewer than OUTLET_MIN_SEEDS seeds. The
     gap is b_crit / b_DEM (its range from the two intervals); the widths also in units of the particles' d63."""
     rows = []
     for cell in dem_cells.values():
@@ -232,6 +234,9 @@ def compare(materials, dem_cells):
         b50, lo, hi = dem
         bc = m["b_crit"]
         verdict = "conservative" if bc["lo"] > hi else "unsafe" if bc["hi"] < lo else "agree within the intervals"
+        fewest = min(n for _, n in cell["arched_of_n"].values())
+        if fewest < OUTLET_MIN_SEEDS:
+            verdict = f"pending ({fewest} of {OUTLET_MIN_SEEDS} seeds at a width; so far: {verdict})"
         d63 = (m.get("psd") or {}).get("d63_m")
         rows.append({"cstar_K": cell["cstar_K"], "material": m["tag"], "b_crit_m": bc["b_crit"],
                      "b_crit_68_m": [bc["lo"], bc["hi"]], "b_DEM_m": b50, "b_DEM_68_m": [lo, hi], "verdict": verdict,
@@ -561,7 +566,8 @@ def comparison_section(rows):
            "Verdict per c* K, fixed before the outlet campaign: Jenike is **conservative** where his b_crit's 68 % "
            "interval lies wholly above the DEM's b_DEM's (his rule asks for a wider outlet than this silo needs), "
            "**unsafe** where wholly below, and the two agree where the intervals overlap. The clogging literature "
-           "finds that discreteness dominates below an outlet of about 10 particle diameters.", ""]
+           "finds that discreteness dominates below an outlet of about 10 particle diameters. A verdict waits for "
+           f"{OUTLET_MIN_SEEDS} seeds at every outlet width of its c* K.", ""]
     if not rows:
         return out + ["No c* K has both a Jenike b_crit and a fitted b_DEM yet.", ""]
     cm = (lambda x: "open" if x is None else f"{x * 100:.2f}")

@@ -255,6 +255,8 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
              "15": cell(15.0, {"b50": None, "lo": None, "hi": None, "all": "flowed"}, counts),
              "20": cell(20.0, fit, counts)}
     rows = jenike_study.compare(materials, cells)
+    few = jenike_study.compare(materials, {"5": cell(5.0, fit, {**counts, "0.06": [0, 4]})})
+    assert few[0]["verdict"] == "pending (4 of 5 seeds at a width; so far: conservative)"
     assert [r["cstar_K"] for r in rows] == [5.0, 7.5, 10.0, 15.0]
     assert [r["verdict"] for r in rows] == ["conservative", "unsafe", "agree within the intervals", "conservative"]
     assert rows[0]["ratio"] == pytest.approx(0.25 / 0.045)
