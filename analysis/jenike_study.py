@@ -598,7 +598,8 @@ def comparison_section(rows):
 
 def figure(summary, path):
     """figures/fig_jenike.png: Jenike's b_crit (per material, 68 % interval) and the DEM's b_DEM (P(arch) =
-    0.5, 68 % profile interval; an open side drawn to the frame) against c* K, with the Fig. 1 outlet."""
+    0.5, 68 % profile interval; an open side drawn to the frame; a bound where every width had one outcome)
+    against c* K, with the Fig. 1 outlet."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -606,13 +607,22 @@ def figure(summary, path):
     for m in summary["materials"]:
         bc = m.get("b_crit")
         if bc:
+            scene = m["law"] in ("scholtes", "hertz")       # the silo's own law; else a known case (adhesion)
             ax.errorbar([m["cstar_K"]], [bc["b_crit"] * 100], yerr=[[(bc["b_crit"] - bc["lo"]) * 100],
                                                                    [(bc["hi"] - bc["b_crit"]) * 100]],
-                        fmt="s", color="tab:blue", capsize=3, label="Jenike b_crit (DEM flow function)")
+                        fmt="s" if scene else "D", color="tab:blue" if scene else "0.6", capsize=3,
+                        label="Jenike b_crit (DEM flow function)" if scene else
+                        f"Jenike b_crit, {m['law']} (the known case, not the silo's law)")
     # the frame holds every estimate and closed interval side (Jenike's b_crit can be many outlets wide)
     top = max([10.0] + [m["b_crit"]["hi"] * 110 for m in summary["materials"] if m.get("b_crit")])
     for cell in summary["dem_critical_outlet"].values():
         f = cell["fit"]
+        if f and f.get("b50") is None:             # one outcome at every width: b_DEM has only a bound
+            widths = [float(b) * 100 for b in cell["arched_of_n"]]
+            flowed = f.get("all") == "flowed"
+            ax.plot([cell["cstar_K"]], [min(widths) if flowed else max(widths)], "v" if flowed else "^",
+                    color="tab:red", mfc="none", label="DEM: all flowed, b_DEM below" if flowed else
+                    "DEM: all arched, b_DEM above")
         if f and f.get("b50") is not None:
             lo = 0.0 if f["lo"] is None else f["lo"] * 100
             hi = top if f["hi"] is None else f["hi"] * 100
