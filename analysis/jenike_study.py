@@ -613,6 +613,10 @@ def figure(summary, path):
                         fmt="s" if scene else "D", color="tab:blue" if scene else "0.6", capsize=3,
                         label="Jenike b_crit (DEM flow function)" if scene else
                         f"Jenike b_crit, {m['law']} (the known case, not the silo's law)")
+    curve = sorted((m["cstar_K"], m["b_crit"]["b_crit"] * 100) for m in summary["materials"]
+                   if m.get("b_crit") and m["law"] in ("scholtes", "hertz"))
+    if len(curve) > 1:                                  # b_crit(c* K) of the silo's own law, as a curve
+        ax.plot(*zip(*curve), color="tab:blue", lw=1, ls=":", alpha=0.7)   # a guide between measured points
     # the frame holds every estimate and closed interval side (Jenike's b_crit can be many outlets wide)
     top = max([10.0] + [m["b_crit"]["hi"] * 110 for m in summary["materials"] if m.get("b_crit")])
     for cell in summary["dem_critical_outlet"].values():
