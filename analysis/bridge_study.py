@@ -90,6 +90,24 @@ def dry_reference(recs):
             "t10_s": med("t_first_s"), "steady_rate_kg_s": med("steady_rate_kg_s"), "cases": [r.case for r in recs]}
 
 
+def stop_rule_pairs(rows):
+    """(the study's rows, the stop-rule reruns beside their twins): a rerun is a record with another stall window
+    than STUDY_STALL_S; its twin the study's record of the same design, c* K, Gamma and seed. A rerun whose
+    spheres left equal its twin's lost nothing to the shorter window (no sphere left after it)."""
+    reruns = [r for r in rows if (r["stall_t_s"] or STUDY_STALL_S) != STUDY_STALL_S]
+    rows = [r for r in rows if r not in reruns]
+    twins = {(r["design"], r["cstarK"], r["vib_gamma"], r["seed"]): r for r in rows}
+    pairs = []
+    for r in reruns:
+        t = twins.get((r["design"], r["cstarK"], r["vib_gamma"], r["seed"])) or {}
+        pairs.append({"case": r["case"], "stall_t_s": r["stall_t_s"], "outcome": r["outcome"],
+                      "sim_end_s": r["sim_end_s"], "n_left": r.get("n_left"), "twin": t.get("case"),
+                      "twin_outcome": t.get("outcome"), "twin_n_left": t.get("n_left"),
+                      "restarted": None if r.get("n_left") is None or t.get("n_left") is None
+                      else r["n_left"] < t["n_left"]})
+    return rows, pairs
+
+
 def record_row(rec, folder, dry):
     """The study's measures of one record (dry: its design's dry_reference)."""
     meta = rec.meta
@@ -108,6 +126,7 @@ def record_row(rec, folder, dry):
            "steady_over_dry": (su["steady_rate_kg_s"] / dry["steady_rate_kg_s"]
                                if su["steady_rate_kg_s"] and dry["steady_rate_kg_s"] else None),
            "slow_fraction": slow["fraction"], "stalls": records.stalls(rec.t, rec.n), "cpu_s": meta.get("cpu_s"),
+           "n_left": meta.get("n_left"),
            "stall_t_s": ((meta.get("inputs") or {}).get("record") or {}).get("stall_t_s"),
            "discharge_cpu_s": (meta["cpu_s"] - meta["fill_cpu_s"]) if meta.get("cpu_s") and meta.get("fill_cpu_s")
            is not None else None}
@@ -416,13 +435,7 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
             letter = d[-1] if d.startswith("dry") else d[0]
             if letter in dry and dry[letter]["n"]:
                 rows.append(record_row(r, folder, dry[letter]))
-    reruns = [r for r in rows if (r["stall_t_s"] or STUDY_STALL_S) != STUDY_STALL_S]
-    rows = [r for r in rows if r not in reruns]
-    twins = {(r["design"], r["cstarK"], r["vib_gamma"], r["seed"]): r for r in rows}
-    stop_rule = [{"case": r["case"], "stall_t_s": r["stall_t_s"], "outcome": r["outcome"], "sim_end_s": r["sim_end_s"],
-                  "twin": (twins.get((r["design"], r["cstarK"], r["vib_gamma"], r["seed"])) or {}).get("case"),
-                  "twin_outcome": (twins.get((r["design"], r["cstarK"], r["vib_gamma"], r["seed"])) or {}).get("outcome")}
-                 for r in reruns]
+    rows, stop_rule = stop_rule_pairs(rows)
     cells = cell_table(rows)
     verdicts = [verdict(cells, name, pairs) for name, pairs in HYPOTHESES.items()]
     vib = sorted({(c["design"], c["vib_gamma"]) for c in cells.values() if c["vib_gamma"] > 0})
@@ -571,9 +584,14 @@ def report(summary):
                        f"{_f(r['slow_fraction'])} | {r['stalls']['n']} | {_f(r['cpu_s'], '{:.0f}')} |")
     out += alpha_report(summary.get("alpha"))
     out += ["", "## Stop rule: arched cases rerun with a longer stall window\n",
-            "| rerun | stall window (s) | outcome | simulated (s) | twin (1 s window) | twin's outcome |", "|---|---|---|---|---|---|"]
+            "Spheres left: the rerun's against its twin's; fewer in the rerun means the flow restarted after the "
+            "1 s window had ended it.\n",
+            "| rerun | stall window (s) | outcome | simulated (s) | twin (1 s window) | twin's outcome | spheres left "
+            "(rerun / twin) | restarted |", "|---|---|---|---|---|---|---|---|"]
     out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['outcome']} | {x['sim_end_s']:.2f} | {x['twin'] or '-'} | "
-            f"{x['twin_outcome'] or '-'} |" for x in summary["stop_rule"]] or ["| (none yet) | | | | | |"]
+            f"{x['twin_outcome'] or '-'} | {_f(x.get('n_left'), '{:.0f}')} / {_f(x.get('twin_n_left'), '{:.0f}')} | "
+            f"{'-' if x.get('restarted') is None else ('yes' if x['restarted'] else 'no')} |"
+            for x in summary["stop_rule"]] or ["| (none yet) | | | | | | | |"]
     out += ["", "## Cost per case\n", "| design | cases | CPU per case (s), median [min, max] | "
             "discharge CPU per simulated s |", "|---|---|---|---|"]
     for d, c in summary["cost"].items():

@@ -246,3 +246,15 @@ def test_steady_rate_of_a_record_with_a_wall_residue_is_over_the_mass_that_left(
     dry = {"T_d_s": 2.0, "t10_s": 0.2, "steady_rate_kg_s": rate}
     row = bs.record_row(rec, "bridge-model", dry)
     assert row["steady_over_dry"] == pytest.approx(1.0, rel=0.02) and row["T_d_over_dry"] == pytest.approx(1.0)
+
+
+def test_stop_rule_reruns_are_set_beside_their_twins_and_a_restart_is_seen():
+    """A 5 s rerun leaves the study's rows and is paired with its 1 s twin (same design, c* K, Gamma, seed);
+    fewer spheres left than the twin reads as a restart, as many as no restart; a rerun without a twin has none."""
+    def r(seed, stall, n_left, design="SD"):
+        return {"case": f"{design}-s{seed}-{stall}", "design": design, "cstarK": 11.25, "vib_gamma": 0.0,
+                "seed": seed, "stall_t_s": stall, "outcome": "arched", "sim_end_s": 1.0 + stall, "n_left": n_left}
+    rows, pairs = bs.stop_rule_pairs([r(3, 1.0, 2882), r(5, 1.0, 2785), r(3, 5.0, 2882), r(5, 5.0, 2700),
+                                                r(7, 5.0, 100)])
+    assert [x["case"] for x in rows] == ["SD-s3-1.0", "SD-s5-1.0"]
+    assert [(x["twin"], x["restarted"]) for x in pairs] == [("SD-s3-1.0", False), ("SD-s5-1.0", True), (None, None)]
