@@ -586,7 +586,8 @@ def comparison_section(rows):
                    f"{r['verdict']} |")
     fitted = [r for r in rows if r["ratio"] is not None]
     out += ["", f"{sum(r['verdict'] == 'conservative' for r in rows)} of {len(rows)} c* K conservative, "
-                f"{sum(r['verdict'] == 'unsafe' for r in rows)} unsafe. "
+                f"{sum(r['verdict'] == 'unsafe' for r in rows)} unsafe, "
+                f"{sum(r['verdict'].startswith('pending') for r in rows)} pending. "
             + ("Whether the gap follows the outlet / particle ratio: "
                + ", ".join(f"b_crit / b_DEM {r['ratio']:.1f} at b_DEM = {r['b_DEM_over_d63']:.1f} d63"
                            for r in fitted)

@@ -267,7 +267,7 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     text = "\n".join(jenike_study.comparison_section(clean(rows)))
     assert "| 5 | m5 | 25.00 [20.00, 30.00] | 4.50 [4.00, 5.00] | 5.6 [4.0, 7.5] | 9.0 | 50.0 | - | conservative |" in text
     assert "| 15 | m15 | 25.00 [20.00, 30.00] | - [0.00, 3.50] | - [5.7, open] |" in text
-    assert "2 of 4 c* K conservative, 1 unsafe." in text
+    assert "2 of 4 c* K conservative, 1 unsafe, 0 pending." in text
     assert "no trend can be claimed" in text
 
 
