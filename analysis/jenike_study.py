@@ -424,9 +424,11 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                  key=lambda m: (-len(m["seeds"]), -m["box_m"]))
     for m in materials:
         # beside Jenike's b_crit: the material's strength less the cohesionless packing's apparent one (the
-        # box's and procedure's own, which the known answer measures), how much of b_crit that could explain
-        if dry and m["cstar_K"] > 0 and m.get("b_crit") and dry[0]["flow_function"]:
-            w, d = m["flow_function"], dry[0]["flow_function"]
+        # box's and procedure's own, which the known answer measures, in the same box), how much of b_crit that
+        # could explain
+        same_box = next((x for x in dry if x["box_m"] == m["box_m"] and x["flow_function"]), None)
+        if same_box and m["cstar_K"] > 0 and m.get("b_crit"):
+            w, d = m["flow_function"], same_box["flow_function"]
             net = {"sigma_c0": w["sigma_c0"] - d["sigma_c0"], "a": w["a"] - d["a"],
                    "cov": (np.asarray(w["cov"]) + np.asarray(d["cov"])).tolist()}
             m["b_crit_net"] = jenike.b_crit(net, m["delta_deg"], m["delta_se_deg"], m["phi_x_deg"], rho_b,
