@@ -43,6 +43,7 @@ OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
 OUTLET_MIN_SEEDS = 5          # seeds at every width before the comparison's verdict is given
+SCENE_LAWS = ("scholtes", "hertz")   # the silo's own contact laws (wet, dry); others are known cases
 #: a series tag's packing-seed suffix: jenike-dry-s2 is seed 2 of the material jenike-dry
 SEED_SUFFIX = re.compile(r"-s(\d+)$")
 
@@ -177,7 +178,7 @@ def outlet_outcomes(folders):
             m = json.loads(path.read_text())
             inputs = m.get("inputs") or {}
             if m.get("status") != "complete" or "outcome" not in m or inputs.get("contact_law", "scholtes") not in \
-                    ("scholtes", "hertz") or inputs.get("walls", "dry") != "dry" or inputs.get("vib_gamma"):
+                    SCENE_LAWS or inputs.get("walls", "dry") != "dry" or inputs.get("vib_gamma"):
                 continue
             cap = inputs.get("capillary") or {}
             K = float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0)) if m["cstar"] > 0 else 0.0
@@ -450,6 +451,11 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                                  "phi_x_source)"}}
 
 
+def cm(x):
+    """A width in m as cm with 2 decimals; None (an open side) as "open"."""
+    return "open" if x is None else f"{x * 100:.2f}"
+
+
 def _f(x, nd=0):
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{nd}f}"
 
@@ -547,7 +553,6 @@ def report(summary):
     for cell in summary["dem_critical_outlet"].values():
         f = cell["fit"] or {}
         counts = ", ".join(f"{b}: {k}/{n}" for b, (k, n) in cell["arched_of_n"].items())
-        cm = (lambda x: "open" if x is None else f"{x * 100:.2f}")
         b50 = "-" if not f else (f"all {f['all']}" if f.get("b50") is None else cm(f["b50"]))
         iv = "-" if not f or f.get("b50") is None else f"{cm(f['lo'])}-{cm(f['hi'])}"
         out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} |")
@@ -572,7 +577,6 @@ def comparison_section(rows):
            f"{OUTLET_MIN_SEEDS} seeds at every outlet width of its c* K.", ""]
     if not rows:
         return out + ["No c* K has both a Jenike b_crit and a fitted b_DEM yet.", ""]
-    cm = (lambda x: "open" if x is None else f"{x * 100:.2f}")
     out += ["| c* K | material | Jenike b_crit (cm) [68 %] | b_DEM (cm) [68 %] | b_crit / b_DEM [range] | "
             "b_DEM / d63 | b_crit / d63 | b_crit less the dry packing's strength (cm) | verdict |",
             "|---|---|---|---|---|---|---|---|---|"]
@@ -610,14 +614,14 @@ def figure(summary, path):
     for m in summary["materials"]:
         bc = m.get("b_crit")
         if bc:
-            scene = m["law"] in ("scholtes", "hertz")       # the silo's own law; else a known case (adhesion)
+            scene = m["law"] in SCENE_LAWS          # the silo's own law; else a known case (adhesion)
             ax.errorbar([m["cstar_K"]], [bc["b_crit"] * 100], yerr=[[(bc["b_crit"] - bc["lo"]) * 100],
                                                                    [(bc["hi"] - bc["b_crit"]) * 100]],
                         fmt="s" if scene else "D", color="tab:blue" if scene else "0.6", capsize=3,
                         label="Jenike b_crit (DEM flow function)" if scene else
                         f"Jenike b_crit, {m['law']} (the known case, not the silo's law)")
     curve = sorted((m["cstar_K"], m["b_crit"]["b_crit"] * 100) for m in summary["materials"]
-                   if m.get("b_crit") and m["law"] in ("scholtes", "hertz"))
+                   if m.get("b_crit") and m["law"] in SCENE_LAWS)
     if len(curve) > 1:                                  # b_crit(c* K) of the silo's own law, as a curve
         ax.plot(*zip(*curve), color="tab:blue", lw=1, ls=":", alpha=0.7)   # a guide between measured points
     # the frame holds every estimate and closed interval side (Jenike's b_crit can be many outlets wide)
@@ -625,9 +629,9 @@ def figure(summary, path):
     for cell in summary["dem_critical_outlet"].values():
         f = cell["fit"]
         if f and f.get("b50") is None:             # one outcome at every width: b_DEM has only a bound
-            widths = [float(b) * 100 for b in cell["arched_of_n"]]
+            _, lo, hi = dem_outlet_bounds(cell)
             flowed = f.get("all") == "flowed"
-            ax.plot([cell["cstar_K"]], [min(widths) if flowed else max(widths)], "v" if flowed else "^",
+            ax.plot([cell["cstar_K"]], [(hi if flowed else lo) * 100], "v" if flowed else "^",
                     color="tab:red", mfc="none", label="DEM: all flowed, b_DEM below" if flowed else
                     "DEM: all arched, b_DEM above")
         if f and f.get("b50") is not None:
