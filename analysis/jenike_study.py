@@ -337,11 +337,25 @@ def consolidation_sigma_c(loci):
     return out
 
 
+def cover_both(between, within):
+    """The covariance that is at least both `between` and `within` in every direction of the parameters,
+    and no larger: within^1/2 max(I, within^-1/2 between within^-1/2) within^1/2, the max taken on the
+    eigenvalues. It does not depend on the parameters' units (sigma_c0 in Pa, a dimensionless), as picking
+    one matrix by its trace would."""
+    w, v = np.linalg.eigh(within)
+    if w.min() <= 0.0:                        # a singular within: clip between - within at 0 instead
+        d, u = np.linalg.eigh(between - within)
+        return within + (u * np.clip(d, 0.0, None)) @ u.T
+    half, inv_half = (v * np.sqrt(w)) @ v.T, (v / np.sqrt(w)) @ v.T
+    d, u = np.linalg.eigh(inv_half @ between @ inv_half)
+    return half @ ((u * np.maximum(d, 1.0)) @ u.T) @ half
+
+
 def seeds_flow_function(results, locus_seed):
     """The flow function of a material run on several packing seeds: the mean of each seed's own
     (jenike.flow_function), so that the packing, not the locus, is the replicate; its covariance the
-    larger (by trace) of the seeds' scatter / n and the mean of their covariances / n. None when a seed
-    has no flow function."""
+    smallest matrix at least as large as both the seeds' scatter / n and the mean of their covariances / n
+    (cover_both). None when a seed has no flow function."""
     seeds = sorted(set(locus_seed))
     per = [jenike.flow_function([r for r, s_ in zip(results, locus_seed) if s_ == seed]) for seed in seeds]
     if any(f is None for f in per):
@@ -350,7 +364,7 @@ def seeds_flow_function(results, locus_seed):
     coef = np.array([[f["sigma_c0"], f["a"]] for f in per])
     within = sum(np.array(f["cov"]) for f in per) / n / n
     between = np.cov(coef.T) / n
-    cov = between if np.trace(between) > np.trace(within) else within
+    cov = cover_both(between, within)
     return {"sigma_c0": float(coef[:, 0].mean()), "a": float(coef[:, 1].mean()), "cov": cov.tolist(),
             "n": sum(f["n"] for f in per), "ff_c": [x for f in per for x in f["ff_c"]],
             "per_seed": [{"seed": seed, "sigma_c0": f["sigma_c0"], "a": f["a"]} for seed, f in zip(seeds, per)]}

@@ -4,6 +4,7 @@ import json
 import math
 import shutil
 
+import numpy as np
 import pytest
 
 from analysis import jenike, jenike_study
@@ -176,9 +177,24 @@ def test_a_pooled_flow_function_carries_the_scatter_between_seeds(shear, tmp_pat
     k = 2 * math.cos(math.radians(38.0)) / (1 - math.sin(math.radians(38.0)))     # sigma_c per Pa of c
     ff = wet["flow_function"]
     assert wet["seeds"] == [1, 2, 3] and ff["sigma_c0"] == pytest.approx(150.0 * k, rel=1e-6)
-    assert math.sqrt(ff["cov"][0][0]) == pytest.approx(50.0 * k / math.sqrt(3.0), rel=1e-6)
+    # at least the seeds' scatter; the fits' own se (under 1 Pa, against 118 Pa) adds only along a
+    assert math.sqrt(ff["cov"][0][0]) == pytest.approx(50.0 * k / math.sqrt(3.0), rel=1e-3)
     rho_b = json.loads((tmp_path / "jenike_summary.json").read_text())["assumed"]["rho_b_kg_m3"]
     assert wet["b_crit"]["b_crit"] == pytest.approx(150.0 * k / (rho_b * 9.81), rel=0.05)
+
+
+def test_the_pooled_covariance_covers_both_and_ignores_units():
+    """cover_both is at least the seeds' scatter and the fits' covariance in every direction, equals the
+    larger where one is larger everywhere, and rescaling a parameter (Pa to kPa) only rescales it."""
+    between = np.array([[900.0, 0.2], [0.2, 0.001]])           # Pa^2, Pa, dimensionless^2
+    within = np.array([[100.0, -0.5], [-0.5, 0.04]])
+    cov = jenike_study.cover_both(between, within)
+    for m in (between, within):
+        assert np.linalg.eigvalsh(cov - m).min() > -1e-9
+    assert jenike_study.cover_both(4.0 * within, within) == pytest.approx(4.0 * within)
+    assert jenike_study.cover_both(between, np.zeros((2, 2))) == pytest.approx(between)
+    d = np.diag([1e-3, 1.0])                                     # sigma_c0 in kPa
+    assert jenike_study.cover_both(d @ between @ d, d @ within @ d) == pytest.approx(d @ cov @ d)
 
 
 def test_constant_adhesion_against_rumpf(shear, tmp_path):
