@@ -42,6 +42,7 @@ DRY_SILO_RECORD = "results/transition/K1-c0.00-s1/meta.json"
 OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
+KNOWN_BOX_SEEDS = 3           # packing seeds of a larger box's known answer before it is read (box_reading)
 OUTLET_MIN_SEEDS = 5          # seeds at every width before the comparison's verdict is given
 SCENE_LAWS = ("scholtes", "hertz")   # the silo's own contact laws (wet, dry); others are known cases
 #: a series tag's packing-seed suffix: jenike-dry-s2 is seed 2 of the material jenike-dry
@@ -372,6 +373,29 @@ def seeds_flow_function(results, locus_seed):
 
 
 
+def box_reading(main, other):
+    """What the known answer in another box says of the main box's failure, by the rule fixed before the
+    larger box's tests ran (results/shear/README.md): met on both parts, the failure is the main box's;
+    not met with sigma_c at the top consolidation at least half the main box's, or |delta - peak| still over
+    the tolerance, it is the procedure's own bias; otherwise partly the box. None when the main box meets it;
+    "pending" before KNOWN_BOX_SEEDS seeds."""
+    if main["delta_ok"] and main["sigma_c_ok"]:
+        return None
+    if len(other["seeds"]) < KNOWN_BOX_SEEDS:
+        return {"reading": "pending", "text": f"pending ({len(other['seeds'])} of {KNOWN_BOX_SEEDS} packing seeds)"}
+    top = [k["sigma_c_per_consolidation"][-1]["sigma_c_Pa"] for k in (main, other)]
+    mm = format(main["box_m"] * 1000, "g")
+    if other["delta_ok"] and other["sigma_c_ok"]:
+        return {"reading": "box", "text": f"met in this box: the {mm} mm box's failure is the box's"}
+    if top[1] >= 0.5 * top[0] or not other["delta_ok"]:
+        return {"reading": "procedure", "text": (
+            f"not met here either (sigma_c at the top consolidation {top[1]:.0f} Pa, against half the {mm} mm "
+            f"box's {0.5 * top[0]:.0f} Pa; delta {other['d_delta_deg']:+.1f} deg off): the procedure's own bias")}
+    return {"reading": "partly the box", "text": (
+        f"not met, but sigma_c at the top consolidation fell to {top[1]:.0f} Pa, below half the {mm} mm box's "
+        f"{0.5 * top[0]:.0f} Pa: partly the box, shrinking with its size")}
+
+
 def known_answer(m, shear):
     """The known-answer check of a cohesionless material m against the peak series of its box: |delta - peak
     phi| <= KNOWN_DELTA_TOL_DEG and sigma_c within KNOWN_SIGMA_C_SE se of 0 at every consolidation; None
@@ -450,6 +474,8 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                                             geom.theta_deg, geom.b_outlet)
     checks = [k for k in (known_answer(m, shear) for m in dry) if k]
     known, other_boxes = (checks[0], checks[1:]) if checks else (None, [])
+    for k in other_boxes:
+        k["reading"] = box_reading(known, k)
     dem_cells = dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K)
     return {"materials": materials, "known_answer": known, "known_answer_other_boxes": other_boxes,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
@@ -505,8 +531,11 @@ def report(summary):
                             + (f" ({c['n_seeds']} seeds)" if c["n_seeds"] > 1 else "")
                             for c, v in zip(k["sigma_c_per_consolidation"], k["sigma_c_over_se"]))
                 + f" (criterion: within +-{summary['tolerances']['sigma_c_se']:g}): "
-                  f"**{'met' if k['sigma_c_ok'] else 'not met'}**.",
-                ""]
+                  f"**{'met' if k['sigma_c_ok'] else 'not met'}**."]
+        if k.get("reading"):
+            out += [f"- What it says of the {summary['known_answer']['box_m'] * 1000:g} mm box (the reading fixed "
+                    f"before its tests ran, results/shear/README.md): **{k['reading']['text']}**."]
+        out += [""]
     ka = summary.get("known_adhesion")
     if ka:
         out += ["## The procedure on a second known case (constant adhesion against Rumpf)", "",

@@ -324,6 +324,32 @@ def test_b_crit_less_the_dry_packings_strength(shear, tmp_path):
     assert "Less the cohesionless packing's apparent strength" in (tmp_path / "jenike.md").read_text()
 
 
+@pytest.mark.parametrize("c_b100, n_seeds, reading", [(0.0, 3, "box"), (200.0, 3, "procedure"),
+                                                      (50.0, 3, "partly the box"), (0.0, 2, "pending")])
+def test_the_larger_box_reads_the_known_answers_failure(shear, tmp_path, c_b100, n_seeds, reading):
+    """A 60 mm packing with an apparent cohesion of 200 Pa fails its known answer; the 100 mm box's seeds
+    say why, by the rule fixed before they ran: no strength there (the box's), as much (the procedure's),
+    a quarter of it (partly the box), or too few seeds to say."""
+    root, silo = shear
+    (root / "summary.json").write_text(json.dumps({"series": [
+        {"tag": "low-dry", "cstar": 0.0, "box_m": 0.06, "peak": {"phi_deg": 40.0, "phi_se_deg": 1.0}},
+        {"tag": "low-dry-b100", "cstar": 0.0, "box_m": 0.1, "peak": {"phi_deg": 40.0, "phi_se_deg": 1.0}}]}))
+    for seed in range(1, 6):
+        _write_material(root, "jenike-dry" + ("" if seed == 1 else f"-s{seed}"), 0.0, 0.0, 200.0, 40.0,
+                        steady=1.0, seed=seed)
+    for seed in range(1, n_seeds + 1):
+        _write_material(root, "jenike-dry-b100" + ("" if seed == 1 else f"-s{seed}"), 0.0, 0.0, c_b100, 40.0,
+                        steady=1.0, box=0.1, seed=seed,
+                        pres=tuple(round(x * (100 / 60) ** 2, 3) for x in (0.183, 0.367, 0.55)))
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                              "--figures", str(tmp_path), "--outlet-folders"]) == 0
+    s = json.loads((tmp_path / "jenike_summary.json").read_text())
+    assert s["known_answer"]["box_m"] == 0.06 and not s["known_answer"]["sigma_c_ok"]
+    (other,) = s["known_answer_other_boxes"]
+    assert other["reading"]["reading"] == reading
+    assert "What it says of the 60 mm box" in (tmp_path / "jenike.md").read_text()
+
+
 def test_a_cohesionless_packing_in_another_box_gets_its_own_known_answer(shear, tmp_path):
     """jenike-dry (60 mm, peak series low-dry) and jenike-dry-b100 (100 mm, low-dry-b100): each is checked
     against its own box's peak; the one with the most seeds stays the known answer."""
