@@ -214,6 +214,26 @@ jenike-wall-dry: $(SETUP_STAMP)
 $(addprefix jenike-wall-K,$(JENIKE_K)): jenike-wall-K%: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py run --tag jenike-wall-K$* --cstar 0.75 --force-factor $* --wall-plate $(JENIKE_WALL)
 
+# The four bridge-model designs against Jenike at the Fig. 1 outlet: at c* K = 10.5 (c* 0.75, K 14), where each
+# design has its 4-5 seeds (results/bridge_model.md), the Scholtes material (SD, SW) and the constant-volume one
+# (VD, VW), each with its wall locus on a dry and a wet wall (about 2.3 h of CPU; the rule that reads them is
+# in results/shear/README.md).
+JENIKE_DESIGN_K := 14
+JENIKE_DESIGNS  := jenike-loci-K$(JENIKE_DESIGN_K) jenike-loci-vcap-K$(JENIKE_DESIGN_K) \
+                   $(foreach law,sch vcap,$(foreach w,dry wet,jenike-wall-$(law)-K$(JENIKE_DESIGN_K)-$(w)))
+.PHONY: jenike-designs $(JENIKE_DESIGNS)
+jenike-designs: $(JENIKE_DESIGNS)
+jenike-loci-K$(JENIKE_DESIGN_K): $(SETUP_STAMP)
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K$(JENIKE_DESIGN_K) --cstar 0.75 \
+	  --force-factor $(JENIKE_DESIGN_K) $(JENIKE_LOADS)
+jenike-loci-vcap-K$(JENIKE_DESIGN_K): $(SETUP_STAMP)
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-vcap-K$(JENIKE_DESIGN_K) --cstar 0.75 \
+	  --force-factor $(JENIKE_DESIGN_K) --law viscel-cap $(JENIKE_LOADS)
+$(filter jenike-wall-%,$(JENIKE_DESIGNS)): jenike-wall-%: $(SETUP_STAMP)
+	$(PY) yade_scripts/calibration.py run --tag jenike-wall-$(subst sch-,,$(subst -dry,,$*)) --cstar 0.75 \
+	  --force-factor $(JENIKE_DESIGN_K) $(if $(findstring vcap,$*),--law viscel-cap) \
+	  --walls $(lastword $(subst -, ,$*)) --wall-plate $(JENIKE_WALL)
+
 # --- tests and benchmarks ------------------------------------------------------
 # The suite on JOBS pytest-xdist workers, a test file per worker at a time (--dist loadfile: a file's
 # module fixtures and its order stay in one process), the files in tests/conftest.py's order (longest
