@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import figures, jenike, silo_theory
+from . import figures, jenike, silo_theory, transition
 from .fitting import clean
 from .records import case_io
 
@@ -43,6 +43,13 @@ OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
 KNOWN_BOX_SEEDS = 3           # packing seeds of a larger box's known answer before it is read (box_reading)
+#: the bridge-model designs (results/bridge_model.md) as (contact law, walls), read against Jenike at the Fig. 1
+#: outlet at DESIGNS_CSTAR_K (c* 0.75, K 14), where each has its seeds (rule: results/shear/README.md)
+DESIGNS = {"SD": ("scholtes", "dry"), "SW": ("scholtes", "wet"), "VD": ("viscel-cap", "dry"),
+           "VW": ("viscel-cap", "wet")}
+DESIGNS_CSTAR_K = 10.5
+DESIGN_MIN_SEEDS = 5
+BRIDGE_SUMMARY = "results/bridge_model_summary.json"
 OUTLET_MIN_SEEDS = 5          # seeds at every width before the comparison's verdict is given
 SCENE_LAWS = ("scholtes", "hertz")   # the silo's own contact laws (wet, dry); others are known cases
 #: a series tag's packing-seed suffix: jenike-dry-s2 is seed 2 of the material jenike-dry
@@ -148,15 +155,16 @@ def shear_force_factor(meta):
     return float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0))
 
 
-def wall_friction(shear, c_star, K=0.0, walls="dry"):
-    """Jenike's wall friction angle phi_x (deg) of the material (c_star, bridge force factor K) against
-    a dry or wet wall from its wall yield locus (shear_box.py --wall-plate [--walls wet], series
-    <shear>/jenike-wall*/cstar-<c>/load-*kg; a record without "walls" is dry): the mean of
+def wall_friction(shear, c_star, K=0.0, walls="dry", law=None):
+    """Jenike's wall friction angle phi_x (deg) of the material (c_star, bridge force factor K, contact law:
+    any when None) against a dry or wet wall from its wall yield locus (shear_box.py --wall-plate [--walls
+    wet], series <shear>/jenike-wall*/cstar-<c>/load-*kg; a record without "walls" is dry): the mean of
     atan(tau_peak / sigma_wall_at_peak) over the loads, its standard error, the points; None when absent."""
     pts = []
     for path in sorted(Path(shear).glob(f"jenike-wall*/cstar-{c_star:g}/load-*kg/meta.json")):
         m = json.loads(path.read_text())
-        if m.get("walls", "dry") != walls or abs(shear_force_factor(m) - K) > 1e-9:
+        if m.get("walls", "dry") != walls or abs(shear_force_factor(m) - K) > 1e-9 or \
+                (law is not None and (m.get("physics") or {}).get("contact_law", law) != law):
             continue
         if m.get("status") == "complete" and m.get("wall_plate") and m.get("sigma_wall_at_peak_Pa"):
             pts.append((m["sigma_wall_at_peak_Pa"], m["tau_peak_Pa"]))
@@ -221,6 +229,40 @@ def dem_outlet_bounds(cell):
     return f["b50"], 0.0 if f["lo"] is None else f["lo"], math.inf if f["hi"] is None else f["hi"]
 
 
+def design_rows(materials, shear, cells, rho_b, geom):
+    """Jenike against each bridge-model design (DESIGNS) at DESIGNS_CSTAR_K and the Fig. 1 outlet b, by the rule
+    fixed before the runs (results/shear/README.md): Jenike predicts arching when b_crit's 68 % interval (the
+    design's material, its own wall's phi_x) lies wholly above b, flow when wholly below; the DEM arches when
+    the 68 % Clopper-Pearson interval of the cell's P(arch) lies wholly above 0.5, flows when wholly below;
+    agree / conservative (Jenike arching, DEM flowing) / unsafe (the reverse) / undecided; pending while an
+    input is missing or the cell has fewer than DESIGN_MIN_SEEDS seeds. `cells` are bridge_model_summary's."""
+    b, rows = geom.b_outlet, []
+    for design, (law, walls) in DESIGNS.items():
+        m = next((m for m in materials if m["law"] == law and abs(m["cstar_K"] - DESIGNS_CSTAR_K) < 1e-9
+                  and m.get("flow_function") and "delta_deg" in m), None)
+        wall = wall_friction(shear, m["cstar"], m["K"], walls, law) if m else None
+        bc = jenike.b_crit(m["flow_function"], m["delta_deg"], m["delta_se_deg"], wall["phi_x_deg"], rho_b,
+                           geom.theta_deg, b) if wall else None
+        jen = None if bc is None else "arching" if bc["lo"] > b else "flow" if bc["hi"] < b else "undecided"
+        cell = cells.get(f"{design}|{DESIGNS_CSTAR_K:g}|0")
+        k = sum(cell["outcomes"].get(o, 0) for o in transition.ARCHED) if cell else 0
+        n = cell["n"] if cell else 0
+        p, lo, hi = transition.clopper_pearson(k, n, 0.68)
+        dem = None if n < DESIGN_MIN_SEEDS else "arches" if lo > 0.5 else "flows" if hi < 0.5 else "undecided"
+        missing = [what for what, x in (("the material's loci", m), ("its wall locus", wall),
+                                        (f"{DESIGN_MIN_SEEDS} DEM seeds ({n} so far)", dem)) if x is None]
+        verdict = (f"pending ({', '.join(missing)})" if missing else
+                   "undecided" if "undecided" in (jen, dem) else
+                   "agree" if (jen == "arching") == (dem == "arches") else
+                   "conservative" if jen == "arching" else "unsafe")
+        cell_cstar = sorted({float(c) for c in re.findall(r"-c([0-9.]+)-", " ".join(cell["cases"]))}) if cell else []
+        rows.append({"design": design, "law": law, "walls": walls, "cstar_K": DESIGNS_CSTAR_K, "cell_cstar": cell_cstar,
+                     "material": m["tag"] if m else None, "phi_x_deg": wall["phi_x_deg"] if wall else None,
+                     "phi_x_se_deg": wall["phi_x_se_deg"] if wall else None, "b_crit": bc, "jenike": jen,
+                     "arched_of_n": [k, n], "p_arch": p, "p_arch_68": [lo, hi], "dem": dem, "verdict": verdict})
+    return rows
+
+
 def compare(materials, dem_cells):
     """Jenike's b_crit against the DEM's b_DEM at each c* K that has both, with the verdict fixed before the
     outlet campaign: Jenike is conservative where his 68 % interval lies wholly above b_DEM's (the rule asks for a
@@ -230,7 +272,8 @@ def compare(materials, dem_cells):
     rows = []
     for cell in dem_cells.values():
         dem = dem_outlet_bounds(cell)
-        m = next((m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cell["cstar_K"]) < 1e-9), None)
+        m = next((m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cell["cstar_K"]) < 1e-9
+                  and m["law"] in SCENE_LAWS), None)
         if dem is None or m is None:
             continue
         b50, lo, hi = dem
@@ -420,9 +463,11 @@ def known_answer(m, shear):
             "residual_phi_se_deg": (residual or {}).get("phi_se_deg")}
 
 
-def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=OUTLET_FOLDERS):
-    """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/, and the DEM's
-    critical outlet at OUTLET_CSTAR_K from the silo records in outlet_folders."""
+def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=OUTLET_FOLDERS,
+            bridge_summary=BRIDGE_SUMMARY):
+    """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/, the DEM's critical
+    outlet at OUTLET_CSTAR_K from the silo records in outlet_folders, and the bridge-model designs against
+    Jenike from bridge_summary's cells (skipped when that file is missing)."""
     rho_b = dry_bulk_density(silo_record)
     geom = silo_theory.Geometry()
     materials = []
@@ -449,7 +494,7 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
             entry["delta_deg"], entry["delta_se_deg"], entry["delta_birge_ratio"] = delta, se, birge
             if several:
                 entry["delta_per_seed_deg"] = [d for d, _, _ in per_seed]
-        wall = wall_friction(shear, info["cstar"], info["K"])      # the scene's design: dry walls
+        wall = wall_friction(shear, info["cstar"], info["K"], law=info["law"])   # the scene's design: dry walls
         entry["wall"] = wall
         entry["phi_x_deg"] = wall["phi_x_deg"] if wall else info["phi_w_deg"]
         entry["phi_x_source"] = "wall yield locus" if wall else "assumed: the contact wall friction phi_w"
@@ -481,6 +526,8 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
             "dem_critical_outlet": dem_cells,
             "comparison": compare(materials, dem_cells),
+            "designs": design_rows(materials, shear, json.loads(Path(bridge_summary).read_text())["cells"], rho_b,
+                                   geom) if Path(bridge_summary).is_file() else [],
             "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG, "sigma_c_se": KNOWN_SIGMA_C_SE,
                            "adhesion_factor": KNOWN_ADHESION_FACTOR},
             "hopper": {"kind": geom.hopper, "theta_deg": geom.theta_deg, "b_outlet_m": geom.b_outlet,
@@ -601,6 +648,7 @@ def report(summary):
         out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} |")
     out.append("")
     out += comparison_section(summary.get("comparison") or [])
+    out += designs_section(summary.get("designs") or [], summary["hopper"]["b_outlet_m"])
     a = summary["assumed"]
     out += ["## Inputs assumed, not measured", "",
             f"- bulk density {a['rho_b_kg_m3']:.0f} kg/m3 ({a['rho_b_source']});",
@@ -646,6 +694,40 @@ def comparison_section(rows):
     return out
 
 
+def designs_section(rows, b):
+    """The report's section on the bridge-model designs against Jenike (design_rows' rows)."""
+    if not rows:
+        return []
+    out = [f"## Jenike on the four bridge-model designs (c* K = {DESIGNS_CSTAR_K:g}, the Fig. 1 outlet {b * 100:.2f} cm)",
+           "", "The walls and the law moved the DEM's arching band (results/bridge_model.md). Each design's b_crit takes "
+           "its material's flow function and delta and the phi_x of its own wall (dry or wet). The rule, fixed before "
+           "the runs (results/shear/README.md): Jenike predicts arching at this outlet when his b_crit's 68 % interval "
+           "lies wholly above it, flow when wholly below; the DEM arches when P(arch)'s 68 % interval lies wholly above "
+           "0.5, flows when wholly below; conservative is Jenike arching where the DEM flows, unsafe the reverse."
+           + "".join(f" The {r['design']} cell holds c* = {', '.join(f'{c:g}' for c in r['cell_cstar'])} records, the "
+                     f"materials c* = {OUTLET_CSTAR:g} (the same c* K; the friction mu_st(c*) differs by under 1 %)."
+                     for r in rows if r["cell_cstar"] and r["cell_cstar"] != [OUTLET_CSTAR]), "",
+           "| design | law, walls | material | phi_x (deg) | Jenike b_crit (cm) [68 %] | Jenike | DEM arched / seeds | "
+           "P(arch) [68 %] | DEM | verdict |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        bc = r["b_crit"]
+        lo, hi = r["p_arch_68"]
+        bc_text = f"{cm(bc['b_crit'])} [{cm(bc['lo'])}, {cm(bc['hi'])}]" if bc else "-"
+        out.append(f"| {r['design']} | {r['law']}, {r['walls']} | {r['material'] or '-'} | "
+                   + (f"{r['phi_x_deg']:.1f} +- {r['phi_x_se_deg']:.1f}" if r["phi_x_deg"] is not None else "-")
+                   + f" | {bc_text} | {r['jenike'] or '-'} | {r['arched_of_n'][0]} / {r['arched_of_n'][1]} | "
+                   + (f"{r['p_arch']:.2f} [{lo:.2f}, {hi:.2f}]" if r["p_arch"] is not None else "-")
+                   + f" | {r['dem'] or '-'} | {r['verdict']} |")
+    ranked = [r for r in rows if r["b_crit"] and r["p_arch"] is not None]
+    if len(ranked) >= 2:
+        by_jenike = [r["design"] for r in sorted(ranked, key=lambda r: r["b_crit"]["b_crit"])]
+        by_dem = [r["design"] for r in sorted(ranked, key=lambda r: r["p_arch"])]
+        out += ["", f"Ordered by Jenike's b_crit: {' < '.join(by_jenike)}; by the DEM's P(arch): {' < '.join(by_dem)} "
+                    f"({'the same order' if by_jenike == by_dem else 'not the same order'}; ties in P(arch) in "
+                    f"design order)."]
+    return out + [""]
+
+
 def figure(summary, path):
     """figures/fig_jenike.png: Jenike's b_crit (per material, 68 % interval) and the DEM's b_DEM (P(arch) =
     0.5, 68 % profile interval; an open side drawn to the frame; a bound where every width had one outcome)
@@ -657,11 +739,14 @@ def figure(summary, path):
     for m in summary["materials"]:
         bc = m.get("b_crit")
         if bc:
-            scene = m["law"] in SCENE_LAWS          # the silo's own law; else a known case (adhesion)
+            scene = m["law"] in SCENE_LAWS          # the silo's own law; else a design's law or a known case
+            vcap = m["law"] == DESIGNS["VD"][0]
             ax.errorbar([m["cstar_K"]], [bc["b_crit"] * 100], yerr=[[(bc["b_crit"] - bc["lo"]) * 100],
                                                                    [(bc["hi"] - bc["b_crit"]) * 100]],
-                        fmt="s" if scene else "D", color="tab:blue" if scene else "0.6", capsize=3,
+                        fmt="s" if scene else "^" if vcap else "D",
+                        color="tab:blue" if scene else "tab:green" if vcap else "0.6", capsize=3,
                         label="Jenike b_crit (DEM flow function)" if scene else
+                        f"Jenike b_crit, {m['law']} (designs VD, VW; dry wall)" if vcap else
                         f"Jenike b_crit, {m['law']} (the known case, not the silo's law)")
     curve = sorted((m["cstar_K"], m["b_crit"]["b_crit"] * 100) for m in summary["materials"]
                    if m.get("b_crit") and m["law"] in SCENE_LAWS)
@@ -704,6 +789,8 @@ def main(argv=None):
     p.add_argument("--silo-record", default=DRY_SILO_RECORD)
     p.add_argument("--outlet-folders", nargs="*", default=list(OUTLET_FOLDERS),
                    help="folders of silo records for the DEM's critical outlet (missing ones are skipped)")
+    p.add_argument("--bridge-summary", default=BRIDGE_SUMMARY,
+                   help="the bridge-model summary whose design cells are read against Jenike (skipped when missing)")
     a = p.parse_args(argv)
     for path in (Path(a.shear) / "summary.json", Path(a.silo_record)):
         if not path.is_file():
@@ -713,7 +800,7 @@ def main(argv=None):
         if not Path(getattr(a, name)).is_dir():
             print(f"jenike_study: --{name} {getattr(a, name)}: no such folder", file=sys.stderr)
             return 2
-    summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders))
+    summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders, a.bridge_summary))
     case_io.write_atomic(Path(a.results) / "jenike_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
     case_io.write_atomic(Path(a.results) / "jenike.md", report(summary))
     figure(summary, Path(a.figures) / "fig_jenike.png")

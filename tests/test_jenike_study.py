@@ -197,6 +197,49 @@ def test_the_pooled_covariance_covers_both_and_ignores_units():
     assert jenike_study.cover_both(d @ between @ d, d @ within @ d) == pytest.approx(d @ cov @ d)
 
 
+def _write_wall_locus(root, tag, law, walls, mu_w, K=14.0, cstar=0.75):
+    """Wall yield-locus records tau = mu_w sigma_wall at three loads (shear_box.py --wall-plate)."""
+    for load in (0.183, 0.367, 0.55):
+        d = root / tag / f"cstar-{cstar:g}" / f"load-{load:g}kg"
+        d.mkdir(parents=True)
+        s = load * 9.81 / 0.06 ** 2
+        (d / "meta.json").write_text(json.dumps({
+            "status": "complete", "cstar": cstar, "wall_plate": True, "walls": walls, "sigma_wall_at_peak_Pa": s,
+            "tau_peak_Pa": mu_w * s * (1.0 + 0.01 * load),
+            "physics": {"contact_law": law, "capillary": {"calibration": {"bridge_force_factor": K}}}}))
+
+
+@pytest.mark.parametrize("c_vcap, arched, verdicts", [
+    # a strong constant-volume material: Jenike predicts arching for all; VD flows, VW undecided
+    (300.0, {"SD": (2, 4), "SW": (5, 5), "VD": (0, 5), "VW": (1, 5)},
+     {"SD": "pending", "SW": "agree", "VD": "conservative", "VW": "undecided"}),
+    # a cohesionless one: Jenike predicts flow; the DEM flows with dry walls, arches with wet ones
+    (0.0, {"SD": (5, 5), "SW": (5, 5), "VD": (0, 5), "VW": (5, 5)},
+     {"SD": "agree", "SW": "agree", "VD": "agree", "VW": "unsafe"})])
+def test_jenike_on_the_bridge_model_designs(shear, tmp_path, c_vcap, arched, verdicts):
+    """Each design's b_crit takes its law's material and its own wall's phi_x, and is read against the
+    design's P(arch) at the Fig. 1 outlet by the rule fixed before the runs; a wet wall raises phi_x."""
+    root, silo = shear
+    _write_material(root, "jenike-sch-K14", 0.75, 14.0, 300.0, 40.0, law="scholtes")
+    _write_material(root, "jenike-vcap-K14", 0.75, 14.0, c_vcap, 40.0, steady=1.0, law="viscel-cap")
+    for law, name in (("scholtes", "jenike-wall-K14"), ("viscel-cap", "jenike-wall-vcap-K14")):
+        _write_wall_locus(root, name, law, "dry", 0.34)
+        _write_wall_locus(root, name + "-wet", law, "wet", 0.50)
+    cells = {f"{d}|10.5|0": {"n": n, "outcomes": {"arched": k, "empty": n - k},
+                             "cases": [f"bridge-model/{d}-K14-c0.75-s{i}" for i in range(1, n + 1)]}
+             for d, (k, n) in arched.items()}
+    (tmp_path / "bm.json").write_text(json.dumps({"cells": cells}))
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                              "--figures", str(tmp_path), "--outlet-folders", "--bridge-summary",
+                              str(tmp_path / "bm.json")]) == 0
+    rows = {r["design"]: r for r in json.loads((tmp_path / "jenike_summary.json").read_text())["designs"]}
+    assert {d: r["verdict"].split(" ")[0] for d, r in rows.items()} == verdicts
+    assert rows["SD"]["material"] == "jenike-sch-K14" and rows["VW"]["material"] == "jenike-vcap-K14"
+    assert rows["SW"]["phi_x_deg"] == pytest.approx(math.degrees(math.atan(0.5)), abs=0.3)
+    assert rows["SD"]["phi_x_deg"] == pytest.approx(math.degrees(math.atan(0.34)), abs=0.3)
+    assert "## Jenike on the four bridge-model designs" in (tmp_path / "jenike.md").read_text()
+
+
 def test_constant_adhesion_against_rumpf(shear, tmp_path):
     """The second known case: a hertz-adhesion material whose loci carry exactly Rumpf's cohesion (at the
     sample's porosity and the loci's phi) meets it with ratio 1; one with 0.3 x that cohesion does not."""
@@ -258,14 +301,15 @@ def test_seeds_are_the_replicate_of_each_locus_and_a_seed_under_way_is_left_out(
 def test_jenike_against_the_dem_verdicts_and_their_bounds():
     """compare(): conservative / unsafe / agree from the two 68 % intervals, an all-flowed cell as the bound
     b_DEM < narrowest width, a c* K without a Jenike b_crit left out; the report's table and counts."""
-    def mat(cK, b, lo, hi):
-        return {"tag": f"m{cK:g}", "cstar_K": cK, "psd": {"d63_m": 0.005},
+    def mat(cK, b, lo, hi, law="scholtes"):
+        return {"tag": f"m{cK:g}", "cstar_K": cK, "psd": {"d63_m": 0.005}, "law": law,
                 "b_crit": {"b_crit": b, "lo": lo, "hi": hi}}
     def cell(cK, fit, counts):
         return {"cstar_K": cK, "arched_of_n": counts, "fit": fit}
     fit = {"b50": 0.045, "lo": 0.04, "hi": 0.05}
     counts = {"0.035": [5, 5], "0.05": [2, 5], "0.06": [0, 5]}
-    materials = [mat(5.0, 0.25, 0.20, 0.30), mat(7.5, 0.02, 0.01, 0.03), mat(10.0, 0.05, 0.03, 0.07),
+    materials = [mat(5.0, 0.25, 0.20, 0.30), mat(7.5, 0.5, 0.4, 0.6, law="viscel-cap"),   # not the silo's law
+                 mat(7.5, 0.02, 0.01, 0.03), mat(10.0, 0.05, 0.03, 0.07),
                  mat(15.0, 0.25, 0.2, 0.3)]
     cells = {"5": cell(5.0, fit, counts), "7.5": cell(7.5, fit, counts), "10": cell(10.0, fit, counts),
              "15": cell(15.0, {"b50": None, "lo": None, "hi": None, "all": "flowed"}, counts),
