@@ -118,7 +118,7 @@ $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transit
 	$(PY) -m analysis.bridge_study --results results --figures figures
 
 # The study's answer on one page, every number read from the generated summaries
-$(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) analysis/findings.py | $(SETUP_STAMP)
+$(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) analysis/findings.py | $(SETUP_STAMP)
 	$(PY) -m analysis.findings --results results
 
 # The records were made by older scene code (their scripts_sha256 is not today's); rerunning

@@ -538,6 +538,39 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                                  "phi_x_source)"}}
 
 
+def sentence(summary):
+    """The study's answer in one sentence (results/FINDINGS.md), from the summary: Jenike's b_crit on the
+    silo's own law, the DEM's b_DEM and the verdict per c* K, the known answers, the designs' verdicts."""
+    ms = sorted((m for m in summary["materials"] if m.get("b_crit") and m["law"] in SCENE_LAWS and m["cstar_K"] > 0),
+                key=lambda m: m["cstar_K"])
+    if not ms:
+        return "Jenike's b_crit has no wet flow function yet."
+    bc = [m["b_crit"]["b_crit"] for m in ms]
+    out = (f"Jenike's rule fed the DEM's own flow functions asks for an outlet of {cm(min(bc))}-{cm(max(bc))} cm at "
+           f"c* K = {ms[0]['cstar_K']:g}-{ms[-1]['cstar_K']:g} (the Fig. 1 outlet is "
+           f"{cm(summary['hopper']['b_outlet_m'])} cm)")
+    rows = summary.get("comparison") or []
+    if rows:
+        out += "; against the DEM silo's critical outlet it is " + ", ".join(
+            f"{r['verdict']} at c* K {r['cstar_K']:g} (b_DEM "
+            + (f"{cm(r['b_DEM_m'])} cm" if r["b_DEM_m"] is not None else
+               f"< {cm(r['b_DEM_68_m'][1])} cm" if not r["b_DEM_68_m"][0] else f"> {cm(r['b_DEM_68_m'][0])} cm") + ")"
+            for r in rows)
+    known = summary.get("known_answer")
+    if known:
+        ok = known["delta_ok"] and known["sigma_c_ok"]
+        out += (f"; the procedure's cohesionless known answer is {'met' if ok else 'not met'} in the "
+                f"{known['box_m'] * 1000:g} mm box")
+        for k in summary.get("known_answer_other_boxes") or []:
+            out += (f" and {'met' if k['delta_ok'] and k['sigma_c_ok'] else 'not met'} in the {k['box_m'] * 1000:g} mm"
+                    + (f" ({k['reading']['text']})" if k.get("reading") else ""))
+    designs = summary.get("designs") or []
+    if designs:
+        out += (f"; on the bridge-model designs at c* K {DESIGNS_CSTAR_K:g}: "
+                + ", ".join(f"{r['design']} {r['verdict'].split(' (')[0]}" for r in designs))
+    return out + "."
+
+
 def cm(x):
     """A width in m as cm with 2 decimals; None (an open side) as "open"."""
     return "open" if x is None else f"{x * 100:.2f}"
@@ -801,6 +834,7 @@ def main(argv=None):
             print(f"jenike_study: --{name} {getattr(a, name)}: no such folder", file=sys.stderr)
             return 2
     summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders, a.bridge_summary))
+    summary["sentence"] = sentence(summary)
     case_io.write_atomic(Path(a.results) / "jenike_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
     case_io.write_atomic(Path(a.results) / "jenike.md", report(summary))
     figure(summary, Path(a.figures) / "fig_jenike.png")

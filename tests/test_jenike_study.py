@@ -232,8 +232,10 @@ def test_jenike_on_the_bridge_model_designs(shear, tmp_path, c_vcap, arched, ver
     assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                               "--figures", str(tmp_path), "--outlet-folders", "--bridge-summary",
                               str(tmp_path / "bm.json")]) == 0
-    rows = {r["design"]: r for r in json.loads((tmp_path / "jenike_summary.json").read_text())["designs"]}
+    summary = json.loads((tmp_path / "jenike_summary.json").read_text())
+    rows = {r["design"]: r for r in summary["designs"]}
     assert {d: r["verdict"].split(" ")[0] for d, r in rows.items()} == verdicts
+    assert f"SW {verdicts['SW']}, VD {verdicts['VD']}, VW {verdicts['VW']}." in summary["sentence"]
     assert rows["SD"]["material"] == "jenike-sch-K14" and rows["VW"]["material"] == "jenike-vcap-K14"
     assert rows["SW"]["phi_x_deg"] == pytest.approx(math.degrees(math.atan(0.5)), abs=0.3)
     assert rows["SD"]["phi_x_deg"] == pytest.approx(math.degrees(math.atan(0.34)), abs=0.3)
