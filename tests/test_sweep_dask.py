@@ -213,7 +213,7 @@ def test_slurm_dry_run_job_script(tmp_path):
                      "--slurm-prologue", "module load yade", timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     for text in ("#SBATCH -p short", "#SBATCH -A proj42", "#SBATCH --cpus-per-task=3", "#SBATCH --mem=6G",
-                 "#SBATCH -t 01:30:00", "export OMP_NUM_THREADS=1", "module load yade", "--nthreads 1",
+                 "#SBATCH -t 01:30:00", "export OMP_NUM_THREADS=1", "export DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False", "module load yade", "--nthreads 1",
                  "--nworkers 3", "would submit 2 such job(s): 6 single-threaded workers for 1 cases"):
         assert text in proc.stdout
     assert not (tmp_path / "out").exists()

@@ -346,6 +346,12 @@ def _stamp_slurm_job(record):
     return {"slurm_job_id": job}
 
 
+#: a case is one subprocess its worker waits on, so dask's statistical profiler (a stack sample every 10 ms)
+#: only costs CPU: about 3 % of a core per worker, measured on an idle worker waiting on a child
+NO_PROFILE = {"distributed.worker.profile.enabled": False}
+NO_PROFILE_ENV = "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"
+
+
 def _slurm_kwargs(args):
     """The SLURMCluster / SLURMJob options of the command line (one single-threaded worker per core).
     A worker's HTTP server (health, metrics; no dashboard) listens where dask puts it (all
@@ -354,7 +360,8 @@ def _slurm_kwargs(args):
     return dict(cores=args.slurm_cores, processes=args.slurm_cores, memory=args.slurm_memory,
                 queue=args.slurm_queue, account=args.slurm_account, walltime=args.slurm_walltime,
                 job_name="silo-sweep", interface=args.slurm_interface, python=args.slurm_python,
-                job_script_prologue=["export OMP_NUM_THREADS=1", *args.slurm_prologue],
+                job_script_prologue=["export OMP_NUM_THREADS=1", f"export {NO_PROFILE_ENV}=False",
+                                     *args.slurm_prologue],
                 job_extra_directives=args.slurm_directive, worker_extra_args=["--no-dashboard", *http])
 
 
@@ -617,7 +624,7 @@ def cmd_run(args):
         # the cluster's processes (and their YADE runs) ignore the terminal's Ctrl-C: this process
         # alone handles it, closing the cluster, so an interrupt prints no worker tracebacks
         handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}), \
+        with dask.config.set({"distributed.scheduler.worker-saturation": 1.0, **NO_PROFILE}), \
                 make_cluster(args) as cluster, slurm_jobs(cluster, args, out), connect(cluster) as client:
             signal.signal(signal.SIGINT, handler)
             t_up = time.time() - t0
