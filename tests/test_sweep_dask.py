@@ -205,6 +205,16 @@ def test_publish_is_atomic_and_never_twice(tmp_path, monkeypatch):
     assert sorted(p.name for p in out.iterdir()) == ["a", "b", "logs"]  # no temp folder left
 
 
+def test_the_quiet_worker_settings_reach_a_job_through_its_environment():
+    """config_env's lines, read back by dask's own environment parser, give the settings the runner's local
+    workers get from dask.config (so a Slurm job's workers are as quiet as local ones)."""
+    dask = pytest.importorskip("dask")
+    env = dict(line[len("export "):].split("=", 1) for line in sweep.config_env(sweep.QUIET_WORKERS))
+    cfg = dask.config.collect(paths=[], env=env)
+    for key, value in sweep.QUIET_WORKERS.items():
+        assert dask.config.get(key, config=cfg) == value
+
+
 def test_slurm_dry_run_job_script(tmp_path):
     pytest.importorskip("dask_jobqueue")
     proc = run_sweep("run", write_table(tmp_path, tiny("a", 1)), "--out", tmp_path / "out", "--slurm-dry-run",
@@ -213,7 +223,8 @@ def test_slurm_dry_run_job_script(tmp_path):
                      "--slurm-prologue", "module load yade", timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     for text in ("#SBATCH -p short", "#SBATCH -A proj42", "#SBATCH --cpus-per-task=3", "#SBATCH --mem=6G",
-                 "#SBATCH -t 01:30:00", "export OMP_NUM_THREADS=1", "export DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False", "module load yade", "--nthreads 1",
+                 "#SBATCH -t 01:30:00", "export OMP_NUM_THREADS=1", "export DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False",
+                 "export DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL=1s", "module load yade", "--nthreads 1",
                  "--nworkers 3", "would submit 2 such job(s): 6 single-threaded workers for 1 cases"):
         assert text in proc.stdout
     assert not (tmp_path / "out").exists()

@@ -346,10 +346,17 @@ def _stamp_slurm_job(record):
     return {"slurm_job_id": job}
 
 
-#: a case is one subprocess its worker waits on, so dask's statistical profiler (a stack sample every 10 ms)
-#: only costs CPU: about 3 % of a core per worker, measured on an idle worker waiting on a child
-NO_PROFILE = {"distributed.worker.profile.enabled": False}
-NO_PROFILE_ENV = "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"
+#: a case is one subprocess its worker waits on, so dask's own bookkeeping only costs CPU the cases could use:
+#: its statistical profiler (a stack sample every 10 ms), the event-loop tick (20 ms), the system monitor
+#: (0.5 s) and the nanny's memory check (0.1 s). Measured on a local cluster of 2 workers each waiting on a
+#: child: 20.6 % of a core with dask's defaults, 2.7 % with these.
+QUIET_WORKERS = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "1s"}
+
+
+def config_env(config):
+    """Shell lines that set dask `config` in a job's environment (DASK_A__B_C=value for a.b-c)."""
+    return [f"export DASK_{k.upper().replace('.', '__').replace('-', '_')}={v}" for k, v in config.items()]
 
 
 def _slurm_kwargs(args):
@@ -360,8 +367,7 @@ def _slurm_kwargs(args):
     return dict(cores=args.slurm_cores, processes=args.slurm_cores, memory=args.slurm_memory,
                 queue=args.slurm_queue, account=args.slurm_account, walltime=args.slurm_walltime,
                 job_name="silo-sweep", interface=args.slurm_interface, python=args.slurm_python,
-                job_script_prologue=["export OMP_NUM_THREADS=1", f"export {NO_PROFILE_ENV}=False",
-                                     *args.slurm_prologue],
+                job_script_prologue=["export OMP_NUM_THREADS=1", *config_env(QUIET_WORKERS), *args.slurm_prologue],
                 job_extra_directives=args.slurm_directive, worker_extra_args=["--no-dashboard", *http])
 
 
@@ -624,7 +630,7 @@ def cmd_run(args):
         # the cluster's processes (and their YADE runs) ignore the terminal's Ctrl-C: this process
         # alone handles it, closing the cluster, so an interrupt prints no worker tracebacks
         handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        with dask.config.set({"distributed.scheduler.worker-saturation": 1.0, **NO_PROFILE}), \
+        with dask.config.set({"distributed.scheduler.worker-saturation": 1.0, **QUIET_WORKERS}), \
                 make_cluster(args) as cluster, slurm_jobs(cluster, args, out), connect(cluster) as client:
             signal.signal(signal.SIGINT, handler)
             t_up = time.time() - t0
