@@ -9,7 +9,8 @@
 #   make jenike-outlet  P(arch) against the outlet width at three c* K (Jenike vs DEM; hours; resumes)
 #   make jenike-shear   the shear series Jenike's side reads, JOBS at a time (part of jenike-outlet; resumes)
 #   make jenike-known   the cohesionless known answer on packing seeds 2-5 (about 4 h of CPU; resumes);
-#                       make jenike-known-b100 the same in a 100 mm box, seeds 1-3 (about 4 h)
+#                       make jenike-known-b100 the same in a 100 mm box, seeds 1-3 (about 9 h)
+#   make jenike-designs Jenike on the four bridge-model designs at c* K 10.5 (about 2.3 h)
 #                       make jenike-known-adhesion the constant-adhesion one against Rumpf (45 min)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
@@ -185,7 +186,7 @@ $(JENIKE_KNOWN): jenike-known-s%: $(SETUP_STAMP)
 	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-dry-s$* --cstar 0 --seed $* $(JENIKE_LOADS)
 	$(PY) yade_scripts/calibration.py run --tag low-dry-s$* --cstar 0 --seed $* $(JENIKE_LOW)
 # The same known answer in a 100 mm box (about 14 Sauter diameters against 8.6), at the same stresses (loads x
-# (100/60)^2), height, travel and speed, on packing seeds 1-3 (about 1.3 h of CPU a seed): separates a box
+# (100/60)^2), height, travel and speed, on packing seeds 1-3 (about 2.9 h of CPU a seed): separates a box
 # artefact from the procedure (results/shear/README.md). Tags jenike-dry-b100[-s<N>], low-dry-b100[-s<N>].
 JENIKE_B100_SEEDS := 1 2 3
 JENIKE_B100 := $(addprefix jenike-known-b100-s,$(JENIKE_B100_SEEDS))
