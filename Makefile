@@ -10,8 +10,8 @@
 #   make jenike-shear   the shear series Jenike's side reads, JOBS at a time (part of jenike-outlet; resumes)
 #   make jenike-known   the cohesionless known answer on packing seeds 2-5 (about 4 h of CPU; resumes);
 #                       make jenike-known-b100 the same in a 100 mm box, seeds 1-3 (about 9 h)
-#   make jenike-designs Jenike on the four bridge-model designs at c* K 10.5 (about 2.3 h)
 #                       make jenike-known-adhesion the constant-adhesion one against Rumpf (45 min)
+#   make jenike-designs Jenike on the four bridge-model designs at c* K 10.5 (about 2.3 h)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #   make slurm-test     install slurm-wlm + munge, run the sweep through a local one-node Slurm cluster
