@@ -192,6 +192,20 @@ def b_crit(ff, delta_deg, delta_se, phi_x_deg, rho_b, theta_deg, b_ref, m=1, dra
             "p_no_arch": float(np.mean(bs == 0.0)), "level": level, "m": m}
 
 
+def mass_flow_theta_c(delta_deg, phi_x_deg):
+    """The steepest half-angle (deg from the vertical) of a conical hopper that still gives mass flow, by
+    Arnold and McLean's (1976) fit to Jenike's boundary: theta_c = 90 - acos((1 - sin delta) /
+    (2 sin delta)) / 2 - (phi_x + asin(sin phi_x / sin delta)) / 2. A hopper at theta < theta_c flows in mass
+    flow, the regime b_crit's arching rule is for; negative (no mass flow at any angle) as phi_x nears delta."""
+    if not (0.0 < delta_deg < 90.0 and 0.0 <= phi_x_deg <= delta_deg):
+        raise ValueError(f"mass_flow_theta_c: need 0 < delta < 90 and 0 <= phi_x <= delta deg; got "
+                         f"{delta_deg!r}, {phi_x_deg!r}")
+    sd = math.sin(math.radians(delta_deg))
+    a = math.degrees(math.acos((1.0 - sd) / (2.0 * sd)))
+    b = phi_x_deg + math.degrees(math.asin(math.sin(math.radians(phi_x_deg)) / sd))
+    return 90.0 - 0.5 * a - 0.5 * b
+
+
 def rumpf_sigma_c(pull_off_N, d_m, porosity, phi_i_deg):
     """Rumpf's (1958) estimate for a packing of equal spheres of diameter d_m (m) and porosity eps with a
     pull-off force F (N) at every contact: the tensile strength sigma_t = (1 - eps) / eps F / d^2 (Pa; a

@@ -244,6 +244,8 @@ def design_rows(materials, shear, cells, rho_b, geom):
         bc = jenike.b_crit(m["flow_function"], m["delta_deg"], m["delta_se_deg"], wall["phi_x_deg"], rho_b,
                            geom.theta_deg, b) if wall else None
         jen = None if bc is None else "arching" if bc["lo"] > b else "flow" if bc["hi"] < b else "undecided"
+        # beside the rule: whether Jenike puts this hopper in mass flow, the regime his arching rule is for
+        theta_c = jenike.mass_flow_theta_c(m["delta_deg"], min(wall["phi_x_deg"], m["delta_deg"])) if wall else None
         cell = cells.get(f"{design}|{DESIGNS_CSTAR_K:g}|0")
         k = sum(cell["outcomes"].get(o, 0) for o in transition.ARCHED) if cell else 0
         n = cell["n"] if cell else 0
@@ -259,6 +261,8 @@ def design_rows(materials, shear, cells, rho_b, geom):
         rows.append({"design": design, "law": law, "walls": walls, "cstar_K": DESIGNS_CSTAR_K, "cell_cstar": cell_cstar,
                      "material": m["tag"] if m else None, "phi_x_deg": wall["phi_x_deg"] if wall else None,
                      "phi_x_se_deg": wall["phi_x_se_deg"] if wall else None, "b_crit": bc, "jenike": jen,
+                     "mass_flow_theta_c_deg": theta_c,
+                     "mass_flow": None if theta_c is None else geom.theta_deg < theta_c,
                      "arched_of_n": [k, n], "p_arch": p, "p_arch_68": [lo, hi], "dem": dem, "verdict": verdict})
     return rows
 
@@ -681,7 +685,7 @@ def report(summary):
         out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} |")
     out.append("")
     out += comparison_section(summary.get("comparison") or [])
-    out += designs_section(summary.get("designs") or [], summary["hopper"]["b_outlet_m"])
+    out += designs_section(summary.get("designs") or [], summary["hopper"])
     a = summary["assumed"]
     out += ["## Inputs assumed, not measured", "",
             f"- bulk density {a['rho_b_kg_m3']:.0f} kg/m3 ({a['rho_b_source']});",
@@ -727,28 +731,34 @@ def comparison_section(rows):
     return out
 
 
-def designs_section(rows, b):
-    """The report's section on the bridge-model designs against Jenike (design_rows' rows)."""
+def designs_section(rows, hopper):
+    """The report's section on the bridge-model designs against Jenike (design_rows' rows; hopper: the
+    summary's)."""
     if not rows:
         return []
+    b = hopper["b_outlet_m"]
     out = [f"## Jenike on the four bridge-model designs (c* K = {DESIGNS_CSTAR_K:g}, the Fig. 1 outlet {b * 100:.2f} cm)",
            "", "The walls and the law moved the DEM's arching band (results/bridge_model.md). Each design's b_crit takes "
            "its material's flow function and delta and the phi_x of its own wall (dry or wet). The rule, fixed before "
            "the runs (results/shear/README.md): Jenike predicts arching at this outlet when his b_crit's 68 % interval "
            "lies wholly above it, flow when wholly below; the DEM arches when P(arch)'s 68 % interval lies wholly above "
-           "0.5, flows when wholly below; conservative is Jenike arching where the DEM flows, unsafe the reverse."
+           "0.5, flows when wholly below; conservative is Jenike arching where the DEM flows, unsafe the reverse. "
+           "Beside the rule: Jenike's mass-flow limit theta_c for a conical hopper (Arnold and McLean's fit); the "
+           f"hopper's half-angle is {hopper['theta_deg']:.1f} deg, and above theta_c his arching rule does not apply "
+           "(funnel flow)."
            + "".join(f" The {r['design']} cell holds c* = {', '.join(f'{c:g}' for c in r['cell_cstar'])} records, the "
                      f"materials c* = {OUTLET_CSTAR:g} (the same c* K; the friction mu_st(c*) differs by under 1 %)."
                      for r in rows if r["cell_cstar"] and r["cell_cstar"] != [OUTLET_CSTAR]), "",
-           "| design | law, walls | material | phi_x (deg) | Jenike b_crit (cm) [68 %] | Jenike | DEM arched / seeds | "
-           "P(arch) [68 %] | DEM | verdict |", "|---|---|---|---|---|---|---|---|---|---|"]
+           "| design | law, walls | material | phi_x (deg) | mass-flow limit theta_c (deg) | Jenike b_crit (cm) [68 %] | "
+           "Jenike | DEM arched / seeds | P(arch) [68 %] | DEM | verdict |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         bc = r["b_crit"]
         lo, hi = r["p_arch_68"]
         bc_text = f"{cm(bc['b_crit'])} [{cm(bc['lo'])}, {cm(bc['hi'])}]" if bc else "-"
         out.append(f"| {r['design']} | {r['law']}, {r['walls']} | {r['material'] or '-'} | "
                    + (f"{r['phi_x_deg']:.1f} +- {r['phi_x_se_deg']:.1f}" if r["phi_x_deg"] is not None else "-")
-                   + f" | {bc_text} | {r['jenike'] or '-'} | {r['arched_of_n'][0]} / {r['arched_of_n'][1]} | "
+                   + f" | {_f(r['mass_flow_theta_c_deg'], 1)} | {bc_text} | {r['jenike'] or '-'} | "
+                   f"{r['arched_of_n'][0]} / {r['arched_of_n'][1]} | "
                    + (f"{r['p_arch']:.2f} [{lo:.2f}, {hi:.2f}]" if r["p_arch"] is not None else "-")
                    + f" | {r['dem'] or '-'} | {r['verdict']} |")
     ranked = [r for r in rows if r["b_crit"] and r["p_arch"] is not None]

@@ -208,3 +208,15 @@ def test_wall_friction_is_read_per_material_and_wall(tmp_path):
     assert dry["n"] == 2 and 19.0 < dry["phi_x_deg"] < 37.0 and wet["n"] == 2 and wet["phi_x_deg"] > dry["phi_x_deg"]
     assert js.wall_friction(tmp_path, 0.75, 20.0) is None
     assert js.wall_friction(tmp_path, 0.75, 10.0)["phi_x_deg"] < 5.0
+
+
+def test_mass_flow_limit_falls_with_wall_friction():
+    """Arnold and McLean's conical mass-flow limit: at delta 50 deg, 49.4 deg on a frictionless wall and
+    26.1 deg at phi_x 20 deg (worked by hand from the formula); it falls as phi_x rises and has no mass
+    flow left (theta_c < 0) at phi_x = delta; phi_x above delta is refused."""
+    assert jenike.mass_flow_theta_c(50.0, 0.0) == pytest.approx(49.4, abs=0.1)
+    assert jenike.mass_flow_theta_c(50.0, 20.0) == pytest.approx(26.1, abs=0.1)
+    limits = [jenike.mass_flow_theta_c(50.0, p) for p in range(0, 51, 5)]
+    assert all(a > b for a, b in zip(limits, limits[1:])) and limits[-1] < 0.0
+    with pytest.raises(ValueError, match="phi_x <= delta"):
+        jenike.mass_flow_theta_c(40.0, 45.0)

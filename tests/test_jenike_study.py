@@ -239,6 +239,8 @@ def test_jenike_on_the_bridge_model_designs(shear, tmp_path, c_vcap, arched, ver
     assert rows["SD"]["material"] == "jenike-sch-K14" and rows["VW"]["material"] == "jenike-vcap-K14"
     assert rows["SW"]["phi_x_deg"] == pytest.approx(math.degrees(math.atan(0.5)), abs=0.3)
     assert rows["SD"]["phi_x_deg"] == pytest.approx(math.degrees(math.atan(0.34)), abs=0.3)
+    # a wet wall's larger phi_x narrows Jenike's mass-flow limit; the 8.7 deg hopper stays inside it
+    assert rows["SW"]["mass_flow_theta_c_deg"] < rows["SD"]["mass_flow_theta_c_deg"] and rows["SW"]["mass_flow"]
     assert "## Jenike on the four bridge-model designs" in (tmp_path / "jenike.md").read_text()
 
 
