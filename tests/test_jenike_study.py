@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
-from analysis import jenike, jenike_study
+from analysis import jenike, jenike_report, jenike_study
 from analysis.fitting import clean
 
 
@@ -328,7 +328,7 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     assert rows[0]["b_DEM_over_d63"] == pytest.approx(9.0)
     assert rows[3]["b_DEM_m"] is None and rows[3]["b_DEM_68_m"] == [0.0, 0.035]
     assert rows[3]["ratio_range"][1] == math.inf
-    text = "\n".join(jenike_study.comparison_section(clean(rows)))
+    text = "\n".join(jenike_report.comparison_section(clean(rows)))
     assert "| 5 | m5 | 25.00 [20.00, 30.00] | 4.50 [4.00, 5.00] | 5.6 [4.0, 7.5] | 9.0 | 50.0 | - | conservative |" in text
     assert "| 15 | m15 | 25.00 [20.00, 30.00] | - [0.00, 3.50] | - [5.7, open] |" in text
     assert "2 of 4 c* K conservative, 1 unsafe, 0 pending." in text
