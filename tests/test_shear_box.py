@@ -127,15 +127,52 @@ def test_a_bad_option_ends_the_real_command_with_one_line(run_yade, tmp_path):
     assert not (tmp_path / "case").exists()
 
 
+#: a tiny yield-locus test of the dry sample: pre-shear under 2 kg, then (--load-kg) to failure
+LOCUS = ["--cstar", 0, "--preshear-kg", 2, "--preshear-mm", 5, "--box-mm", 40, "--height-mm", 30, "--travel-mm", 4]
+
+
 @pytest.fixture(scope="module")
 def tiny_locus_point(tmp_path_factory):
     """One yield-locus test of the tiny dry sample: pre-shear under 2 kg, then shear to failure under 1 kg."""
     from conftest import _run_yade
     out = tmp_path_factory.mktemp("locus") / "point"
-    _run_yade(SHEAR_BOX, "--out", out, "--cstar", 0, "--load-kg", 1, "--preshear-kg", 2, "--preshear-mm", 5,
-              "--box-mm", 40, "--height-mm", 30, "--travel-mm", 4, timeout=300)
+    _run_yade(SHEAR_BOX, "--out", out, *LOCUS, "--load-kg", 1, "--preshear-cache", out.parent / "cache", timeout=300)
     return (json.loads((out / "meta.json").read_text()), list(csv.DictReader(open(out / "shear.csv"))),
             list(csv.DictReader(open(out / "preshear.csv"))))
+
+
+@requires_yade
+@pytest.mark.yade
+def test_a_saved_preshear_gives_the_record_of_a_test_that_runs_its_own(tmp_path):
+    """The pre-shear runs once per consolidation: the test that saves it and a later one at the same failure
+    load that goes on from it give the same record to the last digit; one without the cache (its pre-shear
+    in the same process) the same pre-shear and, the reload's round-off apart, the same failure peak (0.02 %
+    here); a test at another failure load reuses the saved state, another seed makes its own."""
+    from conftest import _run_yade
+    runs = (("none", 1, 1, ""), ("made", 1, 1, tmp_path / "cache"), ("again", 1, 1, tmp_path / "cache"),
+            ("other-load", 0.5, 1, tmp_path / "cache"), ("other-seed", 1, 2, tmp_path / "cache"))
+    rec = {}
+    for name, load, seed, cache in runs:
+        _run_yade(SHEAR_BOX, "--out", tmp_path / name, *LOCUS, "--load-kg", load, "--seed", seed,
+                  "--preshear-cache", cache, timeout=300)
+        rec[name] = [json.loads((tmp_path / name / "meta.json").read_text())] + \
+            [(tmp_path / name / f).read_text() for f in ("shear.csv", "preshear.csv")]
+    state = {n: r[0].get("preshear_state") for n, r in rec.items()}
+    assert state["none"] is None and state["made"]["made_by_this_test"] and not state["again"]["made_by_this_test"]
+    assert rec["again"][1:] == rec["made"][1:] and rec["made"][2] == rec["none"][2]
+    assert rec["made"][0]["tau_peak_Pa"] == pytest.approx(rec["none"][0]["tau_peak_Pa"], rel=2e-3)
+    assert not state["other-load"]["made_by_this_test"] and state["other-load"]["key"] == state["made"]["key"]
+    assert rec["other-load"][2] == rec["made"][2] and rec["other-load"][1] != rec["made"][1]
+    assert state["other-seed"]["made_by_this_test"] and state["other-seed"]["key"] != state["made"]["key"]
+    # a saved state whose bytes were altered is moved aside and made again, and the test still runs
+    saved = tmp_path / "cache" / f"preshear-{state['made']['key']}.bin.gz"
+    saved.write_bytes(saved.read_bytes()[:-100])
+    _run_yade(SHEAR_BOX, "--out", tmp_path / "after-corrupt", *LOCUS, "--load-kg", 1,
+              "--preshear-cache", tmp_path / "cache", timeout=300)
+    meta = json.loads((tmp_path / "after-corrupt" / "meta.json").read_text())
+    assert meta["preshear_state"]["made_by_this_test"] and (tmp_path / "after-corrupt" / "shear.csv").read_text() \
+        == rec["made"][1]
+    assert len(list((tmp_path / "cache").glob("*.corrupt-*.bin.gz"))) == 1
 
 
 @requires_yade

@@ -23,6 +23,12 @@ plate), and the sample is sheared on, in the same direction, to failure. The pea
 stage is the yield-locus point (sigma_n, tau) of the consolidation P; the pre-shear's steady shear
 stress is in meta.json's "preshear" and its rows in preshear.csv (same columns as shear.csv).
 Areas use the total displacement; --preshear-mm + --travel-mm must fit in 0.3 box.
+The pre-shear is the same for every failure load of a consolidation (same packing, load and travel), so it
+runs once: its end state is saved with YADE's O.sceneToString in --preshear-cache (a file per key of every
+option but --load-kg and --out, and of the scene scripts), and every test of that consolidation, the one
+that made it included, goes on from O.stringToScene of it (meta.json "preshear_state"). The reloaded scene
+goes on as the uninterrupted one would but for round-off, which the shear then grows: in
+tests/test_shear_box.py's small box the failure peak moves by 0.02 %, the residual by 3 %.
 
 Wall yield locus (Jenike's wall friction test): with --wall-plate the bottom of the box is a plate of
 the silo's wall material (params' wall material and friction phi_w) and the whole sample, in the
@@ -46,6 +52,8 @@ Outputs (SI units), written atomically (temporary name, then rename):
 Progress goes to stdout every few hundred steps.
 """
 import argparse
+import gzip
+import hashlib
 import io
 import json
 import math
@@ -64,6 +72,7 @@ if HERE not in sys.path:
 import case_io  # noqa: E402  (this folder, put on the path just above)
 import params  # noqa: E402  (the one source of physical parameters)
 from silo import _before_newton, bridges_on, restore_friction, settle, viscel_bridges_on, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
+from silo import CorruptFill, EnvironmentProblem, load_fill, move_aside, os_problem, write_atomic, write_bytes_atomic  # noqa: E402,E501  (and its saved-scene files)
 
 G = params.GRAVITY        # m/s2
 SAMPLE_EVERY = 50         # steps between records and controller checks
@@ -74,6 +83,11 @@ PEAK_WINDOW_M = 1e-3      # running mean over 1 mm of displacement before taking
 LOAD_RAMP_S = 0.1         # the dead load is applied over this time (s)
 PLATE_OMEGA = 60.0        # rad/s: the loading frame's dashpot is critical for this plate mode
 WALL_GAP_M = 0.5e-3       # --wall-plate: the upper box ends this far above the wall plate (below every radius)
+#: the controller's state at the end of the pre-shear that a saved pre-sheared state carries (JSON)
+PRESHEAR_STATE = ("pre_rows", "bottom_sigma", "t_phase", "x_upper0", "upper_ids", "lower_ids", "side_ids", "plate_id",
+                  "H_wall", "bottom_ids", "sphere_ids", "n_particles", "gamma_wet", "fill_bridges", "menisci", "h_c",
+                  "z_s", "sigma_overburden", "support")
+PRESHEAR_SCRIPTS = ("shear_box.py", "silo.py", "params.py", "capillary.py", "wall_bridges.py")
 
 
 def parse_args(argv):
@@ -107,6 +121,10 @@ def parse_args(argv):
                    help="override CALIBRATION bridge_force_factor (calibration scans; recorded in meta)")
     p.add_argument("--vb", type=float, default=None, help="override CALIBRATION Vb_m3, m3 (calibration scans)")
     p.add_argument("--dcap", type=float, default=None, help="override CALIBRATION dcap, N s/m (calibration scans)")
+    p.add_argument("--preshear-cache", default=os.environ.get("SHEAR_PRESHEAR_CACHE") or
+                   os.path.join(os.path.dirname(HERE), ".cache", "preshear"),
+                   help="folder of the saved pre-sheared states (module doc; default $SHEAR_PRESHEAR_CACHE, else "
+                        ".cache/preshear in the repository); '' runs every pre-shear")
     a = p.parse_args(argv)
     checks = [
         ("--cstar", a.cstar, 0.0 <= a.cstar <= 1.0, "[0, 1]"),
@@ -143,6 +161,8 @@ def parse_args(argv):
             sys.exit(f"shear_box: {name} must be in {allowed}, got {value}")
     if a.walls == "wet" and not a.wall_plate:
         sys.exit("shear_box: --walls wet needs --wall-plate (the plate is the only wall a bridge is made to)")
+    if a.walls == "wet":
+        a.preshear_cache = ""       # the plate's bridges are Python-side state a saved scene does not carry
     try:
         params.check_law(a.cstar, a.law)
     except ValueError as err:
@@ -186,6 +206,31 @@ class DirectShear:
     state machine driven by a labelled PyRunner: load -> shear -> done."""
 
     def __init__(self, a):
+        self.options(a)
+        self.pre_rows = []
+        self.bottom_sigma = []                   # --wall-plate: normal stress on the wall plate, per row (Pa)
+        self.phase = "fill"
+        self.t_phase = 0.0
+        self.x_upper0 = 0.0
+        self.upper_ids, self.lower_ids, self.side_ids = [], [], []
+        self.plate_id = None
+        self.build()
+
+    @classmethod
+    def after_preshear(cls, a, state):
+        """The controller of a scene just loaded from a saved pre-sheared state (O.stringToScene): the options
+        of `a` (its own --load-kg), the saved PRESHEAR_STATE, YADE handles found again in the scene."""
+        self = cls.__new__(cls)
+        self.options(a)
+        self.__dict__.update(state)
+        self.cal = calibration(a)
+        self.mat_particle, self.mat_wall = O.materials[0], O.materials[1]      # build()'s order
+        self.ip2 = engine("contacts").physDispatcher.functors[0]
+        self.phase = "unload"                # the pre-shear was saved as the unload began (step)
+        return self
+
+    def options(self, a):
+        """What the options alone set (the failure load's F_n among them)."""
         self.a = a
         self.L = a.box_mm * 1e-3
         self.travel = a.travel_mm * 1e-3
@@ -195,16 +240,8 @@ class DirectShear:
         self.pre_travel = 0.0 if a.preshear_kg is None else a.preshear_mm * 1e-3
         self.M = a.load_kg if a.preshear_kg is None else a.preshear_kg   # the plate's mass: the first load
         self.support = 0.0                       # fraction of M g the loading frame holds up
-        self.pre_rows = []
-        self.bottom_sigma = []                   # --wall-plate: normal stress on the wall plate, per row (Pa)
-        self.phase = "fill"
-        self.t_phase = 0.0
         self.rows = []
-        self.x_upper0 = 0.0
-        self.upper_ids, self.lower_ids, self.side_ids = [], [], []
-        self.plate_id = None
         self.wall_clock0 = time.time()
-        self.build()
 
     # ---------------- scene ----------------
     def build(self):
@@ -281,6 +318,8 @@ class DirectShear:
             self.record(self.pre_rows, self.M * G)
             if self.disp() >= self.pre_travel:
                 self.start_unload()
+                if self.a.preshear_cache:        # main() saves the scene at the end of this step, goes on from it
+                    O.pause()
         elif self.phase == "unload":
             self.ramp_unload()
         elif self.phase == "shear":
@@ -488,6 +527,7 @@ class DirectShear:
                                       "ruptured": self.wall_bridges.ruptured}}
                    if getattr(self, "wall_bridges", None) is not None else {}),
                 "menisci": getattr(self, "menisci", None),
+                **({"preshear_state": self.preshear_state} if getattr(self, "preshear_state", None) else {}),
                 "physics": params.inputs(a.cstar, law=a.law, calibration=self.cal),
                 **({"mu_override": a.mu} if a.mu is not None else {}),
                 **self.summary(),
@@ -551,10 +591,34 @@ def yade_version():
     return yade.config.revision
 
 
-def main(argv):
-    """Run one shear test (module doc) and write its record."""
+def preshear_path(a):
+    """(path of the saved pre-sheared state, its key inputs): every option but the failure load and the output,
+    the scene scripts' sha256 and YADE's version (module doc)."""
+    options = {k: v for k, v in sorted(vars(a).items()) if k not in ("load_kg", "out", "preshear_cache")}
+    inputs = {"options": options, "scripts": case_io.scripts_sha256(PRESHEAR_SCRIPTS, HERE), "yade": yade_version()}
+    key = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
+    return os.path.join(a.preshear_cache, f"preshear-{key}.bin.gz"), inputs
+
+
+def save_preshear(test, path, inputs):
+    """The scene (O.sceneToString, gzip) and the controller's PRESHEAR_STATE, written atomically: the index
+    (.json, with the scene's sha256) first, the scene last (its existence is what a later test looks for)."""
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+    except OSError as err:
+        raise os_problem(err, os.path.dirname(path), "--preshear-cache") from None
+    data = gzip.compress(O.sceneToString(), mtime=0)
+    index = {"inputs": inputs, "sha256": hashlib.sha256(data).hexdigest(),
+             "state": {k: getattr(test, k) for k in PRESHEAR_STATE if hasattr(test, k)},
+             "preshear_wall_s": time.time() - test.wall_clock0}
+    write_atomic(path[:-len(".bin.gz")] + ".json", json.dumps(index) + "\n", "--preshear-cache")
+    write_bytes_atomic(path, data, "--preshear-cache")
+    print(f"shear_box: pre-sheared state saved: {path}", flush=True)
+
+
+def fresh_test(args):
+    """A new test: the scene built, filled and loaded (its controller in this module's globals)."""
     global shear_test                      # the PyRunner's command names it in this module's globals
-    args = parse_args(argv)
     shear_test = DirectShear(args)
     print(f"shear_box: c* = {args.cstar:g}, {args.load_kg:g} kg on a {args.box_mm:g} mm box "
           f"(sigma_n = {shear_test.F_n / shear_test.L ** 2 / 1e3:.2f} kPa), {shear_test.n_particles} spheres, "
@@ -563,12 +627,55 @@ def main(argv):
         shear_test.fill_and_load()
     except RuntimeError as err:
         sys.exit(f"shear_box: {err}")
-    # load and unload (<= 0.5 s each), pre-shear and shear travel, margin
-    t_budget = 1.6 + 1.2 * (shear_test.pre_travel + shear_test.travel) / shear_test.v
+    return shear_test
+
+
+def run_until(phase, t_budget):
+    """O.run for at most t_budget simulated s; exit unless the controller reached `phase`."""
     O.run(int(t_budget / O.dt), True)
-    if shear_test.phase != "done":
+    if shear_test.phase != phase:
         sys.exit(f"shear_box: stopped in phase {shear_test.phase}")
-    shear_test.write()
+
+
+def main(argv):
+    """Run one shear test (module doc) and write its record."""
+    global shear_test
+    t0 = time.time()
+    args = parse_args(argv)
+    if args.preshear_kg is None or not args.preshear_cache:
+        test = fresh_test(args)
+        # load and unload (<= 0.5 s each), pre-shear and shear travel, margin
+        run_until("done", 1.6 + 1.2 * (test.pre_travel + test.travel) / test.v)
+        test.write()
+        return
+    path, inputs = preshear_path(args)
+    made = False
+    while True:
+        if not os.path.exists(path):
+            test = fresh_test(args)
+            run_until("unload", 1.0 + 1.2 * test.pre_travel / test.v)     # load (<= 0.5 s), pre-shear, margin
+            try:
+                save_preshear(test, path, inputs)
+            except EnvironmentProblem as err:
+                sys.exit(f"shear_box: {err}")
+            made = True
+        try:
+            saved = load_fill(path, inputs)          # O.stringToScene, after the checksum
+            break
+        except CorruptFill as why:
+            if made:
+                sys.exit(f"shear_box: --preshear-cache {path}: the state just saved reads back corrupt ({why}): "
+                         "check the disk or give another --preshear-cache")
+            print(f"shear_box: saved pre-sheared state {path} is corrupt ({why}): moved aside to "
+                  f"{move_aside(path)}; making it again", flush=True)
+    shear_test = test = DirectShear.after_preshear(args, saved["state"])
+    test.wall_clock0 = t0
+    test.preshear_state = {"key": os.path.basename(path)[len("preshear-"):-len(".bin.gz")], "made_by_this_test": made,
+                           "preshear_wall_s": saved["preshear_wall_s"]}
+    print(f"shear_box: going on from the pre-sheared state {path}, failure load {args.load_kg:g} kg", flush=True)
+    test.plate_force(test.support)              # the frame's force of the last controller step (not in the scene)
+    run_until("done", 0.6 + 1.2 * test.travel / test.v)     # unload (<= 0.5 s), shear travel, margin
+    test.write()
 
 
 if __name__ == "__main__":
