@@ -285,6 +285,7 @@ bench: $(SETUP_STAMP)
 	$(PY) -m fracosc.bench_coverage --rows $(COVERAGE_ROWS) --replicates $(COVERAGE_REPLICATES) --jobs $(JOBS)
 	$(PY) yade_scripts/bench_cases.py
 	$(PY) yade_scripts/bench_worker_overhead.py
+	$(PY) yade_scripts/bench_preshear.py
 	$(YADE) -n -j2 -x yade_scripts/bench_dem.py --out .cache/bench
 	$(PY) yade_scripts/bench_threads.py
 

@@ -147,7 +147,8 @@ def test_a_saved_preshear_gives_the_record_of_a_test_that_runs_its_own(tmp_path)
     """The pre-shear runs once per consolidation: the test that saves it and a later one at the same failure
     load that goes on from it give the same record to the last digit; one without the cache (its pre-shear
     in the same process) the same pre-shear and, the reload's round-off apart, the same failure peak (0.02 %
-    here); a test at another failure load reuses the saved state, another seed makes its own."""
+    at this load; round-off can move a peak by a few % at another, bench_preshear.py); a test at another
+    failure load reuses the saved state, another seed makes its own."""
     from conftest import _run_yade
     runs = (("none", 1, 1, ""), ("made", 1, 1, tmp_path / "cache"), ("again", 1, 1, tmp_path / "cache"),
             ("other-load", 0.5, 1, tmp_path / "cache"), ("other-seed", 1, 2, tmp_path / "cache"))

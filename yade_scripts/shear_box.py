@@ -27,8 +27,9 @@ The pre-shear is the same for every failure load of a consolidation (same packin
 runs once: its end state is saved with YADE's O.sceneToString in --preshear-cache (a file per key of every
 option but --load-kg and --out, and of the scene scripts), and every test of that consolidation, the one
 that made it included, goes on from O.stringToScene of it (meta.json "preshear_state"). The reloaded scene
-goes on as the uninterrupted one would but for round-off, which the shear then grows: in
-tests/test_shear_box.py's small box the failure peak moves by 0.02 %, the residual by 3 %.
+goes on as the uninterrupted one would but for round-off, which the shear then grows as any change of
+machine or build does: in a small box (yade_scripts/bench_preshear.py) the failure peaks of one locus moved
+by 0.00 %, 0.02 % and 5.6 %, and its tests took 0.49 of the time.
 
 Wall yield locus (Jenike's wall friction test): with --wall-plate the bottom of the box is a plate of
 the silo's wall material (params' wall material and friction phi_w) and the whole sample, in the
