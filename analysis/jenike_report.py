@@ -4,7 +4,8 @@ import math
 from pathlib import Path
 
 from . import figures
-from .jenike_study import DESIGNS, DESIGNS_CSTAR_K, OUTLET_CSTAR, OUTLET_MIN_SEEDS, SCENE_LAWS, dem_outlet_bounds
+from .jenike_study import (DESIGNS, DESIGNS_CSTAR_K, OUTLET_CSTAR, OUTLET_MIN_SEEDS, OUTLET_MIXED_SEEDS, SCENE_LAWS,
+                           dem_outlet_bounds)
 
 
 def sentence(summary):
@@ -167,7 +168,8 @@ def comparison_section(rows):
            "interval lies wholly above the DEM's b_DEM's (his rule asks for a wider outlet than this silo needs), "
            "**unsafe** where wholly below, and the two agree where the intervals overlap. The clogging literature "
            "finds that discreteness dominates below an outlet of about 10 particle diameters. A verdict waits for "
-           f"{OUTLET_MIN_SEEDS} seeds at every outlet width of its c* K.", ""]
+           f"{OUTLET_MIN_SEEDS} seeds at every outlet width of its c* K, {OUTLET_MIXED_SEEDS} at a width whose "
+           "outcomes are mixed.", ""]
     if not rows:
         return out + ["No c* K has both a Jenike b_crit and a fitted b_DEM yet.", ""]
     out += ["| c* K | material | Jenike b_crit (cm) [68 %] | b_DEM (cm) [68 %] | b_crit / b_DEM [range] | "

@@ -50,7 +50,8 @@ DESIGNS = {"SD": ("scholtes", "dry"), "SW": ("scholtes", "wet"), "VD": ("viscel-
 DESIGNS_CSTAR_K = 10.5
 DESIGN_MIN_SEEDS = 5
 BRIDGE_SUMMARY = "results/bridge_model_summary.json"
-OUTLET_MIN_SEEDS = 5          # seeds at every width before the comparison's verdict is given
+OUTLET_MIN_SEEDS = 5          # seeds at every width before the comparison's verdict is given,
+OUTLET_MIXED_SEEDS = 10       # ... and at a width whose outcomes are mixed (0 < P(arch) < 1)
 SCENE_LAWS = ("scholtes", "hertz")   # the silo's own contact laws (wet, dry); others are known cases
 #: a series tag's packing-seed suffix: jenike-dry-s2 is seed 2 of the material jenike-dry
 SEED_SUFFIX = re.compile(r"-s(\d+)$")
@@ -271,7 +272,8 @@ def compare(materials, dem_cells):
     """Jenike's b_crit against the DEM's b_DEM at each c* K that has both, with the verdict fixed before the
     outlet campaign: Jenike is conservative where his 68 % interval lies wholly above b_DEM's (the rule asks for a
     wider outlet than the silo needs), unsafe where wholly below, else the two agree within their intervals;
-    pending while a width has fewer than OUTLET_MIN_SEEDS seeds. The
+    pending while a width has fewer than OUTLET_MIN_SEEDS seeds, or OUTLET_MIXED_SEEDS where its outcomes are
+    mixed. The
     gap is b_crit / b_DEM (its range from the two intervals); the widths also in units of the particles' d63."""
     rows = []
     for cell in dem_cells.values():
@@ -283,9 +285,11 @@ def compare(materials, dem_cells):
         b50, lo, hi = dem
         bc = m["b_crit"]
         verdict = "conservative" if bc["lo"] > hi else "unsafe" if bc["hi"] < lo else "agree within the intervals"
-        fewest = min(n for _, n in cell["arched_of_n"].values())
-        if fewest < OUTLET_MIN_SEEDS:
-            verdict = f"pending ({fewest} of {OUTLET_MIN_SEEDS} seeds at a width; so far: {verdict})"
+        need = {b: OUTLET_MIXED_SEEDS if 0 < k < n else OUTLET_MIN_SEEDS for b, (k, n) in cell["arched_of_n"].items()}
+        short = [f"{n} of {need[b]} seeds at {float(b) * 100:g} cm" for b, (_, n) in
+                 sorted(cell["arched_of_n"].items(), key=lambda kv: float(kv[0])) if n < need[b]]
+        if short:
+            verdict = f"pending ({', '.join(short)}; so far: {verdict})"
         d63 = (m.get("psd") or {}).get("d63_m")
         rows.append({"cstar_K": cell["cstar_K"], "material": m["tag"], "b_crit_m": bc["b_crit"],
                      "b_crit_68_m": [bc["lo"], bc["hi"]], "b_DEM_m": b50, "b_DEM_68_m": [lo, hi], "verdict": verdict,

@@ -311,7 +311,7 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     def cell(cK, fit, counts):
         return {"cstar_K": cK, "arched_of_n": counts, "fit": fit}
     fit = {"b50": 0.045, "lo": 0.04, "hi": 0.05}
-    counts = {"0.035": [5, 5], "0.05": [2, 5], "0.06": [0, 5]}
+    counts = {"0.035": [5, 5], "0.05": [4, 10], "0.06": [0, 5]}
     materials = [mat(5.0, 0.25, 0.20, 0.30), mat(7.5, 0.5, 0.4, 0.6, law="viscel-cap"),   # not the silo's law
                  mat(7.5, 0.02, 0.01, 0.03), mat(10.0, 0.05, 0.03, 0.07),
                  mat(15.0, 0.25, 0.2, 0.3)]
@@ -320,7 +320,9 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
              "20": cell(20.0, fit, counts)}
     rows = jenike_study.compare(materials, cells)
     few = jenike_study.compare(materials, {"5": cell(5.0, fit, {**counts, "0.06": [0, 4]})})
-    assert few[0]["verdict"] == "pending (4 of 5 seeds at a width; so far: conservative)"
+    assert few[0]["verdict"] == "pending (4 of 5 seeds at 6 cm; so far: conservative)"
+    mixed = jenike_study.compare(materials, {"5": cell(5.0, fit, {**counts, "0.05": [2, 5], "0.06": [1, 8]})})
+    assert mixed[0]["verdict"] == "pending (5 of 10 seeds at 5 cm, 8 of 10 seeds at 6 cm; so far: conservative)"
     assert [r["cstar_K"] for r in rows] == [5.0, 7.5, 10.0, 15.0]
     assert [r["verdict"] for r in rows] == ["conservative", "unsafe", "agree within the intervals", "conservative"]
     assert rows[0]["ratio"] == pytest.approx(0.25 / 0.045)
