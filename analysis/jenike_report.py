@@ -8,6 +8,13 @@ from .jenike_study import (DESIGNS, DESIGNS_CSTAR_K, OUTLET_CSTAR, OUTLET_MIN_SE
                            dem_outlet_bounds)
 
 
+def short_verdict(verdict):
+    """A comparison verdict without the seeds it still waits for: 'pending (...; so far: x)' -> 'pending, so far x'."""
+    if verdict.startswith("pending") and "so far: " in verdict:
+        return "pending, so far " + verdict.rsplit("so far: ", 1)[1].rstrip(")")
+    return verdict
+
+
 def sentence(summary):
     """The study's answer in one sentence (results/FINDINGS.md), from the summary: Jenike's b_crit on the
     silo's own law, the DEM's b_DEM and the verdict per c* K, the known answers, the designs' verdicts."""
@@ -22,7 +29,7 @@ def sentence(summary):
     rows = summary.get("comparison") or []
     if rows:
         out += "; against the DEM silo's critical outlet it is " + ", ".join(
-            f"{r['verdict']} at c* K {r['cstar_K']:g} (b_DEM "
+            f"{short_verdict(r['verdict'])} at c* K {r['cstar_K']:g} (b_DEM "
             + (f"{cm(r['b_DEM_m'])} cm" if r["b_DEM_m"] is not None else
                f"< {cm(r['b_DEM_68_m'][1])} cm" if not r["b_DEM_68_m"][0] else f"> {cm(r['b_DEM_68_m'][0])} cm") + ")"
             for r in rows)

@@ -323,6 +323,8 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     assert few[0]["verdict"] == "pending (4 of 5 seeds at 6 cm; so far: conservative)"
     mixed = jenike_study.compare(materials, {"5": cell(5.0, fit, {**counts, "0.05": [2, 5], "0.06": [1, 8]})})
     assert mixed[0]["verdict"] == "pending (5 of 10 seeds at 5 cm, 8 of 10 seeds at 6 cm; so far: conservative)"
+    assert jenike_report.short_verdict(mixed[0]["verdict"]) == "pending, so far conservative"
+    assert jenike_report.short_verdict(rows[1]["verdict"]) == "unsafe"
     assert [r["cstar_K"] for r in rows] == [5.0, 7.5, 10.0, 15.0]
     assert [r["verdict"] for r in rows] == ["conservative", "unsafe", "agree within the intervals", "conservative"]
     assert rows[0]["ratio"] == pytest.approx(0.25 / 0.045)
