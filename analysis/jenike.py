@@ -171,22 +171,23 @@ def flow_function(results):
 
 
 def b_crit(ff, delta_deg, delta_se, phi_x_deg, rho_b, theta_deg, b_ref, m=1, draws=MC_DRAWS, seed=MC_SEED,
-           level=0.68):
+           level=0.68, phi_x_se=0.0):
     """Jenike's critical outlet (m) from a flow function (flow_function) and the hopper: the crossing of
     sigma_cs(b) = rho_b g b (H = 1) with sigma_c0 + a sigma_1(b), sigma_1 from Enstad at (delta, phi_x,
     theta; m = 1 conical, the usual reading of a square pyramid; 0 plane). Returns {b_crit, lo, hi,
     p_no_arch}: the estimate, the central `level` interval of the Monte Carlo draws (flow function ~
-    N(fit, cov), delta ~ N(delta, delta_se)), and the fraction of draws with no crossing (a material
-    that cannot arch at any outlet, counted as b_crit = 0)."""
-    def one(sc0, a, delta):
-        s1 = silo_theory.sigma1_outlet_enstad(b_ref, rho_b, delta, phi_x_deg, theta_deg, m)
+    N(fit, cov), delta ~ N(delta, delta_se), phi_x ~ N(phi_x, phi_x_se)), and the fraction of draws with
+    no crossing (a material that cannot arch at any outlet, counted as b_crit = 0)."""
+    def one(sc0, a, delta, phi_x):
+        s1 = silo_theory.sigma1_outlet_enstad(b_ref, rho_b, delta, phi_x, theta_deg, m)
         b = silo_theory.b_crit_lines(b_ref, s1, rho_b * silo_theory.paper.G * b_ref, sc0, a)
         return 0.0 if b is None else b
-    est = one(ff["sigma_c0"], ff["a"], delta_deg)
+    est = one(ff["sigma_c0"], ff["a"], delta_deg, phi_x_deg)
     rng = np.random.default_rng(seed)
     coef = rng.multivariate_normal([ff["sigma_c0"], ff["a"]], np.asarray(ff["cov"]), size=draws)
     deltas = np.clip(delta_deg + delta_se * rng.standard_normal(draws), 1.0, 89.0)
-    bs = np.array([one(s, a, d) for (s, a), d in zip(coef, deltas)])
+    phis = np.clip(phi_x_deg + phi_x_se * rng.standard_normal(draws), 0.0, 89.0)   # drawn last: se 0, as before
+    bs = np.array([one(s, a, d, p) for (s, a), d, p in zip(coef, deltas, phis)])
     q = (1.0 - level) / 2.0
     return {"b_crit": est, "lo": float(np.quantile(bs, q)), "hi": float(np.quantile(bs, 1.0 - q)),
             "p_no_arch": float(np.mean(bs == 0.0)), "level": level, "m": m}

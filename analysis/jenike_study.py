@@ -243,7 +243,7 @@ def design_rows(materials, shear, cells, rho_b, geom):
                   and m.get("flow_function") and "delta_deg" in m), None)
         wall = wall_friction(shear, m["cstar"], m["K"], walls, law) if m else None
         bc = jenike.b_crit(m["flow_function"], m["delta_deg"], m["delta_se_deg"], wall["phi_x_deg"], rho_b,
-                           geom.theta_deg, b) if wall else None
+                           geom.theta_deg, b, phi_x_se=wall["phi_x_se_deg"]) if wall else None
         jen = None if bc is None else "arching" if bc["lo"] > b else "flow" if bc["hi"] < b else "undecided"
         # beside the rule: whether Jenike puts this hopper in mass flow, the regime his arching rule is for
         theta_c = jenike.mass_flow_theta_c(m["delta_deg"], min(wall["phi_x_deg"], m["delta_deg"])) if wall else None
@@ -506,9 +506,10 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
         entry["wall"] = wall
         entry["phi_x_deg"] = wall["phi_x_deg"] if wall else info["phi_w_deg"]
         entry["phi_x_source"] = "wall yield locus" if wall else "assumed: the contact wall friction phi_w"
+        entry["phi_x_se_deg"] = wall["phi_x_se_deg"] if wall else 0.0
         if ff is not None and ok:
             entry["b_crit"] = jenike.b_crit(ff, entry["delta_deg"], entry["delta_se_deg"], entry["phi_x_deg"], rho_b,
-                                            geom.theta_deg, geom.b_outlet)
+                                            geom.theta_deg, geom.b_outlet, phi_x_se=entry["phi_x_se_deg"])
         materials.append(entry)
     known = None
     # the cohesionless material with the most seeds (then the largest box) answers the known case
@@ -524,7 +525,7 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
             net = {"sigma_c0": w["sigma_c0"] - d["sigma_c0"], "a": w["a"] - d["a"],
                    "cov": (np.asarray(w["cov"]) + np.asarray(d["cov"])).tolist()}
             m["b_crit_net"] = jenike.b_crit(net, m["delta_deg"], m["delta_se_deg"], m["phi_x_deg"], rho_b,
-                                            geom.theta_deg, geom.b_outlet)
+                                            geom.theta_deg, geom.b_outlet, phi_x_se=m["phi_x_se_deg"])
     checks = [k for k in (known_answer(m, shear) for m in dry) if k]
     known, other_boxes = (checks[0], checks[1:]) if checks else (None, [])
     for k in other_boxes:

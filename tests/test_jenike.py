@@ -135,6 +135,18 @@ def test_b_crit_of_a_constant_strength_is_sigma_c_over_gamma():
     assert out["lo"] == pytest.approx(out["b_crit"], rel=1e-6) and out["p_no_arch"] == 0.0
 
 
+def test_b_crit_interval_carries_the_wall_friction_uncertainty():
+    """A strength that grows with the consolidation makes b_crit depend on phi_x (through Enstad's sigma_1):
+    an exact flow function and delta leave an interval from phi_x's se alone, none without it, and a wider
+    one for a larger se."""
+    ff = {"sigma_c0": 200.0, "a": 0.3, "cov": [[1e-12, 0.0], [0.0, 1e-18]]}
+    args = (ff, 45.0, 0.0, 20.0, 800.0, 8.7, 0.0425)
+    none, one, two = (jenike.b_crit(*args, draws=400, phi_x_se=se) for se in (0.0, 1.0, 2.0))
+    assert none["hi"] - none["lo"] < 1e-6 * none["b_crit"]
+    assert 0.0 < one["hi"] - one["lo"] < two["hi"] - two["lo"]
+    assert one["b_crit"] == none["b_crit"]
+
+
 def test_b_crit_of_a_cohesionless_material_is_zero():
     ff = {"sigma_c0": 0.0, "a": 0.0, "cov": [[1e-12, 0.0], [0.0, 1e-18]]}
     out = jenike.b_crit(ff, 35.0, 1.0, 20.0, 800.0, 30.0, 0.0425, draws=200)
