@@ -168,7 +168,17 @@ JENIKE_SHEAR := jenike-loci-dry $(addprefix jenike-loci-K,$(JENIKE_K)) jenike-wa
                 $(JENIKE_FF)
 jenike-outlet: $(SETUP_STAMP)
 	$(PY) yade_scripts/sweep.py run yade_scripts/tables/jenike-outlet.table --out results/jenike-outlet --workers $(JOBS)
+	$(MAKE) jenike-outlet-mixed
 	$(MAKE) -j$(JOBS) jenike-shear
+# Seeds 6-10 where a width's first 5 seeds have mixed outcomes (the rule in the table's header): the rows come
+# from the records (analysis/jenike_study.py --followups) into a temporary table; every record keeps its inputs.
+.PHONY: jenike-outlet-mixed
+jenike-outlet-mixed: $(SETUP_STAMP)
+	@t=$$(mktemp --suffix=.table) || exit 1; trap 'rm -f '$$t EXIT; \
+	$(PY) -m analysis.jenike_study --followups yade_scripts/tables/jenike-outlet.table > $$t || exit 1; \
+	if [ $$(grep -c . $$t) -gt 1 ]; then cat $$t; \
+	  $(PY) yade_scripts/sweep.py run $$t --out results/jenike-outlet --workers $(JOBS); \
+	else echo "jenike-outlet-mixed: no width with mixed outcomes needs more seeds"; fi
 # The known answer with the packing as the replicate: seeds 2-5 of the cohesionless packing (seed 1 is the
 # jenike-dry and low-dry series), each a yield-locus series and a direct-shear peak series in the same box at
 # the same stresses (about 55 min of CPU a seed); analysis/jenike_study.py pools <tag>-s<N> with <tag>.

@@ -204,6 +204,36 @@ def outlet_outcomes(folders):
     return cells
 
 
+def mixed_followups(cells, table_text):
+    """The outlet table's rows to add by the rule fixed before the campaign: a (c* K, width) whose first
+    OUTLET_MIN_SEEDS seeds have mixed outcomes gets new seeds up to OUTLET_MIXED_SEEDS. `cells`: outlet_outcomes';
+    `table_text`: the outlet table (sweep.table format, columns description, cstar, seed, force_factor, outlet,
+    ...), whose row at that point is the template. Returns the header and the new rows as a table's text."""
+    lines = [line.split() for line in table_text.splitlines() if line.strip() and not line.startswith("#")]
+    header, rows = lines[0], lines[1:]
+    col = {name: header.index(name) for name in ("description", "cstar", "seed", "force_factor", "outlet")}
+    out, done = [], set()
+    for row in rows:
+        cK = round(float(row[col["cstar"]]) * float(row[col["force_factor"]]), 6)
+        b = float(row[col["outlet"]])
+        if float(row[col["cstar"]]) != OUTLET_CSTAR or (cK, b) in done:
+            continue
+        done.add((cK, b))
+        here = [(a, case) for bb, a, case in cells.get(cK, []) if bb == b]
+        arched = sum(a for a, _ in here)
+        if len(here) < OUTLET_MIN_SEEDS or arched in (0, len(here)):
+            continue
+        seeds = {int(m.group(1)) for _, case in here if (m := SEED_SUFFIX.search(case))}
+        new = [s for s in range(1, 10 * OUTLET_MIXED_SEEDS) if s not in seeds][:OUTLET_MIXED_SEEDS - len(here)]
+        stem = SEED_SUFFIX.sub("", row[col["description"]])
+        for seed in new:
+            r = list(row)
+            r[col["description"]], r[col["seed"]] = f"{stem}-s{seed}", str(seed)
+            out.append(r)
+    width = [max(len(r[i]) for r in [header] + out) for i in range(len(header))]
+    return "".join("  ".join(f.ljust(w) for f, w in zip(r, width)).rstrip() + "\n" for r in [header] + out)
+
+
 def dem_critical_outlets(folders, cstar_K_values):
     """{c* K: critical_outlet(...) with the counts per width} at the c* K of the outlet campaign."""
     out = {}
@@ -557,7 +587,17 @@ def main(argv=None):
                    help="folders of silo records for the DEM's critical outlet (missing ones are skipped)")
     p.add_argument("--bridge-summary", default=BRIDGE_SUMMARY,
                    help="the bridge-model summary whose design cells are read against Jenike (skipped when missing)")
+    p.add_argument("--followups", metavar="TABLE",
+                   help="print the rows the outlet table TABLE gains where a width's first seeds have mixed outcomes "
+                        "(seeds up to OUTLET_MIXED_SEEDS), as a table, and write nothing")
     a = p.parse_args(argv)
+    if a.followups:
+        if not Path(a.followups).is_file():
+            print(f"jenike_study: --followups {a.followups}: no such file", file=sys.stderr)
+            return 2
+        print(mixed_followups(outlet_outcomes([f for f in a.outlet_folders if Path(f).is_dir()]),
+                              Path(a.followups).read_text()), end="")
+        return 0
     for path in (Path(a.shear) / "summary.json", Path(a.silo_record)):
         if not path.is_file():
             print(f"jenike_study: {path}: no such file", file=sys.stderr)

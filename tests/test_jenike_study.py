@@ -1,5 +1,6 @@
 """analysis/jenike_study.py on synthetic yield-locus records of known materials: the known-answer verdict,
 the flow function and b_crit in the summary and report, and a missing input."""
+import functools
 import json
 import math
 import shutil
@@ -97,18 +98,22 @@ def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
     assert "Wall friction angle phi_x = 17.2 deg (wall yield locus, 3 loads" in (tmp_path / "jenike.md").read_text()
 
 
+def _silo_case(rec, name, K, b, seed, arched, walls="dry", stall=1.0, cstar=0.75):
+    """A silo record rec/name/meta.json with the outcome of one outlet case."""
+    d = rec / name
+    d.mkdir(parents=True)
+    d.joinpath("meta.json").write_text(json.dumps({
+        "status": "complete", "case": name, "cstar": cstar, "outcome": "arched" if arched else "empty",
+        "inputs": {"contact_law": "scholtes", "walls": walls, "seed": seed, "record": {"stall_t_s": stall},
+                   "geometry": {"outlet_w_m": b}, "capillary": {"calibration": {"bridge_force_factor": K}}}}))
+
+
 def test_dem_critical_outlet_from_silo_records(shear, tmp_path):
     """Silo records at c* = 0.75: one per (c* K, width, seed), a stop-rule rerun of a seed not counted twice,
     other designs (wet walls) and other c* left out; the logistic b_DEM lies between the widths."""
     root, silo = shear
     rec = tmp_path / "outlet"
-    def case(name, K, b, seed, arched, walls="dry", stall=1.0, cstar=0.75):
-        d = rec / name
-        d.mkdir(parents=True)
-        d.joinpath("meta.json").write_text(json.dumps({
-            "status": "complete", "case": name, "cstar": cstar, "outcome": "arched" if arched else "empty",
-            "inputs": {"contact_law": "scholtes", "walls": walls, "seed": seed, "record": {"stall_t_s": stall},
-                       "geometry": {"outlet_w_m": b}, "capillary": {"calibration": {"bridge_force_factor": K}}}}))
+    case = functools.partial(_silo_case, rec)
     for seed in range(1, 6):
         case(f"a{seed}", 15.0, 0.035, seed, True)
         case(f"b{seed}", 15.0, 0.05, seed, seed <= 2)
@@ -123,6 +128,38 @@ def test_dem_critical_outlet_from_silo_records(shear, tmp_path):
     f = cell["fit"]
     assert 0.035 < f["lo"] < f["b50"] < f["hi"] < 0.06
     assert "| 11.25 | 0.035: 5/5, 0.05: 2/5, 0.06: 0/5 |" in (tmp_path / "jenike.md").read_text()
+
+
+OUTLET_TABLE = """# an outlet table
+description          cstar  seed  force_factor  outlet  t_max  stall_t
+OUT-K15-b0.035-s1    0.75   1     15.0          0.035   4.0    1.0
+OUT-K15-b0.05-s1     0.75   1     15.0          0.05    4.0    1.0
+OUT-K15-b0.05-s2     0.75   2     15.0          0.05    4.0    1.0
+OUT-K20-b0.05-s1     0.75   1     20.0          0.05    4.0    1.0
+"""
+
+
+def test_mixed_widths_get_seeds_up_to_ten(tmp_path):
+    """The follow-up rows: a width with 5 seeds of mixed outcomes gets seeds 6-10 (the seeds missing, not
+    repeats); a width of one outcome, or with fewer than 5 seeds, gets none; the table reads as a sweep table."""
+    import sweep
+    rec = tmp_path / "outlet"
+    for seed in range(1, 6):
+        _silo_case(rec, f"OUT-K15-b0.035-s{seed}", 15.0, 0.035, seed, True)      # all arched
+        _silo_case(rec, f"OUT-K15-b0.05-s{seed + (seed == 5)}", 15.0, 0.05, seed + (seed == 5), seed <= 2)
+    for seed in range(1, 4):
+        _silo_case(rec, f"OUT-K20-b0.05-s{seed}", 20.0, 0.05, seed, seed == 1)  # mixed, but 3 seeds only
+    text = jenike_study.mixed_followups(jenike_study.outlet_outcomes([rec]), OUTLET_TABLE)
+    table = tmp_path / "mixed.table"
+    table.write_text(text)
+    cases = sweep.read_table(table, sweep.silo_options())
+    assert [desc for _, desc, _ in cases] == [f"OUT-K15-b0.05-s{s}" for s in (5, 7, 8, 9, 10)]
+    assert cases[0][2] == ["--cstar", "0.75", "--seed", "5", "--force-factor", "15.0", "--outlet", "0.05",
+                           "--t-max", "4.0", "--stall-t", "1.0"]
+    for seed in (5, 7, 8, 9, 10):                 # with them in, the width has its 10 seeds: nothing more
+        _silo_case(rec, f"OUT-K15-b0.05-s{seed}", 15.0, 0.05, seed, False)
+    again = jenike_study.mixed_followups(jenike_study.outlet_outcomes([rec]), OUTLET_TABLE)
+    assert again.splitlines() == ["description  cstar  seed  force_factor  outlet  t_max  stall_t"]
 
 
 def test_seeds_of_a_material_are_pooled_for_the_known_answer(shear, tmp_path):
