@@ -147,3 +147,13 @@ def test_status_piped_into_a_reader_that_stops_early_prints_no_traceback(tmp_pat
     proc = subprocess.run(f"{sys.executable} {SWEEP} status {long_table} --out {tmp_path / 'out'} | head -1",
                           shell=True, capture_output=True, text=True, cwd=REPO, timeout=300)
     assert proc.stdout.startswith("case-0") and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_status_summary_counts_states_and_prices_what_is_left():
+    """The summary line counts each state and prices the cases not complete at the median recorded CPU."""
+    import collections
+    states = collections.Counter({"complete": 3, "missing": 4, "failed": 1})
+    line = sweep.status_summary(states, [600.0, 900.0, 1800.0])
+    assert line == "8 cases: 3 complete, 1 failed, 4 missing; about 1.2 CPU-h left at the median case's 15 min of CPU"
+    assert sweep.status_summary(collections.Counter({"missing": 2}), []).endswith("unknown until a case is complete")
+    assert sweep.status_summary(collections.Counter({"complete": 2}), [60.0, 60.0]) == "2 cases: 2 complete"

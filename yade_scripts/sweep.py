@@ -675,16 +675,30 @@ def check_out(out, given):
         raise EnvironmentProblem(f"--out {given}: cannot write there ({err.strerror}): give a writable --out")
 
 
+def status_summary(states, costs):
+    """One line: the cases per state and the CPU left (CPU-h) at the median CPU (s) of the recorded `costs`."""
+    left = sum(n for state, n in states.items() if state != "complete")
+    line = f"{sum(states.values())} cases: " + ", ".join(f"{n} {state}" for state, n in sorted(states.items()))
+    if not left:
+        return line
+    if not costs:
+        return line + "; CPU left unknown until a case is complete"
+    median = sorted(costs)[len(costs) // 2]
+    return line + f"; about {left * median / 3600:.1f} CPU-h left at the median case's {median / 60:.0f} min of CPU"
+
+
 def cmd_status(args):
     """The `status` command: one line per case (complete, incomplete, missing, failed, in progress)."""
     out = Path(args.out).resolve()
     scene = scene_sha256()
+    states, costs = collections.Counter(), []
     for _, desc, _, inputs in load(args.table):
         state = case_state(out / desc, inputs, scene)
         extra = ""
         if state in ("complete", "other-inputs", "stale"):
             meta = json.loads((out / desc / "meta.json").read_text())
             extra = f"{meta.get('outcome')}, T_d {meta.get('T_d_s')} s, wall {meta.get('wall_s')} s"
+            costs.append(meta.get("cpu_s") or meta.get("wall_s"))
             if state == "stale":
                 differ = case_io.scene_differs(meta.get("scripts_sha256"), scene)
                 extra += f" (made by other scene code: scripts_sha256 of {', '.join(differ)} differs from today's)"
@@ -697,6 +711,8 @@ def cmd_status(args):
             state = "failed" if state == "missing" else state
             extra = f"see logs/{desc}.log"
         print(f"{desc:24s} {state:12s} {extra}")
+        states[state] += 1
+    print(status_summary(states, [c for c in costs if c]))
     for aside in sorted(out.glob(".*-*")):
         holders = [h for h in map(case_io.lock_holder, aside.glob("*/")) if h]
         print(f"{'(' + aside.name + ')':24s} " + (f"being written by a running case (pid {holders[0]})"
