@@ -57,6 +57,27 @@ def _f(x, nd=0):
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{nd}f}"
 
 
+def _steady_state_lines(k, tol):
+    """The known answer's diagnostic beside its criterion: the pre-shear's steady-state angle against the
+    peak angle, and the failure points' excess over the steady line that inflates delta."""
+    ss = k.get("steady_state")
+    if not ss:
+        return []
+    d = ss["phi_ss_deg"] - k["peak_phi_deg"]
+    pts = ", ".join(f"{p['excess_deg']:+.1f} +- {p['se_deg']:.1f} deg at sigma / sigma_pre = {p['sigma_over_pre']:.2f}"
+                    for p in ss["points"])
+    return [f"- Why (a diagnostic, not the criterion): the pre-shear's own steady-state angle atan(tau_pre / sigma_pre) "
+            f"is {ss['phi_ss_deg']:.1f} +- {ss['phi_ss_se_deg']:.1f} deg, {d:+.1f} deg from the peak angle "
+            f"({'within' if abs(d) <= tol else 'outside'} the {tol:g} deg of the criterion). The failure points of "
+            f"the consolidated packing lie above that steady line by {pts}"
+            + (f"; sheared below its consolidation stress the packing dilates (the lid rises at the peak: dilation "
+               f"angle {ss['psi_peak_deg']:+.1f} +- {ss['psi_peak_se_deg']:.1f} deg over {ss['n_psi']} tests)"
+               if ss.get("psi_peak_deg") is not None else "")
+            + f". The yield locus passes above the steady point ({ss['n_below_locus']} of {ss['n_loci']} loci), "
+              f"and the Mohr circle through that point tangent to the locus gives delta "
+              f"{k['delta_deg'] - ss['phi_ss_deg']:+.1f} deg above phi_ss."]
+
+
 def report(summary):
     """results/jenike.md from the summary."""
     out = ["# Jenike's flow properties of the DEM material and his b_crit", "",
@@ -83,6 +104,7 @@ def report(summary):
                  f"{k['delta_deg'] - k['residual_phi_deg']:+.1f} deg (Jenike's delta of a cohesionless material is its "
                  f"steady-state angle; the peak of a dense sample is higher by its dilatancy)."
                  if k.get("residual_phi_deg") is not None else "- (no residual line in the direct-shear series)"),
+                *_steady_state_lines(k, summary["tolerances"]["delta_deg"]),
                 f"- sigma_c / se per locus (consolidation load; over the seeds, their mean and the se of it): "
                 + ", ".join(f"{c['consolidation']} {round(c['sigma_c_Pa']) + 0:.0f} +- {c['se_Pa']:.0f} Pa = {v:+.2f}"
                             + (f" ({c['n_seeds']} seeds)" if c["n_seeds"] > 1 else "")

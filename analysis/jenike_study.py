@@ -67,10 +67,12 @@ def load_material(folder):
     loci, info = [], None
     for pre in sorted(Path(folder).glob("pre-*kg"), key=lambda p: float(p.name[4:-2])):
         metas = []
+        paths = []
         for path in sorted(pre.glob("load-*kg/meta.json")):
             m = json.loads(path.read_text())
             if m.get("status") == "complete" and "preshear" in m:
                 metas.append(m)
+                paths.append(path)
         if len(metas) < 3:
             continue
         m0 = metas[0]
@@ -90,11 +92,31 @@ def load_material(folder):
         porosity = [sample_porosity(m) for m in metas]
         info.setdefault("porosity_per_locus", []).append(
             sum(porosity) / len(porosity) if all(x is not None for x in porosity) else None)
+        info.setdefault("psi_peak_deg", []).extend(
+            x for x in (dilation_at_peak(path.parent, m) for path, m in zip(paths, metas)) if x is not None)
         loci.append(jenike.YieldLocus(sigma_pre, tau_pre,
                                       tuple(m["sigma_n_at_peak_Pa"] + o for m, o in zip(metas, ob)),
                                       tuple(m["tau_peak_Pa"] for m in metas), tau_pre_se=tau_pre_se,
                                       label=pre.name))
     return info, loci
+
+
+PSI_WINDOW_M = 0.0005        # the dilation angle at the peak: the plate's rise over +- this shear displacement
+
+
+def dilation_at_peak(folder, meta):
+    """The dilation angle psi = atan(dz / dx) (deg) of a shear-to-failure test at its peak: the slope of the
+    lid's height plate_z_m against the displacement (shear.csv) over +- PSI_WINDOW_M about disp_peak_m;
+    positive when the sample expands. None without the record's columns."""
+    try:
+        rows = np.genfromtxt(Path(folder) / "shear.csv", delimiter=",", names=True)
+        x, z = rows["disp_m"], rows["plate_z_m"]
+    except (OSError, ValueError, KeyError):
+        return None
+    near = np.abs(x - meta.get("disp_peak_m", np.nan)) <= PSI_WINDOW_M
+    if near.sum() < 3:
+        return None
+    return math.degrees(math.atan(np.polyfit(x[near], z[near], 1)[0]))
 
 
 def sauter_diameter(psd):
@@ -382,7 +404,8 @@ def load_materials(shear):
         members = [(i, loci) for i, loci in members if len(loci) == n_loci]
         info = {**members[0][0], "tag": tag, "seeds": [i["seed"] for i, _ in members],
                 "seeds_in_progress": in_progress,
-                "porosity_per_locus": [x for i, _ in members for x in i["porosity_per_locus"]]}
+                "porosity_per_locus": [x for i, _ in members for x in i["porosity_per_locus"]],
+                "psi_peak_deg": [x for i, _ in members for x in i.get("psi_peak_deg", [])]}
         relabel = (lambda i, L: dataclasses.replace(L, label=f"s{i['seed']} {L.label}")) if len(members) > 1 \
             else (lambda i, L: L)
         out.append((info, [relabel(i, L) for i, loci in members for L in loci],
@@ -477,6 +500,43 @@ def box_reading(main, other):
         f"{0.5 * top[0]:.0f} Pa: partly the box, shrinking with its size")}
 
 
+def steady_state_angle(loci):
+    """Beside the known answer (not its criterion): the pre-shear's own steady-state angle
+    phi_ss = atan(tau_pre / sigma_pre) of a cohesionless material's loci (deg; the mean of the packing seeds'
+    means, se over the seeds, or over the loci for one seed), and how far the failure points of the
+    consolidated packing lie above that steady line: per shear point (in order of sigma), the mean
+    sigma / sigma_pre and the mean excess atan(tau / sigma) - phi_ss (deg) with its se over the loci."""
+    loci = [lc for lc in loci if lc["ok"]]
+    if not loci:
+        return None
+    by_seed, excess = {}, []
+    for lc in loci:
+        phi_ss = math.degrees(math.atan2(lc["tau_pre_Pa"], lc["sigma_pre_Pa"]))
+        seed = lc["label"].split()[0] if len(lc["label"].split()) > 1 else "s1"
+        by_seed.setdefault(seed, []).append(phi_ss)
+        excess.append(sorted((sg / lc["sigma_pre_Pa"], math.degrees(math.atan2(t, sg)) - phi_ss)
+                             for sg, t in zip(lc["sigma_Pa"], lc["tau_Pa"])))
+    means = np.array([np.mean(v) for v in by_seed.values()])
+    spread = means if len(means) > 1 else np.array(by_seed[next(iter(by_seed))])
+    se = float(np.std(spread, ddof=1) / math.sqrt(len(spread))) if len(spread) > 1 else math.inf
+    points = []
+    for k in range(min(len(e) for e in excess)):
+        r, d = np.array([e[k][0] for e in excess]), np.array([e[k][1] for e in excess])
+        points.append({"sigma_over_pre": float(r.mean()), "excess_deg": float(d.mean()),
+                       "se_deg": float(np.std(d, ddof=1) / math.sqrt(len(d))) if len(d) > 1 else math.inf})
+    return {"phi_ss_deg": float(means.mean()), "phi_ss_se_deg": se, "n_loci": len(loci),
+            "n_below_locus": sum(not lc["values"]["on_locus"] for lc in loci), "points": points}
+
+
+def with_dilation(steady, psi):
+    """steady_state_angle's result with the tests' dilation angles at the peak (deg): mean, se, n."""
+    if steady is None or not psi:
+        return steady
+    psi = np.asarray(psi, float)
+    return {**steady, "psi_peak_deg": float(psi.mean()), "n_psi": len(psi),
+            "psi_peak_se_deg": float(np.std(psi, ddof=1) / math.sqrt(len(psi))) if len(psi) > 1 else math.inf}
+
+
 def known_answer(m, shear):
     """The known-answer check of a cohesionless material m against the peak series of its box: |delta - peak
     phi| <= KNOWN_DELTA_TOL_DEG and sigma_c within KNOWN_SIGMA_C_SE se of 0 at every consolidation; None
@@ -498,7 +558,9 @@ def known_answer(m, shear):
             # beside the criterion: Jenike's delta of a cohesionless material is its steady-state angle,
             # which the residual (critical-state) line of the direct shear measures
             "residual_phi_deg": (residual or {}).get("phi_deg"),
-            "residual_phi_se_deg": (residual or {}).get("phi_se_deg")}
+            "residual_phi_se_deg": (residual or {}).get("phi_se_deg"),
+            # ... and what the box's own steady shear gives, to tell the box from delta's construction
+            "steady_state": with_dilation(steady_state_angle(m["loci"]), m.get("psi_peak_deg"))}
 
 
 def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=OUTLET_FOLDERS,

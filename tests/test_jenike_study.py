@@ -63,6 +63,29 @@ def test_cohesionless_material_meets_the_known_answer(shear, tmp_path):
     assert "criterion |d| <= 2 deg: **met**" in text and "jenike-wet, c* = 0.75, K = 14 (c* K = 10.5)" in text
 
 
+def test_steady_state_angle_and_dilation_explain_a_delta_above_the_steady_line(shear, tmp_path):
+    """A cohesionless material whose pre-shear runs 5 % below its failure line tan(30 deg): the diagnostic
+    gives phi_ss = atan(0.95 tan 30 deg), every failure point atan(tan 30) - phi_ss above it, every steady point
+    below the locus; a lid rising at tan(12 deg) per metre of shear gives psi = 12 deg."""
+    root, silo = shear
+    _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 30.0, steady=0.95)
+    x = np.linspace(0.0, 0.006, 601)
+    for meta in root.glob("jenike-dry/cstar-0/pre-*/load-*/meta.json"):
+        m = json.loads(meta.read_text())
+        meta.write_text(json.dumps({**m, "disp_peak_m": 0.003}))
+        z = 0.03 + math.tan(math.radians(12.0)) * x
+        np.savetxt(meta.parent / "shear.csv", np.column_stack([x, z]), delimiter=",", header="disp_m,plate_z_m",
+                   comments="")
+    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                              "--figures", str(tmp_path), "--outlet-folders"]) == 0
+    ss = json.loads((tmp_path / "jenike_summary.json").read_text())["known_answer"]["steady_state"]
+    phi_ss = math.degrees(math.atan(0.95 * math.tan(math.radians(30.0))))
+    assert ss["phi_ss_deg"] == pytest.approx(phi_ss, abs=1e-9) and ss["n_below_locus"] == ss["n_loci"] == 3
+    assert [p["excess_deg"] for p in ss["points"]] == pytest.approx([30.0 - phi_ss] * 3, abs=1e-9)
+    assert ss["psi_peak_deg"] == pytest.approx(12.0, abs=1e-6) and ss["n_psi"] == 9
+    assert f"steady-state angle atan(tau_pre / sigma_pre) is {phi_ss:.1f}" in (tmp_path / "jenike.md").read_text()
+
+
 def test_a_cohesive_material_called_cohesionless_fails_the_check(shear, tmp_path):
     root, silo = shear
     _write_material(root, "jenike-dry", 0.0, 0.0, 300.0, 20.0)
