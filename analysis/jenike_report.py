@@ -169,6 +169,11 @@ def report(summary):
         if bn:
             out += [f"Less the cohesionless packing's apparent strength (its flow function subtracted): b_crit = "
                     f"{bn['b_crit'] * 100:.2f} cm (68 %: {bn['lo'] * 100:.2f}-{bn['hi'] * 100:.2f} cm)."]
+        bd = m.get("b_crit_delta_less_bias")
+        if bd and bd.get("b_crit") is not None:
+            out += [f"With delta less the cohesionless packing's excess over its steady-state angle in this box "
+                    f"({bd['delta_bias_deg']:+.1f} deg): b_crit = {bd['b_crit'] * 100:.2f} cm "
+                    f"(68 %: {bd['lo'] * 100:.2f}-{bd['hi'] * 100:.2f} cm)."]
         out.append("")
     out += ["## The DEM's critical outlet b_DEM (P(arch) = 0.5, logistic fit, 68 % profile interval)", "",
             "| c* K | arched / cases per outlet width (m) | b_DEM (cm) | 68 % (cm) |", "|---|---|---|---|"]

@@ -620,6 +620,16 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                                             geom.theta_deg, geom.b_outlet, phi_x_se=m["phi_x_se_deg"])
     checks = [k for k in (known_answer(m, shear) for m in dry) if k]
     known, other_boxes = (checks[0], checks[1:]) if checks else (None, [])
+    for m in materials:
+        # ... and with delta less the cohesionless packing's excess over its own steady-state angle in the same
+        # box (the construction's bias the known answer shows), how much of b_crit that could explain
+        k = next((k for k in checks if k["box_m"] == m["box_m"] and k.get("steady_state")), None)
+        if k and m["cstar_K"] > 0 and m.get("b_crit"):
+            bias = k["delta_deg"] - k["steady_state"]["phi_ss_deg"]
+            m["b_crit_delta_less_bias"] = {**jenike.b_crit(m["flow_function"], m["delta_deg"] - bias,
+                                                           m["delta_se_deg"], m["phi_x_deg"], rho_b, geom.theta_deg,
+                                                           geom.b_outlet, phi_x_se=m["phi_x_se_deg"]),
+                                           "delta_bias_deg": bias}
     for k in other_boxes:
         k["reading"] = box_reading(known, k)
     dem_cells = dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K)

@@ -86,6 +86,28 @@ def test_steady_state_angle_and_dilation_explain_a_delta_above_the_steady_line(s
     assert f"steady-state angle atan(tau_pre / sigma_pre) is {phi_ss:.1f}" in (tmp_path / "jenike.md").read_text()
 
 
+def test_b_crit_with_delta_less_the_known_answers_bias(shear, tmp_path):
+    """A wet material in the box of a cohesionless one whose delta lies above its steady-state angle: beside
+    its b_crit, the one with its delta lowered by that excess, computed by jenike.b_crit."""
+    root, silo = shear
+    _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 30.0, steady=0.95)
+    _write_material(root, "jenike-wet", 0.75, 14.0, 150.0, 38.0, steady=0.9)
+    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+                       "--figures", str(tmp_path), "--outlet-folders"])
+    summary = json.loads((tmp_path / "jenike_summary.json").read_text())
+    k = summary["known_answer"]
+    wet = next(m for m in summary["materials"] if m["tag"] == "jenike-wet")
+    bias = k["delta_deg"] - k["steady_state"]["phi_ss_deg"]
+    assert bias > 0.5
+    bd = wet["b_crit_delta_less_bias"]
+    assert bd["delta_bias_deg"] == pytest.approx(bias)
+    direct = jenike.b_crit(wet["flow_function"], wet["delta_deg"] - bias, wet["delta_se_deg"], wet["phi_x_deg"],
+                           summary["assumed"]["rho_b_kg_m3"], summary["hopper"]["theta_deg"],
+                           summary["hopper"]["b_outlet_m"], phi_x_se=wet["phi_x_se_deg"])
+    assert bd["b_crit"] == pytest.approx(direct["b_crit"], rel=1e-9)
+    assert f"in this box ({bias:+.1f} deg): b_crit = {bd['b_crit'] * 100:.2f} cm" in (tmp_path / "jenike.md").read_text()
+
+
 def test_a_cohesive_material_called_cohesionless_fails_the_check(shear, tmp_path):
     root, silo = shear
     _write_material(root, "jenike-dry", 0.0, 0.0, 300.0, 20.0)
