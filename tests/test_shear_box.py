@@ -178,6 +178,22 @@ def test_a_saved_preshear_gives_the_record_of_a_test_that_runs_its_own(tmp_path)
 
 @requires_yade
 @pytest.mark.yade
+def test_a_constant_volume_locus_test_runs_its_own_preshear_and_gives_finite_stresses(tmp_path):
+    """A saved viscel-cap scene loses its bridges' effective radius (a member O.sceneToString does not save),
+    and going on from it gave NaN stresses: a viscel-cap test runs its own pre-shear, saves nothing, and its
+    failure peak and steady pre-shear are finite."""
+    from conftest import _run_yade
+    out = tmp_path / "vcap"
+    _run_yade(SHEAR_BOX, "--out", out, *LOCUS[2:], "--cstar", 0.75, "--force-factor", 14, "--law", "viscel-cap",
+              "--load-kg", 1, "--preshear-cache", tmp_path / "cache", timeout=600)
+    meta = json.loads((out / "meta.json").read_text())
+    assert "preshear_state" not in meta and not (tmp_path / "cache").exists()
+    assert math.isfinite(meta["tau_peak_Pa"]) and meta["tau_peak_Pa"] > 0
+    assert meta["preshear"]["tau_steady_Pa"] > 0 and meta["menisci"]["bridges"] > 0
+
+
+@requires_yade
+@pytest.mark.yade
 def test_preshear_then_failure_under_the_lower_load(tiny_locus_point):
     """The two stages follow each other along one displacement, each under its own normal load, and the
     steady pre-shear stress under the double load is above the failure peak under the single one."""

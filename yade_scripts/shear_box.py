@@ -26,7 +26,8 @@ Areas use the total displacement; --preshear-mm + --travel-mm must fit in 0.3 bo
 The pre-shear is the same for every failure load of a consolidation (same packing, load and travel), so it
 runs once: its end state is saved with YADE's O.sceneToString in --preshear-cache (a file per key of every
 option but --load-kg and --out, and of the scene scripts), and every test of that consolidation, the one
-that made it included, goes on from O.stringToScene of it (meta.json "preshear_state"). The reloaded scene
+that made it included, goes on from O.stringToScene of it (meta.json "preshear_state"); not with --walls wet
+or the viscel laws, whose state a saved scene does not carry whole (each such test runs its own). The reloaded scene
 goes on as the uninterrupted one would but for round-off, which the shear then grows as any change of
 machine or build does: in a small box (yade_scripts/bench_preshear.py) the failure peaks of one locus moved
 by 0.00 %, 0.02 % and 5.6 %, and its tests took 0.49 of the time.
@@ -164,6 +165,10 @@ def parse_args(argv):
         sys.exit("shear_box: --walls wet needs --wall-plate (the plate is the only wall a bridge is made to)")
     if a.walls == "wet":
         a.preshear_cache = ""       # the plate's bridges are Python-side state a saved scene does not carry
+    if a.law in ("viscel", "viscel-cap"):
+        # ViscElCapPhys keeps its bridge's effective radius R as a plain C++ member that O.sceneToString does not
+        # save: a reloaded scene's bridges give NaN forces, so each test runs its own pre-shear
+        a.preshear_cache = ""
     try:
         params.check_law(a.cstar, a.law)
     except ValueError as err:
@@ -509,6 +514,11 @@ class DirectShear:
 
     def write(self):
         out = self.a.out
+        summary = self.summary()
+        bad = [k for k, v in {**summary, **(summary.get("preshear") or {})}.items()
+               if k.endswith("_Pa") and isinstance(v, float) and not math.isfinite(v)]
+        if bad:                     # a NaN force is never a measurement: no record, and the caller sees it
+            sys.exit(f"shear_box: the test gave non-finite stresses ({', '.join(sorted(bad))}): no record written")
         os.makedirs(out, exist_ok=True)
         for name, rows in (("shear.csv", self.rows), ("preshear.csv", self.pre_rows)):
             if not rows:
@@ -531,7 +541,7 @@ class DirectShear:
                 **({"preshear_state": self.preshear_state} if getattr(self, "preshear_state", None) else {}),
                 "physics": params.inputs(a.cstar, law=a.law, calibration=self.cal),
                 **({"mu_override": a.mu} if a.mu is not None else {}),
-                **self.summary(),
+                **summary,
                 "sim_time_s": O.time, "wall_s": time.time() - self.wall_clock0,
                 "yade_version": yade_version(), "git_commit": case_io.git_commit()}
         case_io.write_atomic(os.path.join(out, "meta.json"), json.dumps(meta, indent=1))
