@@ -178,6 +178,25 @@ def test_a_saved_preshear_gives_the_record_of_a_test_that_runs_its_own(tmp_path)
 
 @requires_yade
 @pytest.mark.yade
+def test_a_saved_wet_preshear_keeps_its_liquid_bridges(tmp_path):
+    """A Scholtes scene saved after its pre-shear goes on with its bridges: its engine reads the capillary tables
+    as it loads (loaded elsewhere it found none and pulled with no force: 8 % off in tau from the first row).
+    The test that saved it and one without the cache give the same shear to round-off (first 20 rows within
+    1e-6) and the same failure peak within 0.2 %."""
+    from conftest import _run_yade
+    wet = [*LOCUS[2:], "--cstar", 0.75, "--force-factor", 14, "--load-kg", 1]
+    for name, cache in (("none", ""), ("made", tmp_path / "cache")):
+        _run_yade(SHEAR_BOX, "--out", tmp_path / name, *wet, "--preshear-cache", cache, timeout=600)
+    meta = {n: json.loads((tmp_path / n / "meta.json").read_text()) for n in ("none", "made")}
+    rows = {n: np.loadtxt(tmp_path / n / "shear.csv", delimiter=",", skiprows=1) for n in ("none", "made")}
+    assert meta["made"]["preshear_state"]["made_by_this_test"] and "preshear_state" not in meta["none"]
+    assert np.allclose(rows["made"][:20, 2], rows["none"][:20, 2], rtol=1e-6, atol=0.0)
+    assert np.allclose(rows["made"][:20, 5], rows["none"][:20, 5], rtol=1e-6, atol=0.0)
+    assert meta["made"]["tau_peak_Pa"] == pytest.approx(meta["none"]["tau_peak_Pa"], rel=2e-3)
+
+
+@requires_yade
+@pytest.mark.yade
 def test_a_constant_volume_locus_test_runs_its_own_preshear_and_gives_finite_stresses(tmp_path):
     """A saved viscel-cap scene loses its bridges' effective radius (a member O.sceneToString does not save),
     and going on from it gave NaN stresses: a viscel-cap test runs its own pre-shear, saves nothing, and its

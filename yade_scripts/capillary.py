@@ -122,12 +122,18 @@ def reload_tables(law, tables_dir=TABLES_DIR):
     return law
 
 
+def tables_folder(tables_dir=TABLES_DIR):
+    """Context manager: the cwd is tables_dir (checked) inside it, so that a saved capillary engine loaded
+    there (O.load, O.stringToScene) reads its tables; loaded elsewhere, its postLoad finds none and YADE
+    warns that "all forces will be null"."""
+    return _InFolder(os.path.abspath(check_tables(tables_dir)))
+
+
 def load_scene(path, tables_dir=TABLES_DIR):
     """O.load(path) from inside tables_dir, so a saved capillary engine finds its tables."""
     from yade import O
     path = os.path.abspath(path)
-    tables_dir = os.path.abspath(check_tables(tables_dir))
-    with _InFolder(tables_dir):
+    with tables_folder(tables_dir):
         O.load(path)
 
 

@@ -54,6 +54,7 @@ Outputs (SI units), written atomically (temporary name, then rename):
 Progress goes to stdout every few hundred steps.
 """
 import argparse
+import contextlib
 import gzip
 import hashlib
 import io
@@ -71,6 +72,7 @@ from yade.wrapper import (Bo1_Sphere_Aabb, Bo1_Wall_Aabb, ForceResetter, Ig2_Fac
 HERE = os.path.dirname(os.path.abspath(__file__ if __file__.endswith(".py") else sys.argv[0]))
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
+import capillary  # noqa: E402  (this folder: the Scholtes engine and its tables)
 import case_io  # noqa: E402  (this folder, put on the path just above)
 import params  # noqa: E402  (the one source of physical parameters)
 from silo import _before_newton, bridges_on, restore_friction, settle, viscel_bridges_on, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
@@ -312,7 +314,6 @@ class DirectShear:
         self.restore_friction()
         settle(self, params.FILL_V_SETTLED, params.RESETTLE_T_MIN, params.FILL_T_MAX, label="shear_box re-settle")
         if getattr(self, "capillary", None) is not None:
-            import capillary
             self.menisci = capillary.check_menisci(self.capillary)   # bridges really pull (not dry)
             print(f"shear_box: bridges on: {self.menisci}", flush=True)
         self.start_load()
@@ -661,6 +662,9 @@ def main(argv):
         return
     path, inputs = preshear_path(args)
     made = False
+    # a saved Scholtes engine reads its capillary tables from the cwd as it loads (else: no capillary force)
+    loading = capillary.tables_folder() if args.law == "scholtes" and params.gamma_eff(args.cstar, calibration(args)) > 0 \
+        else contextlib.nullcontext()
     while True:
         if not os.path.exists(path):
             test = fresh_test(args)
@@ -671,7 +675,8 @@ def main(argv):
                 sys.exit(f"shear_box: {err}")
             made = True
         try:
-            saved = load_fill(path, inputs)          # O.stringToScene, after the checksum
+            with loading:
+                saved = load_fill(path, inputs)      # O.stringToScene, after the checksum
             break
         except CorruptFill as why:
             if made:
