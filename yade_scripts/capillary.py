@@ -21,9 +21,10 @@ What it does (read from Law2_ScGeom_CapillaryPhys_Capillarity.cpp, checked with 
     adhesive wall law); with this law the wall carries NO capillary force;
   * the tables are read from the current directory by name ``M(r=...)`` whenever the engine's
     postLoad runs: at construction with keyword arguments, at ``updateAttrs``, and at
-    ``O.load``/``O.loadTmp`` of a scene holding the engine. Missing files: one warning, then
-    zero force (a silently dry run). ``capillary_law``, ``reload_tables`` and ``load_scene``
-    change into TABLES_DIR around those moments; ``check_menisci`` proves forces exist.
+    ``O.load``/``O.loadTmp``/``O.stringToScene`` of a scene holding the engine. Missing files: one
+    warning, then zero force (a silently dry run). ``capillary_law``, ``reload_tables``,
+    ``load_scene`` and ``tables_folder`` change into TABLES_DIR around those moments;
+    ``check_menisci`` proves forces exist.
 
 c* scaling (Sect. 4): ``law_parameters`` maps c* in [0, 1] and a force factor K to
 surfaceTension = c* K gamma and capillaryPressure = c* K uc1, uc1 = u* gamma / R_ref; the engine
