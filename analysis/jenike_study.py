@@ -226,19 +226,17 @@ def outlet_outcomes(folders):
     return cells
 
 
-def mixed_followups(cells, table_text):
+def mixed_followups(cells, table):
     """The outlet table's rows to add by the rule fixed before the campaign: a (c* K, width) whose first
     OUTLET_MIN_SEEDS seeds have mixed outcomes gets new seeds up to OUTLET_MIXED_SEEDS. `cells`: outlet_outcomes';
-    `table_text`: the outlet table (sweep.table format, columns description, cstar, seed, force_factor, outlet,
-    ...), whose row at that point is the template. Returns the header and the new rows as a table's text."""
-    lines = [line.split() for line in table_text.splitlines() if line.strip() and not line.startswith("#")]
-    header, rows = lines[0], lines[1:]
-    col = {name: header.index(name) for name in ("description", "cstar", "seed", "force_factor", "outlet")}
+    `table`: the outlet table's path (sweep.table format, read by case_io.read_rows: columns description, cstar,
+    seed, force_factor, outlet, ...), whose row at that point is the template. Returns the header and the new
+    rows as a table's text."""
+    _, header, rows = case_io.read_rows(table)
     out, done = [], set()
-    for row in rows:
-        cK = round(float(row[col["cstar"]]) * float(row[col["force_factor"]]), 6)
-        b = float(row[col["outlet"]])
-        if float(row[col["cstar"]]) != OUTLET_CSTAR or (cK, b) in done:
+    for _, row in rows:
+        cK, b = round(float(row["cstar"]) * float(row["force_factor"]), 6), float(row["outlet"])
+        if float(row["cstar"]) != OUTLET_CSTAR or (cK, b) in done:
             continue
         done.add((cK, b))
         here = [(a, case) for bb, a, case in cells.get(cK, []) if bb == b]
@@ -247,11 +245,8 @@ def mixed_followups(cells, table_text):
             continue
         seeds = {int(m.group(1)) for _, case in here if (m := SEED_SUFFIX.search(case))}
         new = [s for s in range(1, 10 * OUTLET_MIXED_SEEDS) if s not in seeds][:OUTLET_MIXED_SEEDS - len(here)]
-        stem = SEED_SUFFIX.sub("", row[col["description"]])
-        for seed in new:
-            r = list(row)
-            r[col["description"]], r[col["seed"]] = f"{stem}-s{seed}", str(seed)
-            out.append(r)
+        stem = SEED_SUFFIX.sub("", row["description"])
+        out += [[{"description": f"{stem}-s{seed}", "seed": str(seed)}.get(c, row[c]) for c in header] for seed in new]
     width = [max(len(r[i]) for r in [header] + out) for i in range(len(header))]
     return "".join("  ".join(f.ljust(w) for f, w in zip(r, width)).rstrip() + "\n" for r in [header] + out)
 
@@ -500,6 +495,11 @@ def box_reading(main, other):
         f"{0.5 * top[0]:.0f} Pa: partly the box, shrinking with its size")}
 
 
+def _se(values):
+    """Standard error of the mean of `values` (their units); inf for fewer than two."""
+    return float(np.std(values, ddof=1) / math.sqrt(len(values))) if len(values) > 1 else math.inf
+
+
 def steady_state_angle(loci):
     """Beside the known answer (not its criterion): the pre-shear's own steady-state angle
     phi_ss = atan(tau_pre / sigma_pre) of a cohesionless material's loci (deg; the mean of the packing seeds'
@@ -518,12 +518,12 @@ def steady_state_angle(loci):
                              for sg, t in zip(lc["sigma_Pa"], lc["tau_Pa"])))
     means = np.array([np.mean(v) for v in by_seed.values()])
     spread = means if len(means) > 1 else np.array(by_seed[next(iter(by_seed))])
-    se = float(np.std(spread, ddof=1) / math.sqrt(len(spread))) if len(spread) > 1 else math.inf
+    se = _se(spread)
     points = []
     for k in range(min(len(e) for e in excess)):
         r, d = np.array([e[k][0] for e in excess]), np.array([e[k][1] for e in excess])
         points.append({"sigma_over_pre": float(r.mean()), "excess_deg": float(d.mean()),
-                       "se_deg": float(np.std(d, ddof=1) / math.sqrt(len(d))) if len(d) > 1 else math.inf})
+                       "se_deg": _se(d)})
     return {"phi_ss_deg": float(means.mean()), "phi_ss_se_deg": se, "n_loci": len(loci),
             "n_below_locus": sum(not lc["values"]["on_locus"] for lc in loci), "points": points}
 
@@ -533,8 +533,7 @@ def with_dilation(steady, psi):
     if steady is None or not psi:
         return steady
     psi = np.asarray(psi, float)
-    return {**steady, "psi_peak_deg": float(psi.mean()), "n_psi": len(psi),
-            "psi_peak_se_deg": float(np.std(psi, ddof=1) / math.sqrt(len(psi))) if len(psi) > 1 else math.inf}
+    return {**steady, "psi_peak_deg": float(psi.mean()), "n_psi": len(psi), "psi_peak_se_deg": _se(psi)}
 
 
 def known_answer(m, shear):
@@ -664,11 +663,12 @@ def main(argv=None):
                         "(seeds up to OUTLET_MIXED_SEEDS), as a table, and write nothing")
     a = p.parse_args(argv)
     if a.followups:
-        if not Path(a.followups).is_file():
-            print(f"jenike_study: --followups {a.followups}: no such file", file=sys.stderr)
+        try:
+            text = mixed_followups(outlet_outcomes([f for f in a.outlet_folders if Path(f).is_dir()]), a.followups)
+        except case_io.TableError as err:
+            print(f"jenike_study: --followups {err}", file=sys.stderr)
             return 2
-        print(mixed_followups(outlet_outcomes([f for f in a.outlet_folders if Path(f).is_dir()]),
-                              Path(a.followups).read_text()), end="")
+        print(text, end="")
         return 0
     for path in (Path(a.shear) / "summary.json", Path(a.silo_record)):
         if not path.is_file():

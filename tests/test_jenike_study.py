@@ -194,7 +194,9 @@ def test_mixed_widths_get_seeds_up_to_ten(tmp_path):
         _silo_case(rec, f"OUT-K15-b0.05-s{seed + (seed == 5)}", 15.0, 0.05, seed + (seed == 5), seed <= 2)
     for seed in range(1, 4):
         _silo_case(rec, f"OUT-K20-b0.05-s{seed}", 20.0, 0.05, seed, seed == 1)  # mixed, but 3 seeds only
-    text = jenike_study.mixed_followups(jenike_study.outlet_outcomes([rec]), OUTLET_TABLE)
+    plan = tmp_path / "outlet.table"
+    plan.write_text(OUTLET_TABLE)
+    text = jenike_study.mixed_followups(jenike_study.outlet_outcomes([rec]), plan)
     table = tmp_path / "mixed.table"
     table.write_text(text)
     cases = sweep.read_table(table, sweep.silo_options())
@@ -203,7 +205,7 @@ def test_mixed_widths_get_seeds_up_to_ten(tmp_path):
                            "--t-max", "4.0", "--stall-t", "1.0"]
     for seed in (5, 7, 8, 9, 10):                 # with them in, the width has its 10 seeds: nothing more
         _silo_case(rec, f"OUT-K15-b0.05-s{seed}", 15.0, 0.05, seed, False)
-    again = jenike_study.mixed_followups(jenike_study.outlet_outcomes([rec]), OUTLET_TABLE)
+    again = jenike_study.mixed_followups(jenike_study.outlet_outcomes([rec]), plan)
     assert again.splitlines() == ["description  cstar  seed  force_factor  outlet  t_max  stall_t"]
 
 
