@@ -11,7 +11,7 @@
 #   make jenike-known   the cohesionless known answer on packing seeds 2-5 (about 4 h of CPU; resumes);
 #                       make jenike-known-b100 the same in a 100 mm box, seeds 1-3 (about 5 h)
 #                       make jenike-known-adhesion the constant-adhesion one against Rumpf (45 min)
-#   make jenike-designs Jenike on the four bridge-model designs at c* K 10.5 (about 1.5 h)
+#   make jenike-designs Jenike on the four bridge-model designs at c* K 10.5 (about 1.8 h)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #   make slurm-test     install slurm-wlm + munge, run the sweep through a local one-node Slurm cluster
@@ -228,7 +228,7 @@ $(addprefix jenike-wall-K,$(JENIKE_K)): jenike-wall-K%: $(SETUP_STAMP)
 
 # The four bridge-model designs against Jenike at the Fig. 1 outlet: at c* K = 10.5 (c* 0.75, K 14), where each
 # design has its 4-5 seeds (results/bridge_model.md), the Scholtes material (SD, SW) and the constant-volume one
-# (VD, VW), each with its wall locus on a dry and a wet wall (about 1.5 h of CPU; the rule that reads them is
+# (VD, VW), each with its wall locus on a dry and a wet wall (about 1.8 h of CPU; the rule that reads them is
 # in results/shear/README.md).
 JENIKE_DESIGN_K := 14
 JENIKE_DESIGNS  := jenike-loci-K$(JENIKE_DESIGN_K) jenike-loci-vcap-K$(JENIKE_DESIGN_K) \
