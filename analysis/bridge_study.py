@@ -232,6 +232,22 @@ def verdict(cells, name, pairs):
             "judged": judged, "cells_short_of_seeds": missing, "evidence": evidence}
 
 
+def vibration_comparison(cells):
+    """Each vibrated cell beside the same cell without vibration: irregular seeds of each and the
+    two-sided Fisher exact p of the 2x2 table. Reported beside the verdict, not a criterion."""
+    from scipy.stats import fisher_exact
+    out = []
+    for c in cells.values():
+        m = cells.get(f"{c['design']}|{c['cstarK']:g}|0") if c["vib_gamma"] > 0 else None
+        if m is None:
+            continue
+        k1, n1, k0, n0 = c["n_irregular_seeds"], c["n"], m["n_irregular_seeds"], m["n"]
+        out.append({"design": c["design"], "cstarK": c["cstarK"], "vib_gamma": c["vib_gamma"],
+                    "irregular_with": k1, "n_with": n1, "irregular_without": k0, "n_without": n0,
+                    "fisher_p": float(fisher_exact([[k1, n1 - k1], [k0, n0 - k0]])[1])})
+    return out
+
+
 #: the designs whose alpha is fitted (results/bridge-model/README.md, "Alpha on the new designs"), each with
 #: its family's dry controls; SD's alpha is the transition study's
 ALPHA_DESIGNS = {"SW": "dry-S", "VD": "dry-V", "VW": "dry-V"}
@@ -475,7 +491,7 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
                 "slow_fraction": SLOW_FRACTION, "slow_rate": records.SLOW_RATE, "slow_window_s": records.SLOW_WINDOW_S,
                 "long_t_max_s": LONG_T_MAX, "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY},
             "dry_reference": dry, "records": rows, "cells": cells, "bands": {d: band(cells, d) for d in DESIGNS},
-            "verdicts": verdicts, "physical_row": phys, "cost": cost, "stop_rule": stop_rule,
+            "verdicts": verdicts, "vibration_comparison": vibration_comparison(cells), "physical_row": phys, "cost": cost, "stop_rule": stop_rule,
             "refused": refused}
 
 
@@ -519,6 +535,16 @@ def alpha_report(block):
     return out
 
 
+def vibration_lines(comparison):
+    """The report's sentence on vibrated cells against their twins (Fisher's exact test, not a criterion)."""
+    if not comparison:
+        return []
+    return ["Beside the rule, not a criterion: each vibrated cell's irregular seeds against the same cell without "
+            "vibration, with the two-sided Fisher exact p of the 2x2 table: " + "; ".join(
+                f"{v['design']} c*K {v['cstarK']:g} Gamma {v['vib_gamma']:g}: {v['irregular_with']} of {v['n_with']} "
+                f"against {v['irregular_without']} of {v['n_without']}, p = {v['fisher_p']:.2f}" for v in comparison) + ".\n"]
+
+
 def report(summary):
     """Markdown of the study: verdicts, cells, intermittency per record, cost."""
     out = ["# Bridge-model study: wall bridges, constant-volume bridges, vibration\n",
@@ -534,6 +560,7 @@ def report(summary):
             "every seed of the band; support also needs the matched cell without the hypothesis judged on "
             f"{MIN_SEEDS} seeds. Bands from the records: " +
             "; ".join(f"{d}: c*K {', '.join(f'{x:g}' for x in b) or 'none yet'}" for d, b in summary["bands"].items()) + ".\n",
+            *vibration_lines(summary.get("vibration_comparison", [])),
             "## Dry controls\n", "| family | records | T_d (s), median | T_d range (s) | time to 10 % (s) | "
             "steady rate (kg/s) |", "|---|---|---|---|---|---|"]
     for k, d in summary["dry_reference"].items():

@@ -166,6 +166,17 @@ def test_vibration_is_judged_against_the_same_cell_without_it():
         "SD c*K 11.25 Gamma 0.2 irregular (5 of 5), and so is SD without it (5 of 5): no test of it"]
 
 
+def test_vibration_comparison_gives_fishers_exact_p_against_the_unvibrated_twin():
+    rows = ([row("SD", 11.25, td=4.0) for _ in range(1)] + [row("SD", 11.25, td=1.3) for _ in range(9)] +
+            [row("SD", 11.25, td=4.0, gamma=0.2) for _ in range(3)] + [row("SD", 11.25, td=1.3, gamma=0.2) for _ in range(7)] +
+            [row("SD", 5.0, td=1.0, gamma=0.5) for _ in range(5)])     # no twin without vibration: left out
+    (v,) = bs.vibration_comparison(cells_of(rows))
+    assert (v["irregular_with"], v["n_with"], v["irregular_without"], v["n_without"]) == (3, 10, 1, 10)
+    assert v["fisher_p"] == pytest.approx(0.5820433, abs=1e-6)     # hypergeometric sum, by hand: 0.582
+    (line,) = bs.vibration_lines([v])
+    assert "SD c*K 11.25 Gamma 0.2: 3 of 10 against 1 of 10, p = 0.58" in line
+
+
 def test_dry_reference_gives_the_median_and_range_of_its_seeds():
     class Rec:
         def __init__(self, td, rate):
