@@ -167,6 +167,8 @@ def cell_table(rows):
                     "T_d_over_dry": spread([r["T_d_over_dry"] for r in rs]),
                     "slow_fraction": spread([r["slow_fraction"] for r in rs]),
                     "n_irregular_seeds": n_irr, "judged": n >= MIN_SEEDS,
+                    "irregular_T_d_over_dry": spread([r["T_d_over_dry"] for r in rs if r["irregular_seed"]]),
+                    "irregular_slow_fraction": spread([r["slow_fraction"] for r in rs if r["irregular_seed"]]),
                     "irregular": n >= MIN_SEEDS and n_irr >= MIN_IRREGULAR,
                     "all_fast": all(r["fast_outcome"] for r in rs),
                     "n_not_fast": sum(not r["fast_outcome"] for r in rs),
@@ -186,12 +188,23 @@ def band(cells, design, gamma=0.0):
     return [xs[i][0] for i in sorted(wide)]
 
 
+def support_line(c, m):
+    """How strong a supporting cell is: its irregular seeds, their T_d / dry and slow fractions, against
+    the matched cell m (the paper's T / dry is set beside it in the report)."""
+    td, sf = c["irregular_T_d_over_dry"], c["irregular_slow_fraction"]
+    rng = lambda x: "-" if not x["n"] else (f"{x['min']:.2f}" if x["min"] == x["max"] else f"{x['min']:.2f}-{x['max']:.2f}")
+    return (f"{c['design']} c*K {c['cstarK']:g}" + (f" Gamma {c['vib_gamma']:g}" if c["vib_gamma"] else "")
+            + f": {c['n_irregular_seeds']} of {c['n']} seeds irregular (T_d {rng(td)} x dry, slow fraction {rng(sf)}), "
+            f"against {m['n_irregular_seeds']} of {m['n']} in {m['design']}"
+            + (f" Gamma {m['vib_gamma']:g}" if m["vib_gamma"] else (" without vibration" if c["vib_gamma"] else "")))
+
+
 def verdict(cells, name, pairs):
     """One hypothesis under the criteria: supported / refuted / open, with the cells behind it.
     pairs: (design with it, design without it), or (design, Gamma with, design, Gamma without)."""
     def cell(design, x, g):
         return cells.get(f"{design}|{x:g}|{g:g}")
-    supported, band_cells, evidence, unjudged_twins, both_irregular = [], [], [], [], []
+    supported, supported_cells, band_cells, evidence, unjudged_twins, both_irregular = [], [], [], [], [], []
     for pair in pairs:
         with_h, gamma_with, without, gamma_without = pair if len(pair) == 4 else (pair[0], 0.0, pair[1], 0.0)
         for x in band(cells, with_h, gamma_with):
@@ -199,6 +212,7 @@ def verdict(cells, name, pairs):
             band_cells.append(c)
             if c["irregular"] and m is not None and m["judged"] and not m["irregular"]:
                 supported.append(f"{with_h} c*K {x:g}")
+                supported_cells.append((c, m))
             if c["irregular"] and m is not None and m["judged"] and m["irregular"]:
                 both_irregular.append(f"{with_h} c*K {x:g}" + (f" Gamma {gamma_with:g}" if gamma_with else "")
                                       + f" irregular ({c['n_irregular_seeds']} of {c['n']}), and so is {without} "
@@ -228,7 +242,8 @@ def verdict(cells, name, pairs):
                     for c in band_cells if c["judged"] and not c["irregular"] and not c["all_fast"]]
     if not band_cells:
         missing = [f"no {p[0]} records yet" for p in pairs]
-    return {"hypothesis": name, "verdict": v, "supported_by": supported, "band_cells": len(band_cells),
+    return {"hypothesis": name, "verdict": v, "supported_by": supported,
+            "support": [support_line(c, m) for c, m in supported_cells], "band_cells": len(band_cells),
             "judged": judged, "cells_short_of_seeds": missing, "evidence": evidence}
 
 
@@ -535,6 +550,17 @@ def alpha_report(block):
     return out
 
 
+def support_lines(summary):
+    """What each supported verdict rests on, beside the paper's T / dry at c* < 1."""
+    lines = [f"- {v['hypothesis']}: " + "; ".join(v.get("support", [])) for v in summary["verdicts"] if v.get("support")]
+    if not lines:
+        return []
+    _, paper_range = physical_extremes(summary.get("physical_row", {}))
+    return ["How strong the support is (the irregular seeds of each supporting cell" +
+            (f"; the paper's T is {paper_range[0]:.1f}-{paper_range[1]:.1f} x its dry T" if paper_range else "") + "):\n",
+            *lines, ""]
+
+
 def vibration_lines(comparison):
     """The report's sentence on vibrated cells against their twins (Fisher's exact test, not a criterion)."""
     if not comparison:
@@ -560,6 +586,7 @@ def report(summary):
             "every seed of the band; support also needs the matched cell without the hypothesis judged on "
             f"{MIN_SEEDS} seeds. Bands from the records: " +
             "; ".join(f"{d}: c*K {', '.join(f'{x:g}' for x in b) or 'none yet'}" for d, b in summary["bands"].items()) + ".\n",
+            *support_lines(summary),
             *vibration_lines(summary.get("vibration_comparison", [])),
             "## Dry controls\n", "| family | records | T_d (s), median | T_d range (s) | time to 10 % (s) | "
             "steady rate (kg/s) |", "|---|---|---|---|---|---|"]
