@@ -243,7 +243,9 @@ def verdict(cells, name, pairs):
     if not band_cells:
         missing = [f"no {p[0]} records yet" for p in pairs]
     return {"hypothesis": name, "verdict": v, "supported_by": supported,
-            "support": [support_line(c, m) for c, m in supported_cells], "band_cells": len(band_cells),
+            "support": [support_line(c, m) for c, m in supported_cells],
+            "supported_cells": [[c["design"], c["cstarK"], c["vib_gamma"]] for c, _ in supported_cells],
+            "band_cells": len(band_cells),
             "judged": judged, "cells_short_of_seeds": missing, "evidence": evidence}
 
 
@@ -471,7 +473,7 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
     verdicts = [verdict(cells, name, pairs) for name, pairs in HYPOTHESES.items()]
     vib = sorted({(c["design"], c["vib_gamma"]) for c in cells.values() if c["vib_gamma"] > 0})
     verdicts.append(verdict(cells, "perturbation (vibration)", [(d, g, d, 0.0) for d, g in vib]) if vib else
-                    {"hypothesis": "perturbation (vibration)", "verdict": "open", "supported_by": [], "band_cells": 0,
+                    {"hypothesis": "perturbation (vibration)", "verdict": "open", "supported_by": [], "supported_cells": [], "band_cells": 0,
                      "judged": False, "cells_short_of_seeds": ["no vibrated case yet"], "evidence": []})
     cost = {}
     for d in DESIGNS + ("dry-S", "dry-V"):
@@ -485,6 +487,10 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
     sentence = (f"{len(new)} wet record(s) of this campaign so far ("
                 + ", ".join(f"{d} {sum(1 for r in new if r['design'] == d)}" for d in DESIGNS) + "); verdicts: "
                 + "; ".join(f"{v['hypothesis']} {v['verdict']}" for v in verdicts)
+                + "".join(f" ({x['design']} c*K {x['cstarK']:g} Gamma {x['vib_gamma']:g}: {x['irregular_with']} of "
+                          f"{x['n_with']} seeds irregular against {x['irregular_without']} of {x['n_without']} without, "
+                          f"Fisher p = {x['fisher_p']:.2f})" for x in vibration_comparison(cells)
+                          if [x["design"], x["cstarK"], x["vib_gamma"]] in verdicts[-1]["supported_cells"])
                 + ("" if slowest is None else f"; the slowest emptied one so far, {slowest['case'].split('/', 1)[1]}, "
                    f"took {slowest['T_d_over_dry']:.2f} x its dry T_d") + ".")
     phys = physical_row(rows)

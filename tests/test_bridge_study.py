@@ -150,6 +150,7 @@ def test_vibration_is_judged_against_the_same_cell_without_it():
     assert v["verdict"] == "supported" and v["supported_by"] == ["SD c*K 11.25"]
     assert v["support"] == ["SD c*K 11.25 Gamma 0.2: 3 of 5 seeds irregular (T_d 4.00 x dry, slow fraction 0.00), "
                             "against 0 of 5 in SD without vibration"]
+    assert v["supported_cells"] == [["SD", 11.25, 0.2]]
     # 2 of 5 vibrated seeds irregular, 3 arched late: judged but undecided, and the verdict says why
     rows = [r for r in rows if r["vib_gamma"] == 0.0] + [row("SD", 11.25, td=4.0, gamma=0.2) for _ in range(2)] + \
         [row("SD", 11.25, "arched", None, arrest=2.0, gamma=0.2) for _ in range(3)]
