@@ -273,3 +273,17 @@ def test_complete_record_with_other_inputs_needs_force(tmp_path):
     assert "other-inputs" in run_sweep("status", table, "--out", out, timeout=HANG_S).stdout
     forced = run_sweep("run", table, "--out", out, "--workers", 1, "--yade", " ".join(cfg["yade"]), "--force")
     assert forced.returncode == 0 and json.loads((out / "a" / "meta.json").read_text())["by"] == "fake"
+
+
+def test_a_record_that_differs_only_in_a_provenance_sentence_is_complete(tmp_path):
+    table = write_table(tmp_path, "a 0.75", header="description cstar")
+    inputs = sweep.load(table)[0].inputs
+    assert "source" in inputs["capillary"]["calibration"]         # the sentence the rule must pass over
+    old = json.loads(json.dumps(inputs))
+    old["capillary"]["calibration"]["source"] = "an earlier wording of where K = 1 came from"
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "meta.json").write_text(json.dumps({"status": "complete", "inputs": old}))
+    assert sweep.case_state(tmp_path / "a", inputs) == "complete"
+    old["capillary"]["calibration"]["bridge_force_factor"] = 2.0   # a value, not prose: other inputs
+    (tmp_path / "a" / "meta.json").write_text(json.dumps({"status": "complete", "inputs": old}))
+    assert sweep.case_state(tmp_path / "a", inputs) == "other-inputs"

@@ -26,6 +26,25 @@ SCENE_SCRIPTS = ("silo.py", "params.py", "wall_bridges.py")
 ALWAYS_HASHED = ("silo.py", "params.py")
 
 
+#: keys of a record's inputs whose value is a sentence of provenance (where a value came from), not an
+#: input: records that differ only there were made with the same inputs
+PROSE_KEYS = ("source",)
+
+
+def without_prose(inputs):
+    """inputs (a JSON-like dict) with the PROSE_KEYS removed at every depth."""
+    if isinstance(inputs, dict):
+        return {k: without_prose(v) for k, v in inputs.items() if k not in PROSE_KEYS}
+    if isinstance(inputs, list):
+        return [without_prose(v) for v in inputs]
+    return inputs
+
+
+def same_inputs(a, b):
+    """True when two inputs dicts set the same values (their PROSE_KEYS aside)."""
+    return without_prose(a) == without_prose(b)
+
+
 def scene_differs(made, today):
     """Names of the scene scripts whose sha256 in a record (made: its meta.json scripts_sha256) is not
     today's (today: {name: sha256}); a script the record did not hash counts only if it is in ALWAYS_HASHED."""

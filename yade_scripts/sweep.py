@@ -181,13 +181,13 @@ def is_complete(folder):
 
 
 def case_state(folder, inputs=None, scene=None):
-    """'complete', 'other-inputs' (complete, but not made by `inputs`), 'stale' (complete with
+    """'complete', 'other-inputs' (complete, but not made by `inputs`: case_io.same_inputs), 'stale' (complete with
     these inputs, but made by other scene code than `scene`, a scene_sha256 dict), 'incomplete'
     (a folder without a complete meta.json) or 'missing'."""
     folder = Path(folder)
     if is_complete(folder):
         meta = json.loads((folder / "meta.json").read_text())
-        if inputs is not None and meta.get("inputs") != inputs:
+        if inputs is not None and not case_io.same_inputs(meta.get("inputs"), inputs):
             return "other-inputs"
         return "stale" if scene is not None and case_io.scene_differs(meta.get("scripts_sha256"), scene) else "complete"
     return "incomplete" if folder.exists() else "missing"
