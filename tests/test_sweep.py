@@ -157,3 +157,9 @@ def test_status_summary_counts_states_and_prices_what_is_left():
     assert line == "8 cases: 3 complete, 1 failed, 4 missing; about 1.2 CPU-h left at the median case's 15 min of CPU"
     assert sweep.status_summary(collections.Counter({"missing": 2}), []).endswith("unknown until a case is complete")
     assert sweep.status_summary(collections.Counter({"complete": 2}), [60.0, 60.0]) == "2 cases: 2 complete"
+    # stale records are kept by a campaign's runs: not work left, but priced as a forced rerun
+    line = sweep.status_summary(collections.Counter({"stale": 2, "missing": 1}), [1800.0, 1800.0])
+    assert line == ("3 cases: 1 missing, 2 stale; about 0.5 CPU-h left at the median case's 30 min of CPU "
+                    "(and 1.0 CPU-h to rerun the 2 kept as they are with --force)")
+    assert sweep.status_summary(collections.Counter({"stale": 1}), [360.0]) == (
+        "1 cases: 1 stale; nothing left to run (and 0.1 CPU-h to rerun the 1 kept as they are with --force)")

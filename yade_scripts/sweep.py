@@ -676,15 +676,22 @@ def check_out(out, given):
 
 
 def status_summary(states, costs):
-    """One line: the cases per state and the CPU left (CPU-h) at the median CPU (s) of the recorded `costs`."""
-    left = sum(n for state, n in states.items() if state != "complete")
+    """One line: the cases per state and the CPU left (CPU-h) at the median CPU (s) of the recorded `costs`.
+    Stale and other-inputs records are kept by a campaign's runs (--accept-stale): priced apart, as the
+    CPU a rerun of them with --force would take."""
+    kept = sum(states.get(s, 0) for s in ("stale", "other-inputs"))
+    left = sum(n for state, n in states.items() if state != "complete") - kept
     line = f"{sum(states.values())} cases: " + ", ".join(f"{n} {state}" for state, n in sorted(states.items()))
-    if not left:
+    if not left and not kept:
         return line
     if not costs:
         return line + "; CPU left unknown until a case is complete"
     median = sorted(costs)[len(costs) // 2]
-    return line + f"; about {left * median / 3600:.1f} CPU-h left at the median case's {median / 60:.0f} min of CPU"
+    line += (f"; about {left * median / 3600:.1f} CPU-h left at the median case's {median / 60:.0f} min of CPU"
+             if left else "; nothing left to run")
+    if kept:
+        line += f" (and {kept * median / 3600:.1f} CPU-h to rerun the {kept} kept as they are with --force)"
+    return line
 
 
 def cmd_status(args):
