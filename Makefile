@@ -12,6 +12,7 @@
 #                       make jenike-known-b100 the same in a 100 mm box, seeds 1-3 (about 5 h)
 #                       make jenike-known-adhesion the constant-adhesion one against Rumpf (45 min)
 #   make jenike-designs Jenike on the four bridge-model designs at c* K 10.5 (about 1.8 h)
+#   make status    how far each campaign table is: its cases per state and the CPU-h left (no DEM)
 #   make bench     speed/accuracy/coverage tables of fracosc, case-cost and dt tables, DEM scene bench
 #   make setup     install what is missing (Debian's yade, the fracosc package + extras)
 #   make slurm-test     install slurm-wlm + munge, run the sweep through a local one-node Slurm cluster
@@ -42,13 +43,13 @@ SILO        := yade_scripts/silo.py
 CASES       := $(shell [ -f $(SWEEP_TABLE) ] && $(PYTHON) yade_scripts/case_io.py cases $(SWEEP_TABLE))
 RECORDS     := $(foreach c,$(CASES),results/dem/$(c)/meta.json)
 
-.PHONY: all figures test test-fast dem transition bridge-model jenike-outlet bench setup clean-figures help slurm-setup slurm-test paraview-setup paraview-test
+.PHONY: all figures test test-fast dem transition bridge-model status jenike-outlet bench setup clean-figures help slurm-setup slurm-test paraview-setup paraview-test
 .DEFAULT_GOAL := figures
 
 all: figures
 
 help:
-	@sed -n '2,16p' Makefile
+	@sed -n '2,17p' Makefile
 
 # --- setup: idempotent; installs only what is missing -------------------------
 # Debian's yade (+ its python3-numpy/scipy) through apt-get; the project's own tools
@@ -144,6 +145,15 @@ dem: $(SETUP_STAMP)
 # factor K, the dry-T_d sensitivity; staged so that a stopped campaign covers every part.
 transition: $(SETUP_STAMP)
 	PY=$(PY) sh yade_scripts/tables/transition.sh --workers $(JOBS)
+
+# How far each campaign is: the last line of `sweep.py status` for every campaign table, read against the
+# folder its stage script (transition.sh, bridge_model.sh) or make target writes to.
+.PHONY: status
+status: $(SETUP_STAMP)
+	@for t in yade_scripts/tables/*.table; do n=$$(basename $$t .table); \
+	  case $$n in dry-sensitivity-*) o=results/dry-sensitivity;; transition-*) o=results/transition;; \
+	    bridge-model-*) o=results/bridge-model;; jenike-outlet) o=results/jenike-outlet;; *) continue;; esac; \
+	  printf '%-34s %s\n' "$$n" "$$($(PY) yade_scripts/sweep.py status $$t --out $$o | tail -n 1)" || exit 1; done
 
 # The bridge-model campaign (results/bridge-model/README.md: designs, criteria, plan), stage by stage.
 bridge-model: $(SETUP_STAMP)
