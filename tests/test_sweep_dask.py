@@ -275,6 +275,18 @@ def test_complete_record_with_other_inputs_needs_force(tmp_path):
     assert forced.returncode == 0 and json.loads((out / "a" / "meta.json").read_text())["by"] == "fake"
 
 
+def test_status_ends_with_its_summary_line_after_the_folders_set_aside(tmp_path, capsys):
+    import argparse
+    table = write_table(tmp_path, "a 0.75", header="description cstar")
+    out = tmp_path / "out"
+    (out / ".tmp-0123abcd-b-99887766" / "b").mkdir(parents=True)        # another table's interrupted case
+    assert sweep.cmd_status(argparse.Namespace(table=str(table), out=str(out))) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("a ") and "missing" in lines[0]
+    assert "(.tmp-0123abcd-b-99887766) left by an interrupted sweep" in lines[1]
+    assert lines[-1] == "1 cases: 1 missing; CPU left unknown until a case is complete"
+
+
 def test_a_record_that_differs_only_in_a_provenance_sentence_is_complete(tmp_path):
     table = write_table(tmp_path, "a 0.75", header="description cstar")
     inputs = sweep.load(table)[0].inputs

@@ -719,11 +719,11 @@ def cmd_status(args):
             extra = f"see logs/{desc}.log"
         print(f"{desc:24s} {state:12s} {extra}")
         states[state] += 1
-    print(status_summary(states, [c for c in costs if c]))
     for aside in sorted(out.glob(".*-*")):
         holders = [h for h in map(case_io.lock_holder, aside.glob("*/")) if h]
         print(f"{'(' + aside.name + ')':24s} " + (f"being written by a running case (pid {holders[0]})"
                                                    if holders else "left by an interrupted sweep"))
+    print(status_summary(states, [c for c in costs if c]))      # last: the line `make status` shows
     return 0
 
 
