@@ -91,21 +91,50 @@ def dry_reference(recs):
 
 
 def stop_rule_pairs(rows):
-    """(the study's rows, the stop-rule reruns beside their twins): a rerun is a record with another stall window
-    than STUDY_STALL_S; its twin the study's record of the same design, c* K, Gamma and seed. A rerun whose
+    """(the study's rows, the stop-rule reruns beside their twins). A rerun is a record with another stall window
+    than STUDY_STALL_S, or one made under the outlet-crossing exit rule (silo.LeavingClock) whose twin was made
+    under the older erasure rule (a sphere left only once erased 6 cm under the outlet); its twin is the study's
+    record of the same design, c* K, Gamma and seed. A crossing-rule rerun with the study's window replaces its
+    twin in the study's rows (one capped at a shorter t_max only if it ended before the cap) (the older rule could stop a flow while spheres still left the silo). A rerun whose
     spheres left equal its twin's lost nothing to the shorter window (no sphere left after it)."""
-    reruns = [r for r in rows if (r["stall_t_s"] or STUDY_STALL_S) != STUDY_STALL_S]
-    rows = [r for r in rows if r not in reruns]
-    twins = {(r["design"], r["cstarK"], r["vib_gamma"], r["seed"]): r for r in rows}
+    key = lambda r: (r["design"], r["cstarK"], r["vib_gamma"], r["seed"])
+    longer = [r for r in rows if (r["stall_t_s"] or STUDY_STALL_S) != STUDY_STALL_S]
+    rows = [r for r in rows if r not in longer]
+    erasure = {key(r): r for r in rows if r["exit_rule"] == "erasure"}
+    crossing = [r for r in rows if r["exit_rule"] == "crossing" and key(r) in erasure]
+    # a rerun capped shorter than its twin replaces it only if it ended before its cap (t_max only caps a run)
+    taking = [r for r in crossing if r["outcome"] != records.CENSORED
+              or (r["t_max_s"] or 0) >= (erasure[key(r)]["t_max_s"] or 0)]
+    rows = [r for r in rows if r not in crossing and not (r["exit_rule"] == "erasure" and
+                                                           key(r) in {key(x) for x in taking})]
+    twins = {key(r): r for r in rows} | {key(r): erasure[key(r)] for r in crossing}
     pairs = []
-    for r in reruns:
-        t = twins.get((r["design"], r["cstarK"], r["vib_gamma"], r["seed"])) or {}
-        pairs.append({"case": r["case"], "stall_t_s": r["stall_t_s"], "outcome": r["outcome"],
+    for r in longer + crossing:
+        t = twins.get(key(r)) or {}
+        pairs.append({"case": r["case"], "stall_t_s": r["stall_t_s"], "exit_rule": r["exit_rule"],
+                      "outcome": r["outcome"], "T_d_over_dry": r["T_d_over_dry"],
                       "sim_end_s": r["sim_end_s"], "n_left": r.get("n_left"), "twin": t.get("case"),
                       "twin_outcome": t.get("outcome"), "twin_n_left": t.get("n_left"),
                       "restarted": None if r.get("n_left") is None or t.get("n_left") is None
                       else r["n_left"] < t["n_left"]})
-    return rows, pairs
+    return rows + taking, pairs
+
+
+def ended_early(rows):
+    """The erasure-rule records the stop rule ended less than a window after a sphere last crossed the outlet
+    plane (the crossing rule would have run them on), with the spheres that crossed in that last window; the
+    ones that arched at the opening (every crossing within FAST_ARCH_S of it) apart."""
+    out = []
+    for r in rows:
+        if r["exit_rule"] != "erasure" or r["outcome"] not in ("arched", "empty-with-residue") or r["t_crossed_s"] is None:
+            continue
+        window = r["stall_t_s"] or STUDY_STALL_S
+        if r["sim_end_s"] - r["t_crossed_s"] < window - 1e-9:
+            out.append({"case": r["case"], "design": r["design"], "cstarK": r["cstarK"], "outcome": r["outcome"],
+                        "sim_end_s": r["sim_end_s"], "since_crossing_s": round(r["sim_end_s"] - r["t_crossed_s"], 4),
+                        "crossed_in_window": r["crossed_in_window"], "n_left": r["n_left"],
+                        "at_opening": r["t_crossed_s"] <= FAST_ARCH_S})
+    return out
 
 
 def record_row(rec, folder, dry):
@@ -128,9 +157,14 @@ def record_row(rec, folder, dry):
            "slow_fraction": slow["fraction"], "stalls": records.stalls(rec.t, rec.n), "cpu_s": meta.get("cpu_s"),
            "n_left": meta.get("n_left"),
            "stall_t_s": ((meta.get("inputs") or {}).get("record") or {}).get("stall_t_s"),
+           "exit_rule": "crossing" if "t_last_crossed_s" in meta else "erasure",
+           "t_crossed_s": records.last_crossing(rec.t, rec.n),
            "discharge_cpu_s": (meta["cpu_s"] - meta["fill_cpu_s"]) if meta.get("cpu_s") and meta.get("fill_cpu_s")
            is not None else None}
     row["cstarK"] = round(row["cstar"] * row["K"], 6)
+    window = row["stall_t_s"] or STUDY_STALL_S
+    n = np.asarray(rec.n, float)
+    row["crossed_in_window"] = int(n[np.asarray(rec.t) >= rec.t[-1] - window - 1e-9][0] - n[-1]) if len(n) else 0
     row["irregular_seed"] = irregular_seed(row)
     row["fast_outcome"] = (rec.blocked and row["arrest_s"] <= FAST_ARCH_S) or (
         td is not None and row["T_d_over_dry"] is not None and row["T_d_over_dry"] <= FAST_EMPTY)
@@ -468,6 +502,7 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
             letter = d[-1] if d.startswith("dry") else d[0]
             if letter in dry and dry[letter]["n"]:
                 rows.append(record_row(r, folder, dry[letter]))
+    early = ended_early(rows)
     rows, stop_rule = stop_rule_pairs(rows)
     cells = cell_table(rows)
     verdicts = [verdict(cells, name, pairs) for name, pairs in HYPOTHESES.items()]
@@ -513,6 +548,7 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
                 "long_t_max_s": LONG_T_MAX, "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY},
             "dry_reference": dry, "records": rows, "cells": cells, "bands": {d: band(cells, d) for d in DESIGNS},
             "verdicts": verdicts, "vibration_comparison": vibration_comparison(cells), "physical_row": phys, "cost": cost, "stop_rule": stop_rule,
+            "ended_early": early,
             "refused": refused}
 
 
@@ -643,15 +679,29 @@ def report(summary):
                        f"{_f(r['arrest_s'])} | {_f(r['startup_over_dry'])} | {_f(r['steady_over_dry'])} | "
                        f"{_f(r['slow_fraction'])} | {r['stalls']['n']} | {_f(r['cpu_s'], '{:.0f}')} |")
     out += alpha_report(summary.get("alpha"))
-    out += ["", "## Stop rule: arched cases rerun with a longer stall window\n",
+    out += ["", "## Stop rule: arched cases rerun with a longer stall window or the outlet-crossing exit rule\n",
             "Spheres left: the rerun's against its twin's; fewer in the rerun means the flow restarted after the "
-            "1 s window had ended it.\n",
-            "| rerun | stall window (s) | outcome | simulated (s) | twin (1 s window) | twin's outcome | spheres left "
-            "(rerun / twin) | restarted |", "|---|---|---|---|---|---|---|---|"]
-    out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['outcome']} | {x['sim_end_s']:.2f} | {x['twin'] or '-'} | "
+            "twin's stop rule had ended it. Exit rule: when a sphere has left the silo for the stop rule's clock: "
+            "erasure (6 cm under the outlet; the records made before the crossing rule) or crossing (the count "
+            "above the outlet plane falls to a new low: a sphere held under the outlet on a bridge has left). A "
+            "crossing rerun with the study's 1 s window takes its twin's place in the cells.\n",
+            "| rerun | stall window (s) | exit rule | outcome | T_d / dry | simulated (s) | twin | twin's outcome "
+            "| spheres left (rerun / twin) | restarted |", "|---|---|---|---|---|---|---|---|---|---|"]
+    out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['exit_rule']} | {x['outcome']} | {_f(x.get('T_d_over_dry'))} | "
+            f"{x['sim_end_s']:.2f} | {x['twin'] or '-'} | "
             f"{x['twin_outcome'] or '-'} | {_f(x.get('n_left'), '{:.0f}')} / {_f(x.get('twin_n_left'), '{:.0f}')} | "
             f"{'-' if x.get('restarted') is None else ('yes' if x['restarted'] else 'no')} |"
-            for x in summary["stop_rule"]] or ["| (none yet) | | | | | | | |"]
+            for x in summary["stop_rule"]] or ["| (none yet) | | | | | | | | | |"]
+    early = summary.get("ended_early") or []
+    late = [x for x in early if not x["at_opening"]]
+    out += ["", f"Erasure-rule records the stop rule ended less than a window after a sphere last crossed the "
+            f"outlet plane: {len(early)}, of which {len(early) - len(late)} arched at the opening (every crossing "
+            f"within {FAST_ARCH_S:g} s of it: the crossing rule only runs them a little longer) and {len(late)} "
+            "stopped after a flow, so that their T_d is a lower bound and an arch among them may be a pause:\n",
+            "| record | outcome | stopped at (s) | since the last crossing (s) | crossed in the last window | "
+            "spheres left in the silo |", "|---|---|---|---|---|---|"]
+    out += [f"| {x['case']} | {x['outcome']} | {x['sim_end_s']:.2f} | {x['since_crossing_s']:.2f} | "
+            f"{x['crossed_in_window']} | {_f(x['n_left'], '{:.0f}')} |" for x in late] or ["| (none) | | | | | |"]
     out += ["", "## Cost per case\n", "| design | cases | CPU per case (s), median [min, max] | "
             "discharge CPU per simulated s |", "|---|---|---|---|"]
     for d, c in summary["cost"].items():

@@ -75,6 +75,16 @@ def stalls(t, n, min_s=STALL_MIN_S):
             "longest_s": max(durations, default=0.0), "startup_s": round(float(times[0] - t[0]), 4)}
 
 
+def last_crossing(t, n):
+    """When the last sphere left the silo (s): the first sample at which n_in_silo(t) reached its lowest
+    value (silo.LeavingClock's t_crossed_s, also for records made before it was recorded); None when no
+    sphere ever left."""
+    t, n = np.asarray(t, float), np.asarray(n, float)
+    if len(n) == 0 or n.min() >= n[0]:
+        return None
+    return float(t[np.flatnonzero(n == n.min())[0]])
+
+
 SLOW_WINDOW_S = 0.05    # slow_fraction: discharge rates over windows of this length ...
 SLOW_RATE = 0.25        # ... below this fraction of the dry mean rate count as slow
 

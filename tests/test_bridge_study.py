@@ -265,10 +265,52 @@ def test_steady_rate_of_a_record_with_a_wall_residue_is_over_the_mass_that_left(
 def test_stop_rule_reruns_are_set_beside_their_twins_and_a_restart_is_seen():
     """A 5 s rerun leaves the study's rows and is paired with its 1 s twin (same design, c* K, Gamma, seed);
     fewer spheres left than the twin reads as a restart, as many as no restart; a rerun without a twin has none."""
-    def r(seed, stall, n_left, design="SD"):
-        return {"case": f"{design}-s{seed}-{stall}", "design": design, "cstarK": 11.25, "vib_gamma": 0.0,
-                "seed": seed, "stall_t_s": stall, "outcome": "arched", "sim_end_s": 1.0 + stall, "n_left": n_left}
-    rows, pairs = bs.stop_rule_pairs([r(3, 1.0, 2882), r(5, 1.0, 2785), r(3, 5.0, 2882), r(5, 5.0, 2700),
-                                                r(7, 5.0, 100)])
+    rows, pairs = bs.stop_rule_pairs([stop_row(3, 1.0, 2882), stop_row(5, 1.0, 2785), stop_row(3, 5.0, 2882),
+                                      stop_row(5, 5.0, 2700), stop_row(7, 5.0, 100)])
     assert [x["case"] for x in rows] == ["SD-s3-1.0", "SD-s5-1.0"]
     assert [(x["twin"], x["restarted"]) for x in pairs] == [("SD-s3-1.0", False), ("SD-s5-1.0", True), (None, None)]
+
+
+def stop_row(seed, stall, n_left, design="SD", rule="erasure", outcome="arched", tag=""):
+    """A study row as record_row makes it, with only what the stop-rule pairing reads."""
+    return {"case": f"{design}-s{seed}-{stall}{tag}", "design": design, "cstarK": 11.25, "vib_gamma": 0.0,
+            "seed": seed, "stall_t_s": stall, "outcome": outcome, "sim_end_s": 1.0 + stall, "n_left": n_left,
+            "exit_rule": rule, "T_d_over_dry": None, "t_max_s": 40.0}
+
+
+def test_a_crossing_rule_rerun_takes_its_erasure_twins_place_in_the_cells():
+    """The same seed rerun under the outlet-crossing exit rule replaces the older record in the study's rows and
+    is shown beside it; a crossing-rule record with no older twin is an ordinary study row."""
+    old, new = stop_row(3, 1.0, 359), stop_row(3, 1.0, 120, rule="crossing", outcome="empty-with-residue", tag="-x")
+    fresh = stop_row(4, 1.0, 0, rule="crossing", outcome="empty")
+    rows, pairs = bs.stop_rule_pairs([old, stop_row(5, 1.0, 300), new, fresh])
+    assert sorted(x["case"] for x in rows) == ["SD-s3-1.0-x", "SD-s4-1.0", "SD-s5-1.0"]
+    assert [(x["case"], x["twin"], x["exit_rule"], x["restarted"]) for x in pairs] == [
+        ("SD-s3-1.0-x", "SD-s3-1.0", "crossing", True)]
+    # capped at 15 s and still flowing there: shown beside its twin, which keeps its place
+    capped = new | {"outcome": records.CENSORED, "t_max_s": 15.0}
+    rows, pairs = bs.stop_rule_pairs([old, capped])
+    assert [x["case"] for x in rows] == ["SD-s3-1.0"] and [x["twin"] for x in pairs] == ["SD-s3-1.0"]
+    # capped at 15 s but ended by the stop rule before it: the same record a 40 s cap makes, so it replaces
+    rows, _ = bs.stop_rule_pairs([old, new | {"t_max_s": 15.0}])
+    assert [x["case"] for x in rows] == ["SD-s3-1.0-x"]
+
+
+def test_records_stopped_within_a_window_of_their_last_outlet_crossing_are_listed(tmp_path):
+    """From record.csv alone: a record whose count above the outlet still fell 0.1 s before the stop rule ended
+    it is listed as stopped after a flow; one whose spheres all crossed at the opening, as an arch at the opening;
+    one a whole window after its last crossing, not at all."""
+    def row(t_crossed, end, outcome="arched"):
+        return stop_row(1, 1.0, 300, outcome=outcome) | {"t_crossed_s": t_crossed, "sim_end_s": end,
+                                                         "crossed_in_window": 2}
+    rows = [row(6.0, 6.1, "empty-with-residue") | {"case": "flow"}, row(0.04, 1.0) | {"case": "opening"},
+            row(3.0, 4.0) | {"case": "waited"}, row(None, 1.0) | {"case": "none-left"}]
+    early = bs.ended_early(rows)
+    assert [(x["case"], x["at_opening"], x["since_crossing_s"]) for x in early] == [
+        ("flow", False, pytest.approx(0.1)), ("opening", True, pytest.approx(0.96))]
+
+
+def test_the_last_outlet_crossing_is_the_first_sample_at_the_lowest_count():
+    t = np.arange(8) * 0.01
+    assert records.last_crossing(t, [10, 10, 9, 10, 9, 8, 9, 8]) == pytest.approx(0.05)   # flickers count once
+    assert records.last_crossing(t, [10] * 8) is None

@@ -84,3 +84,33 @@ def test_snapshots_frames_profile_and_reproducible_file(tmp_path):
     assert p1.read_bytes() == p2.read_bytes()                   # fixed zip dates: same arrays, same bytes
     back = np.load(p1)
     assert np.array_equal(back["frame0"], a["frame0"]) and str(back["hopper"]) == "pyramid"
+
+
+def clock_after(frames, n0):
+    """A LeavingClock fed (t, n_in, erased) frames."""
+    clock = silo.LeavingClock(n0)
+    for t, n_in, erased in frames:
+        clock.update(t, n_in, erased)
+    return clock
+
+
+def test_a_sphere_held_under_the_outlet_has_left_when_it_crossed_the_plane():
+    # it crosses z = 0 at 0.3 s and hangs there on a bridge: never erased, still the silo's last exit
+    clock = clock_after([(0.1, 100, 0), (0.2, 100, 0), (0.3, 99, 0), (0.4, 99, 0), (2.0, 99, 0)], 100)
+    assert clock.t_crossed_s == 0.3 and clock.t_erased_s == 0.0 and clock.t_last_s == 0.3
+
+
+def test_a_sphere_flickering_across_the_outlet_plane_leaves_once():
+    clock = clock_after([(0.1, 99, 0), (0.2, 100, 0), (0.3, 99, 0), (0.4, 100, 0), (0.5, 99, 0)], 100)
+    assert clock.t_last_s == 0.1
+
+
+def test_a_trickle_restarting_after_a_pause_moves_the_clock():
+    # the VW K14-c0.75-s3 rerun: 358 spheres still from 6.16 s, then 357 at 10.01 s, 325 at 10.51 s, none erased
+    frames = [(6.16, 358, 0), (8.0, 358, 0), (10.01, 357, 0), (10.3, 352, 0), (10.51, 325, 0)]
+    assert clock_after(frames, 359).t_last_s == 10.51
+
+
+def test_an_erasure_after_the_last_crossing_is_the_last_exit():
+    clock = clock_after([(0.1, 50, 0), (0.25, 50, 3)], 60)
+    assert clock.t_crossed_s == 0.1 and clock.t_last_s == 0.25

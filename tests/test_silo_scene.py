@@ -110,7 +110,7 @@ def test_small_scene_writes_a_valid_record(small_case):
     assert rec["n_in_silo"][0] == 250 and rec["n_in_silo"][-1] == 0
     assert np.all(np.diff(rec["n_in_silo"]) <= 0) and np.all(np.diff(rec["mass_in_silo_kg"]) <= 1e-12)
     assert rec["mass_in_silo_kg"][0] == pytest.approx(meta["mass_total_kg"], rel=1e-5)
-    assert meta["T_d_s"] == pytest.approx(rec["t_s"][-1])
+    assert meta["T_d_s"] == pytest.approx(rec["t_s"][-1]) == pytest.approx(meta["t_last_crossed_s"])
     # h_bed: the first sample; 250 spheres (~0.06 kg at rho_b ~ 740) fill ~4 cm of the hopper
     assert rec["h_m"][0] == pytest.approx(meta["h_bed_m"], abs=2e-3)
     assert 0.02 < meta["h_bed_m"] < 0.08
@@ -193,6 +193,9 @@ def test_strong_bridges_block_a_narrow_outlet(run_yade, tmp_path):
     rec = read_record(tmp_path)
     assert meta["blocked"] is True and meta["T_d_s"] is None and meta["outcome"] == "arched"
     assert meta["sim_end_s"] < 1.0                      # stopped by the 0.3 s stall test, not by t_max
+    # ... a whole window after the last sphere crossed the outlet plane (held under it or erased)
+    assert meta["sim_end_s"] - meta["t_last_crossed_s"] >= 0.3 - 1e-9
+    assert meta["t_last_crossed_s"] == rec["t_s"][np.flatnonzero(rec["n_in_silo"] == rec["n_in_silo"].min())[0]]
     assert rec["n_in_silo"][-1] > 0.5 * 250
     assert meta["inputs"]["capillary"]["calibration"]["bridge_force_factor"] == 3000
     assert meta["inputs"]["friction"]["mu_st"] == pytest.approx(0.81)

@@ -67,8 +67,8 @@ OPTIONS = (
     ("dt", float, params.DT, "time step, s"),
     ("hopper", str, params.HOPPER_DEFAULT, "pyramid (4 inclined walls) or wedge (2); quote it in a table"),
     ("t_max", float, params.T_MAX, "cap on simulated discharge time, s"),
-    ("stall_t", float, params.STALL_T, "stop rule: no sphere has left for this long (s) and the rms speed "
-                                       "is below V_DEAD: arched, or empty with a wall residue"),
+    ("stall_t", float, params.STALL_T, "stop rule: no sphere has left the silo (crossed the outlet plane) "
+                                       "for this long (s) and the rms speed is below V_DEAD: arched, or empty with a wall residue"),
     ("threads", int, 1, "OpenMP threads of the engines (<= yade -j)"),
     ("law", str, None, "contact law: scholtes (constant-suction bridges), viscel-cap (constant-volume "
                        "bridges, Willett), hertz (c* = 0 only), viscel (Weigert) or hertz-adhesion; "
@@ -1026,6 +1026,29 @@ def progress_line(t, t_max, rows, mass_total, wall):
             f"h {rows[-1][1]:.4f} m, {rate:.3f} sim-s per wall-s, {eta}")
 
 
+class LeavingClock:
+    """When the last sphere left the silo (simulated s), for the stop rule and the T_d of a residue.
+
+    A sphere has left when the count of sphere centres above the outlet plane falls to a new low: one that
+    crosses z = 0 and hangs there on a bridge to the rim or to other spheres has left the silo, and one
+    that flickers back and forth across z = 0 counts once. Its erasure DELETE_BELOW under the outlet
+    (t_erased_s) comes later, or never for a sphere held under the outlet."""
+
+    def __init__(self, n_in):
+        self.n_low, self.t_crossed_s, self.t_erased_s = n_in, 0.0, 0.0
+
+    def update(self, t, n_in, erased):
+        """t: simulated time (s); n_in: sphere centres above z = 0; erased: spheres erased at this frame."""
+        if n_in < self.n_low:
+            self.n_low, self.t_crossed_s = n_in, t
+        if erased:
+            self.t_erased_s = t
+
+    @property
+    def t_last_s(self):
+        return max(self.t_crossed_s, self.t_erased_s)
+
+
 def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None):
     """Open the lock at t = 0 and discharge. Returns (rows, outcome dict, wall-stress rows);
     snapshots (a Snapshots) is given every record frame and the last one.
@@ -1043,7 +1066,7 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
         scene.run(opts.t_max)
         return [], {"T_d_s": None, "blocked": False, "outcome": "no-record", "sim_end_s": opts.t_max}, []
     rows = []
-    t, t_last_exit = 0.0, 0.0
+    t, left = 0.0, LeavingClock(len(scene.sphere_ids))
     dt_rec = params.RECORD_DT
     w0, w1 = params.WALL_STRESS_WINDOW
     sampler = WallStressSampler(scene.walls, O.time, w0, w1)
@@ -1063,17 +1086,17 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
         gone = [i for i, p in zip(ids, pos) if p[2] < -params.DELETE_BELOW]
         for i in gone:
             O.bodies.erase(i)
-        if gone:                              # "left": fallen DELETE_BELOW under the outlet
+        if gone:                              # fallen DELETE_BELOW under the outlet: erased
             scene.sphere_ids = [i for i in scene.sphere_ids if O.bodies[i] is not None]
-            t_last_exit = t                   # (a sphere flickering across z = 0 has not left)
+        left.update(t, n_in, len(gone))
         if n_in == 0:
             outcome = {"T_d_s": round(t, 6), "blocked": False, "outcome": "empty", "n_left": 0}
             break
-        if t - t_last_exit >= opts.stall_t and rms_speed(vel[inside]) < params.V_DEAD:
+        if t - left.t_last_s >= opts.stall_t and rms_speed(vel[inside]) < params.V_DEAD:
             if arched(pos, rad, opts.outlet, opts.scale):
                 outcome = {"T_d_s": None, "blocked": True, "outcome": "arched"}
             else:
-                outcome = {"T_d_s": round(t_last_exit, 6), "blocked": False, "outcome": "empty-with-residue"}
+                outcome = {"T_d_s": round(left.t_last_s, 6), "blocked": False, "outcome": "empty-with-residue"}
             outcome["n_left"] = n_in
             break
         if t >= opts.t_max - 1e-9:
@@ -1087,6 +1110,7 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
             shown = time.time()
             print(progress_line(t, opts.t_max, rows, scene.mass_total, shown - wall_t0), flush=True)
     outcome["sim_end_s"] = round(t, 6)
+    outcome["t_last_crossed_s"], outcome["t_last_erased_s"] = round(left.t_crossed_s, 6), round(left.t_erased_s, 6)
     if snapshots is not None:
         snapshots.frame("end", t, 1.0 - rows[-1][2] / scene.mass_total, pos, rad, vel)
     wall = time.time() - wall_t0
