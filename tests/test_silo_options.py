@@ -114,3 +114,18 @@ def test_a_trickle_restarting_after_a_pause_moves_the_clock():
 def test_an_erasure_after_the_last_crossing_is_the_last_exit():
     clock = clock_after([(0.1, 50, 0), (0.25, 50, 3)], 60)
     assert clock.t_crossed_s == 0.1 and clock.t_last_s == 0.25
+
+
+def test_a_record_differing_only_in_a_provenance_sentence_is_kept_not_refused(tmp_path):
+    import json
+    o = opts(tmp_path, cstar=0.5)
+    inputs = json.loads(json.dumps(silo.run_inputs(o)))
+    old = json.loads(json.dumps(inputs))
+    old["capillary"]["calibration"]["source"] = "an earlier wording of where the calibration came from"
+    (tmp_path / "case").mkdir()
+    (tmp_path / "case" / "meta.json").write_text(json.dumps({"status": "complete", "inputs": old}))
+    assert silo.prepare_out(o, inputs)["inputs"] == old                 # skipped as complete, nothing removed
+    old["t_max_s"] = inputs["t_max_s"] + 1.0                              # a value: refused, naming only it
+    (tmp_path / "case" / "meta.json").write_text(json.dumps({"status": "complete", "inputs": old}))
+    with pytest.raises(ValueError, match=r"other inputs \(t_max_s: [0-9.]+ \(record\) -> [0-9.]+ \(this run\)\)"):
+        silo.prepare_out(o, inputs)

@@ -1227,10 +1227,10 @@ def prepare_out(opts, inputs):
     """
     meta, complete = existing_case(opts.out)
     new = json.loads(json.dumps(inputs))
-    if complete and meta.get("inputs") == new and not opts.force:
-        return meta
+    if complete and case_io.same_inputs(meta.get("inputs"), new) and not opts.force:
+        return meta                                     # (a reworded provenance sentence is not an input)
     if complete and not opts.force:
-        diff = input_differences(meta.get("inputs", {}), new)
+        diff = input_differences(case_io.without_prose(meta.get("inputs", {})), case_io.without_prose(new))
         raise ValueError(f"--out {opts.out} holds a complete record made with other inputs ("
                          + "; ".join(diff[:6]) + (f"; and {len(diff) - 6} more" if len(diff) > 6 else "")
                          + "): nothing was touched; give --force to replace it, or another --out")
