@@ -137,6 +137,17 @@ def ended_early(rows):
     return out
 
 
+def _mid_flow_clause(early, slowest=None):
+    """The summary sentence's note on the records the older exit rule stopped after a flow ('' if none)."""
+    late = [x for x in early if not x["at_opening"]]
+    if not late:
+        return ""
+    among = slowest is not None and slowest["case"] in {x["case"] for x in late}
+    return (f"; {len(late)} record(s) of {', '.join(sorted({x['design'] for x in late}))}"
+            + (", the slowest among them," if among else "")
+            + " were stopped by the older exit rule while spheres still crossed the outlet, so their T_d is a lower bound")
+
+
 def record_row(rec, folder, dry):
     """The study's measures of one record (dry: its design's dry_reference)."""
     meta = rec.meta
@@ -527,7 +538,8 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
                           f"Fisher p = {x['fisher_p']:.2f})" for x in vibration_comparison(cells)
                           if [x["design"], x["cstarK"], x["vib_gamma"]] in verdicts[-1]["supported_cells"])
                 + ("" if slowest is None else f"; the slowest emptied one so far, {slowest['case'].split('/', 1)[1]}, "
-                   f"took {slowest['T_d_over_dry']:.2f} x its dry T_d") + ".")
+                   f"took {slowest['T_d_over_dry']:.2f} x its dry T_d")
+                + _mid_flow_clause(early, slowest) + ".")
     phys = physical_row(rows)
     top, paper_range = physical_extremes(phys)
     if top and paper_range:

@@ -314,3 +314,13 @@ def test_the_last_outlet_crossing_is_the_first_sample_at_the_lowest_count():
     t = np.arange(8) * 0.01
     assert records.last_crossing(t, [10, 10, 9, 10, 9, 8, 9, 8]) == pytest.approx(0.05)   # flickers count once
     assert records.last_crossing(t, [10] * 8) is None
+
+
+def test_the_summary_sentence_names_the_records_stopped_in_mid_flow():
+    early = [{"case": "bridge-model/VW-a", "design": "VW", "at_opening": False},
+             {"case": "bridge-model/SD-b", "design": "SD", "at_opening": True}]
+    assert bs._mid_flow_clause(early, {"case": "bridge-model/VW-a"}) == (
+        "; 1 record(s) of VW, the slowest among them, were stopped by the older exit rule while spheres still "
+        "crossed the outlet, so their T_d is a lower bound")
+    assert "slowest" not in bs._mid_flow_clause(early, {"case": "bridge-model/VW-c"})
+    assert bs._mid_flow_clause(early[1:]) == ""
