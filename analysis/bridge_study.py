@@ -94,9 +94,10 @@ def stop_rule_pairs(rows):
     """(the study's rows, the stop-rule reruns beside their twins). A rerun is a record with another stall window
     than STUDY_STALL_S, or one made under the outlet-crossing exit rule (silo.LeavingClock) whose twin was made
     under the older erasure rule (a sphere left only once erased 6 cm under the outlet); its twin is the study's
-    record of the same design, c* K, Gamma and seed. A crossing-rule rerun with the study's window replaces its
-    twin in the study's rows (one capped at a shorter t_max only if it ended before the cap) (the older rule could stop a flow while spheres still left the silo). A rerun whose
-    spheres left equal its twin's lost nothing to the shorter window (no sphere left after it)."""
+    record of the same design, c* K, Gamma and seed. The older rule could stop a flow while spheres still left the
+    silo, so a crossing-rule rerun with the study's window replaces its twin in the study's rows (one capped at a
+    shorter t_max only if it ended before the cap). A rerun whose spheres left equal its twin's lost nothing to
+    the shorter window (no sphere left after it)."""
     key = lambda r: (r["design"], r["cstarK"], r["vib_gamma"], r["seed"])
     longer = [r for r in rows if (r["stall_t_s"] or STUDY_STALL_S) != STUDY_STALL_S]
     rows = [r for r in rows if r not in longer]
@@ -139,11 +140,11 @@ def ended_early(rows):
 
 def _mid_flow_clause(early, slowest=None):
     """The summary sentence's note on the records the older exit rule stopped after a flow ('' if none)."""
-    late = [x for x in early if not x["at_opening"]]
+    late = [x for x in early if not x["at_opening"] and x.get("in_cells", True)]
     if not late:
         return ""
     among = slowest is not None and slowest["case"] in {x["case"] for x in late}
-    return (f"; {len(late)} record(s) of {', '.join(sorted({x['design'] for x in late}))}"
+    return (f"; {len(late)} record(s) of {', '.join(sorted({x['design'] for x in late}))} in the cells"
             + (", the slowest among them," if among else "")
             + " were stopped by the older exit rule while spheres still crossed the outlet, so their T_d is a lower bound")
 
@@ -515,6 +516,9 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
                 rows.append(record_row(r, folder, dry[letter]))
     early = ended_early(rows)
     rows, stop_rule = stop_rule_pairs(rows)
+    in_cells = {r["case"] for r in rows}
+    for x in early:                                   # replaced by a crossing-rule rerun, or a rerun itself
+        x["in_cells"] = x["case"] in in_cells
     cells = cell_table(rows)
     verdicts = [verdict(cells, name, pairs) for name, pairs in HYPOTHESES.items()]
     vib = sorted({(c["design"], c["vib_gamma"]) for c in cells.values() if c["vib_gamma"] > 0})
@@ -709,11 +713,13 @@ def report(summary):
     out += ["", f"Erasure-rule records the stop rule ended less than a window after a sphere last crossed the "
             f"outlet plane: {len(early)}, of which {len(early) - len(late)} arched at the opening (every crossing "
             f"within {FAST_ARCH_S:g} s of it: the crossing rule only runs them a little longer) and {len(late)} "
-            "stopped after a flow, so that their T_d is a lower bound and an arch among them may be a pause:\n",
+            "stopped after a flow, so that their T_d is a lower bound and an arch among them may be a pause "
+            "(in the cells: not yet replaced by a crossing-rule rerun, and made with the study's window):\n",
             "| record | outcome | stopped at (s) | since the last crossing (s) | crossed in the last window | "
-            "spheres left in the silo |", "|---|---|---|---|---|---|"]
+            "spheres left in the silo | in the cells |", "|---|---|---|---|---|---|---|"]
     out += [f"| {x['case']} | {x['outcome']} | {x['sim_end_s']:.2f} | {x['since_crossing_s']:.2f} | "
-            f"{x['crossed_in_window']} | {_f(x['n_left'], '{:.0f}')} |" for x in late] or ["| (none) | | | | | |"]
+            f"{x['crossed_in_window']} | {_f(x['n_left'], '{:.0f}')} | {'yes' if x.get('in_cells', True) else 'no'} |"
+            for x in late] or ["| (none) | | | | | | |"]
     out += ["", "## Cost per case\n", "| design | cases | CPU per case (s), median [min, max] | "
             "discharge CPU per simulated s |", "|---|---|---|---|"]
     for d, c in summary["cost"].items():

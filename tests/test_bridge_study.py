@@ -320,7 +320,8 @@ def test_the_summary_sentence_names_the_records_stopped_in_mid_flow():
     early = [{"case": "bridge-model/VW-a", "design": "VW", "at_opening": False},
              {"case": "bridge-model/SD-b", "design": "SD", "at_opening": True}]
     assert bs._mid_flow_clause(early, {"case": "bridge-model/VW-a"}) == (
-        "; 1 record(s) of VW, the slowest among them, were stopped by the older exit rule while spheres still "
+        "; 1 record(s) of VW in the cells, the slowest among them, were stopped by the older exit rule while spheres still "
         "crossed the outlet, so their T_d is a lower bound")
     assert "slowest" not in bs._mid_flow_clause(early, {"case": "bridge-model/VW-c"})
     assert bs._mid_flow_clause(early[1:]) == ""
+    assert bs._mid_flow_clause([early[0] | {"in_cells": False}]) == ""      # replaced by its crossing-rule rerun
