@@ -116,8 +116,10 @@ def stop_rule_pairs(rows):
                       "outcome": r["outcome"], "T_d_over_dry": r["T_d_over_dry"],
                       "sim_end_s": r["sim_end_s"], "n_left": r.get("n_left"), "twin": t.get("case"),
                       "twin_outcome": t.get("outcome"), "twin_n_left": t.get("n_left"),
+                      # a rerun replays its twin only from the same packing (older code made other fills)
+                      "replay": t.get("h_bed_m") is not None and r.get("h_bed_m") == t.get("h_bed_m"),
                       "restarted": None if r.get("n_left") is None or t.get("n_left") is None
-                      else r["n_left"] < t["n_left"]})
+                      or r.get("h_bed_m") != t.get("h_bed_m") else r["n_left"] < t["n_left"]})
     return rows + taking, pairs
 
 
@@ -167,7 +169,7 @@ def record_row(rec, folder, dry):
            "steady_over_dry": (su["steady_rate_kg_s"] / dry["steady_rate_kg_s"]
                                if su["steady_rate_kg_s"] and dry["steady_rate_kg_s"] else None),
            "slow_fraction": slow["fraction"], "stalls": records.stalls(rec.t, rec.n), "cpu_s": meta.get("cpu_s"),
-           "n_left": meta.get("n_left"),
+           "n_left": meta.get("n_left"), "h_bed_m": meta.get("h_bed_m"),
            "stall_t_s": ((meta.get("inputs") or {}).get("record") or {}).get("stall_t_s"),
            "exit_rule": "crossing" if "t_last_crossed_s" in meta else "erasure",
            "t_crossed_s": records.last_crossing(rec.t, rec.n),
@@ -697,7 +699,9 @@ def report(summary):
     out += alpha_report(summary.get("alpha"))
     out += ["", "## Stop rule: arched cases rerun with a longer stall window or the outlet-crossing exit rule\n",
             "Spheres left: the rerun's against its twin's; fewer in the rerun means the flow restarted after the "
-            "twin's stop rule had ended it. Exit rule: when a sphere has left the silo for the stop rule's clock: "
+            "twin's stop rule had ended it. That reading needs a replay: the same packing (h_bed), since one "
+            "thread and one seed give the same trajectory whatever the stop rule; a twin made by older scene "
+            "code from another fill is another packing, and restarted reads '-'. Exit rule: when a sphere has left the silo for the stop rule's clock: "
             "erasure (6 cm under the outlet; the records made before the crossing rule) or crossing (the count "
             "above the outlet plane falls to a new low: a sphere held under the outlet on a bridge has left). A "
             "crossing rerun with the study's 1 s window takes its twin's place in the cells.\n",
@@ -706,7 +710,7 @@ def report(summary):
     out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['exit_rule']} | {x['outcome']} | {_f(x.get('T_d_over_dry'))} | "
             f"{x['sim_end_s']:.2f} | {x['twin'] or '-'} | "
             f"{x['twin_outcome'] or '-'} | {_f(x.get('n_left'), '{:.0f}')} / {_f(x.get('twin_n_left'), '{:.0f}')} | "
-            f"{'-' if x.get('restarted') is None else ('yes' if x['restarted'] else 'no')} |"
+            f"{('-' if x.get('replay', True) else '- (another packing)') if x.get('restarted') is None else ('yes' if x['restarted'] else 'no')} |"
             for x in summary["stop_rule"]] or ["| (none yet) | | | | | | | | | |"]
     early = summary.get("ended_early") or []
     late = [x for x in early if not x["at_opening"]]

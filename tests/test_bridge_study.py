@@ -275,7 +275,7 @@ def stop_row(seed, stall, n_left, design="SD", rule="erasure", outcome="arched",
     """A study row as record_row makes it, with only what the stop-rule pairing reads."""
     return {"case": f"{design}-s{seed}-{stall}{tag}", "design": design, "cstarK": 11.25, "vib_gamma": 0.0,
             "seed": seed, "stall_t_s": stall, "outcome": outcome, "sim_end_s": 1.0 + stall, "n_left": n_left,
-            "exit_rule": rule, "T_d_over_dry": None, "t_max_s": 40.0}
+            "exit_rule": rule, "T_d_over_dry": None, "t_max_s": 40.0, "h_bed_m": 0.2062}
 
 
 def test_a_crossing_rule_rerun_takes_its_erasure_twins_place_in_the_cells():
@@ -287,6 +287,9 @@ def test_a_crossing_rule_rerun_takes_its_erasure_twins_place_in_the_cells():
     assert sorted(x["case"] for x in rows) == ["SD-s3-1.0-x", "SD-s4-1.0", "SD-s5-1.0"]
     assert [(x["case"], x["twin"], x["exit_rule"], x["restarted"]) for x in pairs] == [
         ("SD-s3-1.0-x", "SD-s3-1.0", "crossing", True)]
+    # from another packing (a twin made from an older fill): no replay, so no restart can be read
+    rows, pairs = bs.stop_rule_pairs([old, new | {"h_bed_m": 0.2073}])
+    assert [(x["replay"], x["restarted"]) for x in pairs] == [(False, None)]
     # capped at 15 s and still flowing there: shown beside its twin, which keeps its place
     capped = new | {"outcome": records.CENSORED, "t_max_s": 15.0}
     rows, pairs = bs.stop_rule_pairs([old, capped])
