@@ -106,8 +106,8 @@ def stop_rule_pairs(rows):
     # a rerun capped shorter than its twin replaces it only if it ended before its cap (t_max only caps a run)
     taking = [r for r in crossing if r["outcome"] != records.CENSORED
               or (r["t_max_s"] or 0) >= (erasure[key(r)]["t_max_s"] or 0)]
-    rows = [r for r in rows if r not in crossing and not (r["exit_rule"] == "erasure" and
-                                                           key(r) in {key(x) for x in taking})]
+    replaced = {key(x) for x in taking}
+    rows = [r for r in rows if r not in crossing and not (r["exit_rule"] == "erasure" and key(r) in replaced)]
     twins = {key(r): r for r in rows} | {key(r): erasure[key(r)] for r in crossing}
     pairs = []
     for r in longer + crossing:
