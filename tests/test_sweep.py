@@ -163,3 +163,27 @@ def test_status_summary_counts_states_and_prices_what_is_left():
                     "(and 1.0 CPU-h to rerun the 2 kept as they are with --force)")
     assert sweep.status_summary(collections.Counter({"stale": 1}), [360.0]) == (
         "1 cases: 1 stale; nothing left to run (and 0.1 CPU-h to rerun the 1 kept as they are with --force)")
+
+
+def test_status_prices_a_case_left_at_its_cells_recorded_cpu(tmp_path):
+    """A case not yet run costs what its cell's records cost (an arching cell is cheap, an emptying one not),
+    not the median over the whole table; a case whose cell has no record falls back to that median."""
+    import collections
+    for desc, cpu in (("VW-K6-c0.75-s1", 3600.0), ("VD-K40-c0.75-s1", 360.0), ("VD-K40-c0.75-s2", 720.0),
+                      ("VD-K40-c0.75-s3", 1080.0)):
+        (tmp_path / desc).mkdir()
+        (tmp_path / desc / "meta.json").write_text(json.dumps({"status": "complete", "cpu_s": cpu}))
+    (tmp_path / ".tmp-x-VW-K6-c0.75-s9-1").mkdir()            # a temp folder is no record
+    (tmp_path / ".tmp-x-VW-K6-c0.75-s9-1" / "meta.json").write_text(json.dumps({"status": "complete", "cpu_s": 1}))
+    assert sweep.cell_of("VW-K6-c0.75-s12") == "VW-K6-c0.75" and sweep.cell_of("VW-K14-c0.75-s3-x") == "VW-K14-c0.75-s3-x"
+    priced = sweep.cell_cpu(tmp_path)
+    assert priced == {"VW-K6-c0.75": 3600.0, "VD-K40-c0.75": 720.0}
+    states = collections.Counter({"complete": 2, "missing": 3})
+    left = [priced.get(sweep.cell_of(d)) for d in ("VW-K6-c0.75-s2", "VD-K40-c0.75-s4", "SW-K2-c0.75-s2")]
+    line = sweep.status_summary(states, [360.0, 1800.0], left)
+    # 3600 + 720 + the median 1800 = 6120 s
+    assert line == ("5 cases: 2 complete, 3 missing; about 1.7 CPU-h left (2 of 3 cases priced at their cell's "
+                    "recorded CPU, the others at the median case's 30 min)")
+    # every case left priced by its cell: no complete case of the table is needed
+    line = sweep.status_summary(collections.Counter({"missing": 1}), [], [3600.0])
+    assert line == "1 cases: 1 missing; about 1.0 CPU-h left (1 of 1 cases priced at their cell's recorded CPU)"

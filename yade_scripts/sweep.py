@@ -29,6 +29,7 @@ import json
 import logging
 import os
 import queue
+import re
 import shlex
 import shutil
 import signal
@@ -675,30 +676,58 @@ def check_out(out, given):
         raise EnvironmentProblem(f"--out {given}: cannot write there ({err.strerror}): give a writable --out")
 
 
-def status_summary(states, costs):
+def status_summary(states, costs, cell_costs=None):
     """One line: the cases per state and the CPU left (CPU-h) at the median CPU (s) of the recorded `costs`.
-    Stale and other-inputs records are kept by a campaign's runs (--accept-stale): priced apart, as the
-    CPU a rerun of them with --force would take."""
+    `cell_costs`, when given, holds for each case left to run the median CPU (s) of the complete records of
+    its cell (cell_cpu), or None: a case with one is priced at it, the others at the median. Stale and
+    other-inputs records are kept by a campaign's runs (--accept-stale): priced apart, as the CPU a rerun
+    of them with --force would take."""
     kept = sum(states.get(s, 0) for s in ("stale", "other-inputs"))
     left = sum(n for state, n in states.items() if state != "complete") - kept
     line = f"{sum(states.values())} cases: " + ", ".join(f"{n} {state}" for state, n in sorted(states.items()))
     if not left and not kept:
         return line
-    if not costs:
+    median = sorted(costs)[len(costs) // 2] if costs else None
+    cells = [c for c in (cell_costs or ()) if c]
+    if median is None and not (left and len(cells) == left and not kept):
         return line + "; CPU left unknown until a case is complete"
-    median = sorted(costs)[len(costs) // 2]
-    line += (f"; about {left * median / 3600:.1f} CPU-h left at the median case's {median / 60:.0f} min of CPU"
-             if left else "; nothing left to run")
+    if not left:
+        line += "; nothing left to run"
+    elif cells:
+        cpu = sum(cells) + (left - len(cells)) * (median or 0.0)
+        line += (f"; about {cpu / 3600:.1f} CPU-h left ({len(cells)} of {left} cases priced at their cell's "
+                 f"recorded CPU" + (f", the others at the median case's {median / 60:.0f} min)" if len(cells) < left
+                                    else ")"))
+    else:
+        line += f"; about {left * median / 3600:.1f} CPU-h left at the median case's {median / 60:.0f} min of CPU"
     if kept:
         line += f" (and {kept * median / 3600:.1f} CPU-h to rerun the {kept} kept as they are with --force)"
     return line
+
+
+def cell_of(desc):
+    """The cell of a case: its description less a trailing seed suffix -s<N> ('VW-K6-c0.75-s2' -> 'VW-K6-c0.75')."""
+    return re.sub(r"-s\d+$", "", desc)
+
+
+def cell_cpu(out):
+    """{cell: median CPU (s)} over the complete records in the records folder `out` (cell_of their folder
+    name); the price of a case not yet run, since a cell's cost depends on its outcome (arch or empty)."""
+    by_cell = collections.defaultdict(list)
+    for meta_file in Path(out).glob("*/meta.json"):
+        if meta_file.parent.name.startswith(".") or not is_complete(meta_file.parent):
+            continue
+        cpu = json.loads(meta_file.read_text()).get("cpu_s")
+        if cpu:
+            by_cell[cell_of(meta_file.parent.name)].append(cpu)
+    return {cell: sorted(c)[len(c) // 2] for cell, c in by_cell.items()}
 
 
 def cmd_status(args):
     """The `status` command: one line per case (complete, incomplete, missing, failed, in progress)."""
     out = Path(args.out).resolve()
     scene = scene_sha256()
-    states, costs = collections.Counter(), []
+    states, costs, cell_costs, priced = collections.Counter(), [], [], cell_cpu(out)
     for _, desc, _, inputs in load(args.table):
         state = case_state(out / desc, inputs, scene)
         extra = ""
@@ -719,11 +748,13 @@ def cmd_status(args):
             extra = f"see logs/{desc}.log"
         print(f"{desc:24s} {state:12s} {extra}")
         states[state] += 1
+        if state not in ("complete", "stale", "other-inputs"):
+            cell_costs.append(priced.get(cell_of(desc)))
     for aside in sorted(out.glob(".*-*")):
         holders = [h for h in map(case_io.lock_holder, aside.glob("*/")) if h]
         print(f"{'(' + aside.name + ')':24s} " + (f"being written by a running case (pid {holders[0]})"
                                                    if holders else "left by an interrupted sweep"))
-    print(status_summary(states, [c for c in costs if c]))      # last: the line `make status` shows
+    print(status_summary(states, [c for c in costs if c], cell_costs))      # last: the line `make status` shows
     return 0
 
 
