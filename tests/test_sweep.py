@@ -187,3 +187,16 @@ def test_status_prices_a_case_left_at_its_cells_recorded_cpu(tmp_path):
     # every case left priced by its cell: no complete case of the table is needed
     line = sweep.status_summary(collections.Counter({"missing": 1}), [], [3600.0])
     assert line == "1 cases: 1 missing; about 1.0 CPU-h left (1 of 1 cases priced at their cell's recorded CPU)"
+
+
+def test_progress_eta_prices_cases_at_their_cells_records_before_any_case_ends():
+    """The runner's ETA is known from the start when the cells have records, and after that counts each
+    case at its own cell's cost; with no record and no case ended it is '?'."""
+    import io
+    stream = io.StringIO()
+    prog = sweep.Progress(["a-s2", "a-s3", "b-s2"], lambda: 2, {"a-s2": 3600.0, "a-s3": 3600.0}, stream=stream)
+    assert prog.eta() == "1:30:00"                       # b-s2 at the median prior: 3 x 3600 s on 2 workers
+    prog.finished({"case": "b-s2", "status": "complete", "wall_s": 600.0, "host": "h"})
+    assert prog.eta() == "1:00:00"                       # the two a-cases left, 3600 s each, on 2 workers
+    assert "done 1/3" in stream.getvalue()
+    assert sweep.Progress(["c-s1"], lambda: 2, stream=stream).eta() == "?"

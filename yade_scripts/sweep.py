@@ -268,22 +268,36 @@ def hms(seconds):
 
 
 class Progress:
-    """Counts of done/running/failed cases and an ETA; prints one line per change."""
+    """Counts of done/running/failed cases and an ETA; prints one line per change.
 
-    def __init__(self, total, workers, stream=sys.stdout):
-        self.total, self.workers, self.stream = total, workers, stream
+    The ETA prices each case not yet finished at `prior[case]` (s: the recorded CPU of its cell, cell_cpu,
+    which on a single-threaded worker with a core of its own is its wall time), else at the mean wall time
+    of this run's complete cases, else at the median prior; "?" while a case has no price."""
+
+    def __init__(self, cases, workers, prior=None, stream=sys.stdout):
+        self.cases, self.workers, self.prior, self.stream = list(cases), workers, dict(prior or {}), stream
+        self.total = len(self.cases)
         self.t0 = time.time()
         self.running, self.walls, self.failed, self.done, self.over = {}, [], [], 0, set()
         self.hosts = {}
 
+    def expected(self, desc):
+        """The expected wall time (s) of case `desc`, or None."""
+        if desc in self.prior:
+            return self.prior[desc]
+        if self.walls:
+            return sum(self.walls) / len(self.walls)
+        known = sorted(self.prior.values())
+        return known[len(known) // 2] if known else None
+
     def eta(self):
-        if not self.walls:
-            return "?"
-        mean = sum(self.walls) / len(self.walls)
         now = time.time()
-        queued = self.total - self.done - len(self.failed) - len(self.running)
-        work = queued * mean + sum(max(mean - (now - t), 0.0) for t in self.running.values())
-        return hms(work / max(1, min(self.workers(), self.total - self.done - len(self.failed))))
+        work = [self.expected(d) for d in self.cases if d not in self.running and d not in self.over]
+        work += [None if self.expected(d) is None else max(self.expected(d) - (now - t), 0.0)
+                 for d, t in self.running.items()]
+        if None in work:
+            return "?"
+        return hms(sum(work) / max(1, min(self.workers(), self.total - self.done - len(self.failed))))
 
     def line(self, what):
         print(f"[sweep +{hms(time.time() - self.t0)}] {what} | done {self.done}/{self.total}, running "
@@ -544,7 +558,9 @@ def drive(client, todo, cfg, args):
     from distributed import as_completed
     out, results, events = Path(cfg["out"]), [], queue.Queue()
     client.subscribe_topic(cfg["topic"], events.put)
-    prog = Progress(len(todo), lambda: sum(client.nthreads().values()))
+    priced = cell_cpu(out)
+    prog = Progress([desc for desc, _ in todo], lambda: sum(client.nthreads().values()),
+                    {desc: priced[cell_of(desc)] for desc, _ in todo if cell_of(desc) in priced})
     futures = {client.submit(run_case, desc, argv, cfg, key=f"silo-case-{cfg['sweep']}-{desc}", pure=False,
                              retries=args.retries): desc for desc, argv in todo}
     ac, left, last = as_completed(futures), len(futures), time.time()
