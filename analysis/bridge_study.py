@@ -12,7 +12,8 @@ measured against its own dry control (SD, SW: Hertz-Mindlin at c* = 0 in results
 viscel-cap at c* = 0 in results/bridge-model), so a change of contact law is not read as a bridge effect.
 
 Per record: outcome, T_d against the dry T_d, the start-up delay (time to 10 % of the mass) and the
-steady rate (10-90 % of the mass) against dry, the slow fraction (records.slow_fraction: 0.05 s windows
+steady rate (10-90 % of the mass) against dry, t90 (the time to 90 % of the mass that left) against
+dry, which tells a slow body from a tail of late spheres, the slow fraction (records.slow_fraction: 0.05 s windows
 below 25 % of the dry rate, restart required), the stalls, the arrest time of an arched record, CPU.
 Per cell (design, c* K, vibration Gamma): outcome counts, P(arch) with its Clopper-Pearson interval,
 and whether the cell shows the irregular regime. Alpha (fracosc.fit, analysis.observables) of every
@@ -82,12 +83,25 @@ def read_folder(folder, want=None):
 
 
 def dry_reference(recs):
-    """Dry T_d, start-up time and steady rate of a design family's dry controls (medians)."""
-    rows = [records.startup_and_steady(r.t, r.mass) | {"T_d": r.meta.get("T_d_s")} for r in recs]
+    """Dry T_d, start-up time, steady rate and time to 90 % of the mass (t90) of a design family's dry
+    controls (medians)."""
+    rows = [records.startup_and_steady(r.t, r.mass) | {"T_d": r.meta.get("T_d_s"), "t90_s": records.startup_and_steady(
+        r.t, r.mass, first=0.9, last=1.0)["t_first_s"]} for r in recs]        # dry controls empty: 90 % of the bed
     med = lambda k: spread([x[k] for x in rows])["median"]
     td = spread([x["T_d"] for x in rows])
     return {"n": len(rows), "T_d_s": td["median"], "T_d_min_s": td["min"], "T_d_max_s": td["max"],
-            "t10_s": med("t_first_s"), "steady_rate_kg_s": med("steady_rate_kg_s"), "cases": [r.case for r in recs]}
+            "t10_s": med("t_first_s"), "steady_rate_kg_s": med("steady_rate_kg_s"), "t90_s": med("t90_s"),
+            "cases": [r.case for r in recs]}
+
+
+def t90(rec):
+    """Time (s) until 90 % of the mass that left the silo had left (of the initial mass when it emptied):
+    how long the body of a discharge took, apart from a tail of late spheres. None for an arch or a
+    record still flowing at its end."""
+    if not rec.emptied:
+        return None
+    return records.startup_and_steady(rec.t, rec.mass, first=0.9 * (rec.discharged_fraction if rec.residue else 1.0),
+                                      last=1.0)["t_first_s"]
 
 
 def stop_rule_pairs(rows):
@@ -168,6 +182,7 @@ def record_row(rec, folder, dry):
            "startup_over_dry": su["t_first_s"] / dry["t10_s"] if su["t_first_s"] and dry["t10_s"] else None,
            "steady_over_dry": (su["steady_rate_kg_s"] / dry["steady_rate_kg_s"]
                                if su["steady_rate_kg_s"] and dry["steady_rate_kg_s"] else None),
+           "t90_over_dry": t90(rec) / dry["t90_s"] if t90(rec) and dry.get("t90_s") else None,
            "slow_fraction": slow["fraction"], "stalls": records.stalls(rec.t, rec.n), "cpu_s": meta.get("cpu_s"),
            "n_left": meta.get("n_left"), "h_bed_m": meta.get("h_bed_m"),
            "stall_t_s": ((meta.get("inputs") or {}).get("record") or {}).get("stall_t_s"),
@@ -213,10 +228,12 @@ def cell_table(rows):
                     "n": n, "outcomes": {o: sum(1 for r in rs if r["outcome"] == o) for o in sorted({r["outcome"] for r in rs})},
                     "p_arch": p, "p_arch_lo": lo, "p_arch_hi": hi,
                     "T_d_over_dry": spread([r["T_d_over_dry"] for r in rs]),
+                    "t90_over_dry": spread([r.get("t90_over_dry") for r in rs]),
                     "slow_fraction": spread([r["slow_fraction"] for r in rs]),
                     "n_irregular_seeds": n_irr, "judged": n >= MIN_SEEDS,
                     "irregular_T_d_over_dry": spread([r["T_d_over_dry"] for r in rs if r["irregular_seed"]]),
                     "irregular_slow_fraction": spread([r["slow_fraction"] for r in rs if r["irregular_seed"]]),
+                    "irregular_t90_over_dry": spread([r.get("t90_over_dry") for r in rs if r["irregular_seed"]]),
                     "irregular": n >= MIN_SEEDS and n_irr >= MIN_IRREGULAR,
                     "all_fast": all(r["fast_outcome"] for r in rs),
                     "n_not_fast": sum(not r["fast_outcome"] for r in rs),
@@ -239,10 +256,12 @@ def band(cells, design, gamma=0.0):
 def support_line(c, m):
     """How strong a supporting cell is: its irregular seeds, their T_d / dry and slow fractions, against
     the matched cell m (the paper's T / dry is set beside it in the report)."""
-    td, sf = c["irregular_T_d_over_dry"], c["irregular_slow_fraction"]
+    td, sf, body = c["irregular_T_d_over_dry"], c["irregular_slow_fraction"], c.get("irregular_t90_over_dry")
     rng = lambda x: "-" if not x["n"] else (f"{x['min']:.2f}" if x["min"] == x["max"] else f"{x['min']:.2f}-{x['max']:.2f}")
     return (f"{c['design']} c*K {c['cstarK']:g}" + (f" Gamma {c['vib_gamma']:g}" if c["vib_gamma"] else "")
-            + f": {c['n_irregular_seeds']} of {c['n']} seeds irregular (T_d {rng(td)} x dry, slow fraction {rng(sf)}), "
+            + f": {c['n_irregular_seeds']} of {c['n']} seeds irregular (T_d {rng(td)} x dry"
+            + (f", 90 % of the mass that left in {rng(body)} x dry" if body and body["n"] else "")
+            + f", slow fraction {rng(sf)}), "
             f"against {m['n_irregular_seeds']} of {m['n']} in {m['design']}"
             + (f" Gamma {m['vib_gamma']:g}" if m["vib_gamma"] else (" without vibration" if c["vib_gamma"] else "")))
 
@@ -656,11 +675,12 @@ def report(summary):
                    f"{rng} | "
                    f"{_f(d['t10_s'], '{:.3f}')} | {_f(d['steady_rate_kg_s'], '{:.3f}')} |")
     out += ["", "## Cells\n", "| design | c*K | Gamma | seeds | outcomes | P(arch) [95 %] | T_d/dry (median) | "
-            "slow fraction (max) | irregular seeds |", "|---|---|---|---|---|---|---|---|---|"]
+            "t90/dry (median) | slow fraction (max) | irregular seeds |", "|---|---|---|---|---|---|---|---|---|---|"]
     for c in summary["cells"].values():
         oc = ", ".join(f"{k} {v}" for k, v in c["outcomes"].items())
         out.append(f"| {c['design']} | {c['cstarK']:g} | {c['vib_gamma']:g} | {c['n']} | {oc} | {_f(c['p_arch'])} "
                    f"[{_f(c['p_arch_lo'])}, {_f(c['p_arch_hi'])}] | {_f(c['T_d_over_dry']['median'])} | "
+                   f"{_f(c.get('t90_over_dry', {}).get('median'))} | "
                    f"{_f(c['slow_fraction']['max'])} | {c['n_irregular_seeds']} |")
     out += ["", "## The calibrated bridge (K = 1) against the paper\n",
             "The paper's emptying time T (Sect. 4) at its c*, and its ratio to its dry T of "
@@ -686,15 +706,17 @@ def report(summary):
                    f"dry T_d ({top[1]}, c* {top[2]}).")
     out += ["", "## Intermittency per record (the new designs)\n",
             "Start-up = time to 10 % of the mass against dry; steady = rate over 10-90 % of the mass (of the mass that left, "
-            "when a residue stays on the walls) against dry; slow = "
+            "when a residue stays on the walls) against dry; t90 = time until 90 % of the mass that left had left, against "
+            "dry (the body of the discharge, apart from a tail of late spheres that can set T_d; beside the criteria, not one of them); slow = "
             f"fraction of 0.05 s windows below {100 * records.SLOW_RATE:.0f} % of the dry rate with a restart after; "
             "stalls = no exit for >= 0.05 s, followed by a restart (the wait before the first exit is the start-up).\n",
-            "| case | outcome | T_d (s) | T_d/dry | arrest (s) | start-up/dry | steady/dry | slow | stalls | CPU (s) |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "| case | outcome | T_d (s) | T_d/dry | arrest (s) | start-up/dry | steady/dry | t90/dry | slow | stalls | CPU (s) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary["records"]:
         if r["case"].startswith("bridge-model/"):
             out.append(f"| {r['case'].split('/', 1)[1]} | {r['outcome']} | {_f(r['T_d_s'])} | {_f(r['T_d_over_dry'])} | "
                        f"{_f(r['arrest_s'])} | {_f(r['startup_over_dry'])} | {_f(r['steady_over_dry'])} | "
+                       f"{_f(r.get('t90_over_dry'))} | "
                        f"{_f(r['slow_fraction'])} | {r['stalls']['n']} | {_f(r['cpu_s'], '{:.0f}')} |")
     out += alpha_report(summary.get("alpha"))
     out += ["", "## Stop rule: arched cases rerun with a longer stall window or the outlet-crossing exit rule\n",

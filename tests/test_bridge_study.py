@@ -189,6 +189,7 @@ def test_dry_reference_gives_the_median_and_range_of_its_seeds():
     assert ref["n"] == 3 and ref["T_d_s"] == 1.02
     assert (ref["T_d_min_s"], ref["T_d_max_s"]) == (0.98, 1.10)
     assert ref["steady_rate_kg_s"] == pytest.approx(1.0, rel=0.02)
+    assert ref["t90_s"] == pytest.approx(0.9 * 2.0 / 1.0, rel=0.02)       # 90 % of m0 = 2 kg at the median rate
 
 
 def test_physical_row_sets_the_k1_records_beside_the_paper():
@@ -328,3 +329,29 @@ def test_the_summary_sentence_names_the_records_stopped_in_mid_flow():
     assert "slowest" not in bs._mid_flow_clause(early, {"case": "bridge-model/VW-c"})
     assert bs._mid_flow_clause(early[1:]) == ""
     assert bs._mid_flow_clause([early[0] | {"in_cells": False}]) == ""      # replaced by its crossing-rule rerun
+
+
+def test_t90_tells_a_slow_body_from_a_tail_of_late_spheres(tmp_path):
+    """Two records with the same T_d = 10 x dry: one whose whole mass leaves slowly, one that empties 95 % at
+    the dry rate and lets the last 5 % trickle out over 9 s. T_d cannot tell them apart; t90 / dry can."""
+    import json as _json
+    from test_observables import write_record
+    dry_rec = write_record(tmp_path / "dry", T=1.0)
+    dry = bs.dry_reference([dry_rec])
+    assert dry["t90_s"] == pytest.approx(0.9, abs=0.011)
+    slow = write_record(tmp_path / "slow", T=10.0)
+    tail = write_record(tmp_path / "tail", T=10.0)
+    t = np.round(np.arange(0, 10.0 + 0.005, 0.01), 10)
+    gone = np.where(t <= 0.95, t, 0.95 + 0.05 * (t - 0.95) / 9.05)          # fraction of the mass out
+    m0 = tail.mass[0]
+    rows = ["t_s,h_m,mass_in_silo_kg,n_in_silo"] + [
+        f"{a:.4f},{0.2 * (1 - g):.9f},{m0 * (1 - g):.9f},{int(round(3000 * (1 - g)))}" for a, g in zip(t, gone)]
+    (tmp_path / "tail" / "record.csv").write_text("\n".join(rows) + "\n")
+    tail = records.read_case(tmp_path / "tail")
+    r_slow, r_tail = (bs.record_row(r, "bridge-model", dry) for r in (slow, tail))
+    assert r_slow["T_d_over_dry"] == pytest.approx(10.0) and r_tail["T_d_over_dry"] == pytest.approx(10.0)
+    assert r_slow["t90_over_dry"] == pytest.approx(10.0, rel=0.02)
+    assert r_tail["t90_over_dry"] == pytest.approx(1.0, rel=0.02)
+    # an arch has no t90
+    arch = write_record(tmp_path / "arch", T=1.0, arch_at=0.3, t_end=1.5)
+    assert bs.record_row(arch, "bridge-model", dry)["t90_over_dry"] is None
