@@ -172,7 +172,7 @@ def record_row(rec, folder, dry):
     # steady rate over 10-90 % of the mass; of the mass that left when a residue stays on the walls
     su = records.startup_and_steady(rec.t, rec.mass, last=0.9 * rec.discharged_fraction if rec.residue else 0.9)
     slow = records.slow_fraction(rec.t, rec.mass, dry["steady_rate_kg_s"] or 0.0)
-    td = meta.get("T_d_s")
+    td, body_s = meta.get("T_d_s"), t90(rec)
     row = {"case": f"{folder}/{rec.case}", "design": design, "vib_gamma": vib,
            "vib_freq_Hz": ((meta.get("inputs") or {}).get("vibration") or {}).get("freq_Hz"),
            "cstar": rec.cstar, "K": force_factor(meta) if rec.cstar > 0 else 0.0, "seed": meta["seed"],
@@ -182,7 +182,7 @@ def record_row(rec, folder, dry):
            "startup_over_dry": su["t_first_s"] / dry["t10_s"] if su["t_first_s"] and dry["t10_s"] else None,
            "steady_over_dry": (su["steady_rate_kg_s"] / dry["steady_rate_kg_s"]
                                if su["steady_rate_kg_s"] and dry["steady_rate_kg_s"] else None),
-           "t90_over_dry": t90(rec) / dry["t90_s"] if t90(rec) and dry.get("t90_s") else None,
+           "t90_over_dry": body_s / dry["t90_s"] if body_s and dry.get("t90_s") else None,
            "slow_fraction": slow["fraction"], "stalls": records.stalls(rec.t, rec.n), "cpu_s": meta.get("cpu_s"),
            "n_left": meta.get("n_left"), "h_bed_m": meta.get("h_bed_m"),
            "stall_t_s": ((meta.get("inputs") or {}).get("record") or {}).get("stall_t_s"),

@@ -293,8 +293,9 @@ class Progress:
     def eta(self):
         now = time.time()
         work = [self.expected(d) for d in self.cases if d not in self.running and d not in self.over]
-        work += [None if self.expected(d) is None else max(self.expected(d) - (now - t), 0.0)
-                 for d, t in self.running.items()]
+        for d, t in self.running.items():
+            e = self.expected(d)
+            work.append(None if e is None else max(e - (now - t), 0.0))
         if None in work:
             return "?"
         return hms(sum(work) / max(1, min(self.workers(), self.total - self.done - len(self.failed))))
