@@ -279,7 +279,7 @@ def figure(summary, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    fig, ax = plt.subplots(figsize=(6.0, 5.2))
     for m in summary["materials"]:
         bc = m.get("b_crit")
         if bc:
@@ -314,12 +314,12 @@ def figure(summary, path):
     ax.axhline(summary["hopper"]["b_outlet_m"] * 100, color="0.5", ls="--", lw=1, label="Fig. 1 outlet")
     handles, labels = ax.get_legend_handles_labels()
     uniq = dict(zip(labels, handles))
-    ax.legend(uniq.values(), uniq.keys(), fontsize=8, loc="upper left")
+    fig.legend(uniq.values(), uniq.keys(), fontsize=7.5, loc="lower center", ncol=2, frameon=False)
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.94, bottom=0.25)   # the legend below the axes, off the points
     ax.set_xlabel("c* K (bridge force / physical bridge at c* = 1)")
     ax.set_ylabel("critical outlet width (cm)")
     ax.set_ylim(0.0, top)
     xs = [m["cstar_K"] for m in summary["materials"]] + [c["cstar_K"] for c in summary["dem_critical_outlet"].values()]
     ax.set_xlim(-0.5, max([16.0] + [x + 1.0 for x in xs]))
     ax.set_title("Jenike's b_crit against the DEM silo's critical outlet", fontsize=9)
-    fig.tight_layout()
     figures.save(fig, Path(path).parent, Path(path).stem, exts=("png",), dpi=120, png_metadata={"Software": None})
