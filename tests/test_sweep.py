@@ -175,6 +175,9 @@ def test_status_prices_a_case_left_at_its_cells_recorded_cpu(tmp_path):
         (tmp_path / desc / "meta.json").write_text(json.dumps({"status": "complete", "cpu_s": cpu}))
     (tmp_path / ".tmp-x-VW-K6-c0.75-s9-1").mkdir()            # a temp folder is no record
     (tmp_path / ".tmp-x-VW-K6-c0.75-s9-1" / "meta.json").write_text(json.dumps({"status": "complete", "cpu_s": 1}))
+    for desc, text in (("VW-K6-c0.75-s7", json.dumps({"status": "running", "cpu_s": 5})), ("VW-K6-c0.75-s8", "{")):
+        (tmp_path / desc).mkdir()                                 # neither a running case nor a corrupt meta counts
+        (tmp_path / desc / "meta.json").write_text(text)
     assert sweep.cell_of("VW-K6-c0.75-s12") == "VW-K6-c0.75" and sweep.cell_of("VW-K14-c0.75-s3-x") == "VW-K14-c0.75-s3-x"
     priced = sweep.cell_cpu(tmp_path)
     assert priced == {"VW-K6-c0.75": 3600.0, "VD-K40-c0.75": 720.0}

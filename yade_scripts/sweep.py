@@ -732,9 +732,13 @@ def cell_cpu(out):
     name); the price of a case not yet run, since a cell's cost depends on its outcome (arch or empty)."""
     by_cell = collections.defaultdict(list)
     for meta_file in Path(out).glob("*/meta.json"):
-        if meta_file.parent.name.startswith(".") or not is_complete(meta_file.parent):
+        if meta_file.parent.name.startswith("."):
             continue
-        cpu = json.loads(meta_file.read_text()).get("cpu_s")
+        try:
+            meta = json.loads(meta_file.read_text())
+        except (OSError, ValueError):
+            continue
+        cpu = meta.get("cpu_s") if meta.get("status") == "complete" else None
         if cpu:
             by_cell[cell_of(meta_file.parent.name)].append(cpu)
     return {cell: sorted(c)[len(c) // 2] for cell, c in by_cell.items()}
