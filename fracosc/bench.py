@@ -194,7 +194,7 @@ def fft_pair_time(N, repeat=3, through_scheme=False):
 
 
 def bench_solver_rework(max_N):
-    """The issue-13 speed table: CPU s, FFT work, iterations and error, before and after."""
+    """The speed table of fracosc.fit: CPU s, FFT work, iterations and error, before and after."""
     print("## 5. Speed of solve, before and after the solver rework (CPU s of one unforced solve, one thread)\n")
     full = [1]
     work = [0.0]

@@ -123,7 +123,7 @@ def test_partial_record_near_alpha_one_is_not_reported_as_precise(partial_099):
 
 @pytest.mark.slow
 def test_noise_free_partial_near_alpha_one_no_precise_wrong_T_or_h_end(record, capsys):
-    # reproducer 3 as the issue gives it: noise-free, alpha 0.99, the first 15 of 25 s. Only two
+    # a noise-free partial record near alpha = 1: alpha 0.99, the first 15 of 25 s. Only two
     # combinations of (beta*, T, h_end) are fixed: T and h_end must not be printed as precise
     t, y = record(0.99, 3.6, noise=0.0, t_max=15.0)
     r = fit(t, y, partial=True)

@@ -288,7 +288,7 @@ def test_fit_refuses_too_few_loads():
         calibration.mohr_coulomb([1.0, 2.0], [1.0, 2.0])
 
 
-def test_verdict_uses_the_issue_tolerances():
+def test_verdict_uses_the_calibration_tolerances():
     target = calibration.TARGETS["wet"]
     ok = calibration.verdict({"phi_deg": 41.0, "c_Pa": 9.0e3}, target)
     assert ok["phi_ok"] and ok["c_ok"]
