@@ -520,6 +520,23 @@ def physical_row(rows):
     return out
 
 
+def irregular_clause(cells):
+    """The summary sentence's list of the cells that show the irregular regime, with how slow their
+    irregular seeds were (T_d and t90 against dry), and the designs with none."""
+    irr = [c for c in cells.values() if c["irregular"]]
+    if not irr:
+        return "; no cell shows the irregular regime"
+    def one(c):
+        td, t90 = c["irregular_T_d_over_dry"], c["irregular_t90_over_dry"]
+        gamma = f" Gamma {c['vib_gamma']:g}" if c["vib_gamma"] else ""
+        slow = (f"; T_d {td['min']:.1f}-{td['max']:.1f} x dry" if td["n"] else "") + (
+            f", t90 {t90['min']:.1f}-{t90['max']:.1f} x dry" if t90["n"] else "")
+        return f"{c['design']} c*K {c['cstarK']:g}{gamma} ({c['n_irregular_seeds']} of {c['n']} seeds{slow})"
+    none = [d for d in DESIGNS if d in {c["design"] for c in cells.values()} and d not in {c["design"] for c in irr}]
+    return ("; the irregular regime shows in " + ", ".join(one(c) for c in irr)
+            + (f", in no cell of {' or '.join(none)}" if none else ""))
+
+
 def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None):
     """The summary dict of the study. fracosc: fit alpha (alpha_block); cache: the 'fits' of an
     earlier summary, reused per record when its input key matches."""
@@ -557,7 +574,7 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
     slowest = max((r for r in new if r["T_d_over_dry"] is not None), key=lambda r: r["T_d_over_dry"], default=None)
     sentence = (f"{len(new)} wet record(s) of this campaign so far ("
                 + ", ".join(f"{d} {sum(1 for r in new if r['design'] == d)}" for d in DESIGNS) + "); verdicts: "
-                + "; ".join(f"{v['hypothesis']} {v['verdict']}" for v in verdicts)
+                + "; ".join(f"{v['hypothesis']} {v['verdict']}" for v in verdicts) + irregular_clause(cells)
                 + "".join(f" ({x['design']} c*K {x['cstarK']:g} Gamma {x['vib_gamma']:g}: {x['irregular_with']} of "
                           f"{x['n_with']} seeds irregular against {x['irregular_without']} of {x['n_without']} without, "
                           f"Fisher p = {x['fisher_p']:.2f})" for x in vibration_comparison(cells)

@@ -97,6 +97,18 @@ def test_a_hypothesis_is_supported_refuted_or_open_by_the_rules():
     assert v["verdict"] == "open" and v["cells_short_of_seeds"] == ["SD c*K 10 (1/5 seeds, the matched cell of irregular SW)"]
 
 
+def test_the_summary_names_the_irregular_cells_and_the_designs_with_none():
+    rows = ([row("SW", 10.0, td=3.5) for _ in range(3)] + [row("SW", 10.0) for _ in range(2)] +
+            [row("SW", 5.0, td=6.0) for _ in range(4)] +                # 4 seeds only: not judged
+            [row("SD", 10.0) for _ in range(5)])
+    for r, t90 in zip(rows[:3], (1.3, 1.4, 2.0)):                       # a tail: the body empties fast
+        r["t90_over_dry"] = t90
+    assert bs.irregular_clause(cells_of(rows)) == (
+        "; the irregular regime shows in SW c*K 10 (3 of 5 seeds; T_d 3.5-3.5 x dry, t90 1.3-2.0 x dry), "
+        "in no cell of SD")
+    assert bs.irregular_clause(cells_of([row("SD", 10.0) for _ in range(5)])) == "; no cell shows the irregular regime"
+
+
 def test_the_band_is_where_outcomes_change_plus_one_each_side():
     rows = [row("VD", x) for x in (1.0, 3.0, 6.0)] + [row("VD", 10.0, "arched", None, arrest=0.1)] + \
            [row("VD", x, "arched", None, arrest=0.1) for x in (20.0, 40.0)]

@@ -54,6 +54,9 @@ def test_bridge_model_sentence_only_with_its_summary(tmp_path):
     (tmp_path / findings.BRIDGE_SUMMARY).write_text(json.dumps({"sentence": "Wall bridges arch the silo."}))
     text, facts = findings.build(tmp_path)
     assert "Wall bridges arch the silo." in text and "is under way" not in text
+    # its evidence row names its own summary and figure, not the transition summary
+    assert ("| bridge-model campaign | `results/bridge_model_summary.json` | `figures/fig_bridge_model_map.png` |"
+            in text)
     assert findings.source_value(facts["bridge.sentence"]) == "Wall bridges arch the silo."
 
 
