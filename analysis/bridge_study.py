@@ -574,11 +574,12 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
     slowest = max((r for r in new if r["T_d_over_dry"] is not None), key=lambda r: r["T_d_over_dry"], default=None)
     sentence = (f"{len(new)} wet record(s) of this campaign so far ("
                 + ", ".join(f"{d} {sum(1 for r in new if r['design'] == d)}" for d in DESIGNS) + "); verdicts: "
-                + "; ".join(f"{v['hypothesis']} {v['verdict']}" for v in verdicts) + irregular_clause(cells)
+                + "; ".join(f"{v['hypothesis']} {v['verdict']}" for v in verdicts)
                 + "".join(f" ({x['design']} c*K {x['cstarK']:g} Gamma {x['vib_gamma']:g}: {x['irregular_with']} of "
                           f"{x['n_with']} seeds irregular against {x['irregular_without']} of {x['n_without']} without, "
                           f"Fisher p = {x['fisher_p']:.2f})" for x in vibration_comparison(cells)
                           if [x["design"], x["cstarK"], x["vib_gamma"]] in verdicts[-1]["supported_cells"])
+                + irregular_clause(cells)
                 + ("" if slowest is None else f"; the slowest emptied one so far, {slowest['case'].split('/', 1)[1]}, "
                    f"took {slowest['T_d_over_dry']:.2f} x its dry T_d")
                 + _mid_flow_clause(early, slowest) + ".")
