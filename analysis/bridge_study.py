@@ -532,7 +532,8 @@ def irregular_clause(cells):
         slow = (f"; T_d {td['min']:.1f}-{td['max']:.1f} x dry" if td["n"] else "") + (
             f", t90 {t90['min']:.1f}-{t90['max']:.1f} x dry" if t90["n"] else "")
         return f"{c['design']} c*K {c['cstarK']:g}{gamma} ({c['n_irregular_seeds']} of {c['n']} seeds{slow})"
-    none = [d for d in DESIGNS if d in {c["design"] for c in cells.values()} and d not in {c["design"] for c in irr}]
+    seen, with_irr = {c["design"] for c in cells.values()}, {c["design"] for c in irr}
+    none = [d for d in DESIGNS if d in seen and d not in with_irr]
     return ("; the irregular regime shows in " + ", ".join(one(c) for c in irr)
             + (f", in no cell of {' or '.join(none)}" if none else ""))
 

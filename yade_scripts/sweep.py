@@ -173,12 +173,19 @@ def load(path, silo=SILO):
 
 
 # ----------------------------------------------------------------------------- one case (on a worker)
+def complete_meta(folder):
+    """folder/meta.json as a dict if it exists with status "complete", else None (missing, unreadable,
+    corrupt or not complete)."""
+    try:
+        meta = json.loads((Path(folder) / "meta.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return meta if isinstance(meta, dict) and meta.get("status") == "complete" else None
+
+
 def is_complete(folder):
     """True if folder/meta.json exists with status "complete"."""
-    try:
-        return json.loads((Path(folder) / "meta.json").read_text()).get("status") == "complete"
-    except (OSError, ValueError):
-        return False
+    return complete_meta(folder) is not None
 
 
 def case_state(folder, inputs=None, scene=None):
@@ -186,8 +193,8 @@ def case_state(folder, inputs=None, scene=None):
     these inputs, but made by other scene code than `scene`, a scene_sha256 dict), 'incomplete'
     (a folder without a complete meta.json) or 'missing'."""
     folder = Path(folder)
-    if is_complete(folder):
-        meta = json.loads((folder / "meta.json").read_text())
+    meta = complete_meta(folder)
+    if meta is not None:
         if inputs is not None and not case_io.same_inputs(meta.get("inputs"), inputs):
             return "other-inputs"
         return "stale" if scene is not None and case_io.scene_differs(meta.get("scripts_sha256"), scene) else "complete"
@@ -734,11 +741,7 @@ def cell_cpu(out):
     for meta_file in Path(out).glob("*/meta.json"):
         if meta_file.parent.name.startswith("."):
             continue
-        try:
-            meta = json.loads(meta_file.read_text())
-        except (OSError, ValueError):
-            continue
-        cpu = meta.get("cpu_s") if meta.get("status") == "complete" else None
+        cpu = (complete_meta(meta_file.parent) or {}).get("cpu_s")
         if cpu:
             by_cell[cell_of(meta_file.parent.name)].append(cpu)
     return {cell: sorted(c)[len(c) // 2] for cell, c in by_cell.items()}
