@@ -354,6 +354,15 @@ def _rmse_rel(fits, row):
     return f["rmse"] / f["y_end_m"] if f.get("rmse") is not None and f.get("y_end_m") else None
 
 
+#: the DEM's own outcome of a record, in the order of fracosc's classes it should match
+DEM_OUTCOMES = {"flowed": "mass flow", "irregular": "irregular flow", "arched": "blocked"}
+
+
+def dem_outcome(row):
+    """The DEM's outcome of a record: arched, irregular (an emptied irregular seed) or flowed."""
+    return "arched" if row["T_d_s"] is None else "irregular" if row["irregular_seed"] else "flowed"
+
+
 def alpha_block(rows, fits, fracosc=None):
     """Per design of ALPHA_DESIGNS: the two alpha answers of the README's criteria on the paper's
     observable (mass, whole record), the per-cell alpha, the irregular seeds' alpha with their 95 %
@@ -394,7 +403,15 @@ def alpha_block(rows, fits, fracosc=None):
                               "n_at_bound": sum(bool(f.get("alpha_at_bound")) for f in ok),
                               "alpha": spread([f["alpha"] for f in ok]),
                               "regimes": {g: regimes.count(g) for g in sorted(set(regimes))}})
-        out[design] = {"dry": dry, "n_fitted": sum(bool(_paper_fit(fits, r["case"]).get("success")) for r in sel),
+        vs_dem = {}
+        if fracosc is not None:
+            for r in sel:
+                f = _paper_fit(fits, r["case"])
+                if f.get("success") and f.get("alpha") is not None:
+                    row = vs_dem.setdefault(dem_outcome(r), {})
+                    g = fitting.classify(fracosc, f["alpha"])
+                    row[g] = row.get(g, 0) + 1
+        out[design] = {"dry": dry, "vs_dem": vs_dem, "n_fitted": sum(bool(_paper_fit(fits, r["case"]).get("success")) for r in sel),
                        "n_emptied": len(emptied), "rank_alpha_cK": main, "falls_towards_blockage": falls,
                        "irregular_apart": apart, "cells": cell_rows, "correlations": corrs,
                        "irregular": [{"case": r["case"], "cstarK": r["cstarK"], "T_d_over_dry": r["T_d_over_dry"],
@@ -628,6 +645,7 @@ def alpha_report(block):
             out.append(f"| {d if c['cstarK'] else b['dry']} | {c['cstarK']:g} | {c['n']} | {c['n_emptied']} | "
                        f"{_f(a['median'], '{:.3f}')} [{_f(a['min'], '{:.3f}')}, {_f(a['max'], '{:.3f}')}] | "
                        f"{c['n_at_bound']} | {', '.join(f'{k} {v}' for k, v in c['regimes'].items()) or '-'} |")
+    out += dem_class_table(block)
     irr = [(d, x) for d, b in block.items() for x in b["irregular"]]
     if irr:
         out += ["", "The irregular seeds' alpha with its 95 % profile interval, against the lowest lower 95 % bound of "
@@ -645,6 +663,23 @@ def alpha_report(block):
                    "the emptied seeds that are not irregular: rmse / h_bed " +
                    ", ".join(f"{d} {_f(b['calm_rmse_rel']['median'], '{:.3f}')} (max {_f(b['calm_rmse_rel']['max'], '{:.3f}')})"
                              for d, b in block.items() if b["calm_rmse_rel"]["n"]) + ".")
+    return out
+
+
+def dem_class_table(block):
+    """fracosc's class of each fitted record against the DEM's own outcome (descriptive: no criterion)."""
+    classes = list(DEM_OUTCOMES.values())
+    rows = [(d, dem, b["vs_dem"][dem]) for d, b in block.items() for dem in DEM_OUTCOMES if dem in b.get("vs_dem", {})]
+    if not rows:
+        return []
+    out = ["", "fracosc's class of each fitted record (its alpha alone) against the DEM's outcome "
+           "(arched; emptied and irregular; emptied and not), the dry controls included. Descriptive, no criterion; "
+           "the class that should match the DEM's outcome is in bold.\n",
+           "| design | DEM outcome | " + " | ".join(classes) + " | matched |", "|---|---|" + "---|" * (len(classes) + 1)]
+    for d, dem, counts in rows:
+        n = sum(counts.values())
+        cells = [f"**{counts.get(g, 0)}**" if g == DEM_OUTCOMES[dem] else str(counts.get(g, 0)) for g in classes]
+        out.append(f"| {d} | {dem} | " + " | ".join(cells) + f" | {counts.get(DEM_OUTCOMES[dem], 0)} of {n} |")
     return out
 
 

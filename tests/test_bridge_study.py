@@ -367,3 +367,30 @@ def test_t90_tells_a_slow_body_from_a_tail_of_late_spheres(tmp_path):
     # an arch has no t90
     arch = write_record(tmp_path / "arch", T=1.0, arch_at=0.3, t_end=1.5)
     assert bs.record_row(arch, "bridge-model", dry)["t90_over_dry"] is None
+
+
+def test_fracosc_classes_are_counted_against_the_dem_outcome():
+    """Each fitted record's fracosc class (its alpha alone) lands in the row of its DEM outcome; the
+    report's table says how many match the class that outcome should have."""
+    import fracosc
+    from fracosc import regime
+
+    def rec(x, alpha, seed, td, irregular=False):
+        case = f"bridge-model/VW-{x}-s{seed}"
+        return ({"case": case, "design": "VW", "cstarK": x, "K": x / 0.75, "cstar": 0.75, "T_d_s": td,
+                 "irregular_seed": irregular, "vib_gamma": 0.0, "T_d_over_dry": td},
+                {case: {"fits": {"mass": {"whole": {"success": True, "alpha": alpha}}}}})
+    low, mid = regime.BLOCKED_MAX / 2, (regime.BLOCKED_MAX + regime.MASS_FLOW_MIN) / 2
+    parts = [rec(1.0, 1.0, 1, 1.0), rec(1.0, mid, 2, 1.0),                  # flowed: matched, not matched
+             rec(4.5, low, 1, 5.0, True), rec(4.5, mid, 2, 5.0, True),      # irregular: blocked, matched
+             rec(18, low, 1, None)]                                          # arched: matched
+    rows = [r for r, _ in parts]
+    fits = {k: v for _, f in parts for k, v in f.items()}
+    block = bs.alpha_block(rows, fits, fracosc)
+    assert block["VW"]["vs_dem"] == {"flowed": {"mass flow": 1, "irregular flow": 1},
+                                     "irregular": {"blocked": 1, "irregular flow": 1}, "arched": {"blocked": 1}}
+    table = "\n".join(bs.dem_class_table(block))
+    assert "| VW | flowed | **1** | 1 | 0 | 1 of 2 |" in table
+    assert "| VW | irregular | 0 | **1** | 1 | 1 of 2 |" in table
+    assert "| VW | arched | 0 | 0 | **1** | 1 of 1 |" in table
+    assert bs.dem_class_table(bs.alpha_block(rows, fits)) == []       # no fracosc: no table
