@@ -116,7 +116,7 @@ $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/s
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
 $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
-                     analysis/bridge_study.py analysis/records.py analysis/observables.py analysis/fitting.py \
+                     analysis/bridge_study.py analysis/bridge_report.py analysis/records.py analysis/observables.py analysis/fitting.py \
                      fracosc/fitting.py fracosc/scheme.py fracosc/regime.py | $(SETUP_STAMP)
 	$(PY) -m analysis.bridge_study --results results --figures figures
 

@@ -3,6 +3,7 @@ synthetic discharges whose answer is known."""
 import numpy as np
 import pytest
 
+from analysis import bridge_report as br
 from analysis import bridge_study as bs
 from analysis import records
 
@@ -188,7 +189,7 @@ def test_vibration_comparison_gives_fishers_exact_p_against_the_unvibrated_twin(
     (v,) = bs.vibration_comparison(cells_of(rows))
     assert (v["irregular_with"], v["n_with"], v["irregular_without"], v["n_without"]) == (3, 10, 1, 10)
     assert v["fisher_p"] == pytest.approx(0.5820433, abs=1e-6)     # hypergeometric sum, by hand: 0.582
-    (line,) = bs.vibration_lines([v])
+    (line,) = br.vibration_lines([v])
     assert "SD c*K 11.25 Gamma 0.2: 3 of 10 against 1 of 10, p = 0.58" in line
 
 
@@ -226,7 +227,7 @@ def test_report_names_the_slowest_k1_record_of_any_design(tmp_path):
     summary = {"physical_row": bs.physical_row([r("SW", 1.0, 1.19), r("VW", 1.0, 1.03), r("VW", 0.1, 1.0)])}
     (tmp_path / "bm").mkdir()
     (tmp_path / "tr").mkdir()
-    text = bs.report(dict(bs.analyse(tmp_path / "bm", tmp_path / "tr"), **summary))
+    text = br.report(dict(bs.analyse(tmp_path / "bm", tmp_path / "tr"), **summary))
     text = text if isinstance(text, str) else "\n".join(text)
     assert "took 1.19 x its dry T_d (SW, c* 1)" in text
 
@@ -389,8 +390,8 @@ def test_fracosc_classes_are_counted_against_the_dem_outcome():
     block = bs.alpha_block(rows, fits, fracosc)
     assert block["VW"]["vs_dem"] == {"flowed": {"mass flow": 1, "irregular flow": 1},
                                      "irregular": {"blocked": 1, "irregular flow": 1}, "arched": {"blocked": 1}}
-    table = "\n".join(bs.dem_class_table(block))
+    table = "\n".join(br.dem_class_table(block))
     assert "| VW | flowed | **1** | 1 | 0 | 1 of 2 |" in table
     assert "| VW | irregular | 0 | **1** | 1 | 1 of 2 |" in table
     assert "| VW | arched | 0 | 0 | **1** | 1 of 1 |" in table
-    assert bs.dem_class_table(bs.alpha_block(rows, fits)) == []       # no fracosc: no table
+    assert br.dem_class_table(bs.alpha_block(rows, fits)) == []       # no fracosc: no table
