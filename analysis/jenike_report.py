@@ -3,7 +3,7 @@ the summary analysis.jenike_study computes (`python -m analysis.jenike_study` wr
 import math
 from pathlib import Path
 
-from . import figures
+from . import figures, paper
 from .jenike_study import (DESIGNS, DESIGNS_CSTAR_K, OUTLET_CSTAR, OUTLET_MIN_SEEDS, OUTLET_MIXED_SEEDS, SCENE_LAWS,
                            dem_outlet_bounds)
 
@@ -229,6 +229,11 @@ def comparison_section(rows):
                + (" (fewer than 4 c* K: no trend can be claimed)." if len(fitted) < 4 else ".")
                if fitted and all(r["b_DEM_over_d63"] for r in fitted) else
                "No c* K has a b_DEM inside the widths tried, so the gap has only bounds."), ""]
+    above = [r for r in rows if r["b_DEM_m"] is None and r["b_DEM_68_m"][1] is None]
+    if above:
+        out += [f"Where every width arched (c* K {', '.join(format(r['cstar_K'], 'g') for r in above)}), "
+                f"b_DEM lies above the widest width tried. The Fig. 1 silo cannot close that interval: its section is "
+                f"{paper.W_SECTION_M * 100:g} cm wide, the widest outlet its hopper allows.", ""]
     return out
 
 

@@ -421,6 +421,14 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     assert "| 15 | m15 | 25.00 [20.00, 30.00] | - [0.00, 3.50] | - [5.7, open] |" in text
     assert "2 of 4 c* K conservative, 1 unsafe, 0 pending." in text
     assert "no trend can be claimed" in text
+    assert "Where every width arched" not in text
+    # an all-arched cell: b_DEM above the widest width, which the silo's section caps
+    arched = jenike_study.compare(materials, {"15": cell(15.0, {"b50": None, "lo": None, "hi": None, "all": "arched"},
+                                                         counts)})
+    assert arched[0]["b_DEM_68_m"] == [0.06, math.inf]
+    text = "\n".join(jenike_report.comparison_section(clean(arched)))
+    assert "Where every width arched (c* K 15), b_DEM lies above the widest width tried" in text
+    assert "its section is 7.3 cm wide" in text
 
 
 def test_adhesion_ratio_se_carries_the_dry_seeds_scatter():
