@@ -181,7 +181,10 @@ if os.environ.get("FAKE_RACE"):            # another attempt publishes the case 
     rival = os.path.join(os.path.dirname(os.path.dirname(out)), case)
     os.makedirs(rival)
     json.dump({"status": "complete", "by": "rival"}, open(os.path.join(rival, "meta.json"), "w"))
-json.dump({"status": "complete", "by": "fake", "case": case}, open(os.path.join(out, "meta.json"), "w"))
+started = time.time()
+time.sleep(float(os.environ.get("FAKE_SLEEP", "0")))
+json.dump({"status": "complete", "by": "fake", "case": case, "started": started},
+          open(os.path.join(out, "meta.json"), "w"))
 """
 
 
@@ -299,3 +302,43 @@ def test_a_record_that_differs_only_in_a_provenance_sentence_is_complete(tmp_pat
     old["capillary"]["calibration"]["bridge_force_factor"] = 2.0   # a value, not prose: other inputs
     (tmp_path / "a" / "meta.json").write_text(json.dumps({"status": "complete", "inputs": old}))
     assert sweep.case_state(tmp_path / "a", inputs) == "other-inputs"
+
+
+@pytest.mark.parametrize("priority", [None, 10])
+def test_priority_puts_a_second_table_ahead_of_the_queued_cases(tmp_path, monkeypatch, priority):
+    """Two tables on one shared single-threaded scheduler: a second table submitted while the first runs
+    waits behind the first's queued cases, unless it is given a higher --priority; then its cases start
+    next (the running case is not stopped)."""
+    distributed = pytest.importorskip("distributed")
+    import dask
+    out, cfg = fake_cfg(tmp_path)
+    yade = " ".join(cfg["yade"])
+    first = write_table(tmp_path, *(f"a{k} 0" for k in range(1, 7)), header="description cstar")
+    second = tmp_path / "second.table"
+    second.write_text("description cstar\nb1 0\nb2 0\n")
+    monkeypatch.setenv("FAKE_SLEEP", "3")                 # the worker's cases (its env is this one)
+    with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}), \
+            distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None,
+                                     scheduler_port=0) as cluster:
+        addr = cluster.scheduler_address
+        a = subprocess.Popen([sys.executable, str(SWEEP), "run", str(first), "--out", str(out), "--scheduler", addr,
+                              "--yade", yade], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            deadline = time.time() + HANG_S
+            while not list(out.glob(".tmp-*-a1-*")) and time.time() < deadline:    # a1 is running
+                time.sleep(0.05)
+            args = ["--priority", priority] if priority is not None else []
+            b = run_sweep("run", second, "--out", out, "--scheduler", addr, "--yade", yade, *args)
+            assert b.returncode == 0, b.stderr
+            assert a.wait(timeout=HANG_S) == 0, a.stderr.read()
+        finally:
+            if a.poll() is None:
+                a.kill()
+    cases = [f"a{k}" for k in range(1, 7)] + ["b1", "b2"]
+    start = {c: json.loads((out / c / "meta.json").read_text())["started"] for c in cases}
+    order = sorted(start, key=start.get)
+    if priority is None:
+        assert order[-2:] == ["b1", "b2"]                   # behind every case of the first table
+    else:
+        assert max(start["b1"], start["b2"]) < start["a6"]  # ahead of the first table's queued cases
+        assert order[0] == "a1"

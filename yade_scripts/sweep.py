@@ -570,7 +570,7 @@ def drive(client, todo, cfg, args):
     prog = Progress([desc for desc, _ in todo], lambda: sum(client.nthreads().values()),
                     {desc: priced[cell_of(desc)] for desc, _ in todo if cell_of(desc) in priced})
     futures = {client.submit(run_case, desc, argv, cfg, key=f"silo-case-{cfg['sweep']}-{desc}", pure=False,
-                             retries=args.retries): desc for desc, argv in todo}
+                             retries=args.retries, priority=args.priority): desc for desc, argv in todo}
     ac, left, last = as_completed(futures), len(futures), time.time()
     try:
         _drive_loop(ac, left, last, events, futures, results, prog, out, args)
@@ -795,6 +795,9 @@ def parser():
     run.add_argument("--force", action="store_true", help="rerun complete cases too (passed on to silo.py)")
     run.add_argument("--accept-stale", action="store_true",
                      help="keep complete records made by other scene code (scripts_sha256 differs) as they are")
+    run.add_argument("--priority", type=int, default=0,
+                     help="on a shared --scheduler: this table's cases start before queued cases of lower priority "
+                          "(default 0; a running case is never stopped)")
     run.add_argument("--retries", type=int, default=1, help="dask retries of a case whose task raised (default 1)")
     run.add_argument("--progress-every", type=float, default=60.0, help="seconds between periodic lines")
     run.add_argument("--yade", default="yade", help="YADE command on the workers (default: yade)")
