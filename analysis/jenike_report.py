@@ -15,6 +15,19 @@ def short_verdict(verdict):
     return verdict
 
 
+def _b_dem_text(row):
+    """b_DEM of a comparison row in words: its value, or the bound when every width had one outcome."""
+    if row["b_DEM_m"] is not None:
+        return f"{cm(row['b_DEM_m'])} cm"
+    lo, hi = row["b_DEM_68_m"]
+    return f"< {cm(hi)} cm" if not lo else f"> {cm(lo)} cm"
+
+
+def _gap(row):
+    """The gap, e.g. '5.1 times b_DEM; ', of a row with a fitted b_DEM; else an empty string."""
+    return f"{row['ratio']:.1f} times b_DEM; " if row.get("ratio") else ""
+
+
 def sentence(summary):
     """The study's answer in one sentence (results/FINDINGS.md), from the summary: Jenike's b_crit on the
     silo's own law, the DEM's b_DEM and the verdict per c* K, the known answers, the designs' verdicts."""
@@ -22,17 +35,17 @@ def sentence(summary):
                 key=lambda m: m["cstar_K"])
     if not ms:
         return "Jenike's b_crit has no wet flow function yet."
-    bc = [m["b_crit"]["b_crit"] for m in ms]
-    out = (f"Jenike's rule fed the DEM's own flow functions asks for an outlet of {cm(min(bc))}-{cm(max(bc))} cm at "
-           f"c* K = {ms[0]['cstar_K']:g}-{ms[-1]['cstar_K']:g} (the Fig. 1 outlet is "
-           f"{cm(summary['hopper']['b_outlet_m'])} cm)")
+    outlet = f"the Fig. 1 outlet is {cm(summary['hopper']['b_outlet_m'])} cm"
     rows = summary.get("comparison") or []
     if rows:
-        out += "; against the DEM silo's critical outlet it is " + ", ".join(
-            f"{short_verdict(r['verdict'])} at c* K {r['cstar_K']:g} (b_DEM "
-            + (f"{cm(r['b_DEM_m'])} cm" if r["b_DEM_m"] is not None else
-               f"< {cm(r['b_DEM_68_m'][1])} cm" if not r["b_DEM_68_m"][0] else f"> {cm(r['b_DEM_68_m'][0])} cm") + ")"
-            for r in rows)
+        out = (f"Jenike's rule fed the DEM's own flow functions ({outlet}) asks, against the DEM silo's critical "
+               "outlet b_DEM, for " + ", ".join(f"{cm(r['b_crit_m'])} cm at c* K {r['cstar_K']:g} against "
+                                                 f"{_b_dem_text(r)} ({_gap(r)}{short_verdict(r['verdict'])})"
+                                                 for r in rows))
+    else:
+        bc = [m["b_crit"]["b_crit"] for m in ms]
+        out = (f"Jenike's rule fed the DEM's own flow functions asks for an outlet of {cm(min(bc))}-{cm(max(bc))} cm "
+               f"at c* K = {ms[0]['cstar_K']:g}-{ms[-1]['cstar_K']:g} ({outlet})")
     known = summary.get("known_answer")
     if known:
         ok = known["delta_ok"] and known["sigma_c_ok"]

@@ -515,3 +515,21 @@ def test_a_cohesionless_packing_in_another_box_gets_its_own_known_answer(shear, 
     assert other["d_delta_deg"] == pytest.approx(10.0, abs=0.5) and not other["delta_ok"]
     assert "## The procedure on a material with a known answer (cohesionless packing, 100 mm box)" in \
         (tmp_path / "jenike.md").read_text()
+
+
+def test_the_findings_sentence_pairs_each_b_crit_with_its_b_dem():
+    """With a comparison, the sentence gives each c* K's b_crit beside its b_DEM (a value, or the bound where
+    every width had one outcome) and its verdict; without one, the range of b_crit."""
+    mat = {"tag": "m", "law": "scholtes", "cstar_K": 7.5, "b_crit": {"b_crit": 0.2}}
+    rows = [{"cstar_K": 7.5, "b_crit_m": 0.2026, "b_DEM_m": None, "b_DEM_68_m": [0.0, 0.035], "ratio": None,
+             "verdict": "pending (2 of 5 seeds at 3.5 cm; so far: conservative)"},
+            {"cstar_K": 11.25, "b_crit_m": 0.2421, "b_DEM_m": 0.0472, "b_DEM_68_m": [0.0447, 0.0501], "ratio": 5.13,
+             "verdict": "conservative"},
+            {"cstar_K": 15.0, "b_crit_m": 0.283, "b_DEM_m": None, "b_DEM_68_m": [0.06, None], "ratio": None,
+             "verdict": "agree within the intervals"}]
+    summary = {"materials": [mat], "hopper": {"b_outlet_m": 0.0425}, "comparison": rows}
+    text = jenike_report.sentence(summary)
+    assert ("asks, against the DEM silo's critical outlet b_DEM, for 20.26 cm at c* K 7.5 against < 3.50 cm "
+            "(pending, so far conservative), 24.21 cm at c* K 11.25 against 4.72 cm (5.1 times b_DEM; conservative), "
+            "28.30 cm at c* K 15 against > 6.00 cm (agree within the intervals).") in text
+    assert "asks for an outlet of 20.00-20.00 cm at c* K = 7.5-7.5" in jenike_report.sentence(dict(summary, comparison=[]))
