@@ -8,6 +8,10 @@ from .jenike_study import (DESIGNS, DESIGNS_CSTAR_K, OUTLET_CSTAR, OUTLET_MIN_SE
                            dem_outlet_bounds)
 
 
+#: outlets narrower than this many particle diameters clog by discreteness (the clogging literature)
+DISCRETE_BELOW_D = 10.0
+
+
 def short_verdict(verdict):
     """A comparison verdict without the seeds it still waits for: 'pending (...; so far: x)' -> 'pending, so far x'."""
     if verdict.startswith("pending") and "so far: " in verdict:
@@ -214,7 +218,7 @@ def comparison_section(rows):
            "Verdict per c* K, fixed before the outlet campaign: Jenike is **conservative** where his b_crit's 68 % "
            "interval lies wholly above the DEM's b_DEM's (his rule asks for a wider outlet than this silo needs), "
            "**unsafe** where wholly below, and the two agree where the intervals overlap. The clogging literature "
-           "finds that discreteness dominates below an outlet of about 10 particle diameters. A verdict waits for "
+           f"finds that discreteness dominates below an outlet of about {DISCRETE_BELOW_D:g} particle diameters. A verdict waits for "
            f"{OUTLET_MIN_SEEDS} seeds at every outlet width of its c* K, {OUTLET_MIXED_SEEDS} at a width whose "
            "outcomes are mixed.", ""]
     if not rows:
@@ -238,6 +242,8 @@ def comparison_section(rows):
                 f"{sum(r['verdict'].startswith('pending') for r in rows)} pending. "
             + ("Whether the gap follows the outlet / particle ratio: "
                + ", ".join(f"b_crit / b_DEM {r['ratio']:.1f} at b_DEM = {r['b_DEM_over_d63']:.1f} d63"
+                           + (f" (below {DISCRETE_BELOW_D:g} d63, where discreteness dominates)"
+                              if r["b_DEM_over_d63"] < DISCRETE_BELOW_D else "")
                            for r in fitted)
                + (" (fewer than 4 c* K: no trend can be claimed)." if len(fitted) < 4 else ".")
                if fitted and all(r["b_DEM_over_d63"] for r in fitted) else

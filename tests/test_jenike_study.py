@@ -421,6 +421,7 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     assert "| 15 | m15 | 25.00 [20.00, 30.00] | - [0.00, 3.50] | - [5.7, open] |" in text
     assert "2 of 4 c* K conservative, 1 unsafe, 0 pending." in text
     assert "no trend can be claimed" in text
+    assert "b_crit / b_DEM 5.6 at b_DEM = 9.0 d63 (below 10 d63, where discreteness dominates)" in text
     assert "Where every width arched" not in text
     # an all-arched cell: b_DEM above the widest width, which the silo's section caps
     arched = jenike_study.compare(materials, {"15": cell(15.0, {"b50": None, "lo": None, "hi": None, "all": "arched"},
