@@ -245,7 +245,7 @@ def comparison_section(rows):
                            + (f" (below {DISCRETE_BELOW_D:g} d63, where discreteness dominates)"
                               if r["b_DEM_over_d63"] < DISCRETE_BELOW_D else "")
                            for r in fitted)
-               + (" (fewer than 4 c* K: no trend can be claimed)." if len(fitted) < 4 else ".")
+               + ("; with fewer than 4 c* K, no trend can be claimed." if len(fitted) < 4 else ".")
                if fitted and all(r["b_DEM_over_d63"] for r in fitted) else
                "No c* K has a b_DEM inside the widths tried, so the gap has only bounds."), ""]
     above = [r for r in rows if r["b_DEM_m"] is None and r["b_DEM_68_m"][1] is None]
