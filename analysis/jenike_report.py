@@ -202,6 +202,7 @@ def report(summary):
         out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} |")
     out.append("")
     out += comparison_section(summary.get("comparison") or [])
+    out += half_angle_lines(summary.get("half_angle_check") or [])
     out += designs_section(summary.get("designs") or [], summary["hopper"])
     a = summary["assumed"]
     out += ["## Inputs assumed, not measured", "",
@@ -254,6 +255,23 @@ def comparison_section(rows):
                 f"b_DEM lies above the widest width tried. The Fig. 1 silo cannot close that interval: its section is "
                 f"{paper.W_SECTION_M * 100:g} cm wide, the widest outlet its hopper allows.", ""]
     return out
+
+
+def half_angle_lines(rows):
+    """One paragraph: b_crit at each tried width's own hopper half-angle against the Fig. 1 half-angle's."""
+    if not rows:
+        return []
+    spans = []
+    for r in rows:
+        rel = [w["b_crit_m"] / r["b_crit_m"] - 1.0 for w in r["widths"] if r["b_crit_m"]]
+        th = [w["theta_deg"] for w in r["widths"]]
+        spans.append(f"c* K {r['cstar_K']:g}: {cm(min(w['b_crit_m'] for w in r['widths']))}-"
+                     f"{cm(max(w['b_crit_m'] for w in r['widths']))} cm at half-angles {min(th):.1f}-{max(th):.1f} deg "
+                     f"({100 * min(rel):+.1f} to {100 * max(rel):+.1f} % of {cm(r['b_crit_m'])} cm)" if rel else
+                     f"c* K {r['cstar_K']:g}: -")
+    return ["Beside the verdicts: the DEM silo keeps its section and hopper height, so each outlet width tried has its "
+            f"own hopper half-angle; the verdicts take b_crit at the Fig. 1 half-angle ({rows[0]['theta_deg']:.1f} deg). "
+            "Jenike's b_crit estimate at each width's own half-angle: " + "; ".join(spans) + ".", ""]
 
 
 def designs_section(rows, hopper):

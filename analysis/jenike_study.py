@@ -348,6 +348,27 @@ def compare(materials, dem_cells):
     return rows
 
 
+def b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom):
+    """Beside the verdicts: the DEM's hopper keeps its section and height, so each outlet width b tried has its
+    own half-angle. Per compared c* K: Jenike's b_crit estimate (m) at each tried width's half-angle, against
+    the one at the Fig. 1 half-angle that the verdict uses. [{cstar_K, widths: [{b_m, theta_deg, b_crit_m}]}]"""
+    rows = []
+    for cell in dem_cells.values():
+        m = next((m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cell["cstar_K"]) < 1e-9
+                  and m["law"] in SCENE_LAWS), None)
+        if m is None:
+            continue
+        widths = []
+        for b in sorted(float(x) for x in cell["arched_of_n"]):
+            theta = dataclasses.replace(geom, b_outlet=b).theta_deg
+            est = jenike.b_crit(m["flow_function"], m["delta_deg"], m["delta_se_deg"], m["phi_x_deg"], rho_b, theta,
+                                geom.b_outlet, draws=2)["b_crit"]          # the estimate: no interval needed
+            widths.append({"b_m": b, "theta_deg": theta, "b_crit_m": est})
+        rows.append({"cstar_K": cell["cstar_K"], "b_crit_m": m["b_crit"]["b_crit"], "theta_deg": geom.theta_deg,
+                     "widths": widths})
+    return rows
+
+
 def dry_bulk_density(path=DRY_SILO_RECORD):
     """Bulk density of the DEM silo's bed (kg/m3): its mass over the volume of the Fig. 1 silo up to h_bed."""
     m = json.loads(Path(path).read_text())
@@ -636,6 +657,7 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
             "dem_critical_outlet": dem_cells,
             "comparison": compare(materials, dem_cells),
+            "half_angle_check": b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom),
             "designs": design_rows(materials, shear, json.loads(Path(bridge_summary).read_text())["cells"], rho_b,
                                    geom) if Path(bridge_summary).is_file() else [],
             "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG, "sigma_c_se": KNOWN_SIGMA_C_SE,

@@ -8,7 +8,7 @@ import shutil
 import numpy as np
 import pytest
 
-from analysis import jenike, jenike_report, jenike_study
+from analysis import jenike, jenike_report, jenike_study, silo_theory
 from analysis.fitting import clean
 
 
@@ -534,3 +534,23 @@ def test_the_findings_sentence_pairs_each_b_crit_with_its_b_dem():
             "(pending, so far conservative), 24.21 cm at c* K 11.25 against 4.72 cm (5.1 times b_DEM; conservative), "
             "28.30 cm at c* K 15 against > 6.00 cm (agree within the intervals).") in text
     assert "asks for an outlet of 20.00-20.00 cm at c* K = 7.5-7.5" in jenike_report.sentence(dict(summary, comparison=[]))
+
+
+def test_b_crit_at_each_tried_widths_own_half_angle():
+    """The silo keeps its section (7.3 cm) and hopper height (10 cm), so a width b has the half-angle
+    atan((W - b) / 2 h); at the Fig. 1 outlet the estimate is the verdict's b_crit, and the report's line
+    gives the span."""
+    geom = silo_theory.Geometry()
+    ff = {"sigma_c0": 1500.0, "a": 0.1, "cov": [[1e4, 0.0], [0.0, 1e-4]]}
+    m = {"tag": "m", "law": "scholtes", "cstar_K": 11.25, "flow_function": ff, "delta_deg": 50.0,
+         "delta_se_deg": 1.0, "phi_x_deg": 18.7}
+    m["b_crit"] = jenike.b_crit(ff, 50.0, 1.0, 18.7, 750.0, geom.theta_deg, geom.b_outlet, draws=2)
+    cells = {"11.25": {"cstar_K": 11.25, "arched_of_n": {"0.035": [5, 5], "0.0425": [6, 10], "0.06": [0, 5]}}}
+    (row,) = jenike_study.b_crit_at_own_half_angles([m], cells, 750.0, geom)
+    thetas = [w["theta_deg"] for w in row["widths"]]
+    assert thetas == pytest.approx([math.degrees(math.atan((0.073 - b) / 0.2)) for b in (0.035, 0.0425, 0.06)])
+    assert row["widths"][1]["b_crit_m"] == pytest.approx(m["b_crit"]["b_crit"])
+    assert row["widths"][0]["b_crit_m"] != row["widths"][2]["b_crit_m"]          # the angle enters
+    text = "\n".join(jenike_report.half_angle_lines([row]))
+    assert "c* K 11.25: " in text and "at half-angles 3.7-10.8 deg" in text
+    assert jenike_report.half_angle_lines([]) == []
