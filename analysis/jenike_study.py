@@ -38,7 +38,7 @@ KNOWN_SIGMA_C_SE = 2.0        # ... and sigma_c within this many standard errors
 KNOWN_ADHESION_FACTOR = 2.0   # the second known case: constant adhesion's sigma_c within this factor of Rumpf's
 PEAK_SERIES = "low-dry"       # the direct-shear series at the same box and stresses (results/shear)
 DRY_SILO_RECORD = "results/transition/K1-c0.00-s1/meta.json"
-#: the c* K of the outlet campaign (yade_scripts/tables/jenike-outlet.table: c* = 0.75, K = 10, 15, 20)
+#: the c* K of the outlet campaign (yade_scripts/tables/jenike-outlet.table: c* = 0.75, K = 10, 15, 20; widths 2.5-7 cm)
 OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
