@@ -110,8 +110,8 @@ figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
 # Jenike's flow properties of the DEM material and b_crit (analysis/jenike_study.py), from the yield-locus tests.
 $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/shear/jenike-wall*/*/*/meta.json) \
                      $(wildcard results/jenike-outlet/*/meta.json results/transition/*/meta.json) results/shear/summary.json \
-                     results/bridge_model_summary.json analysis/jenike.py analysis/jenike_study.py analysis/jenike_report.py \
-                     | $(SETUP_STAMP)
+                     results/bridge_model_summary.json yade_scripts/tables/jenike-outlet.table \
+                     analysis/jenike.py analysis/jenike_study.py analysis/jenike_report.py | $(SETUP_STAMP)
 	$(PY) -m analysis.jenike_study --shear results/shear --results results --figures figures
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.

@@ -42,6 +42,7 @@ DRY_SILO_RECORD = "results/transition/K1-c0.00-s1/meta.json"
 OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
+OUTLET_TABLE = "yade_scripts/tables/jenike-outlet.table"    # the campaign's planned widths (a verdict waits for them)
 KNOWN_BOX_SEEDS = 3           # packing seeds of a larger box's known answer before it is read (box_reading)
 #: the bridge-model designs (results/bridge_model.md) as (contact law, walls), read against Jenike at the Fig. 1
 #: outlet at DESIGNS_CSTAR_K (c* 0.75, K 14), where each has its seeds (rule: results/shear/README.md)
@@ -226,6 +227,17 @@ def outlet_outcomes(folders):
     return cells
 
 
+def planned_widths(table):
+    """{c* K: {outlet width m}} of the outlet table's rows at c* = OUTLET_CSTAR; {} when there is no table."""
+    if not Path(table).is_file():
+        return {}
+    out = {}
+    for _, row in case_io.read_rows(table)[2]:
+        if float(row["cstar"]) == OUTLET_CSTAR:
+            out.setdefault(round(float(row["cstar"]) * float(row["force_factor"]), 6), set()).add(float(row["outlet"]))
+    return out
+
+
 def mixed_followups(cells, table):
     """The outlet table's rows to add by the rule fixed before the campaign: a (c* K, width) whose first
     OUTLET_MIN_SEEDS seeds have mixed outcomes gets new seeds up to OUTLET_MIXED_SEEDS. `cells`: outlet_outcomes';
@@ -315,12 +327,12 @@ def design_rows(materials, shear, cells, rho_b, geom):
     return rows
 
 
-def compare(materials, dem_cells):
+def compare(materials, dem_cells, planned=None):
     """Jenike's b_crit against the DEM's b_DEM at each c* K that has both, with the verdict fixed before the
     outlet campaign: Jenike is conservative where his 68 % interval lies wholly above b_DEM's (the rule asks for a
     wider outlet than the silo needs), unsafe where wholly below, else the two agree within their intervals;
     pending while a width has fewer than OUTLET_MIN_SEEDS seeds, or OUTLET_MIXED_SEEDS where its outcomes are
-    mixed. The
+    mixed, or a width of `planned` ({c* K: widths}, planned_widths) has no record yet. The
     gap is b_crit / b_DEM (its range from the two intervals); the widths also in units of the particles' d63."""
     rows = []
     for cell in dem_cells.values():
@@ -332,9 +344,11 @@ def compare(materials, dem_cells):
         b50, lo, hi = dem
         bc = m["b_crit"]
         verdict = "conservative" if bc["lo"] > hi else "unsafe" if bc["hi"] < lo else "agree within the intervals"
-        need = {b: OUTLET_MIXED_SEEDS if 0 < k < n else OUTLET_MIN_SEEDS for b, (k, n) in cell["arched_of_n"].items()}
+        counts = {f"{b:g}": [0, 0] for b in (planned or {}).get(round(cell["cstar_K"], 6), ())}
+        counts.update(cell["arched_of_n"])
+        need = {b: OUTLET_MIXED_SEEDS if 0 < k < n else OUTLET_MIN_SEEDS for b, (k, n) in counts.items()}
         short = [f"{n} of {need[b]} seeds at {float(b) * 100:g} cm" for b, (_, n) in
-                 sorted(cell["arched_of_n"].items(), key=lambda kv: float(kv[0])) if n < need[b]]
+                 sorted(counts.items(), key=lambda kv: float(kv[0])) if n < need[b]]
         if short:
             verdict = f"pending ({', '.join(short)}; so far: {verdict})"
         d63 = (m.get("psd") or {}).get("d63_m")
@@ -584,7 +598,7 @@ def known_answer(m, shear):
 
 
 def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=OUTLET_FOLDERS,
-            bridge_summary=BRIDGE_SUMMARY):
+            bridge_summary=BRIDGE_SUMMARY, outlet_table=OUTLET_TABLE):
     """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/, the DEM's critical
     outlet at OUTLET_CSTAR_K from the silo records in outlet_folders, and the bridge-model designs against
     Jenike from bridge_summary's cells (skipped when that file is missing)."""
@@ -656,7 +670,7 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     return {"materials": materials, "known_answer": known, "known_answer_other_boxes": other_boxes,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
             "dem_critical_outlet": dem_cells,
-            "comparison": compare(materials, dem_cells),
+            "comparison": compare(materials, dem_cells, planned_widths(outlet_table)),
             "half_angle_check": b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom),
             "designs": design_rows(materials, shear, json.loads(Path(bridge_summary).read_text())["cells"], rho_b,
                                    geom) if Path(bridge_summary).is_file() else [],
@@ -680,6 +694,8 @@ def main(argv=None):
                    help="folders of silo records for the DEM's critical outlet (missing ones are skipped)")
     p.add_argument("--bridge-summary", default=BRIDGE_SUMMARY,
                    help="the bridge-model summary whose design cells are read against Jenike (skipped when missing)")
+    p.add_argument("--outlet-table", default=OUTLET_TABLE,
+                   help="the outlet campaign's table: a verdict waits for every width it plans (skipped when missing)")
     p.add_argument("--followups", metavar="TABLE",
                    help="print the rows the outlet table TABLE gains where a width's first seeds have mixed outcomes "
                         "(seeds up to OUTLET_MIXED_SEEDS), as a table, and write nothing")
@@ -700,7 +716,12 @@ def main(argv=None):
         if not Path(getattr(a, name)).is_dir():
             print(f"jenike_study: --{name} {getattr(a, name)}: no such folder", file=sys.stderr)
             return 2
-    summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders, a.bridge_summary))
+    try:
+        planned_widths(a.outlet_table)                # a bad table is named before the analysis starts
+    except case_io.TableError as err:
+        print(f"jenike_study: --outlet-table {err}", file=sys.stderr)
+        return 2
+    summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders, a.bridge_summary, a.outlet_table))
     from . import jenike_report            # (here: the report reads this module's names)
     summary["sentence"] = jenike_report.sentence(summary)
     case_io.write_atomic(Path(a.results) / "jenike_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")

@@ -408,6 +408,9 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     mixed = jenike_study.compare(materials, {"5": cell(5.0, fit, {**counts, "0.05": [2, 5], "0.06": [1, 8]})})
     assert mixed[0]["verdict"] == "pending (5 of 10 seeds at 5 cm, 8 of 10 seeds at 6 cm; so far: conservative)"
     assert jenike_report.short_verdict(mixed[0]["verdict"]) == "pending, so far conservative"
+    # a width the table plans but no record has yet: the verdict waits for it too
+    planned = jenike_study.compare(materials, {"5": cell(5.0, fit, counts)}, planned={5.0: {0.025, 0.035}})
+    assert planned[0]["verdict"] == "pending (0 of 5 seeds at 2.5 cm; so far: conservative)"
     assert jenike_report.short_verdict(rows[1]["verdict"]) == "unsafe"
     assert [r["cstar_K"] for r in rows] == [5.0, 7.5, 10.0, 15.0]
     assert [r["verdict"] for r in rows] == ["conservative", "unsafe", "agree within the intervals", "conservative"]
@@ -554,3 +557,18 @@ def test_b_crit_at_each_tried_widths_own_half_angle():
     text = "\n".join(jenike_report.half_angle_lines([row]))
     assert "c* K 11.25: " in text and "at half-angles 3.7-10.8 deg" in text
     assert jenike_report.half_angle_lines([]) == []
+
+
+def test_planned_widths_come_from_the_outlet_table(tmp_path, capsys):
+    """The table's rows at the campaign's c* give {c* K: widths}; a missing table gives none; a broken one
+    is named in one line before the analysis starts (exit 2)."""
+    table = tmp_path / "t.table"
+    table.write_text("description cstar seed force_factor outlet\n"
+                     "a-s1 0.75 1 10 0.03\na-s2 0.75 2 10 0.03\nb-s1 0.75 1 20 0.07\nc-s1 1.0 1 10 0.05\n")
+    assert jenike_study.planned_widths(table) == {7.5: {0.03}, 15.0: {0.07}}
+    assert jenike_study.planned_widths(tmp_path / "none.table") == {}
+    bad = tmp_path / "bad.table"
+    bad.write_text("description cstar seed force_factor outlet\na-s1 0.75 1\n")
+    assert jenike_study.main(["--outlet-table", str(bad), "--results", str(tmp_path), "--figures", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--outlet-table" in err and len(err.strip().splitlines()) == 1 and not list(tmp_path.glob("*.json"))
