@@ -354,6 +354,8 @@ def figure(summary, path):
             ax.errorbar([cell["cstar_K"]], [f["b50"] * 100], yerr=[[f["b50"] * 100 - lo], [hi - f["b50"] * 100]],
                         fmt="o", color="tab:red", capsize=3, label="DEM b_DEM (P(arch) = 0.5)")
     ax.axhline(summary["hopper"]["b_outlet_m"] * 100, color="0.5", ls="--", lw=1, label="Fig. 1 outlet")
+    ax.axhline(paper.W_SECTION_M * 100, color="0.5", ls=":", lw=1,
+               label="silo section: the widest outlet the DEM silo can try")
     handles, labels = ax.get_legend_handles_labels()
     uniq = dict(zip(labels, handles))
     fig.legend(uniq.values(), uniq.keys(), fontsize=7.5, loc="lower center", ncol=2, frameon=False)
