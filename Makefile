@@ -10,6 +10,7 @@
 #   make jenike-shear   the shear series Jenike's side reads, JOBS at a time (part of jenike-outlet; resumes)
 #   make jenike-known   the cohesionless known answer on packing seeds 2-5 (about 4 h of CPU; resumes);
 #                       make jenike-known-b100 the same in a 100 mm box, seeds 1-3 (about 5 h)
+#                       make jenike-loci-b100 the c* K 11.25 material's loci in the 100 mm box, seeds 1-3 (3.5 h)
 #                       make jenike-known-adhesion the constant-adhesion one against Rumpf (45 min)
 #   make jenike-designs Jenike on the four bridge-model designs at c* K 10.5 (about 1.8 h)
 #   make status    how far each campaign table is: its cases per state and the CPU-h left (no DEM)
@@ -219,6 +220,15 @@ $(JENIKE_B100): jenike-known-b100-s%: $(SETUP_STAMP)
 	  --box-mm 100 --preshear-kg 0.508 1.019 1.528
 	$(PY) yade_scripts/calibration.py run --tag low-dry-b100$(if $(filter 1,$*),,-s$*) --cstar 0 --seed $* \
 	  --box-mm 100 --height-mm 30 --travel-mm 10 --v-mm-s 5 --loads 0.508 1.019 1.528
+# The wet material whose b_DEM lies inside the widths (c* K 11.25: K 15) in the 100 mm box too, where the
+# cohesionless known answer is met (results/shear/README.md), at the same stresses, on packing seeds 1-3
+# (about 70 min of CPU a seed). Tags jenike-sch-K15-b100[-s<N>].
+JENIKE_B100_WET := $(addprefix jenike-loci-b100-K15-s,$(JENIKE_B100_SEEDS))
+.PHONY: jenike-loci-b100 $(JENIKE_B100_WET)
+jenike-loci-b100: $(JENIKE_B100_WET)
+$(JENIKE_B100_WET): jenike-loci-b100-K15-s%: $(SETUP_STAMP)
+	$(PY) yade_scripts/calibration.py yield-loci --tag jenike-sch-K15-b100$(if $(filter 1,$*),,-s$*) --cstar 0.75 \
+	  --force-factor 15 --seed $* --box-mm 100 --preshear-kg 0.508 1.019 1.528
 .PHONY: jenike-shear $(JENIKE_SHEAR)
 jenike-shear: $(JENIKE_SHEAR)
 jenike-loci-dry: $(SETUP_STAMP)

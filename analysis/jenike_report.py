@@ -4,8 +4,8 @@ import math
 from pathlib import Path
 
 from . import figures, paper
-from .jenike_study import (DESIGNS, DESIGNS_CSTAR_K, OUTLET_CSTAR, OUTLET_MIN_SEEDS, OUTLET_MIXED_SEEDS, SCENE_LAWS,
-                           dem_outlet_bounds)
+from .jenike_study import (DESIGNS, DESIGNS_CSTAR_K, KNOWN_BOX_SEEDS, OUTLET_CSTAR, OUTLET_MIN_SEEDS,
+                           OUTLET_MIXED_SEEDS, SCENE_LAWS, dem_outlet_bounds)
 
 
 #: outlets narrower than this many particle diameters clog by discreteness (the clogging literature)
@@ -249,6 +249,16 @@ def comparison_section(rows):
                + ("; with fewer than 4 c* K, no trend can be claimed." if len(fitted) < 4 else ".")
                if fitted and all(r["b_DEM_over_d63"] for r in fitted) else
                "No c* K has a b_DEM inside the widths tried, so the gap has only bounds."), ""]
+    beside = [r for r in rows if r.get("other_boxes")]
+    if beside:
+        def box(x):
+            return f"{x['box_m'] * 1000:g} mm box" if x.get("box_m") else "box"
+        out += ["Each verdict takes b_crit from the box whose cohesionless known answer is met once that box has "
+                f"{KNOWN_BOX_SEEDS} packing seeds, else from the smallest box. Beside it: " + "; ".join(
+                    f"c* K {r['cstar_K']:g} takes {r['material']} ({box(r)})" + "".join(
+                        f", and {x['material']} ({box(x)}, seeds {', '.join(map(str, x['seeds'] or []))}) gives "
+                        f"{cm(x['b_crit_m'])} [{cm(x['b_crit_68_m'][0])}, {cm(x['b_crit_68_m'][1])}] cm"
+                        for x in r["other_boxes"]) for r in beside) + ".", ""]
     above = [r for r in rows if r["b_DEM_m"] is None and r["b_DEM_68_m"][1] is None]
     if above:
         out += [f"Where every width arched (c* K {', '.join(format(r['cstar_K'], 'g') for r in above)}), "

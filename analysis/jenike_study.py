@@ -327,20 +327,24 @@ def design_rows(materials, shear, cells, rho_b, geom):
     return rows
 
 
-def compare(materials, dem_cells, planned=None):
+def compare(materials, dem_cells, planned=None, prefer_box=None):
     """Jenike's b_crit against the DEM's b_DEM at each c* K that has both, with the verdict fixed before the
     outlet campaign: Jenike is conservative where his 68 % interval lies wholly above b_DEM's (the rule asks for a
     wider outlet than the silo needs), unsafe where wholly below, else the two agree within their intervals;
     pending while a width has fewer than OUTLET_MIN_SEEDS seeds, or OUTLET_MIXED_SEEDS where its outcomes are
-    mixed, or a width of `planned` ({c* K: widths}, planned_widths) has no record yet. The
+    mixed, or a width of `planned` ({c* K: widths}, planned_widths) has no record yet. The material is
+    compared_material's (prefer_box); another box's b_crit at the same c* K is kept beside it. The
     gap is b_crit / b_DEM (its range from the two intervals); the widths also in units of the particles' d63."""
     rows = []
     for cell in dem_cells.values():
         dem = dem_outlet_bounds(cell)
-        m = next((m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cell["cstar_K"]) < 1e-9
-                  and m["law"] in SCENE_LAWS), None)
+        m = compared_material(materials, cell["cstar_K"], prefer_box)
         if dem is None or m is None:
             continue
+        others = [{"material": x["tag"], "box_m": x.get("box_m"), "seeds": x.get("seeds"), "b_crit_m": x["b_crit"]["b_crit"],
+                   "b_crit_68_m": [x["b_crit"]["lo"], x["b_crit"]["hi"]]}
+                  for x in materials if x is not m and x.get("b_crit") and x["law"] in SCENE_LAWS
+                  and abs(x["cstar_K"] - cell["cstar_K"]) < 1e-9]
         b50, lo, hi = dem
         bc = m["b_crit"]
         verdict = "conservative" if bc["lo"] > hi else "unsafe" if bc["hi"] < lo else "agree within the intervals"
@@ -352,7 +356,8 @@ def compare(materials, dem_cells, planned=None):
         if short:
             verdict = f"pending ({', '.join(short)}; so far: {verdict})"
         d63 = (m.get("psd") or {}).get("d63_m")
-        rows.append({"cstar_K": cell["cstar_K"], "material": m["tag"], "b_crit_m": bc["b_crit"],
+        rows.append({"cstar_K": cell["cstar_K"], "material": m["tag"], "box_m": m.get("box_m"), "other_boxes": others,
+                     "b_crit_m": bc["b_crit"],
                      "b_crit_68_m": [bc["lo"], bc["hi"]], "b_DEM_m": b50, "b_DEM_68_m": [lo, hi], "verdict": verdict,
                      "ratio": bc["b_crit"] / b50 if b50 else None,
                      "ratio_range": [bc["lo"] / hi if hi > 0 else 0.0, bc["hi"] / lo if lo > 0 else math.inf],
@@ -362,14 +367,24 @@ def compare(materials, dem_cells, planned=None):
     return rows
 
 
-def b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom):
+def compared_material(materials, cstar_K, prefer_box=None):
+    """The material whose b_crit the comparison at cstar_K takes: the scene's own law at that c* K, from the
+    box `prefer_box` (m; the one whose cohesionless known answer is met) once it has KNOWN_BOX_SEEDS packing
+    seeds complete, else from the smallest box; None when no such material has a b_crit."""
+    ms = [m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cstar_K) < 1e-9 and m["law"] in SCENE_LAWS]
+    if not ms:
+        return None
+    return min(ms, key=lambda m: (not (prefer_box is not None and abs(m.get("box_m", 0.0) - prefer_box) < 1e-9
+                                       and len(m.get("seeds", ())) >= KNOWN_BOX_SEEDS), m.get("box_m", 0.0)))
+
+
+def b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom, prefer_box=None):
     """Beside the verdicts: the DEM's hopper keeps its section and height, so each outlet width b tried has its
     own half-angle. Per compared c* K: Jenike's b_crit estimate (m) at each tried width's half-angle, against
     the one at the Fig. 1 half-angle that the verdict uses. [{cstar_K, widths: [{b_m, theta_deg, b_crit_m}]}]"""
     rows = []
     for cell in dem_cells.values():
-        m = next((m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cell["cstar_K"]) < 1e-9
-                  and m["law"] in SCENE_LAWS), None)
+        m = compared_material(materials, cell["cstar_K"], prefer_box)
         if m is None:
             continue
         widths = []
@@ -666,12 +681,16 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                                            "delta_bias_deg": bias}
     for k in other_boxes:
         k["reading"] = box_reading(known, k)
+    # the comparison takes b_crit from a box whose cohesionless known answer is met, when the first box's is not
+    met = [k["box_m"] for k in other_boxes if k["delta_ok"] and k["sigma_c_ok"]]
+    prefer_box = None if known is None or (known["delta_ok"] and known["sigma_c_ok"]) or not met else max(met)
     dem_cells = dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K)
     return {"materials": materials, "known_answer": known, "known_answer_other_boxes": other_boxes,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
             "dem_critical_outlet": dem_cells,
-            "comparison": compare(materials, dem_cells, planned_widths(outlet_table)),
-            "half_angle_check": b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom),
+            "comparison": compare(materials, dem_cells, planned_widths(outlet_table), prefer_box),
+            "comparison_box_m": prefer_box,
+            "half_angle_check": b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom, prefer_box),
             "designs": design_rows(materials, shear, json.loads(Path(bridge_summary).read_text())["cells"], rho_b,
                                    geom) if Path(bridge_summary).is_file() else [],
             "tolerances": {"delta_deg": KNOWN_DELTA_TOL_DEG, "sigma_c_se": KNOWN_SIGMA_C_SE,

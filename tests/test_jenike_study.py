@@ -572,3 +572,22 @@ def test_planned_widths_come_from_the_outlet_table(tmp_path, capsys):
     assert jenike_study.main(["--outlet-table", str(bad), "--results", str(tmp_path), "--figures", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "--outlet-table" in err and len(err.strip().splitlines()) == 1 and not list(tmp_path.glob("*.json"))
+
+
+def test_the_comparison_takes_b_crit_from_the_box_whose_known_answer_is_met():
+    """At one c* K with a 60 mm and a 100 mm material: the smallest box while the preferred box has fewer than
+    KNOWN_BOX_SEEDS seeds, the preferred one once it has them; the other is kept beside it and named."""
+    def mat(box, seeds, b):
+        return {"tag": f"m{box * 1000:g}", "cstar_K": 11.25, "law": "scholtes", "box_m": box, "seeds": seeds,
+                "psd": {"d63_m": 0.007}, "b_crit": {"b_crit": b, "lo": b - 0.05, "hi": b + 0.05}}
+    cells = {"11.25": {"cstar_K": 11.25, "arched_of_n": {"0.035": [5, 5], "0.06": [0, 5]},
+                       "fit": {"b50": 0.047, "lo": 0.045, "hi": 0.05}}}
+    small, large = mat(0.06, [1, 2, 3], 0.11), mat(0.1, [1, 2], 0.2)
+    (r,) = jenike_study.compare([small, large], cells, prefer_box=0.1)
+    assert r["material"] == "m60" and [x["material"] for x in r["other_boxes"]] == ["m100"]
+    large["seeds"] = [1, 2, 3]
+    (r,) = jenike_study.compare([small, large], cells, prefer_box=0.1)
+    assert r["material"] == "m100" and r["b_crit_m"] == 0.2 and r["other_boxes"][0]["material"] == "m60"
+    assert jenike_study.compare([small, large], cells)[0]["material"] == "m60"        # no preference: smallest
+    text = "\n".join(jenike_report.comparison_section(clean([r])))
+    assert "c* K 11.25 takes m100 (100 mm box), and m60 (60 mm box, seeds 1, 2, 3) gives 11.00 [6.00, 16.00] cm" in text
