@@ -331,21 +331,24 @@ def figure(summary, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6.0, 5.2))
+    fig, ax = plt.subplots(figsize=(6.0, 5.6))
+    boxes = sorted({m["box_m"] for m in summary["materials"] if m.get("b_crit")})
     for m in summary["materials"]:
         bc = m.get("b_crit")
         if bc:
             scene = m["law"] in SCENE_LAWS          # the silo's own law; else a design's law or a known case
             vcap = m["law"] == DESIGNS["VD"][0]
-            ax.errorbar([m["cstar_K"]], [bc["b_crit"] * 100], yerr=[[(bc["b_crit"] - bc["lo"]) * 100],
-                                                                   [(bc["hi"] - bc["b_crit"]) * 100]],
-                        fmt="s" if scene else "^" if vcap else "D",
+            larger = m["box_m"] > boxes[0]          # a larger shear box: drawn hollow, a little to the right
+            ax.errorbar([m["cstar_K"] + (0.3 if larger else 0.0)], [bc["b_crit"] * 100],
+                        yerr=[[(bc["b_crit"] - bc["lo"]) * 100], [(bc["hi"] - bc["b_crit"]) * 100]],
+                        fmt="s" if scene else "^" if vcap else "D", mfc="none" if larger else None,
                         color="tab:blue" if scene else "tab:green" if vcap else "0.6", capsize=3,
-                        label="Jenike b_crit (DEM flow function)" if scene else
+                        label=(f"Jenike b_crit, {m['box_m'] * 1000:g} mm shear box" if larger else
+                               "Jenike b_crit (DEM flow function)") if scene else
                         f"Jenike b_crit, {m['law']} (designs VD, VW; dry wall)" if vcap else
                         f"Jenike b_crit, {m['law']} (the known case, not the silo's law)")
     curve = sorted((m["cstar_K"], m["b_crit"]["b_crit"] * 100) for m in summary["materials"]
-                   if m.get("b_crit") and m["law"] in SCENE_LAWS)
+                   if m.get("b_crit") and m["law"] in SCENE_LAWS and m["box_m"] == boxes[0])
     if len(curve) > 1:                                  # b_crit(c* K) of the silo's own law, as a curve
         ax.plot(*zip(*curve), color="tab:blue", lw=1, ls=":", alpha=0.7)   # a guide between measured points
     # the frame holds every estimate and closed interval side (Jenike's b_crit can be many outlets wide)
@@ -369,7 +372,7 @@ def figure(summary, path):
     handles, labels = ax.get_legend_handles_labels()
     uniq = dict(zip(labels, handles))
     fig.legend(uniq.values(), uniq.keys(), fontsize=7.5, loc="lower center", ncol=2, frameon=False)
-    fig.subplots_adjust(left=0.1, right=0.97, top=0.94, bottom=0.25)   # the legend below the axes, off the points
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.94, bottom=0.29)   # the legend below the axes, off the points
     ax.set_xlabel("c* K (bridge force / physical bridge at c* = 1)")
     ax.set_ylabel("critical outlet width (cm)")
     ax.set_ylim(0.0, top)
