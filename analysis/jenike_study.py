@@ -343,8 +343,7 @@ def compare(materials, dem_cells, planned=None, prefer_box=None):
             continue
         others = [{"material": x["tag"], "box_m": x.get("box_m"), "seeds": x.get("seeds"), "b_crit_m": x["b_crit"]["b_crit"],
                    "b_crit_68_m": [x["b_crit"]["lo"], x["b_crit"]["hi"]]}
-                  for x in materials if x is not m and x.get("b_crit") and x["law"] in SCENE_LAWS
-                  and abs(x["cstar_K"] - cell["cstar_K"]) < 1e-9]
+                  for x in scene_materials_at(materials, cell["cstar_K"]) if x is not m]
         b50, lo, hi = dem
         bc = m["b_crit"]
         verdict = "conservative" if bc["lo"] > hi else "unsafe" if bc["hi"] < lo else "agree within the intervals"
@@ -367,11 +366,16 @@ def compare(materials, dem_cells, planned=None, prefer_box=None):
     return rows
 
 
+def scene_materials_at(materials, cstar_K):
+    """The materials of the scene's own law at cstar_K that have a b_crit (one per shear box)."""
+    return [m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cstar_K) < 1e-9 and m["law"] in SCENE_LAWS]
+
+
 def compared_material(materials, cstar_K, prefer_box=None):
     """The material whose b_crit the comparison at cstar_K takes: the scene's own law at that c* K, from the
     box `prefer_box` (m; the one whose cohesionless known answer is met) once it has KNOWN_BOX_SEEDS packing
     seeds complete, else from the smallest box; None when no such material has a b_crit."""
-    ms = [m for m in materials if m.get("b_crit") and abs(m["cstar_K"] - cstar_K) < 1e-9 and m["law"] in SCENE_LAWS]
+    ms = scene_materials_at(materials, cstar_K)
     if not ms:
         return None
     return min(ms, key=lambda m: (not (prefer_box is not None and abs(m.get("box_m", 0.0) - prefer_box) < 1e-9
