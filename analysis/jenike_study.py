@@ -227,6 +227,11 @@ def outlet_outcomes(folders):
     return cells
 
 
+def row_cstar_K(row):
+    """c* K of an outlet table's row (columns cstar, force_factor), rounded as outlet_outcomes keys it."""
+    return round(float(row["cstar"]) * float(row["force_factor"]), 6)
+
+
 def planned_widths(table):
     """{c* K: {outlet width m}} of the outlet table's rows at c* = OUTLET_CSTAR; {} when there is no table."""
     if not Path(table).is_file():
@@ -234,7 +239,7 @@ def planned_widths(table):
     out = {}
     for _, row in case_io.read_rows(table)[2]:
         if float(row["cstar"]) == OUTLET_CSTAR:
-            out.setdefault(round(float(row["cstar"]) * float(row["force_factor"]), 6), set()).add(float(row["outlet"]))
+            out.setdefault(row_cstar_K(row), set()).add(float(row["outlet"]))
     return out
 
 
@@ -247,7 +252,7 @@ def mixed_followups(cells, table):
     _, header, rows = case_io.read_rows(table)
     out, done = [], set()
     for _, row in rows:
-        cK, b = round(float(row["cstar"]) * float(row["force_factor"]), 6), float(row["outlet"])
+        cK, b = row_cstar_K(row), float(row["outlet"])
         if float(row["cstar"]) != OUTLET_CSTAR or (cK, b) in done:
             continue
         done.add((cK, b))
@@ -617,10 +622,11 @@ def known_answer(m, shear):
 
 
 def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=OUTLET_FOLDERS,
-            bridge_summary=BRIDGE_SUMMARY, outlet_table=OUTLET_TABLE):
+            bridge_summary=BRIDGE_SUMMARY, planned=None):
     """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/, the DEM's critical
     outlet at OUTLET_CSTAR_K from the silo records in outlet_folders, and the bridge-model designs against
-    Jenike from bridge_summary's cells (skipped when that file is missing)."""
+    Jenike from bridge_summary's cells (skipped when that file is missing). `planned`: the outlet table's widths
+    (planned_widths; None reads OUTLET_TABLE)."""
     rho_b = dry_bulk_density(silo_record)
     geom = silo_theory.Geometry()
     materials = []
@@ -692,7 +698,8 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     return {"materials": materials, "known_answer": known, "known_answer_other_boxes": other_boxes,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
             "dem_critical_outlet": dem_cells,
-            "comparison": compare(materials, dem_cells, planned_widths(outlet_table), prefer_box),
+            "comparison": compare(materials, dem_cells, planned_widths(OUTLET_TABLE) if planned is None else planned,
+                                  prefer_box),
             "comparison_box_m": prefer_box,
             "half_angle_check": b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom, prefer_box),
             "designs": design_rows(materials, shear, json.loads(Path(bridge_summary).read_text())["cells"], rho_b,
@@ -740,11 +747,11 @@ def main(argv=None):
             print(f"jenike_study: --{name} {getattr(a, name)}: no such folder", file=sys.stderr)
             return 2
     try:
-        planned_widths(a.outlet_table)                # a bad table is named before the analysis starts
+        planned = planned_widths(a.outlet_table)      # a bad table is named before the analysis starts
     except case_io.TableError as err:
         print(f"jenike_study: --outlet-table {err}", file=sys.stderr)
         return 2
-    summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders, a.bridge_summary, a.outlet_table))
+    summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders, a.bridge_summary, planned))
     from . import jenike_report            # (here: the report reads this module's names)
     summary["sentence"] = jenike_report.sentence(summary)
     case_io.write_atomic(Path(a.results) / "jenike_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
