@@ -337,7 +337,8 @@ def compare(materials, dem_cells, planned=None, prefer_box=None):
     outlet campaign: Jenike is conservative where his 68 % interval lies wholly above b_DEM's (the rule asks for a
     wider outlet than the silo needs), unsafe where wholly below, else the two agree within their intervals;
     pending while a width has fewer than OUTLET_MIN_SEEDS seeds, or OUTLET_MIXED_SEEDS where its outcomes are
-    mixed, or a width of `planned` ({c* K: widths}, planned_widths) has no record yet. The material is
+    mixed, or a width of `planned` ({c* K: widths}, planned_widths) has no record yet; an agreement with a b_DEM
+    known only as a bound (one outcome at every width) says its interval is open. The material is
     compared_material's (prefer_box); another box's b_crit at the same c* K is kept beside it. The
     gap is b_crit / b_DEM (its range from the two intervals); the widths also in units of the particles' d63."""
     rows = []
@@ -352,10 +353,12 @@ def compare(materials, dem_cells, planned=None, prefer_box=None):
         b50, lo, hi = dem
         bc = m["b_crit"]
         verdict = "conservative" if bc["lo"] > hi else "unsafe" if bc["hi"] < lo else "agree within the intervals"
+        if verdict.startswith("agree") and b50 is None:     # one outcome at every width: b_DEM is a bound only
+            verdict += f" (b_DEM's is open {'above' if hi == math.inf else 'below'})"
         counts = {f"{b:g}": [0, 0] for b in (planned or {}).get(round(cell["cstar_K"], 6), ())}
         counts.update(cell["arched_of_n"])
         need = {b: OUTLET_MIXED_SEEDS if 0 < k < n else OUTLET_MIN_SEEDS for b, (k, n) in counts.items()}
-        short = [f"{n} of {need[b]} seeds at {float(b) * 100:g} cm" for b, (_, n) in
+        short = [f"{float(b) * 100:g} cm has {n} of its {need[b]} seeds" for b, (_, n) in
                  sorted(counts.items(), key=lambda kv: float(kv[0])) if n < need[b]]
         if short:
             verdict = f"pending ({', '.join(short)}; so far: {verdict})"

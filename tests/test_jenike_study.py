@@ -404,13 +404,13 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
              "20": cell(20.0, fit, counts)}
     rows = jenike_study.compare(materials, cells)
     few = jenike_study.compare(materials, {"5": cell(5.0, fit, {**counts, "0.06": [0, 4]})})
-    assert few[0]["verdict"] == "pending (4 of 5 seeds at 6 cm; so far: conservative)"
+    assert few[0]["verdict"] == "pending (6 cm has 4 of its 5 seeds; so far: conservative)"
     mixed = jenike_study.compare(materials, {"5": cell(5.0, fit, {**counts, "0.05": [2, 5], "0.06": [1, 8]})})
-    assert mixed[0]["verdict"] == "pending (5 of 10 seeds at 5 cm, 8 of 10 seeds at 6 cm; so far: conservative)"
+    assert mixed[0]["verdict"] == "pending (5 cm has 5 of its 10 seeds, 6 cm has 8 of its 10 seeds; so far: conservative)"
     assert jenike_report.short_verdict(mixed[0]["verdict"]) == "pending, so far conservative"
     # a width the table plans but no record has yet: the verdict waits for it too
     planned = jenike_study.compare(materials, {"5": cell(5.0, fit, counts)}, planned={5.0: {0.025, 0.035}})
-    assert planned[0]["verdict"] == "pending (0 of 5 seeds at 2.5 cm; so far: conservative)"
+    assert planned[0]["verdict"] == "pending (2.5 cm has 0 of its 5 seeds; so far: conservative)"
     assert jenike_report.short_verdict(rows[1]["verdict"]) == "unsafe"
     assert [r["cstar_K"] for r in rows] == [5.0, 7.5, 10.0, 15.0]
     assert [r["verdict"] for r in rows] == ["conservative", "unsafe", "agree within the intervals", "conservative"]
@@ -418,6 +418,11 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
     assert rows[0]["ratio_range"] == pytest.approx([0.20 / 0.05, 0.30 / 0.04])
     assert rows[0]["b_DEM_over_d63"] == pytest.approx(9.0)
     assert rows[3]["b_DEM_m"] is None and rows[3]["b_DEM_68_m"] == [0.0, 0.035]
+    # every width arched: b_DEM > 6 cm only, so an overlap says the interval is open
+    open_above = jenike_study.compare(materials, {"10": cell(10.0, {"b50": None, "lo": None, "hi": None,
+                                                                    "all": "arched"}, counts)})
+    assert open_above[0]["verdict"] == "agree within the intervals (b_DEM's is open above)"
+    assert open_above[0]["b_DEM_68_m"] == [0.06, math.inf]
     assert rows[3]["ratio_range"][1] == math.inf
     text = "\n".join(jenike_report.comparison_section(clean(rows)))
     assert "| 5 | m5 | 25.00 [20.00, 30.00] | 4.50 [4.00, 5.00] | 5.6 [4.0, 7.5] | 9.0 | 50.0 | - | conservative |" in text
