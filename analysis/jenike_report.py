@@ -15,7 +15,7 @@ DISCRETE_BELOW_D = 10.0
 def short_verdict(verdict):
     """A comparison verdict without the seeds it still waits for: 'pending (...; so far: x)' -> 'pending, so far x'."""
     if verdict.startswith("pending") and "so far: " in verdict:
-        return "pending, so far " + verdict.rsplit("so far: ", 1)[1].rstrip(")")
+        return "pending, so far " + verdict.rsplit("so far: ", 1)[1].removesuffix(")")
     return verdict
 
 
@@ -193,14 +193,20 @@ def report(summary):
                     f"(68 %: {bd['lo'] * 100:.2f}-{bd['hi'] * 100:.2f} cm)."]
         out.append("")
     out += ["## The DEM's critical outlet b_DEM (P(arch) = 0.5, logistic fit, 68 % profile interval)", "",
-            "| c* K | arched / cases per outlet width (m) | b_DEM (cm) | 68 % (cm) |", "|---|---|---|---|"]
+            "| c* K | arched / cases per outlet width (m) | b_DEM (cm) | 68 % (cm) | T_d of the emptied cases (s): "
+            "mean +- sd (n) per width |", "|---|---|---|---|---|"]
+    censored = []
     for cell in summary["dem_critical_outlet"].values():
         f = cell["fit"] or {}
         counts = ", ".join(f"{b}: {k}/{n}" for b, (k, n) in cell["arched_of_n"].items())
         b50 = "-" if not f else (f"all {f['all']}" if f.get("b50") is None else cm(f["b50"]))
         iv = "-" if not f or f.get("b50") is None else f"{cm(f['lo'])}-{cm(f['hi'])}"
-        out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} |")
-    out.append("")
+        t_d = ", ".join(f"{b}: {m:.2f}" + (f" +- {sd:.2f}" if sd is not None else "") + f" ({n})"
+                        for b, (m, sd, n) in (cell.get("T_d_s") or {}).items()) or "-"
+        out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} | {t_d} |")
+        censored += [f"{n} at c* K {cell['cstar_K']:g}, {b} m" for b, n in (cell.get("censored") or {}).items()]
+    out += ["", "Cases still flowing at t_max (censored) count as not arched: "
+            + (", ".join(censored) if censored else "none") + ".", ""]
     out += comparison_section(summary.get("comparison") or [])
     out += half_angle_lines(summary.get("half_angle_check") or [])
     out += designs_section(summary.get("designs") or [], summary["hopper"])

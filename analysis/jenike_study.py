@@ -20,6 +20,7 @@ none was run, the contact's wall friction (params' phi_w of the record); the bul
 Run: python3 -m analysis.jenike_study [--shear results/shear] [--results results]
 """
 import argparse
+import collections
 import dataclasses
 import json
 import math
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import jenike, silo_theory, transition
+from . import jenike, records, silo_theory, transition
 from .fitting import clean
 from .records import case_io
 
@@ -56,6 +57,9 @@ OUTLET_MIXED_SEEDS = 10       # ... and at a width whose outcomes are mixed (0 <
 SCENE_LAWS = ("scholtes", "hertz")   # the silo's own contact laws (wet, dry); others are known cases
 #: a series tag's packing-seed suffix: jenike-dry-s2 is seed 2 of the material jenike-dry
 SEED_SUFFIX = re.compile(r"-s(\d+)$")
+#: one silo record of the outlet campaign: width b (m), arched (0/1), case name, T_d (s, None unless it emptied)
+#: and censored (still flowing at t_max: counted as not arched, as in transition)
+OutletCase = collections.namedtuple("OutletCase", "b arched case T_d_s censored")
 
 
 def base_tag(tag):
@@ -202,7 +206,7 @@ def wall_friction(shear, c_star, K=0.0, walls="dry", law=None):
 
 
 def outlet_outcomes(folders):
-    """{c* K: [(outlet width m, arched 0/1, case)]} of the silo records (meta.json with an outcome) of
+    """{c* K: [OutletCase]} of the silo records (meta.json with an outcome) of
     the scene's own design (Scholtes bridges, dry walls, no vibration) at c* = OUTLET_CSTAR in `folders`: one record per
     (c* K, width, seed), the one with the shortest stall window (a stop-rule rerun is not a new seed)."""
     cells, seen = {}, {}
@@ -221,8 +225,9 @@ def outlet_outcomes(folders):
             key = (round(m["cstar"] * K, 6), b, inputs.get("seed", m.get("seed")))
             stall = (inputs.get("record") or {}).get("stall_t_s", 0.0)
             if key not in seen or stall < seen[key][0]:
-                seen[key] = (stall, (b, int(m["outcome"] == "arched"), m["case"]))
-    for (cK, _, _), (_, row) in sorted(seen.items(), key=lambda kv: kv[1][1][2]):
+                seen[key] = (stall, OutletCase(b, int(m["outcome"] == "arched"), m["case"], m.get("T_d_s"),
+                                               m["outcome"] == records.CENSORED))
+    for (cK, _, _), (_, row) in sorted(seen.items(), key=lambda kv: kv[1][1].case):
         cells.setdefault(cK, []).append(row)
     return cells
 
@@ -256,7 +261,7 @@ def mixed_followups(cells, table):
         if float(row["cstar"]) != OUTLET_CSTAR or (cK, b) in done:
             continue
         done.add((cK, b))
-        here = [(a, case) for bb, a, case in cells.get(cK, []) if bb == b]
+        here = [(r.arched, r.case) for r in cells.get(cK, []) if r.b == b]
         arched = sum(a for a, _ in here)
         if len(here) < OUTLET_MIN_SEEDS or arched in (0, len(here)):
             continue
@@ -269,16 +274,20 @@ def mixed_followups(cells, table):
 
 
 def dem_critical_outlets(folders, cstar_K_values):
-    """{c* K: critical_outlet(...) with the counts per width} at the c* K of the outlet campaign."""
+    """{c* K: critical_outlet(...) with the counts per width} at the c* K of the outlet campaign; beside them,
+    per width, the emptied cases' T_d (s: mean, sample sd, n) and the number of censored cases."""
     out = {}
     for cK, rows in sorted(outlet_outcomes(folders).items()):
         if cK not in cstar_K_values:
             continue
-        widths = sorted({b for b, _, _ in rows})
-        counts = {f"{b:g}": [sum(a for bb, a, _ in rows if bb == b), sum(1 for bb, _, _ in rows if bb == b)]
-                  for b in widths}
-        fit = jenike.critical_outlet([b for b, _, _ in rows], [a for _, a, _ in rows]) if len(widths) >= 2 else None
-        out[f"{cK:g}"] = {"cstar_K": cK, "arched_of_n": counts, "fit": fit}
+        widths = sorted({r.b for r in rows})
+        at = {b: [r for r in rows if r.b == b] for b in widths}
+        counts = {f"{b:g}": [sum(r.arched for r in at[b]), len(at[b])] for b in widths}
+        t_d = {f"{b:g}": [float(np.mean(t)), float(np.std(t, ddof=1)) if len(t) > 1 else None, len(t)]
+               for b in widths if (t := [r.T_d_s for r in at[b] if r.T_d_s is not None])}
+        fit = jenike.critical_outlet([r.b for r in rows], [r.arched for r in rows]) if len(widths) >= 2 else None
+        out[f"{cK:g}"] = {"cstar_K": cK, "arched_of_n": counts, "fit": fit, "T_d_s": t_d,
+                          "censored": {f"{b:g}": n for b in widths if (n := sum(r.censored for r in at[b]))}}
     return out
 
 

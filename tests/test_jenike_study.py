@@ -143,26 +143,29 @@ def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
     assert "Wall friction angle phi_x = 17.2 deg (wall yield locus, 3 loads" in (tmp_path / "jenike.md").read_text()
 
 
-def _silo_case(rec, name, K, b, seed, arched, walls="dry", stall=1.0, cstar=0.75):
-    """A silo record rec/name/meta.json with the outcome of one outlet case."""
+def _silo_case(rec, name, K, b, seed, arched, walls="dry", stall=1.0, cstar=0.75, outcome=None):
+    """A silo record rec/name/meta.json with the outcome of one outlet case (emptied at T_d 0.8 s unless it
+    arched or `outcome` says otherwise)."""
     d = rec / name
     d.mkdir(parents=True)
     d.joinpath("meta.json").write_text(json.dumps({
-        "status": "complete", "case": name, "cstar": cstar, "outcome": "arched" if arched else "empty",
+        "status": "complete", "case": name, "cstar": cstar,
+        "outcome": outcome or ("arched" if arched else "empty"), "T_d_s": None if arched or outcome else 0.8,
         "inputs": {"contact_law": "scholtes", "walls": walls, "seed": seed, "record": {"stall_t_s": stall},
                    "geometry": {"outlet_w_m": b}, "capillary": {"calibration": {"bridge_force_factor": K}}}}))
 
 
 def test_dem_critical_outlet_from_silo_records(shear, tmp_path):
     """Silo records at c* = 0.75: one per (c* K, width, seed), a stop-rule rerun of a seed not counted twice,
-    other designs (wet walls) and other c* left out; the logistic b_DEM lies between the widths."""
+    other designs (wet walls) and other c* left out; the logistic b_DEM lies between the widths; a case still
+    flowing at t_max counts as not arched, is named, and has no T_d."""
     root, silo = shear
     rec = tmp_path / "outlet"
     case = functools.partial(_silo_case, rec)
     for seed in range(1, 6):
         case(f"a{seed}", 15.0, 0.035, seed, True)
         case(f"b{seed}", 15.0, 0.05, seed, seed <= 2)
-        case(f"c{seed}", 15.0, 0.06, seed, False)
+        case(f"c{seed}", 15.0, 0.06, seed, False, outcome="t_max reached while flowing" if seed == 5 else None)
     case("b1-stall5", 15.0, 0.05, 1, False, stall=5.0)       # a rerun of seed 1: not a sixth case
     case("w1", 15.0, 0.05, 1, False, walls="wet")
     case("o1", 20.0, 0.05, 1, True, cstar=0.5)
@@ -172,7 +175,11 @@ def test_dem_critical_outlet_from_silo_records(shear, tmp_path):
     assert cell["arched_of_n"] == {"0.035": [5, 5], "0.05": [2, 5], "0.06": [0, 5]}
     f = cell["fit"]
     assert 0.035 < f["lo"] < f["b50"] < f["hi"] < 0.06
-    assert "| 11.25 | 0.035: 5/5, 0.05: 2/5, 0.06: 0/5 |" in (tmp_path / "jenike.md").read_text()
+    assert cell["T_d_s"]["0.05"] == pytest.approx([0.8, 0.0, 3]) and "0.035" not in cell["T_d_s"]
+    assert cell["censored"] == {"0.06": 1} and cell["T_d_s"]["0.06"][2] == 4     # censored: not arched, no T_d
+    text = (tmp_path / "jenike.md").read_text()
+    assert "| 11.25 | 0.035: 5/5, 0.05: 2/5, 0.06: 0/5 |" in text and "0.05: 0.80 +- 0.00 (3)" in text
+    assert "Cases still flowing at t_max (censored) count as not arched: 1 at c* K 11.25, 0.06 m." in text
 
 
 OUTLET_TABLE = """# an outlet table
@@ -423,6 +430,8 @@ def test_jenike_against_the_dem_verdicts_and_their_bounds():
                                                                     "all": "arched"}, counts)})
     assert open_above[0]["verdict"] == "agree within the intervals (b_DEM's is open above)"
     assert open_above[0]["b_DEM_68_m"] == [0.06, math.inf]
+    assert jenike_report.short_verdict(f"pending (7 cm has 0 of its 5 seeds; so far: {open_above[0]['verdict']})") \
+        == "pending, so far agree within the intervals (b_DEM's is open above)"
     assert rows[3]["ratio_range"][1] == math.inf
     text = "\n".join(jenike_report.comparison_section(clean(rows)))
     assert "| 5 | m5 | 25.00 [20.00, 30.00] | 4.50 [4.00, 5.00] | 5.6 [4.0, 7.5] | 9.0 | 50.0 | - | conservative |" in text
