@@ -207,6 +207,7 @@ def report(summary):
         censored += [f"{n} at c* K {cell['cstar_K']:g}, {b} m" for b, n in (cell.get("censored") or {}).items()]
     out += ["", "Cases still flowing at t_max (censored) count as not arched: "
             + (", ".join(censored) if censored else "none") + ".", ""]
+    out += beverloo_lines(summary)
     out += comparison_section(summary.get("comparison") or [])
     out += half_angle_lines(summary.get("half_angle_check") or [])
     out += designs_section(summary.get("designs") or [], summary["hopper"])
@@ -217,6 +218,27 @@ def report(summary):
             f"- hopper: {summary['hopper']['kind']}, half-angle {summary['hopper']['theta_deg']:.1f} deg, Enstad's "
             f"conical field (m = {summary['hopper']['enstad_m']}), H = {summary['hopper']['H']:g}.", ""]
     return "\n".join(out)
+
+
+def beverloo_lines(summary):
+    """Beverloo's law on each c* K's emptied outlet cases (dem_critical_outlets' 'beverloo'), b0 = k d also in
+    units of the particles' d63; [] where no c* K has 3 widths that emptied."""
+    d63 = next((m["psd"]["d63_m"] for m in summary["materials"] if (m.get("psd") or {}).get("d63_m")), None)
+    parts = []
+    for cell in summary["dem_critical_outlet"].values():
+        f = cell.get("beverloo")
+        if f:
+            k = f" = {f['b0_m'] / d63:.2f} d63 [{f['lo'] / d63:.2f}, {f['hi'] / d63:.2f}]" if d63 else ""
+            parts.append(f"c* K {cell['cstar_K']:g}: b0 = {f['b0_m'] * 1e3:.1f} mm [{f['lo'] * 1e3:.1f}, "
+                         f"{f['hi'] * 1e3:.1f}]{k}, C = {f['C']:.2f}, rms residual {100 * f['rms_rel']:.1f} % of the "
+                         f"rate ({f['n']} cases at {f['widths']} widths)")
+    if not parts:
+        return []
+    return ["Beside b_DEM: Beverloo's law, rate = C rho_b sqrt(g) (b - b0)^(5/2) for the square outlet of side b, fitted "
+            "to the steady rates (10-90 % of the mass gone) of the emptied cases, C with the dry bulk density; b0 = k d "
+            "is the empty annulus, 68 % intervals: " + "; ".join(parts) + ". Beverloo et al. (1961) give C of about 0.58 and k of "
+            "about 1.4 for a round orifice in a flat bottom; a hopper raises C. The hopper's half-angle changes with b "
+            "(the silo keeps its section and hopper height), which the law leaves out.", ""]
 
 
 def comparison_section(rows):

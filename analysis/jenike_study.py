@@ -10,6 +10,8 @@ summary only):
   sample above the shear plane), c, phi_i, sigma_1, sigma_c, delta with standard errors (jenike.py);
 * per material: the flow function sigma_c = sigma_c0 + a sigma_1, and Jenike's b_crit for the Fig. 1
   hopper with its 68 % interval;
+* the DEM's critical outlet b_DEM per c* K from the outlet campaign's P(arch), and beside it Beverloo's law
+  fitted to the emptied cases' steady discharge rates;
 * the known-answer check of the procedure on the cohesionless material: sigma_c within 2 se of 0 and
   delta within 2 deg of the peak friction angle of the direct-shear series at the same stresses
   (results/shear/summary.json, series `low-dry`).
@@ -57,9 +59,10 @@ OUTLET_MIXED_SEEDS = 10       # ... and at a width whose outcomes are mixed (0 <
 SCENE_LAWS = ("scholtes", "hertz")   # the silo's own contact laws (wet, dry); others are known cases
 #: a series tag's packing-seed suffix: jenike-dry-s2 is seed 2 of the material jenike-dry
 SEED_SUFFIX = re.compile(r"-s(\d+)$")
-#: one silo record of the outlet campaign: width b (m), arched (0/1), case name, T_d (s, None unless it emptied)
-#: and censored (still flowing at t_max: counted as not arched, as in transition)
-OutletCase = collections.namedtuple("OutletCase", "b arched case T_d_s censored")
+#: one silo record of the outlet campaign: width b (m), arched (0/1), case name, T_d (s, None unless it emptied),
+#: censored (still flowing at t_max: counted as not arched, as in transition) and the steady discharge rate
+#: (kg/s, between 10 and 90 % of the mass gone: records.startup_and_steady; None unless it emptied)
+OutletCase = collections.namedtuple("OutletCase", "b arched case T_d_s censored rate_kg_s")
 
 
 def base_tag(tag):
@@ -226,10 +229,18 @@ def outlet_outcomes(folders):
             stall = (inputs.get("record") or {}).get("stall_t_s", 0.0)
             if key not in seen or stall < seen[key][0]:
                 seen[key] = (stall, OutletCase(b, int(m["outcome"] == "arched"), m["case"], m.get("T_d_s"),
-                                               m["outcome"] == records.CENSORED))
+                                               m["outcome"] == records.CENSORED, steady_rate(path.parent, m)))
     for (cK, _, _), (_, row) in sorted(seen.items(), key=lambda kv: kv[1][1].case):
         cells.setdefault(cK, []).append(row)
     return cells
+
+
+def steady_rate(folder, meta):
+    """The steady discharge rate (kg/s) of an emptied silo record's record.csv, else None."""
+    if meta.get("T_d_s") is None or not (folder / "record.csv").is_file():
+        return None
+    cols = records.read_columns(folder / "record.csv", ("t_s", "mass_in_silo_kg"))
+    return records.startup_and_steady(cols["t_s"], cols["mass_in_silo_kg"])["steady_rate_kg_s"]
 
 
 def row_cstar_K(row):
@@ -273,9 +284,10 @@ def mixed_followups(cells, table):
     return "".join("  ".join(f.ljust(w) for f, w in zip(r, width)).rstrip() + "\n" for r in [header] + out)
 
 
-def dem_critical_outlets(folders, cstar_K_values):
+def dem_critical_outlets(folders, cstar_K_values, rho_b):
     """{c* K: critical_outlet(...) with the counts per width} at the c* K of the outlet campaign; beside them,
-    per width, the emptied cases' T_d (s: mean, sample sd, n) and the number of censored cases."""
+    per width, the emptied cases' T_d (s: mean, sample sd, n) and the number of censored cases, and Beverloo's
+    law fitted to the emptied cases' steady rates (silo_theory.beverloo_fit, C with the bulk density rho_b kg/m3)."""
     out = {}
     for cK, rows in sorted(outlet_outcomes(folders).items()):
         if cK not in cstar_K_values:
@@ -286,7 +298,10 @@ def dem_critical_outlets(folders, cstar_K_values):
         t_d = {f"{b:g}": [float(np.mean(t)), float(np.std(t, ddof=1)) if len(t) > 1 else None, len(t)]
                for b in widths if (t := [r.T_d_s for r in at[b] if r.T_d_s is not None])}
         fit = jenike.critical_outlet([r.b for r in rows], [r.arched for r in rows]) if len(widths) >= 2 else None
+        flowed = [r for r in rows if r.rate_kg_s]
         out[f"{cK:g}"] = {"cstar_K": cK, "arched_of_n": counts, "fit": fit, "T_d_s": t_d,
+                          "beverloo": silo_theory.beverloo_fit([r.b for r in flowed], [r.rate_kg_s for r in flowed],
+                                                               rho_b),
                           "censored": {f"{b:g}": n for b in widths if (n := sum(r.censored for r in at[b]))}}
     return out
 
@@ -706,7 +721,7 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     # the comparison takes b_crit from a box whose cohesionless known answer is met, when the first box's is not
     met = [k["box_m"] for k in other_boxes if k["delta_ok"] and k["sigma_c_ok"]]
     prefer_box = None if known is None or (known["delta_ok"] and known["sigma_c_ok"]) or not met else max(met)
-    dem_cells = dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K)
+    dem_cells = dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K, rho_b)
     return {"materials": materials, "known_answer": known, "known_answer_other_boxes": other_boxes,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
             "dem_critical_outlet": dem_cells,

@@ -209,6 +209,28 @@ def flow_function_for(b_si, sigma_1, sigma_cs, sigma_cp, b_crit):
     return sigma_cp - a * sigma_1, a
 
 
+def beverloo_fit(b, rate, rho_b, level=0.68):
+    """Beverloo's law for an outlet of side b, rate = C rho_b sqrt(g) (b - b0)**(5/2) (kg/s; b, b0 = k d in m):
+    the straight line rate**(2/5) = (C rho_b sqrt(g))**(2/5) (b - b0) fitted to one point per emptied case.
+    Returns b0 (m) with its `level` interval (delta method on the line's intercept and slope, Student t with
+    n - 2 degrees of freedom), C, the rms relative residual of the rate, n and the number of widths;
+    None with fewer than 3 widths."""
+    from scipy import stats
+    b, y = np.asarray(b, float), np.asarray(rate, float) ** 0.4
+    if len(set(b.tolist())) < 3:
+        return None
+    fit = stats.linregress(b, y)
+    b0 = -fit.intercept / fit.slope
+    cov = -np.mean(b) * fit.stderr ** 2          # cov(intercept, slope) of a least-squares line
+    se = math.sqrt(fit.intercept_stderr ** 2 + b0 ** 2 * fit.stderr ** 2 + 2 * b0 * cov) / abs(fit.slope)
+    t = stats.t.ppf(0.5 + level / 2, len(b) - 2)
+    model = (fit.slope * (b - b0)) ** 2.5
+    return {"b0_m": float(b0), "lo": float(b0 - t * se), "hi": float(b0 + t * se), "level": level,
+            "C": float(fit.slope ** 2.5 / (rho_b * math.sqrt(paper.G))),
+            "rms_rel": float(np.sqrt(np.mean((np.asarray(rate, float) / model - 1) ** 2))),
+            "n": int(len(b)), "widths": len(set(b.tolist()))}
+
+
 def table1_recomputed(geom=None):
     """Table 1 and b_crit rebuilt from the paper's inputs; one dict per material."""
     geom = geom or Geometry()

@@ -605,3 +605,26 @@ def test_the_comparison_takes_b_crit_from_the_box_whose_known_answer_is_met():
     assert jenike_study.compare([small, large], cells)[0]["material"] == "m60"        # no preference: smallest
     text = "\n".join(jenike_report.comparison_section(clean([r])))
     assert "c* K 11.25 takes m100 (100 mm box), and m60 (60 mm box, seeds 1, 2, 3) gives 11.00 [6.00, 16.00] cm" in text
+
+
+def test_beverloo_on_the_emptied_outlet_cases(tmp_path):
+    """Emptied cases' record.csv discharged at Beverloo's rate (b0 = 9 mm, C = 0.6): the fit over their steady
+    rates recovers b0 and C; arched cases and a width of one seed add nothing to it; the report gives b0 in
+    d63 units."""
+    rec = tmp_path / "outlet"
+    rho_b, mass = 751.0, 0.68
+    for b in (0.035, 0.0425, 0.05):
+        for seed in (1, 2):
+            _silo_case(rec, f"OUT-K10-b{b}-s{seed}", 10.0, b, seed, False)
+            rate = 0.6 * rho_b * math.sqrt(silo_theory.paper.G) * (b - 0.009) ** 2.5
+            t = np.linspace(0.0, mass / rate, 50)
+            rows = "".join(f"{x:.6f},0.2,{mass - rate * x:.6f},{3000}\n" for x in t)
+            (rec / f"OUT-K10-b{b}-s{seed}" / "record.csv").write_text("t_s,h_m,mass_in_silo_kg,n_in_silo\n" + rows)
+    _silo_case(rec, "OUT-K10-b0.03-s1", 10.0, 0.03, 1, True)
+    cell = jenike_study.dem_critical_outlets([rec], (7.5,), rho_b)["7.5"]
+    f = cell["beverloo"]
+    assert f["b0_m"] == pytest.approx(0.009, rel=1e-3) and f["C"] == pytest.approx(0.6, rel=1e-3)
+    assert (f["n"], f["widths"]) == (6, 3)
+    line = jenike_report.beverloo_lines({"materials": [{"psd": {"d63_m": 0.006}}], "dem_critical_outlet": {"7.5": cell}})
+    assert "c* K 7.5: b0 = 9.0 mm [9.0, 9.0] = 1.50 d63 [1.50, 1.50], C = 0.60" in line[0]
+    assert jenike_report.beverloo_lines({"materials": [], "dem_critical_outlet": {"7.5": {"beverloo": None}}}) == []

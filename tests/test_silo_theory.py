@@ -128,3 +128,26 @@ def test_dem_over_theory_ratio():
     theory[2:] = np.interp(z[2:], prof.z[prof.z > 0.1], prof.sigma_n[prof.z > 0.1])
     ratios = st.dem_over_theory(prof, z, np.array([2, 2, 3, 3, 100]) * theory)
     assert ratios == {"hopper": pytest.approx(2.0), "section": pytest.approx(3.0)}
+
+
+def _beverloo_rates(b, C=0.6, b0=0.009, rho_b=751.0):
+    return C * rho_b * math.sqrt(paper.G) * (np.asarray(b) - b0) ** 2.5
+
+
+def test_beverloo_fit_recovers_the_law_and_needs_three_widths():
+    b = np.repeat([0.035, 0.0425, 0.05, 0.06], 2)
+    f = st.beverloo_fit(b, _beverloo_rates(b), 751.0)
+    assert f["b0_m"] == pytest.approx(0.009, rel=1e-9) and f["C"] == pytest.approx(0.6, rel=1e-9)
+    assert f["rms_rel"] < 1e-9 and (f["n"], f["widths"]) == (8, 4)
+    assert st.beverloo_fit([0.035, 0.035, 0.05], _beverloo_rates([0.035, 0.035, 0.05]), 751.0) is None
+
+
+@pytest.mark.parametrize("noise", [0.03, 0.10])
+def test_beverloo_b0_interval_covers_the_truth(noise):
+    """On synthetic rates of known b0 with a seed-to-seed scatter like the campaign's (3-10 % of the rate),
+    5 cases at each of 4 widths: the 68 % interval holds b0 in 68 % of 600 draws (binomial sd 1.9 %)."""
+    rng = np.random.default_rng(3)
+    b = np.repeat([0.035, 0.0425, 0.05, 0.06], 5)
+    hits = [(f := st.beverloo_fit(b, _beverloo_rates(b) * (1 + noise * rng.standard_normal(b.size)), 751.0))["lo"]
+            <= 0.009 <= f["hi"] for _ in range(600)]
+    assert 0.62 < np.mean(hits) < 0.74
