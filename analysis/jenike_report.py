@@ -196,18 +196,19 @@ def report(summary):
             "| c* K | arched / cases per outlet width (m) | b_DEM (cm) | 68 % (cm) | T_d of the emptied cases (s): "
             "mean +- sd (n) per width |", "|---|---|---|---|---|"]
     censored = []
-    for cell in summary["dem_critical_outlet"].values():
+    for cell in [*summary["dem_critical_outlet"].values(), *(summary.get("dem_dry_control") or {}).values()]:
         f = cell["fit"] or {}
         counts = ", ".join(f"{b}: {k}/{n}" for b, (k, n) in cell["arched_of_n"].items())
         b50 = "-" if not f else (f"all {f['all']}" if f.get("b50") is None else cm(f["b50"]))
         iv = "-" if not f or f.get("b50") is None else f"{cm(f['lo'])}-{cm(f['hi'])}"
         t_d = ", ".join(f"{b}: {m:.2f}" + (f" +- {sd:.2f}" if sd is not None else "") + f" ({n})"
                         for b, (m, sd, n) in (cell.get("T_d_s") or {}).items()) or "-"
-        out.append(f"| {cell['cstar_K']:g} | {counts} | {b50} | {iv} | {t_d} |")
+        label = f"{cell['cstar_K']:g}" + (" (dry control)" if cell["cstar_K"] == 0 else "")
+        out.append(f"| {label} | {counts} | {b50} | {iv} | {t_d} |")
         censored += [f"{n} at c* K {cell['cstar_K']:g}, {b} m" for b, n in (cell.get("censored") or {}).items()]
     out += ["", "Cases still flowing at t_max (censored) count as not arched: "
             + (", ".join(censored) if censored else "none") + ".", ""]
-    out += beverloo_lines(summary)
+    out += beverloo_lines(summary) + dry_control_lines(summary.get("dry_control") or [])
     out += comparison_section(summary.get("comparison") or [])
     out += half_angle_lines(summary.get("half_angle_check") or [])
     out += designs_section(summary.get("designs") or [], summary["hopper"])
@@ -239,6 +240,21 @@ def beverloo_lines(summary):
             "is the empty annulus, 68 % intervals: " + "; ".join(parts) + ". Beverloo et al. (1961) give C of about 0.58 and k of "
             "about 1.4 for a round orifice in a flat bottom; a hopper raises C. The hopper's half-angle changes with b "
             "(the silo keeps its section and hopper height), which the law leaves out.", ""]
+
+
+def dry_control_lines(rows):
+    """The dry control's reading per width (jenike_study.dry_control), with its rule."""
+    if not rows:
+        return []
+    def p(k, n, lo, hi):
+        return f"{k}/{n} ({lo:.2f}-{hi:.2f})"
+    parts = [f"at {r['width_m'] * 100:g} cm the dry packing arched in {p(*r['dry'])} of its seeds and c* K "
+             f"{r['cstar_K']:g} in {p(*r['wet'])} (68 % exact intervals), one-sided Fisher p = {r['fisher_p']:.3f}: "
+             f"{r['reading']}" for r in rows]
+    return ["Dry control, by the rule fixed before its seeds ran: the arch needs the bridges where the wet material "
+            "arches more often than the dry packing (one-sided Fisher p < 0.05), it is the discrete clogging of the "
+            "narrow outlet where the dry packing arches in at least as large a share of its seeds, else undecided; "
+            "pending below 5 seeds on either side. " + "; ".join(parts) + ".", ""]
 
 
 def comparison_section(rows):

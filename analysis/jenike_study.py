@@ -46,6 +46,12 @@ OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
 OUTLET_TABLE = "yade_scripts/tables/jenike-outlet.table"    # the campaign's planned widths (a verdict waits for them)
+#: the dry control: the dry packing (c* = 0) at the narrowest width against c* K 7.5 there. Rule (written in the
+#: here on 2026-12-24, before the dry seeds ran): the arch needs the bridges where c* K 7.5 arches more often than the dry
+#: packing, Fisher's exact test one-sided p < DRY_CONTROL_P; it is the discrete clogging of the narrow outlet where
+#: the dry packing arches in at least as many of its seeds; else undecided
+DRY_CONTROL_CSTAR_K = 7.5
+DRY_CONTROL_P = 0.05
 KNOWN_BOX_SEEDS = 3           # packing seeds of a larger box's known answer before it is read (box_reading)
 #: the bridge-model designs (results/bridge_model.md) as (contact law, walls), read against Jenike at the Fig. 1
 #: outlet at DESIGNS_CSTAR_K (c* 0.75, K 14), where each has its seeds (rule: results/shear/README.md)
@@ -210,7 +216,8 @@ def wall_friction(shear, c_star, K=0.0, walls="dry", law=None):
 
 def outlet_outcomes(folders):
     """{c* K: [OutletCase]} of the silo records (meta.json with an outcome) of
-    the scene's own design (Scholtes bridges, dry walls, no vibration) at c* = OUTLET_CSTAR in `folders`: one record per
+    the scene's own design (Scholtes bridges, dry walls, no vibration) at c* = OUTLET_CSTAR, and of the dry packing
+    (c* = 0, keyed c* K 0: the dry control), in `folders`: one record per
     (c* K, width, seed), the one with the shortest stall window (a stop-rule rerun is not a new seed)."""
     cells, seen = {}, {}
     for folder in folders:
@@ -223,7 +230,7 @@ def outlet_outcomes(folders):
             cap = inputs.get("capillary") or {}
             K = float((cap.get("calibration") or {}).get("bridge_force_factor", 0.0)) if m["cstar"] > 0 else 0.0
             b = float((inputs.get("geometry") or {}).get("outlet_w_m", silo_theory.Geometry().b_outlet))
-            if m["cstar"] != OUTLET_CSTAR:
+            if m["cstar"] not in (0.0, OUTLET_CSTAR):      # c* = 0: the dry control, c* K 0
                 continue
             key = (round(m["cstar"] * K, 6), b, inputs.get("seed", m.get("seed")))
             stall = (inputs.get("record") or {}).get("stall_t_s", 0.0)
@@ -316,6 +323,29 @@ def dem_outlet_bounds(cell):
     if f.get("b50") is None:
         return (None, 0.0, min(widths)) if f.get("all") == "flowed" else (None, max(widths), math.inf)
     return f["b50"], 0.0 if f["lo"] is None else f["lo"], math.inf if f["hi"] is None else f["hi"]
+
+
+def dry_control(dry_cells, dem_cells):
+    """The dry control by its rule (DRY_CONTROL_*): at each width where the dry packing (c* K 0) and c* K
+    DRY_CONTROL_CSTAR_K both have cases and the wet one arched at least once, the two P(arch) with their exact 68 %
+    intervals, Fisher's one-sided p (wet arches more often) and the reading; [] without such a width."""
+    from scipy.stats import fisher_exact
+    dry, wet = (dry_cells.get("0") or {}).get("arched_of_n", {}), \
+        (dem_cells.get(f"{DRY_CONTROL_CSTAR_K:g}") or {}).get("arched_of_n", {})
+    out = []
+    for b in sorted(set(dry) & set(wet), key=float):
+        (k0, n0), (k1, n1) = dry[b], wet[b]
+        if k1 == 0:
+            continue
+        p = float(fisher_exact([[k1, n1 - k1], [k0, n0 - k0]], alternative="greater")[1])
+        short = n0 < OUTLET_MIN_SEEDS or n1 < OUTLET_MIN_SEEDS
+        reading = "pending" if short else "the arch needs the bridges" if p < DRY_CONTROL_P else \
+            "discrete clogging: the dry packing arches as often" if k0 / n0 >= k1 / n1 else "undecided"
+        out.append({"width_m": float(b), "cstar_K": DRY_CONTROL_CSTAR_K,
+                    "dry": [k0, n0, *transition.clopper_pearson(k0, n0, 0.68)[1:]],
+                    "wet": [k1, n1, *transition.clopper_pearson(k1, n1, 0.68)[1:]], "fisher_p": p,
+                    "reading": reading})
+    return out
 
 
 def design_rows(materials, shear, cells, rho_b, geom):
@@ -721,10 +751,13 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     # the comparison takes b_crit from a box whose cohesionless known answer is met, when the first box's is not
     met = [k["box_m"] for k in other_boxes if k["delta_ok"] and k["sigma_c_ok"]]
     prefer_box = None if known is None or (known["delta_ok"] and known["sigma_c_ok"]) or not met else max(met)
-    dem_cells = dem_critical_outlets([f for f in outlet_folders if Path(f).is_dir()], OUTLET_CSTAR_K, rho_b)
+    folders = [f for f in outlet_folders if Path(f).is_dir()]
+    dem_cells = dem_critical_outlets(folders, OUTLET_CSTAR_K, rho_b)
+    dry_cells = dem_critical_outlets(folders, (0.0,), rho_b)
     return {"materials": materials, "known_answer": known, "known_answer_other_boxes": other_boxes,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
-            "dem_critical_outlet": dem_cells,
+            "dem_critical_outlet": dem_cells, "dem_dry_control": dry_cells,
+            "dry_control": dry_control(dry_cells, dem_cells),
             "comparison": compare(materials, dem_cells, planned_widths(OUTLET_TABLE) if planned is None else planned,
                                   prefer_box),
             "comparison_box_m": prefer_box,

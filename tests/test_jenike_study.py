@@ -628,3 +628,31 @@ def test_beverloo_on_the_emptied_outlet_cases(tmp_path):
     line = jenike_report.beverloo_lines({"materials": [{"psd": {"d63_m": 0.006}}], "dem_critical_outlet": {"7.5": cell}})
     assert "c* K 7.5: b0 = 9.0 mm [9.0, 9.0] = 1.50 d63 [1.50, 1.50], C = 0.60" in line[0]
     assert jenike_report.beverloo_lines({"materials": [], "dem_critical_outlet": {"7.5": {"beverloo": None}}}) == []
+
+
+@pytest.mark.parametrize("k_wet, k_dry, n_dry, reading", [
+    (5, 0, 5, "the arch needs the bridges"),
+    (3, 4, 5, "discrete clogging: the dry packing arches as often"),
+    (3, 1, 5, "undecided"),
+    (5, 0, 4, "pending")])
+def test_the_dry_control_reads_by_its_rule(tmp_path, k_wet, k_dry, n_dry, reading):
+    """The dry packing's records (c* = 0) form the c* K 0 cell; against c* K 7.5 at a width where the wet one
+    arched: bridges needed when the wet one arches more often (one-sided Fisher p < 0.05), discrete clogging when
+    the dry one arches as often, else undecided; pending below 5 seeds; a width where the wet one never arched is
+    left out."""
+    rec = tmp_path / "outlet"
+    for seed in range(1, 6):
+        _silo_case(rec, f"OUT-K10-b0.025-s{seed}", 10.0, 0.025, seed, seed <= k_wet)
+        _silo_case(rec, f"OUT-K10-b0.035-s{seed}", 10.0, 0.035, seed, False)
+        _silo_case(rec, f"OUT-K0-b0.035-s{seed}", 1.0, 0.035, seed, False, cstar=0.0)
+    for seed in range(1, n_dry + 1):
+        _silo_case(rec, f"OUT-K0-b0.025-s{seed}", 1.0, 0.025, seed, seed <= k_dry, cstar=0.0)
+    dry = jenike_study.dem_critical_outlets([rec], (0.0,), 751.0)
+    wet = jenike_study.dem_critical_outlets([rec], (7.5,), 751.0)
+    assert dry["0"]["arched_of_n"] == {"0.025": [k_dry, n_dry], "0.035": [0, 5]}
+    (row,) = jenike_study.dry_control(dry, wet)
+    assert row["width_m"] == 0.025 and row["reading"] == reading
+    assert row["dry"][:2] == [k_dry, n_dry] and row["wet"][:2] == [k_wet, 5]
+    assert row["dry"][2] <= k_dry / n_dry <= row["dry"][3]
+    line = jenike_report.dry_control_lines([row])[0]
+    assert f"at 2.5 cm the dry packing arched in {k_dry}/{n_dry} (" in line and line.endswith(reading + ".")
