@@ -526,8 +526,10 @@ def make_cluster(args):
                         log_directory=None if args.slurm_dry_run else str(Path(args.out).resolve() / "logs"),
                         scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
     from distributed import LocalCluster
+    # CRITICAL: a case's failure reaches the user through its result and its log; the local workers' own ERROR
+    # lines come from a Ctrl-C, which reaches them too (a heartbeat to the scheduler just closed, with a traceback)
     return _started(LocalCluster, n_workers=args.workers or os.cpu_count(), threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+                        host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
 
 
 # ----------------------------------------------------------------------------- commands
