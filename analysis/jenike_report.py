@@ -254,7 +254,7 @@ def dry_control_lines(rows):
     return ["Dry control, by the rule fixed before its seeds ran: the arch needs the bridges where the wet material "
             "arches more often than the dry packing (one-sided Fisher p < 0.05), it is the discrete clogging of the "
             "narrow outlet where the dry packing arches in at least as large a share of its seeds, else undecided; "
-            "pending below 5 seeds on either side. " + "; ".join(parts) + ".", ""]
+            "pending below 5 seeds on either side. " + (text := "; ".join(parts))[:1].upper() + text[1:] + ".", ""]
 
 
 def comparison_section(rows):

@@ -655,4 +655,4 @@ def test_the_dry_control_reads_by_its_rule(tmp_path, k_wet, k_dry, n_dry, readin
     assert row["dry"][:2] == [k_dry, n_dry] and row["wet"][:2] == [k_wet, 5]
     assert row["dry"][2] <= k_dry / n_dry <= row["dry"][3]
     line = jenike_report.dry_control_lines([row])[0]
-    assert f"at 2.5 cm the dry packing arched in {k_dry}/{n_dry} (" in line and line.endswith(reading + ".")
+    assert f"either side. At 2.5 cm the dry packing arched in {k_dry}/{n_dry} (" in line and line.endswith(reading + ".")
