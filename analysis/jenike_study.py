@@ -46,10 +46,10 @@ OUTLET_CSTAR = 0.75
 OUTLET_CSTAR_K = (7.5, 11.25, 15.0)
 OUTLET_FOLDERS = ("results/jenike-outlet", "results/transition")
 OUTLET_TABLE = "yade_scripts/tables/jenike-outlet.table"    # the campaign's planned widths (a verdict waits for them)
-#: the dry control: the dry packing (c* = 0) at the narrowest width against c* K 7.5 there. Rule (written in the
-#: here on 2026-12-24, before the dry seeds ran): the arch needs the bridges where c* K 7.5 arches more often than the dry
+#: the dry control: the dry packing (c* = 0) at the narrowest width against c* K 7.5 there. Rule (written here on
+#: 2026-12-24, before the dry seeds ran): the arch needs the bridges where c* K 7.5 arches more often than the dry
 #: packing, Fisher's exact test one-sided p < DRY_CONTROL_P; it is the discrete clogging of the narrow outlet where
-#: the dry packing arches in at least as many of its seeds; else undecided
+#: the dry packing arches in at least as large a share of its seeds; else undecided
 DRY_CONTROL_CSTAR_K = 7.5
 DRY_CONTROL_P = 0.05
 KNOWN_BOX_SEEDS = 3           # packing seeds of a larger box's known answer before it is read (box_reading)
@@ -291,12 +291,12 @@ def mixed_followups(cells, table):
     return "".join("  ".join(f.ljust(w) for f, w in zip(r, width)).rstrip() + "\n" for r in [header] + out)
 
 
-def dem_critical_outlets(folders, cstar_K_values, rho_b):
-    """{c* K: critical_outlet(...) with the counts per width} at the c* K of the outlet campaign; beside them,
+def dem_critical_outlets(cells, cstar_K_values, rho_b):
+    """{c* K: critical_outlet(...) with the counts per width} of outlet_outcomes' `cells` at `cstar_K_values`; beside them,
     per width, the emptied cases' T_d (s: mean, sample sd, n) and the number of censored cases, and Beverloo's
     law fitted to the emptied cases' steady rates (silo_theory.beverloo_fit, C with the bulk density rho_b kg/m3)."""
     out = {}
-    for cK, rows in sorted(outlet_outcomes(folders).items()):
+    for cK, rows in sorted(cells.items()):
         if cK not in cstar_K_values:
             continue
         widths = sorted({r.b for r in rows})
@@ -751,9 +751,9 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     # the comparison takes b_crit from a box whose cohesionless known answer is met, when the first box's is not
     met = [k["box_m"] for k in other_boxes if k["delta_ok"] and k["sigma_c_ok"]]
     prefer_box = None if known is None or (known["delta_ok"] and known["sigma_c_ok"]) or not met else max(met)
-    folders = [f for f in outlet_folders if Path(f).is_dir()]
-    dem_cells = dem_critical_outlets(folders, OUTLET_CSTAR_K, rho_b)
-    dry_cells = dem_critical_outlets(folders, (0.0,), rho_b)
+    cells = outlet_outcomes([f for f in outlet_folders if Path(f).is_dir()])
+    dem_cells = dem_critical_outlets(cells, OUTLET_CSTAR_K, rho_b)
+    dry_cells = dem_critical_outlets(cells, (0.0,), rho_b)
     return {"materials": materials, "known_answer": known, "known_answer_other_boxes": other_boxes,
             "known_adhesion": adhesion_known_answer(materials, dry[0] if dry else None),
             "dem_critical_outlet": dem_cells, "dem_dry_control": dry_cells,

@@ -621,7 +621,7 @@ def test_beverloo_on_the_emptied_outlet_cases(tmp_path):
             rows = "".join(f"{x:.6f},0.2,{mass - rate * x:.6f},{3000}\n" for x in t)
             (rec / f"OUT-K10-b{b}-s{seed}" / "record.csv").write_text("t_s,h_m,mass_in_silo_kg,n_in_silo\n" + rows)
     _silo_case(rec, "OUT-K10-b0.03-s1", 10.0, 0.03, 1, True)
-    cell = jenike_study.dem_critical_outlets([rec], (7.5,), rho_b)["7.5"]
+    cell = jenike_study.dem_critical_outlets(jenike_study.outlet_outcomes([rec]), (7.5,), rho_b)["7.5"]
     f = cell["beverloo"]
     assert f["b0_m"] == pytest.approx(0.009, rel=1e-3) and f["C"] == pytest.approx(0.6, rel=1e-3)
     assert (f["n"], f["widths"]) == (6, 3)
@@ -647,8 +647,8 @@ def test_the_dry_control_reads_by_its_rule(tmp_path, k_wet, k_dry, n_dry, readin
         _silo_case(rec, f"OUT-K0-b0.035-s{seed}", 1.0, 0.035, seed, False, cstar=0.0)
     for seed in range(1, n_dry + 1):
         _silo_case(rec, f"OUT-K0-b0.025-s{seed}", 1.0, 0.025, seed, seed <= k_dry, cstar=0.0)
-    dry = jenike_study.dem_critical_outlets([rec], (0.0,), 751.0)
-    wet = jenike_study.dem_critical_outlets([rec], (7.5,), 751.0)
+    dry = jenike_study.dem_critical_outlets(jenike_study.outlet_outcomes([rec]), (0.0,), 751.0)
+    wet = jenike_study.dem_critical_outlets(jenike_study.outlet_outcomes([rec]), (7.5,), 751.0)
     assert dry["0"]["arched_of_n"] == {"0.025": [k_dry, n_dry], "0.035": [0, 5]}
     (row,) = jenike_study.dry_control(dry, wet)
     assert row["width_m"] == 0.025 and row["reading"] == reading
