@@ -216,10 +216,11 @@ def beverloo_fit(b, rate, rho_b, level=0.68):
     n - 2 degrees of freedom), C, the rms relative residual of the rate, n and the number of widths;
     None with fewer than 3 widths."""
     from scipy import stats
-    b, y = np.asarray(b, float), np.asarray(rate, float) ** 0.4
-    if len(set(b.tolist())) < 3:
+    b, rate = np.asarray(b, float), np.asarray(rate, float)
+    widths = len(set(b.tolist()))
+    if widths < 3:
         return None
-    fit = stats.linregress(b, y)
+    fit = stats.linregress(b, rate ** 0.4)
     b0 = -fit.intercept / fit.slope
     cov = -np.mean(b) * fit.stderr ** 2          # cov(intercept, slope) of a least-squares line
     se = math.sqrt(fit.intercept_stderr ** 2 + b0 ** 2 * fit.stderr ** 2 + 2 * b0 * cov) / abs(fit.slope)
@@ -227,8 +228,7 @@ def beverloo_fit(b, rate, rho_b, level=0.68):
     model = (fit.slope * (b - b0)) ** 2.5
     return {"b0_m": float(b0), "lo": float(b0 - t * se), "hi": float(b0 + t * se), "level": level,
             "C": float(fit.slope ** 2.5 / (rho_b * math.sqrt(paper.G))),
-            "rms_rel": float(np.sqrt(np.mean((np.asarray(rate, float) / model - 1) ** 2))),
-            "n": int(len(b)), "widths": len(set(b.tolist()))}
+            "rms_rel": float(np.sqrt(np.mean((rate / model - 1) ** 2))), "n": int(len(b)), "widths": widths}
 
 
 def table1_recomputed(geom=None):
