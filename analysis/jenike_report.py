@@ -34,7 +34,8 @@ def _gap(row):
 
 def sentence(summary):
     """The study's answer in one sentence (results/FINDINGS.md), from the summary: Jenike's b_crit on the
-    silo's own law, the DEM's b_DEM and the verdict per c* K, the known answers, the designs' verdicts."""
+    silo's own law, the DEM's b_DEM and the verdict per c* K, the dry control, the known answers, the designs'
+    verdicts."""
     ms = sorted((m for m in summary["materials"] if m.get("b_crit") and m["law"] in SCENE_LAWS and m["cstar_K"] > 0),
                 key=lambda m: m["cstar_K"])
     if not ms:
@@ -50,6 +51,10 @@ def sentence(summary):
         bc = [m["b_crit"]["b_crit"] for m in ms]
         out = (f"Jenike's rule fed the DEM's own flow functions asks for an outlet of {cm(min(bc))}-{cm(max(bc))} cm "
                f"at c* K = {ms[0]['cstar_K']:g}-{ms[-1]['cstar_K']:g} ({outlet})")
+    for r in summary.get("dry_control") or []:
+        out += (f"; the dry packing at {r['width_m'] * 100:g} cm arched in {r['dry'][0]} of {r['dry'][1]} seeds "
+                f"against {r['wet'][0]} of {r['wet'][1]} at c* K {r['cstar_K']:g} (p = {r['fisher_p']:.2f}: "
+                f"{r['reading'].split(':')[0]})")
     known = summary.get("known_answer")
     if known:
         ok = known["delta_ok"] and known["sigma_c_ok"]

@@ -551,6 +551,10 @@ def test_the_findings_sentence_pairs_each_b_crit_with_its_b_dem():
             "(pending, so far conservative), 24.21 cm at c* K 11.25 against 4.72 cm (5.1 times b_DEM; conservative), "
             "28.30 cm at c* K 15 against > 6.00 cm (agree within the intervals).") in text
     assert "asks for an outlet of 20.00-20.00 cm at c* K = 7.5-7.5" in jenike_report.sentence(dict(summary, comparison=[]))
+    dry = {"width_m": 0.025, "cstar_K": 7.5, "dry": [4, 5, 0.5, 0.95], "wet": [5, 5, 0.69, 1.0], "fisher_p": 0.5,
+           "reading": "discrete clogging: the dry packing arches as often"}
+    assert ("(agree within the intervals); the dry packing at 2.5 cm arched in 4 of 5 seeds against 5 of 5 at "
+            "c* K 7.5 (p = 0.50: discrete clogging).") in jenike_report.sentence(dict(summary, dry_control=[dry]))
 
 
 def test_b_crit_at_each_tried_widths_own_half_angle():
