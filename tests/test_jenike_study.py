@@ -651,8 +651,9 @@ def test_the_dry_control_reads_by_its_rule(tmp_path, k_wet, k_dry, n_dry, readin
         _silo_case(rec, f"OUT-K0-b0.035-s{seed}", 1.0, 0.035, seed, False, cstar=0.0)
     for seed in range(1, n_dry + 1):
         _silo_case(rec, f"OUT-K0-b0.025-s{seed}", 1.0, 0.025, seed, seed <= k_dry, cstar=0.0)
-    dry = jenike_study.dem_critical_outlets(jenike_study.outlet_outcomes([rec]), (0.0,), 751.0)
-    wet = jenike_study.dem_critical_outlets(jenike_study.outlet_outcomes([rec]), (7.5,), 751.0)
+    cells = jenike_study.outlet_outcomes([rec])
+    dry = jenike_study.dem_critical_outlets(cells, (0.0,), 751.0)
+    wet = jenike_study.dem_critical_outlets(cells, (7.5,), 751.0)
     assert dry["0"]["arched_of_n"] == {"0.025": [k_dry, n_dry], "0.035": [0, 5]}
     (row,) = jenike_study.dry_control(dry, wet)
     assert row["width_m"] == 0.025 and row["reading"] == reading
