@@ -46,36 +46,29 @@ def sources_sha256(repo=REPO):
     return fitting.code_key([str(p.relative_to(repo)) for p in paths], repo)[:16]
 
 
-SCENE_SCRIPTS = records.case_io.SCENE_SCRIPTS
-
-
-def scene_sha256(repo=REPO):
-    """sha256 of today's scene code, as silo.py records it in meta.json's scripts_sha256."""
-    return records.case_io.scripts_sha256(SCENE_SCRIPTS, str(repo / "yade_scripts"))
-
-
-def stale_records(recs, today=None):
-    """[(case, why)] of the records made by other scene code than today's (scripts_sha256 differs)."""
-    today = scene_sha256() if today is None else today
+def stale_records(recs, history=None):
+    """[(case, why)] of the records not made under today's scene-physics version
+    (case_io.PHYSICS_VERSION; why: case_io.staleness's one line)."""
+    history = records.case_io.physics_history() if history is None else history
     out = []
     for r in recs:
-        made = r.meta.get("scripts_sha256") or {}
-        differ = records.case_io.scene_differs(made, today)
-        if differ and not r.meta.get("synthetic"):
-            out.append((r.case, f"stale: made by other scene code ({', '.join(differ)} differ from today's"
-                                f"{', git commit ' + str(r.meta['git_commit']) if r.meta.get('git_commit') else ''})"))
+        why = None if r.meta.get("synthetic") else records.case_io.staleness(r.meta, history)
+        if why:
+            out.append((r.case, why))
     return out
 
 
 def stale_section(stale, accepted):
-    """Report section listing the stale records (empty when there are none)."""
+    """Report section: the stale records, one line per reason with its count (empty when there are none)."""
     if not stale:
         return ""
-    lines = [f"## Stale records\n\n{len(stale)} record(s) were made by other scene code than today's "
-             "(their meta.json `scripts_sha256` of the scene scripts, yade_scripts/silo.py, params.py and wall_bridges.py, differs) and are used "
-             + ("anyway (`--accept-stale`)" if accepted else "nevertheless") + ". Rerunning them with today's code "
-             "(`sweep.py run ... --force`) would make them current.\n"]
-    lines += [f"- `{case}`: {why}" for case, why in stale]
+    by_reason = {}
+    for case, why in stale:
+        by_reason.setdefault(why, []).append(case)
+    lines = [f"## Stale records\n\n{len(stale)} record(s) were not made under today's scene-physics version "
+             f"{records.case_io.PHYSICS_VERSION} (yade_scripts/case_io.py) and are used "
+             + ("anyway (`--accept-stale`)" if accepted else "nevertheless") + ":\n"]
+    lines += [f"- {len(cases)} record(s), e.g. `{cases[0]}`: {why}" for why, cases in sorted(by_reason.items())]
     return "\n".join(lines) + "\n"
 
 
@@ -165,8 +158,8 @@ def main(argv=None):
     parser.add_argument("--transition-tables", default=str(transition.TABLES_DIR),
                         help="folder of the campaign tables that say which transition cases are planned")
     parser.add_argument("--accept-stale", action="store_true",
-                        help="use records made by other scene code (meta.json scripts_sha256 differs from "
-                             "today's yade_scripts/silo.py, params.py, wall_bridges.py); the report lists them")
+                        help="use records not made under today's scene-physics version (yade_scripts/case_io.py "
+                             "PHYSICS_VERSION); the report lists them")
     parser.add_argument("--refit", action="store_true",
                         help="refit every case even when fits.json holds fits of identical inputs")
     parser.add_argument("--snapshots", default=None,

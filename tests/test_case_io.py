@@ -1,4 +1,5 @@
 """yade_scripts/case_io.py: the one table reader, the atomic writer and the provenance."""
+import json
 import subprocess
 
 import pytest
@@ -75,10 +76,19 @@ def test_git_commit_is_head():
     assert set(case_io.provenance(case_io.SCENE_SCRIPTS)["scripts_sha256"]) == {"silo.py", "params.py", "wall_bridges.py"}
 
 
-def test_a_record_is_judged_on_the_scene_scripts_it_hashed():
-    today = {"silo.py": "a", "params.py": "b", "wall_bridges.py": "c"}
-    assert case_io.scene_differs(dict(today), today) == []
-    assert case_io.scene_differs({"silo.py": "a", "params.py": "b"}, today) == []        # before the engine was hashed
-    assert case_io.scene_differs({"silo.py": "a", "params.py": "b", "wall_bridges.py": "x"}, today) == ["wall_bridges.py"]
-    assert case_io.scene_differs({"silo.py": "a"}, today) == ["params.py"]                 # always hashed: missing differs
-    assert case_io.scene_differs(None, today) == ["silo.py", "params.py"]
+def test_staleness_is_keyed_to_the_physics_version_not_to_the_bytes(tmp_path):
+    today = case_io.PHYSICS_VERSION
+    old_scene = {"silo.py": "a", "params.py": "b"}
+    history = {case_io._scene_key(old_scene): {"physics_version": today, "evidence": "golden runs identical"}}
+    assert case_io.staleness({"physics_version": today, "scripts_sha256": {"silo.py": "x"}}, history) is None
+    assert case_io.staleness({"scripts_sha256": dict(old_scene)}, history) is None      # replayed: current
+    assert case_io.staleness({"scripts_sha256": dict(old_scene, **{"wall_bridges.py": "c"})}, history) \
+        .startswith("stale: made by scene code whose physics was never replayed")
+    assert "physics version 0" in case_io.staleness({"physics_version": 0}, history)
+    history[case_io._scene_key(old_scene)] = {"physics_version": None, "evidence": "golden run differs: h_bed"}
+    assert case_io.staleness({"scripts_sha256": old_scene}, history) == "stale: golden run differs: h_bed"
+    (tmp_path / "h.json").write_text(json.dumps({"scenes": [{"scripts_sha256": old_scene, "physics_version": 1,
+                                                             "evidence": "e"}]}))
+    assert case_io.physics_history(tmp_path / "h.json") == {case_io._scene_key(old_scene): {
+        "scripts_sha256": old_scene, "physics_version": 1, "evidence": "e"}}
+    assert case_io.physics_history(tmp_path / "absent.json") == {}

@@ -12,6 +12,7 @@ import pytest
 
 from conftest import REPO
 
+import case_io
 import sweep
 
 SWEEP = REPO / "yade_scripts" / "sweep.py"
@@ -72,23 +73,25 @@ def test_ctrl_c_ends_a_sweep_with_one_line_per_running_case(tmp_path, table):
     assert not list(out.glob(".tmp-*"))
 
 
-def _complete_record(folder, inputs, scripts):
+def _complete_record(folder, inputs, scripts, **extra):
     folder.mkdir(parents=True)
     (folder / "meta.json").write_text(json.dumps({"status": "complete", "inputs": inputs, "outcome": "empty",
-                                                  "T_d_s": 1.0, "wall_s": 1, "scripts_sha256": scripts}))
+                                                  "T_d_s": 1.0, "wall_s": 1, "scripts_sha256": scripts, **extra}))
 
 
 def test_stale_records_are_flagged_and_kept_only_with_accept_stale(tmp_path, table):
     out = tmp_path / "out"
     cases = {c.desc: c for c in sweep.load(table)}
-    today = sweep.scene_sha256()
-    # mid-a was made before wall_bridges.py was hashed (today's silo.py and params.py): still complete
-    _complete_record(out / "mid-a", cases["mid-a"].inputs, {k: v for k, v in today.items() if k != "wall_bridges.py"})
-    _complete_record(out / "mid-b", cases["mid-b"].inputs, dict(today, **{"silo.py": "0" * 64}))
+    # mid-a was made under today's physics version, mid-b under an older one; the scripts' bytes do not decide
+    _complete_record(out / "mid-a", cases["mid-a"].inputs, {"silo.py": "0" * 64},
+                     physics_version=case_io.PHYSICS_VERSION)
+    _complete_record(out / "mid-b", cases["mid-b"].inputs, {"silo.py": "0" * 64},
+                     physics_version=case_io.PHYSICS_VERSION - 1)
     status = _run("status", table, "--out", out)
     rows = {ln.split()[0]: ln.split()[1] for ln in status.stdout.splitlines() if ln.startswith("mid-")}
     assert rows == {"mid-a": "complete", "mid-b": "stale"}
-    assert "scripts_sha256 of silo.py differs" in next(ln for ln in status.stdout.splitlines() if ln.startswith("mid-b"))
+    assert f"made under physics version {case_io.PHYSICS_VERSION - 1}" in next(
+        ln for ln in status.stdout.splitlines() if ln.startswith("mid-b"))
     refused = _run("run", table, "--out", out, "--workers", 1)
     assert refused.returncode == 2 and "stale" in refused.stderr and "mid-b" in refused.stderr
     assert "--accept-stale" in refused.stderr

@@ -240,7 +240,7 @@ def test_force_replaces_and_half_records_are_removed(tmp_path):
     inputs = sweep.load(table)[0].inputs              # what silo.py would record for row a
     (out / "a").mkdir()
     (out / "a" / "meta.json").write_text(json.dumps({"status": "complete", "by": "old", "inputs": inputs,
-                                                     "scripts_sha256": sweep.scene_sha256()}))   # today's code
+                                                     "physics_version": sweep.case_io.PHYSICS_VERSION}))   # today's physics
     (out / "b").mkdir()
     (out / "b" / "record.csv").write_text("t_s\n")            # a killed run's half record
     yade = " ".join(cfg["yade"])

@@ -13,17 +13,26 @@ whitespace, and a cell '=' repeats the cell above it.
 import contextlib
 import fcntl
 import hashlib
+import json
 import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-#: the scene code whose sha256 a silo record carries (meta.json scripts_sha256): a record made by
-#: other scene code is stale
+#: the scene code whose sha256 a silo record carries (meta.json scripts_sha256): provenance of the
+#: bytes that ran; staleness is decided by the physics version below, not by these bytes
 SCENE_SCRIPTS = ("silo.py", "params.py", "wall_bridges.py")
-#: the scripts every record hashed; wall_bridges.py (the wall-bridge engine, --walls wet) is hashed
-#: since 2026-12-18, and a record made before is judged on the scripts it hashed
-ALWAYS_HASHED = ("silo.py", "params.py")
+
+#: The version of the scene's physics: what a run computes from its inputs. A record made under
+#: another version is stale. Bump it when a change of the scene code changes the golden runs
+#: (physics_golden.py; tests/test_physics_golden.py fails until the golden file is rerecorded),
+#: and say in PHYSICS_CHANGES what changed. A change that leaves the golden runs identical (a
+#: refactor, a message, a new option off by default) keeps the version.
+PHYSICS_VERSION = 1
+PHYSICS_CHANGES = {1: "the scene physics of main 1eae470 (2026-12-23), pinned by the golden runs"}
+#: records made before meta.json carried physics_version: the version of the scene code that made
+#: them, by its scripts_sha256, as replaying the golden runs with that code found (physics_golden.py)
+PHYSICS_HISTORY = os.path.join(HERE, "physics_history.json")
 
 
 #: keys of a record's inputs whose value is a sentence of provenance (where a value came from), not an
@@ -45,11 +54,41 @@ def same_inputs(a, b):
     return without_prose(a) == without_prose(b)
 
 
-def scene_differs(made, today):
-    """Names of the scene scripts whose sha256 in a record (made: its meta.json scripts_sha256) is not
-    today's (today: {name: sha256}); a script the record did not hash counts only if it is in ALWAYS_HASHED."""
-    made = made or {}
-    return [name for name in today if (name in made or name in ALWAYS_HASHED) and made.get(name) != today[name]]
+def _scene_key(scripts):
+    """The scene-code key of a scripts_sha256 dict: its SCENE_SCRIPTS entries, sorted."""
+    return tuple(sorted((k, v) for k, v in (scripts or {}).items() if k in SCENE_SCRIPTS))
+
+
+def physics_history(path=PHYSICS_HISTORY):
+    """{scene key: history entry} of PHYSICS_HISTORY (empty when the file is absent)."""
+    try:
+        with open(path) as f:
+            entries = json.load(f)["scenes"]
+    except FileNotFoundError:
+        return {}
+    return {_scene_key(e["scripts_sha256"]): e for e in entries}
+
+
+def record_physics(meta, history=None):
+    """(physics version or None, how it is known) of a record's meta.json: its own physics_version,
+    else the version its scene code replayed to (PHYSICS_HISTORY), else (None, why not)."""
+    if meta.get("physics_version") is not None:
+        return meta["physics_version"], "recorded in meta.json"
+    history = physics_history() if history is None else history
+    entry = history.get(_scene_key(meta.get("scripts_sha256")))
+    if entry is None:
+        return None, "made by scene code whose physics was never replayed (no physics_version, scripts_sha256 not in yade_scripts/physics_history.json)"
+    return entry.get("physics_version"), entry["evidence"]
+
+
+def staleness(meta, history=None):
+    """None when a record was made under today's PHYSICS_VERSION, else the reason it is stale (one line)."""
+    version, how = record_physics(meta, history)
+    if version == PHYSICS_VERSION:
+        return None
+    if version is None:
+        return f"stale: {how}"
+    return f"stale: made under physics version {version}, today's is {PHYSICS_VERSION} ({how})"
 
 
 class TableError(ValueError):

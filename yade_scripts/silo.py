@@ -422,8 +422,8 @@ def fill_inputs(opts):
     """Everything that decides the settled bed before the lock opens (the fill key's content).
 
     c* enters only through the physics family (and for viscel, whose bridges act during
-    the fill). The sha256 of silo.py and params.py is part of it, so any change of the code
-    makes a new fill: a stale fill cannot be picked up (stale detection by key)."""
+    the fill). The scene-physics version (case_io.PHYSICS_VERSION) is part of it, so a change of the
+    physics makes a new fill: a stale fill cannot be picked up (stale detection by key)."""
     import yade.config
     family = fill_family(opts.law)
     out = {"format": FILL_FORMAT, "family": family, "n_particles": opts.particles, "seed": opts.seed,
@@ -431,7 +431,7 @@ def fill_inputs(opts):
            "psd": [params.D63_M, params.RR_N, list(params.PSD_QUANTILES)],
            "material": [params.RHO_P, params.E_P, params.NU_P, params.E_WALL, params.NU_WALL, params.HC],
            "fill": [params.FILL_MU, params.FILL_NEWTON_DAMPING, params.FILL_V_SETTLED, params.FILL_T_MAX],
-           "yade_version": yade.config.revision, "scripts_sha256": scripts_sha256()}
+           "yade_version": yade.config.revision, "physics_version": case_io.PHYSICS_VERSION}
     if opts.scale != 1.0:                 # absent: S = 1 (the fill keys made before --scale)
         out["scale"] = opts.scale
     if family == "viscel":
@@ -1312,6 +1312,7 @@ def _run_locked(opts, inputs):
                       "slice_half_m": params.SNAPSHOT_SLICE, "profile_z_m": [float(z) for z in snapshots.z]},
         "threads": opts.threads, "yade_version": yade.config.revision,
         "git_commit": git_commit(), "scripts_sha256": scripts_sha256(),
+        "physics_version": case_io.PHYSICS_VERSION,
         "wall_stress_window_s": list(params.WALL_STRESS_WINDOW),
         "status": "complete",
     }

@@ -70,12 +70,6 @@ class EnvironmentProblem(Exception):
     """An --out that cannot be written (read-only, full): one line, exit status 1."""
 
 
-def scene_sha256(silo=SILO):
-    """sha256 of today's scene scripts (case_io.SCENE_SCRIPTS), as silo.py records them in meta.json's
-    scripts_sha256."""
-    return case_io.scripts_sha256(case_io.SCENE_SCRIPTS, str(Path(silo).parent))
-
-
 # ----------------------------------------------------------------------------- the table
 def _silo_module(silo=SILO):
     """A private copy of silo.py imported in plain Python (its YADE imports are lazy)."""
@@ -188,16 +182,16 @@ def is_complete(folder):
     return complete_meta(folder) is not None
 
 
-def case_state(folder, inputs=None, scene=None):
+def case_state(folder, inputs=None, history=None):
     """'complete', 'other-inputs' (complete, but not made by `inputs`: case_io.same_inputs), 'stale' (complete with
-    these inputs, but made by other scene code than `scene`, a scene_sha256 dict), 'incomplete'
-    (a folder without a complete meta.json) or 'missing'."""
+    these inputs, but not made under today's scene-physics version: case_io.staleness, judged when `history`,
+    case_io.physics_history(), is given), 'incomplete' (a folder without a complete meta.json) or 'missing'."""
     folder = Path(folder)
     meta = complete_meta(folder)
     if meta is not None:
         if inputs is not None and not case_io.same_inputs(meta.get("inputs"), inputs):
             return "other-inputs"
-        return "stale" if scene is not None and case_io.scene_differs(meta.get("scripts_sha256"), scene) else "complete"
+        return "stale" if history is not None and case_io.staleness(meta, history) else "complete"
     return "incomplete" if folder.exists() else "missing"
 
 
@@ -535,18 +529,18 @@ def make_cluster(args):
 # ----------------------------------------------------------------------------- commands
 def plan(cases, out, force, sweep, accept_stale=False):
     """Cases to run; complete ones are skipped (set aside with --force), half records removed;
-    UsageError if a complete record was made with other inputs, or by other scene code (stale;
-    --accept-stale keeps those as they are), and --force is not given."""
-    scene = scene_sha256()
-    states = {c.desc: case_state(out / c.desc, c.inputs, scene) for c in cases}
+    UsageError if a complete record was made with other inputs, or under another scene-physics version
+    (stale; --accept-stale keeps those as they are), and --force is not given."""
+    history = case_io.physics_history()
+    states = {c.desc: case_state(out / c.desc, c.inputs, history) for c in cases}
     other = [d for d, st in states.items() if st == "other-inputs"]
     if other and not force:
         raise UsageError(f"complete records in {out} were made with other inputs than the table's: "
                          f"{', '.join(other)}; give --force to replace them")
     stale = [d for d, st in states.items() if st == "stale"]
     if stale and not force and not accept_stale:
-        raise UsageError(f"complete records in {out} are stale (made by other scene code: their scripts_sha256 "
-                         f"differs from today's scene scripts): {', '.join(stale)}; give --accept-stale to "
+        raise UsageError(f"complete records in {out} are stale (not made under today's scene-physics version "
+                         f"{case_io.PHYSICS_VERSION}): {', '.join(stale)}; give --accept-stale to "
                          "keep them, or --force to rerun them")
     todo, skipped = [], []
     for line, desc, argv, _ in cases:
@@ -752,18 +746,17 @@ def cell_cpu(out):
 def cmd_status(args):
     """The `status` command: one line per case (complete, incomplete, missing, failed, in progress)."""
     out = Path(args.out).resolve()
-    scene = scene_sha256()
+    history = case_io.physics_history()
     states, costs, cell_costs, priced = collections.Counter(), [], [], cell_cpu(out)
     for _, desc, _, inputs in load(args.table):
-        state = case_state(out / desc, inputs, scene)
+        state = case_state(out / desc, inputs, history)
         extra = ""
         if state in ("complete", "other-inputs", "stale"):
             meta = json.loads((out / desc / "meta.json").read_text())
             extra = f"{meta.get('outcome')}, T_d {meta.get('T_d_s')} s, wall {meta.get('wall_s')} s"
             costs.append(meta.get("cpu_s") or meta.get("wall_s"))
             if state == "stale":
-                differ = case_io.scene_differs(meta.get("scripts_sha256"), scene)
-                extra += f" (made by other scene code: scripts_sha256 of {', '.join(differ)} differs from today's)"
+                extra += f" ({case_io.staleness(meta, history)})"
         elif (out / "logs" / f"{desc}.interrupted").exists():
             state, extra = "interrupted", f"see logs/{desc}.log"
         elif list(out.glob(f".tmp-*-{desc}-*")):
@@ -796,7 +789,7 @@ def parser():
     run.add_argument("--scheduler", default=None, help="address of a running dask scheduler, tcp://host:8786")
     run.add_argument("--force", action="store_true", help="rerun complete cases too (passed on to silo.py)")
     run.add_argument("--accept-stale", action="store_true",
-                     help="keep complete records made by other scene code (scripts_sha256 differs) as they are")
+                     help="keep complete records not made under today's scene-physics version as they are")
     run.add_argument("--priority", type=int, default=0,
                      help="on a shared --scheduler: this table's cases start before queued cases of lower priority "
                           "(default 0; a running case is never stopped)")
