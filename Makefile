@@ -26,7 +26,8 @@ SHELL      := /bin/bash
 PYTHON     ?= python3
 VENV       ?= .venv
 PY         := $(VENV)/bin/python
-YADE       ?= yade
+# every YADE run: yade's launcher imported as a module, with no telnet console or XML-RPC server
+YADE       ?= yade_scripts/yade-noremote
 YADE_BATCH ?= yade-batch
 JOBS       ?= 2
 # OpenMP threads that wait for work sleep instead of spinning: one case on 2 threads otherwise burns

@@ -1,7 +1,7 @@
 """Shared pytest helpers: running real YADE scripts headless, and the analysis on synthetic records.
 
-`run_yade(script, *args, timeout=...)` runs ``yade -n -x script args`` in a
-subprocess (Debian's YADE, its own Python) and returns the CompletedProcess;
+`run_yade(script, *args, timeout=...)` runs ``yade_scripts/yade-noremote -n -x script args`` (yade's
+launcher without its network listeners) in a subprocess (Debian's YADE, its own Python) and returns the CompletedProcess;
 it fails the test with YADE's output when the exit code is non-zero.
 `run_analysis(tmp_path, dem, monkeypatch)` runs `python3 -m analysis` in-process on the records
 in `dem` with a stand-in fracosc (`fake_fracosc`) whose alpha is a known function of the data.
@@ -32,6 +32,8 @@ if os.environ.get("CI"):
 
 REPO = Path(__file__).resolve().parents[1]
 YADE = shutil.which("yade")
+#: how the tests start YADE: yade's launcher imported as a module (no telnet console, no XML-RPC server)
+YADE_NOREMOTE = str(REPO / "yade_scripts" / "yade-noremote")
 DEBIAN_PYTHON = "/usr/bin/python3"
 # saved fills of the test scenes: one folder per test session, never the repository's cache
 FILL_CACHE = Path(tempfile.mkdtemp(prefix="silo-test-fills-"))
@@ -46,7 +48,7 @@ requires_yade = pytest.mark.skipif(
 def _run_yade(script, *args, timeout=600, threads=1, check=True, cwd=None):
     if YADE is None:
         pytest.fail("yade not found on PATH; `make setup` installs it")
-    cmd = [YADE, "-n", f"-j{threads}", "-x", str(script), *map(str, args)]
+    cmd = [YADE_NOREMOTE, "-n", f"-j{threads}", "-x", str(script), *map(str, args)]
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), PYTHONDONTWRITEBYTECODE="1",
                SILO_FILL_CACHE=os.environ.get("SILO_FILL_CACHE", str(FILL_CACHE)))
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,

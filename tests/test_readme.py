@@ -30,14 +30,14 @@ SLURM_PARAVIEW = ("make paraview-setup", "python3 yade_scripts/render_vtk.py", "
                   ".venv/bin/python yade_scripts/sweep.py run yade_scripts/slurm/tiny.table")
 #: DEM commands run with tiny sizes into a scratch folder ({tmp}): (prefix, replacement)
 TINY = {
-    "yade -n -x yade_scripts/silo.py --cstar 0.25 --t-max 8 --out /tmp/silo-cstar-0.25":
-        "yade -n -j1 -x yade_scripts/silo.py --cstar 0.25 --particles 200 --t-max 0.3 --out {tmp}/case",
-    "yade -n -j1 -x yade_scripts/silo.py --cstar 0 --particles 200 --t-max 2 --out /tmp/silo-vtk-case --vtk /tmp/silo-vtk":
-        "yade -n -j1 -x yade_scripts/silo.py --cstar 0 --particles 200 --t-max 0.3 --out {tmp}/vtk-case "
+    "yade_scripts/yade-noremote -n -x yade_scripts/silo.py --cstar 0.25 --t-max 8 --out /tmp/silo-cstar-0.25":
+        "yade_scripts/yade-noremote -n -j1 -x yade_scripts/silo.py --cstar 0.25 --particles 200 --t-max 0.3 --out {tmp}/case",
+    "yade_scripts/yade-noremote -n -j1 -x yade_scripts/silo.py --cstar 0 --particles 200 --t-max 2 --out /tmp/silo-vtk-case --vtk /tmp/silo-vtk":
+        "yade_scripts/yade-noremote -n -j1 -x yade_scripts/silo.py --cstar 0 --particles 200 --t-max 0.3 --out {tmp}/vtk-case "
         "--vtk {tmp}/vtk",
-    "yade -n -j1 -x yade_scripts/silo.py --cstar 0.75 --force-factor 14 --law viscel-cap --walls wet "
+    "yade_scripts/yade-noremote -n -j1 -x yade_scripts/silo.py --cstar 0.75 --force-factor 14 --law viscel-cap --walls wet "
     "--vib-gamma 0.2 --vib-freq 30 --particles 200 --t-max 1 --out /tmp/silo-bridge-model":
-        "yade -n -j1 -x yade_scripts/silo.py --cstar 0.75 --force-factor 14 --law viscel-cap --walls wet "
+        "yade_scripts/yade-noremote -n -j1 -x yade_scripts/silo.py --cstar 0.75 --force-factor 14 --law viscel-cap --walls wet "
         "--vib-gamma 0.2 --vib-freq 30 --particles 200 --t-max 0.1 --out {tmp}/bridge-model",
 }
 

@@ -30,11 +30,10 @@ pytestmark = [
     requires_yade,
     pytest.mark.yade, pytest.mark.slow,
 ]
-# YADE's own TCP prompt and XMLRPC info server bind all interfaces (ports 9000+, 21000+): the
-# cases run in a network namespace of their own, where nothing can reach them (where the
-# machine allows it: a container without CAP_SYS_ADMIN does not).
-NETNS = subprocess.run(["unshare", "--net", "true"], capture_output=True).returncode == 0 if shutil.which("unshare") else False
-SLURM_ARGS = ("--yade", "unshare --net yade" if NETNS else "yade", "--slurm", "--slurm-partition", "debug", "--slurm-jobs", 1, "--slurm-cores", 1,
+# The cases start YADE through sweep.py's default, yade_scripts/yade-noremote: no YADE process of a
+# job listens at all (yade's own launcher would open a telnet console and an XML-RPC server on all
+# interfaces). The dask scheduler and workers of a job listen on the loopback (--slurm-interface lo).
+SLURM_ARGS = ("--slurm", "--slurm-partition", "debug", "--slurm-jobs", 1, "--slurm-cores", 1,
               "--slurm-memory", "1GB", "--slurm-walltime", "00:15:00", "--slurm-interface", "lo",
               "--slurm-check-every", 2, "--progress-every", 30)
 RUN_S = 900                   # a hung sweep fails the test instead of hanging it
@@ -110,6 +109,14 @@ def listening(pids):
             for c in psutil.net_connections("tcp") if c.status == psutil.CONN_LISTEN and c.pid in tree]
 
 
+def is_yade(pid):
+    """True when the process runs yade's launcher or yade-noremote (by its command line)."""
+    try:
+        return bool({"yade", "yade-noremote"} & {os.path.basename(w) for w in psutil.Process(pid).cmdline()[:3]})
+    except psutil.Error:
+        return False
+
+
 def test_local_cluster_is_idempotent_and_on_loopback(cluster):
     before = daemon_pids()
     assert set(before) == {"munged", "slurmctld", "slurmd"}
@@ -137,8 +144,7 @@ def test_sweep_scancel_mid_case_rerun_skips(cluster, tmp_path):
             subprocess.run(["scancel", killed], check=True, env=cluster)
         time.sleep(0.2)
     assert killed, "no case started on a Slurm job"
-    if not NETNS:                     # YADE's servers bind all interfaces; no namespace to hide them in
-        socks = [s for s in socks if s[1] != "yade"]
+    assert not [s for s in socks if is_yade(s[0])], socks                   # no YADE listener at all
     assert all(addr.startswith("127.") for _, _, addr in socks), socks     # scheduler, workers, yade, daemons
     names = [name for _, name, _ in socks]      # runner: scheduler + its HTTP; job: nanny, worker + HTTP
     assert {"slurmctld", "slurmd"} <= set(names) and names.count("python") >= 5, socks

@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "yade_scripts"))
+import case_io  # noqa: E402  (yade_scripts/, put on the path just above)
 FRACTIONS = (0.25, 0.5, 0.75)
 
 
@@ -23,7 +25,7 @@ def main(argv=None):
     p.add_argument("--box-mm", type=float, default=40.0)
     p.add_argument("--preshear-kg", type=float, default=2.0)
     p.add_argument("--out", default=str(REPO / ".cache" / "bench" / "preshear"))
-    p.add_argument("--yade", default="yade")
+    p.add_argument("--yade", default=" ".join(case_io.yade_command()))
     a = p.parse_args(argv)
     out = Path(a.out)
     shutil.rmtree(out, ignore_errors=True)

@@ -21,6 +21,8 @@ import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import case_io  # noqa: E402  (this folder, put on the path just above)
 REPO = os.path.dirname(HERE)
 
 #: (label, yade -j, --threads, OMP_WAIT_POLICY or None for the runtime's default, cases side by side)
@@ -66,7 +68,7 @@ def main(argv=None):
     p.add_argument("--repeat", type=int, default=2, help="rounds of all variants (default 2)")
     p.add_argument("--out", help="also write the table to this file")
     a = p.parse_args(argv)
-    yade = shutil.which("yade")
+    yade = case_io.YADE_NOREMOTE if shutil.which("yade") else None
     if yade is None:
         raise SystemExit("bench_threads: yade is not on PATH (make setup installs Debian's yade)")
     if a.particles < 10 or a.t_max <= 0 or a.repeat < 1:

@@ -66,7 +66,7 @@ def run_case(out, a, c_star, load, extra=()):
     if is_complete(out):
         print(f"calibration: {out} complete, skipped", flush=True)
         return None
-    cmd = ["yade", "-n", "-j1", "-x", os.path.join(HERE, "shear_box.py"), "--cstar", str(c_star),
+    cmd = [*case_io.yade_command(), "-n", "-j1", "-x", os.path.join(HERE, "shear_box.py"), "--cstar", str(c_star),
            "--load-kg", str(load), "--out", out, "--box-mm", str(a.box_mm), "--seed", str(a.seed),
            "--travel-mm", str(a.travel_mm), "--v-mm-s", str(a.v_mm_s), "--height-mm", str(a.height_mm), *extra]
     if a.force_factor is not None:

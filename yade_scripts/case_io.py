@@ -35,6 +35,17 @@ PHYSICS_CHANGES = {1: "the scene physics of main 1eae470 (2026-12-23), pinned by
 PHYSICS_HISTORY = os.path.join(HERE, "physics_history.json")
 
 
+#: the command every YADE run of the project starts: yade's launcher imported as a module, so that it
+#: opens no telnet console and no XML-RPC server (yade-noremote's docstring); $SILO_YADE overrides it
+YADE_NOREMOTE = os.path.join(HERE, "yade-noremote")
+
+
+def yade_command():
+    """[argv prefix] that runs a YADE script with no network listener: $SILO_YADE (split on spaces), else
+    yade_scripts/yade-noremote. Followed by the launcher's own options (-n, -jN, -x) and the script."""
+    return os.environ.get("SILO_YADE", YADE_NOREMOTE).split()
+
+
 #: keys of a record's inputs whose value is a sentence of provenance (where a value came from), not an
 #: input: records that differ only there were made with the same inputs
 PROSE_KEYS = ("source",)

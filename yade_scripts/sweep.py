@@ -17,6 +17,7 @@ About 750 lines: the table reader, the cluster choices (local, address, Slurm), 
 and the publishing of records, which a reader of one needs beside the others.
 """
 import argparse
+import atexit
 import ast
 import collections
 import contextlib
@@ -516,7 +517,14 @@ def make_cluster(args):
         return contextlib.nullcontext(args.scheduler)
     if args.slurm or args.slurm_dry_run:
         from dask_jobqueue import SLURMCluster
-        return _started(SLURMCluster, **_slurm_kwargs(args),
+        # the scheduler and workers talk TLS with temporary self-signed certificates (dask-jobqueue's
+        # security=True): a job on another node reaches the scheduler only with the certificate, which
+        # lies in the records folder (shared by the nodes, like the records themselves) and is removed at
+        # the end; without it any host that reaches the scheduler's port could submit work
+        tls = Path(tempfile.mkdtemp(prefix="silo-sweep-tls-")) if args.slurm_dry_run else Path(args.out).resolve() / ".tls"
+        tls.mkdir(mode=0o700, parents=True, exist_ok=True)
+        atexit.register(shutil.rmtree, tls, ignore_errors=True)
+        return _started(SLURMCluster, **_slurm_kwargs(args), security=True, shared_temp_directory=str(tls),
                         log_directory=None if args.slurm_dry_run else str(Path(args.out).resolve() / "logs"),
                         scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
     from distributed import LocalCluster
@@ -795,7 +803,9 @@ def parser():
                           "(default 0; a running case is never stopped)")
     run.add_argument("--retries", type=int, default=1, help="dask retries of a case whose task raised (default 1)")
     run.add_argument("--progress-every", type=float, default=60.0, help="seconds between periodic lines")
-    run.add_argument("--yade", default="yade", help="YADE command on the workers (default: yade)")
+    run.add_argument("--yade", default=" ".join(case_io.yade_command()),
+                     help="YADE command on the workers (default: yade_scripts/yade-noremote, yade's launcher "
+                          "without its telnet console and XML-RPC server; plain `yade` opens both on all interfaces)")
     run.add_argument("--worker-repo", default=str(REPO), help="path of this repository on the workers")
     g = run.add_argument_group("Slurm (dask-jobqueue SLURMCluster; one single-threaded worker per core)")
     g.add_argument("--slurm", action="store_true", help="start workers as Slurm jobs")

@@ -23,12 +23,14 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "yade_scripts"))
+import case_io  # noqa: E402  (yade_scripts/, put on the path just above)
 
 
 def run(table, out, extra):
     """(sweep json, {stdout line prefix: arrival time}) of one sweep.py run."""
     cmd = [sys.executable, str(REPO / "yade_scripts" / "sweep.py"), "run", str(table), "--out", str(out),
-           "--yade", "unshare --net yade", *extra]
+           "--yade", " ".join(case_io.yade_command()), *extra]
     t0, stamps = time.time(), {}
     with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, cwd=REPO) as proc:
         for line in proc.stdout:
@@ -51,7 +53,7 @@ def main():
         table = tmp / "t.table"
         table.write_text("description cstar particles t_max seed fill_cache\n" + "".join(
             f"c{i} 0 200 0.3 1 '{tmp / 'fills'}'\n" for i in range(args.cases)))
-        subprocess.run(["yade", "-n", "-j1", "-x", str(REPO / "yade_scripts" / "silo.py"), "--cstar", "0",
+        subprocess.run([*case_io.yade_command(), "-n", "-j1", "-x", str(REPO / "yade_scripts" / "silo.py"), "--cstar", "0",
                         "--particles", "200", "--t-max", "0.3", "--seed", "1", "--out", str(tmp / "warm"),
                         "--fill-cache", str(tmp / "fills")], check=True, capture_output=True, cwd=REPO)
         slurm = run(table, tmp / "slurm", ["--slurm", "--slurm-jobs", str(args.jobs), "--slurm-cores", "1",
