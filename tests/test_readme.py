@@ -58,7 +58,7 @@ def test_readme_command_runs(cmd, tmp_path):
         pytest.skip(SKIP[cmd])
     if cmd.startswith(SLURM_PARAVIEW):
         pytest.skip("run for real by make slurm-test / make paraview-test, which install Slurm / ParaView")
-    if cmd.startswith("yade "):
+    if cmd.startswith(("yade ", "yade_scripts/yade-noremote ")):
         if YADE is None:
             pytest.skip("yade is not installed")
         assert cmd in TINY, f"a README YADE command with no tiny version in this test: {cmd}"
