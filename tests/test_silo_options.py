@@ -129,3 +129,25 @@ def test_a_record_differing_only_in_a_provenance_sentence_is_kept_not_refused(tm
     (tmp_path / "case" / "meta.json").write_text(json.dumps({"status": "complete", "inputs": old}))
     with pytest.raises(ValueError, match=r"other inputs \(t_max_s: [0-9.]+ \(record\) -> [0-9.]+ \(this run\)\)"):
         silo.prepare_out(o, inputs)
+
+
+@pytest.mark.parametrize("given, message", [
+    (dict(cstar=0.0, walls="wet"), "--walls wet: no bridge force at c* = 0"),
+    (dict(cstar=0.5, walls="wet", force_factor=0.0), "--walls wet: no bridge force at --force-factor 0"),
+    (dict(cstar=0.5, law="viscel-cap", walls="wet", force_factor=0.0), "--walls wet: no bridge force"),
+    (dict(cstar=0.0, force_factor=14.0), "--force-factor 14: no liquid bridge at c* = 0"),
+    (dict(cstar=0.0, vb=2e-9), "--vb 2e-09: no liquid bridge at c* = 0"),
+    (dict(cstar=0.5, vib_freq=50.0), "--vib-freq 50: no vibration without --vib-gamma > 0"),
+    (dict(cstar=0.0, vtk_every=0.1), "--vtk-every 0.1: no VTK output without --vtk DIR"),
+])
+def test_an_option_that_would_change_nothing_is_refused(tmp_path, given, message):
+    with pytest.raises(ValueError, match="^" + message.replace("*", r"\*").replace("+", r"\+")):
+        opts(tmp_path, **given)
+
+
+def test_options_at_their_defaults_are_never_refused(tmp_path):
+    o = opts(tmp_path, cstar=0.0, force_factor=params.CALIBRATION["bridge_force_factor"], vib_freq=30.0)
+    assert silo.options_in_effect(o)["force_factor"] == params.CALIBRATION["bridge_force_factor"]
+    wet = silo.options_in_effect(opts(tmp_path, cstar=0.5, walls="wet", vib_gamma=0.2, vib_freq=50.0))
+    assert wet["walls"] == "wet" and wet["vib_freq"] == 50.0 and wet["law"] == params.default_law(0.5)
+    assert "fill_cache" not in wet and set(wet) == {n for n, *_ in silo.OPTIONS} - {"fill_cache"}

@@ -100,3 +100,17 @@ def test_bad_table_cell_exits_2_with_a_message(tmp_path, cell, message):
     assert proc.returncode == 2
     assert message in proc.stderr and "quote strings" in proc.stderr
     assert not (REPO / "results" / "dem" / "badcase").exists()
+
+
+def test_meta_records_every_option_that_took_effect(tiny_case, run_yade, tmp_path):
+    """Two real runs that differ in one option differ in meta.json's options in exactly that one,
+    and in the inputs where the physics is; an option that would change nothing is refused (exit 2)."""
+    run_yade(SILO, *TINY, "--vib-gamma", 0.2, "--vib-freq", 50, "--out", tmp_path / "vib")
+    plain = json.loads((tiny_case / "meta.json").read_text())
+    vib = json.loads((tmp_path / "vib" / "meta.json").read_text())
+    differ = {k for k in plain["options"] if plain["options"][k] != vib["options"][k]}
+    assert differ == {"vib_gamma", "vib_freq"} and plain["options"]["law"] == vib["options"]["law"] == "hertz"
+    assert "vibration" in vib["inputs"] and "vibration" not in plain["inputs"]
+    refused = run_yade(SILO, *TINY, "--vib-freq", 50, "--out", tmp_path / "nothing", check=False)
+    assert refused.returncode == 2 and not (tmp_path / "nothing").exists()
+    assert "--vib-freq 50: no vibration without --vib-gamma > 0" in refused.stderr

@@ -271,6 +271,7 @@ def validate(opts, out=True):
             raise ValueError(f"--betan is the Hertz-Mindlin damping ratio: not for --law {opts.law}")
         params._check("--betan", opts.betan, 0.0, 0.95)
     params._check("--vtk-every", opts.vtk_every, opts.dt, 1000.0)
+    check_no_ignored(opts)
     try:
         from yade import O
         params._check("--threads", opts.threads, 1, max(1, O.numThreads))
@@ -286,6 +287,37 @@ def validate(opts, out=True):
         check_out(opts.out)
         if opts.vtk is not None:
             check_out(opts.vtk, "--vtk")
+
+
+def _default(name):
+    """The default of option `name` (OPTIONS)."""
+    return next(default for n, _, default, _ in OPTIONS if n == name)
+
+
+def check_no_ignored(opts):
+    """ValueError (one line) for an option that would change nothing in this run: two cases must not
+    look different and be identical. Given at its default, an option is never refused."""
+    cal = params.CALIBRATION
+    if opts.walls == "wet" and params.gamma_eff(opts.cstar, calibration(opts)) == 0:
+        why = "c* = 0" if opts.cstar == 0 else "--force-factor 0"
+        raise ValueError(f"--walls wet: no bridge force at {why} (gamma_eff = 0), so wet walls change nothing; "
+                         "give --walls dry")
+    if opts.cstar == 0:
+        for name, key in (("force_factor", "bridge_force_factor"), ("vb", "Vb_m3")):
+            value = getattr(opts, name)
+            if value is not None and value != cal[key]:
+                raise ValueError(f"--{name.replace('_', '-')} {value:g}: no liquid bridge at c* = 0, so it changes "
+                                 f"nothing; leave it out (or give c* > 0)")
+    if opts.vib_gamma == 0 and opts.vib_freq != _default("vib_freq"):
+        raise ValueError(f"--vib-freq {opts.vib_freq:g}: no vibration without --vib-gamma > 0, so it changes nothing")
+    if opts.vtk is None and opts.vtk_every != _default("vtk_every"):
+        raise ValueError(f"--vtk-every {opts.vtk_every:g}: no VTK output without --vtk DIR, so it changes nothing")
+
+
+def options_in_effect(opts):
+    """{option: value} of the run as it took effect (law resolved from c*), for meta.json: every option
+    of OPTIONS except where saved fills are kept."""
+    return {name: getattr(opts, name) for name, *_ in OPTIONS if name != "fill_cache"}
 
 
 def calibration(opts):
@@ -1313,6 +1345,7 @@ def _run_locked(opts, inputs):
         "threads": opts.threads, "yade_version": yade.config.revision,
         "git_commit": git_commit(), "scripts_sha256": scripts_sha256(),
         "physics_version": case_io.PHYSICS_VERSION,
+        "options": options_in_effect(opts),
         "wall_stress_window_s": list(params.WALL_STRESS_WINDOW),
         "status": "complete",
     }
