@@ -114,3 +114,25 @@ def test_meta_records_every_option_that_took_effect(tiny_case, run_yade, tmp_pat
     refused = run_yade(SILO, *TINY, "--vib-freq", 50, "--out", tmp_path / "nothing", check=False)
     assert refused.returncode == 2 and not (tmp_path / "nothing").exists()
     assert "--vib-freq 50: no vibration without --vib-gamma > 0" in refused.stderr
+
+
+def test_ctrl_c_during_the_discharge_prints_one_line_and_exits_130(tmp_path):
+    import signal
+    import subprocess
+    import time
+    from conftest import FILL_CACHE, YADE_NOREMOTE
+    out = tmp_path / "case"
+    proc = subprocess.Popen([YADE_NOREMOTE, "-n", "-j1", "-x", str(SILO), "--cstar", "0.5", "--force-factor", "40",
+                             "--particles", "200", "--seed", "3", "--t-max", "20", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                            env=dict(os.environ, OMP_NUM_THREADS="1", SILO_FILL_CACHE=str(FILL_CACHE)))
+    for line in proc.stdout:                  # wait for the discharge: the bed is filled
+        if line.startswith("[silo] filled:"):
+            break
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    rest, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == [f"silo.py: interrupted: no record of this run written to {out} "
+                                        "(no partial file is left)"], err
+    assert not out.exists()

@@ -2,7 +2,10 @@
 can decode (YADE's VTKRecorder: base64 'appended' arrays, zlib-compressed blocks behind a
 UInt32 header), and the record is the same with and without it."""
 import json
+import os
 import re
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -75,3 +78,25 @@ def test_vtk_changes_nothing_in_the_record(pair):
     assert [e for e in b["engines"] if e != "VTKRecorder"] == a["engines"] and "VTKRecorder" in b["engines"]
     a.pop("engines"), b.pop("engines")
     assert same(a) == same(b)
+
+
+@requires_yade
+@pytest.mark.yade
+@pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None, reason="mounts a small tmpfs (root)")
+def test_a_disk_that_fills_during_vtk_output_ends_the_run_with_one_line(tmp_path):
+    """A 2 MiB tmpfs for --vtk fills after a few dozen frames: one line naming --vtk, exit 1, no VTK
+    error flood, no record (the check before each chunk of discharge stops the run before VTK's writer fails)."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(disk)]).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        proc = _run_yade(SILO, "--cstar", 0, "--particles", 200, "--seed", 3, "--t-max", 3, "--out", tmp_path / "case",
+                         "--vtk", disk / "series", "--vtk-every", 0.001, check=False, timeout=400)
+        frames = len(list((disk / "series").glob("*.vtu")))
+    finally:
+        subprocess.run(["umount", str(disk)])
+    errors = [ln for ln in proc.stderr.splitlines() if "error" in ln.lower()]
+    assert proc.returncode == 1, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert len(errors) == 1 and errors[0].startswith(f"silo.py: error: --vtk {disk / 'series'}: disk full"), errors
+    assert frames > 10 and not (tmp_path / "case" / "meta.json").exists()

@@ -1043,6 +1043,18 @@ def add_vtk(opts):
                                          iterPeriod=max(1, int(round(opts.vtk_every / O.dt))), initRun=True)]
 
 
+VTK_BYTES_PER_SPHERE = 400      # a spheres .vtu frame (radius, velocity, id; ASCII-free XML): an upper bound
+
+
+def check_vtk_room(opts, n_spheres, dt_chunk):
+    """EnvironmentProblem (one line) unless the --vtk disk has room for the frames of the next dt_chunk s:
+    VTK's own writer, on a full disk, prints an error per failed write and goes on."""
+    frames = math.ceil(dt_chunk / opts.vtk_every) + 1
+    sizes = [e.stat().st_size for e in os.scandir(opts.vtk) if e.name.endswith(".vtu")]
+    per_frame = 2 * max(sizes) if sizes else VTK_BYTES_PER_SPHERE * n_spheres
+    check_space(opts.vtk, frames * per_frame, "--vtk")
+
+
 def progress_line(t, t_max, rows, mass_total, wall):
     """One discharge progress line: simulated time against t_max, mass left, rate and ETA."""
     rate = t / wall if wall > 0 else float("nan")          # simulated s per wall s
@@ -1134,6 +1146,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
         if t >= opts.t_max - 1e-9:
             outcome = {"T_d_s": None, "blocked": False, "outcome": "t_max reached while flowing", "n_left": n_in}
             break
+        if opts.vtk is not None:
+            check_vtk_room(opts, len(scene.sphere_ids), dt_rec)
         scene.run(dt_rec)
         t = round(t + dt_rec, 9)
         if t > w1 and not sampler.runner.dead:
@@ -1366,10 +1380,27 @@ def _run_locked(opts, inputs):
     return meta
 
 
+def interrupted_line(opts):
+    """The one line of a Ctrl-C: what of the run was kept and what was removed."""
+    if opts is None:
+        return "silo.py: interrupted before the case started; nothing written"
+    kept = ("the complete record there from an earlier run is untouched"
+            if os.path.exists(os.path.join(opts.out, "meta.json")) else "no partial file is left")
+    line = f"silo.py: interrupted: no record of this run written to {opts.out} ({kept})"
+    if opts.vtk is not None and os.path.isdir(opts.vtk):
+        frames = len([f for f in os.listdir(opts.vtk) if f.endswith(".vtu")])
+        line += f"; the {frames} VTK files written so far are kept in {opts.vtk}"
+    return line
+
+
 def main(argv):
+    opts = None
     try:
         opts = parse_options(argv)
         run_case(opts)
+    except KeyboardInterrupt:           # Ctrl-C: one line, the shell's status for SIGINT
+        print(interrupted_line(opts), file=sys.stderr, flush=True)
+        sys.exit(130)
     except ValueError as err:       # every refusal comes before the scene is built
         print(f"silo.py: error: {err}", file=sys.stderr, flush=True)
         sys.exit(2)
