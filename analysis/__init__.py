@@ -19,3 +19,5 @@ Modules (compute first, render from what it computed):
 * `shear_plot`: the virtual shear-box figures (calibration.py's results);
 * `__main__`: `python3 -m analysis`, everything above in one strict run.
 """
+
+from .core import records  # noqa: E402,F401  (`from analysis import records`: the core's reader under its old name)

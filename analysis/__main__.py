@@ -32,7 +32,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, fitting, paper, records, report, silo_theory, snapshots, transition, transition_report
+from . import figures, fitting, report, snapshots, transition, transition_report
+from .core import output, paper, records, silo_theory
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
@@ -42,7 +43,7 @@ EXIT_USAGE = 2     # a bad argument: a directory or table that does not exist
 def sources_sha256(repo=REPO):
     """Short sha256 of the code of the analysis and fracosc sources (fitting.code_text: comments,
     docstrings and layout left out): names the code that made the report."""
-    paths = sorted(list((repo / "analysis").glob("*.py")) + list((repo / "fracosc").glob("*.py")))
+    paths = sorted(list((repo / "analysis").rglob("*.py")) + list((repo / "fracosc").glob("*.py")))
     return fitting.code_key([str(p.relative_to(repo)) for p in paths], repo)[:16]
 
 

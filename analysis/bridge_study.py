@@ -28,9 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import fitting, observables, paper, records
+from . import fitting, observables
+from .core import paper, records
 from .fitting import clean
-from .transition import arrest_time, clopper_pearson, read_cache, spread
+from .core.records import arrest_time
+from .core.stats import clopper_pearson, spread
+from .transition import read_cache
 
 DESIGNS = ("SD", "SW", "VD", "VW")
 LAW_LETTER = {"scholtes": "S", "viscel-cap": "V"}

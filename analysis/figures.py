@@ -7,13 +7,12 @@ import math
 import os
 from pathlib import Path
 
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
-from . import fitting, paper, silo_theory  # noqa: E402
-from .fitting import lam_identified  # noqa: E402,F401  (a fit's property; computed in fitting.py)
+from . import fitting
+from .core import paper, silo_theory
+from .core.figure import note, plt, save_figure
+from .fitting import lam_identified  # noqa: F401  (a fit's property; computed in fitting.py)
 
 REGIME_MARKERS = {"mass flow": "o", "irregular flow": "s", "blocked": "X", None: "."}
 
@@ -41,28 +40,6 @@ def shade_regimes(ax, fracosc):
         ax.axhspan(lo, hi, color=REGIME_COLORS.get(regime, "0.95"), zorder=0, lw=0)
         ax.text(1.0, (lo + hi) / 2, f" {regime}", transform=ax.get_yaxis_transform(), fontsize=7,
                 va="center", ha="left", color="0.35")
-
-
-def save(fig, figures_dir, name, exts=("png", "pdf"), dpi=150, png_metadata=None):
-    """Write `name`.png and `name`.pdf (or `exts`) atomically (a hidden temporary name, then a
-    rename) and close the figure; return their paths. PDFs carry no date (reproducible bytes)."""
-    figures_dir = Path(figures_dir)
-    figures_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for ext in exts:
-        final = figures_dir / f"{name}.{ext}"
-        tmp = figures_dir / f".{name}.tmp.{ext}"
-        metadata = {"CreationDate": None} if ext == "pdf" else png_metadata
-        fig.savefig(tmp, format=ext, dpi=dpi, bbox_inches="tight", metadata=metadata)
-        os.replace(tmp, final)
-        written.append(final)
-    plt.close(fig)
-    return written
-
-
-def _note(ax, text, **kw):
-    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center",
-            fontsize=9, color="0.3", wrap=True, **kw)
 
 
 def record_label(record):
@@ -120,7 +97,7 @@ def fig4_bcrit(rows, figures_dir):
     fig.suptitle("Fig. 4 redone: critical outlet b_crit from Table 1 (sigma_cp(b) is not given by the paper)",
                  fontsize=10)
     fig.tight_layout()
-    return save(fig, figures_dir, "fig4_bcrit")
+    return save_figure(fig, figures_dir, "fig4_bcrit")
 
 
 def fig5_wall_stress(dry, figures_dir):
@@ -152,7 +129,7 @@ def fig5_wall_stress(dry, figures_dir):
     ax.set_title(f"Fig. 5 redone: dry peas, h_bed = {h_bed:.3f} m\n"
                  f"Janssen above, hopper slice + switch below (Table 1 dry row)", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
-    return save(fig, figures_dir, "fig5_wall_stress")
+    return save_figure(fig, figures_dir, "fig5_wall_stress")
 
 
 def fig6_dry_discharge(dry, figures_dir):
@@ -165,7 +142,7 @@ def fig6_dry_discharge(dry, figures_dir):
             ax.text(dry.T_d, paper.H_BED_EXP_DRY_M * 0.5, f"our T_d = {dry.T_d:.2f} s ",
                     color="b", fontsize=8, ha="right")
     else:
-        _note(ax, "no DEM record for c* = 0")
+        note(ax, "no DEM record for c* = 0")
     ax.errorbar([0, paper.T_D_EXP_S], [paper.H_BED_EXP_DRY_M, 0], xerr=[[0, paper.T_D_EXP_ERR_S]] * 2,
                 fmt="ks", capsize=4, label=f"experiment: h_bed = {paper.H_BED_EXP_DRY_M} m, "
                                            f"T_d = {paper.T_D_EXP_S} ± {paper.T_D_EXP_ERR_S} s")
@@ -178,7 +155,7 @@ def fig6_dry_discharge(dry, figures_dir):
     ax.set_ylim(bottom=-0.005)
     ax.set_xlim(left=-0.02)
     ax.legend(fontsize=7)
-    return save(fig, figures_dir, "fig6_dry_discharge")
+    return save_figure(fig, figures_dir, "fig6_dry_discharge")
 
 
 def _model_curve(fracosc, fit):
@@ -208,7 +185,7 @@ def fig7_fits(records, fits, fracosc, figures_dir):
         ax.set_xlabel("t* = t / T (-)")
         ax.set_ylabel("mass-equivalent height loss h* = h_bed (1 - m/m0) (m)")
         if record is None:
-            _note(ax, f"no DEM record for c* = {cstar:g}")
+            note(ax, f"no DEM record for c* = {cstar:g}")
             continue
         entry = fits.get(record.case, {})
         t_obs, h_obs = fitting.discharge_window(record)      # the observable the paper's curves are
@@ -255,7 +232,7 @@ def fig7_fits(records, fits, fracosc, figures_dir):
     fig.suptitle("Fig. 7 redone: the mass-equivalent height loss (the observable the paper's curves match, "
                  "analysis/observables.py) over t* with eq. (8)", fontsize=10)
     fig.tight_layout()
-    return save(fig, figures_dir, "fig7_height_loss")
+    return save_figure(fig, figures_dir, "fig7_height_loss")
 
 
 OUTCOME_MARKERS = {"emptied": "o", "censored": "D", "blocked": "X"}
@@ -320,8 +297,8 @@ def fig8_params(records, fits, figures_dir, fracosc=None):
     if positive and max(positive) / min(positive) > 50:
         ax_l.set_yscale("log")
     if not pts:
-        _note(ax_a, "no fitted DEM record")
-        _note(ax_l, "no fitted DEM record")
+        note(ax_a, "no fitted DEM record")
+        note(ax_l, "no fitted DEM record")
     elif not_identified:
         lines = ["lambda NOT identified, so not drawn, for" + (" any of our fits:" if not lams else ":")]
         for conv, items in sorted(not_identified.items()):
@@ -350,7 +327,7 @@ def fig8_params(records, fits, figures_dir, fracosc=None):
     ax_a.set_title("(a) alpha(c*)", fontsize=9)
     ax_l.set_title("(b) lambda(c*) where identified, error bars: fit standard errors", fontsize=9)
     fig.tight_layout()
-    return save(fig, figures_dir, "fig8_alpha_lambda")
+    return save_figure(fig, figures_dir, "fig8_alpha_lambda")
 
 
 def cstar_colors(records):
@@ -427,11 +404,11 @@ def fig_early_warning(records, fits, figures_dir, fracosc=None):
                                 fontsize=7, va="center", ha="left", color="0.35")
     else:
         for ax in axes.flat:
-            _note(ax, "no partial fits (no records or no fracosc.fit)")
+            note(ax, "no partial fits (no records or no fracosc.fit)")
     fig.suptitle(f"Early warning: alpha of partial records (red: paper's blockage alpha = {paper.ALPHA_BLOCKED:.2f}; "
                  "missing points: the record never got that far or the fit failed)", fontsize=10)
     fig.tight_layout()
-    return save(fig, figures_dir, "early_warning")
+    return save_figure(fig, figures_dir, "early_warning")
 
 
 BRIDGE_JSON = Path(__file__).resolve().parents[1] / "results" / "bridge" / "two_spheres.json"
@@ -443,4 +420,4 @@ def fig_bridge_force(figures_dir, yade_json=BRIDGE_JSON):
     them (results/bridge/two_spheres.json)."""
     from . import bridge_model
     fig = bridge_model.force_separation_figure(None, yade_json=str(yade_json) if Path(yade_json).is_file() else None)
-    return save(fig, figures_dir, "fig_bridge_force")
+    return save_figure(fig, figures_dir, "fig_bridge_force")

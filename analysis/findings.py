@@ -9,12 +9,14 @@ says where each claim's evidence is; tests/test_findings.py reads every fact bac
 Exit status: 0 written, 1 a summary is missing (nothing written), 2 bad arguments.
 """
 import argparse
-import importlib
 import json
 import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from . import observables
+from .core import paper
 
 REPO = Path(__file__).resolve().parents[1]
 SUMMARY = "transition_summary.json"
@@ -28,11 +30,16 @@ FIGURES = (("fig_regime_map", "outcome per (c*, K) over seeds"),
            ("fig6_dry_discharge", "the dry discharge against the experiment"))
 
 
+#: the modules whose named constants the page cites ("py:<name>.<CONSTANT>")
+CONSTANT_MODULES = {"paper": paper, "observables": observables}
+
+
 @dataclass
 class Fact:
     """A number (or name) on the page and where it comes from.
 
-    source: a results/ JSON file (repository path) or "py:module.NAME" (a constant);
+    source: a results/ JSON file (repository path) or "py:<module>.NAME" (a constant of one of
+    CONSTANT_MODULES, or of this module: "py:findings.NAME");
     pointers: RFC 6901 pointers into the JSON ("" for a constant); op: how the values at the
     pointers combine ("value", "sum", "min", "max", "product", "count": the number of pointers);
     scale: the value on the page = scale x the combined value (e.g. 1e3 for m -> mm)."""
@@ -86,11 +93,16 @@ def combine(values, op):
     raise ValueError(f"op={op!r}")
 
 
+def constant(source):
+    """The value of a constant source 'py:<module>.<NAME>', <module> one of CONSTANT_MODULES."""
+    module, name = source[3:].rsplit(".", 1)
+    return globals()[name] if module == "findings" else getattr(CONSTANT_MODULES[module], name)
+
+
 def source_value(fact, repo=REPO):
     """A fact's value read anew from its source (what the test compares with)."""
     if fact.source.startswith("py:"):
-        module, name = fact.source[3:].rsplit(".", 1)
-        return getattr(importlib.import_module(module), name)
+        return constant(fact.source)
     doc = json.loads((repo / fact.source).read_text())
     return combine([resolve(doc, p) for p in fact.pointers], fact.op)
 
@@ -107,8 +119,7 @@ class Page:
             value = combine([resolve(self.s, p) for p in pointers], op)
             source = self.path
         elif source.startswith("py:"):
-            module, name = source[3:].rsplit(".", 1)
-            value, pointers = getattr(importlib.import_module(module), name), []
+            value, pointers = constant(source), []
         else:
             value = combine([resolve(json.loads((REPO / source).read_text()), p) for p in pointers], op)
         self.facts[key] = Fact(value, fmt, source, pointers, op, scale)
@@ -147,7 +158,7 @@ def build(results="results", repo=REPO):
     sent = (f"The dry silo empties in T_d = {p.f('dry.T_d', '/dry_sensitivity/base/T_d_mean_s', '{:.3f}')} s (mean of "
             f"{p.f('dry.n', [f'/dry_sensitivity/base/seeds/{k}' for k in range(len(base['seeds']))], '{:d}', 'count')} "
             f"seeds), {'inside' if base['in_band'] else 'outside'} the experiment's "
-            f"{p.const('exp.T_d', 'analysis.paper.T_D_EXP_S')} ± {p.const('exp.err', 'analysis.paper.T_D_EXP_ERR_S')} s")
+            f"{p.const('exp.T_d', 'paper.T_D_EXP_S')} ± {p.const('exp.err', 'paper.T_D_EXP_ERR_S')} s")
     if inside:
         bits = []
         for i, r in inside:
@@ -240,7 +251,7 @@ def build(results="results", repo=REPO):
             f"its bound 1 on {p.f('a.bound', [f'/observables/records/{escape(c)}/surface/whole/at_bound' for c in bound], '{:d}', 'count')} "
             f"of {p.f('a.emptied', [f'/observables/records/{escape(c)}/T_d_s' for c in emptied], '{:d}', 'count')} emptied records "
             f"for the free surface and on {p.f('a.bound_m', [f'/observables/records/{escape(c)}/mass/whole/at_bound' for c in bound_m], '{:d}', 'count')} "
-            f"for the mass-equivalent loss; without the first {p.const('late', 'analysis.observables.LATE_FRACTION', '{:.0f}', 100)} % of "
+            f"for the mass-equivalent loss; without the first {p.const('late', 'observables.LATE_FRACTION', '{:.0f}', 100)} % of "
             f"the mass the free-surface alpha is {p.f('a.late_min', [f'/observables/records/{escape(c)}/surface/late/alpha' for c in late], '{:.2f}', 'min')}-"
             f"{p.f('a.late_max', [f'/observables/records/{escape(c)}/surface/late/alpha' for c in late], '{:.2f}', 'max')} "
             f"with no monotone trend in c*K (Spearman rho = {p.f('a.rho', f'/observables/correlations/{i_a}/rho', '{:+.2f}')}, "
@@ -252,11 +263,11 @@ def build(results="results", repo=REPO):
         sent = (f"beta* carries the signal: on the free surface it is "
                 f"{p.f('b.low_min', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in low], '{:.1f}', 'min')}-"
                 f"{p.f('b.low_max', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in low], '{:.1f}', 'max')} on "
-                f"every dry and K <= {p.const('b.lowK', 'analysis.findings.BETA_LOW_K')} record")
+                f"every dry and K <= {p.const('b.lowK', 'findings.BETA_LOW_K')} record")
         if high:
             sent += (f" and {p.f('b.high_min', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in high], '{:.1f}', 'min')}-"
                      f"{p.f('b.high_max', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in high], '{:.1f}', 'max')} "
-                     f"for c*K >= {p.const('b.ck', 'analysis.findings.BETA_HIGH_CK')}")
+                     f"for c*K >= {p.const('b.ck', 'findings.BETA_HIGH_CK')}")
         sent += (f", with rank correlation {p.f('b.rho_T', f'/observables/correlations/{i_b}/rho', '{:+.2f}')} "
                  f"(p = {p.f('b.p_T', f'/observables/correlations/{i_b}/p', '{:.2g}')}) with T_d and "
                  f"{p.f('b.rho_K', f'/observables/correlations/{i_bk}/rho', '{:+.2f}')} "
@@ -344,7 +355,7 @@ def _wet_model(summary, repo=REPO):
             meta = json.loads((repo / rel).read_text())
             if ((meta.get("inputs") or {}).get("capillary") or {}).get("model"):
                 return rel, "/inputs/capillary/model"
-    return "py:analysis.findings.NO_WET_MODEL", ""
+    return "py:findings.NO_WET_MODEL", ""
 
 
 NO_WET_MODEL = "no wet"

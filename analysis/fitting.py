@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper
+from .core import paper
 
 FRACTIONS = (0.1, 0.25, 0.5, 1.0)
 BASES = ("mass", "time")
@@ -246,7 +246,7 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
 
 #: the modules whose code computes a fit (repository paths): not the CLI, benches, prose or figures
 FIT_SOURCES = ("fracosc/scheme.py", "fracosc/fitting.py", "fracosc/regime.py",
-               "analysis/fitting.py", "analysis/records.py", "analysis/paper.py",
+               "analysis/fitting.py", "analysis/core/records.py", "analysis/core/paper.py",
                ("analysis/observables.py", ("loss", "PAPER_OBSERVABLE")))
 #: the options of the fits this module makes (beside the code, part of every cache key)
 FIT_OPTIONS = {"conventions": ("sect4", "sect3"), "fractions": FRACTIONS, "bases": BASES, "signals": SIGNALS,

@@ -3,7 +3,8 @@ the summary analysis.jenike_study computes (`python -m analysis.jenike_study` wr
 import math
 from pathlib import Path
 
-from . import figures, paper
+from .core import paper
+from .core.figure import save_figure
 from .jenike_study import (DESIGNS, DESIGNS_CSTAR_K, KNOWN_BOX_SEEDS, OUTLET_CSTAR, OUTLET_MIN_SEEDS,
                            OUTLET_MIXED_SEEDS, SCENE_LAWS, dem_outlet_bounds)
 
@@ -428,4 +429,4 @@ def figure(summary, path):
     xs = [m["cstar_K"] for m in summary["materials"]] + [c["cstar_K"] for c in summary["dem_critical_outlet"].values()]
     ax.set_xlim(-0.5, max([16.0] + [x + 1.0 for x in xs]))
     ax.set_title("Jenike's b_crit against the DEM silo's critical outlet", fontsize=9)
-    figures.save(fig, Path(path).parent, Path(path).stem, exts=("png",), dpi=120, png_metadata={"Software": None})
+    save_figure(fig, Path(path).parent, Path(path).stem, exts=("png",), dpi=120, png_metadata={"Software": None})

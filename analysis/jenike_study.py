@@ -32,9 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import jenike, records, silo_theory, transition
+from . import jenike
+from .core import records, silo_theory
+from .core.stats import clopper_pearson
 from .fitting import clean
-from .records import case_io
+from .core.records import case_io
 
 KNOWN_DELTA_TOL_DEG = 2.0     # the procedure's known answer: delta of a cohesionless packing vs its peak phi
 KNOWN_SIGMA_C_SE = 2.0        # ... and sigma_c within this many standard errors of 0
@@ -342,8 +344,8 @@ def dry_control(dry_cells, dem_cells):
         reading = "pending" if short else "the arch needs the bridges" if p < DRY_CONTROL_P else \
             "discrete clogging: the dry packing arches as often" if k0 / n0 >= k1 / n1 else "undecided"
         out.append({"width_m": float(b), "cstar_K": DRY_CONTROL_CSTAR_K,
-                    "dry": [k0, n0, *transition.clopper_pearson(k0, n0, 0.68)[1:]],
-                    "wet": [k1, n1, *transition.clopper_pearson(k1, n1, 0.68)[1:]], "fisher_p": p,
+                    "dry": [k0, n0, *clopper_pearson(k0, n0, 0.68)[1:]],
+                    "wet": [k1, n1, *clopper_pearson(k1, n1, 0.68)[1:]], "fisher_p": p,
                     "reading": reading})
     return out
 
@@ -366,9 +368,9 @@ def design_rows(materials, shear, cells, rho_b, geom):
         # beside the rule: whether Jenike puts this hopper in mass flow, the regime his arching rule is for
         theta_c = jenike.mass_flow_theta_c(m["delta_deg"], min(wall["phi_x_deg"], m["delta_deg"])) if wall else None
         cell = cells.get(f"{design}|{DESIGNS_CSTAR_K:g}|0")
-        k = sum(cell["outcomes"].get(o, 0) for o in transition.ARCHED) if cell else 0
+        k = sum(cell["outcomes"].get(o, 0) for o in records.ARCHED) if cell else 0
         n = cell["n"] if cell else 0
-        p, lo, hi = transition.clopper_pearson(k, n, 0.68)
+        p, lo, hi = clopper_pearson(k, n, 0.68)
         dem = None if n < DESIGN_MIN_SEEDS else "arches" if lo > 0.5 else "flows" if hi < 0.5 else "undecided"
         missing = [what for what, x in (("the material's loci", m), ("its wall locus", wall),
                                         (f"{DESIGN_MIN_SEEDS} DEM seeds ({n} so far)", dem)) if x is None]

@@ -31,7 +31,9 @@ Fits (fracosc.fit with its profile-likelihood intervals; alpha <= 1):
 
 import numpy as np
 
-from . import fitting, paper, records
+from . import fitting
+from .core import paper, records
+from .core.records import arrest_time
 
 OBSERVABLES = ("surface", "mass", "section")
 OBSERVABLE_TEXT = {
@@ -60,12 +62,6 @@ def hopper_height(record):
     h = geom.get("h_hopper_m")
     return float(h) if isinstance(h, (int, float)) and not isinstance(h, bool) and h > 0 \
         else paper.H32_M - paper.H31_M
-
-
-def arrest_time(record):
-    """Time of the last sphere exit (s): the end of an arched record's flowing discharge."""
-    exits = np.flatnonzero(np.diff(record.n) < 0)
-    return float(record.t[exits[-1] + 1]) if exits.size else float(record.t[0])
 
 
 def flow_mask(record):
@@ -450,7 +446,7 @@ def report_section(block):
 def figure(block, figures_dir):
     """alpha(c*K) and beta*(c*K), one column per observable (rows: alpha, beta*), both windows, every
     record with the fitter's ~95 % interval; the paths written."""
-    from .figures import plt, save, _note
+    from .core.figure import note, plt, save_figure
     fig, axes = plt.subplots(2, len(OBSERVABLES), figsize=(13, 7), sharex=True)
     recs = (block or {}).get("records") or {}
     cells = {(c["K"], c["cstar"]): c for c in (block or {}).get("cells") or []}
@@ -493,8 +489,8 @@ def figure(block, figures_dir):
                 ax.legend(fontsize=7, loc="lower left")
     if not any_pt:
         for ax in axes.flat:
-            _note(ax, "no fitted record")
+            note(ax, "no fitted record")
     fig.suptitle("alpha and beta* of eq. (8) per observable and window over every transition record "
                  "(bars: the fitter's ~95 % intervals; lines: per-cell medians)", fontsize=10)
     fig.tight_layout()
-    return save(fig, figures_dir, "fig_alpha_beta_observables")
+    return save_figure(fig, figures_dir, "fig_alpha_beta_observables")

@@ -30,7 +30,8 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from .records import RecordError, force_factor, meta_outcome, read_meta  # noqa: E402
+from .core.figure import save_figure  # noqa: E402
+from .core.records import RecordError, force_factor, meta_outcome, read_meta  # noqa: E402
 
 FILE = "snapshots.npz"
 COLUMNS = ("x_m", "y_m", "z_m", "r_m", "speed_m_s", "vz_m_s")
@@ -219,10 +220,9 @@ def _draw_walls(ax, geometry, z_top):
 
 # ----------------------------------------------------------------------------- figures
 def _save_png(fig, out_png):
-    """Write a PNG atomically (figures.save; fixed bytes for fixed inputs: PNG has no date); [path]."""
-    from .figures import save
+    """Write a PNG atomically (save_figure; fixed bytes for fixed inputs: PNG has no date); [path]."""
     out_png = Path(out_png)
-    return save(fig, out_png.parent, out_png.stem, exts=("png",), dpi=DPI, png_metadata={"Software": None})
+    return save_figure(fig, out_png.parent, out_png.stem, exts=("png",), dpi=DPI, png_metadata={"Software": None})
 
 
 def _column_names(rows):

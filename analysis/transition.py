@@ -74,12 +74,14 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 
-from . import fitting, paper, records
+from . import fitting
+from .core import paper, records
+from .core.records import ARCHED, EMPTIED, OUTCOME_ORDER, arrest_time  # noqa: F401
+from .core.stats import LEVEL, clopper_pearson, rate_dict, spread  # noqa: F401
 
 from .transition_load import (DRY_TABLES, REPO, TABLES_DIR, TRANSITION_TABLES, Case, Study,  # noqa: F401
                               _cell_key, _parse_cell_key, coordinates, load, planned_cases, planned_cells)
 SUMMARY_NAME = "transition_summary.json"
-LEVEL = 0.95                 # confidence level of the Clopper-Pearson intervals
 SLOW_FACTOR = 3.0            # the irregular regime: at least this many times the dry T_d
 INTERMITTENT_FRACTION = 0.10  # stalled fraction of the flowing time that makes a record intermittent
 BULK_FRACTION = records.EMPTY_FRACTION   # T_99 and the bulk discharge: <= 1 % of the spheres left
@@ -97,9 +99,6 @@ FORECAST_ALPHA_BASES = ("mass",)
 #: model grid of the forecast's alpha fits: fracosc's plain scheme on N intervals (no Richardson
 #: refinement; biased low in alpha, alike for training and held-out records, so fit for a feature)
 FORECAST_N = 256
-EMPTIED = ("empty", "empty-with-residue")
-ARCHED = ("arched", "blocked")
-OUTCOME_ORDER = ("empty", "empty-with-residue", records.CENSORED, "arched", "blocked")
 #: the band of the dry T_d the paper's numbers allow: the experiment 0.88 +- 0.04 s (Sect. 2)
 #: the paper's "coefficient of kinetic friction mu_dy = 0.05" (Sect. 2), tried as the sliding friction
 PAPER_MU_DY = 0.05
@@ -107,32 +106,6 @@ T_D_BAND_S = (paper.T_D_EXP_S - paper.T_D_EXP_ERR_S, paper.T_D_EXP_S + paper.T_D
 
 
 # ----------------------------------------------------------------------------- small helpers
-def clopper_pearson(k, n, level=LEVEL):
-    """(estimate k/n, lower, upper) with the exact Clopper-Pearson interval; (None,)*3 when n = 0."""
-    if n <= 0:
-        return None, None, None
-    ci = scipy.stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="exact")
-    return k / n, float(ci.low), float(ci.high)
-
-
-def rate_dict(k, n, what):
-    """{'k', 'n', 'p', 'lo', 'hi', 'text'}; p is None with text 'undefined (...)' when n = 0."""
-    p, lo, hi = clopper_pearson(k, n)
-    text = (f"undefined (no {what})" if p is None else
-            f"{k}/{n} = {p:.2f} [{lo:.2f}, {hi:.2f}]")
-    return {"k": int(k), "n": int(n), "p": p, "lo": lo, "hi": hi, "text": text}
-
-
-def spread(values):
-    """{'n', 'median', 'min', 'max', 'q25', 'q75'} of a list (None entries when it is empty)."""
-    v = np.asarray([x for x in values if x is not None], dtype=float)
-    if v.size == 0:
-        return {"n": 0, "median": None, "min": None, "max": None, "q25": None, "q75": None}
-    q25, med, q75 = np.percentile(v, [25, 50, 75])
-    return {"n": int(v.size), "median": float(med), "min": float(v.min()), "max": float(v.max()),
-            "q25": float(q25), "q75": float(q75)}
-
-
 def k_text(K):
     """'K = 3' or 'dry' (no bridges, K irrelevant)."""
     return "dry" if K is None else f"K = {K:g}"
@@ -144,12 +117,6 @@ def _n(k, noun):
 
 
 # ----------------------------------------------------------------------------- per record
-def arrest_time(record):
-    """Time of the last sphere exit (s): the end of the flowing discharge of an arched record."""
-    exits = np.flatnonzero(np.diff(record.n) < 0)
-    return float(record.t[exits[-1] + 1]) if exits.size else float(record.t[0])
-
-
 def bulk_time(record):
     """T_99 (s): the first sample with at most 1 % of the initial spheres left; None when never."""
     idx = np.flatnonzero(record.n <= BULK_FRACTION * record.n[0])

@@ -8,7 +8,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import records
+from .core import records
 
 REPO = Path(__file__).resolve().parents[1]
 TABLES_DIR = REPO / "yade_scripts" / "tables"

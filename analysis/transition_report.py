@@ -2,7 +2,11 @@
 report sections and the figures fig_parch, fig_regime_map and fig8a_alpha_seeds. Reads only the
 summary dict; computes nothing of the study (beside report.py and figures.py).
 """
-from . import paper, records
+from .core import paper, records
+from matplotlib.patches import Rectangle
+
+from .core.figure import note, plt, save_figure
+from .figures import shade_regimes
 from .report import _f, _table
 from .transition import (ARCHED, BULK_FRACTION, EMPTIED, INTERMITTENT_FRACTION, OUTCOME_ORDER, SLOW_FACTOR,
                          _cell_key, _parse_cell_key, k_text, values_text)
@@ -171,7 +175,6 @@ OUTCOME_COLORS = {"empty": "#4daf4a", "empty-with-residue": "#b8e186", records.C
 
 
 def _k_colors(Ks):
-    import matplotlib.pyplot as plt
     cmap = plt.get_cmap("viridis")
     Ks = sorted(k for k in Ks if k is not None)
     return {k: cmap(0.1 + 0.8 * i / max(len(Ks) - 1, 1)) for i, k in enumerate(Ks)}
@@ -179,7 +182,6 @@ def _k_colors(Ks):
 
 def fig_parch(summary, figures_dir):
     """P(arch) against c* per K with the Clopper-Pearson 95 % bars."""
-    from .figures import plt, save, _note
     fig, ax = plt.subplots(figsize=(6.5, 4.3))
     cl = summary["cells"]
     Ks = sorted({c["K"] for c in cl if c["K"] is not None})
@@ -198,7 +200,7 @@ def fig_parch(summary, figures_dir):
         ax.errorbar([0], [c["P_arch"]["p"]], yerr=[[c["P_arch"]["p"] - c["P_arch"]["lo"]],
                                                   [c["P_arch"]["hi"] - c["P_arch"]["p"]]], fmt="ko", capsize=3)
     if not cl:
-        _note(ax, "no transition record yet")
+        note(ax, "no transition record yet")
     ax.set_xlabel("dimensionless capillary cohesion c* (-)")
     ax.set_ylabel("P(arch) over seeds (-)")
     ax.set_ylim(-0.03, 1.03)
@@ -208,13 +210,11 @@ def fig_parch(summary, figures_dir):
     if Ks:                                  # beside the axes: inside it hides the interval bars
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()
-    return save(fig, figures_dir, "fig_parch")
+    return save_figure(fig, figures_dir, "fig_parch")
 
 
 def fig_regime_map(summary, figures_dir):
     """The c* x K map: each cell a bar split into its outcome fractions; irregular cells outlined."""
-    from matplotlib.patches import Rectangle
-    from .figures import plt, save, _note
     cl = summary["cells"]
     plan = [_parse_cell_key(k) for k in summary.get("planned_cells") or []]
     Ks = sorted({c["K"] for c in cl if c["K"] is not None} | {K for K, _ in plan if K is not None})
@@ -222,7 +222,7 @@ def fig_regime_map(summary, figures_dir):
     cs = sorted({c["cstar"] for c in cl} | {c for _, c in plan})
     fig, ax = plt.subplots(figsize=(max(6.0, 0.75 * len(cs) + 2.5), max(3.0, 0.8 * len(rows_) + 1.8)))
     if not cl:
-        _note(ax, "no transition record yet")
+        note(ax, "no transition record yet")
     irregular = set(summary["irregular"].get("cells") or [])
     planned = set(summary.get("planned_cells") or [])
     for j, K in enumerate(rows_):
@@ -272,12 +272,11 @@ def fig_regime_map(summary, figures_dir):
                  fontsize=9)
     ax.set_aspect("auto")
     fig.tight_layout()
-    return save(fig, figures_dir, "fig_regime_map")
+    return save_figure(fig, figures_dir, "fig_regime_map")
 
 
 def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
     """alpha against c* per K: every seed (with its fit se) and the median with the seed range."""
-    from .figures import plt, save, _note, shade_regimes
     fig, ax = plt.subplots(figsize=(7, 4.5))
     cl = summary["cells"]
     Ks = sorted({c["K"] for c in cl if c["K"] is not None})
@@ -308,7 +307,7 @@ def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
     ax.plot([], [], "k.", label="one seed, fit se (filled: emptied)")
     ax.plot([], [], "k^", mfc="none", label="one seed, flowing part of an arched\nor censored record")
     if not any_pt:
-        _note(ax, "no fitted transition record")
+        note(ax, "no fitted transition record")
     shade_regimes(ax, fracosc)
     ax.set_xlim(-0.04, 1.04)
     ax.set_ylim(0, 1.05)
@@ -318,7 +317,7 @@ def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
                  "discharge per c* and K", fontsize=9)
     ax.legend(fontsize=6.5, loc="lower left")
     fig.tight_layout()
-    return save(fig, figures_dir, "fig8a_alpha_seeds")
+    return save_figure(fig, figures_dir, "fig8a_alpha_seeds")
 
 
 def make_figures(summary, figures_dir, fracosc=None):

@@ -11,7 +11,8 @@ import matplotlib
 import numpy as np
 import pytest
 
-from analysis import __main__ as entry, figures, fitting, records
+from analysis import __main__ as entry, figures, fitting
+from analysis.core import records
 
 from conftest import DATA, FIGURES, fake_fracosc, write_table
 
@@ -275,7 +276,7 @@ def captured(monkeypatch):
     def save(fig, figures_dir, name):
         out[name] = fig
         return []
-    monkeypatch.setattr(figures, "save", save)
+    monkeypatch.setattr(figures, "save_figure", save)
     return out
 
 
@@ -374,7 +375,7 @@ def test_early_warning_draws_a_blocked_case_at_the_mass_it_discharged(fake, capt
 
 
 def test_fig4_b_si_label_is_not_under_the_legend(captured, tmp_path):
-    from analysis import silo_theory
+    from analysis.core import silo_theory
     figures.fig4_bcrit(silo_theory.table1_recomputed(), tmp_path)
     fig = captured["fig4_bcrit"]
     fig.canvas.draw()

@@ -5,7 +5,7 @@ import pytest
 
 from analysis import bridge_report as br
 from analysis import bridge_study as bs
-from analysis import records
+from analysis.core import records
 
 DT = 0.01
 

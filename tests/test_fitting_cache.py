@@ -5,7 +5,8 @@ import shutil
 
 import pytest
 
-from analysis import fitting, records, transition
+from analysis import fitting, transition
+from analysis.core import records
 from analysis import __main__ as cli
 from conftest import REPO
 

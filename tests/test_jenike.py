@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from analysis import jenike, silo_theory
+from analysis import jenike
+from analysis.core import silo_theory
 
 
 def _exact_locus(c, phi_deg, sigma_pre, fractions=(0.25, 0.5, 0.75), label=""):

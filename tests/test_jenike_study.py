@@ -8,7 +8,8 @@ import shutil
 import numpy as np
 import pytest
 
-from analysis import jenike, jenike_report, jenike_study, silo_theory
+from analysis import jenike, jenike_report, jenike_study
+from analysis.core import silo_theory
 from analysis.fitting import clean
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analysis import records
+from analysis.core import records
 
 DATA = Path(__file__).resolve().parent / "data" / "synthetic"
 
@@ -138,7 +138,7 @@ def test_time_scale_stops_where_the_silo_is_nearly_empty(tmp_path):
 
 def test_stalls_count_restarts_not_the_final_arrest():
     """Intermittency: a stall is >= 0.05 s without an exit followed by a restart."""
-    from analysis.records import stalls
+    from analysis.core.records import stalls
     t = np.round(np.arange(0, 3.0, 0.01), 2)
     n = np.full(len(t), 100.0)
     flow = (t < 0.5) | ((t >= 0.8) & (t < 1.0)) | ((t >= 1.03) & (t < 1.5))

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from analysis import paper, silo_theory as st
+from analysis.core import paper, silo_theory as st
 
 DRY = paper.table1_row("dry")
 

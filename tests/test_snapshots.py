@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from analysis import snapshots
-from analysis.records import RecordError
+from analysis.core.records import RecordError
 
 GEOMETRY = np.array([0.0425, 0.073, 0.1, 0.399])    # outlet, section, hopper height, total (m)
 R = 0.0035                                           # sphere radius (m)

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from analysis import transition as tr, records
+from analysis import transition as tr
+from analysis.core import records, stats
 
 H_BED = 0.2
 N0 = 1000
@@ -91,12 +92,12 @@ def _cell(summary, K, cstar):
 
 
 def test_clopper_pearson_is_scipys_exact_interval():
-    p, lo, hi = tr.clopper_pearson(3, 10)
+    p, lo, hi = stats.clopper_pearson(3, 10)
     ci = scipy.stats.binomtest(3, 10).proportion_ci(method="exact")
     assert p == 0.3 and lo == pytest.approx(ci.low) and hi == pytest.approx(ci.high)
     assert lo == pytest.approx(0.0667, abs=1e-4) and hi == pytest.approx(0.6525, abs=1e-4)
-    assert tr.clopper_pearson(0, 0) == (None, None, None)
-    assert tr.rate_dict(0, 0, "arched record")["text"].startswith("undefined")
+    assert stats.clopper_pearson(0, 0) == (None, None, None)
+    assert stats.rate_dict(0, 0, "arched record")["text"].startswith("undefined")
 
 
 def test_three_arched_of_ten_seeds_and_T_d_median(tmp_path):

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 #: the folder of the scene scripts, whose plain-Python modules (case_io, params) the analysis shares
-YADE_SCRIPTS = Path(__file__).resolve().parents[1] / "yade_scripts"
+YADE_SCRIPTS = Path(__file__).resolve().parents[2] / "yade_scripts"
 if str(YADE_SCRIPTS) not in sys.path:
     sys.path.append(str(YADE_SCRIPTS))
 import case_io  # noqa: E402  (yade_scripts/, put on the path just above)
@@ -51,6 +51,9 @@ CENSORED = "t_max reached while flowing"
 OUTCOMES = {"empty": (False, True), "empty-with-residue": (False, True),
             "arched": (True, False), "blocked": (True, False), CENSORED: (False, False)}
 EMPTY_FRACTION = 0.01   # at most 1 % of the spheres left: a residue case counts as empty for t*
+EMPTIED = ("empty", "empty-with-residue")     # the outcomes with a T_d
+ARCHED = ("arched", "blocked")                 # the outcomes of an outlet that stopped the flow
+OUTCOME_ORDER = ("empty", "empty-with-residue", CENSORED, "arched", "blocked")
 
 
 STALL_MIN_S = 0.05      # a stall: no sphere leaves the silo for at least this long (5 samples)
@@ -73,6 +76,12 @@ def stalls(t, n, min_s=STALL_MIN_S):
     return {"min_s": min_s, "n": len(durations), "durations_s": durations,
             "fraction": round(sum(durations) / flowing, 4) if flowing > 0 else 0.0,
             "longest_s": max(durations, default=0.0), "startup_s": round(float(times[0] - t[0]), 4)}
+
+
+def arrest_time(record):
+    """Time of the last sphere exit (s): the end of the flowing discharge of an arched record."""
+    exits = np.flatnonzero(np.diff(record.n) < 0)
+    return float(record.t[exits[-1] + 1]) if exits.size else float(record.t[0])
 
 
 def last_crossing(t, n):

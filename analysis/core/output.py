@@ -1,0 +1,18 @@
+"""Writing outputs whole or not at all: a hidden temporary name beside the target, then a rename
+(yade_scripts/case_io.write_atomic, the one implementation the scene scripts share)."""
+import json
+from pathlib import Path
+
+from .records import case_io
+
+
+def write_atomic(path, text):
+    """Write `text` to `path` atomically (through .<name>.tmp); the parent folder is made. Returns path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return case_io.write_atomic(path, text, tmp=path.with_name(f".{path.name}.tmp"))
+
+
+def write_json(path, data, **kw):
+    """Strict-key-order JSON (indent 1, a final newline) written atomically; `kw` to json.dumps."""
+    return write_atomic(path, json.dumps(data, indent=1, sort_keys=True, **kw) + "\n")
