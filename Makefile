@@ -93,8 +93,10 @@ $(RECORDS) &: | $(SETUP_STAMP)
 endif
 
 # Figures and report are remade when a record, the sweep table or the analysis /
-# fracosc sources change (analysis reuses fits whose inputs are byte-identical).
-ANALYSIS_SRC   := $(wildcard analysis/*.py fracosc/*.py)
+# fracosc sources change (analysis reuses fits whose inputs are byte-identical). Every analysis
+# output depends on every analysis module and fracosc (tests/test_makefile.py checks that each
+# module an output's entry imports is a prerequisite of it).
+ANALYSIS_SRC   := $(wildcard analysis/*.py analysis/*/*.py fracosc/*.py)
 DEM_INPUTS     := $(wildcard results/dem/*/record.csv results/dem/*/meta.json results/dem/*/wall_stress.csv) results/bridge/two_spheres.json \
                   $(wildcard results/transition/*/meta.json results/transition/*/snapshots.npz results/dry-sensitivity/*/meta.json)
 FIGURE_NAMES   := fig4_bcrit fig5_wall_stress fig6_dry_discharge fig7_height_loss fig8_alpha_lambda early_warning fig_bridge_force
@@ -113,17 +115,16 @@ figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
 $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/shear/jenike-wall*/*/*/meta.json) \
                      $(wildcard results/jenike-outlet/*/meta.json results/transition/*/meta.json) results/shear/summary.json \
                      results/bridge_model_summary.json yade_scripts/tables/jenike-outlet.table \
-                     analysis/jenike.py analysis/jenike_study.py analysis/jenike_report.py | $(SETUP_STAMP)
+                     $(ANALYSIS_SRC) | $(SETUP_STAMP)
 	$(PY) -m analysis.jenike_study --shear results/shear --results results --figures figures
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
 $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
-                     analysis/bridge_study.py analysis/bridge_report.py analysis/records.py analysis/observables.py analysis/fitting.py \
-                     fracosc/fitting.py fracosc/scheme.py fracosc/regime.py | $(SETUP_STAMP)
+                     $(ANALYSIS_SRC) | $(SETUP_STAMP)
 	$(PY) -m analysis.bridge_study --results results --figures figures
 
 # The study's answer on one page, every number read from the generated summaries
-$(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) analysis/findings.py | $(SETUP_STAMP)
+$(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(ANALYSIS_SRC) | $(SETUP_STAMP)
 	$(PY) -m analysis.findings --results results
 
 # The records were made by older scene code (their scripts_sha256 is not today's); rerunning
