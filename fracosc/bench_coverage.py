@@ -87,7 +87,12 @@ _CURVES = {}
 
 
 def fit_one(job):
-    """One replicate (alpha, beta, kind, noise, seed, profile) -> a JSON-able dict."""
+    """One replicate (alpha, beta, kind, noise, seed, profile) -> a JSON-able dict.
+
+    profile=True: the default fit (profile likelihood, Feldman-Cousins near alpha = 1); the log
+    keeps the reported interval ("iv"), the profile interval it replaced near the bound ("iv_prof")
+    and the linearised +-1/+-2 se ("iv_lin"), so the three modes of the trade table come from
+    one fit. profile=False: fit(profile=False, feldman_cousins=False), linearised only."""
     alpha, beta, kind, noise, seed, profile = job
     if (alpha, beta) not in _CURVES:
         _CURVES[alpha, beta] = truth_curve(alpha, beta)
@@ -96,46 +101,87 @@ def fit_one(job):
     y = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u)
     y = y + np.random.default_rng(seed).normal(0.0, noise * H_END, t.size)
     c0 = time.process_time()
-    r = fit(t, y, partial=(kind == "partial"), profile=profile)
+    r = fit(t, y, partial=(kind == "partial"), profile=profile, feldman_cousins=profile)
     out = dict(row=[alpha, beta, kind, noise], seed=seed, profile=profile, cpu_s=time.process_time() - c0,
-               success=bool(r.success), not_identified=list(r.not_identified))
+               success=bool(r.success), status=r.status, describes_data=bool(r.describes_data),
+               not_identified=list(r.not_identified))
     for name, est, se in (("alpha", r.alpha, r.alpha_se), ("beta", r.beta, r.beta_se)):
         iv = r.intervals.get(name, {})
-        out[name] = dict(est=est, se=se if np.isfinite(se) else None,
-                         iv=[iv.get(k) for k in ("lo", "hi", "lo2", "hi2")], method=iv.get("method", ""))
+        rep = [iv.get(k) for k in ("lo", "hi", "lo2", "hi2")]
+        prof = iv.get("replaced", iv)
+        lo, hi = r.bounds.get(name, (None, None))
+        lin = None
+        if se is not None and np.isfinite(se):
+            lo_, hi_ = (-np.inf if lo is None else lo), (np.inf if hi is None else hi)
+            lin = [max(est - se, lo_), min(est + se, hi_), max(est - 2 * se, lo_), min(est + 2 * se, hi_)]
+        out[name] = dict(est=est, se=se if np.isfinite(se) else None, iv=rep,
+                         iv_prof=[prof.get(k) for k in ("lo", "hi", "lo2", "hi2")], iv_lin=lin,
+                         method=iv.get("method", ""), kind=iv.get("kind", ""))
     return out
 
 
-def summarise(fits, alpha, beta, kind, noise):
-    """The row's statistics (as `one_row`) from the fit dicts of `fit_one`."""
+#: interval of a log entry by mode: "reported" (the fit's intervals), "profile" (the profile
+#: interval, also where Feldman-Cousins replaced it), "linearised" (+-1 / +-2 se)
+IV_KEYS = {"reported": "iv", "profile": "iv_prof", "linearised": "iv_lin"}
+
+
+def failed(f):
+    """A failed fit: the optimiser or the solver gave up (status "failed"). A fit that converged
+    but flags alpha as not identified, or finds that eq. (8) does not describe the data, is not a
+    failure: it is counted apart (`unidentified`)."""
+    return f.get("status", "ok" if f["success"] else "failed") == "failed"
+
+
+def summarise(fits, alpha, beta, kind, noise, mode="reported"):
+    """The row's statistics (as `one_row`) from the fit dicts of `fit_one`; coverage of the
+    intervals of `mode` (IV_KEYS) over the usable fits where the parameter is identified."""
     mine = [f for f in fits if f["row"] == [alpha, beta, kind, noise]]
+    key = IV_KEYS[mode]
     out = dict(truth=(alpha, beta), kind=kind, noise=noise, n=len(mine),
-               failed=sum(not f["success"] for f in mine),
+               failed=sum(failed(f) for f in mine),
+               unusable=sum(not f["success"] and not failed(f) for f in mine),
                not_identified=sum(bool(f["not_identified"]) for f in mine if f["success"]),
-               cpu_s=float(np.mean([f["cpu_s"] for f in mine])) if mine else np.nan)
+               cpu_s=float(np.mean([f["cpu_s"] for f in mine])) if mine else np.nan,
+               cpu_median=float(np.median([f["cpu_s"] for f in mine])) if mine else np.nan)
     for name, truth in (("alpha", alpha), ("beta", beta)):
         ok = [f for f in mine if f["success"] and name not in f["not_identified"] and f[name]["se"]]
         ee = np.array([f[name]["est"] - truth for f in ok])
         zz = np.array([(f[name]["est"] - truth) / f[name]["se"] for f in ok])
-        ins = np.array([(f[name]["iv"][0] <= truth <= f[name]["iv"][1], f[name]["iv"][2] <= truth <= f[name]["iv"][3])
-                        for f in ok if None not in f[name]["iv"]], dtype=float).reshape(-1, 2)
+        ivs = [f[name].get(key) if key != "iv" else f[name]["iv"] for f in ok]
+        ivs = [iv if iv is not None and None not in iv else (f[name]["iv"] if key == "iv_prof" else None)
+               for iv, f in zip(ivs, ok)]
+        ins = np.array([(iv[0] <= truth <= iv[1], iv[2] <= truth <= iv[3]) for iv in ivs
+                        if iv is not None and None not in iv], dtype=float).reshape(-1, 2)
         n_fc = sum("Feldman-Cousins" in f[name]["method"] for f in ok)
         out[name] = dict(m=len(ok), bias=float(ee.mean()) if ee.size else np.nan,
                          spread=float(np.std(zz)) if zz.size else np.nan,
                          cov1=float(np.mean(np.abs(zz) <= 1)) if zz.size else np.nan,
                          cov2=float(np.mean(np.abs(zz) <= 2)) if zz.size else np.nan,
                          pcov1=float(ins[:, 0].mean()) if ins.size else np.nan,
-                         pcov2=float(ins[:, 1].mean()) if ins.size else np.nan, n_fc=n_fc)
+                         pcov2=float(ins[:, 1].mean()) if ins.size else np.nan, n_fc=n_fc,
+                         flagged=sum(name in f["not_identified"] for f in mine if f["success"]))
     return out
 
 
+#: a parameter needs this many usable fits with it identified for its coverage to count in the
+#: verdict; below that the row says how often it was flagged "not identified" instead
+MIN_IDENTIFIED = 20
+
+
 def verdict(row, key1="pcov1", key2="pcov2"):
-    """"ok" when both coverages of alpha and beta* lie in the goal bands (60-76 %, 90-98 %);
-    a coverage outside a band but within 2 binomial standard errors of it (sqrt(p (1-p) / m),
-    m fits) is "within sampling error" rather than "outside goal"."""
-    reasons, loose = [], []
+    """"ok" when the coverages of alpha (and of beta* where it is identified in at least
+    MIN_IDENTIFIED fits) lie in the goal bands (60-76 %, 90-98 %) and no fit failed; a coverage
+    outside a band but within 2 binomial standard errors of it (sqrt(p (1-p) / m), m fits) is
+    "within sampling error" rather than "outside goal". A beta* the records do not identify is
+    flagged in the fits ("beta* flagged not identified in k of n"), not a miss."""
+    reasons, loose, flags = [], [], []
+    if row.get("failed"):
+        reasons.append(f"{row['failed']} failed fits")
     for name in ("alpha", "beta"):
         s = row[name]
+        if name == "beta" and s["m"] < MIN_IDENTIFIED:
+            flags.append(f"beta* flagged not identified in {s.get('flagged', '?')} of {row.get('n', '?')}")
+            continue
         if s["m"] == 0:
             reasons.append(f"{name}: not identified / no usable fit")
             continue
@@ -146,9 +192,10 @@ def verdict(row, key1="pcov1", key2="pcov2"):
             target = lo if p < lo else hi
             sd = math.sqrt(target * (1.0 - target) / s["m"])
             (loose if abs(p - target) <= 2.0 * sd else reasons).append(f"{name} {_pct(p)} %")
+    tail = ("; " + "; ".join(flags)) if flags else ""
     if reasons:
-        return "outside goal: " + ", ".join(reasons + loose)
-    return "ok" if not loose else "within sampling error: " + ", ".join(loose)
+        return "outside goal: " + ", ".join(reasons + loose) + tail
+    return ("ok" if not loose else "within sampling error: " + ", ".join(loose)) + tail
 
 
 def _pct(x):
@@ -165,6 +212,8 @@ def main(argv=None):
     p.add_argument("--summarise", action="store_true", help="only print the table of the fits in --log")
     p.add_argument("--alpha", type=float, default=None, help="only the rows of this true alpha (e.g. 0.99)")
     p.add_argument("--kind", choices=("complete", "partial"), default=None, help="only these records")
+    p.add_argument("--mode", choices=tuple(IV_KEYS), default="reported",
+                   help="intervals whose coverage the prof columns give (default: the reported ones)")
     args = p.parse_args(argv)
     truths = TRUTHS if args.rows == "all" else TRUTHS[1:2]
     profile = not args.no_profile
@@ -174,7 +223,7 @@ def main(argv=None):
     if args.log and os.path.exists(args.log):
         with open(args.log) as fh:
             fits = [json.loads(line) for line in fh if line.strip()]
-        fits = [f for f in fits if f["profile"] == profile]
+        fits = [f for f in fits if f["profile"] == profile and "status" in f]   # this code's log only
     done = {(tuple(f["row"]), f["seed"]) for f in fits}
     jobs = [(a, b, kind, noise, seed, profile) for seed in range(args.replicates) for a, b, kind, noise in rows
             if ((a, b, kind, noise), seed) not in done]
@@ -200,10 +249,10 @@ def main(argv=None):
           "interval (`intervals`: profile likelihood, or Feldman-Cousins for alpha near 1 (FC = how many)). "
           "Goal 60-76 / 90-98 %. spread/se = std((est - truth)/se).\n")
     print("| alpha | beta* | record | noise | fits | ok fits a/b | alpha bias | alpha spread/se | alpha lin "
-          "| alpha prof (FC) | beta* bias | beta* spread/se | beta* lin | beta* prof | failed / not identified "
-          "| CPU s / fit | verdict (prof) |")
+          "| alpha prof (FC) | beta* bias | beta* spread/se | beta* lin | beta* prof | failed / unusable / not identified "
+          "| CPU s / fit (median) | verdict (prof) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    _print_rows((summarise(fits, *r) for r in rows), profile)
+    _print_rows((summarise(fits, *r, mode=args.mode) for r in rows), profile)
     print(f"\n({time.perf_counter() - t0:.0f} s wall)")
 
 
@@ -218,7 +267,8 @@ def _print_rows(rows, profile):
               f"{a['m']}/{b['m']} | {a['bias']:+.2g} | {a['spread']:.2f} | {_pct(a['cov1'])} / {_pct(a['cov2'])} | "
               f"{_pct(a['pcov1'])} / {_pct(a['pcov2'])}{fc} | {b['bias']:+.2g} | {b['spread']:.2f} | "
               f"{_pct(b['cov1'])} / {_pct(b['cov2'])} | {_pct(b['pcov1'])} / {_pct(b['pcov2'])} | "
-              f"{r['failed']} / {r['not_identified']} | {r.get('cpu_s', float('nan')):.2g} | {ver} |", flush=True)
+              f"{r['failed']} / {r['unusable']} / {r['not_identified']} | {r.get('cpu_s', float('nan')):.2g} "
+              f"({r.get('cpu_median', float('nan')):.2g}) | {ver} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -41,6 +41,9 @@ ALPHA_MIN = 1e-3
 _ALPHA_GRID = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 _BETA_GRID = (0.0, 0.3, 1.0, 2.0, 3.0, 5.0, 10.0, 30.0)
 _N_START = 128               # model grid of the starting-value search and the multi-start
+#: ftol = xtol of the multi-start's local fits on the coarse grid (their minima are only starts
+#: of the refined fit)
+START_TOL = 1e-5
 #: the model grid is refined until its estimated error is below this x each standard error
 GRID_ERROR_SE = 0.2
 #: largest base grid N of the Richardson model (the finest grid solved is 4 x this)
@@ -114,6 +117,13 @@ class FitResult:
     #: the fit's notes (warnings, bounds, restarts), one string each; `message` is scipy's
     #: termination text and these, joined by "; "
     notes: tuple = ()
+    #: False when the residuals are much larger and more structured than the noise they imply
+    #: (`describes_data`): then success is False, status "does not describe the data" and alpha is
+    #: not a reading of the record
+    describes_data: bool = True
+    #: the misfit statistics behind `describes_data`: runs_z (Wald-Wolfowitz z of the residual
+    #: signs), noise (the data's own noise, from neighbouring samples), rmse_over_noise
+    misfit: dict = field(default_factory=dict)
     _cov: object = field(default=None, repr=False, compare=False)
     _jac: object = field(default=None, repr=False, compare=False)
 
@@ -227,9 +237,39 @@ def _unit_model(alpha, beta, N, cache, extrapolate):
     return cache[gkey], cache[key]
 
 
+def _hermite(s, c, derivative=False):
+    """The C1 cubic Hermite interpolant of a unit model on the uniform grid of [0, 1] at s in
+    [0, 1] (c: its coefficients, `_unit_curve`); with derivative=True also du/ds. C1 (unlike
+    linear interpolation), so the cost is smooth in T: no ripple from samples crossing grid nodes."""
+    c0, c1, c2, c3 = c
+    n = c0.size
+    x = np.clip(s, 0.0, 1.0) * n
+    k = np.minimum(x.astype(np.intp), n - 1)
+    tau = x - k
+    a0, a1, a2, a3 = c0[k], c1[k], c2[k], c3[k]
+    val = ((a3 * tau + a2) * tau + a1) * tau + a0
+    if not derivative:
+        return val
+    return val, n * ((3.0 * a3 * tau + 2.0 * a2) * tau + a1)
+
+
+def _unit_curve(alpha, beta, N, cache, extrapolate):
+    """Per-interval cubic coefficients (c0, c1, c2, c3) of the C1 Hermite interpolant of the unit
+    model (nodal slopes by second-order differences), u = c0 + c1 tau + c2 tau**2 + c3 tau**3 on
+    interval k (tau in [0, 1]); cached with the model."""
+    key = ("curve", alpha, beta, N, extrapolate)
+    if key not in cache:
+        _, u = _unit_model(alpha, beta, N, cache, extrapolate)
+        n = u.size - 1
+        d = np.gradient(u, 1.0 / n) / n                 # slopes per interval length
+        u0, u1, d0, d1 = u[:-1], u[1:], d[:-1], d[1:]
+        cache[key] = (u0.copy(), d0.copy(), 3.0 * (u1 - u0) - 2.0 * d0 - d1, 2.0 * (u0 - u1) + d0 + d1)
+    return cache[key]
+
+
 def _predict(t, alpha, beta, T, h_end, N, cache, extrapolate=False):
-    grid, u = _unit_model(alpha, beta, N, cache, extrapolate)
-    return h_end * np.interp(np.clip(t / T, 0.0, 1.0), grid, u)
+    """h_end u(t/T): the unit model (`_unit_model`) by C1 cubic Hermite interpolation, h_end after T."""
+    return h_end * _hermite(np.clip(t / T, 0.0, 1.0), _unit_curve(alpha, beta, N, cache, extrapolate))
 
 
 def _check_data(t, hstar, h_bed=None):
@@ -315,67 +355,62 @@ def arrest_check(t, hstar, h_bed):
 
 
 
+#: the fit does not describe its data when both: the residual signs have too few runs (Wald-
+#: Wolfowitz z below -MISFIT_RUNS_Z; one-sided false-alarm rate 5e-4 for independent residuals) ...
+MISFIT_RUNS_Z = 3.29
+#: ... and the rmse exceeds this x the noise of the data themselves (from neighbouring samples),
+#: or this x MISFIT_FLOOR x the range of the loss when the data are nearly noise-free
+MISFIT_RATIO = 1.5
+MISFIT_FLOOR = 1e-3
+
+
+def runs_z(resid):
+    """Wald-Wolfowitz runs test on the signs of the residuals: z = (runs - mean) / sd under
+    independent signs (zeros dropped); strongly negative: residuals in long same-sign runs."""
+    sgn = np.sign(np.asarray(resid, float))
+    sgn = sgn[sgn != 0]
+    n1, n2 = int(np.sum(sgn > 0)), int(np.sum(sgn < 0))
+    n = n1 + n2
+    if n1 == 0 or n2 == 0 or n < 3:
+        return -math.inf if n >= 3 else 0.0
+    runs = 1 + int(np.count_nonzero(sgn[1:] != sgn[:-1]))
+    mu = 2.0 * n1 * n2 / n + 1.0
+    var = 2.0 * n1 * n2 * (2.0 * n1 * n2 - n) / (n * n * (n - 1.0))
+    return (runs - mu) / math.sqrt(var) if var > 0 else 0.0
+
+
+def data_noise(t, y):
+    """Noise sd of the data themselves (unit of y): each sample against the straight line through
+    its neighbours, e_i = y_i - (w y_{i-1} + (1 - w) y_{i+1}), sd = 1.4826 median |e_i| /
+    sqrt(1 + w**2 + (1 - w)**2) (robust to the few samples at a kink)."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    w = (t[2:] - t[1:-1]) / (t[2:] - t[:-2])
+    e = (y[1:-1] - (w * y[:-2] + (1.0 - w) * y[2:])) / np.sqrt(1.0 + w * w + (1.0 - w) ** 2)
+    return 1.4826 * float(np.median(np.abs(e)))
+
+
+def describes_data(t, hstar, resid, p=4):
+    """(describes, note, stats): False when the residuals of the fit are much larger than the
+    noise of the data (rmse > MISFIT_RATIO x `data_noise`, floor MISFIT_FLOOR x the loss range)
+    and structured (runs test z < -MISFIT_RUNS_Z); both, so that a correct model with
+    noise is flagged at a rate of at most 5e-4 (the runs test alone), a noise-free one not at all."""
+    resid = np.asarray(resid, float)
+    rmse = math.sqrt(float(np.einsum("i,i->", resid, resid)) / max(resid.size - p, 1))
+    noise = data_noise(t, hstar)
+    ref = max(noise, MISFIT_FLOOR * float(np.ptp(hstar)))
+    z = runs_z(resid)
+    ratio = rmse / ref if ref > 0 else math.inf
+    stats = {"runs_z": float(z), "noise": float(noise), "rmse_over_noise": float(rmse / noise) if noise > 0 else None}
+    if ratio > MISFIT_RATIO and z < -MISFIT_RUNS_Z:
+        return False, (f"eq. (8) does not describe these data: the residuals are {ratio:.1f} x the noise of the "
+                       f"data ({noise:.3g}) and structured (runs test z = {z:.1f}); alpha is not a reading"), stats
+    return True, "", stats
+
+
 def _f_threshold(level, dof):
     """Profile threshold on (RSS(v) - RSS_min) / s**2 at `level`: the F(1, dof) quantile
     (exact for a linear model with unknown sigma; -> chi2_1 as dof -> inf)."""
     return float(scipy.stats.f.ppf(level, 1, max(dof, 1)))
-
-
-def _profile_side(prof, i, x_hat, cost_min, s2, step, bound, direction, z_targets, path=None, low_x=None):
-    """Walk the profile of parameter i from the estimate towards `bound` (direction +-1).
-
-    prof(i, v, x_start) -> (cost, x) minimises the cost with parameter i fixed at v.
-    Signed root z(v) = sqrt(2 (cost(v) - cost_min) / s2); returns ({target: v at which z
-    reaches the target, or None when the bound is reached first}, number of profile fits,
-    lowest cost seen). Points at k = 1, 2, 3, 5, 8, ... steps; v(z) interpolated linearly.
-    path: a list to which every (z, x) of the walk is appended (x: all parameters there).
-    low_x: a one-element list that receives the parameters of a point below cost_min.
-    """
-    zs, vs, x_prev, fits, low = [0.0], [x_hat[i]], x_hat, 0, cost_min
-    low_x = [None] if low_x is None else low_x
-    k_seq = [1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 21.0, 34.0][:PROFILE_MAX_STEPS]
-    hit_bound = False
-    for k in k_seq:
-        v = x_hat[i] + direction * k * step
-        if direction * (v - bound) >= 0:
-            v, hit_bound = bound, True
-        cost, x_prev = prof(i, v, x_prev)
-        fits += 1
-        if cost < low:
-            low, low_x[0] = cost, x_prev
-        zs.append(math.sqrt(max(2.0 * (cost - cost_min) / s2, 0.0)))
-        vs.append(v)
-        if path is not None:
-            path.append((zs[-1], x_prev))
-        if zs[-1] >= max(z_targets) or hit_bound:
-            break
-    # brackets wider than 2 steps (the walk jumped, or reached the bound): bisect them
-    for zt in sorted(z_targets):
-        for _ in range(6):
-            za = np.maximum.accumulate(np.array(zs))
-            if za[-1] < zt:
-                break
-            j = int(np.argmax(za >= zt))
-            if abs(vs[j] - vs[j - 1]) <= 2.0 * step:
-                break
-            v = 0.5 * (vs[j - 1] + vs[j])
-            cost, x_mid = prof(i, v, x_hat if j == 1 else x_prev)
-            fits += 1
-            if path is not None:
-                path.append((math.sqrt(max(2.0 * (cost - cost_min) / s2, 0.0)), x_mid))
-            low = min(low, cost)
-            zs.insert(j, math.sqrt(max(2.0 * (cost - cost_min) / s2, 0.0)))
-            vs.insert(j, v)
-    zs, vs = np.maximum.accumulate(np.array(zs)), np.array(vs)   # z is non-decreasing outwards
-    out = {}
-    for zt in z_targets:
-        if zs[-1] < zt:
-            out[zt] = None                                     # not reached: open to the bound
-        else:
-            j = int(np.argmax(zs >= zt))
-            z0, z1, v0, v1 = zs[j - 1], zs[j], vs[j - 1], vs[j]
-            out[zt] = float(v1 if z1 == z0 else v0 + (v1 - v0) * (zt - z0) / (z1 - z0))
-    return out, fits, low
 
 
 def _half_width_limit(name, value):
@@ -384,168 +419,253 @@ def _half_width_limit(name, value):
     return NOT_IDENTIFIED_ALPHA_SE if name == "alpha" else NOT_IDENTIFIED_REL_SE * max(abs(float(value)), 1e-12)
 
 
-def _profile_intervals(res, names, lo, hi, se, cov, weak, unpack, t, hstar, n_grid, cache, extrapolate,
-                       intervals, notes):
+class _Profile:
+    """The profile of one parameter i: z(v) = sqrt(2 (cost(v) - cost_min) / s**2), the signed
+    root of the likelihood ratio, where cost(v) is the cost minimised over the other parameters
+    with parameter i fixed at v (h_end by projection). Every evaluation is kept (v, z, x)."""
+
+    def __init__(self, prob, res, i, cov, s2, n_grid, extrapolate):
+        self.prob, self.res, self.i, self.s2 = prob, res, i, s2
+        self.n_grid, self.extrapolate = n_grid, extrapolate
+        c = cov[:, i] / cov[i, i] if math.isfinite(cov[i, i]) and cov[i, i] > 0 else np.zeros(len(res.x))
+        self.slope = np.where(np.isfinite(c), c, 0.0)       # linearised conditional mean of the others
+        self.points = [(float(res.x[i]), 0.0, np.array(res.x, float), float(res.cost))]
+        self.nfev = 0
+        self.z_recheck = math.sqrt(_f_threshold(LEVEL_1, max(prob.t.size - len(res.x), 1)))
+
+    def start(self, v, x_from):
+        """Warm start at v: x_from moved along the linearised conditional mean."""
+        x0 = np.array(x_from, float) + self.slope * (v - x_from[self.i])
+        x0 = np.where(np.isfinite(x0), x0, x_from)
+        x0[self.i] = v
+        return x0
+
+    def evaluate(self, v, x_from=None, tol=None, keep=True, other=False):
+        """(z, cost, x) at v, warm-started from the kept point nearest to v (or from x_from)
+        moved along the linearised conditional mean; a point that comes out beyond the first
+        threshold (z >= z_recheck) is refitted from the nearest point itself (no extrapolation),
+        and the lower cost is kept: the linearised move can start the inner fit in another basin
+        (e.g. beta* = 0, T at a bound) and so put a point outside the interval that is inside."""
+        pool = [q for q in self.points if q[0] != v] if other else self.points
+        near = min(pool or self.points, key=lambda q: abs(q[0] - v))
+        tol = PROFILE_TOL if tol is None else tol
+        starts = [self.start(v, near[2] if x_from is None else x_from)]
+        best = None
+        for k in range(2):
+            r = self.prob.local(starts[-1], self.n_grid, self.extrapolate, max_nfev=200, fixed=(self.i,), tol=tol,
+                                with_jac=False)
+            self.nfev += r.nfev
+            if best is None or r.cost < best.cost:
+                best = r
+            z = math.sqrt(max(2.0 * (best.cost - self.res.cost) / self.s2, 0.0))
+            if k == 1 or z < self.z_recheck or x_from is not None:
+                break
+            x0 = np.array(near[2], float)
+            x0[self.i] = v
+            starts.append(x0)
+        if keep:
+            self.points.append((float(v), z, best.x, float(best.cost)))
+        return z, float(best.cost), best.x
+
+    def recheck(self, v):
+        """z at v once more, as a refit would see it: the data x (1 + 1e-12 (-1)**k), the inner
+        tolerance 10x looser, warm-started from the kept point nearest to v other than v's own."""
+        y0 = self.prob.hstar
+        self.prob.hstar = y0 * (1.0 + 1e-12 * (1.0 - 2.0 * (np.arange(y0.size) % 2)))
+        try:
+            return self.evaluate(v, tol=10.0 * PROFILE_TOL, keep=False, other=True)[0]
+        finally:
+            self.prob.hstar = y0
+
+    def root(self, zt, a, za, b, zb, xtol):
+        """v in the bracket [a, b] (z(a) < zt <= z(b)) where z(v) = zt: regula falsi with the
+        Illinois modification (z is nearly linear in v), to |dv| <= xtol or |z - zt| <= Z_TOL.
+        Returns (v, dz/dv of the last bracket)."""
+        fa, fb, side = za - zt, zb - zt, 0
+        v = b
+        for _ in range(ROOT_MAX_EVALS):
+            v = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            fv = self.evaluate(v)[0] - zt
+            if abs(fv) <= Z_TOL or abs(b - a) <= xtol:
+                break
+            if fv * fb > 0:                  # v replaces b; a stays (Illinois: halve its value)
+                b, fb = v, fv
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = v, fv
+                if side == +1:
+                    fb *= 0.5
+                side = +1
+        return v, (fb - fa) / (b - a) if b != a else math.inf
+
+
+#: scipy least_squares ftol = xtol of the profile's inner fits
+PROFILE_TOL = 1e-6
+#: scipy least_squares gtol of every local fit: far below the default 1e-8, which stops trf at the
+#: start in a flat valley (x_scale="jac" scales the gradient there to nothing) before the cost is
+#: converged; ftol and xtol end the fits instead
+GTOL = 1e-15
+#: scipy least_squares gtol of every local fit: far below the default 1e-8, which stops trf at the
+#: start in a flat valley (x_scale="jac" scales the gradient there to nothing) before the cost is
+#: converged; ftol and xtol end the fits instead
+#: a root of the profile is accepted when |z(v) - target| is below this (z in units of a se)
+Z_TOL = 2e-3
+#: a profile side is near-linear when its probes at z_1 and z_2 linearised se give z within this
+#: fraction of z_1 and z_2; its ends then come from the quadratic through the probes
+NEAR_LINEAR = 0.05
+#: largest number of evaluations of one root (regula falsi / Illinois)
+ROOT_MAX_EVALS = 8
+#: an interval endpoint whose estimated move under a 10x looser inner tolerance, a cold start or a
+#: 1e-12 relative change of the data exceeds this fraction of the interval's width is not reported:
+#: that side of the interval is open (one-sided) and the method says why
+ENDPOINT_STABILITY = 0.01
+
+
+def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals, notes, partial):
     """Profile-likelihood intervals of PROFILE_PARAMS (in place in `intervals`).
 
-    For parameter i fixed at v the others are re-optimised (scipy least_squares, warm
-    started along the linearised conditional mean); the interval at level L is the set of
-    v with (RSS(v) - RSS_min) / s**2 <= F(1, m - p; L), s**2 = RSS_min / (m - p).
-    Every parameter's interval (T and h_end: the linearised one) is then checked against the
-    paths of the other profiles: every point of a path at z <= z_L lies inside the profile
-    interval of each parameter at level L, so an interval is widened to the range the paths
-    reach (method "... widened to the profile path of beta") and a parameter whose widened
-    half-width exceeds its not-identified limit is not identified (honest intervals: near alpha = 1
-    a partial record fixes only two combinations of beta*, T and h_end).
-    Returns ({name: not identified?}, profile function evaluations, better): better = the
-    parameters of a point the profiles found with a cost lower than the fit's by more than
-    RESTART_Z2 / 2 s**2, else None (then `fit` restarts from it, once).
+    For parameter i fixed at v the others are re-optimised (h_end by projection); the interval
+    at level L is the set of v with z(v)**2 = (RSS(v) - RSS_min) / s**2 <= F(1, m - p; L),
+    s**2 = RSS_min / (m - p). Each end is a root of z(v) = z_L, bracketed by probes at
+    z_L linearised se (then doubling outwards) and found by regula falsi (`_Profile.root`).
+    A side where z stays below z_1 for twice the not-identified limit (`_half_width_limit`) is
+    open; such a parameter is not identified. Conditioning of each end (ENDPOINT_STABILITY):
+    on partial records, or where the profile is not near-linear, z is re-evaluated at the end
+    with the data x (1 + 1e-12 (-1)**k), a 10x looser inner tolerance and another warm start
+    (`_Profile.recheck`); the change of z over the profile's slope there is the end's move; an end that
+    moves more than ENDPOINT_STABILITY x the width is dropped (the side is open, "one-sided").
+    Every parameter's interval is then checked against the profile points: a point at z <= z_L
+    lies inside each parameter's interval at level L, so intervals are widened to their range.
+    Returns ({name: not identified?}, evaluations, better): better = the parameters of a point
+    with a cost lower than the fit's by more than RESTART_Z2 / 2 s**2, else None.
     """
-    m, p = t.size, len(names)
+    names, lo, hi = prob.names, prob.lo, prob.hi
+    m, p = prob.t.size, len(names)
     s2 = 2.0 * res.cost / max(m - p, 1)
     z1 = math.sqrt(_f_threshold(LEVEL_1, m - p))
     z2 = math.sqrt(_f_threshold(LEVEL_2, m - p))
-    nfev = [0]
-    lo_a, hi_a = np.array(lo, float), np.array(hi, float)
-
-    def prof(i, v, x_prev):
-        free = [j for j in range(p) if j != i]
-        slope = cov[:, i] / cov[i, i] if math.isfinite(cov[i, i]) and cov[i, i] > 0 else np.zeros(p)
-        slope = np.where(np.isfinite(slope), slope, 0.0)
-        start = x_prev + slope * (v - x_prev[i])
-        full = np.array(x_prev, float)
-        full[i] = v
-
-        def residual(theta):
-            full[free] = theta
-            a, b, T_, h_ = unpack(full)
-            return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate) - hstar
-        x0 = np.clip(start[free], lo_a[free], hi_a[free])
-        x0 = np.where(np.isfinite(x0), x0, np.asarray(x_prev)[free])
-        r = scipy.optimize.least_squares(residual, x0, bounds=(lo_a[free], hi_a[free]), method="trf",
-                                         x_scale="jac", max_nfev=200)
-        nfev[0] += r.nfev
-        if weak.any():       # a near-flat valley: the warm start may end in a local minimum
-            r2 = scipy.optimize.least_squares(residual, np.clip(res.x[free], lo_a[free], hi_a[free]),
-                                              bounds=(lo_a[free], hi_a[free]), method="trf", x_scale="jac",
-                                              max_nfev=200)
-            nfev[0] += r2.nfev
-            r = r2 if r2.cost < r.cost else r
-        out = np.array(x_prev, float)
-        out[free], out[i] = r.x, v
-        return float(r.cost), out
-
-    weak_profile = {}
-    paths = {}
-    lowest, lowest_x, found = res.cost, None, [None]
+    weak_profile, profiles, nfev = {}, {}, 0
     for name in PROFILE_PARAMS:
         if name not in names:
             continue
         i = names.index(name)
-        x_hat = res.x[i]
-        if math.isfinite(se[i]) and se[i] > 0 and not weak[i]:
-            step = float(se[i])
-        else:
-            step = 0.02 if name == "alpha" else 0.05 * max(abs(x_hat), 0.1)
-        ends = {}
-        for direction, bound in ((-1, lo[i]), (+1, hi[i])):
-            if direction * (x_hat - bound) >= -1e-12 * max(1.0, abs(bound)):   # estimate at this bound
-                ends[direction] = ({z1: float(bound), z2: float(bound)}, True)
-                continue
-            got, _, low = _profile_side(prof, i, res.x, res.cost, s2, step, bound, direction, (z1, z2),
-                                        paths.setdefault(name, []), found)
-            if low < lowest:
-                lowest, lowest_x = low, found[0]
-            ends[direction] = (got, False)
-        (g_lo, _), (g_hi, _) = ends[-1], ends[+1]
-        # a side still below the threshold after the walk: two far probes (at 1 and 3 x the
-        # estimate's size away, inside the bounds) only to see where the others go along it
-        for direction, (got, at_b) in ends.items():
-            pts = paths.get(name, [])
-            if at_b or got[z1] is not None or not pts:
-                continue
-            size = max(abs(float(x_hat)), 10.0 * step)
-            for k in (1.0, 3.0):
-                v = float(np.clip(x_hat + direction * k * size, lo[i], hi[i]))
-                cost, x_far = prof(i, v, pts[-1][1])
-                if cost < lowest:
-                    lowest, lowest_x = cost, x_far
-                pts.append((math.sqrt(max(2.0 * (cost - res.cost) / s2, 0.0)), x_far))
-        lo1 = g_lo[z1] if g_lo[z1] is not None else None
-        hi1 = g_hi[z1] if g_hi[z1] is not None else None
-        at_lo = g_lo[z1] is not None and g_lo[z1] == lo[i]
-        at_hi = g_hi[z1] is not None and g_hi[z1] == hi[i]
-        # a side that never reached the threshold before the bound: the interval runs to the bound
-        open_lo, open_hi = lo1 is None, hi1 is None
-        lo1 = float(lo[i]) if open_lo else lo1
-        hi1 = float(hi[i]) if open_hi else hi1
-        lo2 = float(lo[i]) if g_lo[z2] is None else g_lo[z2]
-        hi2 = float(hi[i]) if g_hi[z2] is None else g_hi[z2]
-        half = 0.5 * (hi1 - lo1)
+        x_hat = float(res.x[i])
         limit = _half_width_limit(name, x_hat)
-        wide = not half <= limit or (open_lo and open_hi)
         if name == "beta" and x_hat <= 0:
-            wide = not half <= NOT_IDENTIFIED_REL_SE * max(hi1, 1e-12) and open_hi
+            limit = NOT_IDENTIFIED_REL_SE * max(float(se[i]) if math.isfinite(se[i]) else 0.0, 0.1)
+        step = float(se[i]) if math.isfinite(se[i]) and se[i] > 0 and not weak[i] else 0.5 * limit
+        pr = _Profile(prob, res, i, cov, s2, n_grid, extrapolate)
+        profiles[name] = pr
+        ends, why = {}, {}
+        for direction, bound in ((-1, float(lo[i])), (+1, float(hi[i]))):
+            ends[direction] = {z1: None, z2: None}
+            if direction * (x_hat - bound) >= -1e-12 * max(1.0, abs(bound)):     # the estimate sits at this bound
+                ends[direction] = {z1: bound, z2: bound}
+                why[direction] = "at"
+                continue
+            # probes outwards: z_1 se, z_2 se, then doubling, to the bound or 4 x the limit
+            probes, d = [], z1 * step
+            while True:
+                v = x_hat + direction * d
+                hit = direction * (v - bound) >= 0
+                v = bound if hit else v
+                z = pr.evaluate(v)[0]
+                probes.append((v, z))
+                if z >= z2 or hit or abs(v - x_hat) >= 4.0 * limit or (z < z1 and abs(v - x_hat) >= 2.0 * limit):
+                    break
+                d = z2 * step if d < z2 * step else 2.0 * d
+            chain = [(x_hat, 0.0)] + probes
+            # near-linear: the probes sit within NEAR_LINEAR of their targets; the ends are then read off
+            # the quadratic through (0, v_hat), (z(p1), p1), (z(p2), p2) (inverse interpolation,
+            # error of third order in the distances, well below the 1 % of the width here)
+            linear = (len(probes) >= 2 and abs(probes[0][1] / z1 - 1.0) <= NEAR_LINEAR
+                      and abs(probes[1][1] / z2 - 1.0) <= NEAR_LINEAR)
+            for zt in (z1, z2):
+                k = next((j for j in range(1, len(chain)) if chain[j][1] >= zt), None)
+                if k is None:
+                    why[direction] = "hit" if abs(chain[-1][0] - bound) <= 1e-12 * max(1.0, abs(bound)) else "far"
+                    continue
+                if linear:
+                    (za, va), (zb, vb), (zc, vc) = [(q[1], q[0]) for q in chain[:3]]
+                    v = (va * (zt - zb) * (zt - zc) / ((za - zb) * (za - zc))
+                         + vb * (zt - za) * (zt - zc) / ((zb - za) * (zb - zc))
+                         + vc * (zt - za) * (zt - zb) / ((zc - za) * (zc - zb)))
+                    slope = (zc - za) / (vc - va)
+                    ends[direction][zt] = (float(v), slope, True)
+                    continue
+                (va, za), (vb, zb) = chain[k - 1], chain[k]
+                v, slope = pr.root(zt, va, za, vb, zb, xtol=1e-4 * step)
+                ends[direction][zt] = (v, slope, False)
+        # conditioning of every end found (see the docstring); width of the interval at its level
+        flagged = {}
+        for zt in (z1, z2):
+            got = [ends[d][zt] for d in (-1, +1)]
+            vals = [g if not isinstance(g, tuple) else g[0] for g in got]
+            width = ((vals[1] if vals[1] is not None else hi[i]) - (vals[0] if vals[0] is not None else lo[i]))
+            for d, g in zip((-1, +1), got):
+                if not isinstance(g, tuple):
+                    continue
+                v, slope, linear = g
+                move = 0.0
+                if partial or not linear or weak.any():
+                    move = abs(pr.recheck(v) - zt) / max(abs(slope), 1e-300)
+                if not (math.isfinite(width) and move <= ENDPOINT_STABILITY * width):
+                    flagged[(d, zt)] = move / width if width > 0 and math.isfinite(width) else math.inf
+                    ends[d][zt] = None
+                else:
+                    ends[d][zt] = v
+        nfev += pr.nfev
+        bound_of = {-1: float(lo[i]), +1: float(hi[i])}
+        val = {(d, zt): (bound_of[d] if ends[d][zt] is None else float(ends[d][zt])) for d in (-1, 1) for zt in (z1, z2)}
+        open_ = {d: ends[d][z1] is None or why.get(d) == "at" for d in (-1, 1)}
+        lo1, hi1, lo2, hi2 = val[(-1, z1)], val[(+1, z1)], val[(-1, z2)], val[(+1, z2)]
+        wide = (0.5 * (hi1 - lo1) > limit) or any(why.get(d) == "far" and ends[d][z1] is None for d in (-1, 1))
         weak_profile[name] = bool(wide)
         method = "profile-likelihood"
-        if open_lo or open_hi or at_lo or at_hi:
-            method += " (reaches the bound " + ", ".join(
-                f"{v:g}" for v, f in ((lo[i], open_lo or at_lo), (hi[i], open_hi or at_hi)) if f) + ")"
+        reached = [f"{bound_of[d]:g}" for d in (-1, 1) if ends[d][z1] is None and why.get(d) in ("at", "hit")]
+        if reached:
+            method += " (reaches the bound " + ", ".join(reached) + ")"
+        far = [("below" if d < 0 else "above") for d in (-1, 1) if why.get(d) == "far" and ends[d][z1] is None]
+        if far:
+            method += f" (flat {' and '.join(far)}: z < {z1:.2f} beyond twice the identification limit)"
+        if flagged:
+            method += " (one-sided: " + "; ".join(
+                f"the {'lower' if d < 0 else 'upper'} {100 * (LEVEL_1 if zt == z1 else LEVEL_2):.0f} % end is "
+                f"ill-conditioned, it moves {mv:.2g} of the width under a 1e-12 change of the data and a 10x looser tolerance"
+                for (d, zt), mv in flagged.items()) + ")"
         if wide:
             method = "not identified (" + method + ")"
-        intervals[name] = {"lo": float(lo1), "hi": float(hi1), "lo2": float(lo2), "hi2": float(hi2),
-                           "level": LEVEL_1, "level2": LEVEL_2, "method": method,
-                           "kind": "not identified" if wide else "profile", "widened_by": (),
-                           "linearised_se": float(se[i])}
-    for j, name in enumerate(names):             # every parameter: the range the other profiles' paths reach
-        if weak[j] or name not in intervals or intervals[name].get("lo") is None or weak_profile.get(name):
+        intervals[name] = {"lo": lo1, "hi": hi1, "lo2": min(lo2, lo1), "hi2": max(hi2, hi1), "level": LEVEL_1,
+                           "level2": LEVEL_2, "method": method, "kind": "not identified" if wide else "profile",
+                           "widened_by": (), "linearised_se": float(se[i]),
+                           "one_sided": tuple(sorted({"lower" if d < 0 else "upper" for (d, _) in flagged}))}
+    # every interval: the range of the profile points at z <= z_L (they lie inside it)
+    for j, name in enumerate(names):
+        iv = intervals.get(name)
+        if weak[j] or iv is None or iv.get("lo") is None or weak_profile.get(name):
             continue
-        iv, widened_by = intervals[name], []
+        widened_by = []
         for level_lo, level_hi, z in (("lo", "hi", z1), ("lo2", "hi2", z2)):
-            for by, pts in paths.items():
+            for by, pr in profiles.items():
                 if by == name:
                     continue
-                vals = [float(x[j]) for zp, x in pts if zp <= z]
+                vals = [float(x[j]) for _, zp, x, _ in pr.points if zp <= z]
                 if vals and (min(vals) < iv[level_lo] or max(vals) > iv[level_hi]):
                     iv[level_lo], iv[level_hi] = min(iv[level_lo], min(vals)), max(iv[level_hi], max(vals))
                     widened_by.append(by)
         if widened_by:
             iv["widened_by"] = tuple(dict.fromkeys(widened_by))
             iv["method"] = f"{iv['method']}, widened to the profile path of {', '.join(iv['widened_by'])}"
-            half = 0.5 * (iv["hi"] - iv["lo"])
-            if not half <= _half_width_limit(name, res.x[j]):
+            if not 0.5 * (iv["hi"] - iv["lo"]) <= _half_width_limit(name, res.x[j]):
                 weak_profile[name] = True
                 iv["method"] = f"not identified ({iv['method']})"
                 iv["kind"] = "not identified"
-    # a parameter tied to a not-identified one follows it along its flat valley: its interval
-    # is widened by the linearised slope over that parameter's interval (capped at +-its size)
-    wide_by_profile = [by for by in PROFILE_PARAMS if weak_profile.get(by)]
-    for j, name in enumerate(names):
-        if name in PROFILE_PARAMS or weak[j] or weak_profile.get(name) \
-                or intervals.get(name, {}).get("lo") is None or not math.isfinite(cov[j, j]):
-            continue
-        iv, along = intervals[name], False
-        for by in wide_by_profile:
-            i = names.index(by)
-            if not (math.isfinite(cov[i, i]) and cov[i, i] > 0) or intervals[by].get("lo") is None:
-                continue
-            size = max(abs(float(res.x[i])), float(se[i]))
-            ends = [max(intervals[by]["lo"], res.x[i] - size), min(intervals[by]["hi"], res.x[i] + size)]
-            moved = [float(np.clip(res.x[j] + cov[j, i] / cov[i, i] * (e - res.x[i]), lo[j], hi[j]))
-                     for e in ends]
-            if min(moved) < iv["lo"] or max(moved) > iv["hi"]:
-                for a_, b_ in (("lo", "hi"), ("lo2", "hi2")):
-                    iv[a_], iv[b_] = min(iv[a_], min(moved)), max(iv[b_], max(moved))
-                iv["method"] += f", widened along {by} (not identified) by the linearised slope"
-                iv["widened_by"] = tuple(dict.fromkeys(iv["widened_by"] + (by,)))
-                along = True
-        half = 0.5 * (iv["hi"] - iv["lo"])
-        if along and not half <= _half_width_limit(name, res.x[j]):
-            weak_profile[name] = True
-            iv["method"] = f"not identified ({iv['method']})"
-            iv["kind"] = "not identified"
-    better = lowest_x if 2.0 * (res.cost - lowest) / s2 > RESTART_Z2 else None
-    return weak_profile, nfev[0], better
+    lowest = min(((c, x) for pr in profiles.values() for _, _, x, c in pr.points), key=lambda q: q[0],
+                 default=(res.cost, None))
+    better = lowest[1] if 2.0 * (res.cost - lowest[0]) / s2 > RESTART_Z2 else None
+    return weak_profile, nfev, better
 
 # --------------------------------------------------------------------------- alpha near its bound 1
 #: the Feldman-Cousins interval replaces the profile / linearised one for alpha when the
@@ -615,12 +735,13 @@ def _alpha_boundary_interval(res, se_alpha, s2):
 
 def _grid_for(alpha):
     """Base grid N of the Richardson model (N, 2N, 4N) for an alpha (the scheme converges
-    like N^-0.4 at alpha 0.2 and like N^-1 above 0.5)."""
-    return 256 if alpha >= 0.6 else (512 if alpha >= 0.35 else 1024)
+    like N^-0.4 at alpha 0.2 and like N^-1 above 0.5); `_refine_grid` doubles it until the
+    grid error is below GRID_ERROR_SE se, so a small base costs nothing in accuracy."""
+    return 128 if alpha >= 0.6 else (256 if alpha >= 0.35 else 512)
 
 
 def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
-        convention="sect4", N=None, h_bed=None, profile=True):
+        convention="sect4", N=None, h_bed=None, profile=True, feldman_cousins=True):
     """Fit h*(t) (height loss h_bed - h(t), eq. 8 and 15) by bounded least squares.
 
     t : sample times (s), strictly increasing, >= 0. hstar : height loss at t (any unit).
@@ -630,12 +751,15 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
         False: the silo empties within the record (T <= t[-1], a flat tail after T is fine).
     convention : "sect4" (beta = lam**(1-alpha), default) or "sect3" (beta = lam**alpha).
     N : None (default): the model is the scheme extrapolated to N -> inf by Richardson from
-        grids N, 2N, 4N, base N = 256 (alpha >= 0.6), 512 (>= 0.35), 1024 (below), doubled
+        grids N, 2N, 4N, base N = 128 (alpha >= 0.6), 256 (>= 0.35), 512 (below), doubled
         (up to MAX_GRID) until the estimated grid error of every parameter is below
         GRID_ERROR_SE x its standard error. An integer N: the plain scheme on N intervals
         (biased low in alpha; no refinement).
     h_bed : loss of an empty silo (default: h_end when fixed); with it an arrested record
         (`arrest_check`) is recognised: arrested=True, success=False.
+    profile : profile-likelihood intervals of alpha and beta* (default); False: linearised only.
+    feldman_cousins : alpha within FC_WITHIN_SE se of its bound 1 gets the Feldman-Cousins
+        interval (default); False: the profile (or linearised) interval, clipped at 1.
 
     The global minimum over T is sought by a multi-start: every (alpha, beta) of a grid
     at every one of 40 T over the plausible range (h_end by linear projection), then local
@@ -693,12 +817,12 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
 
     notes_before = list(notes)
     for restart in range(2):                   # a second pass only after a restart from the profile
-        se, cov, weak, at_bound = _identification(prob, res, notes)
+        se, cov, weak, at_bound = _identification(prob, res, notes, partial)
         intervals = _linearised_intervals(prob, res, se, weak, at_bound)
         better = None
         if profile:
-            weak_profile, n_prof, better = _profile_intervals(res, names, lo, hi, se, cov, weak, prob.unpack, t,
-                                                              hstar, n_grid, prob.cache, auto_N, intervals, notes)
+            weak_profile, n_prof, better = _profile_intervals(prob, res, se, cov, weak, n_grid, auto_N, intervals,
+                                                              notes, partial)
             nfev += n_prof
             for i, name in enumerate(names):
                 if name in weak_profile:
@@ -714,10 +838,29 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
             notes.append("the profile found a lower cost than the reported minimum (the fit may not sit at "
                          "the global minimum)")
         break
+    # T at the upper end of a partial record's search range (20 t[-1]): the data bound T from
+    # below only; T and h_end are then not identified (one-sided), alpha may still be
+    T_open = partial and "T" in names and res.x[names.index("T")] >= T_hi * (1.0 - 1e-9)
+    if T_open:
+        for nm in ("T", "h_end"):
+            if nm in names:
+                weak[names.index(nm)] = True
+        notes.append(f"T at the upper end of the search range 20 t[-1] = {T_hi:.6g} s: the record bounds T "
+                     f"from below only (T >= {t_last:.6g} s), not from above")
+        iv = intervals.get("T", {})
+        if iv.get("lo") is not None or True:
+            intervals["T"] = dict(intervals.get("T", {}), lo=float(t_last), hi=None, lo2=float(t_last), hi2=None,
+                                  level=LEVEL_1, level2=LEVEL_2, kind="not identified",
+                                  method="not identified (one-sided: T >= t[-1], unbounded above by the data)",
+                                  widened_by=())
+    for nm in ("T", "h_end"):                 # a parameter not identified has no interval to offer
+        if nm in names and weak[names.index(nm)] and intervals[nm].get("kind") != "not identified":
+            intervals[nm] = dict(intervals[nm], kind="not identified",
+                                 method=f"not identified ({intervals[nm]['method']})")
     not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
     alpha, beta, T_, h_ = prob.unpack(res.x)
 
-    if names[0] == "alpha" and not weak[0]:
+    if names[0] == "alpha" and not weak[0] and feldman_cousins:
         _alpha_at_bound(res, se, intervals, profile, t.size, len(names))
     if not_identified:
         notes.append(f"not identified from these data (near-collinear Jacobian, se or profile interval "
@@ -727,16 +870,35 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     lam, lam_se = _lam_and_se(alpha, beta, cov, convention, notes)
     if arrested:
         notes.insert(0, arrest_note)
-    # usable at a bound: alpha = 1 (mass flow), beta = 0, and T = t[-1] of a complete record
-    # (the record ends as the silo empties, like the DEM records); T at t_half or 20 t[-1] is not
+    describes, misfit_note, misfit = describes_data(t, hstar, res.fun, len(names))
+    if not describes:
+        notes.insert(0, misfit_note)
+    # usable at a bound: alpha = 1 (mass flow), beta = 0, T = t[-1] of a complete record (the
+    # record ends as the silo empties, like the DEM records) and T = 20 t[-1] of a partial one
+    # (T not identified, see above); T at t_half of a complete record is not
     usable_bound = {"alpha", "beta"}
     if "T" in at_bound and not partial and res.x[names.index("T")] >= T_hi - 1e-9 * T_hi:
         usable_bound.add("T")
-    success = (bool(res.status > 0) and bool(np.all(np.isfinite(res.x))) and not arrested
-               and not (set(at_bound) - usable_bound) and "alpha" not in not_identified)
-    if not success and not arrested and res.status > 0:
-        notes.insert(0, "estimate not usable")
-    status = "ok" if success else ("arrested" if arrested else ("not usable" if res.status > 0 else "failed"))
+    if partial:                              # T >= t[-1] active (the record ends as it empties) or T open
+        usable_bound.add("T")
+    converged = bool(res.status > 0) and bool(np.all(np.isfinite(res.x)))
+    success = (converged and not arrested and describes and not (set(at_bound) - usable_bound)
+               and "alpha" not in not_identified)
+    if not success and not arrested and converged:
+        notes.insert(0, "estimate not usable" + ("" if describes else ": eq. (8) does not describe the data, "
+                                                 "alpha is not a reading"))
+    if success:
+        status = "ok"
+    elif arrested:
+        status = "arrested"
+    elif not converged:
+        status = "failed"
+    elif not describes:
+        status = "does not describe the data"
+    elif "alpha" in not_identified:
+        status = "alpha not identified"
+    else:
+        status = "not usable"
     T_se = float(se[names.index("T")]) if "T" in names else None
     h_se = float(se[names.index("h_end")]) if "h_end" in names else None
     message = "; ".join([res.message] + notes)
@@ -748,7 +910,8 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
                      not_identified=not_identified, intervals=intervals, arrested=arrested, grid=grid,
                      grid_error=grid_error, bounds={nm: tuple(float(v) if math.isfinite(v) else None for v in (lo[i], hi[i]))
                              for i, nm in enumerate(names)},
-                     status=status, notes=tuple(notes), _cov=cov, _jac=res.jac)
+                     status=status, notes=tuple(notes), describes_data=bool(describes), misfit=misfit,
+                     _cov=cov, _jac=res.jac)
 
 
 class _Problem:
@@ -775,15 +938,130 @@ class _Problem:
         x = [a, b] + ([T_] if self.T_fixed is None else []) + ([h_] if self.h_end_fixed is None else [])
         return np.clip(np.array(x, dtype=float), self.lo, self.hi)
 
-    def local(self, x0, n_grid, extrapolate, max_nfev=400):
-        """Bounded least squares (scipy trf) from x0 with the model on grid n_grid."""
-        t, hstar, cache = self.t, self.hstar, self.cache
+    def model_unit(self, theta, n_grid, extrapolate):
+        """Unit model u(t) = h*(t) / h_end at the data times for the fitted vector theta."""
+        a, b, T_, _ = self.unpack(theta)
+        return _predict(self.t, a, b, T_, 1.0, n_grid, self.cache, extrapolate)
+
+    def local(self, x0, n_grid, extrapolate, max_nfev=400, fixed=(), tol=1e-8, with_jac=True):
+        """Bounded least squares (scipy trf) from x0 with the model on grid n_grid.
+
+        Separable parameters: h_end enters linearly (h* = h_end u(t/T), eq. 15) and T only through
+        the interpolation at t/T, so for every (alpha, beta) of trf the solution u is computed once
+        and h_end (by projection, h_end = u.y / u.u) and T (Gauss-Newton on the interpolated model,
+        `_best_T`, from x0's T) are optimised inside: trf works on (alpha, beta) only. The minimum
+        is the same; the valley beta*-T-h_end of a partial record is no longer trf's to walk.
+        fixed: indices held at their value in x0 (a profile). tol: scipy's ftol = xtol (gtol = GTOL).
+        with_jac: the full Jacobian (all parameters, forward differences as scipy's "2-point";
+        the h_end column is u exactly) at the solution, for the standard errors."""
+        y, lo, hi = self.hstar, np.asarray(self.lo, float), np.asarray(self.hi, float)
+        full = np.clip(np.array(x0, dtype=float), lo, hi)
+        k_T = 2 if self.T_fixed is None else None
+        k_h = len(self.names) - 1 if self.h_end_fixed is None else None
+        idx = [j for j in (0, 1) if j not in fixed]
+        T_start = full[k_T] if k_T is not None else None   # every Gauss-Newton in T from x0's T
+        out = _LSQ()
 
         def residual(theta):
-            a, b, T_, h_ = self.unpack(theta)
-            return _predict(t, a, b, T_, h_, n_grid, cache, extrapolate) - hstar
-        return scipy.optimize.least_squares(residual, np.clip(x0, self.lo, self.hi), bounds=(self.lo, self.hi),
-                                            method="trf", x_scale="jac", max_nfev=max_nfev)
+            full[idx] = theta
+            curve = _unit_curve(full[0], full[1], n_grid, self.cache, extrapolate)
+            if k_T is not None:
+                full[k_T] = _best_T(curve, self.t, y, self.h_end_fixed, lo[k_T], hi[k_T], T_start)
+            T_ = full[k_T] if k_T is not None else self.T_fixed
+            u = _hermite(self.t / T_, curve)
+            if k_h is not None:
+                uu = float(np.einsum("i,i->", u, u))
+                full[k_h] = float(np.einsum("i,i->", u, y)) / uu if uu > 0 else 0.0
+                return full[k_h] * u - y
+            return self.h_end_fixed * u - y
+        mask = np.zeros(len(self.names), int)
+        if idx:
+            r = scipy.optimize.least_squares(residual, full[idx], bounds=(lo[idx], hi[idx]), method="trf",
+                                             x_scale="jac", max_nfev=max_nfev, ftol=tol, xtol=tol, gtol=GTOL)
+            out.status, out.message, out.nfev = r.status, r.message, r.nfev
+            mask[idx] = r.active_mask
+            theta = r.x
+        else:
+            out.status, out.message, out.nfev = 1, "nothing to optimise", 1
+            theta = full[idx]
+        out.fun = residual(theta)
+        if k_T is not None:
+            mask[k_T] = -1 if full[k_T] <= lo[k_T] else (1 if full[k_T] >= hi[k_T] else 0)
+        out.active_mask = mask
+        out.x = full.copy()
+        out.cost = 0.5 * float(np.einsum("i,i->", out.fun, out.fun))
+        out.jac = self.jacobian(out.x, n_grid, extrapolate) if with_jac else None
+        return out
+
+    def jacobian(self, x, n_grid, extrapolate):
+        """d(model)/d(parameters) at x, rows = data points: forward differences with scipy's
+        "2-point" steps (sqrt(eps) max(1, |x|), backwards at an upper bound); h_end: u exactly."""
+        x = np.asarray(x, float)
+        a, b, T_, h_ = self.unpack(x)
+        u0 = self.model_unit(x, n_grid, extrapolate)
+        J = np.empty((self.t.size, len(self.names)))
+        for j, name in enumerate(self.names):
+            if name == "h_end":
+                J[:, j] = u0
+                continue
+            step = math.sqrt(np.finfo(float).eps) * max(1.0, abs(x[j]))
+            if x[j] + step > self.hi[j]:
+                step = -step
+            xj = x.copy()
+            xj[j] += step
+            J[:, j] = h_ * (self.model_unit(xj, n_grid, extrapolate) - u0) / (xj[j] - x[j])
+        return J
+
+
+def _best_T(curve, t, y, h_fixed, T_lo, T_hi, T0, max_iter=40):
+    """T (s) minimising |h u(t/T) - y|**2 for the unit model (`curve` of `_unit_curve`, `_hermite`;
+    h = h_fixed, or projected when None): damped
+    Gauss-Newton in (T, h) from T0 with du/dT = -(t/T**2) u'(t/T) for t < T, within [T_lo, T_hi]."""
+    def parts(T_):
+        s_ = t / T_
+        u, du = _hermite(s_, curve, derivative=True)
+        du = np.where(s_ < 1.0, -(s_ / T_) * du, 0.0)
+        if h_fixed is None:
+            uu = float(u @ u)
+            h = float(u @ y) / uu if uu > 0 else 0.0
+        else:
+            h = h_fixed
+        r = h * u - y
+        return float(r @ r), r, u, du, h
+    T_ = float(min(max(T0, T_lo), T_hi))
+    S, r, u, du, h = parts(T_)
+    for _ in range(max_iter):
+        a_ = h * du
+        if h_fixed is None:                    # Gauss-Newton in (T, h), h eliminated: the T step
+            uu = float(u @ u)
+            g = float(a_ @ r) - float(a_ @ u) * float(u @ r) / uu if uu > 0 else float(a_ @ r)
+            H = float(a_ @ a_) - (float(a_ @ u) ** 2 / uu if uu > 0 else 0.0)
+        else:
+            g, H = float(a_ @ r), float(a_ @ a_)
+        if not H > 0:
+            break
+        step = -g / H
+        if abs(step) <= 1e-12 * T_:
+            break
+        accepted = False
+        for _ in range(8):
+            T_new = min(max(T_ + step, T_lo), T_hi)
+            if T_new == T_:
+                break
+            S_new, r_new, u_new, du_new, h_new = parts(T_new)
+            if S_new <= S:
+                accepted = True
+                break
+            step *= 0.25
+        if not accepted:
+            break
+        T_, S, r, u, du, h = T_new, S_new, r_new, u_new, du_new, h_new
+    return T_
+
+
+class _LSQ:
+    """A local fit's outcome, as scipy's OptimizeResult: x (all fitted parameters), fun, cost,
+    jac, status, message, active_mask, nfev."""
 
 
 def _starts(prob, partial, alpha0, beta0):
@@ -824,7 +1102,7 @@ def _best_local_fit(prob, chosen):
     """(lowest-cost local fit from the chosen starts on the coarse plain grid, evaluations)."""
     best, nfev = None, 0
     for st in chosen:
-        r = prob.local(prob.pack(*st[1:]), _N_START, False)
+        r = prob.local(prob.pack(*st[1:]), _N_START, False, with_jac=False, tol=START_TOL)
         nfev += r.nfev
         if best is None or r.cost < best.cost:
             best = r
@@ -860,7 +1138,7 @@ def _refine_grid(prob, best, auto_N, N, notes):
     return res, n_grid, f"richardson {n_grid},{2 * n_grid},{4 * n_grid}", grid_error, nfev
 
 
-def _identification(prob, res, notes):
+def _identification(prob, res, notes, partial=False):
     """(se, cov, weak, at_bound) at the estimate: linearised standard errors, the parameters
     not identified (near-collinear Jacobian, or se beyond `_half_width_limit`) and those at a
     bound (each noted in `notes`)."""
@@ -912,6 +1190,8 @@ def _alpha_at_bound(res, se, intervals, profile, m, p):
             prof_iv["method"] += (f"; Feldman-Cousins not used: the profile's lower half-width is "
                                   f"{half:.2f} se, not Gaussian")
     if fc_iv is not None and gaussian:
+        if prof_iv.get("lo") is not None:     # the interval it replaces, kept for comparison
+            fc_iv["replaced"] = {k: prof_iv[k] for k in ("lo", "hi", "lo2", "hi2", "method", "kind")}
         intervals["alpha"] = fc_iv
 
 

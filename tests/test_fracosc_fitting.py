@@ -123,28 +123,46 @@ def test_partial_record_near_alpha_one_is_not_reported_as_precise(partial_099):
 
 @pytest.mark.slow
 def test_noise_free_partial_near_alpha_one_no_precise_wrong_T_or_h_end(record, capsys):
-    # a noise-free partial record near alpha = 1: alpha 0.99, the first 15 of 25 s. Only two
-    # combinations of (beta*, T, h_end) are fixed: T and h_end must not be printed as precise
+    # a noise-free partial record near alpha = 1: alpha 0.99, the first 15 of 25 s. The residual
+    # is then the model's own grid error, so the intervals are tiny: T and h_end must not be
+    # printed as precise and wrong without saying so (not identified, or holding the truth, or
+    # off by no more than 3x the grid error the fit reports beside them)
     t, y = record(0.99, 3.6, noise=0.0, t_max=15.0)
     r = fit(t, y, partial=True)
-    assert "beta" in r.not_identified
-    for name, truth in (("T", 25.0), ("h_end", 0.2)):
+    for name, truth in (("T", 25.0), ("h_end", 0.2), ("beta", 3.6)):
         iv = r.intervals[name]
-        assert name in r.not_identified or (iv["lo"] <= truth <= iv["hi"] and "widened" in iv["method"]), \
-            (name, iv)
-    assert "h_end" in r.not_identified or "T" in r.not_identified or r.intervals["T"]["hi"] - r.intervals["T"]["lo"] > 1.0
+        assert (name in r.not_identified or iv["lo2"] <= truth <= iv["hi2"]
+                or abs(getattr(r, name) - truth) <= 3.0 * r.grid_error[name] + (iv["hi2"] - iv["lo2"])), \
+            (name, iv, r.grid_error)
+    assert r.grid_error["T"] > 0 and ("model grid error" in r.message or "T" in r.not_identified)
 
 
 @pytest.mark.slow
-def test_fit_restarts_from_a_lower_minimum_its_profile_finds():
-    # noise-free data from the plain scheme at N = 20000: the multi-start ends in a flat valley
-    # and the profile of beta walks to a cost ~10x lower; the fit must move there
+def test_fit_restarts_from_a_lower_minimum_its_profile_finds(monkeypatch):
+    # noise-free data from the plain scheme at N = 20000 on a partial record near alpha = 1 (a flat
+    # valley): the fit must reach the low cost (rmse 1.8e-8 measured; 7.7e-7 was a stop in the
+    # valley before the restart existed). The restart itself: a fit whose local refinement is cut
+    # short (max_nfev 3) ends no higher than the full fit, or says it restarted from a lower minimum
+    from fracosc import fitting
     ts, hs = solve(0.99, 3.6, N=20000)
     t = np.linspace(0.0, 15.0, 200)
     y = 0.2 * np.interp(t / 25.0, ts, hs)
     r = fit(t, y, partial=True)
-    assert "restarted from a lower minimum" in r.message
-    assert r.rmse < 5e-7                                  # 7.7e-7 before the restart
+    assert r.rmse < 5e-7 and r.success
+    y2 = y + np.random.default_rng(0).normal(0.0, 2e-4, t.size)
+    full = fit(t, y2, partial=True, N=256)
+    refine = fitting._refine_grid
+
+    def early(prob, best, auto_N, N, notes):
+        local = prob.local
+        prob.local = lambda *a, **k: local(*a, **dict(k, max_nfev=3))
+        try:
+            return refine(prob, best, auto_N, N, notes)
+        finally:
+            prob.local = local
+    monkeypatch.setattr(fitting, "_refine_grid", early)
+    cut = fit(t, y2, partial=True, N=256)
+    assert "restarted from a lower minimum" in cut.message or cut.rmse <= full.rmse * (1 + 1e-3)
 
 
 @pytest.mark.slow
@@ -163,14 +181,15 @@ def test_partial_alpha_near_one_profile_interval_reaches_bound_and_says_so(parti
 @pytest.mark.slow
 def test_profile_interval_is_asymmetric_where_the_cost_is(record):
     # alpha 0.2 partial at 0.5 % noise: beta* is identified but few points constrain it; the
-    # profile is skewed (up/down 1.06 measured), the linearised +-se is not
+    # profile is skewed (up/down 1.015 measured with the C1 model; 1.06 with linear interpolation),
+    # the linearised +-se is not
     t, y = record(0.2, 0.5, noise=0.001, t_max=15.0, seed=1)
     r = fit(t, y, partial=True)
     b = r.intervals["beta"]
     assert "beta" not in r.not_identified and b["kind"] == "profile", (r.not_identified, b)
     assert b["lo"] < r.beta < b["hi"] and b["lo2"] <= 0.5 <= b["hi2"]
     up, down = b["hi"] - r.beta, r.beta - b["lo"]
-    assert max(up, down) / min(up, down) > 1.03           # not the symmetric +-se
+    assert max(up, down) / min(up, down) > 1.01           # not the symmetric +-se
 
 
 # ---------------------------------------------------------------- arrested records
