@@ -20,4 +20,5 @@ Modules (compute first, render from what it computed):
 * `__main__`: `python3 -m analysis`, everything above in one strict run.
 """
 
+from .alpha import fitting  # noqa: E402,F401  (`from analysis import fitting`: the eq. (8) fits under their old name)
 from .core import records  # noqa: E402,F401  (`from analysis import records`: the core's reader under its old name)

@@ -32,7 +32,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, fitting, report, snapshots, transition, transition_report
+from . import figures, report, snapshots, transition, transition_report
+from .alpha import fitting
 from .core import output, paper, records, silo_theory
 
 REPO = Path(__file__).resolve().parents[1]

@@ -2,7 +2,7 @@
 fig_bridge_model_alpha), rendered from the summary analysis.bridge_study.analyse builds."""
 from pathlib import Path
 
-from . import observables
+from .alpha import observables
 from .core import paper, records
 from .bridge_study import (ALPHA_DESIGNS, DEM_OUTCOMES, DESIGNS, FAST_ARCH_S, MIN_IRREGULAR, MIN_SEEDS, SLOW_TD,
                            _paper_fit, alpha_sentence, physical_extremes)

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import fitting, observables
+from .alpha import fitting, observables
 from .core import paper, records
-from .fitting import clean
+from .core.output import clean
 from .core.records import arrest_time
 from .core.stats import clopper_pearson, spread
 from .transition import read_cache

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import fitting
+from .alpha import fitting
 from .core import paper, silo_theory
 from .core.figure import note, plt, save_figure
-from .fitting import lam_identified  # noqa: F401  (a fit's property; computed in fitting.py)
+from .alpha.fitting import lam_identified  # noqa: F401  (a fit's property; computed in fitting.py)
 
 REGIME_MARKERS = {"mass flow": "o", "irregular flow": "s", "blocked": "X", None: "."}
 

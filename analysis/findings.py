@@ -15,7 +15,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import observables
+from .alpha import observables
 from .core import paper
 
 REPO = Path(__file__).resolve().parents[1]

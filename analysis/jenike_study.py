@@ -35,7 +35,7 @@ import numpy as np
 from . import jenike
 from .core import records, silo_theory
 from .core.stats import clopper_pearson
-from .fitting import clean
+from .core.output import clean
 from .core.records import case_io
 
 KNOWN_DELTA_TOL_DEG = 2.0     # the procedure's known answer: delta of a cohesionless packing vs its peak phi

@@ -1,6 +1,7 @@
 """results/report.md: our numbers beside the paper's, per topic, with provenance."""
 from pathlib import Path
 
+from .alpha.fitting import ALPHA_BOUND_TOL
 from .core import paper
 from .core import records as records_module
 
@@ -45,7 +46,6 @@ def _table(header, rows):
 
 def _at_bound(fit):
     """True when a fit's alpha sits at its bound 1 (then no regime is claimed with confidence)."""
-    from .fitting import ALPHA_BOUND_TOL
     a = (fit or {}).get("alpha")
     return a is not None and a >= 1.0 - ALPHA_BOUND_TOL
 

@@ -74,7 +74,9 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 
-from . import fitting
+from .alpha import fitting, observables
+from .alpha.observable import PAPER_OBSERVABLE, loss
+from .core.output import clean
 from .core import paper, records
 from .core.records import ARCHED, EMPTIED, OUTCOME_ORDER, arrest_time  # noqa: F401
 from .core.stats import LEVEL, clopper_pearson, rate_dict, spread  # noqa: F401
@@ -145,7 +147,6 @@ def bulk_stalls(record):
 def flow_window(record):
     """(t, h*, scale, how) of the flowing discharge that the alpha fit uses: samples, height
     loss h_bed - h (m), the time scale (s) of the fit's t/scale, and a phrase."""
-    from .observables import PAPER_OBSERVABLE, loss     # the observable of the paper's Fig. 7 / 8
     hstar = loss(record, PAPER_OBSERVABLE)
     if record.emptied:
         keep = record.window
@@ -271,7 +272,7 @@ def record_fits(fracosc, case, cache=None, progress=None):
     else:
         entry["flow_fit"] = {"success": False, "message": "no fracosc.fit"}
     entry["forecast"] = forecast_features(fracosc, case.record)
-    return fitting.clean(entry)
+    return clean(entry)
 
 
 def record_row(case, fits, dry_ref):
@@ -290,7 +291,7 @@ def record_row(case, fits, dry_ref):
                 (r.censored and dry and r.sim_end >= SLOW_FACTOR * dry))
     intermittent = bool(not r.blocked and st["n"] > 0 and st["fraction"] >= INTERMITTENT_FRACTION)
     fit = (fits or {}).get("flow_fit") or {}
-    return fitting.clean({
+    return clean({
         "case": case.key, "K": case.K, "cstar": case.cstar, "seed": case.seed, "stall_t_s": case.stall_t,
         "dt_s": r.meta.get("dt_s"),
         "outcome": r.outcome, "T_d_s": T_d, "T_d_text": r.T_d_text, "T_99_s": t99, "sim_end_s": r.sim_end,
@@ -650,7 +651,6 @@ def analyse(study, fracosc=None, cache=None, progress=None):
     fits = {}
     for c in study.cases + study.reruns:
         fits[c.key] = record_fits(fracosc, c, cache, progress)
-    from . import observables                # alpha and beta* per observable and window
     for c in study.cases + study.reruns:
         previous = ((cache or {}).get(c.key) or {}).get("observables")
         fits[c.key]["observables"] = observables.cached_fits(fracosc, c.record, previous, progress, c.key)
@@ -683,7 +683,7 @@ def analyse(study, fracosc=None, cache=None, progress=None):
     }
     summary["cpu_s"] = round(time.process_time() - cpu0 + study.cpu_s, 2)   # reading + statistics + fits
     summary["wall_s"] = round(time.perf_counter() - wall0, 2)
-    return fitting.clean(summary)
+    return clean(summary)
 
 
 #: what a run measures of itself: printed, never written (the summary is the same at every rerun)
@@ -733,12 +733,11 @@ def run(transition_dir, dry_dir=None, tables_dir=TABLES_DIR, results_dir="result
     the figures, and (report_path) the report sections as markdown. Strict (default): any data
     problem raises SystemExit-like `TransitionDataError` before anything is written.
     Returns (summary, written paths)."""
-    from .fitting import load_fracosc
     from .transition_report import make_figures, report_sections
     study = load(transition_dir, dry_dir, tables_dir)
     if study.problems and not lenient:
         raise TransitionDataError(study.problems)
-    fracosc, reason = load_fracosc()
+    fracosc, reason = fitting.load_fracosc()
     if fracosc is None and not lenient:
         raise TransitionDataError([("fracosc", f"no eq. (8) fits: {reason}")])
     results_dir, figures_dir = Path(results_dir), Path(figures_dir)

@@ -2,6 +2,7 @@
 report sections and the figures fig_parch, fig_regime_map and fig8a_alpha_seeds. Reads only the
 summary dict; computes nothing of the study (beside report.py and figures.py).
 """
+from .alpha import render as observables_render
 from .core import paper, records
 from matplotlib.patches import Rectangle
 
@@ -107,8 +108,7 @@ def report_sections(summary, figures_written=()):
                "sphere exit) as partial records with h*(T) = h_bed; censored records as partial records. The "
                "arrest is the outcome 'arched', not an alpha. Figure: `figures/fig8a_alpha_seeds.png`.\n")
 
-    from . import observables
-    out += observables.report_section(s.get("observables"))
+    out += observables_render.report_section(s.get("observables"))
     out.append("## Transition: arch forecast from the first part of a record (held-out seeds)\n")
     rows = []
     for f in s["forecast"]:
@@ -322,7 +322,6 @@ def fig8a_alpha_seeds(summary, figures_dir, fracosc=None):
 
 def make_figures(summary, figures_dir, fracosc=None):
     """The transition figures (PNG and PDF) and the observables' alpha/beta* figure; the paths written."""
-    from . import observables
     return (fig_parch(summary, figures_dir) + fig_regime_map(summary, figures_dir)
             + fig8a_alpha_seeds(summary, figures_dir, fracosc)
-            + observables.figure(summary.get("observables"), figures_dir))
+            + observables_render.figure(summary.get("observables"), figures_dir))

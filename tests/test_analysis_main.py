@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analysis import __main__ as entry, fitting
+from analysis import __main__ as entry
+from analysis.alpha import fitting
 from analysis.core import records
 from conftest import DATA, FIGURES, fake_fracosc, run_analysis
 

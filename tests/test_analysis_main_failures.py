@@ -11,7 +11,8 @@ import matplotlib
 import numpy as np
 import pytest
 
-from analysis import __main__ as entry, figures, fitting
+from analysis import __main__ as entry, figures
+from analysis.alpha import fitting
 from analysis.core import records
 
 from conftest import DATA, FIGURES, fake_fracosc, write_table

@@ -5,7 +5,8 @@ import shutil
 
 import pytest
 
-from analysis import fitting, transition
+from analysis import transition
+from analysis.alpha import fitting
 from analysis.core import records
 from analysis import __main__ as cli
 from conftest import REPO
@@ -48,15 +49,15 @@ def test_figure_and_report_edits_leave_the_key(tree):
 
 
 def test_an_edit_of_the_lambda_identification_changes_the_key(tree):
-    """lam_identified decides which lambda a fit entry keeps, so it is fit code (in fitting.py)."""
+    """lam_identified decides which lambda a fit entry keeps, so it is fit code (in alpha/fitting.py)."""
     before = fitting.code_key(KEYED, tree)
-    _edit(tree / "analysis" / "fitting.py", "if se >= abs(lam):", "if se >= 0.5 * abs(lam):")
+    _edit(tree / "analysis" / "alpha" / "fitting.py", "if se >= abs(lam):", "if se >= 0.5 * abs(lam):")
     assert fitting.code_key(KEYED, tree) != before
 
 
 def test_a_code_edit_of_a_fit_module_changes_the_key(tree):
     before = fitting.code_key(KEYED, tree)
-    _edit(tree / "analysis" / "fitting.py", "MIN_POINTS = 6", "MIN_POINTS = 7")
+    _edit(tree / "analysis" / "alpha" / "fitting.py", "MIN_POINTS = 6", "MIN_POINTS = 7")
     assert fitting.code_key(KEYED, tree) != before
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from analysis import jenike, jenike_report, jenike_study
 from analysis.core import silo_theory
-from analysis.fitting import clean
+from analysis.core.output import clean
 
 
 def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), box=0.06, steady=0.95, seed=1,

@@ -34,7 +34,7 @@ def test_sigterm_while_publishing_keeps_every_committed_output(tmp_path):
     venv = tree / "venv"
     venv.mkdir()
     (venv / ".stamp-setup").touch()                        # setup done
-    os.utime(tree / "analysis" / "fitting.py")             # a source newer than the outputs
+    os.utime(tree / "analysis" / "alpha" / "fitting.py")             # a source newer than the outputs
     outputs = subprocess.run(["make", "-s", "-p", "-n", "figures", f"VENV={venv}"], cwd=tree, text=True,
                              capture_output=True).stdout
     line = next(ln for ln in outputs.splitlines() if ln.startswith("FIGURE_OUTPUTS :="))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import fracosc
-from analysis import observables
+from analysis.alpha import observables
 from analysis.core import records
 
 B, W, H = 0.0425, 0.073, 0.1          # outlet, section width, hopper height (m), Fig. 1

@@ -327,7 +327,7 @@ def test_summary_is_strict_json_and_figures_are_byte_reproducible(tmp_path):
 @pytest.mark.slow
 def test_cli_strict_fails_on_a_refused_record_not_on_a_campaign_in_progress(tmp_path, capsys, monkeypatch):
     from conftest import fake_fracosc             # the exit codes and outputs, not the fits, are tested here
-    from analysis import fitting
+    from analysis.alpha import fitting
     monkeypatch.setattr(fitting, "load_fracosc", lambda: (fake_fracosc(), None))
     root = tmp_path / "transition"
     write_case(root, "K1-c0.00-s1", cstar=0.0, seed=1, T_d=1.0)

@@ -1,7 +1,10 @@
 """Writing outputs whole or not at all: a hidden temporary name beside the target, then a rename
 (yade_scripts/case_io.write_atomic, the one implementation the scene scripts share)."""
 import json
+import math
 from pathlib import Path
+
+import numpy as np
 
 from .records import case_io
 
@@ -16,3 +19,16 @@ def write_atomic(path, text):
 def write_json(path, data, **kw):
     """Strict-key-order JSON (indent 1, a final newline) written atomically; `kw` to json.dumps."""
     return write_atomic(path, json.dumps(data, indent=1, sort_keys=True, **kw) + "\n")
+
+
+def clean(value):
+    """JSON-safe copy: numpy scalars to Python, non-finite floats to None, tuples to lists."""
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -2,7 +2,7 @@
 
 Conventions (also written into fits.json and the report):
 
-* h*(t) of the Fig. 7 fits: the observable the paper's curves correspond to (analysis/observables.py,
+* h*(t) of the Fig. 7 fits: the observable the paper's curves correspond to (analysis/alpha/observable.py,
   PAPER_OBSERVABLE: the mass-equivalent height loss h_bed (1 - m/m0), m the mass in the silo), in m,
   h_bed from meta.json; the early-warning "height" signal is the free-surface loss h_bed - h(t).
 * Full-record fits are made on t* = t/T (Fig. 7), T = T_d for a record that emptied to
@@ -27,6 +27,7 @@ Conventions (also written into fits.json and the report):
   alpha - 2 se and alpha + 2 se fall in the same regime and alpha is not at its bound 1 (a
   bound-pinned alpha is no evidence of mass flow: it is never sure).
 """
+import ast
 import dataclasses
 import hashlib
 import json
@@ -34,8 +35,11 @@ import math
 from pathlib import Path
 
 import numpy as np
+import scipy
 
-from .core import paper
+from ..core import paper
+from ..core.output import clean
+from .observable import PAPER_OBSERVABLE, loss
 
 FRACTIONS = (0.1, 0.25, 0.5, 1.0)
 BASES = ("mass", "time")
@@ -55,19 +59,6 @@ def load_fracosc():
     if missing:
         return None, f"fracosc has no {' / '.join(missing)} yet"
     return fracosc, None
-
-
-def clean(value):
-    """JSON-safe copy: numpy scalars to Python, non-finite floats to None, tuples to lists."""
-    if isinstance(value, dict):
-        return {str(k): clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [clean(v) for v in value]
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def result_dict(result):
@@ -107,8 +98,7 @@ def lam_identified(fit):
 
 def discharge_window(record):
     """Samples of the discharge, t <= T: (t in s, h* in m), h* the observable the paper's Fig. 7
-    curves correspond to (observables.PAPER_OBSERVABLE: the mass-equivalent loss h_bed (1 - m/m0))."""
-    from .observables import PAPER_OBSERVABLE, loss
+    curves correspond to (observable.PAPER_OBSERVABLE: the mass-equivalent loss h_bed (1 - m/m0))."""
     keep = record.window
     return record.t[keep], loss(record, PAPER_OBSERVABLE)[keep]
 
@@ -246,12 +236,12 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
 
 #: the modules whose code computes a fit (repository paths): not the CLI, benches, prose or figures
 FIT_SOURCES = ("fracosc/scheme.py", "fracosc/fitting.py", "fracosc/regime.py",
-               "analysis/fitting.py", "analysis/core/records.py", "analysis/core/paper.py",
-               ("analysis/observables.py", ("loss", "PAPER_OBSERVABLE")))
+               "analysis/alpha/fitting.py", "analysis/alpha/observable.py", "analysis/core/records.py",
+               "analysis/core/paper.py", "analysis/core/output.py")
 #: the options of the fits this module makes (beside the code, part of every cache key)
 FIT_OPTIONS = {"conventions": ("sect4", "sect3"), "fractions": FRACTIONS, "bases": BASES, "signals": SIGNALS,
                "min_points": MIN_POINTS, "early_warning_profile": False}
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def code_text(path, only=None):
@@ -270,7 +260,6 @@ _CODE_TEXT = {}     # (sha256 of the file's bytes, only) -> code_text
 
 
 def _code_text(source, only):
-    import ast
     tree = ast.parse(source)
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
@@ -286,7 +275,6 @@ def _code_text(source, only):
 
 def numeric_environment():
     """Versions of what the fits' floating point depends on: numpy, scipy and numpy's BLAS."""
-    import scipy
     blas = "unknown"
     try:                                             # numpy >= 1.26
         info = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
@@ -330,7 +318,6 @@ def cli_command(record, dem_dir):
     """The `python -m fracosc fit` command line that reproduces the Fig. 7 fit (sect4) of `record`:
     the same T (s), the same h_bed and, for an emptied record, the same fixed final loss."""
     path = Path(dem_dir) / record.case / "record.csv"
-    from .observables import PAPER_OBSERVABLE
     cmd = f".venv/bin/python -m fracosc fit {path} --observable {PAPER_OBSERVABLE} --h-bed {record.h_bed!r}"
     if record.censored:
         return cmd + " --partial"

@@ -30,59 +30,20 @@ Fits (fracosc.fit with its profile-likelihood intervals; alpha <= 1):
 """
 
 import numpy as np
+import scipy.stats
 
 from . import fitting
-from .core import paper, records
-from .core.records import arrest_time
+from ..core import paper, records
+from ..core.output import clean
+from .observable import (OBSERVABLE_TEXT, OBSERVABLES, PAPER_OBSERVABLE, SPANS_EMPTYING,  # noqa: F401
+                         flow_mask, hopper_height, loss)
 
-OBSERVABLES = ("surface", "mass", "section")
-OBSERVABLE_TEXT = {
-    "surface": "free-surface height loss h_bed - h",
-    "mass": "mass-equivalent height loss h_bed (1 - m/m0)",
-    "section": "free-surface loss while the surface is in the vertical section (h >= h_hopper)",
-}
 WINDOWS = ("whole", "late")
 LATE_FRACTION = 0.1          # the "late" window drops the first 10 % of the initial mass
 WINDOW_TEXT = {"whole": "whole record", "late": f"without the first {LATE_FRACTION:.0%} of the mass"}
 MIN_POINTS = 6               # fracosc.fit needs at least 6 samples
 #: an alpha this close to 1 sits at its bound (the fit's constraint alpha <= 1)
 ALPHA_BOUND_TOL = 1e-6
-#: the observable whose shape matches the paper's Fig. 7a curve best (see `paper_match`:
-#: smallest rmse against the paper's alpha = 0.99, lambda = 5, and it spans the whole emptying
-#: time with h*(T) = h_bed as eq. (15) requires); Fig. 7 and Fig. 8 fit this one
-PAPER_OBSERVABLE = "mass"
-#: the observables that reach h_bed at the total emptying time T, as the paper's curve does (eq. 15)
-SPANS_EMPTYING = ("surface", "mass")
-
-
-def hopper_height(record):
-    """Height of the hopper top above the outlet (m): meta inputs.geometry.h_hopper_m, else Fig. 1's
-    H32 - H31."""
-    geom = (record.meta.get("inputs") or {}).get("geometry") or {}
-    h = geom.get("h_hopper_m")
-    return float(h) if isinstance(h, (int, float)) and not isinstance(h, bool) and h > 0 \
-        else paper.H32_M - paper.H31_M
-
-
-def flow_mask(record):
-    """Samples of the flowing discharge: record.window for an emptied record, up to the arrest
-    for an arched one, every sample for a censored one."""
-    if record.emptied:
-        return record.window.copy()
-    end = arrest_time(record) if record.blocked else float(record.t[-1])
-    return record.t <= end + 1e-9
-
-
-def loss(record, name):
-    """The loss curve of observable `name` at every sample (m)."""
-    if name in ("surface", "section"):
-        return record.h_bed - record.h
-    if name == "mass":
-        m0 = record.mass[0]
-        return record.h_bed * (1.0 - record.mass / m0)
-    raise ValueError(f"observable={name!r}: allowed {OBSERVABLES}")
-
-
 def series(record, name, window="whole"):
     """What a fit of (observable, window) uses, a dict: t (s, re-zeroed for "late"), y (m,
     re-zeroed), t_end (s: the time scale of t/t_end), y_end (the final loss, m), complete
@@ -162,7 +123,7 @@ def fit_series(fracosc, s, profile=True, N=None):
     out["at_bound"] = list(getattr(f, "at_bound", ()) or ())
     out.update(t_end_s=s["t_end"], y_end_m=s["y_end"], t0_s=s["t0_s"], y0_m=s["y0_m"],
                complete=s["complete"], how=s["how"])
-    out = fitting.clean(out)
+    out = clean(out)
     out["alpha_at_bound"] = at_bound(out)
     return out
 
@@ -280,7 +241,6 @@ def cell_table(rows, obs_fits):
 def correlations(rows, obs_fits):
     """Spearman rank correlations (scipy.stats.spearmanr, two-sided p) of alpha and beta* with c*K and
     with T_d, per observable and window, over the emptied records with a successful fit."""
-    import scipy.stats
     out = []
     emptied = [x for x in rows if x.get("T_d_s") is not None]
     for name in OBSERVABLES:
@@ -349,7 +309,7 @@ def summary_block(rows, obs_fits, fracosc=None, dry_records=()):
            "significance_level": ALPHA_LEVEL, "records": per_record(rows, obs_fits)}
     if fracosc is not None:
         out["paper_match"] = paper_match(fracosc, [r for r in dry_records if r.emptied])
-    return fitting.clean(out)
+    return clean(out)
 
 
 def per_record(rows, obs_fits):
@@ -375,14 +335,13 @@ def _compact(f):
             "at_bound": f.get("alpha_at_bound"), "rmse_m": f.get("rmse"), "complete": f.get("complete")}
 
 
-FIT_CODE = ("flow_mask", "arrest_time", "loss", "series", "fit_series", "record_fits", "at_bound",
-            "hopper_height")
+FIT_CODE = ("series", "fit_series", "record_fits", "at_bound")
 
 
 def input_key(record, fracosc):
     """sha256 of what a record's observable fits depend on (analysis.fitting.input_key with the fit
     code of this module): equal keys mean the cached fits are the fits of these inputs."""
-    return fitting.input_key(record, fracosc, sources=fitting.FIT_SOURCES + (("analysis/observables.py", FIT_CODE),),
+    return fitting.input_key(record, fracosc, sources=fitting.FIT_SOURCES + (("analysis/alpha/observables.py", FIT_CODE),),
                              options={"observables": OBSERVABLES, "windows": WINDOWS, "late": LATE_FRACTION,
                                       "profile": True})
 
@@ -397,100 +356,3 @@ def cached_fits(fracosc, record, cached=None, progress=None, name=None):
     if progress:
         progress(f"observables: fitting {name or record.case} ({len(OBSERVABLES)} observables x {len(WINDOWS)} windows)")
     return {"input_sha256": key, "fits": record_fits(fracosc, record)}
-
-
-# ----------------------------------------------------------------------------- report and figure
-def _num(x, fmt="{:.3f}"):
-    return "n/a" if x is None else fmt.format(x)
-
-
-def _spread(s, fmt="{:.3f}"):
-    if not s or not s.get("n"):
-        return "-"
-    return fmt.format(s["median"]) + ("" if s["n"] == 1 else f" ({fmt.format(s['min'])}-{fmt.format(s['max'])})")
-
-
-def report_section(block):
-    """Markdown of the summary's 'observables' block: which observable the paper meant, alpha and
-    beta* per observable and window per (K, c*) cell, and the rank-correlation sentence."""
-    if not block:
-        return []
-    out = ["## Which observable: alpha and beta* per observable and window\n",
-           "Observables (`analysis/observables.py`, also `fracosc fit --observable`): "
-           + "; ".join(f"'{n}' = {t}" for n, t in block["observables"].items())
-           + ". Windows: " + "; ".join(f"'{n}' = {t}" for n, t in block["windows"].items()) + ".\n"]
-    pm = block.get("paper_match")
-    if pm:
-        out.append(f"**Which observable the paper's Fig. 7 curves are.** {pm['sentence']}\n")
-    out.append(f"**Does alpha or beta* carry a cohesion signal?** {block['sentence']}\n")
-    rows = []
-    for c in block["cells"]:
-        row = ["dry" if c["K"] is None else f"{c['K']:g}", f"{c['cstar']:g}", f"{c['cK']:g}", c["n"]]
-        for name in OBSERVABLES:
-            for w in WINDOWS:
-                x = c["observables"][name][w]
-                row.append(f"{_spread(x['alpha'])}" + (f" [{x['n_at_bound']}/{x['n_fitted']} at 1]"
-                                                       if x["n_at_bound"] else "")
-                           + f"; {_spread(x['beta'], '{:.3g}')}")
-        rows.append(row)
-    from .report import _table
-    head = ["K", "c*", "c*K", "seeds"] + [f"{n}, {w}: alpha; beta*" for n in OBSERVABLES for w in WINDOWS]
-    out.append(_table(head, rows) if rows else "(no record)\n")
-    out.append("Per cell: median (min-max over the seeds with a fit); '[k/n at 1]': k of the n fits have alpha at "
-               "its bound 1. Arched and censored records are fitted as partial records (beta* on t/T_fit). Each "
-               "record's alpha and beta* with the fitter's standard errors and ~95 % intervals: the summary's "
-               "`observables.records`. Figure: `figures/fig_alpha_beta_observables.png`.\n")
-    return out
-
-
-def figure(block, figures_dir):
-    """alpha(c*K) and beta*(c*K), one column per observable (rows: alpha, beta*), both windows, every
-    record with the fitter's ~95 % interval; the paths written."""
-    from .core.figure import note, plt, save_figure
-    fig, axes = plt.subplots(2, len(OBSERVABLES), figsize=(13, 7), sharex=True)
-    recs = (block or {}).get("records") or {}
-    cells = {(c["K"], c["cstar"]): c for c in (block or {}).get("cells") or []}
-    styles = {"whole": ("o", "C0"), "late": ("s", "C3")}
-    any_pt = False
-    for j, name in enumerate(OBSERVABLES):
-        for i, param in enumerate(("alpha", "beta")):
-            ax = axes[i][j]
-            for w in WINDOWS:
-                marker, color = styles[w]
-                xs, ys, lo, hi = [], [], [], []
-                for case, per in recs.items():
-                    f = (per.get(name) or {}).get(w) or {}
-                    if not f.get("success") or f.get(param) is None:
-                        continue
-                    xs.append(per["cK"])
-                    ys.append(f[param])
-                    lo.append(f[param] - (f.get(f"{param}_lo2") if f.get(f"{param}_lo2") is not None else f[param]))
-                    hi.append((f.get(f"{param}_hi2") if f.get(f"{param}_hi2") is not None else f[param]) - f[param])
-                if xs:
-                    any_pt = True
-                    jitter = 1.04 if w == "late" else 0.96
-                    ax.errorbar(np.asarray(xs) * jitter + (0.004 if w == "late" else 0.0), ys, yerr=[lo, hi],
-                                fmt=marker, color=color, ms=3, alpha=0.55, elinewidth=0.5, capsize=0,
-                                label=f"{WINDOW_TEXT[w]}")
-                med = sorted((c["cK"], c["observables"][name][w][param]["median"]) for c in cells.values()
-                             if c["observables"][name][w][param]["median"] is not None)
-                if med:
-                    ax.plot([m[0] for m in med], [m[1] for m in med], "-", color=color, lw=1, alpha=0.8)
-            ax.set_xscale("symlog", linthresh=0.05)
-            if i == 0:
-                ax.set_ylim(0.5, 1.03)
-                ax.axhline(1.0, color="0.5", lw=0.6, ls=":")
-                ax.set_title(f"'{name}': {OBSERVABLE_TEXT[name]}", fontsize=8)
-            else:
-                ax.set_yscale("log")
-                ax.set_xlabel("c* K (-), symlog; 0 = dry")
-            ax.set_ylabel("alpha (-)" if i == 0 else "beta* (-, on t/T)")
-            if i == 0 and j == 0 and ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=7, loc="lower left")
-    if not any_pt:
-        for ax in axes.flat:
-            note(ax, "no fitted record")
-    fig.suptitle("alpha and beta* of eq. (8) per observable and window over every transition record "
-                 "(bars: the fitter's ~95 % intervals; lines: per-cell medians)", fontsize=10)
-    fig.tight_layout()
-    return save_figure(fig, figures_dir, "fig_alpha_beta_observables")
