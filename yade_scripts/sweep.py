@@ -17,7 +17,6 @@ About 750 lines: the table reader, the cluster choices (local, address, Slurm), 
 and the publishing of records, which a reader of one needs beside the others.
 """
 import argparse
-import atexit
 import ast
 import collections
 import contextlib
@@ -511,22 +510,51 @@ def slurm_jobs(cluster, args, out):
                           max_lost=2 * args.slurm_jobs + 2)
 
 
+TLS_PARTS = ("tls_ca_file", "tls_scheduler_cert", "tls_scheduler_key", "tls_worker_cert", "tls_worker_key",
+             "tls_client_cert", "tls_client_key")
+
+
+def tls_security(folder):
+    """A distributed Security of temporary self-signed certificates (Security.temporary), written to files
+    in `folder` (mode 0600), so that jobs on other nodes read them from the shared file system."""
+    from distributed.security import Security
+    made = Security.temporary()
+    files = {}
+    for part in TLS_PARTS:
+        path = folder / f"{part[4:]}.pem"
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(getattr(made, part))
+        files[part] = str(path)
+    return Security(**files, require_encryption=True)
+
+
+@contextlib.contextmanager
+def _tls_removed(make, folder):
+    """make() (a cluster) as a context; on exit, once it is closed, the certificate folder is removed."""
+    try:
+        with make() as cluster:
+            yield cluster
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def make_cluster(args):
     """A context manager yielding what Client() takes: an address or a cluster."""
     if args.scheduler:
         return contextlib.nullcontext(args.scheduler)
     if args.slurm or args.slurm_dry_run:
         from dask_jobqueue import SLURMCluster
-        # the scheduler and workers talk TLS with temporary self-signed certificates (dask-jobqueue's
-        # security=True): a job on another node reaches the scheduler only with the certificate, which
-        # lies in the records folder (shared by the nodes, like the records themselves) and is removed at
-        # the end; without it any host that reaches the scheduler's port could submit work
+        # the scheduler and workers talk TLS with temporary self-signed certificates: a job on another
+        # node reaches the scheduler only with the certificate, which lies in the records folder (shared
+        # by the nodes, like the records themselves) and is removed at the end; without it any host
+        # that reaches the scheduler's port could submit work
         tls = Path(tempfile.mkdtemp(prefix="silo-sweep-tls-")) if args.slurm_dry_run else Path(args.out).resolve() / ".tls"
         tls.mkdir(mode=0o700, parents=True, exist_ok=True)
-        atexit.register(shutil.rmtree, tls, ignore_errors=True)
-        return _started(SLURMCluster, **_slurm_kwargs(args), security=True, shared_temp_directory=str(tls),
-                        log_directory=None if args.slurm_dry_run else str(Path(args.out).resolve() / "logs"),
-                        scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
+        return _tls_removed(lambda: _started(
+            SLURMCluster, **_slurm_kwargs(args), security=tls_security(tls), protocol="tls://",
+            log_directory=None if args.slurm_dry_run else str(Path(args.out).resolve() / "logs"),
+            scheduler_options={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR), tls)
     from distributed import LocalCluster
     # CRITICAL: a case's failure reaches the user through its result and its log; the local workers' own ERROR
     # lines come from a Ctrl-C, which reaches them too (a heartbeat to the scheduler just closed, with a traceback)
