@@ -6,6 +6,11 @@ alpha reaches a value of 0.60 we can say that there had been blocking the outflo
 So `blocked_max = 0.60` is the paper's number. The paper gives no number for the end of
 mass flow; its mass-flow fit has alpha = 0.99 (Fig. 7a) and the irregular cases "lower
 values", so `mass_flow_min = 0.95` is OUR choice, settable by the caller.
+
+A record that emptied (its loss reached h_bed) was not blocked, whatever its alpha: with
+`emptied=True` an alpha in the blocked range reads "intermittent" (the outflow stalled and
+restarted, or was otherwise irregular; eq. (8) has no stall-and-restart, so alpha then
+measures how far the record is from eq. (8), not a blockage).
 """
 from enum import Enum
 
@@ -25,12 +30,13 @@ class Regime(str, Enum):
     IRREGULAR = "irregular flow"
     BLOCKED = "blocked"
     ARRESTED = "arrested"       # the loss stopped well short of h_bed and stayed (fracosc.arrest_check)
+    INTERMITTENT = "intermittent"   # alpha <= blocked_max, but the record emptied (classify(emptied=True))
 
     def __str__(self):
         return self.value
 
 
-def classify(alpha, *, mass_flow_min=MASS_FLOW_MIN, blocked_max=BLOCKED_MAX, arrested=False):
+def classify(alpha, *, mass_flow_min=MASS_FLOW_MIN, blocked_max=BLOCKED_MAX, arrested=False, emptied=False):
     """Regime of a silo whose discharge record was fitted with order alpha.
 
     alpha: the order, or a `FitResult` (its alpha and its `arrested` flag are used).
@@ -38,6 +44,8 @@ def classify(alpha, *, mass_flow_min=MASS_FLOW_MIN, blocked_max=BLOCKED_MAX, arr
     stopped short of h_bed, which eq. (8) cannot describe. Otherwise
     alpha >= mass_flow_min -> "mass flow"; alpha <= blocked_max -> "blocked";
     in between -> "irregular flow" (irregular or funnel outflow, Fig. 7b-c).
+    emptied=True (the record's loss reached h_bed: the silo emptied) turns "blocked" into
+    "intermittent": an emptied silo was not blocked, and eq. (8) has no stall-and-restart.
     Requires 0 < blocked_max < mass_flow_min <= 1.
     """
     if hasattr(alpha, "alpha") and hasattr(alpha, "arrested"):
@@ -51,5 +59,5 @@ def classify(alpha, *, mass_flow_min=MASS_FLOW_MIN, blocked_max=BLOCKED_MAX, arr
     if alpha >= mass_flow_min:
         return Regime.MASS_FLOW
     if alpha <= blocked_max:
-        return Regime.BLOCKED
+        return Regime.INTERMITTENT if emptied else Regime.BLOCKED
     return Regime.IRREGULAR
