@@ -90,7 +90,7 @@ def difference(got, want):
     if "not_run" in got:
         return f"not run: {got['not_run']}"
     for key in ("outcome", "n_left"):
-        if got.get(key) != want.get(key):
+        if got.get(key) is not None and got.get(key) != want.get(key):     # older code may not record it
             return f"{key} {got.get(key)!r} against {want.get(key)!r}"
     hb, wb = got.get("h_bed_m"), want.get("h_bed_m")
     if hb is None or wb is None or abs(hb - wb) > RTOL_H_BED * abs(wb):
@@ -207,13 +207,24 @@ def find_commit(key):
     return None
 
 
+REPLAY_CACHE = os.path.join(REPO, ".cache", "physics-replay")
+
+
 def replay_commit(commit):
-    """{case: fingerprint} of the golden cases run by the yade_scripts/ of `commit`."""
+    """{case: fingerprint} of the golden cases run by the yade_scripts/ of `commit` (kept in
+    REPLAY_CACHE, so that a comparison can be redone without the runs)."""
+    cached = os.path.join(REPLAY_CACHE, f"{commit}.json")
+    if os.path.exists(cached):
+        with open(cached) as f:
+            return json.load(f)
     with tempfile.TemporaryDirectory(prefix="physics-replay-") as tree:
         archive = subprocess.run(["git", "-C", REPO, "archive", commit, "yade_scripts"], capture_output=True,
                                  check=True).stdout
         subprocess.run(["tar", "-x", "-C", tree], input=archive, check=True)
-        return run_all(os.path.join(tree, "yade_scripts", "silo.py"))
+        found = run_all(os.path.join(tree, "yade_scripts", "silo.py"))
+    os.makedirs(REPLAY_CACHE, exist_ok=True)
+    case_io.write_atomic(cached, json.dumps(found))
+    return found
 
 
 def verdict(diffs):
