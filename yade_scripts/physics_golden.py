@@ -255,9 +255,10 @@ def cmd_replay(args):
     for i, (key, n) in enumerate(todo + extra, 1):
         if isinstance(key, str):                      # a named commit: its own scene code
             commit = git("rev-parse", key).strip()
-            key = tuple(sorted((name, hashlib.sha256(subprocess.run(
-                ["git", "-C", REPO, "show", f"{commit}:yade_scripts/{name}"], capture_output=True).stdout)
-                .hexdigest()) for name in case_io.SCENE_SCRIPTS))
+            shown = {name: subprocess.run(["git", "-C", REPO, "show", f"{commit}:yade_scripts/{name}"],
+                                          capture_output=True) for name in case_io.SCENE_SCRIPTS}
+            key = tuple(sorted((name, hashlib.sha256(p.stdout).hexdigest()) for name, p in shown.items()
+                               if p.returncode == 0))
         else:
             commit = find_commit(key)
         if commit is None:
