@@ -1,4 +1,4 @@
-"""Every shell command and Python snippet of the README runs. Commands that run DEM for minutes
+"""Every shell command and Python snippet of the README and of docs/*.md runs. Commands that run DEM for minutes
 or hours run with tiny sizes instead; the few that cannot be made small are skipped, each with
 its reason below. A command the tables below do not know fails the test (classify it)."""
 import re
@@ -10,7 +10,8 @@ import pytest
 
 from conftest import FILL_CACHE, REPO, YADE
 
-README = (REPO / "README.md").read_text()
+#: the README and the pages it links under docs/: their commands are the user's
+README = "\n".join(p.read_text() for p in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))])
 SH = [ln.strip() for block in re.findall(r"```sh\n(.*?)```", README, re.S)
       for ln in block.replace("\\\n", " ").splitlines()            # a trailing backslash continues the line
       if ln.strip() and not ln.strip().startswith("#")]
