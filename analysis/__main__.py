@@ -32,9 +32,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, report, snapshots, transition, transition_report
+from . import figures, report, snapshots
+from .transition import compute as transition, render as transition_report
 from .alpha import fitting
 from .core import output, paper, records, silo_theory
+from .core.output import read_cache
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
@@ -120,12 +122,6 @@ def data_problems(recs, refused, missing, dem):
         problems.append((dry.case, f"{dry.path / 'wall_stress.csv'}: missing (Fig. 5 draws the wall "
                                    "stress of the dry c* = 0 case)"))
     return problems
-
-
-def write_json(path, data):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return records.case_io.write_atomic(path, json.dumps(data, indent=1, sort_keys=True) + "\n",
-                                        tmp=path.with_name(f".{path.name}.tmp"))
 
 
 def check_arguments(args, results, dem):
@@ -236,7 +232,7 @@ def main(argv=None):
         print(f"analysis: WARNING (lenient) no eq. (8) fits: {fit_problem}", file=sys.stderr)
     fracosc, _ = fitting.load_fracosc()
     trans = None if study is None else transition.analyse(
-        study, fracosc, None if args.refit else transition.read_cache(results / transition.SUMMARY_NAME),
+        study, fracosc, None if args.refit else read_cache(results / transition.SUMMARY_NAME),
         progress=lambda m: print(f"analysis: {m}"))
 
     dry = figures.record_for(recs, 0.0)
@@ -292,7 +288,7 @@ def main(argv=None):
                                             ("seed", "yade_version", "git_commit", "n_particles", "hopper",
                                              "dt_s", "contact_law", "calibration", "wall_s", "synthetic")}
                                    for r in recs}}
-        write_json(fits_tmp, fits_doc)
+        output.write_json(fits_tmp, fits_doc)
         report.write_report(report_tmp, dem_dir=dem, records=recs, refused=refused,
                             missing=missing, fits=fits, fit_problem=fit_problem,
                             table1_rows=table1_rows, fig5_summary=fig5_summary,

@@ -30,10 +30,9 @@ import numpy as np
 
 from .alpha import fitting, observables
 from .core import paper, records
-from .core.output import clean
+from .core.output import clean, read_cache
 from .core.records import arrest_time
 from .core.stats import clopper_pearson, spread
-from .transition import read_cache
 
 DESIGNS = ("SD", "SW", "VD", "VW")
 LAW_LETTER = {"scholtes": "S", "viscel-cap": "V"}

@@ -4,7 +4,6 @@ Every function returns the list of files it wrote (PNG and PDF, written to a
 temporary name first, then renamed).
 """
 import math
-import os
 from pathlib import Path
 
 import numpy as np

@@ -5,13 +5,13 @@ import shutil
 
 import pytest
 
-from analysis import transition
+from analysis.transition import compute as transition
 from analysis.alpha import fitting
 from analysis.core import records
 from analysis import __main__ as cli
 from conftest import REPO
 
-KEYED = fitting.FIT_SOURCES + (("analysis/transition.py", transition.FIT_FUNCTIONS),)
+KEYED = fitting.FIT_SOURCES + (("analysis/transition/compute.py", transition.FIT_FUNCTIONS),)
 
 
 @pytest.fixture
@@ -41,9 +41,9 @@ def test_comment_and_docstring_edits_leave_the_key_and_the_report_hash(tree):
 def test_figure_and_report_edits_leave_the_key(tree):
     before = fitting.code_key(KEYED, tree)
     _edit(tree / "analysis" / "figures.py", "def ", "def _a_new_figure_helper():\n    return 1\n\n\ndef ")
-    _edit(tree / "analysis" / "transition_report.py", "def report_sections(summary, figures_written=()):\n",
+    _edit(tree / "analysis" / "transition" / "render.py", "def report_sections(summary, figures_written=()):\n",
           "def report_sections(summary, figures_written=()):\n    figures_written = tuple(figures_written)\n")
-    _edit(tree / "analysis" / "transition.py", "def main(argv=None):\n", "def main(argv=None):\n    argv = argv or None\n")
+    _edit(tree / "analysis" / "transition" / "__main__.py", "def main(argv=None):\n", "def main(argv=None):\n    argv = argv or None\n")
     _edit(tree / "fracosc" / "__main__.py", "def ", "def _a_new_cli_helper():\n    return 1\n\n\ndef ")
     assert fitting.code_key(KEYED, tree) == before
 

@@ -1,4 +1,4 @@
-"""analysis/transition.py on SYNTHETIC records with known outcomes."""
+"""analysis/transition on SYNTHETIC records with known outcomes."""
 import json
 import math
 from pathlib import Path
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from analysis import transition as tr
+from analysis.transition import __main__ as tr_main, compute as tr, render as tr_render
 from analysis.core import records, stats
 
 H_BED = 0.2
@@ -122,7 +122,7 @@ def test_three_arched_of_ten_seeds_and_T_d_median(tmp_path):
     # T_d / dry: seed 1's dry record for seed 1, the median dry T_d for the others (said so)
     rows = {x["seed"]: x for x in s["records"] if x["cstar"] == 0.5}
     assert rows[4]["dry_ref"] == "median of the dry seeds" and rows[4]["T_d_over_dry"] == pytest.approx(1.0, abs=0.02)
-    assert "3/10 = 0.30" in "\n".join(tr.report_sections(s))
+    assert "3/10 = 0.30" in "\n".join(tr_render.report_sections(s))
 
 
 def test_censored_case_is_counted_as_censored_not_dropped(tmp_path):
@@ -233,8 +233,8 @@ def test_forecast_without_arched_records_is_undefined_not_zero(tmp_path):
         assert f["hit_rate"]["p"] is None and f["hit_rate"]["text"].startswith("undefined")
         if f["feature"] == "rate":             # (alpha: no fracosc here, nothing scored at all)
             assert f["false_alarm_rate"]["p"] == 0.0 and f["n_not_arched"] == 4
-    assert "undefined" in "\n".join(tr.report_sections(s))
-    assert "0/0" not in "\n".join(tr.report_sections(s))
+    assert "undefined" in "\n".join(tr_render.report_sections(s))
+    assert "0/0" not in "\n".join(tr_render.report_sections(s))
 
 
 def test_missing_planned_cases_are_reported(tmp_path):
@@ -248,7 +248,7 @@ def test_missing_planned_cases_are_reported(tmp_path):
     assert study.missing == ["transition/K1-c0.50-s1", "dry-sensitivity/mu0.05-s1"]
     assert not study.problems                  # a campaign not yet finished is status, not a data problem
     assert "transition/K1-c0.50-s1" in s["missing"]
-    text = "\n".join(tr.report_sections(s))
+    text = "\n".join(tr_render.report_sections(s))
     assert "1 of 3 planned cases have a record" in text
     assert "Partly run: transition-K1-s1.table (1/2)" in text and "Not run yet: dry-sensitivity-s1.table" in text
 
@@ -315,8 +315,8 @@ def test_summary_is_strict_json_and_figures_are_byte_reproducible(tmp_path):
     def no_constant(name):
         raise ValueError(f"non-strict JSON constant {name}")
     json.loads(path.read_text(), parse_constant=no_constant)
-    a = tr.make_figures(s, tmp_path / "a")
-    b = tr.make_figures(s, tmp_path / "b")
+    a = tr_render.make_figures(s, tmp_path / "a")
+    b = tr_render.make_figures(s, tmp_path / "b")
     assert sorted(p.name for p in a) == sorted(f"{n}.{e}" for n in ("fig_parch", "fig_regime_map", "fig8a_alpha_seeds",
                                                                            "fig_alpha_beta_observables")
                                                 for e in ("png", "pdf"))
@@ -338,21 +338,21 @@ def test_cli_strict_fails_on_a_refused_record_not_on_a_campaign_in_progress(tmp_
     (tables / "transition-x.table").write_text("description cstar\nK1-c0.00-s1 0\nK1-c0.10-s1 0.1\n")
     args = ["--transition", str(root), "--dry-sensitivity", str(tmp_path / "none"), "--tables", str(tables),
             "--results", str(tmp_path / "res"), "--figures", str(tmp_path / "figs")]
-    assert tr.main(args) == 1
+    assert tr_main.main(args) == 1
     err = capsys.readouterr().err
     assert "K1-c0.20-s1" in err and "nothing written" in err
     assert not (tmp_path / "res").exists() and not (tmp_path / "figs").exists()
-    assert tr.main(args + ["--lenient", "--report", str(tmp_path / "t.md")]) == 0
+    assert tr_main.main(args + ["--lenient", "--report", str(tmp_path / "t.md")]) == 0
     summary = json.loads((tmp_path / "res" / tr.SUMMARY_NAME).read_text())
     assert summary["missing"] == ["transition/K1-c0.10-s1"]
     import shutil
     shutil.rmtree(root / "K1-c0.20-s1")
     shutil.rmtree(tmp_path / "res")
-    assert tr.main(args) == 0                  # only a planned case not yet run: strict passes, says so
+    assert tr_main.main(args) == 0                  # only a planned case not yet run: strict passes, says so
     assert json.loads((tmp_path / "res" / tr.SUMMARY_NAME).read_text())["missing"] == ["transition/K1-c0.10-s1"]
     assert (tmp_path / "figs" / "fig_regime_map.png").is_file()
     assert "## Transition: regime map" in (tmp_path / "t.md").read_text()
-    assert tr.main(["--transition", str(tmp_path / "nope")]) == 2
+    assert tr_main.main(["--transition", str(tmp_path / "nope")]) == 2
 
 
 @pytest.mark.slow
@@ -421,6 +421,6 @@ def test_an_empty_campaign_folder_reports_everything_missing_and_draws(tmp_path)
     assert len(s["missing"]) == len(tr.planned_cases(tr.TABLES_DIR, tr.TRANSITION_TABLES)) + \
         len(tr.planned_cases(tr.TABLES_DIR, tr.DRY_TABLES)) > 0
     assert s["irregular"]["exists"] is None and s["irregular"]["sentence"].startswith("Undefined")
-    text = "\n".join(tr.report_sections(s))
+    text = "\n".join(tr_render.report_sections(s))
     assert "(no transition record yet)" in text and "stop-rule check is not done" in text
-    assert len(tr.make_figures(s, tmp_path / "figs")) == 8     # 3 transition figures + alpha/beta* per observable
+    assert len(tr_render.make_figures(s, tmp_path / "figs")) == 8     # 3 transition figures + alpha/beta* per observable

@@ -32,3 +32,15 @@ def clean(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
+
+
+def read_cache(path):
+    """The 'fits' of an existing summary, or None."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        fits = json.loads(path.read_text()).get("fits")
+    except (json.JSONDecodeError, AttributeError, UnicodeDecodeError):
+        return None
+    return fits if isinstance(fits, dict) else None

@@ -1,16 +1,16 @@
 """Loading the transition study: the records of the transition and dry-sensitivity folders with
 their coordinates (K, c*, seed, stall window: the Record's), checked against the campaign tables
 (what is planned, what is missing) and for consistency. Never raises on data: every problem goes
-to Study.problems. Used by transition.py (which re-exports these names).
+to Study.problems. Used by compute.py (which re-exports these names).
 """
 import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .core import records
+from ..core import records
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TABLES_DIR = REPO / "yade_scripts" / "tables"
 TRANSITION_TABLES = "transition*.table"
 DRY_TABLES = "dry-sensitivity*.table"

@@ -1,9 +1,8 @@
 """The transition over many seeds (does an irregular regime exist between free flow and arching?):
 outcomes, P(arch), T_d, intermittency, alpha(c*), the arch forecast, the dry-T_d sensitivity and the
 stop-rule check, computed into the summary (results/transition_summary.json); the loading is in
-transition_load.py, the report sections and figures that read the summary in transition_report.py
-(all importable from here). About 800 lines: every statistic of the summary, beside the definitions
-below, which the summary carries.
+load.py, the report sections and figures that read the summary in render.py, the command line in
+__main__.py. Every statistic of the summary, beside the definitions below, which the summary carries.
 
 Inputs (the records contract of `records.py`, one folder per case):
 
@@ -61,28 +60,20 @@ Definitions (units: s, m, kg):
   (leave-one-seed-out over every K and c*). An arched record that arches before the forecast
   point gets no forecast (counted apart: no warning came in time).
 """
-import argparse
-import json
 import math
-import os
-import shutil
-import sys
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
-import scipy.stats
 
-from .alpha import fitting, observables
-from .alpha.observable import PAPER_OBSERVABLE, loss
-from .core.output import clean
-from .core import paper, records
-from .core.records import ARCHED, EMPTIED, OUTCOME_ORDER, arrest_time  # noqa: F401
-from .core.stats import LEVEL, clopper_pearson, rate_dict, spread  # noqa: F401
+from ..alpha import fitting, observables
+from ..alpha.observable import PAPER_OBSERVABLE, loss
+from ..core import paper, records
+from ..core.output import clean, write_json
+from ..core.records import ARCHED, EMPTIED, OUTCOME_ORDER, arrest_time  # noqa: F401
+from ..core.stats import LEVEL, clopper_pearson, rate_dict, spread  # noqa: F401
+from .load import (DRY_TABLES, REPO, TABLES_DIR, TRANSITION_TABLES, Case, Study,  # noqa: F401
+                   _cell_key, _parse_cell_key, coordinates, load, planned_cases, planned_cells)
 
-from .transition_load import (DRY_TABLES, REPO, TABLES_DIR, TRANSITION_TABLES, Case, Study,  # noqa: F401
-                              _cell_key, _parse_cell_key, coordinates, load, planned_cases, planned_cells)
 SUMMARY_NAME = "transition_summary.json"
 SLOW_FACTOR = 3.0            # the irregular regime: at least this many times the dry T_d
 INTERMITTENT_FRACTION = 0.10  # stalled fraction of the flowing time that makes a record intermittent
@@ -166,7 +157,7 @@ FIT_FUNCTIONS = ("arrest_time", "bulk_time", "flow_end", "bulk_stalls", "flow_wi
 def input_key(record, fracosc):
     """sha256 of what a record's fits depend on: analysis.fitting.input_key with the code of
     FIT_FUNCTIONS of this module (a figure or report edit leaves it)."""
-    return fitting.input_key(record, fracosc, sources=fitting.FIT_SOURCES + (("analysis/transition.py",
+    return fitting.input_key(record, fracosc, sources=fitting.FIT_SOURCES + (("analysis/transition/compute.py",
                                                                              FIT_FUNCTIONS),))
 
 
@@ -692,118 +683,4 @@ RUN_COST_KEYS = ("cpu_s", "wall_s")
 
 def write_summary(path, summary):
     """Strict JSON (no NaN), atomically; without the RUN_COST_KEYS."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    kept = {k: v for k, v in summary.items() if k not in RUN_COST_KEYS}
-    records.case_io.write_atomic(path, json.dumps(kept, indent=1, sort_keys=True, allow_nan=False) + "\n",
-                                 tmp=path.with_name(f".{path.name}.tmp"))
-    return path
-
-
-def read_cache(path):
-    """The 'fits' of an existing summary, or None."""
-    path = Path(path)
-    if not path.is_file():
-        return None
-    try:
-        fits = json.loads(path.read_text()).get("fits")
-    except (json.JSONDecodeError, AttributeError, UnicodeDecodeError):
-        return None
-    return fits if isinstance(fits, dict) else None
-
-
-# ----------------------------------------------------------------------------- rendering
-#: the report sections and figures, in transition_report.py (they read only the summary); importable
-#: from here as before
-RENDER_NAMES = ("report_sections", "make_figures", "fig_parch", "fig_regime_map", "fig8a_alpha_seeds",
-                "OUTCOME_COLORS", "_spread_text", "_counts_text")
-
-
-def __getattr__(name):
-    if name in RENDER_NAMES:
-        from . import transition_report
-        return getattr(transition_report, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-# ----------------------------------------------------------------------------- entry points
-def run(transition_dir, dry_dir=None, tables_dir=TABLES_DIR, results_dir="results", figures_dir="figures",
-        lenient=False, refit=False, report_path=None, progress=print):
-    """Load, analyse and write the transition outputs alone: <results>/transition_summary.json,
-    the figures, and (report_path) the report sections as markdown. Strict (default): any data
-    problem raises SystemExit-like `TransitionDataError` before anything is written.
-    Returns (summary, written paths)."""
-    from .transition_report import make_figures, report_sections
-    study = load(transition_dir, dry_dir, tables_dir)
-    if study.problems and not lenient:
-        raise TransitionDataError(study.problems)
-    fracosc, reason = fitting.load_fracosc()
-    if fracosc is None and not lenient:
-        raise TransitionDataError([("fracosc", f"no eq. (8) fits: {reason}")])
-    results_dir, figures_dir = Path(results_dir), Path(figures_dir)
-    cache = None if refit else read_cache(results_dir / SUMMARY_NAME)
-    summary = analyse(study, fracosc, cache, progress)
-    figures_dir.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".transition-staging-", dir=figures_dir))
-    try:
-        staged = make_figures(summary, staging, fracosc)
-        written = [figures_dir / p.name for p in staged]
-        for src, dest in zip(staged, written):
-            os.replace(src, dest)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-    written.append(write_summary(results_dir / SUMMARY_NAME, summary))
-    if report_path:
-        report_path = Path(report_path)
-        records.case_io.write_atomic(report_path, "# Transition over seeds\n\n"
-                                     + "\n".join(report_sections(summary, written)),
-                                     tmp=report_path.with_name(f".{report_path.name}.tmp"))
-        written.append(report_path)
-    return summary, written
-
-
-class TransitionDataError(ValueError):
-    """Data problems of a strict transition run: `.problems` = [(case, reason)]."""
-
-    def __init__(self, problems):
-        self.problems = list(problems)
-        super().__init__(f"{len(self.problems)} transition data problem(s): "
-                         + "; ".join(f"{c}: {w}" for c, w in self.problems[:5])
-                         + (" ..." if len(self.problems) > 5 else ""))
-
-
-def main(argv=None):
-    """python3 -m analysis.transition: the transition outputs alone (no Figs. 4-8, no report.md)."""
-    p = argparse.ArgumentParser(prog="python3 -m analysis.transition", description=main.__doc__)
-    p.add_argument("--transition", default="results/transition")
-    p.add_argument("--dry-sensitivity", default="results/dry-sensitivity")
-    p.add_argument("--tables", default=str(TABLES_DIR), help="campaign tables (what is planned)")
-    p.add_argument("--results", default="results")
-    p.add_argument("--figures", default="figures")
-    p.add_argument("--report", default=None, help="also write the report sections to this markdown file")
-    p.add_argument("--lenient", action="store_true")
-    p.add_argument("--refit", action="store_true")
-    a = p.parse_args(argv)
-    if not Path(a.transition).is_dir():
-        print(f"analysis.transition: ERROR --transition {a.transition}: no such directory", file=sys.stderr)
-        return 2
-    try:
-        summary, written = run(a.transition, a.dry_sensitivity, a.tables, a.results, a.figures, a.lenient,
-                               a.refit, a.report, progress=lambda m: print(f"analysis: {m}"))
-    except TransitionDataError as err:
-        for case, why in err.problems:
-            print(f"analysis.transition: ERROR {case}: {why}", file=sys.stderr)
-        print(f"analysis.transition: {len(err.problems)} problem(s); nothing written (--lenient writes anyway)",
-              file=sys.stderr)
-        return 1
-    for case in summary["problems"]:
-        print(f"analysis.transition: WARNING (lenient) {case}", file=sys.stderr)
-    print(f"analysis.transition: {summary['n_records']} record(s), {summary['cpu_s']:.1f} s CPU")
-    print(f"analysis.transition: {summary['irregular']['sentence']}")
-    for path in written:
-        print(f"analysis.transition: wrote {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return write_json(path, {k: v for k, v in summary.items() if k not in RUN_COST_KEYS}, allow_nan=False)

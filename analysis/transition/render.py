@@ -2,14 +2,14 @@
 report sections and the figures fig_parch, fig_regime_map and fig8a_alpha_seeds. Reads only the
 summary dict; computes nothing of the study (beside report.py and figures.py).
 """
-from .alpha import render as observables_render
-from .core import paper, records
 from matplotlib.patches import Rectangle
 
-from .core.figure import note, plt, save_figure
-from .figures import shade_regimes
-from .report import _f, _table
-from .transition import (ARCHED, BULK_FRACTION, EMPTIED, INTERMITTENT_FRACTION, OUTCOME_ORDER, SLOW_FACTOR,
+from ..alpha import render as observables_render
+from ..core import paper, records
+from ..core.figure import note, plt, save_figure
+from ..figures import shade_regimes
+from ..report import _f, _table
+from .compute import (ARCHED, BULK_FRACTION, EMPTIED, INTERMITTENT_FRACTION, OUTCOME_ORDER, SLOW_FACTOR,
                          _cell_key, _parse_cell_key, k_text, values_text)
 
 
