@@ -87,13 +87,14 @@ _CURVES = {}
 
 
 def fit_one(job):
-    """One replicate (alpha, beta, kind, noise, seed, profile) -> a JSON-able dict.
+    """One replicate (alpha, beta, kind, noise, seed, profile[, fc]) -> a JSON-able dict.
 
     profile=True: the default fit (profile likelihood, Feldman-Cousins near alpha = 1); the log
     keeps the reported interval ("iv"), the profile interval it replaced near the bound ("iv_prof")
     and the linearised +-1/+-2 se ("iv_lin"), so the three modes of the trade table come from
     one fit. profile=False: fit(profile=False, feldman_cousins=False), linearised only."""
-    alpha, beta, kind, noise, seed, profile = job
+    alpha, beta, kind, noise, seed, profile = job[:6]
+    fc = job[6] if len(job) > 6 else profile        # Feldman-Cousins near alpha = 1 (default: with the profile)
     if (alpha, beta) not in _CURVES:
         _CURVES[alpha, beta] = truth_curve(alpha, beta)
     tg, u = _CURVES[alpha, beta]
@@ -101,7 +102,7 @@ def fit_one(job):
     y = H_END * np.interp(np.clip(t / T_TRUE, 0.0, 1.0), tg, u)
     y = y + np.random.default_rng(seed).normal(0.0, noise * H_END, t.size)
     c0 = time.process_time()
-    r = fit(t, y, partial=(kind == "partial"), profile=profile, feldman_cousins=profile)
+    r = fit(t, y, partial=(kind == "partial"), profile=profile, feldman_cousins=fc)
     out = dict(row=[alpha, beta, kind, noise], seed=seed, profile=profile, cpu_s=time.process_time() - c0,
                success=bool(r.success), status=r.status, describes_data=bool(r.describes_data),
                not_identified=list(r.not_identified))

@@ -424,12 +424,16 @@ class _Profile:
     root of the likelihood ratio, where cost(v) is the cost minimised over the other parameters
     with parameter i fixed at v (h_end by projection). Every evaluation is kept (v, z, x)."""
 
-    def __init__(self, prob, res, i, cov, s2, n_grid, extrapolate):
+    def __init__(self, prob, res, i, cov, s2, n_grid, extrapolate, centre=None):
         self.prob, self.res, self.i, self.s2 = prob, res, i, s2
         self.n_grid, self.extrapolate = n_grid, extrapolate
         c = cov[:, i] / cov[i, i] if math.isfinite(cov[i, i]) and cov[i, i] > 0 else np.zeros(len(res.x))
         self.slope = np.where(np.isfinite(c), c, 0.0)       # linearised conditional mean of the others
         self.points = [(float(res.x[i]), 0.0, np.array(res.x, float), float(res.cost))]
+        if centre is not None:              # walk from another local minimum (x, cost); z stays relative to res
+            x_c, c_c = centre
+            self.points = [(float(x_c[i]), math.sqrt(max(2.0 * (c_c - res.cost) / s2, 0.0)), np.array(x_c, float),
+                            float(c_c))]
         self.nfev = 0
         self.z_recheck = math.sqrt(_f_threshold(LEVEL_1, max(prob.t.size - len(res.x), 1)))
 
@@ -523,7 +527,7 @@ ROOT_MAX_EVALS = 8
 ENDPOINT_STABILITY = 0.01
 
 
-def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals, notes, partial):
+def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals, notes, partial, modes=()):
     """Profile-likelihood intervals of PROFILE_PARAMS (in place in `intervals`).
 
     For parameter i fixed at v the others are re-optimised (h_end by projection); the interval
@@ -558,13 +562,13 @@ def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals,
         step = float(se[i]) if math.isfinite(se[i]) and se[i] > 0 and not weak[i] else 0.5 * limit
         pr = _Profile(prob, res, i, cov, s2, n_grid, extrapolate)
         profiles[name] = pr
-        ends, why = {}, {}
-        for direction, bound in ((-1, float(lo[i])), (+1, float(hi[i]))):
-            ends[direction] = {z1: None, z2: None}
+
+        def side(pr, x_hat, z0, direction, bound):
+            """({z_L: (end, dz/dv, near-linear) | bound | None}, why) of one side of the profile
+            from (x_hat, z0) outwards; None: not reached (why "hit" the bound or "far")."""
+            got, why_ = {z1: None, z2: None}, None
             if direction * (x_hat - bound) >= -1e-12 * max(1.0, abs(bound)):     # the estimate sits at this bound
-                ends[direction] = {z1: bound, z2: bound}
-                why[direction] = "at"
-                continue
+                return {z1: bound, z2: bound}, "at"
             # probes outwards: z_1 se, z_2 se, then doubling, to the bound or 4 x the limit
             probes, d = [], z1 * step
             while True:
@@ -575,29 +579,59 @@ def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals,
                 probes.append((v, z))
                 if z >= z2 or hit or abs(v - x_hat) >= 4.0 * limit or (z < z1 and abs(v - x_hat) >= 2.0 * limit):
                     break
-                d = z2 * step if d < z2 * step else 2.0 * d
-            chain = [(x_hat, 0.0)] + probes
+                if d < z2 * step:
+                    d = z2 * step
+                else:                          # towards z_2 x 1.1 along the last two probes' secant
+                    (v_a, z_a), (v_b, z_b) = ([(x_hat, z0)] + probes)[-2:]
+                    grow = (1.1 * z2 - z_b) / (z_b - z_a) if z_b > z_a else 1.0
+                    d = abs(v_b - x_hat) + min(max(grow, 0.2), 3.0) * abs(v_b - v_a)
+            chain = [(x_hat, z0)] + probes
             # near-linear: the probes sit within NEAR_LINEAR of their targets; the ends are then read off
             # the quadratic through (0, v_hat), (z(p1), p1), (z(p2), p2) (inverse interpolation,
             # error of third order in the distances, well below the 1 % of the width here)
-            linear = (len(probes) >= 2 and abs(probes[0][1] / z1 - 1.0) <= NEAR_LINEAR
+            linear = (z0 == 0.0 and len(probes) >= 2 and abs(probes[0][1] / z1 - 1.0) <= NEAR_LINEAR
                       and abs(probes[1][1] / z2 - 1.0) <= NEAR_LINEAR)
             for zt in (z1, z2):
+                if zt <= z0:
+                    continue
                 k = next((j for j in range(1, len(chain)) if chain[j][1] >= zt), None)
                 if k is None:
-                    why[direction] = "hit" if abs(chain[-1][0] - bound) <= 1e-12 * max(1.0, abs(bound)) else "far"
+                    why_ = "hit" if abs(chain[-1][0] - bound) <= 1e-12 * max(1.0, abs(bound)) else "far"
                     continue
                 if linear:
                     (za, va), (zb, vb), (zc, vc) = [(q[1], q[0]) for q in chain[:3]]
                     v = (va * (zt - zb) * (zt - zc) / ((za - zb) * (za - zc))
                          + vb * (zt - za) * (zt - zc) / ((zb - za) * (zb - zc))
                          + vc * (zt - za) * (zt - zb) / ((zc - za) * (zc - zb)))
-                    slope = (zc - za) / (vc - va)
-                    ends[direction][zt] = (float(v), slope, True)
+                    got[zt] = (float(v), (zc - za) / (vc - va), True)
                     continue
                 (va, za), (vb, zb) = chain[k - 1], chain[k]
                 v, slope = pr.root(zt, va, za, vb, zb, xtol=1e-4 * step)
-                ends[direction][zt] = (v, slope, False)
+                got[zt] = (v, slope, False)
+            return got, why_
+        ends, why = {}, {}
+        for direction, bound in ((-1, float(lo[i])), (+1, float(hi[i]))):
+            ends[direction], w = side(pr, x_hat, 0.0, direction, bound)
+            if w is not None:
+                why[direction] = w
+        # other local minima within the 95 % threshold (the multi-start's other modes): the set
+        # {v: z(v) <= z_L} then has a part around each; the interval is their hull
+        hull = {}
+        for x_m, cost_m in modes:
+            z0 = math.sqrt(max(2.0 * (cost_m - res.cost) / s2, 0.0))
+            if z0 >= z2:
+                continue
+            pm = _Profile(prob, res, i, cov, s2, n_grid, extrapolate, centre=(x_m, cost_m))
+            for direction, bound in ((-1, float(lo[i])), (+1, float(hi[i]))):
+                got, w = side(pm, float(x_m[i]), z0, direction, bound)
+                for zt in (z1, z2):
+                    if zt <= z0:
+                        continue
+                    g = got[zt]
+                    v = bound if g is None else (g[0] if isinstance(g, tuple) else g)
+                    hull.setdefault((direction, zt), []).append(float(v))
+            pr.points += pm.points[1:]
+            pr.nfev += pm.nfev
         # conditioning of every end found (see the docstring); width of the interval at its level
         flagged = {}
         for zt in (z1, z2):
@@ -620,6 +654,9 @@ def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals,
         bound_of = {-1: float(lo[i]), +1: float(hi[i])}
         val = {(d, zt): (bound_of[d] if ends[d][zt] is None else float(ends[d][zt])) for d in (-1, 1) for zt in (z1, z2)}
         open_ = {d: ends[d][z1] is None or why.get(d) == "at" for d in (-1, 1)}
+        for (d, zt), vs in hull.items():          # the hull with the other modes' parts
+            if vs:
+                val[(d, zt)] = min([val[(d, zt)]] + vs) if d < 0 else max([val[(d, zt)]] + vs)
         lo1, hi1, lo2, hi2 = val[(-1, z1)], val[(+1, z1)], val[(-1, z2)], val[(+1, z2)]
         wide = (0.5 * (hi1 - lo1) > limit) or any(why.get(d) == "far" and ends[d][z1] is None for d in (-1, 1))
         weak_profile[name] = bool(wide)
@@ -635,6 +672,8 @@ def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals,
                 f"the {'lower' if d < 0 else 'upper'} {100 * (LEVEL_1 if zt == z1 else LEVEL_2):.0f} % end is "
                 f"ill-conditioned, it moves {mv:.2g} of the width under a 1e-12 change of the data and a 10x looser tolerance"
                 for (d, zt), mv in flagged.items()) + ")"
+        if hull:
+            method += f" (hull with {len(modes)} other local minim{'um' if len(modes) == 1 else 'a'} within the threshold)"
         if wide:
             method = "not identified (" + method + ")"
         intervals[name] = {"lo": lo1, "hi": hi1, "lo2": min(lo2, lo1), "hi2": max(hi2, hi1), "level": LEVEL_1,
@@ -815,6 +854,14 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
                          param_names=tuple(names), arrested=arrested, status="failed",
                          notes=(f"fit failed: {err}",))
 
+    modes = []
+    if profile and auto_N:
+        res, modes, nfev_m = _other_modes(prob, res, n_grid, auto_N)
+        nfev += nfev_m
+        if modes:
+            notes.append(f"{len(modes)} other local minim{'um' if len(modes) == 1 else 'a'} within the 95 % "
+                         f"threshold (alpha = {', '.join(f'{q.x[0]:.4g}' for q in modes)}): the profile intervals "
+                         f"are the hull of the parts around each")
     notes_before = list(notes)
     for restart in range(2):                   # a second pass only after a restart from the profile
         se, cov, weak, at_bound = _identification(prob, res, notes, partial)
@@ -822,7 +869,7 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
         better = None
         if profile:
             weak_profile, n_prof, better = _profile_intervals(prob, res, se, cov, weak, n_grid, auto_N, intervals,
-                                                              notes, partial)
+                                                              notes, partial, [(q.x, q.cost) for q in modes])
             nfev += n_prof
             for i, name in enumerate(names):
                 if name in weak_profile:
@@ -1099,14 +1146,49 @@ def _starts(prob, partial, alpha0, beta0):
 
 
 def _best_local_fit(prob, chosen):
-    """(lowest-cost local fit from the chosen starts on the coarse plain grid, evaluations)."""
-    best, nfev = None, 0
+    """(lowest-cost local fit from the chosen starts on the coarse plain grid, evaluations); the
+    other local fits are kept in prob.others (candidate second minima, `_other_modes`)."""
+    best, nfev, fits = None, 0, []
     for st in chosen:
         r = prob.local(prob.pack(*st[1:]), _N_START, False, with_jac=False, tol=START_TOL)
         nfev += r.nfev
+        fits.append(r)
         if best is None or r.cost < best.cost:
             best = r
+    prob.others = [r for r in fits if r is not best]
     return best, nfev
+
+
+def _other_modes(prob, res, n_grid, extrapolate):
+    """(res, modes, evaluations): the multi-start's other local minima whose coarse cost is within
+    MODE_Z2 (in units of 2 cost / s**2) of the best, refitted on the final model and kept when
+    distinct (alpha or T apart by more than 1e-3 relative) and within the 95 % threshold; one
+    that comes out lower than res replaces it (res then joins the modes)."""
+    m, p = prob.t.size, len(prob.names)
+    best_coarse = min([res] + prob.others, key=lambda r: r.cost).cost
+    s2c = 2.0 * best_coarse / max(m - p, 1)
+    z2sq = _f_threshold(LEVEL_2, m - p)
+    cand = [r for r in prob.others if 2.0 * (r.cost - best_coarse) / s2c <= MODE_Z2]
+    modes, nfev = [], 0
+    for r in cand:
+        rr = prob.local(r.x, n_grid, extrapolate, with_jac=False)
+        nfev += rr.nfev
+        s2 = 2.0 * min(res.cost, rr.cost) / max(m - p, 1)
+        distinct = all(abs(rr.x[j] - q.x[j]) > 1e-3 * max(abs(q.x[j]), 1e-12)
+                       for q in [res] + [mm for mm in modes] for j in ([0, 2] if "T" in prob.names else [0]))
+        if not distinct or 2.0 * (rr.cost - min(res.cost, rr.cost)) / s2 > z2sq:
+            continue
+        if rr.cost < res.cost:
+            rr.jac = prob.jacobian(rr.x, n_grid, extrapolate)
+            res, rr = rr, res
+        modes.append(rr)
+    return res, modes, nfev
+
+
+#: a local fit of the multi-start within this many units of 2 cost / s**2 of the best (coarse
+#: grid) is refitted as a candidate second minimum (the 95 % threshold is about 4; the coarse
+#: plain grid is biased at small alpha, so the margin is wide)
+MODE_Z2 = 8.0
 
 
 def _refine_grid(prob, best, auto_N, N, notes):

@@ -339,7 +339,7 @@ def test_alpha_interval_at_the_bound_is_feldman_cousins(record):
 @pytest.mark.slow
 def test_coverage_fast_subset_alpha_099_with_fc():
     from fracosc.bench_coverage import fit_one, summarise
-    fits = [fit_one((0.99, 3.6, "complete", 0.02, seed, False)) for seed in range(200, 210)]
+    fits = [fit_one((0.99, 3.6, "complete", 0.02, seed, False, True)) for seed in range(200, 210)]
     row = summarise(fits, 0.99, 3.6, "complete", 0.02)
     assert row["failed"] == 0 and row["alpha"]["m"] == 10
     assert row["alpha"]["n_fc"] >= 8                  # alpha within 3 se of 1 in (nearly) every fit
