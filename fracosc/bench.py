@@ -704,6 +704,65 @@ def bench_answers(log_path, per_row, jobs=1, kinds=("complete", "partial"), refe
     return bad
 
 
+def extremes_table(max_N=10 ** 7):
+    """The solve at the edges of its inputs: one row per case, a dict with case, call, finite,
+    residual (relative residual of eq. 16) and its target, error (against the reference named in
+    `reference`) and its bound, ok, and note. Each solve is finite with residual <= its target
+    and error <= bound, or raises a one-line ValueError naming the limit (then ok when it does).
+    Cases: alpha 1e-3 and 1 - 1e-9, beta 0 and 1e6, N 2 and 1e7, T 1e-3 and 1e4 s, h_end 0."""
+    rows = []
+
+    def run(case, kw, reference, ref_fn, bound):
+        row = dict(case=case, call=", ".join(f"{k}={v:.10g}" for k, v in kw.items()), reference=reference, bound=bound)
+        try:
+            r = solve(**kw)
+        except ValueError as err:
+            msg = str(err)
+            row.update(finite=None, residual=None, target=None, error=None, note=f"refused: {msg}",
+                       ok=("\n" not in msg and f"N={kw.get('N')}" in msg and "memory" in msg))
+            rows.append(row)
+            return
+        h = r.h
+        err = float(ref_fn(r)) if ref_fn is not None else 0.0
+        target = scheme.residual_target(kw.get("N", 1000))
+        h_end = kw.get("h_end", 1.0)
+        lo_, hi_ = min(0.0, h_end), max(0.0, h_end)
+        monotone = bool(np.all(h >= lo_ - 1e-12 * max(1.0, abs(h_end))) and np.all(h <= hi_ + 1e-12 * max(1.0, abs(h_end))))
+        row.update(finite=bool(np.all(np.isfinite(h))), residual=float(r.residual), target=target, error=err,
+                   note="" if monotone else "outside [0, h_end]",
+                   ok=bool(np.all(np.isfinite(h)) and r.residual <= target and err <= bound and monotone))
+        rows.append(row)
+
+    def vs_dense(alpha, beta, N):
+        return lambda r: np.max(np.abs(r.h - solve(alpha, beta, N=N, method="dense").h))
+    run("alpha = 1e-3", dict(alpha=1e-3, beta=2.0, N=200), "dense solve of eq. (16)-(18)", vs_dense(1e-3, 2.0, 200), 1e-10)
+    run("alpha = 1e-3, large N", dict(alpha=1e-3, beta=2.0, N=10 ** 5), "-", None, 0.0)
+    run("alpha = 1 - 1e-9", dict(alpha=1 - 1e-9, beta=10.0, N=4000), "alpha = 1 solve (limit alpha -> 1-)",
+        lambda r: np.max(np.abs(r.h - solve(1.0, 10.0, N=4000).h)), 1e-6)
+    run("beta = 0", dict(alpha=0.6, beta=0.0, N=200), "dense solve", vs_dense(0.6, 0.0, 200), 1e-10)
+    run("beta = 1e6", dict(alpha=0.6, beta=1e6, N=200), "dense solve", vs_dense(0.6, 1e6, 200), 1e-10)
+    run("beta = 1e6, alpha = 1", dict(alpha=1.0, beta=1e6, N=4000), "sinh(sqrt(beta) t)/sinh(sqrt(beta) T) (N -> inf)",
+        lambda r: np.max(np.abs(r.h - np.exp(np.sqrt(1e6) * (r.t - 1.0)))), (1e3 / 4000) ** 2)   # O((sqrt(beta) dt)**2)
+    run("N = 2", dict(alpha=0.6, beta=2.0, N=2), "dense solve", vs_dense(0.6, 2.0, 2), 1e-14)
+    if max_N >= 10 ** 7:
+        run("N = 1e7", dict(alpha=0.6, beta=2.0, N=10 ** 7), "-", None, 0.0)
+    for T in (1e-3, 1e4):                       # beta on [0, T] is beta* / T**(2 alpha): the same curve on t/T
+        beta_T = 2.0 / T ** 1.2
+        run(f"T = {T:g} s", dict(alpha=0.6, beta=beta_T, N=1000, T=T), "T = 1 solve with beta* = beta T**(2 alpha), on t/T",
+            lambda r: np.max(np.abs(r.h - solve(0.6, 2.0, N=1000).h)), 1e-10)
+    run("h_end = 0", dict(alpha=0.6, beta=2.0, N=1000, h_end=0.0), "h = 0", lambda r: np.max(np.abs(r.h)), 0.0)
+    return rows
+
+
+def bench_extremes(max_N=10 ** 7):
+    print("## 9. Extremes of solve: finite and within the stated error, or a one-line error naming the limit\n")
+    rows = extremes_table(max_N)
+    table(["case", "call", "finite", "residual / target", "error vs reference", "bound", "ok", "note"],
+          [[r["case"], r["call"], str(r["finite"]), "-" if r["residual"] is None else f"{r['residual']:.1e} / {r['target']:.0e}",
+            "-" if r["error"] is None else f"{r['error']:.1e} ({r['reference']})", f"{r['bound']:g}", str(r["ok"]),
+            r["note"] or ""] for r in rows])
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m fracosc.bench", description=__doc__.splitlines()[0])
     p.add_argument("--max-N", type=float, default=1e6, help="largest N in the tables (default 1e6)")
