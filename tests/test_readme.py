@@ -21,6 +21,7 @@ PY = re.findall(r"```python\n(.*?)```", README, re.S)
 SKIP = {
     "make figures": "would rewrite the committed results/ of this checkout (interrupting it: test_makefile.py)",
     "make test": "this test is part of it",
+    "make setup": "installs Debian packages and the venv: .ci/run runs it before the tests, on a clean machine",
     ".venv/bin/python yade_scripts/sweep.py run yade_scripts/sweep.table --out results/dem --workers 2":
         "the whole c* sweep: hours of DEM (tests/test_sweep_dask.py runs the runner on tiny tables)",
 }
