@@ -32,7 +32,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import figures, report, snapshots
+from .sweep import figures, report, snapshots
 from .transition import compute as transition, render as transition_report
 from .alpha import fitting
 from .core import output, paper, records, silo_theory

@@ -136,7 +136,7 @@ def test_paper_beta_conventions():
 
 
 def test_regime_bands_follow_classify():
-    from analysis import figures
+    from analysis.sweep import figures
     bands = figures.regime_bands(fake_fracosc(), n=1000)
     assert [b[2] for b in bands] == ["blocked", "irregular flow", "mass flow"]
     assert bands[0][0] == 0.0 and bands[-1][1] == pytest.approx(1.0)

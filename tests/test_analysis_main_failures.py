@@ -11,7 +11,8 @@ import matplotlib
 import numpy as np
 import pytest
 
-from analysis import __main__ as entry, figures
+from analysis import __main__ as entry
+from analysis.sweep import figures
 from analysis.alpha import fitting
 from analysis.core import records
 

@@ -1,4 +1,4 @@
-"""Eqs. (3)-(7) of the paper, as printed and corrected (analysis/bridge_model.py)."""
+"""Eqs. (3)-(7) of the paper, as printed and corrected (analysis/sweep/bridge_force.py), and their figure."""
 import json
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import capillary_tables as ct
-from analysis import bridge_model as bm
+from analysis.sweep import bridge_force as bm
 from conftest import REPO
 
 R, GAMMA, VB = 3.55e-3, 0.0725, 1.0e-9
@@ -58,7 +58,8 @@ def test_figure_draws_the_models_and_the_yade_points(tmp_path):
     pytest.importorskip("matplotlib")
     path = REPO / "results" / "bridge" / "two_spheres.json"
     data = json.loads(path.read_text())
-    fig = bm.force_separation_figure(None, str(path))
+    from analysis.sweep import figures
+    fig = figures.force_separation_figure(str(path))
     lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
     printed = lines["eq. (3)-(7) as printed"].get_ydata()
     assert np.ptp(printed) == 0 and printed[0] == pytest.approx(1e3 * bm.printed_model(0.0, VB, R, R, GAMMA)["force_N"])
@@ -74,5 +75,6 @@ def test_figure_draws_the_models_and_the_yade_points(tmp_path):
         line = lines[markers[law]]
         assert np.allclose(line.get_xdata(), [1e3 * p["gap_m"] for p in pts])
         assert np.allclose(line.get_ydata(), [1e3 * p["f_attr_N"] for p in pts])
-    assert bm.force_separation_figure(str(tmp_path / "f.png"), str(path)).endswith("f.png")
-    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    written = figures.fig_bridge_force(tmp_path, yade_json=path)
+    assert [p.name for p in written] == ["fig_bridge_force.png", "fig_bridge_force.pdf"]
+    assert (tmp_path / "fig_bridge_force.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -40,7 +40,7 @@ def test_comment_and_docstring_edits_leave_the_key_and_the_report_hash(tree):
 
 def test_figure_and_report_edits_leave_the_key(tree):
     before = fitting.code_key(KEYED, tree)
-    _edit(tree / "analysis" / "figures.py", "def ", "def _a_new_figure_helper():\n    return 1\n\n\ndef ")
+    _edit(tree / "analysis" / "sweep" / "figures.py", "def ", "def _a_new_figure_helper():\n    return 1\n\n\ndef ")
     _edit(tree / "analysis" / "transition" / "render.py", "def report_sections(summary, figures_written=()):\n",
           "def report_sections(summary, figures_written=()):\n    figures_written = tuple(figures_written)\n")
     _edit(tree / "analysis" / "transition" / "__main__.py", "def main(argv=None):\n", "def main(argv=None):\n    argv = argv or None\n")

@@ -8,7 +8,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from analysis import snapshots
+from analysis.sweep import snapshots
 from analysis.core.records import RecordError
 
 GEOMETRY = np.array([0.0425, 0.073, 0.1, 0.399])    # outlet, section, hopper height, total (m)

@@ -380,7 +380,7 @@ def test_alpha_fits_of_the_flowing_discharge_and_the_cache(tmp_path):
 
 
 def test_report_hook_puts_the_sections_before_the_figure_list(tmp_path):
-    from analysis import report
+    from analysis.sweep import report
     import inspect
     assert "extra_sections" in inspect.signature(report.write_report).parameters
     src = inspect.getsource(report.write_report)

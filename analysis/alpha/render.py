@@ -3,7 +3,7 @@ from the summary's 'observables' block alone."""
 import numpy as np
 
 from ..core.figure import note, plt, save_figure
-from ..report import _table
+from ..sweep.report import _table
 from .observable import OBSERVABLE_TEXT, OBSERVABLES
 from .observables import WINDOW_TEXT, WINDOWS
 

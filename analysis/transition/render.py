@@ -7,8 +7,8 @@ from matplotlib.patches import Rectangle
 from ..alpha import render as observables_render
 from ..core import paper, records
 from ..core.figure import note, plt, save_figure
-from ..figures import shade_regimes
-from ..report import _f, _table
+from ..sweep.figures import shade_regimes
+from ..sweep.report import _f, _table
 from .compute import (ARCHED, BULK_FRACTION, EMPTIED, INTERMITTENT_FRACTION, OUTCOME_ORDER, SLOW_FACTOR,
                          _cell_key, _parse_cell_key, k_text, values_text)
 

@@ -30,8 +30,8 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from .core.figure import save_figure  # noqa: E402
-from .core.records import RecordError, force_factor, meta_outcome, read_meta  # noqa: E402
+from ..core.figure import save_figure  # noqa: E402
+from ..core.records import RecordError, force_factor, meta_outcome, read_meta  # noqa: E402
 
 FILE = "snapshots.npz"
 COLUMNS = ("x_m", "y_m", "z_m", "r_m", "speed_m_s", "vz_m_s")

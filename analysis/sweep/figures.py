@@ -3,15 +3,22 @@
 Every function returns the list of files it wrote (PNG and PDF, written to a
 temporary name first, then renamed).
 """
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from .alpha import fitting
-from .core import paper, silo_theory
-from .core.figure import note, plt, save_figure
-from .alpha.fitting import lam_identified  # noqa: F401  (a fit's property; computed in fitting.py)
+from ..alpha import fitting
+from ..alpha.fitting import lam_identified  # noqa: F401  (a fit's property; computed in alpha/fitting.py)
+from ..core import paper, silo_theory
+from ..core.figure import note, plt, save_figure
+from ..core.records import YADE_SCRIPTS  # noqa: F401  (the records reader puts yade_scripts/ on sys.path)
+from . import bridge_force
+
+import capillary  # noqa: E402  (yade_scripts/: the scene's Laplace-Young bridge at constant suction)
+import capillary_tables  # noqa: E402
+import params  # noqa: E402
 
 REGIME_MARKERS = {"mass flow": "o", "irregular flow": "s", "blocked": "X", None: "."}
 
@@ -410,13 +417,60 @@ def fig_early_warning(records, fits, figures_dir, fracosc=None):
     return save_figure(fig, figures_dir, "early_warning")
 
 
-BRIDGE_JSON = Path(__file__).resolve().parents[1] / "results" / "bridge" / "two_spheres.json"
+BRIDGE_JSON = Path(__file__).resolve().parents[2] / "results" / "bridge" / "two_spheres.json"
 
 
 def fig_bridge_force(figures_dir, yade_json=BRIDGE_JSON):
     """Force against separation of one liquid bridge: eq. (3)-(7) as printed and
     corrected, Laplace-Young at the scene's suction, and YADE's laws as two_spheres.py measured
     them (results/bridge/two_spheres.json)."""
-    from . import bridge_model
-    fig = bridge_model.force_separation_figure(None, yade_json=str(yade_json) if Path(yade_json).is_file() else None)
+    fig = force_separation_figure(yade_json=str(yade_json) if Path(yade_json).is_file() else None)
     return save_figure(fig, figures_dir, "fig_bridge_force")
+
+
+def force_separation_figure(yade_json=None, volume=1.0e-9, radius=None, gamma=None, u_star=None):
+    """Force against gap: printed eq. (3)-(7), corrected, Laplace-Young at constant suction, YADE.
+
+    yade_json: output of yade_scripts/two_spheres.py (e.g. results/bridge/two_spheres.json); its
+    radius and gamma are used when given. Returns the matplotlib figure unsaved."""
+    data = None
+    if yade_json is not None:
+        with open(yade_json) as fh:
+            data = json.load(fh)
+    radius = radius or (data["radius_m"] if data else params.D63_M / 2)
+    gamma = gamma or (data["gamma_N_m"] * data["force_factor"] if data else params.GAMMA)
+    if u_star is None:
+        u_star = data["laws"]["scholtes"]["u_star"] if data and "scholtes" in data["laws"] else capillary.U_STAR_VB_1E9
+    gaps = np.linspace(0.0, 1.3e-3, 400)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    mn = 1e3
+    printed = [bridge_force.printed_model(g, volume, radius, radius, gamma)["force_N"] for g in gaps]
+    corrected = [bridge_force.corrected_model(g, volume, radius, radius, gamma)["force_N"] for g in gaps]
+    branch = capillary_tables.stable_branch(1.0, u_star)
+    ly = []
+    for g in gaps:
+        b = capillary_tables.bridge_at_gap(1.0, u_star, g / radius, branch)
+        ly.append(0.0 if b is None else b["F"] * 2 * math.pi * gamma * radius)
+    ax.plot(gaps * 1e3, np.array(printed) * mn, "k:", label="eq. (3)-(7) as printed")
+    ax.plot(gaps * 1e3, np.array(corrected) * mn, "k-", label="eq. (3)-(7) corrected (C1-C5), const. V")
+    ax.plot(gaps * 1e3, np.array(ly) * mn, "C0--", label=f"Laplace-Young, const. suction u*={u_star:g}")
+    ax.axhline(bridge_force.fisher_force(radius, gamma) * mn, color="0.6", lw=0.8, label=r"Fisher $2\pi R\gamma$")
+    styles = {"scholtes": ("C0", "o", "YADE Scholtès (tables)"), "viscel": ("C3", "s", "YADE ViscElCap Willett_numeric"),
+              "hertz-adhesion": ("C2", "^", "YADE Hertz + adhesion"),
+              "viscel-cap": ("C4", "D", "YADE ViscElCap (viscel-cap)")}
+    if data:
+        for law, info in data["laws"].items():
+            if law not in styles:        # the sphere-wall geometry ('wall') is not a two-sphere force
+                continue
+            pts = [p for p in info["points"] if p["gap_m"] >= 0]
+            col, mk, lab = styles[law]
+            ax.plot([p["gap_m"] * 1e3 for p in pts], [p["f_attr_N"] * mn for p in pts], mk, color=col,
+                    mfc="none", label=lab)
+    ax.set_xlabel("gap between surfaces (mm)")
+    ax.set_ylabel("attractive bridge force (mN)")
+    ax.set_title(f"two spheres R = {radius * 1e3:.2f} mm, gamma = {gamma:g} N/m, V = {volume:.2g} m$^3$",
+                 fontsize=9)
+    ax.set_ylim(bottom=-0.05 * bridge_force.fisher_force(radius, gamma) * mn)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig

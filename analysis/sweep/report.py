@@ -1,9 +1,9 @@
 """results/report.md: our numbers beside the paper's, per topic, with provenance."""
 from pathlib import Path
 
-from .alpha.fitting import ALPHA_BOUND_TOL
-from .core import paper
-from .core import records as records_module
+from ..alpha.fitting import ALPHA_BOUND_TOL
+from ..core import paper
+from ..core import records as records_module
 
 PAPER_H_BED = {0.0: (paper.H_BED_DEM_DRY_M, paper.H_BED_EXP_DRY_M),
                1.0: (paper.H_BED_DEM_WET_M, paper.H_BED_EXP_WET_M)}   # Sect. 2: (DEM, experiment)
