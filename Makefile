@@ -320,6 +320,7 @@ bench: $(SETUP_STAMP)
 	$(PY) yade_scripts/bench_preshear.py
 	$(YADE) -n -j2 -x yade_scripts/bench_dem.py --out .cache/bench
 	$(PY) yade_scripts/bench_threads.py
+	$(PY) -m fracosc.bench_coverage --trade --log fracosc/coverage_log.jsonl
 
 clean-figures:
 	rm -f figures/*.png figures/*.pdf results/fits.json results/report.md
