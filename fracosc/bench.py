@@ -314,7 +314,8 @@ TEST_WALL_S = {"fracosc fit test files (pytest)": (482.0, None), "make test": (5
 
 
 def _baseline_package(tmp, commit=BASELINE_COMMIT):
-    """Import the fracosc of `commit` (from git) as `fracosc_<commit>`; None without git."""
+    """Import the fracosc of `commit` (from git) as `fracosc_<commit>`; None without git or a
+    repository (optional: only --baseline / --reference use it; fracosc itself needs neither)."""
     import importlib
     import subprocess
     import sys
@@ -322,7 +323,10 @@ def _baseline_package(tmp, commit=BASELINE_COMMIT):
     dest = os.path.join(tmp, f"fracosc_{commit}")
     os.makedirs(dest, exist_ok=True)
     for name in ("__init__.py", "exact.py", "fitting.py", "regime.py", "scheme.py"):
-        r = subprocess.run(["git", "-C", repo, "show", f"{commit}:fracosc/{name}"], capture_output=True)
+        try:
+            r = subprocess.run(["git", "-C", repo, "show", f"{commit}:fracosc/{name}"], capture_output=True)
+        except OSError:
+            return None
         if r.returncode != 0:
             return None
         with open(os.path.join(dest, name), "wb") as fh:
@@ -345,16 +349,15 @@ def table7_records(kind, replicates):
             yield t, clean + np.random.default_rng(seed).normal(0.0, 0.005 * H_END, t.size)
 
 
-def bench_before_after(replicates=3):
-    """Fit and 1e6-solve CPU times of BASELINE_COMMIT, ROUND1_COMMIT and this tree, interleaved
-    in one process (the same machine state): median over the coverage bench's records; the
-    solves also in units of one full-size rfft+irfft pair timed beside them (load-independent)."""
+def bench_before_after(replicates=3, commits=(BASELINE_COMMIT, ROUND1_COMMIT)):
+    """Fit and 1e6-solve CPU times of `commits` (read with git: optional, only with --baseline)
+    and this tree, interleaved in one process (the same machine state): median over the coverage
+    bench's records; the solves also in units of one full-size rfft+irfft pair timed beside them."""
     import statistics
     import tempfile
-    print(f"## 7. Before ({BASELINE_COMMIT}), round 1 ({ROUND1_COMMIT}) and now: default fit (honest "
-          f"intervals) and the N = 1e6 solve\n")
+    print(f"## 7. Commits {', '.join(commits)} and now: default fit (honest intervals) and the N = 1e6 solve\n")
     with tempfile.TemporaryDirectory() as tmp:
-        versions = [(c, _baseline_package(tmp, c)) for c in (BASELINE_COMMIT, ROUND1_COMMIT)]
+        versions = [(c, _baseline_package(tmp, c)) for c in commits]
         for c, mod in versions:
             if mod is None:
                 print(f"(git or commit {c} not available: no column for it)\n")
@@ -411,6 +414,61 @@ def bench_before_after(replicates=3):
           f"8.6 % of its width (the walk bisects another bracket), so the default tolerance stays.\n"
           f"now: transforms of >= {scheme.FFTW_MIN:,} points through "
           f"{'FFTW (pyFFTW)' if backend == 'FFTW' else 'pocketfft (pyFFTW not installed)'}.\n")
+
+
+#: the same-run speed ratios before this round: CPU / (CPU of 20 rffts of 2e6 points), measured in
+#: one process on the shared VM at load about 1 (median over the 4 truths of table 7, seed 0; the
+#: issue's own figures, taken under load, were 5.8x partial, 0.42x complete, 1.85x solve at 0.6)
+BEFORE_RATIOS = {"fit, complete 200-point record": 0.26, "fit, partial 200-point record": 2.19,
+                 "solve(0.2, 0.5, N=1e6)": 1.36, "solve(0.6, 2, N=1e6)": 0.90}
+#: the goals, as the same ratios
+GOAL_RATIOS = {"fit, complete 200-point record": 0.24, "fit, partial 200-point record": 0.8,
+               "solve(0.2, 0.5, N=1e6)": 1.2, "solve(0.6, 2, N=1e6)": 1.2}
+
+
+def rfft_reference(repeat=3):
+    """CPU s of 20 rffts of 2e6 random points (scipy, one worker), best of `repeat`: the unit of
+    the speed ratios (a loaded machine inflates it about as much as a fit)."""
+    x = np.random.default_rng(0).random(2 * 10 ** 6)
+    best = float("inf")
+    for _ in range(repeat):
+        c0 = time.process_time()
+        for _ in range(20):
+            scipy.fft.rfft(x, workers=1)
+        best = min(best, time.process_time() - c0)
+    return best
+
+
+def bench_ratios(replicates=1):
+    """The speed goals as same-run ratios: the default fit (median over table 7's records) and the
+    N = 1e6 solve (best of 2 after a warm-up) in units of `rfft_reference`, timed between references."""
+    import statistics
+    print("## 7. Speed as a ratio to 20 rffts of 2e6 points timed in the same run\n")
+    refs, rows, cpu = [rfft_reference()], [], {}
+    for kind in ("complete", "partial"):
+        times = []
+        for t, y in table7_records(kind, replicates):
+            c0 = time.process_time()
+            fit(t, y, partial=kind == "partial")
+            times.append(time.process_time() - c0)
+        cpu[f"fit, {kind} 200-point record"] = statistics.median(times)
+        refs.append(rfft_reference())
+    solve(0.6, 2.0, N=10 ** 6)                      # warm-up (FFTW plans)
+    for alpha, beta in ((0.2, 0.5), (0.6, 2.0)):
+        best = float("inf")
+        for _ in range(2):
+            c0 = time.process_time()
+            solve(alpha, beta, N=10 ** 6)
+            best = min(best, time.process_time() - c0)
+        cpu[f"solve({alpha:g}, {beta:g}, N=1e6)"] = best
+        refs.append(rfft_reference())
+    ref = statistics.median(refs)
+    for what, c in cpu.items():
+        rows.append([what, f"{c:.2f}", f"{c / ref:.2f}x", f"{BEFORE_RATIOS[what]:.2f}x", f"<= {GOAL_RATIOS[what]:.2f}x",
+                     "met" if c / ref <= GOAL_RATIOS[what] else "not met"])
+    table(["what", "CPU s now", "ratio now", "ratio before", "goal", ""], rows)
+    print(f"reference: 20 rffts of 2e6 points, median of {len(refs)} timings in this run: {ref:.3f} CPU s "
+          f"(range {min(refs):.3f}-{max(refs):.3f}); fits: median over {replicates} seed(s) of the 4 truths of table 7.\n")
 
 
 def bench_solve_floor(N=10 ** 6, looser=100.0):
@@ -548,11 +606,15 @@ def bench_fit_phases(replicates=2):
 
 
 def bench_answer_sensitivity(replicates=2, eps=1e-12):
-    """How far the fit's intervals move when every model solution is multiplied by (1 + eps): the
-    resolution of the "same answers" test (table 8) for any change of the solve's arithmetic."""
+    """How far the fit's intervals move (a) when every model solution is multiplied by (1 + eps),
+    (b) when the data are multiplied by (1 + eps (-1)**k) and (c) when the fit's tolerances
+    (PROFILE_TOL, START_TOL, Z_TOL) are 10x looser: the "same answers" resolution. An end that the
+    fit's own conditioning check finds ill-conditioned is not reported (one-sided), so it does not
+    count here; a change of identification or success is listed."""
+    from contextlib import ExitStack
     from unittest import mock
     from . import fitting
-    print(f"## 8b. The answers under a rounding-size change of the model (every solution x (1 + {eps:g}))\n")
+    print(f"## 8b. The answers under rounding-size changes (model or data x (1 + {eps:g})) and 10x looser tolerances\n")
     unit_solution = fitting._unit_solution
 
     def perturbed(alpha, beta, N, cache):
@@ -561,17 +623,31 @@ def bench_answer_sensitivity(replicates=2, eps=1e-12):
         return cache[(alpha, beta, N)]
     rows = []
     for kind in ("complete", "partial"):
-        shifts = []
+        shifts = {"model": [], "data": [], "tol": []}
+        changed = []
         for t, y in table7_records(kind, replicates):
-            r0 = fit(t, y, partial=kind == "partial")
+            partial = kind == "partial"
+            r0 = fit(t, y, partial=partial)
             with mock.patch.object(fitting, "_unit_solution", perturbed):
-                shifts.append(answer_shift(r0, fit(t, y, partial=kind == "partial"))[0])
-        rows.append([f"{kind} ({len(shifts)} fits)", f"{np.median(shifts):.1e}", f"{max(shifts):.1e}",
-                     f"{sum(x > ANSWER_TOL for x in shifts)}"])
-    table(["record", "median endpoint shift / width", "max", f"fits moved > {ANSWER_TOL:g} width"], rows)
-    print("The fit is the same code both times; only the last digits of the model differ. A partial record's\n"
-          "profile (a flat valley along beta, T and h_end) amplifies them: any change of the solve's arithmetic\n"
-          "(another preconditioner, tolerance or surrogate) moves its intervals at least this much.\n")
+                sh, ch = answer_shift(r0, fit(t, y, partial=partial))
+            shifts["model"].append(sh)
+            changed += ch
+            sh, ch = answer_shift(r0, fit(t, y * (1.0 + eps * (1.0 - 2.0 * (np.arange(t.size) % 2))), partial=partial))
+            shifts["data"].append(sh)
+            changed += ch
+            with ExitStack() as st:
+                for name in ("PROFILE_TOL", "START_TOL", "Z_TOL"):
+                    st.enter_context(mock.patch.object(fitting, name, 10.0 * getattr(fitting, name)))
+                sh, ch = answer_shift(r0, fit(t, y, partial=partial))
+            shifts["tol"].append(sh)
+            changed += ch
+        rows.append([f"{kind} ({len(shifts['model'])} fits)"]
+                    + [f"{np.median(v):.1e} / {max(v):.1e} ({sum(x > ANSWER_TOL for x in v)})" for v in shifts.values()]
+                    + [", ".join(changed) or "none"])
+    table(["record", "model x (1 + eps): median / max shift (> 1 %)", "data x (1 +- eps)", "tolerances x 10",
+           "changed identification / success"], rows)
+    print("shift: the largest move of an alpha / beta* interval end, in widths of the 68 % interval, over the\n"
+          "ends identified in both fits.\n")
 
 
 def log_cases(log_path, per_row, kinds=("complete", "partial")):
@@ -767,8 +843,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m fracosc.bench", description=__doc__.splitlines()[0])
     p.add_argument("--max-N", type=float, default=1e6, help="largest N in the tables (default 1e6)")
     p.add_argument("--repeat", type=int, default=3, help="best of this many timings (default 3)")
-    p.add_argument("--only", choices=("all", "speed", "before-after", "solve-floor", "phases", "sensitivity",
-                                      "answers"),
+    p.add_argument("--only", choices=("all", "speed", "ratios", "before-after", "solve-floor", "phases", "sensitivity",
+                                      "answers", "extremes"),
                    default="all",
                    help="speed: only tables 5 and 6 (speed before/after, bulk fits); "
                         "before-after: only table 7 (fit and 1e6 solve against the baseline commit); "
@@ -779,8 +855,12 @@ def main(argv=None):
                    help="table 8 (--only answers): refit this many of each coverage-log row's cases (default 3)")
     p.add_argument("--kinds", default="complete,partial", help="table 8: record kinds (default complete,partial)")
     p.add_argument("--jobs", type=int, default=1, help="table 8: worker processes (default 1)")
-    p.add_argument("--reference", default=ROUND1_COMMIT,
-                   help=f"table 8: also fit with this commit's fracosc (default {ROUND1_COMMIT}; '' for none)")
+    p.add_argument("--reference", default="",
+                   help=f"table 8: also fit with this commit's fracosc, read with git from the repository around "
+                        f"the package (e.g. {ROUND1_COMMIT}; default none: fracosc needs no repository)")
+    p.add_argument("--baseline", default="",
+                   help=f"table 7: also time these commits' fracosc (comma-separated, e.g. {BASELINE_COMMIT},"
+                        f"{ROUND1_COMMIT}; needs git and the repository; default none)")
     args = p.parse_args(argv)
     max_N = int(args.max_N)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
@@ -788,7 +868,15 @@ def main(argv=None):
           f"scipy {scipy.__version__}, {os.cpu_count()} CPUs, load average {load[0]:.2f} at start\n")
     t0 = time.perf_counter()
     if args.only == "before-after":
-        bench_before_after(args.replicates)
+        bench_before_after(args.replicates, tuple(c for c in args.baseline.split(",") if c))
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        return
+    if args.only == "ratios":
+        bench_ratios(args.replicates)
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        return
+    if args.only == "extremes":
+        bench_extremes(max_N)
         print(f"total {time.perf_counter() - t0:.0f} s")
         return
     if args.only == "solve-floor":
@@ -815,12 +903,15 @@ def main(argv=None):
     bench_fit(args.repeat)
     bench_solver_rework(max_N)
     bench_bulk_fits()
-    bench_before_after(args.replicates)
+    bench_ratios(args.replicates)
+    if args.baseline:
+        bench_before_after(args.replicates, tuple(c for c in args.baseline.split(",") if c))
     bench_fit_phases(args.replicates)
     bench_solve_floor(max_N)
     bench_answers(os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl"), 1, args.jobs,
                   tuple(args.kinds.split(",")), args.reference or None)
     bench_answer_sensitivity(args.replicates)
+    bench_extremes(max_N)
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("n/a",)
     print(f"total {time.perf_counter() - t0:.0f} s; load average {load[0]:.2f} at end")
 
