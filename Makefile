@@ -121,7 +121,7 @@ $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/s
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
 $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
                      $(ANALYSIS_SRC) | $(SETUP_STAMP)
-	$(PY) -m analysis.bridge_study --results results --figures figures
+	$(PY) -m analysis.bridge_model --results results --figures figures
 
 # The study's answer on one page, every number read from the generated summaries
 $(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(ANALYSIS_SRC) | $(SETUP_STAMP)

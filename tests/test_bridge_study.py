@@ -1,10 +1,9 @@
-"""Intermittency measures (analysis.records) and the bridge-model criteria (analysis.bridge_study) on
+"""Intermittency measures (analysis.records) and the bridge-model criteria (analysis.bridge_model) on
 synthetic discharges whose answer is known."""
 import numpy as np
 import pytest
 
-from analysis import bridge_report as br
-from analysis import bridge_study as bs
+from analysis.bridge_model import __main__ as bridge_main, compute as bs, render as br
 from analysis.core import records
 
 DT = 0.01
@@ -152,7 +151,7 @@ def test_band_plan_fills_every_band_cell_and_its_matched_cell_to_five_seeds(tmp_
     for d in ("bm", "tr"):
         (tmp_path / d).mkdir()
     args = ["--bridge-model", str(tmp_path / "bm"), "--transition", str(tmp_path / "tr"), "--plan", str(tmp_path / "plan.table")]
-    assert bs.main(args) == 2 and (tmp_path / "plan.table").read_text() == text
+    assert bridge_main.main(args) == 2 and (tmp_path / "plan.table").read_text() == text
 
 
 def test_vibration_is_judged_against_the_same_cell_without_it():

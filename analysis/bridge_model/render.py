@@ -1,11 +1,12 @@
 """The bridge-model study's report (results/bridge_model.md) and figures (fig_bridge_model_map,
-fig_bridge_model_alpha), rendered from the summary analysis.bridge_study.analyse builds."""
+fig_bridge_model_alpha), rendered from the summary compute.analyse builds."""
 from pathlib import Path
 
-from .alpha import observables
-from .core import paper, records
-from .bridge_study import (ALPHA_DESIGNS, DEM_OUTCOMES, DESIGNS, FAST_ARCH_S, MIN_IRREGULAR, MIN_SEEDS, SLOW_TD,
-                           _paper_fit, alpha_sentence, physical_extremes)
+from ..alpha import observables
+from ..core import paper, records
+from ..core.figure import plt, save_figure
+from .compute import (ALPHA_DESIGNS, DEM_OUTCOMES, DESIGNS, FAST_ARCH_S, MIN_IRREGULAR, MIN_SEEDS, SLOW_TD,
+                      _paper_fit, alpha_sentence, physical_extremes)
 
 
 def _f(x, fmt="{:.2f}"):
@@ -203,9 +204,6 @@ def figure(summary, path):
     middle, P(arch) per cell with its Clopper-Pearson 95 % interval (vibrated cells: triangles);
     bottom, alpha (paper's observable) of each fitted record with its 95 % profile interval, the
     design's dry controls at the left edge (irregular seeds: red)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     fig, axes = plt.subplots(3, 4, figsize=(13, 8.0), sharex=True, sharey="row")
     ratios = [r["T_d_over_dry"] for r in summary["records"] if r["T_d_over_dry"] is not None]
     top = max([5.0] + [1.1 * x for x in ratios])
@@ -248,19 +246,13 @@ def figure(summary, path):
     handles = [plt.Line2D([], [], marker="o", ls="", c=c, label=o) for o, c in COLORS.items()]
     fig.legend(handles=handles, loc="upper center", ncol=5, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
-    tmp = Path(path).with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
+    save_figure(fig, Path(path).parent, Path(path).stem, exts=("png",), dpi=110, bbox_inches=None)
 
 
 def alpha_fit_figure(summary, folders, fracosc, path, most=6):
     """Fig. 7 for the irregular seeds: each one's mass-equivalent loss / its final value against t/T
     beside its eq. (8) fit (fracosc.solve at the fitted alpha, beta*), and a dry control of the same
     family, so that an alpha can be read beside how well eq. (8) follows the record."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     block = summary.get("alpha") or {}
     fits = summary.get("fits") or {}
     chosen = [x["case"] for b in block.values() for x in b["irregular"]][:most]
@@ -282,7 +274,4 @@ def alpha_fit_figure(summary, folders, fracosc, path, most=6):
         ax.legend(fontsize=6, loc="lower right", frameon=False)
     axes[0, 0].set_ylabel("mass loss / its final value")
     fig.tight_layout()
-    tmp = Path(path).with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
+    save_figure(fig, Path(path).parent, Path(path).stem, exts=("png",), dpi=110, bbox_inches=None)

@@ -1,9 +1,9 @@
 """The bridge-model study (results/bridge-model/README.md): four designs, the irregular-regime criteria
 and one verdict per hypothesis, generated from the records.
 
-    .venv/bin/python -m analysis.bridge_study [--bridge-model results/bridge-model]
+    .venv/bin/python -m analysis.bridge_model [--bridge-model results/bridge-model]
         [--transition results/transition] [--results results] [--figures figures]
-    .venv/bin/python -m analysis.bridge_study --plan yade_scripts/tables/bridge-model-2-band-coarse.table
+    .venv/bin/python -m analysis.bridge_model --plan yade_scripts/tables/bridge-model-2-band-coarse.table
 
 Designs: SD = Scholtès + dry walls (results/transition), SW = Scholtès + wet walls, VD = viscel-cap
 (constant-volume bridges) + dry walls, VW = viscel-cap + wet walls; a record's design comes from its
@@ -21,18 +21,14 @@ SW, VD and VW record and their dry controls, with the README's two alpha answers
 are kept in the summary and reused per record by input key. Writes results/bridge_model_summary.json,
 results/bridge_model.md and figures/fig_bridge_model_map.png.
 """
-import argparse
-import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from .alpha import fitting, observables
-from .core import paper, records
-from .core.output import clean, read_cache
-from .core.records import arrest_time
-from .core.stats import clopper_pearson, spread
+from ..alpha import fitting, observables
+from ..core import paper, records
+from ..core.records import arrest_time
+from ..core.stats import clopper_pearson, spread
 
 DESIGNS = ("SD", "SW", "VD", "VW")
 LAW_LETTER = {"scholtes": "S", "viscel-cap": "V"}
@@ -625,51 +621,3 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None)
             "verdicts": verdicts, "vibration_comparison": vibration_comparison(cells), "physical_row": phys, "cost": cost, "stop_rule": stop_rule,
             "ended_early": early,
             "refused": refused}
-
-
-def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m analysis.bridge_study", description=__doc__.split("\n")[0])
-    p.add_argument("--bridge-model", default="results/bridge-model")
-    p.add_argument("--transition", default="results/transition")
-    p.add_argument("--results", default="results")
-    p.add_argument("--figures", default="figures")
-    p.add_argument("--plan", metavar="TABLE", help="write the band seeds the criteria still need as a sweep table "
-                   "(yade_scripts/tables/bridge-model-2-band-*.table) and stop; the report is not written")
-    p.add_argument("--force", action="store_true", help="with --plan: replace an existing table")
-    a = p.parse_args(argv)
-    for name in ("bridge_model", "transition"):
-        if not Path(getattr(a, name)).is_dir():
-            print(f"bridge_study: --{name.replace('_', '-')} {getattr(a, name)}: no such folder", file=sys.stderr)
-            return 2
-    if a.plan and Path(a.plan).exists() and not a.force:
-        print(f"bridge_study: --plan {a.plan}: exists (--force replaces it)", file=sys.stderr)
-        return 2
-    fracosc, cache = None, None
-    if not a.plan:
-        fracosc, why = fitting.load_fracosc()
-        if fracosc is None:
-            print(f"bridge_study: no alpha fits: {why}", file=sys.stderr)
-            return 2
-        cache = read_cache(Path(a.results) / "bridge_model_summary.json")     # the transition study's reader
-    from .bridge_report import alpha_fit_figure, figure, report
-    summary = clean(analyse(a.bridge_model, a.transition, fracosc, cache, progress=lambda m: print(m, flush=True)))
-    if a.plan:
-        plan = band_plan(summary["records"], summary["cells"], planned_cases(Path(a.plan).parent, skip=a.plan))
-        text, cpu = plan_table(plan, summary["cost"])
-        records.case_io.write_atomic(Path(a.plan), text)
-        print(f"bridge_study: {a.plan}: {len(plan)} band case(s), about {cpu / 3600:.1f} CPU-h; bands: " +
-              "; ".join(f"{d} c*K {', '.join(f'{x:g}' for x in b) or '-'}" for d, b in summary["bands"].items()))
-        return 0
-    records.case_io.write_atomic(Path(a.results) / "bridge_model_summary.json",
-                                 json.dumps(summary, indent=1, sort_keys=True) + "\n")
-    records.case_io.write_atomic(Path(a.results) / "bridge_model.md", report(summary))
-    figure(summary, Path(a.figures) / "fig_bridge_model_map.png")
-    alpha_fit_figure(summary, {"bridge-model": a.bridge_model, "transition": a.transition}, fracosc,
-                     Path(a.figures) / "fig_bridge_model_alpha.png")
-    print(f"bridge_study: {len(summary['records'])} records, {len(summary['cells'])} cells; verdicts: " +
-          ", ".join(f"{v['hypothesis']} {v['verdict']}" for v in summary["verdicts"]))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
