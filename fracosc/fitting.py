@@ -907,7 +907,10 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     not_identified = tuple(nm for i, nm in enumerate(names) if weak[i])
     alpha, beta, T_, h_ = prob.unpack(res.x)
 
-    if names[0] == "alpha" and not weak[0] and feldman_cousins:
+    # Feldman-Cousins is the interval of a Gaussian estimate with the linearised se; with another
+    # parameter not identified alpha_hat sits somewhere in a flat valley (a 1e-12 change of the model
+    # moved it from 0.9990 to 0.9984 and its FC end by 0.7 of the width), so the profile stays
+    if names[0] == "alpha" and not weak[0] and feldman_cousins and not (profile and weak.any()):
         _alpha_at_bound(res, se, intervals, profile, t.size, len(names))
     if not_identified:
         notes.append(f"not identified from these data (near-collinear Jacobian, se or profile interval "
@@ -1155,7 +1158,10 @@ def _best_local_fit(prob, chosen):
         fits.append(r)
         if best is None or r.cost < best.cost:
             best = r
-    prob.others = [r for r in fits if r is not best]
+    # the others, less those in the best one's basin (alpha and T within 1 %): candidate second minima
+    same = [0, 2] if "T" in prob.names else [0]
+    prob.others = [r for r in fits if r is not best and
+                   any(abs(r.x[j] - best.x[j]) > 0.01 * max(abs(best.x[j]), 1e-12) for j in same)]
     return best, nfev
 
 
