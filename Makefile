@@ -111,12 +111,12 @@ JENIKE_OUTPUTS := results/jenike_summary.json results/jenike.md figures/fig_jeni
 figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
 	@echo "figures: current: results/FINDINGS.md, results/report.md, results/fits.json, figures/{$(FIGURE_NAMES)}.{png,pdf}, results/bridge_model.md, results/jenike.md, figures/fig_jenike.png"
 
-# Jenike's flow properties of the DEM material and b_crit (analysis/jenike_study.py), from the yield-locus tests.
+# Jenike's flow properties of the DEM material and b_crit (analysis/jenike), from the yield-locus tests.
 $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/shear/jenike-wall*/*/*/meta.json) \
                      $(wildcard results/jenike-outlet/*/meta.json results/transition/*/meta.json) results/shear/summary.json \
                      results/bridge_model_summary.json yade_scripts/tables/jenike-outlet.table \
                      $(ANALYSIS_SRC) | $(SETUP_STAMP)
-	$(PY) -m analysis.jenike_study --shear results/shear --results results --figures figures
+	$(PY) -m analysis.jenike --shear results/shear --results results --figures figures
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
 $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
@@ -172,7 +172,7 @@ JENIKE_WALL  := --loads 0.183 0.367 0.55 --box-mm 60 --travel-mm 10 --v-mm-s 5 -
 # The shear series are independent (one tag each, one test at a time inside a series): `jenike-shear`
 # runs JOBS of them side by side, so both cores work (the outlet sweep first, never beside them).
 # The wet materials' loci also on packing seeds JENIKE_FF_SEEDS (tags jenike-sch-K<K>-s<N>, pooled with seed 1 by
-# analysis/jenike_study.py): the cohesionless seeds scatter by about 0.6 kPa in sigma_c per locus from packing to
+# analysis/jenike/compute.py): the cohesionless seeds scatter by about 0.6 kPa in sigma_c per locus from packing to
 # packing, as much as the wet materials' sigma_c exceeds it, so one packing cannot carry b_crit's uncertainty.
 JENIKE_K     := 10 15 20
 JENIKE_FF_SEEDS := 2 3
@@ -184,17 +184,17 @@ jenike-outlet: $(SETUP_STAMP)
 	$(MAKE) jenike-outlet-mixed
 	$(MAKE) -j$(JOBS) jenike-shear
 # Seeds 6-10 where a width's first 5 seeds have mixed outcomes (the rule in the table's header): the rows come
-# from the records (analysis/jenike_study.py --followups) into a temporary table; every record keeps its inputs.
+# from the records (python -m analysis.jenike --followups) into a temporary table; every record keeps its inputs.
 .PHONY: jenike-outlet-mixed
 jenike-outlet-mixed: $(SETUP_STAMP)
 	@t=$$(mktemp --suffix=.table) || exit 1; trap 'rm -f '$$t EXIT; \
-	$(PY) -m analysis.jenike_study --followups yade_scripts/tables/jenike-outlet.table > $$t || exit 1; \
+	$(PY) -m analysis.jenike --followups yade_scripts/tables/jenike-outlet.table > $$t || exit 1; \
 	if [ $$(grep -c . $$t) -gt 1 ]; then cat $$t; \
 	  $(PY) yade_scripts/sweep.py run $$t --out results/jenike-outlet --workers $(JOBS); \
 	else echo "jenike-outlet-mixed: no width with mixed outcomes needs more seeds"; fi
 # The known answer with the packing as the replicate: seeds 2-5 of the cohesionless packing (seed 1 is the
 # jenike-dry and low-dry series), each a yield-locus series and a direct-shear peak series in the same box at
-# the same stresses (about 55 min of CPU a seed); analysis/jenike_study.py pools <tag>-s<N> with <tag>.
+# the same stresses (about 55 min of CPU a seed); analysis/jenike/compute.py pools <tag>-s<N> with <tag>.
 JENIKE_SEEDS := 2 3 4 5
 JENIKE_LOW   := --box-mm 60 --height-mm 30 --travel-mm 10 --v-mm-s 5 --loads 0.183 0.367 0.55
 JENIKE_KNOWN := $(addprefix jenike-known-s,$(JENIKE_SEEDS))

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from analysis import jenike
+from analysis.jenike import theory as jenike
 from analysis.core import silo_theory
 
 
@@ -199,10 +199,10 @@ def test_critical_outlet_interval_covers_the_truth():
 
 
 def test_wall_friction_is_read_per_material_and_wall(tmp_path):
-    """jenike_study.wall_friction: only the wall loci of the same c*, force factor K and wall (dry
+    """compute.wall_friction: only the wall loci of the same c*, force factor K and wall (dry
     unless "walls" says wet) count."""
     import json as _json
-    from analysis import jenike_study as js
+    from analysis.jenike import compute as js
 
     def case(tag, cstar, K, load, tau, sigma, walls=None):
         d = tmp_path / tag / f"cstar-{cstar:g}" / f"load-{load:g}kg"

@@ -1,4 +1,4 @@
-"""analysis/jenike_study.py on synthetic yield-locus records of known materials: the known-answer verdict,
+"""analysis/jenike on synthetic yield-locus records of known materials: the known-answer verdict,
 the flow function and b_crit in the summary and report, and a missing input."""
 import functools
 import json
@@ -8,7 +8,7 @@ import shutil
 import numpy as np
 import pytest
 
-from analysis import jenike, jenike_report, jenike_study
+from analysis.jenike import __main__ as jenike_main, compute as jenike_study, render as jenike_report, theory as jenike
 from analysis.core import silo_theory
 from analysis.core.output import clean
 
@@ -48,7 +48,7 @@ def test_cohesionless_material_meets_the_known_answer(shear, tmp_path):
     root, silo = shear
     _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 40.0, steady=1.0)
     _write_material(root, "jenike-wet", 0.75, 14.0, 150.0, 38.0)
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"]) == 0
+    assert jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"]) == 0
     summary = json.loads((tmp_path / "jenike_summary.json").read_text())
     k = summary["known_answer"]
     assert k["delta_ok"] and k["sigma_c_ok"] and abs(k["d_delta_deg"]) < 1e-6
@@ -77,7 +77,7 @@ def test_steady_state_angle_and_dilation_explain_a_delta_above_the_steady_line(s
         z = 0.03 + math.tan(math.radians(12.0)) * x
         np.savetxt(meta.parent / "shear.csv", np.column_stack([x, z]), delimiter=",", header="disp_m,plate_z_m",
                    comments="")
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    assert jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                               "--figures", str(tmp_path), "--outlet-folders"]) == 0
     ss = json.loads((tmp_path / "jenike_summary.json").read_text())["known_answer"]["steady_state"]
     phi_ss = math.degrees(math.atan(0.95 * math.tan(math.radians(30.0))))
@@ -93,7 +93,7 @@ def test_b_crit_with_delta_less_the_known_answers_bias(shear, tmp_path):
     root, silo = shear
     _write_material(root, "jenike-dry", 0.0, 0.0, 0.0, 30.0, steady=0.95)
     _write_material(root, "jenike-wet", 0.75, 14.0, 150.0, 38.0, steady=0.9)
-    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                        "--figures", str(tmp_path), "--outlet-folders"])
     summary = json.loads((tmp_path / "jenike_summary.json").read_text())
     k = summary["known_answer"]
@@ -112,7 +112,7 @@ def test_b_crit_with_delta_less_the_known_answers_bias(shear, tmp_path):
 def test_a_cohesive_material_called_cohesionless_fails_the_check(shear, tmp_path):
     root, silo = shear
     _write_material(root, "jenike-dry", 0.0, 0.0, 300.0, 20.0)
-    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"])
+    jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"])
     k = json.loads((tmp_path / "jenike_summary.json").read_text())["known_answer"]
     assert not k["sigma_c_ok"] and not k["delta_ok"]
 
@@ -120,7 +120,7 @@ def test_a_cohesive_material_called_cohesionless_fails_the_check(shear, tmp_path
 def test_missing_direct_shear_summary_is_a_one_line_error(shear, tmp_path, capsys):
     root, silo = shear
     (root / "summary.json").unlink()
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"]) == 2
+    assert jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"]) == 2
     assert "summary.json: no such file" in capsys.readouterr().err
     assert not (tmp_path / "jenike_summary.json").exists() and not (tmp_path / "fig_jenike.png").exists()
 
@@ -136,7 +136,7 @@ def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
                                                        "sigma_wall_at_peak_Pa": s, "tau_peak_Pa": ratio * s,
                                                        "physics": {"capillary": {"calibration": {
                                                            "bridge_force_factor": 14.0}}}}))
-    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"])
+    jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"])
     (wet,) = json.loads((tmp_path / "jenike_summary.json").read_text())["materials"]
     expected = sum(math.degrees(math.atan(r)) for r in (0.30, 0.31, 0.32)) / 3
     assert wet["phi_x_source"] == "wall yield locus" and wet["phi_x_deg"] == pytest.approx(expected)
@@ -170,7 +170,7 @@ def test_dem_critical_outlet_from_silo_records(shear, tmp_path):
     case("b1-stall5", 15.0, 0.05, 1, False, stall=5.0)       # a rerun of seed 1: not a sixth case
     case("w1", 15.0, 0.05, 1, False, walls="wet")
     case("o1", 20.0, 0.05, 1, True, cstar=0.5)
-    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                        "--figures", str(tmp_path), "--outlet-folders", str(rec)])
     cell = json.loads((tmp_path / "jenike_summary.json").read_text())["dem_critical_outlet"]["11.25"]
     assert cell["arched_of_n"] == {"0.035": [5, 5], "0.05": [2, 5], "0.06": [0, 5]}
@@ -234,7 +234,7 @@ def test_seeds_of_a_material_are_pooled_for_the_known_answer(shear, tmp_path):
         series.append({"tag": f"low-dry-b100-s{seed}", "cstar": 0.0, "box_m": 0.1, "points": pts,
                        "peak": {"phi_deg": phi, "phi_se_deg": 0.0}})
     (root / "summary.json").write_text(json.dumps({"series": series}))
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    assert jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                               "--figures", str(tmp_path), "--outlet-folders"]) == 0
     summary = json.loads((tmp_path / "jenike_summary.json").read_text())
     pooled = next(m for m in summary["materials"] if m["tag"] == "jenike-dry-b100")
@@ -263,7 +263,7 @@ def test_a_pooled_flow_function_carries_the_scatter_between_seeds(shear, tmp_pat
     root, silo = shear
     for seed, c in ((1, 100.0), (2, 150.0), (3, 200.0)):
         _write_material(root, f"jenike-wet-s{seed}", 0.75, 14.0, c, 38.0, seed=seed)
-    jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                        "--figures", str(tmp_path), "--outlet-folders"])
     (wet,) = json.loads((tmp_path / "jenike_summary.json").read_text())["materials"]
     k = 2 * math.cos(math.radians(38.0)) / (1 - math.sin(math.radians(38.0)))     # sigma_c per Pa of c
@@ -321,7 +321,7 @@ def test_jenike_on_the_bridge_model_designs(shear, tmp_path, c_vcap, arched, ver
                              "cases": [f"bridge-model/{d}-K14-c0.75-s{i}" for i in range(1, n + 1)]}
              for d, (k, n) in arched.items()}
     (tmp_path / "bm.json").write_text(json.dumps({"cells": cells}))
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    assert jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                               "--figures", str(tmp_path), "--outlet-folders", "--bridge-summary",
                               str(tmp_path / "bm.json")]) == 0
     summary = json.loads((tmp_path / "jenike_summary.json").read_text())
@@ -358,7 +358,7 @@ def test_constant_adhesion_against_rumpf(shear, tmp_path):
         shutil.copytree(root / "jenike-dry", case / "shear" / "jenike-dry")
         _write_material(case / "shear", tag, 1.0, 20.0, factor * c, 40.0, law="hertz-adhesion", physics=phys,
                         sample=sample, pres=(0.367, 0.55, 0.733))
-        assert jenike_study.main(["--shear", str(case / "shear"), "--results", str(case), "--silo-record", str(silo),
+        assert jenike_main.main(["--shear", str(case / "shear"), "--results", str(case), "--silo-record", str(silo),
                                   "--figures", str(case), "--outlet-folders"]) == 0
         ka = json.loads((case / "jenike_summary.json").read_text())["known_adhesion"]
         assert ka["material"] == f"{tag}/c*=1" and len(ka["loci"]) == 3
@@ -376,7 +376,7 @@ def test_seeds_are_the_replicate_of_each_locus_and_a_seed_under_way_is_left_out(
     for seed, c in ((1, 40.0), (2, -40.0)):
         _write_material(root, f"jenike-dry-s{seed}", 0.0, 0.0, c, 40.0, steady=1.0, seed=seed)
     _write_material(root, "jenike-dry-s3", 0.0, 0.0, 500.0, 40.0, pres=(0.183,), steady=1.0, seed=3)
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    assert jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                               "--figures", str(tmp_path), "--outlet-folders"]) == 0
     summary = json.loads((tmp_path / "jenike_summary.json").read_text())
     (dry,) = summary["materials"]
@@ -475,12 +475,12 @@ def test_b_crit_less_the_dry_packings_strength(shear, tmp_path):
     _write_material(root, "jenike-sch-K10", 0.75, 10.0, 400.0, 40.0, steady=1.0)
     args = ["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path),
             "--outlet-folders"]
-    assert jenike_study.main(args) == 0
+    assert jenike_main.main(args) == 0
     (wet,) = [m for m in json.loads((tmp_path / "jenike_summary.json").read_text())["materials"] if m["cstar_K"] > 0]
     assert wet["b_crit_net"]["b_crit"] == pytest.approx(wet["b_crit"]["b_crit"], rel=1e-3)
     shutil.rmtree(root / "jenike-dry")
     _write_material(root, "jenike-dry", 0.0, 0.0, 200.0, 40.0, steady=1.0)     # an apparent strength of its own
-    assert jenike_study.main(args) == 0
+    assert jenike_main.main(args) == 0
     (wet2,) = [m for m in json.loads((tmp_path / "jenike_summary.json").read_text())["materials"] if m["cstar_K"] > 0]
     assert wet2["b_crit"]["b_crit"] == pytest.approx(wet["b_crit"]["b_crit"])
     assert 0.3 * wet["b_crit"]["b_crit"] < wet2["b_crit_net"]["b_crit"] < 0.7 * wet["b_crit"]["b_crit"]
@@ -504,7 +504,7 @@ def test_the_larger_box_reads_the_known_answers_failure(shear, tmp_path, c_b100,
         _write_material(root, "jenike-dry-b100" + ("" if seed == 1 else f"-s{seed}"), 0.0, 0.0, c_b100, 40.0,
                         steady=1.0, box=0.1, seed=seed,
                         pres=tuple(round(x * (100 / 60) ** 2, 3) for x in (0.183, 0.367, 0.55)))
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    assert jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                               "--figures", str(tmp_path), "--outlet-folders"]) == 0
     s = json.loads((tmp_path / "jenike_summary.json").read_text())
     assert s["known_answer"]["box_m"] == 0.06 and not s["known_answer"]["sigma_c_ok"]
@@ -525,7 +525,7 @@ def test_a_cohesionless_packing_in_another_box_gets_its_own_known_answer(shear, 
                         seed=seed)
     _write_material(root, "jenike-dry-b100", 0.0, 0.0, 0.0, 40.0, steady=1.0, box=0.1,
                     pres=tuple(round(x * (100 / 60) ** 2, 3) for x in (0.183, 0.367, 0.55)))
-    assert jenike_study.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
+    assert jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo),
                               "--figures", str(tmp_path), "--outlet-folders"]) == 0
     s = json.loads((tmp_path / "jenike_summary.json").read_text())
     assert s["known_answer"]["box_m"] == 0.06 and s["known_answer"]["delta_ok"]
@@ -588,7 +588,7 @@ def test_planned_widths_come_from_the_outlet_table(tmp_path, capsys):
     assert jenike_study.planned_widths(tmp_path / "none.table") == {}
     bad = tmp_path / "bad.table"
     bad.write_text("description cstar seed force_factor outlet\na-s1 0.75 1\n")
-    assert jenike_study.main(["--outlet-table", str(bad), "--results", str(tmp_path), "--figures", str(tmp_path)]) == 2
+    assert jenike_main.main(["--outlet-table", str(bad), "--results", str(tmp_path), "--figures", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "--outlet-table" in err and len(err.strip().splitlines()) == 1 and not list(tmp_path.glob("*.json"))
 

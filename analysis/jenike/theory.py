@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize
 import scipy.stats
-from .core import silo_theory
+from ..core import silo_theory
 
 MC_DRAWS = 4000      # Monte Carlo draws of the uncertainty propagation
 MC_SEED = 20261217   # fixed: the same records give the same numbers

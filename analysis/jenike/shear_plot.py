@@ -2,7 +2,7 @@
 
 Plain python3 with matplotlib (not a YADE script; in analysis/ because yade_scripts/ has no matplotlib; calibration.py writes
 results/shear/summary.json). Usage:
-    python3 -m analysis.shear_plot [--tags dry ff600 ...]
+    python3 -m analysis.jenike.shear_plot [--tags dry ff600 ...]
 Writes results/shear/mohr_coulomb.png (peak and residual panels) and, per series,
 results/shear/<tag>/tau_disp.png (tau over shear displacement for each load).
 """
@@ -12,14 +12,13 @@ import json
 import math
 import os
 import sys
+from pathlib import Path
 
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-SHEAR = os.path.join(os.path.dirname(HERE), "results", "shear")
+from ..core.figure import plt, save_figure
+
+SHEAR = str(Path(__file__).resolve().parents[2] / "results" / "shear")
 PAPER = [("paper dry (Table 1)", 43.0, 0.0, "k:"), ("paper wet c_max", 39.1, 10.6e3, "k--")]
 
 
@@ -57,8 +56,8 @@ def main(argv):
         ax.legend(fontsize=7, loc="upper left")
     axes[0].set_ylabel("shear stress tau (kPa)")
     fig.tight_layout()
-    out = os.path.join(SHEAR, a.out)
-    fig.savefig(out, dpi=120)
+    out = Path(SHEAR) / a.out
+    save_figure(fig, out.parent, out.stem, exts=(out.suffix.lstrip(".") or "png",), dpi=120, bbox_inches=None)
     print(f"shear_plot: wrote {out}")
     for s in series:
         fig, ax = plt.subplots(figsize=(6, 4))
@@ -72,9 +71,8 @@ def main(argv):
         ax.set_title(f"{s['tag']}, c* = {s['cstar']:g}")
         ax.legend(fontsize=8)
         fig.tight_layout()
-        out = os.path.join(SHEAR, s["tag"], f"tau_disp_cstar-{s['cstar']:g}.png")
-        fig.savefig(out, dpi=110)
-        plt.close(fig)
+        out = Path(SHEAR) / s["tag"] / f"tau_disp_cstar-{s['cstar']:g}.png"
+        save_figure(fig, out.parent, out.stem, exts=("png",), dpi=110, bbox_inches=None)
         print(f"shear_plot: wrote {out}")
 
 

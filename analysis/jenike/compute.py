@@ -3,11 +3,11 @@
 Reads the yield-locus tests (yade_scripts/calibration.py yield-loci) under results/shear/jenike-*/:
 one material per <tag>/cstar-<c>/ folder (the packing seeds <tag>-s<N> of one box side pooled into one),
 one yield locus per pre-<P>kg/ folder, one failure point per load-<L>kg/meta.json. Writes
-results/jenike_summary.json (compute), results/jenike.md and figures/fig_jenike.png (rendered by jenike_report from the
+results/jenike_summary.json (compute), results/jenike.md and figures/fig_jenike.png (rendered by render.py from the
 summary only):
 
 * per locus: sigma_pre, tau_pre and the failure points (normal stresses include the weight of the
-  sample above the shear plane), c, phi_i, sigma_1, sigma_c, delta with standard errors (jenike.py);
+  sample above the shear plane), c, phi_i, sigma_1, sigma_c, delta with standard errors (theory.py);
 * per material: the flow function sigma_c = sigma_c0 + a sigma_1, and Jenike's b_crit for the Fig. 1
   hopper with its 68 % interval;
 * the DEM's critical outlet b_DEM per c* K from the outlet campaign's P(arch), and beside it Beverloo's law
@@ -19,24 +19,21 @@ summary only):
 Inputs of b_crit not measured here are named in the summary ("assumed"): the wall friction angle
 phi_x is from the material's wall yield locus (shear_box.py --wall-plate, a jenike-wall* series) or, where
 none was run, the contact's wall friction (params' phi_w of the record); the bulk density is the DEM silo's (mass / bed volume of the c* = 0 record).
-Run: python3 -m analysis.jenike_study [--shear results/shear] [--results results]
+Run: python3 -m analysis.jenike [--shear results/shear] [--results results]
 """
-import argparse
 import collections
 import dataclasses
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from . import jenike
-from .core import records, silo_theory
-from .core.stats import clopper_pearson
-from .core.output import clean
-from .core.records import case_io
+from ..core import records, silo_theory
+from ..core.records import case_io
+from ..core.stats import clopper_pearson
+from . import theory as jenike
 
 KNOWN_DELTA_TOL_DEG = 2.0     # the procedure's known answer: delta of a cohesionless packing vs its peak phi
 KNOWN_SIGMA_C_SE = 2.0        # ... and sigma_c within this many standard errors of 0
@@ -774,57 +771,3 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
                         "phi_x": "from the material's wall yield locus (jenike-wall* series) where one was run, else "
                                  "the contact wall friction phi_w of the shear tests' physics (per material: "
                                  "phi_x_source)"}}
-
-
-def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m analysis.jenike_study", description=__doc__.split("\n")[0])
-    p.add_argument("--shear", default="results/shear")
-    p.add_argument("--results", default="results")
-    p.add_argument("--figures", default="figures")
-    p.add_argument("--silo-record", default=DRY_SILO_RECORD)
-    p.add_argument("--outlet-folders", nargs="*", default=list(OUTLET_FOLDERS),
-                   help="folders of silo records for the DEM's critical outlet (missing ones are skipped)")
-    p.add_argument("--bridge-summary", default=BRIDGE_SUMMARY,
-                   help="the bridge-model summary whose design cells are read against Jenike (skipped when missing)")
-    p.add_argument("--outlet-table", default=OUTLET_TABLE,
-                   help="the outlet campaign's table: a verdict waits for every width it plans (skipped when missing)")
-    p.add_argument("--followups", metavar="TABLE",
-                   help="print the rows the outlet table TABLE gains where a width's first seeds have mixed outcomes "
-                        "(seeds up to OUTLET_MIXED_SEEDS), as a table, and write nothing")
-    a = p.parse_args(argv)
-    if a.followups:
-        try:
-            text = mixed_followups(outlet_outcomes([f for f in a.outlet_folders if Path(f).is_dir()]), a.followups)
-        except case_io.TableError as err:
-            print(f"jenike_study: --followups {err}", file=sys.stderr)
-            return 2
-        print(text, end="")
-        return 0
-    for path in (Path(a.shear) / "summary.json", Path(a.silo_record)):
-        if not path.is_file():
-            print(f"jenike_study: {path}: no such file", file=sys.stderr)
-            return 2
-    for name in ("results", "figures"):
-        if not Path(getattr(a, name)).is_dir():
-            print(f"jenike_study: --{name} {getattr(a, name)}: no such folder", file=sys.stderr)
-            return 2
-    try:
-        planned = planned_widths(a.outlet_table)      # a bad table is named before the analysis starts
-    except case_io.TableError as err:
-        print(f"jenike_study: --outlet-table {err}", file=sys.stderr)
-        return 2
-    summary = clean(analyse(a.shear, a.silo_record, a.outlet_folders, a.bridge_summary, planned))
-    from . import jenike_report            # (here: the report reads this module's names)
-    summary["sentence"] = jenike_report.sentence(summary)
-    case_io.write_atomic(Path(a.results) / "jenike_summary.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
-    case_io.write_atomic(Path(a.results) / "jenike.md", jenike_report.report(summary))
-    jenike_report.figure(summary, Path(a.figures) / "fig_jenike.png")
-    print(f"jenike_study: {len(summary['materials'])} materials; known answer: "
-          + ("none" if not summary["known_answer"] else
-             f"delta {'ok' if summary['known_answer']['delta_ok'] else 'NOT ok'}, "
-             f"sigma_c {'ok' if summary['known_answer']['sigma_c_ok'] else 'NOT ok'}"))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,11 +1,11 @@
 """results/jenike.md, figures/fig_jenike.png and the FINDINGS sentence of the Jenike study, rendered from
-the summary analysis.jenike_study computes (`python -m analysis.jenike_study` writes all three)."""
+the summary compute.py computes (`python -m analysis.jenike` writes all three)."""
 import math
 from pathlib import Path
 
-from .core import paper
-from .core.figure import save_figure
-from .jenike_study import (DESIGNS, DESIGNS_CSTAR_K, KNOWN_BOX_SEEDS, OUTLET_CSTAR, OUTLET_MIN_SEEDS,
+from ..core import paper
+from ..core.figure import plt, save_figure
+from .compute import (DESIGNS, DESIGNS_CSTAR_K, KNOWN_BOX_SEEDS, OUTLET_CSTAR, OUTLET_MIN_SEEDS,
                            OUTLET_MIXED_SEEDS, SCENE_LAWS, dem_outlet_bounds)
 
 
@@ -249,7 +249,7 @@ def beverloo_lines(summary):
 
 
 def dry_control_lines(rows):
-    """The dry control's reading per width (jenike_study.dry_control), with its rule."""
+    """The dry control's reading per width (compute.dry_control), with its rule."""
     if not rows:
         return []
     def p(k, n, lo, hi):
@@ -378,9 +378,6 @@ def figure(summary, path):
     """figures/fig_jenike.png: Jenike's b_crit (per material, 68 % interval) and the DEM's b_DEM (P(arch) =
     0.5, 68 % profile interval; an open side drawn to the frame; a bound where every width had one outcome)
     against c* K, with the Fig. 1 outlet."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.0, 5.6))
     boxes = sorted({m["box_m"] for m in summary["materials"] if m.get("b_crit")})
     for m in summary["materials"]:
