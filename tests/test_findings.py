@@ -4,7 +4,7 @@ import shutil
 
 import pytest
 
-from analysis import findings
+from analysis.findings import __main__ as findings_main, page as findings
 
 REPO = findings.REPO
 RESULTS = REPO / "results"
@@ -61,6 +61,6 @@ def test_bridge_model_sentence_only_with_its_summary(tmp_path):
 
 
 def test_cli_without_summary_writes_nothing(tmp_path, capsys):
-    assert findings.main(["--results", str(tmp_path)]) == 1
+    assert findings_main.main(["--results", str(tmp_path)]) == 1
     assert "missing" in capsys.readouterr().err and not list(tmp_path.iterdir())
-    assert findings.main(["--results", str(tmp_path / "nope")]) == 2
+    assert findings_main.main(["--results", str(tmp_path / "nope")]) == 2

@@ -1,24 +1,21 @@
-"""results/FINDINGS.md: the study's question and answer on one page, generated from the summaries.
-
-    .venv/bin/python -m analysis.findings [--results results] [--out results/FINDINGS.md]
+"""results/FINDINGS.md: the study's question and answer on one page, generated from the summaries
+(`python -m analysis.findings [--results results] [--out results/FINDINGS.md]`, __main__.py).
 
 Every number on the page is a `Fact`: a value read from a generated summary (a JSON file under
 results/, at an RFC 6901 pointer, or a combination of several: sum, min, max, product, count)
-or a named constant of the analysis or of the paper (analysis/paper.py). The page's last table
+or a named constant of the analysis or of the paper (analysis/core/paper.py). The page's last table
 says where each claim's evidence is; tests/test_findings.py reads every fact back from its source.
-Exit status: 0 written, 1 a summary is missing (nothing written), 2 bad arguments.
 """
-import argparse
 import json
 import os
-import sys
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .alpha import observables
-from .core import paper
+from ..alpha import observables
+from ..core import paper
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SUMMARY = "transition_summary.json"
 BRIDGE_SUMMARY = "bridge_model_summary.json"
 JENIKE_SUMMARY = "jenike_summary.json"
@@ -367,34 +364,6 @@ def _figures_html():
     return "<table>" + "".join(rows) + "</table>"
 
 
-def write(results="results", out=None):
-    """Build and atomically write the page; its path."""
-    text, _ = build(results)
-    out = Path(out) if out else Path(results) / "FINDINGS.md"
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, out)
-    return out
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m analysis.findings", description=__doc__.split("\n")[0])
-    ap.add_argument("--results", default="results")
-    ap.add_argument("--out", default=None)
-    a = ap.parse_args(argv)
-    if not Path(a.results).is_dir():
-        print(f"analysis.findings: ERROR --results {a.results}: no such directory", file=sys.stderr)
-        return 2
-    if not (Path(a.results) / SUMMARY).is_file():
-        print(f"analysis.findings: ERROR {Path(a.results) / SUMMARY}: missing (run `make figures`); nothing written",
-              file=sys.stderr)
-        return 1
-    print(f"analysis.findings: wrote {write(a.results, a.out)}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
 
 
 #: names on the page that contain digits but are not quantities: figure / equation / section
@@ -407,7 +376,6 @@ NUMBER = r"(?<![\w.*])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?"
 def unsourced_numbers(text, facts):
     """The numbers in the prose of `text` (code spans, HTML and the evidence table left out) that
     are not the page text of some fact: each is a number typed by hand."""
-    import re
     prose = text.split("\n| claim |", 1)[0]
     prose = re.sub(r"`[^`]*`", " ", prose)
     prose = re.sub(r"(?s)<table>.*?</table>", " ", prose)
