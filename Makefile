@@ -93,10 +93,14 @@ $(RECORDS) &: | $(SETUP_STAMP)
 endif
 
 # Figures and report are remade when a record, the sweep table or the analysis /
-# fracosc sources change (analysis reuses fits whose inputs are byte-identical). Every analysis
-# output depends on every analysis module and fracosc (tests/test_makefile.py checks that each
-# module an output's entry imports is a prerequisite of it).
-ANALYSIS_SRC   := $(wildcard analysis/*.py analysis/*/*.py fracosc/*.py)
+# fracosc sources change (analysis reuses fits whose inputs are byte-identical). Each analysis
+# output depends on the core, fracosc and every package of analysis/ its entry imports, whole
+# (tests/test_makefile.py checks this against the import graph: touching a module rebuilds every
+# output that imports it).
+ANALYSIS_CORE  := $(wildcard analysis/__init__.py analysis/core/*.py fracosc/*.py)
+analysis_pkgs   = $(ANALYSIS_CORE) $(foreach p,$(1),$(wildcard analysis/$(p)/*.py))
+# (analysis/__init__.py imports analysis.alpha.fitting, so every entry runs the alpha package's compute modules)
+ANALYSIS_SRC   := analysis/__main__.py $(call analysis_pkgs,sweep transition alpha)
 DEM_INPUTS     := $(wildcard results/dem/*/record.csv results/dem/*/meta.json results/dem/*/wall_stress.csv) results/bridge/two_spheres.json \
                   $(wildcard results/transition/*/meta.json results/transition/*/snapshots.npz results/dry-sensitivity/*/meta.json)
 FIGURE_NAMES   := fig4_bcrit fig5_wall_stress fig6_dry_discharge fig7_height_loss fig8_alpha_lambda early_warning fig_bridge_force
@@ -115,16 +119,16 @@ figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
 $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/shear/jenike-wall*/*/*/meta.json) \
                      $(wildcard results/jenike-outlet/*/meta.json results/transition/*/meta.json) results/shear/summary.json \
                      results/bridge_model_summary.json yade_scripts/tables/jenike-outlet.table \
-                     $(ANALYSIS_SRC) | $(SETUP_STAMP)
+                     $(call analysis_pkgs,jenike alpha) | $(SETUP_STAMP)
 	$(PY) -m analysis.jenike --shear results/shear --results results --figures figures
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
 $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
-                     $(ANALYSIS_SRC) | $(SETUP_STAMP)
+                     $(call analysis_pkgs,bridge_model alpha) | $(SETUP_STAMP)
 	$(PY) -m analysis.bridge_model --results results --figures figures
 
 # The study's answer on one page, every number read from the generated summaries
-$(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(ANALYSIS_SRC) | $(SETUP_STAMP)
+$(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(call analysis_pkgs,findings alpha) | $(SETUP_STAMP)
 	$(PY) -m analysis.findings --results results
 
 # The records were made by older scene code (their scripts_sha256 is not today's); rerunning
