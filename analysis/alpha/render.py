@@ -3,13 +3,9 @@ from the summary's 'observables' block alone."""
 import numpy as np
 
 from ..core.figure import note, plt, save_figure
-from ..sweep.report import _table
+from ..core.text import table
 from .observable import OBSERVABLE_TEXT, OBSERVABLES
 from .observables import WINDOW_TEXT, WINDOWS
-
-
-def _num(x, fmt="{:.3f}"):
-    return "n/a" if x is None else fmt.format(x)
 
 
 def _spread(s, fmt="{:.3f}"):
@@ -42,7 +38,7 @@ def report_section(block):
                            + f"; {_spread(x['beta'], '{:.3g}')}")
         rows.append(row)
     head = ["K", "c*", "c*K", "seeds"] + [f"{n}, {w}: alpha; beta*" for n in OBSERVABLES for w in WINDOWS]
-    out.append(_table(head, rows) if rows else "(no record)\n")
+    out.append(table(head, rows) if rows else "(no record)\n")
     out.append("Per cell: median (min-max over the seeds with a fit); '[k/n at 1]': k of the n fits have alpha at "
                "its bound 1. Arched and censored records are fitted as partial records (beta* on t/T_fit). Each "
                "record's alpha and beta* with the fitter's standard errors and ~95 % intervals: the summary's "

@@ -5,12 +5,9 @@ from pathlib import Path
 from ..alpha import observables
 from ..core import paper, records
 from ..core.figure import plt, save_figure
+from ..core.text import DASH, FIXED, num
 from .compute import (ALPHA_DESIGNS, DEM_OUTCOMES, DESIGNS, FAST_ARCH_S, MIN_IRREGULAR, MIN_SEEDS, SLOW_TD,
                       _paper_fit, alpha_sentence, physical_extremes)
-
-
-def _f(x, fmt="{:.2f}"):
-    return "-" if x is None else fmt.format(x)
 
 
 def alpha_report(block):
@@ -27,7 +24,7 @@ def alpha_report(block):
         for c in b["cells"]:
             a = c["alpha"]
             out.append(f"| {d if c['cstarK'] else b['dry']} | {c['cstarK']:g} | {c['n']} | {c['n_emptied']} | "
-                       f"{_f(a['median'], '{:.3f}')} [{_f(a['min'], '{:.3f}')}, {_f(a['max'], '{:.3f}')}] | "
+                       f"{num(a['median'], '{:.3f}', DASH)} [{num(a['min'], '{:.3f}', DASH)}, {num(a['max'], '{:.3f}', DASH)}] | "
                        f"{c['n_at_bound']} | {', '.join(f'{k} {v}' for k, v in c['regimes'].items()) or '-'} |")
     out += dem_class_table(block)
     irr = [(d, x) for d, b in block.items() for x in b["irregular"]]
@@ -37,15 +34,15 @@ def alpha_report(block):
                 "| case | c*K | T_d/dry | alpha [95 %] | beta* | rmse / h_bed | lowest 95 % bound of the others |",
                 "|---|---|---|---|---|---|---|"]
         for d, x in irr:
-            out.append(f"| {x['case'].split('/', 1)[1]} | {x['cstarK']:g} | {_f(x['T_d_over_dry'])} | "
-                       f"{_f(x['alpha'], '{:.3f}')} [{_f(x['lo2'], '{:.3f}')}, {_f(x['hi2'], '{:.3f}')}] | "
-                       f"{_f(x['beta'], '{:.3g}')} | {_f(x['rmse_rel'], '{:.3f}')} | "
-                       f"{_f(block[d]['calm_lowest_lo2'], '{:.3f}')} |")
+            out.append(f"| {x['case'].split('/', 1)[1]} | {x['cstarK']:g} | {num(x['T_d_over_dry'], FIXED[2], DASH)} | "
+                       f"{num(x['alpha'], '{:.3f}', DASH)} [{num(x['lo2'], '{:.3f}', DASH)}, {num(x['hi2'], '{:.3f}', DASH)}] | "
+                       f"{num(x['beta'], '{:.3g}', DASH)} | {num(x['rmse_rel'], '{:.3f}', DASH)} | "
+                       f"{num(block[d]['calm_lowest_lo2'], '{:.3f}', DASH)} |")
         calm = [b["calm_rmse_rel"] for b in block.values() if b["calm_rmse_rel"]["n"]]
         out.append("\nfigures/fig_bridge_model_alpha.png draws them beside their fits. "
                    "A large rmse / h_bed says eq. (8) does not follow the record's shape, whatever its alpha; "
                    "the emptied seeds that are not irregular: rmse / h_bed " +
-                   ", ".join(f"{d} {_f(b['calm_rmse_rel']['median'], '{:.3f}')} (max {_f(b['calm_rmse_rel']['max'], '{:.3f}')})"
+                   ", ".join(f"{d} {num(b['calm_rmse_rel']['median'], '{:.3f}', DASH)} (max {num(b['calm_rmse_rel']['max'], '{:.3f}', DASH)})"
                              for d, b in block.items() if b["calm_rmse_rel"]["n"]) + ".")
     return out
 
@@ -108,18 +105,18 @@ def report(summary):
             "## Dry controls\n", "| family | records | T_d (s), median | T_d range (s) | time to 10 % (s) | "
             "steady rate (kg/s) |", "|---|---|---|---|---|---|"]
     for k, d in summary["dry_reference"].items():
-        rng = f"{_f(d.get('T_d_min_s'))}-{_f(d.get('T_d_max_s'))}" if d.get("T_d_min_s") is not None else "-"
-        out.append(f"| {'Hertz-Mindlin (SD, SW)' if k == 'S' else 'viscel-cap (VD, VW)'} | {d['n']} | {_f(d['T_d_s'])} | "
+        rng = f"{num(d.get('T_d_min_s'), FIXED[2], DASH)}-{num(d.get('T_d_max_s'), FIXED[2], DASH)}" if d.get("T_d_min_s") is not None else "-"
+        out.append(f"| {'Hertz-Mindlin (SD, SW)' if k == 'S' else 'viscel-cap (VD, VW)'} | {d['n']} | {num(d['T_d_s'], FIXED[2], DASH)} | "
                    f"{rng} | "
-                   f"{_f(d['t10_s'], '{:.3f}')} | {_f(d['steady_rate_kg_s'], '{:.3f}')} |")
+                   f"{num(d['t10_s'], '{:.3f}', DASH)} | {num(d['steady_rate_kg_s'], '{:.3f}', DASH)} |")
     out += ["", "## Cells\n", "| design | c*K | Gamma | seeds | outcomes | P(arch) [95 %] | T_d/dry (median) | "
             "t90/dry (median) | slow fraction (max) | irregular seeds |", "|---|---|---|---|---|---|---|---|---|---|"]
     for c in summary["cells"].values():
         oc = ", ".join(f"{k} {v}" for k, v in c["outcomes"].items())
-        out.append(f"| {c['design']} | {c['cstarK']:g} | {c['vib_gamma']:g} | {c['n']} | {oc} | {_f(c['p_arch'])} "
-                   f"[{_f(c['p_arch_lo'])}, {_f(c['p_arch_hi'])}] | {_f(c['T_d_over_dry']['median'])} | "
-                   f"{_f(c.get('t90_over_dry', {}).get('median'))} | "
-                   f"{_f(c['slow_fraction']['max'])} | {c['n_irregular_seeds']} |")
+        out.append(f"| {c['design']} | {c['cstarK']:g} | {c['vib_gamma']:g} | {c['n']} | {oc} | {num(c['p_arch'], FIXED[2], DASH)} "
+                   f"[{num(c['p_arch_lo'], FIXED[2], DASH)}, {num(c['p_arch_hi'], FIXED[2], DASH)}] | {num(c['T_d_over_dry']['median'], FIXED[2], DASH)} | "
+                   f"{num(c.get('t90_over_dry', {}).get('median'), FIXED[2], DASH)} | "
+                   f"{num(c['slow_fraction']['max'], FIXED[2], DASH)} | {c['n_irregular_seeds']} |")
     out += ["", "## The calibrated bridge (K = 1) against the paper\n",
             "The paper's emptying time T (Sect. 4) at its c*, and its ratio to its dry T of "
             f"{paper.T_TOTAL_S[0.0]:g} s, beside each design's records at K = 1 (no vibration): T_d median "
@@ -134,9 +131,9 @@ def report(summary):
                 continue
             td, ratio = x["T_d_s"], x["T_d_over_dry"]
             oc = ", ".join(f"{k} {v}" for k, v in x["outcomes"].items())
-            cols.append(f"{oc}: {_f(td['median'])} ({_f(td['min'])}-{_f(td['max'])}) s, {_f(ratio['median'])} x dry"
+            cols.append(f"{oc}: {num(td['median'], FIXED[2], DASH)} ({num(td['min'], FIXED[2], DASH)}-{num(td['max'], FIXED[2], DASH)}) s, {num(ratio['median'], FIXED[2], DASH)} x dry"
                         if td["n"] else oc)
-        out.append(f"| {c} | {_f(e['paper_T_s'])} | {_f(e['paper_over_dry'], '{:.1f}')} | " + " | ".join(cols) + " |")
+        out.append(f"| {c} | {num(e['paper_T_s'], FIXED[2], DASH)} | {num(e['paper_over_dry'], '{:.1f}', DASH)} | " + " | ".join(cols) + " |")
     top, paper_range = physical_extremes(summary.get("physical_row", {}))
     if top and paper_range:
         out.append(f"\nAt c* < 1 the paper's T is {paper_range[0]:.1f}-{paper_range[1]:.1f} x its dry T (c* = 1 is its "
@@ -152,10 +149,10 @@ def report(summary):
             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary["records"]:
         if r["case"].startswith("bridge-model/"):
-            out.append(f"| {r['case'].split('/', 1)[1]} | {r['outcome']} | {_f(r['T_d_s'])} | {_f(r['T_d_over_dry'])} | "
-                       f"{_f(r['arrest_s'])} | {_f(r['startup_over_dry'])} | {_f(r['steady_over_dry'])} | "
-                       f"{_f(r.get('t90_over_dry'))} | "
-                       f"{_f(r['slow_fraction'])} | {r['stalls']['n']} | {_f(r['cpu_s'], '{:.0f}')} |")
+            out.append(f"| {r['case'].split('/', 1)[1]} | {r['outcome']} | {num(r['T_d_s'], FIXED[2], DASH)} | {num(r['T_d_over_dry'], FIXED[2], DASH)} | "
+                       f"{num(r['arrest_s'], FIXED[2], DASH)} | {num(r['startup_over_dry'], FIXED[2], DASH)} | {num(r['steady_over_dry'], FIXED[2], DASH)} | "
+                       f"{num(r.get('t90_over_dry'), FIXED[2], DASH)} | "
+                       f"{num(r['slow_fraction'], FIXED[2], DASH)} | {r['stalls']['n']} | {num(r['cpu_s'], '{:.0f}', DASH)} |")
     out += alpha_report(summary.get("alpha"))
     out += ["", "## Stop rule: arched cases rerun with a longer stall window or the outlet-crossing exit rule\n",
             "Spheres left: the rerun's against its twin's; fewer in the rerun means the flow restarted after the "
@@ -167,9 +164,9 @@ def report(summary):
             "crossing rerun with the study's 1 s window takes its twin's place in the cells.\n",
             "| rerun | stall window (s) | exit rule | outcome | T_d / dry | simulated (s) | twin | twin's outcome "
             "| spheres left (rerun / twin) | restarted |", "|---|---|---|---|---|---|---|---|---|---|"]
-    out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['exit_rule']} | {x['outcome']} | {_f(x.get('T_d_over_dry'))} | "
+    out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['exit_rule']} | {x['outcome']} | {num(x.get('T_d_over_dry'), FIXED[2], DASH)} | "
             f"{x['sim_end_s']:.2f} | {x['twin'] or '-'} | "
-            f"{x['twin_outcome'] or '-'} | {_f(x.get('n_left'), '{:.0f}')} / {_f(x.get('twin_n_left'), '{:.0f}')} | "
+            f"{x['twin_outcome'] or '-'} | {num(x.get('n_left'), '{:.0f}', DASH)} / {num(x.get('twin_n_left'), '{:.0f}', DASH)} | "
             f"{('-' if x.get('replay', True) else '- (another packing)') if x.get('restarted') is None else ('yes' if x['restarted'] else 'no')} |"
             for x in summary["stop_rule"]] or ["| (none yet) | | | | | | | | | |"]
     early = summary.get("ended_early") or []
@@ -182,13 +179,13 @@ def report(summary):
             "| record | outcome | stopped at (s) | since the last crossing (s) | crossed in the last window | "
             "spheres left in the silo | in the cells |", "|---|---|---|---|---|---|---|"]
     out += [f"| {x['case']} | {x['outcome']} | {x['sim_end_s']:.2f} | {x['since_crossing_s']:.2f} | "
-            f"{x['crossed_in_window']} | {_f(x['n_left'], '{:.0f}')} | {'yes' if x.get('in_cells', True) else 'no'} |"
+            f"{x['crossed_in_window']} | {num(x['n_left'], '{:.0f}', DASH)} | {'yes' if x.get('in_cells', True) else 'no'} |"
             for x in late] or ["| (none) | | | | | | |"]
     out += ["", "## Cost per case\n", "| design | cases | CPU per case (s), median [min, max] | "
             "discharge CPU per simulated s |", "|---|---|---|---|"]
     for d, c in summary["cost"].items():
-        out.append(f"| {d} | {c['n']} | {_f(c['cpu_s']['median'], '{:.0f}')} [{_f(c['cpu_s']['min'], '{:.0f}')}, "
-                   f"{_f(c['cpu_s']['max'], '{:.0f}')}] | {_f(c['discharge_cpu_per_sim_s']['median'], '{:.0f}')} |")
+        out.append(f"| {d} | {c['n']} | {num(c['cpu_s']['median'], '{:.0f}', DASH)} [{num(c['cpu_s']['min'], '{:.0f}', DASH)}, "
+                   f"{num(c['cpu_s']['max'], '{:.0f}', DASH)}] | {num(c['discharge_cpu_per_sim_s']['median'], '{:.0f}', DASH)} |")
     return "\n".join(out) + "\n"
 
 

@@ -5,6 +5,7 @@ from pathlib import Path
 
 from ..core import paper
 from ..core.figure import plt, save_figure
+from ..core.text import DASH, FIXED, num
 from .compute import (DESIGNS, DESIGNS_CSTAR_K, KNOWN_BOX_SEEDS, OUTLET_CSTAR, OUTLET_MIN_SEEDS,
                            OUTLET_MIXED_SEEDS, SCENE_LAWS, dem_outlet_bounds)
 
@@ -74,10 +75,6 @@ def sentence(summary):
 def cm(x):
     """A width in m as cm with 2 decimals; None (an open side) as "open"."""
     return "open" if x is None else f"{x * 100:.2f}"
-
-
-def _f(x, nd=0):
-    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{nd}f}"
 
 
 def _steady_state_lines(k, tol):
@@ -152,8 +149,8 @@ def report(summary):
                 f"its scatter between packings taken as the dry seeds'.", "",
                 "| locus | porosity | sigma_c | dry sigma_c | Rumpf's sigma_c | adhesion's part / Rumpf's |",
                 "|---|---|---|---|---|---|"]
-        out += [f"| {r['label']} | {r['porosity']:.3f} | {_f(r['sigma_c_Pa'])} | {_f(r['dry_sigma_c_Pa'])} | "
-                f"{_f(r['rumpf_sigma_c_Pa'])} | {_f(r['ratio'], 2)} +- {_f(r.get('ratio_se'), 2)} |"
+        out += [f"| {r['label']} | {r['porosity']:.3f} | {num(r['sigma_c_Pa'], FIXED[0], DASH)} | {num(r['dry_sigma_c_Pa'], FIXED[0], DASH)} | "
+                f"{num(r['rumpf_sigma_c_Pa'], FIXED[0], DASH)} | {num(r['ratio'], FIXED[2], DASH)} +- {num(r.get('ratio_se'), FIXED[2], DASH)} |"
                 for r in ka["loci"]]
         out.append("")
     for m in summary["materials"]:
@@ -162,25 +159,25 @@ def report(summary):
             seeds += f" (seeds {', '.join(str(x) for x in m['seeds_in_progress'])} under way: not all loci yet, left out)"
         out += [f"## {m['tag']}, c* = {m['cstar']:g}, K = {m['K']:g} (c* K = {m['cstar_K']:g}), law {m['law']}, "
                 f"{m['box_m'] * 1000:g} mm box{seeds}", "",
-                f"Pooled residual sd of the yield-locus fits {_f(m['pooled_residual_sd_Pa'])} Pa ({m['dof']} dof).", "",
+                f"Pooled residual sd of the yield-locus fits {num(m['pooled_residual_sd_Pa'], FIXED[0], DASH)} Pa ({m['dof']} dof).", "",
                 "| locus | sigma_pre | tau_pre | c | phi_i (deg) | sigma_1 | sigma_c | delta (deg) | steady point |",
                 "|---|---|---|---|---|---|---|---|---|"]
         for lc in m["loci"]:
             v, s = lc["values"], lc["se"]
             if not lc["ok"]:
-                out.append(f"| {lc['label']} | {_f(lc['sigma_pre_Pa'])} | {_f(lc['tau_pre_Pa'])} | {_f(v['c'])} | "
-                           f"{_f(v['phi_i_deg'], 1)} | - | - | - | locus does not rise |")
+                out.append(f"| {lc['label']} | {num(lc['sigma_pre_Pa'], FIXED[0], DASH)} | {num(lc['tau_pre_Pa'], FIXED[0], DASH)} | {num(v['c'], FIXED[0], DASH)} | "
+                           f"{num(v['phi_i_deg'], FIXED[1], DASH)} | - | - | - | locus does not rise |")
                 continue
-            out.append(f"| {lc['label']} | {_f(lc['sigma_pre_Pa'])} | {_f(lc['tau_pre_Pa'])} +- "
-                       f"{_f(lc['tau_pre_se_Pa'])} | {_f(v['c'])} +- {_f(s.get('c'))} | {_f(v['phi_i_deg'], 1)} +- "
-                       f"{_f(s.get('phi_i_deg'), 1)} | {_f(v['sigma_1'])} +- {_f(s.get('sigma_1'))} | "
-                       f"{_f(v['sigma_c'])} +- {_f(s.get('sigma_c'))} | {_f(v['delta_deg'], 1)} +- "
-                       f"{_f(s.get('delta_deg'), 1)} | {'put on the locus' if v['on_locus'] else 'below the locus'} |")
+            out.append(f"| {lc['label']} | {num(lc['sigma_pre_Pa'], FIXED[0], DASH)} | {num(lc['tau_pre_Pa'], FIXED[0], DASH)} +- "
+                       f"{num(lc['tau_pre_se_Pa'], FIXED[0], DASH)} | {num(v['c'], FIXED[0], DASH)} +- {num(s.get('c'), FIXED[0], DASH)} | {num(v['phi_i_deg'], FIXED[1], DASH)} +- "
+                       f"{num(s.get('phi_i_deg'), FIXED[1], DASH)} | {num(v['sigma_1'], FIXED[0], DASH)} +- {num(s.get('sigma_1'), FIXED[0], DASH)} | "
+                       f"{num(v['sigma_c'], FIXED[0], DASH)} +- {num(s.get('sigma_c'), FIXED[0], DASH)} | {num(v['delta_deg'], FIXED[1], DASH)} +- "
+                       f"{num(s.get('delta_deg'), FIXED[1], DASH)} | {'put on the locus' if v['on_locus'] else 'below the locus'} |")
         ff = m["flow_function"]
         if ff:
             out += ["", f"Flow function: sigma_c = {ff['sigma_c0']:.0f} + {ff['a']:.3f} sigma_1 "
                         f"(se {math.sqrt(ff['cov'][0][0]):.0f} Pa, {math.sqrt(ff['cov'][1][1]):.3f}); "
-                        f"ff_c = sigma_1 / sigma_c per locus: {', '.join(_f(x, 1) for x in ff['ff_c'])}."]
+                        f"ff_c = sigma_1 / sigma_c per locus: {', '.join(num(x, FIXED[1], DASH) for x in ff['ff_c'])}."]
         out.append(f"Wall friction angle phi_x = {m['phi_x_deg']:.1f} deg ({m['phi_x_source']}"
                    + (f", {m['wall']['n']} loads, se {m['wall']['phi_x_se_deg']:.1f} deg)." if m.get("wall") else ")."))
         bc = m.get("b_crit")
@@ -282,10 +279,10 @@ def comparison_section(rows):
         bdem = (cm(r["b_DEM_m"]) if r["b_DEM_m"] is not None else "-") + f" [{cm(lo)}, {cm(hi)}]"
         rr = r["ratio_range"]
         ratio = ("-" if r["ratio"] is None else f"{r['ratio']:.1f}") + \
-            f" [{_f(rr[0], 1)}, {'open' if rr[1] is None else _f(rr[1], 1)}]"
+            f" [{num(rr[0], FIXED[1], DASH)}, {'open' if rr[1] is None else num(rr[1], FIXED[1], DASH)}]"
         out.append(f"| {r['cstar_K']:g} | {r['material']} | {cm(r['b_crit_m'])} [{cm(r['b_crit_68_m'][0])}, "
-                   f"{cm(r['b_crit_68_m'][1])}] | {bdem} | {ratio} | {_f(r['b_DEM_over_d63'], 1)} | "
-                   f"{_f(r['b_crit_over_d63'], 1)} | {cm(r.get('b_crit_net_m')) if r.get('b_crit_net_m') is not None else '-'} | "
+                   f"{cm(r['b_crit_68_m'][1])}] | {bdem} | {ratio} | {num(r['b_DEM_over_d63'], FIXED[1], DASH)} | "
+                   f"{num(r['b_crit_over_d63'], FIXED[1], DASH)} | {cm(r.get('b_crit_net_m')) if r.get('b_crit_net_m') is not None else '-'} | "
                    f"{r['verdict']} |")
     fitted = [r for r in rows if r["ratio"] is not None]
     out += ["", f"{sum(r['verdict'] == 'conservative' for r in rows)} of {len(rows)} c* K conservative, "
@@ -360,7 +357,7 @@ def designs_section(rows, hopper):
         bc_text = f"{cm(bc['b_crit'])} [{cm(bc['lo'])}, {cm(bc['hi'])}]" if bc else "-"
         out.append(f"| {r['design']} | {r['law']}, {r['walls']} | {r['material'] or '-'} | "
                    + (f"{r['phi_x_deg']:.1f} +- {r['phi_x_se_deg']:.1f}" if r["phi_x_deg"] is not None else "-")
-                   + f" | {_f(r['mass_flow_theta_c_deg'], 1)} | {bc_text} | {r['jenike'] or '-'} | "
+                   + f" | {num(r['mass_flow_theta_c_deg'], FIXED[1], DASH)} | {bc_text} | {r['jenike'] or '-'} | "
                    f"{r['arched_of_n'][0]} / {r['arched_of_n'][1]} | "
                    + (f"{r['p_arch']:.2f} [{lo:.2f}, {hi:.2f}]" if r["p_arch"] is not None else "-")
                    + f" | {r['dem'] or '-'} | {r['verdict']} |")

@@ -13,6 +13,7 @@ from ..alpha import fitting
 from ..alpha.fitting import lam_identified  # noqa: F401  (a fit's property; computed in alpha/fitting.py)
 from ..core import paper, silo_theory
 from ..core.figure import note, plt, save_figure
+from ..core.text import SIG3, pm
 from ..core.records import YADE_SCRIPTS  # noqa: F401  (the records reader puts yade_scripts/ on sys.path)
 from . import bridge_force
 
@@ -170,16 +171,10 @@ def _model_curve(fracosc, fit):
     return t, h
 
 
-def _fmt(value, err, digits=3):
-    if value is None:
-        return "n/a"
-    return f"{value:.{digits}g}" + (f" ± {err:.2g}" if err is not None else "")
-
-
 def _lam_text(fit):
     """lambda ± se for Fig. 7, or why it is not given."""
     good, why = lam_identified(fit)
-    return _fmt(fit.get("lam"), fit.get("lam_se")) if good else f"not identified ({why})"
+    return pm(fit.get("lam"), fit.get("lam_se"), SIG3) if good else f"not identified ({why})"
 
 
 def fig7_fits(records, fits, fracosc, figures_dir):
@@ -215,7 +210,7 @@ def fig7_fits(records, fits, fracosc, figures_dir):
                     tp, hp = fracosc.solve(paper.ALPHA_DRY, check["beta"], N=400, T=1.0, h_end=record.h_bed)
                     ax.plot(tp, hp, style, lw=1, label=f"paper alpha {paper.ALPHA_DRY}, lambda {paper.LAM_DRY:g} "
                                                         f"({convention}), rmse {1e3 * check['rmse']:.1f} mm")
-            text += (f"\nalpha = {_fmt(fit['alpha'], fit.get('alpha_se'))}"
+            text += (f"\nalpha = {pm(fit['alpha'], fit.get('alpha_se'), SIG3)}"
                      f"\nlambda ({fit.get('convention')}) = {_lam_text(fit)}"
                      f"\nlambda (sect3) = {_lam_text(entry.get('fit_sect3') or {})}"
                      f"\nregime: {entry.get('regime')}")

@@ -4,19 +4,10 @@ from pathlib import Path
 from ..alpha.fitting import ALPHA_BOUND_TOL
 from ..core import paper
 from ..core import records as records_module
+from ..core.text import num, pm, table
 
 PAPER_H_BED = {0.0: (paper.H_BED_DEM_DRY_M, paper.H_BED_EXP_DRY_M),
                1.0: (paper.H_BED_DEM_WET_M, paper.H_BED_EXP_WET_M)}   # Sect. 2: (DEM, experiment)
-
-
-def _f(value, fmt="{:.4g}"):
-    return "n/a" if value is None else fmt.format(value)
-
-
-def _pm(value, err, fmt="{:.4g}"):
-    if value is None:
-        return "n/a"
-    return fmt.format(value) + ("" if err is None else " ± " + "{:.2g}".format(err))
 
 
 def _diff(ours, theirs, unit=""):
@@ -36,12 +27,6 @@ def _fit_note(fit):
     if not fit.get("success"):
         return message or "failed"
     return "ok" + (": " + "; ".join(notes) if notes else "")
-
-
-def _table(header, rows):
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
 
 
 def _at_bound(fit):
@@ -87,10 +72,10 @@ def section_records(records, refused, missing, synthetic, problems=()):
                      m.get("hopper") if not isinstance(m.get("hopper"), dict) else m["hopper"].get("type", "dict"),
                      m.get("dt_s", "n/a"), m.get("contact_law", "n/a"), _calibration(m),
                      m.get("yade_version"), str(m.get("git_commit"))[:12],
-                     _f(m.get("wall_s"), "{:.0f}"), "SYNTHETIC" if m.get("synthetic") else "DEM",
+                     num(m.get("wall_s"), "{:.0f}"), "SYNTHETIC" if m.get("synthetic") else "DEM",
                      "yes" if r.wall_stress is not None else (r.wall_stress_problem or "no")])
     if rows:
-        out.append(_table(["case", "c*", "seed", "particles", "hopper", "dt (s)", "contact law",
+        out.append(table(["case", "c*", "seed", "particles", "hopper", "dt (s)", "contact law",
                            "calibration", "YADE", "commit",
                            "wall (s)", "kind", "wall stress"], rows))
     if refused:
@@ -123,11 +108,11 @@ def section_hbed_T(records, fits_of=None):
         dem, exp = PAPER_H_BED.get(r.cstar, (None, None))
         T_paper = paper.T_TOTAL_S.get(r.cstar)
         ours_T = r.T_d
-        rows.append([r.case, f"{r.cstar:g}", _f(r.h_bed, "{:.4f}"), _f(dem), _diff(r.h_bed, dem, " m"),
-                     _f(exp), "blocked (sim. {:.2f} s)".format(r.T) if r.blocked else
-                     (r.T_d_text + " (censored)" if r.censored else _f(ours_T, "{:.3f}")),
-                     _f(r.T, "{:.3f}"), r.outcome,
-                     _f(T_paper), _diff(ours_T, T_paper, " s") if r.emptied else
+        rows.append([r.case, f"{r.cstar:g}", num(r.h_bed, "{:.4f}"), num(dem), _diff(r.h_bed, dem, " m"),
+                     num(exp), "blocked (sim. {:.2f} s)".format(r.T) if r.blocked else
+                     (r.T_d_text + " (censored)" if r.censored else num(ours_T, "{:.3f}")),
+                     num(r.T, "{:.3f}"), r.outcome,
+                     num(T_paper), _diff(ours_T, T_paper, " s") if r.emptied else
                      ("paper also blocked (T = 50 s drawn)" if r.blocked and r.cstar == 1.0 else
                       (_censored_vs_paper(r, T_paper) if r.censored else "n/a")),
                      _stall_text(r.intermittency)])
@@ -138,7 +123,7 @@ def section_hbed_T(records, fits_of=None):
             + ", ".join(f"{c:g}" for c in paper.T_TOTAL_S) + " (Sect. 4), experiment "
             f"T_d = {paper.T_D_EXP_S} ± {paper.T_D_EXP_ERR_S} s and paper's DEM {paper.T_D_DEM_S} s for the "
             "dry case (Sect. 2, Fig. 6).\n"]
-    text.append(_table(["case", "c*", "h_bed ours (m)", "h_bed paper DEM", "diff", "h_bed exp.",
+    text.append(table(["case", "c*", "h_bed ours (m)", "h_bed paper DEM", "diff", "h_bed exp.",
                         "T_d ours (s)", "T of t* (s)", "outcome", "T paper (s)", "diff (T_d)",
                         "stalls (n, longest, time)"], rows)
                 if rows else "(no records)\n")
@@ -180,16 +165,16 @@ def section_alpha_lambda(records, fits, fit_problem):
         if r.censored:
             a_src += " (ours: censored, partial fit)"
         lam_paper = paper.LAM_DRY if abs(r.cstar) < 1e-9 else None
-        rows.append([r.case, f"{r.cstar:g}", _pm(fit.get("alpha"), fit.get("alpha_se")), a_src,
-                     _diff(fit.get("alpha"), a_paper), _pm(fit.get("beta"), fit.get("beta_se")),
-                     _pm(fit.get("lam"), fit.get("lam_se")), _pm(fit3.get("lam"), fit3.get("lam_se")),
-                     _f(lam_paper), _diff(fit.get("lam"), lam_paper), _f(fit.get("rmse"), "{:.2g}"),
+        rows.append([r.case, f"{r.cstar:g}", pm(fit.get("alpha"), fit.get("alpha_se")), a_src,
+                     _diff(fit.get("alpha"), a_paper), pm(fit.get("beta"), fit.get("beta_se")),
+                     pm(fit.get("lam"), fit.get("lam_se")), pm(fit3.get("lam"), fit3.get("lam_se")),
+                     num(lam_paper), _diff(fit.get("lam"), lam_paper), num(fit.get("rmse"), "{:.2g}"),
                      (e.get("regime") or "n/a") + ("" if e.get("regime_sure") else
                                                    " (alpha at its bound 1: not sure)" if _at_bound(fit) else
                                                    " (not sure at ±2 se)"),
                      _fit_note(fit)])
     if rows:
-        text.append(_table(["case", "c*", "alpha ours", "alpha paper", "diff", "beta* (t*)",
+        text.append(table(["case", "c*", "alpha ours", "alpha paper", "diff", "beta* (t*)",
                             "lambda sect4", "lambda sect3", "lambda paper", "diff (sect4)",
                             "rmse (m)", "regime", "fit"], rows))
     for r in records:
@@ -200,7 +185,7 @@ def section_alpha_lambda(records, fits, fit_problem):
                         f"against `{r.case}`: rmse {1e3 * check['sect4']['rmse']:.2f} mm with the Sect. 4 "
                         f"convention (beta* = {check['sect4']['beta']:.4g}), {1e3 * check['sect3']['rmse']:.2f} mm "
                         f"with Sect. 3 (beta* = {check['sect3']['beta']:.4g}); our fit: "
-                        f"{_f(fit.get('rmse') and 1e3 * fit['rmse'], '{:.2f}')} mm.\n")
+                        f"{num(fit.get('rmse') and 1e3 * fit['rmse'], '{:.2f}')} mm.\n")
     text.append(f"The paper prints alpha only at c* = 0 ({paper.ALPHA_DRY}) and at the blockage (about "
                 f"{paper.ALPHA_BLOCKED:.2f}), lambda only at c* = 0 ({paper.LAM_DRY:g}, unit printed as '1/5', "
                 "read as 1/s; a time scale is not "
@@ -301,7 +286,7 @@ def section_table1(rows):
                   f"{r['sigma_cs_H1']:.0f}", f"{p.sigma_cs:.0f}", f"{p.sigma_cs / r['sigma_cs_H1']:.4f}",
                   f"{r['sigma_1_plane']:.0f} / {r['sigma_1_conical']:.0f}", f"{p.sigma_1:.0f}",
                   f"{r['ff_paper']:.3f}"])
-    text.append(_table(["material", "gamma ours (kN/m^3)", "gamma paper", "diff", "sigma_cs = gamma b_si (Pa)",
+    text.append(table(["material", "gamma ours (kN/m^3)", "gamma paper", "diff", "sigma_cs = gamma b_si (Pa)",
                         "sigma_cs paper", "paper/ours", "sigma_1 Enstad plane / conical (Pa)",
                         "sigma_1 paper", "ff = sigma_1/sigma_cs paper"], t))
     b = []
@@ -315,7 +300,7 @@ def section_table1(rows):
                   f"{100 * r['b_crit_paper']:.2f}", _diff(100 * r["b_crit_const"], 100 * r["b_crit_paper"], " cm"),
                   f"{c0:.0f} Pa + {a:.3f} sigma_1", f"{r['sigma_cp_mc'] / 1e3:.1f}", f"{r['sigma_cp_tangent']:.0f}",
                   f"{p.sigma_cp:.0f}"])
-    text.append(_table(["material", "b_crit A: sigma_cp const (cm)", "B: sigma_cp ∝ sigma_1", "b_crit paper (cm)",
+    text.append(table(["material", "b_crit A: sigma_cp const (cm)", "B: sigma_cp ∝ sigma_1", "b_crit paper (cm)",
                         "diff A", "flow function the paper's b_crit implies",
                         "sigma_c Mohr-Coulomb from Fig. 2 c, phi (kPa)",
                         "sigma_c of yield locus tangent at sigma_1 (Pa)", "sigma_cp paper (Pa)"], b))
@@ -325,7 +310,7 @@ def section_table1(rows):
 
 def section_fig5(summary):
     text = ["## 6. Fig. 5: wall normal stress (dry peas)\n", summary["formulas"] + "\n"]
-    text.append(_table(["quantity", "value"], summary["rows"]))
+    text.append(table(["quantity", "value"], summary["rows"]))
     return "\n".join(text)
 
 
@@ -362,15 +347,15 @@ def section_early_warning(records, fits):
         ews = e.get("early_warning", [])
         for w in ews:
             rows.append([r.case, f"{r.cstar:g}", w.get("signal", "height"), w["basis"],
-                         f"{100 * w['fraction']:.0f} %", w.get("n_points", 0), _f(w.get("t_window_s"), "{:.3g}"),
-                         _pm(w.get("alpha"), w.get("alpha_se")), _f(w.get("T"), "{:.3g}"),
+                         f"{100 * w['fraction']:.0f} %", w.get("n_points", 0), num(w.get("t_window_s"), "{:.3g}"),
+                         pm(w.get("alpha"), w.get("alpha_se")), num(w.get("T"), "{:.3g}"),
                          w.get("regime") or "n/a", "yes" if w.get("regime_sure") else
                          ("no (alpha at its bound)" if _at_bound(w) else "no"), _fit_note(w)])
         final = e.get("regime")        # of the Sect. 3 fit on t*
         if not ews:
             continue
         cells = [r.case, f"{r.cstar:g}", "blocked" if r.blocked else f"T_d {r.T_d_text}",
-                 f"{final} (alpha {_pm((e.get('fit') or {}).get('alpha'), (e.get('fit') or {}).get('alpha_se'))}"
+                 f"{final} (alpha {pm((e.get('fit') or {}).get('alpha'), (e.get('fit') or {}).get('alpha_se'))}"
                  + ("; at its bound 1: not sure)" if _at_bound(e.get("fit")) else ")")]
         for name in ("height", "mass"):
             for basis in ("mass", "time"):
@@ -391,10 +376,10 @@ def section_early_warning(records, fits):
         text.append("How early would an operator have been warned? 'alarm': first partial fit whose regime is "
                     "not mass flow; 'sure from': first part from which every longer part gives the whole-record "
                     "regime of the same signal (its 100 % row), sure at ±2 se.\n")
-        text.append(_table(["case", "c*", "outcome", "full-record regime",
+        text.append(table(["case", "c*", "outcome", "full-record regime",
                             "h*, by mass", "h*, by time", "m0 - m, by mass", "m0 - m, by time"], summary))
     if rows:
-        text.append(_table(["case", "c*", "signal", "basis", "fitted part", "points", "up to t (s)", "alpha",
+        text.append(table(["case", "c*", "signal", "basis", "fitted part", "points", "up to t (s)", "alpha",
                             "T fitted (s)", "regime", "sure (±2 se)", "fit"], rows))
     else:
         text.append("(no partial fits: no records or no fracosc.fit)\n")
@@ -475,7 +460,7 @@ def section_liquid_bridge(records, shear_summary):
         cal = s.get("calibration") or {}
         law = (s.get("law") or cal.get("wet_law") or "") if s["cstar"] > 0 else "dry"
         p, q = s["peak"], s.get("residual", {})
-        rows.append((s["tag"], f"{s['cstar']:g}", law, _f(cal.get("bridge_force_factor") if s["cstar"] > 0 else None),
+        rows.append((s["tag"], f"{s['cstar']:g}", law, num(cal.get("bridge_force_factor") if s["cstar"] > 0 else None),
                      f"{p['phi_deg']:.1f} +- {p['phi_se_deg']:.1f}", f"{p['c_Pa'] / 1e3:.2f} +- {p['c_se_Pa'] / 1e3:.2f}",
                      f"{q['phi_deg']:.1f} +- {q['phi_se_deg']:.1f}" if q else "n/a",
                      f"{q['c_Pa'] / 1e3:.2f} +- {q['c_se_Pa'] / 1e3:.2f}" if q else "n/a"))
@@ -486,7 +471,7 @@ def section_liquid_bridge(records, shear_summary):
                "whose uniaxial strength is Table 1's sigma_cp = 0.484 kPa. The force factor K of the records was "
                "chosen by a criterion stated before these runs; `results/shear/README.md` says why it met it "
                "only nominally (one packing per load scatters c by about +-0.2 kPa).\n")
-    out.append(_table(["series", "c*", "law", "K", "peak phi (deg)", "peak c (kPa)", "residual phi (deg)",
+    out.append(table(["series", "c*", "law", "K", "peak phi (deg)", "peak c (kPa)", "residual phi (deg)",
                        "residual c (kPa)"], rows))
     return "\n".join(out)
 

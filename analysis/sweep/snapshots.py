@@ -31,6 +31,7 @@ from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from ..core.figure import save_figure  # noqa: E402
+from ..core.text import FIXED, num  # noqa: E402
 from ..core.records import RecordError, force_factor, meta_outcome, read_meta  # noqa: E402
 
 FILE = "snapshots.npz"
@@ -407,10 +408,6 @@ def draw(plan, figures_dir):
 
 
 # ----------------------------------------------------------------------------- report
-def _num(value, fmt="{:.3f}"):
-    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else fmt.format(value)
-
-
 def section(plan, figures_written=()):
     """Markdown of the report's "Snapshots" section."""
     out = ["## 7c. Snapshots: what the silo looks like\n",
@@ -446,8 +443,8 @@ def section(plan, figures_written=()):
         header = ["z (m)"] + [f"x = {1e3 * x:+.0f} mm" for x in centres] + ["mean", "centre/wall", "verdict"]
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for p in numbers:
-            cells = [f"{p['z_m']:.2f}"] + [f"{_num(v)} ({c})" for v, c in zip(p["vz_m_s"], p["count"])]
-            cells += [_num(p["mean_m_s"]), _num(p["ratio"], "{:.2f}"), p["verdict"]]
+            cells = [f"{p['z_m']:.2f}"] + [f"{num(v, FIXED[3])} ({c})" for v, c in zip(p["vz_m_s"], p["count"])]
+            cells += [num(p["mean_m_s"], FIXED[3]), num(p["ratio"], "{:.2f}"), p["verdict"]]
             lines.append("| " + " | ".join(cells) + " |")
         out.append("\n".join(lines) + "\n\n(v_z in m/s, in brackets the sphere samples of the bin.)\n")
     if figures_written:

@@ -7,8 +7,8 @@ from matplotlib.patches import Rectangle
 from ..alpha import render as observables_render
 from ..core import paper, records
 from ..core.figure import note, plt, save_figure
+from ..core.text import num, table
 from ..sweep.figures import shade_regimes
-from ..sweep.report import _f, _table
 from .compute import (ARCHED, BULK_FRACTION, EMPTIED, INTERMITTENT_FRACTION, OUTCOME_ORDER, SLOW_FACTOR,
                          _cell_key, _parse_cell_key, k_text, values_text)
 
@@ -36,7 +36,7 @@ def report_sections(summary, figures_written=()):
     s = summary
     out = ["## Transition over seeds: records\n",
            f"{s['n_records']} record(s) in the study from `{s['folders']['transition']}` (stall window "
-           f"{_f(s['stall_t_s'], '{:g}')} s), {s['n_reruns']} stop-rule rerun(s), {s['n_dry_variants']} dry-"
+           f"{num(s['stall_t_s'], '{:g}')} s), {s['n_reruns']} stop-rule rerun(s), {s['n_dry_variants']} dry-"
            f"sensitivity record(s) from `{s['folders']['dry_sensitivity']}`. K is the bridge force factor "
            "(inputs.capillary.force_factor; K = 1 is the calibration); c* = 0 records are dry (no bridges) and "
            "serve every K. Statistics: P(arch) with exact Clopper-Pearson 95 % intervals; T_d median (min-max; "
@@ -77,7 +77,7 @@ def report_sections(summary, figures_written=()):
                                                                    for k, v in st["fraction"].items()}, "{:.1f}"),
                      f"{c['n_irregular']}/{c['n']}"])
     out.append("## Transition: P(arch), T_d and intermittency per (K, c*)\n")
-    out.append(_table(["K", "c*", "seeds", "outcomes", "P(arch) [95 % CI]", "T_d (s) median (min-max; IQR)",
+    out.append(table(["K", "c*", "seeds", "outcomes", "P(arch) [95 % CI]", "T_d (s) median (min-max; IQR)",
                        "T_d / dry T_d", "censored", "stalls >= 0.05 s (per seed)", "stalled time (s)",
                        "% of time stalled", "irregular"], rows) if rows else "(no transition record yet)\n")
     out.append(f"Stalls are counted on the bulk discharge (until at most {100 * BULK_FRACTION:.0f} % of the spheres "
@@ -94,14 +94,14 @@ def report_sections(summary, figures_written=()):
     out.append("## Transition: alpha(c*) over seeds (Fig. 8a)\n")
     rows = []
     for c in s["cells"]:
-        per = "; ".join(f"s{a['seed']} {a['alpha']:.3f}±{_f(a['alpha_se'], '{:.2g}')}"
+        per = "; ".join(f"s{a['seed']} {a['alpha']:.3f}±{num(a['alpha_se'], '{:.2g}')}"
                         + ("" if a["outcome"] in EMPTIED else f" ({'arched' if a['outcome'] in ARCHED else 'cens.'})")
                         for a in c["alpha_per_seed"])
-        lam = ("; ".join(f"s{x['seed']} {x['lam']:.3g}±{_f(x['lam_se'], '{:.2g}')}" for x in c["lam_per_seed"])
+        lam = ("; ".join(f"s{x['seed']} {x['lam']:.3g}±{num(x['lam_se'], '{:.2g}')}" for x in c["lam_per_seed"])
                or "not identified")
         rows.append([k_text(c["K"]), f"{c['cstar']:g}", f"{c['n_fitted']}/{c['n']}", _spread_text(c["alpha"], "{:.3f}"),
-                     _f(c["alpha_se"]["median"], "{:.2g}"), per or "-", lam])
-    out.append(_table(["K", "c*", "fitted", "alpha median (min-max; IQR)", "median se", "per seed (alpha ± se)",
+                     num(c["alpha_se"]["median"], "{:.2g}"), per or "-", lam])
+    out.append(table(["K", "c*", "fitted", "alpha median (min-max; IQR)", "median se", "per seed (alpha ± se)",
                        "lambda (sect4) where identified"], rows) if rows else "(no fits)\n")
     out.append("Fits only of the flowing discharge (fracosc.fit, linearised standard errors, no profile "
                "likelihood): emptied records on t/T with h*(1) = h_bed; arched records up to the arrest (the last "
@@ -116,8 +116,8 @@ def report_sections(summary, figures_written=()):
                      f"{f['n_scored']} ({f['n_arched']} arched, {f['n_not_arched']} not)",
                      f["hit_rate"]["text"], f["false_alarm_rate"]["text"],
                      f"{f['n_no_forecast']} ({f['n_arched_before_point']} arched before)",
-                     _f(f["threshold_all_seeds"], "{:.3g}")])
-    out.append(_table(["basis", "first", "feature (arch when)", "scored records", "hit rate: hits/arched [95 % CI]",
+                     num(f["threshold_all_seeds"], "{:.3g}")])
+    out.append(table(["basis", "first", "feature (arch when)", "scored records", "hit rate: hits/arched [95 % CI]",
                        "false-alarm rate: alarms/unarched [95 % CI]", "no forecast", "threshold (all seeds)"], rows)
                if rows else "(no records)\n")
     out.append("Basis 'mass': the forecast is made when the stated fraction of the initial mass has left the silo "
@@ -135,25 +135,24 @@ def report_sections(summary, figures_written=()):
     out.append("## Transition: dry T_d sensitivity to the contact parameters\n")
     rows = [["base (study, c* = 0)", _vals(ds["base"]["values"]), ", ".join(f"s{k}: {v}" for k, v in
                                                                              ds["base"]["T_d_per_seed"].items()),
-             _f(ds["base"]["T_d_mean_s"], "{:.3f}"), "-", "yes" if ds["base"]["in_band"] else "no"]]
+             num(ds["base"]["T_d_mean_s"], "{:.3f}"), "-", "yes" if ds["base"]["in_band"] else "no"]]
     for r in ds["rows"]:
         rows.append([r["variant"], _vals(r["values"]) + f" (base {_vals(r['base_values'])})",
                      ", ".join(f"s{k}: {v}" for k, v in r["T_d_per_seed"].items()),
-                     _f(r["T_d_mean_s"], "{:.3f}") + ("" if r["n_emptied"] == r["n"] else
+                     num(r["T_d_mean_s"], "{:.3f}") + ("" if r["n_emptied"] == r["n"] else
                                                       f" ({r['n_emptied']} of {r['n']} emptied)"),
                      (f"{r['change_s']:+.3f} s ({r['change_pct']:+.0f} %)" if r["change_s"] is not None else "n/a"),
                      "yes" if r["in_band"] else "no"])
-    out.append(_table(["variant", "parameter value", "T_d per seed", "mean T_d (s)", "change vs base",
+    out.append(table(["variant", "parameter value", "T_d per seed", "mean T_d (s)", "change vs base",
                        f"in {ds['band_s'][0]:.2f}-{ds['band_s'][1]:.2f} s"], rows))
     out.append(ds["sentence"] + "\n")
 
     sr = s["stop_rule"]
     out.append("## Transition: the stop rule does not decide the outcome\n")
     if sr["rows"]:
-        out.append(_table(["rerun", "stall window (s)", "outcome", "T_d", "n_left", "twin", "twin window (s)",
-                           "twin outcome", "twin T_d", "same"],
-                          [[r["case"], _f(r["stall_t_s"], "{:g}"), r["outcome"], r["T_d_text"], r["n_left"],
-                            r["twin"] or "none", _f(r["twin_stall_t_s"], "{:g}"), r["twin_outcome"] or "-",
+        out.append(table(["rerun", "stall window (s)", "outcome", "T_d", "n_left", "twin", "twin window (s)",
+                           "twin outcome", "twin T_d", "same"], [[r["case"], num(r["stall_t_s"], "{:g}"), r["outcome"], r["T_d_text"], r["n_left"],
+                            r["twin"] or "none", num(r["twin_stall_t_s"], "{:g}"), r["twin_outcome"] or "-",
                             r["twin_T_d_text"] or "-", {True: "yes", False: "NO", None: "-"}[r["same_outcome"]]]
                            for r in sr["rows"]]))
     out.append(sr["sentence"] + "\n")
