@@ -4,8 +4,10 @@ The model is the scheme eq. (16)-(18) on the non-dimensional time t* = t/T of Fi
 (T = total emptying time), so the fitted beta is the dimensionless beta* of [0, 1];
 the coefficient of eq. (8) with t in seconds is beta_T = beta* / T**(2 alpha)
 (unit s**(-2 alpha)), given as `FitResult.beta_T`. The model grid (N intervals on
-[0, 1]) is independent of the data times; the model is interpolated linearly at
-t/T. After t = T the silo is empty and the model stays at h_end.
+[0, 1]) is independent of the data times; the model is interpolated at t/T by a C1
+cubic Hermite (`_hermite`), so the cost is smooth in T. After t = T the silo is empty and
+the model stays at h_end. h_end (linear) and T (through the interpolation only) are
+optimised inside every evaluation of (alpha, beta*) (`_Problem.local`, `_best_T`).
 
 lambda comes from (alpha, beta*) under a named convention:
   "sect4" (default, text of Fig. 7): beta = lam**(1 - alpha)  ->  lam = beta**(1/(1-alpha));
@@ -13,9 +15,10 @@ lambda comes from (alpha, beta*) under a named convention:
 Under "sect4" lam is undefined at alpha = 1 and ill-determined near it (its standard
 error says how much); it is then None, with the reason in `message`.
 
-One module of about 900 lines: the fit, its starts, grid refinement and its interval methods
-(profile likelihood, Feldman-Cousins at alpha = 1, widening along other profiles) share the
-problem and its model cache; split, they would pass that state between modules.
+One module of about 1200 lines: the fit, its starts, grid refinement, its interval methods
+(profile likelihood with bracketed roots, Feldman-Cousins at alpha = 1, widening along other
+profiles) and the misfit check share the problem and its model cache; split, they would pass
+that state between modules.
 """
 from dataclasses import dataclass, field
 import math
@@ -894,12 +897,10 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
                 weak[names.index(nm)] = True
         notes.append(f"T at the upper end of the search range 20 t[-1] = {T_hi:.6g} s: the record bounds T "
                      f"from below only (T >= {t_last:.6g} s), not from above")
-        iv = intervals.get("T", {})
-        if iv.get("lo") is not None or True:
-            intervals["T"] = dict(intervals.get("T", {}), lo=float(t_last), hi=None, lo2=float(t_last), hi2=None,
-                                  level=LEVEL_1, level2=LEVEL_2, kind="not identified",
-                                  method="not identified (one-sided: T >= t[-1], unbounded above by the data)",
-                                  widened_by=())
+        intervals["T"] = dict(intervals.get("T", {}), lo=float(t_last), hi=None, lo2=float(t_last), hi2=None,
+                              level=LEVEL_1, level2=LEVEL_2, kind="not identified",
+                              method="not identified (one-sided: T >= t[-1], unbounded above by the data)",
+                              widened_by=())
     for nm in ("T", "h_end"):                 # a parameter not identified has no interval to offer
         if nm in names and weak[names.index(nm)] and intervals[nm].get("kind") != "not identified":
             intervals[nm] = dict(intervals[nm], kind="not identified",
