@@ -73,7 +73,9 @@ def test_git_commit_is_head():
     if head.returncode != 0:
         pytest.skip("not a git checkout")
     assert case_io.git_commit(str(REPO)) == head.stdout.strip()
-    assert set(case_io.provenance(case_io.SCENE_SCRIPTS)["scripts_sha256"]) == {"silo.py", "params.py", "wall_bridges.py"}
+    scene = {f"scene/{p.name}" for p in (REPO / "yade_scripts" / "scene").glob("*.py")}
+    assert set(case_io.provenance(case_io.SCENE_SCRIPTS)["scripts_sha256"]) == {"silo.py", "params.py",
+                                                                                "wall_bridges.py", *scene}
 
 
 def test_staleness_is_keyed_to_the_physics_version_not_to_the_bytes(tmp_path):

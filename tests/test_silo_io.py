@@ -10,7 +10,10 @@ import pytest
 
 from conftest import REPO, YADE, requires_yade
 
+import scene.files
 import silo
+from scene.files import EnvironmentProblem, check_out, write_bytes_atomic
+from scene.record import LOCK_NAME, release_lock, take_lock
 
 SILO = REPO / "yade_scripts" / "silo.py"
 TINY = ("--cstar", 0, "--particles", 200, "--t-max", 0.3)
@@ -54,35 +57,35 @@ def leftovers(*folders):
 # ----------------------------------------------------------------------------- plain Python
 def test_a_write_that_fills_the_disk_leaves_nothing_and_names_the_path(tiny_disk, monkeypatch):
     target = tiny_disk / "snapshots.npz"
-    with pytest.raises(silo.EnvironmentProblem, match="disk full"):
-        silo.write_bytes_atomic(str(target), b"x" * 200_000)        # refused by the free-space check
-    monkeypatch.setattr(silo, "check_space", lambda *a: None)      # and by the write itself (ENOSPC)
-    with pytest.raises(silo.EnvironmentProblem) as err:
-        silo.write_bytes_atomic(str(target), b"x" * 200_000)
+    with pytest.raises(EnvironmentProblem, match="disk full"):
+        write_bytes_atomic(str(target), b"x" * 200_000)        # refused by the free-space check
+    monkeypatch.setattr(scene.files, "check_space", lambda *a: None)      # and by the write itself (ENOSPC)
+    with pytest.raises(EnvironmentProblem) as err:
+        write_bytes_atomic(str(target), b"x" * 200_000)
     assert str(target) in str(err.value) and "free space there or give --out on another disk" in str(err.value)
     assert list(tiny_disk.iterdir()) == []
 
 
 def test_read_only_vtk_is_reported_as_vtk(read_only, tmp_path):
     with pytest.raises(ValueError) as err:
-        silo.check_out(str(read_only / "vtk"), "--vtk")
+        check_out(str(read_only / "vtk"), "--vtk")
     assert str(err.value).startswith(f"--vtk '{read_only / 'vtk'}'") and "is not writable" in str(err.value)
 
 
 def test_an_out_disk_without_room_is_refused_before_any_work(tiny_disk):
-    with pytest.raises(silo.EnvironmentProblem, match=r"--out .*disk full .*free space there"):
-        silo.check_out(str(tiny_disk / "case"))
+    with pytest.raises(EnvironmentProblem, match=r"--out .*disk full .*free space there"):
+        check_out(str(tiny_disk / "case"))
 
 
 def test_the_lock_of_a_live_run_is_refused_naming_its_pid(tmp_path):
     case = tmp_path / "case"
-    lock = silo.take_lock(str(case))
-    assert (case / silo.LOCK_NAME).read_text().split()[0] == str(os.getpid())
+    lock = take_lock(str(case))
+    assert (case / LOCK_NAME).read_text().split()[0] == str(os.getpid())
     with pytest.raises(ValueError, match=rf"being written by another run \(pid {os.getpid()} on "):
-        silo.take_lock(str(case))
-    silo.release_lock(lock)
-    assert not (case / silo.LOCK_NAME).exists()
-    silo.release_lock(silo.take_lock(str(case)))                   # free again
+        take_lock(str(case))
+    release_lock(lock)
+    assert not (case / LOCK_NAME).exists()
+    release_lock(take_lock(str(case)))                   # free again
 
 
 def test_a_stale_lock_of_a_dead_run_is_taken_over_with_a_message(tmp_path, capsys):
@@ -90,11 +93,11 @@ def test_a_stale_lock_of_a_dead_run_is_taken_over_with_a_message(tmp_path, capsy
     case.mkdir()
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    (case / silo.LOCK_NAME).write_text(f"{dead.pid} somehost\n")    # a killed run's lock: no flock on it
-    lock = silo.take_lock(str(case))
+    (case / LOCK_NAME).write_text(f"{dead.pid} somehost\n")    # a killed run's lock: no flock on it
+    lock = take_lock(str(case))
     assert f"stale lock of pid {dead.pid} on somehost" in capsys.readouterr().out
-    assert (case / silo.LOCK_NAME).read_text().split()[0] == str(os.getpid())
-    silo.release_lock(lock)
+    assert (case / LOCK_NAME).read_text().split()[0] == str(os.getpid())
+    release_lock(lock)
 
 
 def test_a_lock_held_by_another_process_is_refused(tmp_path):
@@ -102,13 +105,13 @@ def test_a_lock_held_by_another_process_is_refused(tmp_path):
     case.mkdir()
     holder = subprocess.Popen([sys.executable, "-c", (
         "import fcntl, os, sys, time\n"
-        f"fd = os.open({str(case / silo.LOCK_NAME)!r}, os.O_RDWR | os.O_CREAT)\n"
+        f"fd = os.open({str(case / LOCK_NAME)!r}, os.O_RDWR | os.O_CREAT)\n"
         "fcntl.flock(fd, fcntl.LOCK_EX); os.write(fd, f'{os.getpid()} elsewhere\\n'.encode())\n"
         "print('held', flush=True); time.sleep(60)\n")], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "held"
         with pytest.raises(ValueError, match=rf"pid {holder.pid} on elsewhere"):
-            silo.take_lock(str(case))
+            take_lock(str(case))
     finally:
         holder.kill()
         holder.wait()
@@ -221,4 +224,4 @@ def test_two_runs_into_one_folder_one_is_refused(tmp_path):
     (line,) = error_lines(next(err for _, rc, err in done if rc == 2))
     assert f"being written by another run (pid {winner} on " in line
     assert json.loads((case / "meta.json").read_text())["status"] == "complete"
-    assert not (case / silo.LOCK_NAME).exists()
+    assert not (case / LOCK_NAME).exists()

@@ -15,7 +15,9 @@ import pytest
 from conftest import FILL_CACHE, REPO, YADE, _run_yade, requires_yade
 
 import params
-import silo
+from scene.geometry import half_widths, max_particles
+from scene.options import OPTIONS, validate
+from scene.spec import run_inputs
 
 SILO_MPI = REPO / "yade_scripts" / "silo_mpi.py"
 MPIEXEC = shutil.which("mpiexec")
@@ -23,46 +25,49 @@ MPIEXEC = shutil.which("mpiexec")
 
 def case(**over):
     """A silo.py option set at the OPTIONS defaults (plain Python), validated."""
-    opts = argparse.Namespace(**{name: default for name, _, default, _ in silo.OPTIONS}, out="/tmp/unused",
+    opts = argparse.Namespace(**{name: default for name, _, default, _ in OPTIONS}, out="/tmp/unused",
                               force=False)
     opts.cstar = 0.0
     for key, value in over.items():
         setattr(opts, key, value)
-    silo.validate(opts, out=False)
+    validate(opts, out=False)
     return opts
 
 
 def test_scale_one_keeps_the_geometry_inputs():
     """S = 1: the geometry inputs are the Fig. 1 values as before --scale existed (no new key)."""
-    geometry = silo.run_inputs(case())["geometry"]
+    geometry = run_inputs(case())["geometry"]
     assert geometry == {"outlet_w_m": params.OUTLET_W, "section_w_m": params.SECTION_W,
                         "h_hopper_m": params.H_HOPPER, "h_vertical_m": params.H_VERTICAL,
                         "h_total_m": params.H_TOTAL, "wall_bin_dz_m": params.WALL_BIN_DZ}
-    scaled = silo.run_inputs(case(scale=2.0, particles=3000))["geometry"]
+    scaled = run_inputs(case(scale=2.0, particles=3000))["geometry"]
     assert scaled["scale"] == 2.0 and scaled["section_w_m"] == pytest.approx(2 * params.SECTION_W)
     assert scaled["outlet_w_m"] == pytest.approx(2 * params.OUTLET_W)
-    assert silo.half_widths(0.0, "pyramid", params.OUTLET_W, 1.0) == silo.half_widths(0.0, "pyramid",
+    assert half_widths(0.0, "pyramid", params.OUTLET_W, 1.0) == half_widths(0.0, "pyramid",
                                                                                       params.OUTLET_W)
-    assert silo.max_particles(2.0) > 7 * silo.max_particles(1.0)
+    assert max_particles(2.0) > 7 * max_particles(1.0)
 
 
 def test_scale_is_refused_out_of_range():
     with pytest.raises(ValueError, match=r"--scale must be in \[0.5, 4.0\], got 5.0"):
         case(scale=5.0)
     with pytest.raises(ValueError, match="--particles must be in"):
-        case(particles=silo.max_particles(1.0) + 1)             # max_particles follows S
-    case(scale=1.5, particles=silo.max_particles(1.0) + 1)
+        case(particles=max_particles(1.0) + 1)             # max_particles follows S
+    case(scale=1.5, particles=max_particles(1.0) + 1)
 
 
 BUILD = """
 import json, sys
 sys.path.insert(0, {here!r})
-import argparse, silo
+import argparse
+from scene.fill import build
+from scene.options import OPTIONS, validate
+from scene.spec import resolve
 from yade import O
-o = argparse.Namespace(**{{n: d for n, _, d, _ in silo.OPTIONS}}, out=None, force=False)
+o = argparse.Namespace(**{{n: d for n, _, d, _ in OPTIONS}}, out=None, force=False)
 o.cstar, o.particles, o.scale = 0.0, 100, {scale}
-silo.validate(o, out=False)
-silo.build(o, silo.calibration(o))
+validate(o, out=False)
+build(resolve(o))
 xs = [abs(v[0]) for b in O.bodies if b.shape.__class__.__name__ == "Facet"
       for v in (b.state.pos + b.shape.vertices[k] for k in range(3))]
 zs = [b.state.pos[2] for b in O.bodies if b.shape.__class__.__name__ == "Sphere"]
@@ -73,7 +78,7 @@ print("RESULT " + json.dumps({{"x_max": max(xs), "n": len(zs), "z_max": max(zs)}
 @pytest.mark.yade
 @requires_yade
 def test_scaled_scene_builds(tmp_path):
-    """S = 1.5, 100 spheres: built by silo.build; its walls are 1.5 times wider than at S = 1."""
+    """S = 1.5, 100 spheres: built by scene.fill.build; its walls are 1.5 times wider than at S = 1."""
     got = {}
     for scale in (1.0, 1.5):
         script = tmp_path / f"build{scale}.py"

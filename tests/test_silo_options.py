@@ -6,20 +6,24 @@ import numpy as np
 import pytest
 
 import params
-import silo
+from scene.files import write_npz
+from scene.measures import LeavingClock, Snapshots
+from scene.options import OPTIONS, options_in_effect, validate
+from scene.spec import resolve, run_inputs
+from scene.record import prepare_out
 
 
 def opts(tmp_path, **given):
-    """A validated option set as the command line would make it (defaults from silo.OPTIONS)."""
-    values = {name: default for name, _, default, _ in silo.OPTIONS}
+    """A validated option set as the command line would make it (defaults from OPTIONS)."""
+    values = {name: default for name, _, default, _ in OPTIONS}
     values.update(given)
     o = argparse.Namespace(**values, out=str(tmp_path / "case"), force=False)
-    silo.validate(o)
+    validate(o)
     return o
 
 
 def test_no_override_leaves_the_inputs_of_older_records(tmp_path):
-    inputs = silo.run_inputs(opts(tmp_path, cstar=0.0))
+    inputs = run_inputs(opts(tmp_path, cstar=0.0))
     assert "overrides" not in inputs
     assert inputs["friction"]["mu_st"] == pytest.approx(params.mu_st(0.0))
     assert inputs["friction"]["phi_w_deg"] == pytest.approx(params.phi_w_deg(0.0))
@@ -28,14 +32,14 @@ def test_no_override_leaves_the_inputs_of_older_records(tmp_path):
 
 
 def test_overrides_are_recorded_where_the_physics_is(tmp_path):
-    inputs = silo.run_inputs(opts(tmp_path, cstar=0.0, mu=0.05, phi_w=10.0, betan=0.3))
+    inputs = run_inputs(opts(tmp_path, cstar=0.0, mu=0.05, phi_w=10.0, betan=0.3))
     assert inputs["friction"]["mu_st"] == 0.05 and inputs["friction"]["phi_w_deg"] == 10.0
     assert inputs["contact_params"]["betan"] == inputs["contact_params"]["betas"] == 0.3
     assert inputs["overrides"] == ["mu_st", "phi_w_deg", "betan"]
 
 
 def test_wet_fill_provenance_says_after_fill(tmp_path):
-    inputs = silo.run_inputs(opts(tmp_path, cstar=0.5))
+    inputs = run_inputs(opts(tmp_path, cstar=0.5))
     assert inputs["contact_law"] == "scholtes" and inputs["fill"]["bridges"] == "after-fill"
 
 
@@ -59,7 +63,7 @@ def test_vtk_folder_under_a_file_is_refused(tmp_path):
 
 
 def test_snapshots_frames_profile_and_reproducible_file(tmp_path):
-    snaps = silo.Snapshots(opts(tmp_path, cstar=0.0))
+    snaps = Snapshots(resolve(opts(tmp_path, cstar=0.0)))
     rng = np.random.default_rng(0)
     n = 400
     pos = np.column_stack([rng.uniform(-0.03, 0.03, n), rng.uniform(-0.03, 0.03, n), rng.uniform(0.0, 0.2, n)])
@@ -79,8 +83,8 @@ def test_snapshots_frames_profile_and_reproducible_file(tmp_path):
     assert seen.any() and np.allclose(a["profile_vz_m_s"][seen], -0.1)
     assert np.isnan(a["profile_vz_m_s"][~seen]).all()
     p1, p2 = tmp_path / "a.npz", tmp_path / "b.npz"
-    silo.write_npz(str(p1), a)
-    silo.write_npz(str(p2), a)
+    write_npz(str(p1), a)
+    write_npz(str(p2), a)
     assert p1.read_bytes() == p2.read_bytes()                   # fixed zip dates: same arrays, same bytes
     back = np.load(p1)
     assert np.array_equal(back["frame0"], a["frame0"]) and str(back["hopper"]) == "pyramid"
@@ -88,7 +92,7 @@ def test_snapshots_frames_profile_and_reproducible_file(tmp_path):
 
 def clock_after(frames, n0):
     """A LeavingClock fed (t, n_in, erased) frames."""
-    clock = silo.LeavingClock(n0)
+    clock = LeavingClock(n0)
     for t, n_in, erased in frames:
         clock.update(t, n_in, erased)
     return clock
@@ -119,16 +123,16 @@ def test_an_erasure_after_the_last_crossing_is_the_last_exit():
 def test_a_record_differing_only_in_a_provenance_sentence_is_kept_not_refused(tmp_path):
     import json
     o = opts(tmp_path, cstar=0.5)
-    inputs = json.loads(json.dumps(silo.run_inputs(o)))
+    inputs = json.loads(json.dumps(run_inputs(o)))
     old = json.loads(json.dumps(inputs))
     old["capillary"]["calibration"]["source"] = "an earlier wording of where the calibration came from"
     (tmp_path / "case").mkdir()
     (tmp_path / "case" / "meta.json").write_text(json.dumps({"status": "complete", "inputs": old}))
-    assert silo.prepare_out(o, inputs)["inputs"] == old                 # skipped as complete, nothing removed
+    assert prepare_out(o, inputs)["inputs"] == old                 # skipped as complete, nothing removed
     old["t_max_s"] = inputs["t_max_s"] + 1.0                              # a value: refused, naming only it
     (tmp_path / "case" / "meta.json").write_text(json.dumps({"status": "complete", "inputs": old}))
     with pytest.raises(ValueError, match=r"other inputs \(t_max_s: [0-9.]+ \(record\) -> [0-9.]+ \(this run\)\)"):
-        silo.prepare_out(o, inputs)
+        prepare_out(o, inputs)
 
 
 @pytest.mark.parametrize("given, message", [
@@ -147,7 +151,7 @@ def test_an_option_that_would_change_nothing_is_refused(tmp_path, given, message
 
 def test_options_at_their_defaults_are_never_refused(tmp_path):
     o = opts(tmp_path, cstar=0.0, force_factor=params.CALIBRATION["bridge_force_factor"], vib_freq=30.0)
-    assert silo.options_in_effect(o)["force_factor"] == params.CALIBRATION["bridge_force_factor"]
-    wet = silo.options_in_effect(opts(tmp_path, cstar=0.5, walls="wet", vib_gamma=0.2, vib_freq=50.0))
+    assert options_in_effect(o)["force_factor"] == params.CALIBRATION["bridge_force_factor"]
+    wet = options_in_effect(opts(tmp_path, cstar=0.5, walls="wet", vib_gamma=0.2, vib_freq=50.0))
     assert wet["walls"] == "wet" and wet["vib_freq"] == 50.0 and wet["law"] == params.default_law(0.5)
-    assert "fill_cache" not in wet and set(wet) == {n for n, *_ in silo.OPTIONS} - {"fill_cache"}
+    assert "fill_cache" not in wet and set(wet) == {n for n, *_ in OPTIONS} - {"fill_cache"}

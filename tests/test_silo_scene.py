@@ -13,7 +13,8 @@ import pytest
 from conftest import REPO, assert_refused, requires_yade
 
 import params
-import silo
+from scene.geometry import column_floor
+from scene.measures import arched, free_surface_height
 
 SILO = REPO / "yade_scripts" / "silo.py"
 
@@ -54,17 +55,17 @@ def test_free_surface_ignores_a_bouncer_and_sees_a_crater():
     z = rng.uniform(0.0, 0.2 - r, size=2000)
     pos = np.column_stack([xy, z])
     rad = np.full(len(pos), r)
-    flat = silo.free_surface_height(pos, rad)
+    flat = free_surface_height(pos, rad)
     assert 0.19 < flat <= 0.2
     bouncer = np.vstack([pos, [0.0, 0.0, 0.35]])
-    assert silo.free_surface_height(bouncer, np.append(rad, r)) == pytest.approx(flat)
+    assert free_surface_height(bouncer, np.append(rad, r)) == pytest.approx(flat)
     # funnel crater: the central 3 x 3 of 5 x 5 columns drained to 0.1 m
     crater = pos.copy()
     centre = np.all(np.abs(crater[:, :2]) < 0.3 * w, axis=1)
     crater[centre, 2] *= 0.5
-    h = silo.free_surface_height(crater, rad)
+    h = free_surface_height(crater, rad)
     assert 0.09 < h < flat  # median of 16 rim and 9 crater columns: the rim, lowered
-    assert silo.free_surface_height(pos[:0], rad[:0]) == 0.0
+    assert free_surface_height(pos[:0], rad[:0]) == 0.0
 
 
 def test_free_surface_follows_the_bed_not_a_wall_residue():
@@ -73,14 +74,14 @@ def test_free_surface_follows_the_bed_not_a_wall_residue():
     # a bed 5 cm deep over the whole section: a lattice of spheres from each column's floor up
     xs = np.arange(-w / 2 + r, w / 2 - r + 1e-9, 2 * r)
     bed = np.array([(x, y, z) for x in xs for y in xs for z in np.arange(r, 0.05, 2 * r)
-                    if z - r >= silo.column_floor(x, y, "pyramid") - 2 * r])
+                    if z - r >= column_floor(x, y, "pyramid") - 2 * r])
     stuck = np.array([(w / 2 - r, 0.0, 0.15), (-w / 2 + r, 0.01, 0.2), (0.0, w / 2 - r, 0.17)])
     rad = np.full(len(bed) + 3, r)
-    h_bed = silo.free_surface_height(bed, rad[:-3])
+    h_bed = free_surface_height(bed, rad[:-3])
     assert 0.045 < h_bed < 0.055
-    assert silo.free_surface_height(np.vstack([bed, stuck]), rad) == pytest.approx(h_bed)
-    assert silo.free_surface_height(stuck, rad[:3]) == 0.0          # only a residue: no bed
-    assert not silo.arched(stuck, rad[:3]) and silo.arched(bed, rad[:-3])
+    assert free_surface_height(np.vstack([bed, stuck]), rad) == pytest.approx(h_bed)
+    assert free_surface_height(stuck, rad[:3]) == 0.0          # only a residue: no bed
+    assert not arched(stuck, rad[:3]) and arched(bed, rad[:-3])
 
 
 # ----------------------------------------------------------------------------- real YADE

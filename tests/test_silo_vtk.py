@@ -77,6 +77,10 @@ def test_vtk_changes_nothing_in_the_record(pair):
     # the one other difference: meta's engine list names the recorder that ran
     assert [e for e in b["engines"] if e != "VTKRecorder"] == a["engines"] and "VTKRecorder" in b["engines"]
     a.pop("engines"), b.pop("engines")
+    for m in (a, b):                    # and the VTK options given, in the options and in the case spec
+        for group, keys in ((m["options"], ("vtk", "vtk_every")), (m["case_spec"]["record"], ("vtk", "vtk_every_s"))):
+            for key in keys:
+                group.pop(key)
     assert same(a) == same(b)
 
 

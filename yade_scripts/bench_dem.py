@@ -26,7 +26,12 @@ HERE = os.path.dirname(os.path.abspath(_SELF))
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
 import params  # noqa: E402
-import silo  # noqa: E402
+import silo  # noqa: E402  (the entry point: its parser and run_case)
+from scene import REPO  # noqa: E402
+from scene.files import write_atomic  # noqa: E402
+from scene.fill import Scene, fill  # noqa: E402
+from scene.run import discharge  # noqa: E402
+from scene.spec import resolve  # noqa: E402
 
 DTS = (0.5e-5, 1e-5, 2e-5, 4e-5)
 LAWS = ("hertz", "viscel")
@@ -62,8 +67,8 @@ def cost(particles, t=0.3):
     with O.saveTmp and reloaded for each variant), recorder on/off, 1 and 2 threads."""
     from yade import O
     opts = case_opts("/nonexistent", particles, params.DT, "hertz", 1, t_max=t, threads=1)
-    scene = silo.Scene(opts)
-    silo.fill(scene)
+    scene = Scene(resolve(opts))
+    fill(scene)
     O.saveTmp("filled")
     ids0 = list(scene.sphere_ids)
     lines = [f"Discharge cost, {particles} spheres, first {t} s after opening, dt = {params.DT} s "
@@ -80,7 +85,7 @@ def cost(particles, t=0.3):
                 e.ompThreads = threads
             scene.sphere_ids, scene.steps, scene.run_wall = list(ids0), 0, 0.0
             wall0 = time.time()
-            _, outcome, _ = silo.discharge(scene, record=record, progress_every=1e9)
+            _, outcome, _ = discharge(scene, record=record, progress_every=1e9)
             wall = time.time() - wall0
             py = outcome.get("discharge_python_fraction")
             res.setdefault((threads, record), []).append(wall)
@@ -101,7 +106,7 @@ def main(argv):
     p.add_argument("--particles", type=int, default=600, help="spheres in the accuracy runs")
     p.add_argument("--cost-particles", type=int, default=params.N_PARTICLES, help="spheres in the cost runs")
     p.add_argument("--only", choices=("accuracy", "cost"), default=None)
-    p.add_argument("--out", default=os.path.join(silo.REPO, "results", "bench"))
+    p.add_argument("--out", default=os.path.join(REPO, "results", "bench"))
     a = p.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
     lines = []
@@ -111,7 +116,7 @@ def main(argv):
         lines += cost(a.cost_particles)
     text = "\n".join(lines) + "\n"
     print(text, flush=True)
-    silo.write_atomic(os.path.join(a.out, f"bench_dem{'-' + a.only if a.only else ''}.md"), text)
+    write_atomic(os.path.join(a.out, f"bench_dem{'-' + a.only if a.only else ''}.md"), text)
 
 
 if __name__ == "__main__":

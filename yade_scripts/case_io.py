@@ -21,7 +21,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 #: the scene code whose sha256 a silo record carries (meta.json scripts_sha256): provenance of the
 #: bytes that ran; staleness is decided by the physics version below, not by these bytes
-SCENE_SCRIPTS = ("silo.py", "params.py", "wall_bridges.py")
+SCENE_SCRIPTS = ("silo.py", "params.py", "wall_bridges.py",
+                 *(f"scene/{name}.py" for name in ("__init__", "files", "options", "spec", "geometry", "laws",
+                                                   "fill", "measures", "record", "run")))
 
 #: The version of the scene's physics: what a run computes from its inputs. A record made under
 #: another version is stale. Bump it when a change of the scene code changes the golden runs

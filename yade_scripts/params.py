@@ -40,7 +40,7 @@ constant suction; u* = uc R / gamma fixes the bridge (U* = 9.44: 1e-9 m^3 at con
 two d63 spheres, rupture 0.34 mm). The c* scaling of Sect. 4 ("10 times less") multiplies
 surface tension and suction together (scholtes_parameters), so F(D; c*) = c* F(D; 1) at every
 separation D with bridge shape, volume and rupture fixed. No bridge on the walls (facets).
-The bridges are switched on after the fill (silo.bridges_on). The eq. (3)-(7) model itself,
+The bridges are switched on after the fill (scene/laws.py bridges_on). The eq. (3)-(7) model itself,
 as printed and corrected, is analysis/bridge_model.py. Named alternatives: "hertz-adhesion"
 (YADE's constant contact adhesion, the first sweep's law) and "viscel" (ViscElCapMat with
 YADE's Weigert bridge; pulls only between separated spheres, chatters at large factors).
@@ -183,7 +183,7 @@ DT = 4.0e-5                 # CHOICE (time-step study): the measured trade, resu
 GRAVITY = 9.81
 RECORD_DT = 0.01            # record period of h(t), s (DESIGN data contract)
 DELETE_BELOW = 0.06         # spheres deleted once 6 cm below the outlet plane (have left)
-SURFACE_GRID = 5            # free surface: 5 x 5 columns over the section (see silo.py)
+SURFACE_GRID = 5            # free surface: 5 x 5 columns over the section (see scene/measures.py)
 SURFACE_GAP = D63_M         # ... a column's stack ends at the first vertical gap wider than this (m)
 VTK_EVERY = 0.05            # silo.py --vtk: ParaView output period, simulated s (to see the silo)
 SNAPSHOT_FRACTIONS = (0.25, 0.5, 0.75)   # snapshots.npz: at the opening, these discharged mass
@@ -193,12 +193,12 @@ PROFILE_Z = (0.11, 0.14)    # vertical-velocity profile across x at these height
 PROFILE_BAND = 0.5 * D63_M  # ... spheres with |z - z_k| below this (all y), in PROFILE_BINS bins
 PROFILE_BINS = 8            # ... of x over the section, averaged over PROFILE_FRAMES record frames
 PROFILE_FRAMES = 5          # ... (5 x RECORD_DT = 0.05 s) from the first SNAPSHOT_FRACTIONS
-STALL_T = 1.0               # blocked if no sphere left the silo (silo.LeavingClock) for this long (s) ...
+STALL_T = 1.0               # blocked if no sphere left the silo (scene.measures.LeavingClock) for this long (s) ...
 V_DEAD = 0.005              # ... and the rms speed of the spheres in the silo below this (m/s),
 #                             i.e. their kinetic energy has died out ...
 ARCH_MIN_CORE = 3           # ... then arched if at least this many sphere centres stand over the
 #                             outlet's core (|x|, |y| < outlet/2 - d_max: no wall contact possible),
-#                             else the silo emptied with a wall residue (silo.arched)
+#                             else the silo emptied with a wall residue (scene.measures.arched)
 T_MAX = 60.0                # default cap on simulated discharge time (s)
 WALL_STRESS_WINDOW = (0.02, 0.12)  # s after opening: window of the Fig. 5 wall stress
 WALL_STRESS_EVERY = 25      # ... sampled every this many steps (a PyRunner inside the loop)
@@ -245,6 +245,13 @@ def check_law(c_star, law):
         raise ValueError(f"law must be one of {LAWS}, got {law!r}")
     if law == "hertz" and c_star != 0:
         raise ValueError(f"law 'hertz' has no capillary bridge: c_star must be 0 with it, got {c_star}")
+
+
+def resolve_law(c_star, law=None):
+    """The contact law of a case: `law`, or default_law(c*) when None; checked (check_law)."""
+    law = default_law(c_star) if law is None else law
+    check_law(c_star, law)
+    return law
 
 
 def scholtes_parameters(c_star, calibration=None):
@@ -317,8 +324,7 @@ def sample_radii(n, seed, d63=D63_M, rr_n=RR_N):
 
 def inputs(c_star, law=None, fill_mu=FILL_MU, calibration=None):
     """Every physical input that decides a run, as a JSON-able dict (for meta.json)."""
-    law = default_law(c_star) if law is None else law
-    check_law(c_star, law)
+    law = resolve_law(c_star, law)
     cal = dict(CALIBRATION if calibration is None else calibration)
     out = {
         "cstar": c_star,
@@ -368,8 +374,7 @@ def materials(c_star, law=None, friction=None, calibration=None):
     smaller friction angle of the two materials, so sphere-wall contacts get phi_w.
     """
     from yade.wrapper import FrictMat, ViscElCapMat
-    law = default_law(c_star) if law is None else law
-    check_law(c_star, law)
+    law = resolve_law(c_star, law)
     mu = mu_st(c_star) if friction is None else friction
     phi_w = math.radians(phi_w_deg(c_star))
     if law not in VISCEL_LAWS:          # adhesion/bridges live in the engines
@@ -378,7 +383,7 @@ def materials(c_star, law=None, friction=None, calibration=None):
         return mat_p, mat_w
     cal = CALIBRATION if calibration is None else calibration
     common = dict(tc=hertz_contact_time(), en=restitution(), et=restitution(), density=RHO_P)
-    if law == "viscel-cap":             # dry materials: silo.viscel_bridges_on wets the spheres after the fill
+    if law == "viscel-cap":             # dry materials: scene.laws.viscel_bridges_on wets the spheres after the fill
         return (ViscElCapMat(frictionAngle=math.atan(mu), label="pea", **common),
                 ViscElCapMat(frictionAngle=phi_w, label="wall", **common))
     if c_star > 0:
@@ -413,8 +418,7 @@ def contact_engines(c_star, law=None, calibration=None, fill=False):
                               Ig2_Sphere_Sphere_ScGeom, Ig2_Facet_Sphere_ScGeom,
                               Ip2_FrictMat_FrictMat_MindlinPhys, Law2_ScGeom_MindlinPhys_Mindlin,
                               Ip2_ViscElCapMat_ViscElCapMat_ViscElCapPhys, Law2_ScGeom_ViscElCapPhys_Basic)
-    law = default_law(c_star) if law is None else law
-    check_law(c_star, law)
+    law = resolve_law(c_star, law)
     reach = bridge_rupture_distance(c_star, calibration) if law in VISCEL_LAWS else 0.0
     enlarge = 1.0 + 1.1 * reach / d_range()[0]
     collider = InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=enlarge), Bo1_Facet_Aabb()],
@@ -424,7 +428,7 @@ def contact_engines(c_star, law=None, calibration=None, fill=False):
     if law == "scholtes":
         # MindlinCapillaryPhys from step 0, also in the fill (the capillary engine static_casts
         # every IPhys); neverErase=False while the capillary engine is absent (fill), True with it:
-        # then the capillary law erases the pairs whose bridge broke (silo.add_bridges)
+        # then the capillary law erases the pairs whose bridge broke (scene.laws.add_bridges)
         from yade.wrapper import Ip2_FrictMat_FrictMat_MindlinCapillaryPhys
         loop = InteractionLoop(geoms, [Ip2_FrictMat_FrictMat_MindlinCapillaryPhys(betan=HC, betas=HC)],
                                [Law2_ScGeom_MindlinPhys_Mindlin(neverErase=not fill)], label="contacts")

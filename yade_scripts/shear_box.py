@@ -75,8 +75,9 @@ if HERE not in sys.path:
 import capillary  # noqa: E402  (this folder: the Scholtes engine and its tables)
 import case_io  # noqa: E402  (this folder, put on the path just above)
 import params  # noqa: E402  (the one source of physical parameters)
-from silo import _before_newton, bridges_on, restore_friction, settle, viscel_bridges_on, wet_contacts  # noqa: E402  (the silo's fill steps, shared)
-from silo import CorruptFill, EnvironmentProblem, load_fill, move_aside, os_problem, write_atomic, write_bytes_atomic  # noqa: E402,E501  (and its saved-scene files)
+from scene.fill import CorruptFill, load_fill, move_aside, settle  # noqa: E402  (the silo's fill steps, shared)
+from scene.files import EnvironmentProblem, os_problem, write_atomic, write_bytes_atomic  # noqa: E402  (its files)
+from scene.laws import _before_newton, bridges_on, restore_friction, viscel_bridges_on, wet_contacts  # noqa: E402
 
 G = params.GRAVITY        # m/s2
 SAMPLE_EVERY = 50         # steps between records and controller checks
@@ -91,7 +92,7 @@ WALL_GAP_M = 0.5e-3       # --wall-plate: the upper box ends this far above the 
 PRESHEAR_STATE = ("pre_rows", "bottom_sigma", "t_phase", "x_upper0", "upper_ids", "lower_ids", "side_ids", "plate_id",
                   "H_wall", "bottom_ids", "sphere_ids", "n_particles", "gamma_wet", "fill_bridges", "menisci", "h_c",
                   "z_s", "sigma_overburden", "support")
-PRESHEAR_SCRIPTS = ("shear_box.py", "silo.py", "params.py", "capillary.py", "wall_bridges.py")
+PRESHEAR_SCRIPTS = ("shear_box.py", "capillary.py", *case_io.SCENE_SCRIPTS)   # the silo's fill steps are shared
 
 
 def parse_args(argv):
@@ -345,8 +346,9 @@ class DirectShear:
         tan_mu = restore_friction(self.mat_particle, self.sphere_ids, self.a.cstar, mu=self.a.mu,
                                   mat_wall=self.mat_wall if self.a.wall_plate else None)
         if self.a.law == "viscel-cap" and self.a.cstar > 0:   # the silo's own switch-on of the constant-volume bridges
-            self.mat_p, self.opts = self.mat_particle, self.a           # (the names silo.viscel_bridges_on reads)
-            viscel_bridges_on(self)
+            cal = self.cal
+            self.menisci = viscel_bridges_on(self.run, self.mat_particle, params.gamma_eff(self.a.cstar, cal),
+                                             cal["Vb_m3"], cal["theta_deg"], cal["dcap"])
         if self.a.walls == "wet":
             self.plate_bridges_on()
         self.phase, self.t_phase = "resettle", O.time

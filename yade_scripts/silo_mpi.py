@@ -8,8 +8,8 @@ Usage (SI units; as root add OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CON
            --particles 24000 --steps 2000 [--json out.json]
      without mpiexec the same script runs the same scene in one process (plain O.run).
 
-The scene is silo.py's: silo.Scene (the saved fill of the fill key, made if missing) and
-silo.fill (friction restored, re-settled, damping off), saved once as ready-<fill key>.bin.gz
+The scene is silo.py's (the package scene/): scene.fill.Scene (the saved fill of the fill key, made if missing) and
+scene.fill.fill (friction restored, re-settled, damping off), saved once as ready-<fill key>.bin.gz
 beside the fill; c* = 0, dry Hertz-Mindlin (--law hertz). Rank 0 loads it, opens the lock,
 and mpy splits the spheres over the workers by its orthogonal recursive bisection
 (mpy.DOMAIN_DECOMPOSITION); facets stay on the master (subdomain 0); --realloc N lets mpy
@@ -38,7 +38,10 @@ if HERE not in sys.path:
 import beverloo  # noqa: E402  (the folder is put on the path just above)
 import case_io  # noqa: E402
 import params  # noqa: E402
-import silo  # noqa: E402
+from scene.files import write_atomic  # noqa: E402
+from scene.fill import Scene, fill, fill_path  # noqa: E402
+from scene.options import OPTIONS, _HelpFormatter, validate  # noqa: E402
+from scene.spec import resolve  # noqa: E402
 
 PASSED = ("cstar", "particles", "seed", "dt", "hopper", "outlet", "scale", "fill_cache")   # silo.OPTIONS used here
 LAWS = ("hertz", "scholtes")     # dry Hertz-Mindlin (c* = 0), or the Scholtes bridges (c* > 0): a trial under mpy
@@ -47,8 +50,8 @@ LAWS = ("hertz", "scholtes")     # dry Hertz-Mindlin (c* = 0), or the Scholtes b
 def parse_options(argv):
     """Options (silo.py's OPTIONS for the scene, plus the run's), validated by silo.validate."""
     p = argparse.ArgumentParser(prog="yade -n -x yade_scripts/silo_mpi.py", description=__doc__,
-                                formatter_class=silo._HelpFormatter)
-    table = {name: (kind, default, text) for name, kind, default, text in silo.OPTIONS}
+                                formatter_class=_HelpFormatter)
+    table = {name: (kind, default, text) for name, kind, default, text in OPTIONS}
     for name in PASSED:
         kind, default, text = table[name]
         p.add_argument("--" + name.replace("_", "-"), type=kind, default=default, help=text)
@@ -61,13 +64,13 @@ def parse_options(argv):
     p.add_argument("--prepare", action="store_true", help="make the ready scene (fill + re-settle) and exit")
     p.add_argument("--json", default=None, help="write the summary here (rank 0)")
     opts = p.parse_args(argv)
-    for name, kind, default, _ in silo.OPTIONS:          # the scene's other options at silo's defaults
+    for name, kind, default, _ in OPTIONS:          # the scene's other options at silo's defaults
         if not hasattr(opts, name):
             setattr(opts, name, default)
     if opts.law not in LAWS:
         raise ValueError(f"--law must be one of {LAWS}, got {opts.law!r}")
     opts.out = None
-    silo.validate(opts, out=False)
+    validate(opts, out=False)
     opts.fill_cache = os.path.abspath(opts.fill_cache)
     opts.json = opts.json and os.path.abspath(opts.json)
     params._check("--steps", opts.steps, 1, 10 ** 7)
@@ -79,27 +82,27 @@ def parse_options(argv):
 
 def ready_path(opts):
     """(ready scene path, its .json): beside the fill, keyed by the fill key."""
-    fill, _ = silo.fill_path(opts)
+    fill, _ = fill_path(resolve(opts))
     base = os.path.join(os.path.dirname(fill), "ready-" + os.path.basename(fill)[len("fill-"):-len(".bin.gz")])
     return base + ".bin.gz", base + ".json"
 
 
 def prepare(opts):
-    """Fill (silo.Scene) and re-settle (silo.fill) once, save the scene ready to open; returns its info."""
+    """Fill (Scene) and re-settle (fill) once, save the scene ready to open; returns its info."""
     from yade import O
     path, info_path = ready_path(opts)
     if os.path.exists(path):
         return json.load(open(info_path))
     w0, c0 = time.time(), time.process_time()
-    scene = silo.Scene(opts)
-    h_bed, t_fill, t_rest = silo.fill(scene)
+    scene = Scene(resolve(opts))
+    h_bed, t_fill, t_rest = fill(scene)
     tmp = f"{path[:-len('.bin.gz')]}.{os.getpid()}.tmp.bin.gz"
     O.save(tmp)
     info = {"lock_ids": scene.lock_ids, "sphere_ids": scene.sphere_ids, "mass_total_kg": scene.mass_total,
             "h_bed_m": h_bed, "fill_sim_s": t_fill, "resettle_sim_s": t_rest, "fill_file": scene.fill_file,
             "fill_made_here": scene.fill_made, "prepare_wall_s": round(time.time() - w0, 2),
             "prepare_cpu_s": round(time.process_time() - c0, 2)}
-    silo.write_atomic(info_path, json.dumps(info) + "\n")
+    write_atomic(info_path, json.dumps(info) + "\n")
     os.replace(tmp, path)
     print(f"[silo_mpi] ready scene saved: {path} (h_bed {h_bed:.4f} m, {info['prepare_wall_s']:.0f} s wall)",
           flush=True)
@@ -272,7 +275,7 @@ def main(argv):
           f"{out['sim_s']:.3f} s; conserved {out['conserved']}", flush=True)
     if opts.json:
         out.update(case_io.provenance(case_io.SCENE_SCRIPTS + ("silo_mpi.py",)))
-        silo.write_atomic(opts.json, json.dumps(out, indent=1) + "\n")
+        write_atomic(opts.json, json.dumps(out, indent=1) + "\n")
 
 
 if __name__ == "__main__":
