@@ -620,11 +620,11 @@ def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals,
         # other local minima within the 95 % threshold (the multi-start's other modes): the set
         # {v: z(v) <= z_L} then has a part around each; the interval is their hull
         hull = {}
-        for x_m, cost_m in modes:
+        for x_m, cost_m, n_m in modes:
             z0 = math.sqrt(max(2.0 * (cost_m - res.cost) / s2, 0.0))
             if z0 >= z2:
                 continue
-            pm = _Profile(prob, res, i, cov, s2, n_grid, extrapolate, centre=(x_m, cost_m))
+            pm = _Profile(prob, res, i, cov, s2, n_m, extrapolate, centre=(x_m, cost_m))
             for direction, bound in ((-1, float(lo[i])), (+1, float(hi[i]))):
                 got, w = side(pm, float(x_m[i]), z0, direction, bound)
                 for zt in (z1, z2):
@@ -859,12 +859,12 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
 
     modes = []
     if profile and auto_N:
-        res, modes, nfev_m = _other_modes(prob, res, n_grid, auto_N)
+        res, n_grid, grid, grid_error, modes, nfev_m = _other_modes(prob, res, n_grid, grid, grid_error)
         nfev += nfev_m
         if modes:
             notes.append(f"{len(modes)} other local minim{'um' if len(modes) == 1 else 'a'} within the 95 % "
-                         f"threshold (alpha = {', '.join(f'{q.x[0]:.4g}' for q in modes)}): the profile intervals "
-                         f"are the hull of the parts around each")
+                         f"threshold (alpha = {', '.join(f'{q.x[0]:.4g}' for q, _ in modes)}): the profile "
+                         f"intervals are the hull of the parts around each")
     notes_before = list(notes)
     for restart in range(2):                   # a second pass only after a restart from the profile
         se, cov, weak, at_bound = _identification(prob, res, notes, partial)
@@ -872,7 +872,7 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
         better = None
         if profile:
             weak_profile, n_prof, better = _profile_intervals(prob, res, se, cov, weak, n_grid, auto_N, intervals,
-                                                              notes, partial, [(q.x, q.cost) for q in modes])
+                                                              notes, partial, [(q.x, q.cost, n_q) for q, n_q in modes])
             nfev += n_prof
             for i, name in enumerate(names):
                 if name in weak_profile:
@@ -975,6 +975,10 @@ class _Problem:
         self.lo = [ALPHA_MIN, 0.0] + ([T_lo] if T_fixed is None else []) + ([-np.inf] if h_end_fixed is None else [])
         self.hi = [1.0, BETA_MAX] + ([T_hi] if T_fixed is None else []) + ([np.inf] if h_end_fixed is None else [])
         self.cache = {}
+        self.others = []                       # the multi-start's other local fits (`_other_modes`)
+        #: a partial record: its multi-start uses the extrapolated model (the coarse plain grid is
+        #: biased at small alpha and can lack the truth's basin, e.g. T = 25 s beside one at t[-1])
+        self.partial = T_fixed is None and T_lo >= float(t[-1]) * (1.0 - 1e-12)
 
     def unpack(self, theta):
         """(alpha, beta, T, h_end) from the fitted vector theta (fixed ones filled in)."""
@@ -1130,7 +1134,7 @@ def _starts(prob, partial, alpha0, beta0):
     t_star = np.clip(t[None, :] / T_grid[:, None], 0.0, 1.0)      # one row per T of the grid
     for a in (_ALPHA_GRID if alpha0 is None else (alpha0,)):
         for b in (_BETA_GRID if beta0 is None else (beta0,)):
-            grid, u = _unit_model(a, b, _N_START, prob.cache, False)
+            grid, u = _unit_model(a, b, _N_START, prob.cache, partial)
             shapes = np.interp(t_star, grid, u)
             if h_end_fixed is not None:
                 h_s = np.full(T_grid.size, h_end_fixed)
@@ -1138,8 +1142,16 @@ def _starts(prob, partial, alpha0, beta0):
                 h_s = (shapes @ hstar) / np.maximum(np.einsum("ij,ij->i", shapes, shapes), 1e-300)
             sse = np.einsum("ij,ij->i", h_s[:, None] * shapes - hstar, h_s[:, None] * shapes - hstar)
             starts += [(float(sse[k]), a, b, float(T_grid[k]), float(h_s[k])) for k in range(T_grid.size)]
+    by_T = [min((q for q in starts if q[3] == float(T_k)), key=lambda q: q[0]) for T_k in T_grid]
     starts.sort(key=lambda q: q[0])
     chosen = [starts[0]]
+    if partial and T_fixed is None:           # the best start of every basin of the cost over T
+        sse_T = np.array([q[0] for q in by_T])
+        k_min = [k for k in range(T_grid.size) if (k == 0 or sse_T[k] <= sse_T[k - 1])
+                 and (k == T_grid.size - 1 or sse_T[k] <= sse_T[k + 1])]
+        for k in sorted(k_min, key=lambda k: sse_T[k])[:3]:
+            if all(by_T[k] is not q for q in chosen):
+                chosen.append(by_T[k])
     if T_fixed is None:                       # the best start in each quarter of the T range
         edges = np.linspace(T_grid[0], T_grid[-1], 5) if not partial else np.geomspace(T_grid[0], T_grid[-1], 5)
         for q in range(4):
@@ -1154,7 +1166,8 @@ def _best_local_fit(prob, chosen):
     other local fits are kept in prob.others (candidate second minima, `_other_modes`)."""
     best, nfev, fits = None, 0, []
     for st in chosen:
-        r = prob.local(prob.pack(*st[1:]), _N_START, False, with_jac=False, tol=START_TOL)
+        n_start = _grid_for(st[1]) if prob.partial else _N_START     # partial: the final model's base grid
+        r = prob.local(prob.pack(*st[1:]), n_start, prob.partial, with_jac=False, tol=START_TOL)
         nfev += r.nfev
         fits.append(r)
         if best is None or r.cost < best.cost:
@@ -1166,11 +1179,13 @@ def _best_local_fit(prob, chosen):
     return best, nfev
 
 
-def _other_modes(prob, res, n_grid, extrapolate):
-    """(res, modes, evaluations): the multi-start's other local minima whose coarse cost is within
-    MODE_Z2 (in units of 2 cost / s**2) of the best, refitted on the final model and kept when
-    distinct (alpha or T apart by more than 1e-3 relative) and within the 95 % threshold; one
-    that comes out lower than res replaces it (res then joins the modes)."""
+def _other_modes(prob, res, n_grid, grid, grid_error):
+    """(res, n_grid, grid, grid_error, modes, evaluations): the multi-start's other local minima
+    whose coarse cost is within MODE_Z2 (in units of 2 cost / s**2) of the best, each refined on
+    its own model grid (`_refine_grid`: the grid error of a mode at small alpha can be larger than
+    the best's) and kept when distinct (alpha or T apart by more than 1e-3 relative) and within
+    the 95 % threshold; one that comes out lower than res replaces it (res then joins the modes).
+    modes: [(local fit, its grid N)]."""
     m, p = prob.t.size, len(prob.names)
     best_coarse = min([res] + prob.others, key=lambda r: r.cost).cost
     s2c = 2.0 * best_coarse / max(m - p, 1)
@@ -1178,24 +1193,23 @@ def _other_modes(prob, res, n_grid, extrapolate):
     cand = [r for r in prob.others if 2.0 * (r.cost - best_coarse) / s2c <= MODE_Z2]
     modes, nfev = [], 0
     for r in cand:
-        rr = prob.local(r.x, n_grid, extrapolate, with_jac=False)
-        nfev += rr.nfev
+        rr, n_m, grid_m, gerr_m, nf = _refine_grid(prob, r, True, None, [])
+        nfev += nf
         s2 = 2.0 * min(res.cost, rr.cost) / max(m - p, 1)
         distinct = all(abs(rr.x[j] - q.x[j]) > 1e-3 * max(abs(q.x[j]), 1e-12)
-                       for q in [res] + [mm for mm in modes] for j in ([0, 2] if "T" in prob.names else [0]))
+                       for q in [res] + [mm for mm, _ in modes] for j in ([0, 2] if "T" in prob.names else [0]))
         if not distinct or 2.0 * (rr.cost - min(res.cost, rr.cost)) / s2 > z2sq:
             continue
         if rr.cost < res.cost:
-            rr.jac = prob.jacobian(rr.x, n_grid, extrapolate)
-            res, rr = rr, res
-        modes.append(rr)
-    return res, modes, nfev
+            (res, n_grid, grid, grid_error), (rr, n_m) = (rr, n_m, grid_m, gerr_m), (res, n_grid)
+        modes.append((rr, n_m))
+    return res, n_grid, grid, grid_error, modes, nfev
 
 
 #: a local fit of the multi-start within this many units of 2 cost / s**2 of the best (coarse
 #: grid) is refitted as a candidate second minimum (the 95 % threshold is about 4; the coarse
 #: plain grid is biased at small alpha, so the margin is wide)
-MODE_Z2 = 8.0
+MODE_Z2 = 30.0
 
 
 def _refine_grid(prob, best, auto_N, N, notes):
