@@ -121,18 +121,20 @@ def test_yade_viscel_cap_two_spheres_match_willett_and_lian(two_body):
 @pytest.mark.parametrize("cstar, law, bridges", [(0.0, "viscel-cap", False), (0.5, "viscel-cap", True)])
 def test_silo_wet_walls_build_bridges_only_with_liquid(run_yade, tmp_path, cstar, law, bridges):
     out = tmp_path / "case"
-    run_yade(REPO / "yade_scripts" / "silo.py", "--cstar", cstar, "--law", law, "--walls", "wet",
-             "--vib-gamma", 0.2, "--vib-freq", 30, "--particles", 200, "--t-max", 0.1, "--out", out, timeout=300)
+    proc = run_yade(REPO / "yade_scripts" / "silo.py", "--cstar", cstar, "--law", law, "--walls", "wet",
+                    "--vib-gamma", 0.2, "--vib-freq", 30, "--particles", 200, "--t-max", 0.1, "--out", out,
+                    timeout=300, check=bridges)
+    if not bridges:                   # no liquid: wet walls would change nothing, so the run is refused
+        assert proc.returncode == 2 and not out.exists()
+        assert "--walls wet: no bridge force at c* = 0" in proc.stderr
+        return
     meta = json.load(open(out / "meta.json"))
     assert meta["inputs"]["vibration"]["Gamma"] == 0.2
-    if bridges:
-        assert meta["inputs"]["wall_bridges"]["Vb_m3"] == VB
-        assert meta["wall_bridges_counts"]["formed"] > 0
-        assert meta["engines"].count("PyRunner") >= 3              # wall bridges, vibration, wall stress
-        # the same engine serves every law (scholtes included): it acts on O.forces, not on the law's IPhys
-    else:
-        assert meta["inputs"]["wall_bridges"] is None and "wall_bridges_counts" not in meta
-    if law == "viscel-cap" and cstar > 0:
+    assert meta["inputs"]["wall_bridges"]["Vb_m3"] == VB
+    assert meta["wall_bridges_counts"]["formed"] > 0
+    assert meta["engines"].count("PyRunner") >= 3              # wall bridges, vibration, wall stress
+    # the same engine serves every law (scholtes included): it acts on O.forces, not on the law's IPhys
+    if law == "viscel-cap":
         assert meta["menisci"]["bridges"] > 0 and meta["iphys"] == ["ViscElCapPhys"]
 
 
