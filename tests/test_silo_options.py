@@ -142,6 +142,8 @@ def test_a_record_differing_only_in_a_provenance_sentence_is_kept_not_refused(tm
     (dict(cstar=0.0, force_factor=14.0), "--force-factor 14: no liquid bridge at c* = 0"),
     (dict(cstar=0.0, vb=2e-9), "--vb 2e-09: no liquid bridge at c* = 0"),
     (dict(cstar=0.5, vib_freq=50.0), "--vib-freq 50: no vibration without --vib-gamma > 0"),
+    (dict(cstar=0.5, law="scholtes", vb=2e-9), "--vb 2e-09: law scholtes has no bridge volume"),
+    (dict(cstar=0.5, law="hertz-adhesion", vb=2e-9), "--vb 2e-09: law hertz-adhesion has no bridge volume"),
     (dict(cstar=0.0, vtk_every=0.1), "--vtk-every 0.1: no VTK output without --vtk DIR"),
 ])
 def test_an_option_that_would_change_nothing_is_refused(tmp_path, given, message):
@@ -155,3 +157,9 @@ def test_options_at_their_defaults_are_never_refused(tmp_path):
     wet = options_in_effect(opts(tmp_path, cstar=0.5, walls="wet", vib_gamma=0.2, vib_freq=50.0))
     assert wet["walls"] == "wet" and wet["vib_freq"] == 50.0 and wet["law"] == params.default_law(0.5)
     assert "fill_cache" not in wet and set(wet) == {n for n, *_ in OPTIONS} - {"fill_cache"}
+
+
+def test_a_bridge_volume_is_taken_where_a_bridge_has_one(tmp_path):
+    for given in (dict(law="viscel-cap"), dict(law="scholtes", walls="wet"), dict(law="viscel")):
+        o = opts(tmp_path, cstar=0.5, vb=2e-9, **given)
+        assert options_in_effect(o)["vb"] == 2e-9

@@ -219,6 +219,10 @@ def check_no_ignored(opts):
             if value is not None and value != cal[key]:
                 raise ValueError(f"--{name.replace('_', '-')} {value:g}: no liquid bridge at c* = 0, so it changes "
                                  f"nothing; leave it out (or give c* > 0)")
+    if (opts.cstar > 0 and opts.vb is not None and opts.vb != cal["Vb_m3"] and opts.walls != "wet"
+            and opts.law not in params.VISCEL_LAWS):
+        raise ValueError(f"--vb {opts.vb:g}: law {opts.law} has no bridge volume (constant suction or adhesion), so "
+                         "it changes nothing without --walls wet; leave it out")
     if opts.vib_gamma == 0 and opts.vib_freq != _default("vib_freq"):
         raise ValueError(f"--vib-freq {opts.vib_freq:g}: no vibration without --vib-gamma > 0, so it changes nothing")
     if opts.vtk is None and opts.vtk_every != _default("vtk_every"):
