@@ -24,7 +24,6 @@ When <results>/transition (--transition) exists, also the transition analysis ov
 <results>/transition_summary.json, report sections and <figures>/{fig_parch, fig_regime_map,
 fig8a_alpha_seeds}.{png,pdf}.
 """
-import argparse
 import json
 import os
 import shutil
@@ -35,12 +34,11 @@ from pathlib import Path
 from .sweep import figures, report, snapshots
 from .transition import compute as transition, render as transition_report
 from .alpha import fitting
-from .core import output, paper, records, silo_theory
+from .core import cli, output, paper, records, silo_theory
 from .core.output import read_cache
 
 REPO = Path(__file__).resolve().parents[1]
-EXIT_DATA = 1      # a data problem: refused or missing records, broken wall stress, no fits
-EXIT_USAGE = 2     # a bad argument: a directory or table that does not exist
+PROG = "analysis"     # the name every message of the run starts with
 
 
 def sources_sha256(repo=REPO):
@@ -140,9 +138,7 @@ def check_arguments(args, results, dem):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python3 -m analysis", description=__doc__.split("\n")[0])
-    parser.add_argument("--results", default="results", help="directory for fits.json and report.md")
-    parser.add_argument("--figures", default="figures", help="directory for the figures")
+    parser = cli.parser("python3 -m analysis", __doc__)
     parser.add_argument("--dem", default=None, help="DEM case directories (default <results>/dem)")
     parser.add_argument("--sweep-table", default=str(REPO / "yade_scripts" / "sweep.table"),
                         help="yade-batch table naming the expected cases")
@@ -177,10 +173,7 @@ def main(argv=None):
     trans_dir = Path(args.transition) if args.transition else results / "transition"
     dry_dir = Path(args.dry_sensitivity) if args.dry_sensitivity else results / "dry-sensitivity"
     if bad:
-        for message in bad:
-            print(f"analysis: ERROR {message}", file=sys.stderr)
-        print("analysis: nothing written", file=sys.stderr)
-        return EXIT_USAGE
+        return cli.fail(PROG, bad, tail="nothing written")
 
     recs, refused = records.read_all(dem)
     missing = missing_cases(recs, records.sweep_cases(args.sweep_table), refused)
@@ -207,16 +200,13 @@ def main(argv=None):
             print(f"analysis: {r.case}: still flowing at t_max, censored record (T_d {r.T_d_text})")
 
     def fail(problems_):
-        for case, why in problems_:
-            print(f"analysis: ERROR {case}: {why}", file=sys.stderr)
-        print(f"analysis: {len(problems_)} problem(s); nothing written, existing outputs untouched "
-              "(--lenient writes them without the cases above)", file=sys.stderr)
-        return EXIT_DATA
+        return cli.fail(PROG, [f"{case}: {why}" for case, why in problems_], cli.EXIT_DATA,
+                        tail=f"{len(problems_)} problem(s); nothing written, existing outputs untouched "
+                             "(--lenient writes them without the cases above)")
 
     if problems and not args.lenient:
         return fail(problems)
-    for case, why in problems:
-        print(f"analysis: WARNING (lenient) {case}: {why}", file=sys.stderr)
+    cli.complain(PROG, [f"{case}: {why}" for case, why in problems], "WARNING (lenient)")
 
     cache = None
     if not args.refit and (results / "fits.json").is_file():
@@ -229,7 +219,7 @@ def main(argv=None):
         if not args.lenient:
             return fail([("fracosc", f"no eq. (8) fits: {fit_problem}")])
         problems.append(("fracosc", f"no eq. (8) fits: {fit_problem}"))
-        print(f"analysis: WARNING (lenient) no eq. (8) fits: {fit_problem}", file=sys.stderr)
+        cli.complain(PROG, [f"no eq. (8) fits: {fit_problem}"], "WARNING (lenient)")
     fracosc, _ = fitting.load_fracosc()
     trans = None if study is None else transition.analyse(
         study, fracosc, None if args.refit else read_cache(results / transition.SUMMARY_NAME),
@@ -317,7 +307,7 @@ def main(argv=None):
         print(f"analysis: wrote {path}")
     if problems:
         print(f"analysis: lenient run: {len(problems)} problem(s), listed in {report_path}", file=sys.stderr)
-    return 0
+    return cli.EXIT_OK
 
 
 if __name__ == "__main__":

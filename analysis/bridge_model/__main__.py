@@ -1,56 +1,54 @@
 """python -m analysis.bridge_model: the bridge-model study (compute.py's doc) from its records to
 results/bridge_model_summary.json, results/bridge_model.md and its two figures; with --plan, the band
 seeds the criteria still need as a sweep table."""
-import argparse
 import sys
 from pathlib import Path
 
 from ..alpha import fitting
+from ..core import cli
 from ..core.output import clean, read_cache, write_atomic, write_json
 from .compute import analyse, band_plan, plan_table, planned_cases
 from .render import alpha_fit_figure, figure, report
 
 
+PROG = "python -m analysis.bridge_model"
+
+
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m analysis.bridge_model", description=__doc__.split("\n")[0])
+    p = cli.parser(PROG, __doc__)
     p.add_argument("--bridge-model", default="results/bridge-model")
     p.add_argument("--transition", default="results/transition")
-    p.add_argument("--results", default="results")
-    p.add_argument("--figures", default="figures")
     p.add_argument("--plan", metavar="TABLE", help="write the band seeds the criteria still need as a sweep table "
                    "(yade_scripts/tables/bridge-model-2-band-*.table) and stop; the report is not written")
     p.add_argument("--force", action="store_true", help="with --plan: replace an existing table")
     a = p.parse_args(argv)
-    for name in ("bridge_model", "transition"):
-        if not Path(getattr(a, name)).is_dir():
-            print(f"bridge_study: --{name.replace('_', '-')} {getattr(a, name)}: no such folder", file=sys.stderr)
-            return 2
+    bad = cli.missing(a, folders=("bridge_model", "transition"))
     if a.plan and Path(a.plan).exists() and not a.force:
-        print(f"bridge_study: --plan {a.plan}: exists (--force replaces it)", file=sys.stderr)
-        return 2
+        bad.append(f"--plan {a.plan}: exists (--force replaces it)")
+    if bad:
+        return cli.fail(PROG, bad)
     fracosc, cache = None, None
     if not a.plan:
         fracosc, why = fitting.load_fracosc()
         if fracosc is None:
-            print(f"bridge_study: no alpha fits: {why}", file=sys.stderr)
-            return 2
+            return cli.fail(PROG, [f"no alpha fits: {why}"])
         cache = read_cache(Path(a.results) / "bridge_model_summary.json")     # the transition study's reader
     summary = clean(analyse(a.bridge_model, a.transition, fracosc, cache, progress=lambda m: print(m, flush=True)))
     if a.plan:
         plan = band_plan(summary["records"], summary["cells"], planned_cases(Path(a.plan).parent, skip=a.plan))
         text, cpu = plan_table(plan, summary["cost"])
         write_atomic(a.plan, text)
-        print(f"bridge_study: {a.plan}: {len(plan)} band case(s), about {cpu / 3600:.1f} CPU-h; bands: " +
+        print(f"{PROG}: {a.plan}: {len(plan)} band case(s), about {cpu / 3600:.1f} CPU-h; bands: " +
               "; ".join(f"{d} c*K {', '.join(f'{x:g}' for x in b) or '-'}" for d, b in summary["bands"].items()))
-        return 0
+        return cli.EXIT_OK
     write_json(Path(a.results) / "bridge_model_summary.json", summary)
     write_atomic(Path(a.results) / "bridge_model.md", report(summary))
     figure(summary, Path(a.figures) / "fig_bridge_model_map.png")
     alpha_fit_figure(summary, {"bridge-model": a.bridge_model, "transition": a.transition}, fracosc,
                      Path(a.figures) / "fig_bridge_model_alpha.png")
-    print(f"bridge_study: {len(summary['records'])} records, {len(summary['cells'])} cells; verdicts: " +
+    print(f"{PROG}: {len(summary['records'])} records, {len(summary['cells'])} cells; verdicts: " +
           ", ".join(f"{v['hypothesis']} {v['verdict']}" for v in summary["verdicts"]))
-    return 0
+    return cli.EXIT_OK
 
 
 if __name__ == "__main__":

@@ -1,6 +1,5 @@
 """python3 -m analysis.transition: the transition outputs alone (load -> compute -> summary ->
 render): results/transition_summary.json, the transition figures and optionally the report sections."""
-import argparse
 import os
 import shutil
 import sys
@@ -8,9 +7,13 @@ import tempfile
 from pathlib import Path
 
 from ..alpha import fitting
+from ..core import cli
 from ..core.output import read_cache, write_atomic
 from .compute import SUMMARY_NAME, TABLES_DIR, analyse, load, write_summary
 from .render import make_figures, report_sections
+
+
+PROG = "python3 -m analysis.transition"
 
 
 def run(transition_dir, dry_dir=None, tables_dir=TABLES_DIR, results_dir="results", figures_dir="figures",
@@ -57,35 +60,29 @@ class TransitionDataError(ValueError):
 
 def main(argv=None):
     """python3 -m analysis.transition: the transition outputs alone (no Figs. 4-8, no report.md)."""
-    p = argparse.ArgumentParser(prog="python3 -m analysis.transition", description=main.__doc__)
+    p = cli.parser(PROG, main.__doc__)
     p.add_argument("--transition", default="results/transition")
     p.add_argument("--dry-sensitivity", default="results/dry-sensitivity")
     p.add_argument("--tables", default=str(TABLES_DIR), help="campaign tables (what is planned)")
-    p.add_argument("--results", default="results")
-    p.add_argument("--figures", default="figures")
     p.add_argument("--report", default=None, help="also write the report sections to this markdown file")
     p.add_argument("--lenient", action="store_true")
     p.add_argument("--refit", action="store_true")
     a = p.parse_args(argv)
-    if not Path(a.transition).is_dir():
-        print(f"analysis.transition: ERROR --transition {a.transition}: no such directory", file=sys.stderr)
-        return 2
+    bad = cli.missing(a, folders=("transition",))
+    if bad:
+        return cli.fail(PROG, bad)
     try:
         summary, written = run(a.transition, a.dry_sensitivity, a.tables, a.results, a.figures, a.lenient,
                                a.refit, a.report, progress=lambda m: print(f"analysis: {m}"))
     except TransitionDataError as err:
-        for case, why in err.problems:
-            print(f"analysis.transition: ERROR {case}: {why}", file=sys.stderr)
-        print(f"analysis.transition: {len(err.problems)} problem(s); nothing written (--lenient writes anyway)",
-              file=sys.stderr)
-        return 1
-    for case in summary["problems"]:
-        print(f"analysis.transition: WARNING (lenient) {case}", file=sys.stderr)
-    print(f"analysis.transition: {summary['n_records']} record(s), {summary['cpu_s']:.1f} s CPU")
-    print(f"analysis.transition: {summary['irregular']['sentence']}")
+        return cli.fail(PROG, [f"{case}: {why}" for case, why in err.problems], cli.EXIT_DATA,
+                        tail=f"{len(err.problems)} problem(s); nothing written (--lenient writes anyway)")
+    cli.complain(PROG, summary["problems"], "WARNING (lenient)")
+    print(f"{PROG}: {summary['n_records']} record(s), {summary['cpu_s']:.1f} s CPU")
+    print(f"{PROG}: {summary['irregular']['sentence']}")
     for path in written:
-        print(f"analysis.transition: wrote {path}")
-    return 0
+        print(f"{PROG}: wrote {path}")
+    return cli.EXIT_OK
 
 
 if __name__ == "__main__":
