@@ -467,3 +467,15 @@ def sweep_cases(table_path):
     """Case names (`description` column) of a yade-batch table; [] when absent (case_io.table_cases:
     the one table reader, '=' repeat cells included)."""
     return case_io.table_cases(table_path)
+
+
+def stale_records(recs, history=None):
+    """[(case, why)] of the records not made under today's scene-physics version
+    (case_io.PHYSICS_VERSION; why: case_io.staleness's one line)."""
+    history = case_io.physics_history() if history is None else history
+    out = []
+    for r in recs:
+        why = None if r.meta.get("synthetic") else case_io.staleness(r.meta, history)
+        if why:
+            out.append((r.case, why))
+    return out

@@ -16,6 +16,7 @@ from ..core.figure import note, plt, save_figure
 from ..core.text import SIG3, pm
 from ..core.records import YADE_SCRIPTS  # noqa: F401  (the records reader puts yade_scripts/ on sys.path)
 from . import bridge_force
+from .compute import record_for
 
 import capillary  # noqa: E402  (yade_scripts/: the scene's Laplace-Young bridge at constant suction)
 import capillary_tables  # noqa: E402
@@ -54,14 +55,6 @@ def record_label(record):
     if record.meta.get("synthetic"):
         return f"SYNTHETIC {record.case} (not DEM)"
     return f"DEM {record.case}"
-
-
-def record_for(records, cstar):
-    """The record with this c* (the first by case name), or None."""
-    for record in records:
-        if abs(record.cstar - cstar) < 1e-9:
-            return record
-    return None
 
 
 def fig4_bcrit(rows, figures_dir):

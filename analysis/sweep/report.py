@@ -1,9 +1,11 @@
 """results/report.md: our numbers beside the paper's, per topic, with provenance."""
 from pathlib import Path
 
+from ..alpha import fitting
 from ..alpha.fitting import ALPHA_BOUND_TOL
 from ..core import paper
 from ..core import records as records_module
+from ..core.records import case_io
 from ..core.text import num, pm, table
 
 PAPER_H_BED = {0.0: (paper.H_BED_DEM_DRY_M, paper.H_BED_EXP_DRY_M),
@@ -474,6 +476,32 @@ def section_liquid_bridge(records, shear_summary):
     out.append(table(["series", "c*", "law", "K", "peak phi (deg)", "peak c (kPa)", "residual phi (deg)",
                        "residual c (kPa)"], rows))
     return "\n".join(out)
+
+
+def stale_section(stale, accepted):
+    """Report section: the stale records, one line per reason with its count (empty when there are none)."""
+    if not stale:
+        return ""
+    by_reason = {}
+    for case, why in stale:
+        by_reason.setdefault(why, []).append(case)
+    lines = [f"## Stale records\n\n{len(stale)} record(s) were not made under today's scene-physics version "
+             f"{case_io.PHYSICS_VERSION} (yade_scripts/case_io.py) and are used "
+             + ("anyway (`--accept-stale`)" if accepted else "nevertheless") + ":\n"]
+    lines += [f"- {len(cases)} record(s), e.g. `{cases[0]}`: {why}" for why, cases in sorted(by_reason.items())]
+    return "\n".join(lines) + "\n"
+
+
+def commands_section(recs, fits, dem):
+    """Report section: the `fracosc fit` command that reproduces each Fig. 7 fit from the CLI."""
+    rows = [(r.case, fitting.cli_command(r, dem)) for r in recs
+            if (fits.get(r.case) or {}).get("fit", {}).get("success")]
+    if not rows:
+        return ""
+    return ("## The fits from the command line\n\nEach record's eq. (8) fit above (sect4) is reproduced by "
+            "`fracosc fit` given the same T, h_bed and final loss (its defaults fit T and take h_bed from "
+            "the first sample, so a bare `fracosc fit record.csv` gives another fit):\n\n"
+            + "\n".join(f"- `{case}`: `{cmd}`" for case, cmd in rows) + "\n")
 
 
 def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem, table1_rows, fig5_summary,
