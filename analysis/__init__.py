@@ -1,24 +1,22 @@
-"""analysis: DEM records + fracosc fits -> Figs. 4-8, results/fits.json, results/report.md.
+"""analysis: DEM records + fracosc fits -> figures, JSON summaries and reports, one package per study
+over a shared core. Each study flows load -> compute -> summary (JSON) -> render; its __main__ is the
+only module that imports both its compute and its render modules (tests/test_import_graph.py).
 
-    python3 -m analysis --results results --figures figures
-
-Modules (compute first, render from what it computed):
-
-* `paper`: the paper's numbers, one place;
-* `records`: reader + validation of the case records (results/dem/<case>/, the data contract),
-  the one Record type (outcome, K, stall window, law, overrides); tables via yade_scripts/case_io;
-* `fitting`: eq. (8) fits and the early warning through fracosc, the fit-cache key;
-* `silo_theory`: Janssen / hopper slice / Table 1 / b_crit;
-* `bridge_model`: eqs. (3)-(7) as printed and corrected, the bridge-force figure;
-* `transition`: the transition over seeds (outcomes, P(arch), T_d, alpha(c*), forecast, dry
-  sensitivity, stop rule) into results/transition_summary.json; `python3 -m analysis.transition`;
-* `transition_report`: its report sections and figures, from the summary alone;
-* `snapshots`: the slice snapshots and the velocity profile from snapshots.npz;
-* `figures`: Figs. 4-8, the early-warning and bridge-force figures;
-* `report`: results/report.md;
-* `shear_plot`: the virtual shear-box figures (calibration.py's results);
-* `__main__`: `python3 -m analysis`, everything above in one strict run.
+* `core`: the paper's numbers (`paper`), its silo theory (`silo_theory`), the records reader
+  (`records`: the data contract, and the one place that puts yade_scripts/ on the path for
+  case_io), statistics (`stats`), atomic writes and JSON (`output`), figure saving (`figure`, the
+  only core module that imports matplotlib), formatting (`text`) and the study command line (`cli`);
+* `alpha`: the observable of eq. (8) (`observable`), the fits and their cache key (`fitting`), alpha
+  and beta* per observable and window (`observables`), their report section and figure (`render`);
+* `sweep`: the c* sweep of results/dem against the paper (Figs. 4-8, Table 1, the bridge force of
+  eqs. (3)-(7), snapshots) into results/fits.json and results/report.md; entry `python3 -m analysis`
+  (this package's __main__.py), which also runs the transition study into the report;
+* `transition`: the transition over seeds into results/transition_summary.json;
+  `python3 -m analysis.transition`;
+* `bridge_model`: the bridge-model campaign; `python3 -m analysis.bridge_model`;
+* `jenike`: Jenike's flow functions and b_crit against the DEM, the shear-box plots;
+  `python3 -m analysis.jenike`;
+* `findings`: results/FINDINGS.md from the summaries; `python3 -m analysis.findings`.
 """
-
 from .alpha import fitting  # noqa: E402,F401  (`from analysis import fitting`: the eq. (8) fits under their old name)
 from .core import records  # noqa: E402,F401  (`from analysis import records`: the core's reader under its old name)
