@@ -1,4 +1,4 @@
-"""analysis/snapshots.py on SYNTHETIC snapshots.npz files written here, with the
+"""analysis/sweep/snapshots.py on SYNTHETIC snapshots.npz files written here, with the
 layout of yade_scripts/silo.py's Snapshots.arrays(): the chooser, the figures, the profile
 numbers, the clear messages for missing or malformed files, and the `python3 -m analysis` hook."""
 import json
