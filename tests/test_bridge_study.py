@@ -1,4 +1,4 @@
-"""Intermittency measures (analysis.records) and the bridge-model criteria (analysis.bridge_model) on
+"""Intermittency measures (analysis.core.records) and the bridge-model criteria (analysis.bridge_model) on
 synthetic discharges whose answer is known."""
 import numpy as np
 import pytest
