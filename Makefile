@@ -131,10 +131,10 @@ $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transit
 $(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(call analysis_pkgs,findings alpha) | $(SETUP_STAMP)
 	$(PY) -m analysis.findings --results results
 
-# The records were made by older scene code (their scripts_sha256 is not today's); rerunning
-# them is hours of DEM, so they are used with --accept-stale and the report lists them.
+# Some records were made under an older scene physics (case_io.PHYSICS_VERSION); rerunning
+# them is hours of DEM: a record stale for a stated reason (yade_scripts/physics_history.json) is used and listed.
 $(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $(SETUP_STAMP)
-	$(PY) -m analysis --results results --figures figures --accept-stale
+	$(PY) -m analysis --results results --figures figures
 
 # An interrupted build (Ctrl-C, SIGTERM) never deletes a committed output: make removes the
 # targets of an interrupted recipe, and the analysis publishes each output by a rename, so

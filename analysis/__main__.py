@@ -24,6 +24,7 @@ When <results>/transition (--transition) exists, also the transition analysis ov
 <results>/transition_summary.json, report sections and <figures>/{fig_parch, fig_regime_map,
 fig8a_alpha_seeds}.{png,pdf}.
 """
+import collections
 import json
 import os
 import shutil
@@ -113,10 +114,14 @@ def load(args, results, dem):
         print(f"analysis: transition: {len(study.cases)} record(s) accepted from {trans_dir}")
         problems += study.problems
         stale += records.stale_records([c.record for c in study.cases])
-    if stale and not args.accept_stale:
-        problems += [(case, why + "; --accept-stale uses it anyway") for case, why in stale]
-    for case, why in stale if args.accept_stale else ():
-        print(f"analysis: WARNING {case}: {why} (used: --accept-stale)", file=sys.stderr)
+    # a record stale for a stated reason (its physics version is known) is used and listed; one whose
+    # physics was never dated is a data problem unless --accept-stale
+    unknown = [(case, why) for case, why, known in stale if not known]
+    if unknown and not args.accept_stale:
+        problems += [(case, why + "; --accept-stale uses it anyway") for case, why in unknown]
+    by_reason = collections.Counter(why for _, why, known in stale if known or args.accept_stale)
+    for why, n in sorted(by_reason.items()):
+        print(f"analysis: {n} stale record(s) used (listed in the report): {why}")
     print(f"analysis: {len(recs)} record(s) accepted from {dem}"
           + (f", {len(refused)} refused" if refused else ""))
     for r in recs:
@@ -174,7 +179,9 @@ def publish(run, args, results, figs, dem):
                             shear_summary=shear_summary,
                             snapshots_section=snapshots.section(run.snaps, [figs / p.name for p in snap_staged]),
                             extra_sections=[x for x in [report.commands_section(recs, fits, dem),
-                                                        report.stale_section(run.stale, args.accept_stale)] if x]
+                                                        report.stale_section(
+                                                            [(c, w) for c, w, known in run.stale
+                                                             if known or args.accept_stale])] if x]
                             + (transition_report.report_sections(trans) if trans else []))
         moves = list(zip(staged, written)) + [(fits_tmp, fits_path), (report_tmp, report_path)]
         if trans:

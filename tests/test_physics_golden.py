@@ -69,3 +69,27 @@ def test_every_committed_record_is_current_or_stale_for_a_stated_reason():
             assert why.startswith("stale: ") and "never replayed" not in why, (path, why)
             reasons[why] = reasons.get(why, 0) + 1
     assert all(len(why) < 400 for why in reasons)
+
+
+def test_the_analysis_uses_records_stale_for_a_stated_reason_and_names_those_never_dated():
+    from types import SimpleNamespace
+    from analysis.core import records
+    old_scene = {"silo.py": "a", "params.py": "b"}
+    history = {case_io._scene_key(old_scene): {"physics_version": None, "evidence": "golden run dry-hertz differs"}}
+    recs = [SimpleNamespace(case="now", meta={"physics_version": case_io.PHYSICS_VERSION}),
+            SimpleNamespace(case="dated", meta={"scripts_sha256": old_scene}),
+            SimpleNamespace(case="undated", meta={"scripts_sha256": {"silo.py": "z"}}),
+            SimpleNamespace(case="synthetic", meta={"synthetic": True})]
+    stale = records.stale_records(recs, history)
+    assert [(case, known) for case, _, known in stale] == [("dated", True), ("undated", False)]
+    assert stale[0][1] == "stale: golden run dry-hertz differs"
+
+
+def test_summaries_are_committed_at_six_digits_so_a_rerun_elsewhere_rewrites_nothing(tmp_path):
+    from analysis.core import output
+    a = {"rmse_m": 0.00844368942454459, "n": 5, "x": [1.0 / 3, None, "s"]}
+    b = {"rmse_m": 0.008443689424543011, "n": 5, "x": [1.0 / 3 * (1 + 1e-13), None, "s"]}   # summation noise
+    output.write_json(tmp_path / "a.json", a)
+    output.write_json(tmp_path / "b.json", b)
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+    assert json.loads((tmp_path / "a.json").read_text()) == {"rmse_m": 0.00844369, "n": 5, "x": [0.333333, None, "s"]}

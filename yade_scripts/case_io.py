@@ -94,6 +94,15 @@ def record_physics(meta, history=None):
     return entry.get("physics_version"), entry["evidence"]
 
 
+def physics_known(meta, history=None):
+    """True when the physics version that made a record is known: recorded in its meta.json, or found by
+    replaying its scene code (PHYSICS_HISTORY), whatever the verdict."""
+    if meta.get("physics_version") is not None:
+        return True
+    history = physics_history() if history is None else history
+    return _scene_key(meta.get("scripts_sha256")) in history
+
+
 def staleness(meta, history=None):
     """None when a record was made under today's PHYSICS_VERSION, else the reason it is stale (one line)."""
     version, how = record_physics(meta, history)

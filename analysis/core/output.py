@@ -16,9 +16,26 @@ def write_atomic(path, text):
     return case_io.write_atomic(path, text, tmp=path.with_name(f".{path.name}.tmp"))
 
 
+#: significant digits of every float a summary commits: the fits converge to about 1e-8 and summation
+#: order (another machine, another BLAS) moves the 13th digit, so 6 digits are the same on every rerun
+JSON_DIGITS = 6
+
+
+def rounded(value, digits=JSON_DIGITS):
+    """A copy of JSON-like data with every float rounded to `digits` significant digits."""
+    if isinstance(value, dict):
+        return {k: rounded(v, digits) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [rounded(v, digits) for v in value]
+    if isinstance(value, float) and math.isfinite(value):
+        return float(f"{value:.{digits}g}")
+    return value
+
+
 def write_json(path, data, **kw):
-    """Strict-key-order JSON (indent 1, a final newline) written atomically; `kw` to json.dumps."""
-    return write_atomic(path, json.dumps(data, indent=1, sort_keys=True, **kw) + "\n")
+    """Strict-key-order JSON (indent 1, a final newline), floats to JSON_DIGITS significant digits, written
+    atomically; `kw` to json.dumps."""
+    return write_atomic(path, json.dumps(rounded(data), indent=1, sort_keys=True, **kw) + "\n")
 
 
 def clean(value):

@@ -470,12 +470,13 @@ def sweep_cases(table_path):
 
 
 def stale_records(recs, history=None):
-    """[(case, why)] of the records not made under today's scene-physics version
-    (case_io.PHYSICS_VERSION; why: case_io.staleness's one line)."""
+    """[(case, why, known)] of the records not made under today's scene-physics version
+    (case_io.PHYSICS_VERSION; why: case_io.staleness's one line; known: the version that made it is known,
+    recorded or found by replaying its code, so the record is stale for a stated reason)."""
     history = case_io.physics_history() if history is None else history
     out = []
     for r in recs:
         why = None if r.meta.get("synthetic") else case_io.staleness(r.meta, history)
         if why:
-            out.append((r.case, why))
+            out.append((r.case, why, case_io.physics_known(r.meta, history)))
     return out

@@ -478,7 +478,7 @@ def section_liquid_bridge(records, shear_summary):
     return "\n".join(out)
 
 
-def stale_section(stale, accepted):
+def stale_section(stale):
     """Report section: the stale records, one line per reason with its count (empty when there are none)."""
     if not stale:
         return ""
@@ -486,8 +486,8 @@ def stale_section(stale, accepted):
     for case, why in stale:
         by_reason.setdefault(why, []).append(case)
     lines = [f"## Stale records\n\n{len(stale)} record(s) were not made under today's scene-physics version "
-             f"{case_io.PHYSICS_VERSION} (yade_scripts/case_io.py) and are used "
-             + ("anyway (`--accept-stale`)" if accepted else "nevertheless") + ":\n"]
+             f"{case_io.PHYSICS_VERSION} (yade_scripts/case_io.py; yade_scripts/physics_history.json dates the older "
+             "scene codes by replaying their golden runs) and are used, for the reason given:\n"]
     lines += [f"- {len(cases)} record(s), e.g. `{cases[0]}`: {why}" for why, cases in sorted(by_reason.items())]
     return "\n".join(lines) + "\n"
 
