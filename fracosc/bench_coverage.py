@@ -199,6 +199,73 @@ def verdict(row, key1="pcov1", key2="pcov2"):
     return ("ok" if not loose else "within sampling error: " + ", ".join(loose)) + tail
 
 
+#: the three fit modes of the trade table: (label, log entries of profile=..., interval kind)
+TRADE_MODES = (("linearised se only: fit(profile=False, feldman_cousins=False)", False, "reported"),
+               ("profile likelihood: fit(feldman_cousins=False)", True, "profile"),
+               ("profile + Feldman-Cousins near alpha = 1: fit() (default)", True, "reported"))
+
+
+def trade_table(fits, rows=None):
+    """The speed/accuracy trade, one row per fit mode (TRADE_MODES) and record class (complete /
+    partial x noise, pooled over the four truths): CPU per fit (median, mean), coverage of alpha
+    and of beta* (68 / 95 %, over the usable fits where the parameter is identified), and the shares
+    of failed fits, of fits with alpha not identified (or not usable), and with beta* not
+    identified. Rows of the table: (mode, record, noise, fits, cells...)."""
+    out = []
+    for label, profile, mode in TRADE_MODES:
+        mine = [f for f in fits if f["profile"] == profile and "status" in f]
+        for kind in ("complete", "partial"):
+            for noise in NOISES:
+                cell = [f for f in mine if f["row"][2] == kind and f["row"][3] == noise]
+                if not cell:
+                    continue
+                stats = [summarise(cell, a, b, kind, noise, mode=mode) for a, b in TRUTHS]
+                stats = [st for st in stats if st["n"]]
+                cpu = np.array([f["cpu_s"] for f in cell])
+                n = len(cell)
+
+                def pooled(name, key):
+                    m = sum(st[name]["m"] for st in stats)
+                    if m == 0:
+                        return "-"
+                    return f"{100 * sum(st[name][key] * st[name]['m'] for st in stats if st[name]['m']) / m:.0f}"
+                m_a = sum(st["alpha"]["m"] for st in stats)
+                m_b = sum(st["beta"]["m"] for st in stats)
+                n_fail = sum(failed(f) for f in cell)
+                n_unusable = sum(not f["success"] and not failed(f) for f in cell)
+                n_beta = sum("beta" in f["not_identified"] for f in cell if f["success"])
+                out.append([label, kind, f"{100 * noise:g} %", str(n), f"{np.median(cpu):.2f} ({cpu.mean():.2f})",
+                            f"{pooled('alpha', 'pcov1')} / {pooled('alpha', 'pcov2')} ({m_a})",
+                            f"{pooled('beta', 'pcov1')} / {pooled('beta', 'pcov2')} ({m_b})",
+                            f"{100 * n_fail / n:.0f} %", f"{100 * n_unusable / n:.0f} %", f"{100 * n_beta / n:.0f} %"])
+    return out
+
+
+def print_trade(fits):
+    """Print `trade_table` as Markdown."""
+    reps = {}
+    for f in fits:
+        if "status" in f:
+            reps.setdefault((f["profile"], f["row"][2]), set()).add(f["seed"])
+    print("## The speed/accuracy trade of fracosc.fit (synthetic records of known truth, `--log`)\n")
+    print("Pooled over the truths (alpha, beta*) = " + ", ".join(f"({a}, {b})" for a, b in TRUTHS)
+          + f"; 200 points, T = {T_TRUE:g} s, h_end = {H_END}; complete: t to 30 s, partial: t to 15 s. "
+          "Coverage: truth inside the 68.3 / 95.45 % interval (goal 60-76 / 90-98 %), over the usable fits "
+          "where the parameter is identified (their number in brackets). failed: the fit gave up; "
+          "unusable: alpha not identified, eq. (8) does not describe the data, or another bound; "
+          "beta* n.i.: usable fits with beta* flagged not identified. CPU: process time per fit, "
+          "median (mean), on the machine and load of the run that made the log.\n")
+    print("replicates: " + "; ".join(f"{'profile' if p else 'linearised'} {k}: seeds {min(v)}..{max(v)} ({len(v)})"
+                                      for (p, k), v in sorted(reps.items())) + "\n")
+    header = ["mode", "record", "noise", "fits", "CPU s / fit", "alpha 68 / 95 % (fits)", "beta* 68 / 95 % (fits)",
+              "failed", "unusable", "beta* n.i."]
+    print("| " + " | ".join(header) + " |")
+    print("|" + "|".join("---" for _ in header) + "|")
+    for r in trade_table(fits):
+        print("| " + " | ".join(r) + " |")
+    print()
+
+
 def _pct(x):
     return "-" if not np.isfinite(x) else f"{100 * x:.0f}"
 
@@ -211,6 +278,8 @@ def main(argv=None):
     p.add_argument("--no-profile", action="store_true", help="linearised se only (fit(profile=False))")
     p.add_argument("--log", default=None, help="append every fit to this JSON-lines file; skip fits already in it")
     p.add_argument("--summarise", action="store_true", help="only print the table of the fits in --log")
+    p.add_argument("--trade", action="store_true",
+                   help="only print the speed/accuracy trade table of the fits in --log (all three modes)")
     p.add_argument("--alpha", type=float, default=None, help="only the rows of this true alpha (e.g. 0.99)")
     p.add_argument("--kind", choices=("complete", "partial"), default=None, help="only these records")
     p.add_argument("--mode", choices=tuple(IV_KEYS), default="reported",
@@ -224,7 +293,10 @@ def main(argv=None):
     if args.log and os.path.exists(args.log):
         with open(args.log) as fh:
             fits = [json.loads(line) for line in fh if line.strip()]
-        fits = [f for f in fits if f["profile"] == profile and "status" in f]   # this code's log only
+    if args.trade:
+        print_trade([f for f in fits if f["seed"] < args.replicates])
+        return
+    fits = [f for f in fits if f["profile"] == profile and "status" in f]   # this mode and this code's log only
     done = {(tuple(f["row"]), f["seed"]) for f in fits}
     jobs = [(a, b, kind, noise, seed, profile) for seed in range(args.replicates) for a, b, kind, noise in rows
             if ((a, b, kind, noise), seed) not in done]
