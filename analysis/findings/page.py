@@ -240,37 +240,51 @@ def _alpha_and_beta(p, s, ans, claims):
         bound_m = [c for c in emptied if (recs[c]["mass"]["whole"].get("at_bound"))]
         late = [c for c in emptied if recs[c]["surface"]["late"].get("alpha") is not None]
         corr = {(c["observable"], c["window"], c["param"], c["target"]): i for i, c in enumerate(ob["correlations"])}
-        i_a = corr[("surface", "late", "alpha", "cK")]
-        ans.append(
-            f"alpha is set by the observable and the window, not by cohesion: fitted to the whole record it sits at "
-            f"its bound 1 on {p.f('a.bound', [f'/observables/records/{escape(c)}/surface/whole/at_bound' for c in bound], '{:d}', 'count')} "
-            f"of {p.f('a.emptied', [f'/observables/records/{escape(c)}/T_d_s' for c in emptied], '{:d}', 'count')} emptied records "
-            f"for the free surface and on {p.f('a.bound_m', [f'/observables/records/{escape(c)}/mass/whole/at_bound' for c in bound_m], '{:d}', 'count')} "
-            f"for the mass-equivalent loss; without the first {p.const('late', 'observables.LATE_FRACTION', '{:.0f}', 100)} % of "
-            f"the mass the free-surface alpha is {p.f('a.late_min', [f'/observables/records/{escape(c)}/surface/late/alpha' for c in late], '{:.2f}', 'min')}-"
-            f"{p.f('a.late_max', [f'/observables/records/{escape(c)}/surface/late/alpha' for c in late], '{:.2f}', 'max')} "
-            f"with no monotone trend in c*K (Spearman rho = {p.f('a.rho', f'/observables/correlations/{i_a}/rho', '{:+.2f}')}, "
-            f"p = {p.f('a.p', f'/observables/correlations/{i_a}/p', '{:.2g}')}).")
-        i_b = corr[("surface", "whole", "beta", "T_d")]
-        i_bk = corr[("surface", "whole", "beta", "cK")]
-        low = [c for c in emptied if recs[c]["K"] is None or recs[c]["K"] <= BETA_LOW_K]
-        high = [c for c in emptied if recs[c]["cK"] >= BETA_HIGH_CK]
-        sent = (f"beta* carries the signal: on the free surface it is "
-                f"{p.f('b.low_min', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in low], '{:.1f}', 'min')}-"
-                f"{p.f('b.low_max', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in low], '{:.1f}', 'max')} on "
-                f"every dry and K <= {p.const('b.lowK', 'findings.BETA_LOW_K')} record")
-        if high:
-            sent += (f" and {p.f('b.high_min', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in high], '{:.1f}', 'min')}-"
-                     f"{p.f('b.high_max', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in high], '{:.1f}', 'max')} "
-                     f"for c*K >= {p.const('b.ck', 'findings.BETA_HIGH_CK')}")
-        sent += (f", with rank correlation {p.f('b.rho_T', f'/observables/correlations/{i_b}/rho', '{:+.2f}')} "
-                 f"(p = {p.f('b.p_T', f'/observables/correlations/{i_b}/p', '{:.2g}')}) with T_d and "
-                 f"{p.f('b.rho_K', f'/observables/correlations/{i_bk}/rho', '{:+.2f}')} "
-                 f"(p = {p.f('b.p_K', f'/observables/correlations/{i_bk}/p', '{:.2g}')}) with c*K: it measures how slowly "
-                 "the silo empties.")
-        ans.append(sent)
-        claims.append(("what alpha and beta* tell", "`observables.correlations`, `observables.records`",
-                       "fig_alpha_beta_observables"))
+        described = [c for c in emptied if any(recs[c][o][w].get("alpha") is not None
+                                               for o in ("surface", "mass") for w in ("whole", "late"))]
+        if not late:                # eq. (8) does not describe the records: no alpha, no beta* is read
+            ans.append(
+                f"Eq. (8) describes the free-surface record after the first "
+                f"{p.const('late', 'observables.LATE_FRACTION', '{:.0f}', 100)} % of the mass on none of the "
+                f"{p.f('a.emptied', [f'/observables/records/{escape(c)}/T_d_s' for c in emptied], '{:d}', 'count')} "
+                f"emptied transition records, and some observable or window on "
+                f"{p.f('a.described', [f'/observables/records/{escape(c)}/T_d_s' for c in described], '{:d}', 'count')} "
+                "of them: a fit that "
+                "leaves residuals many times the noise of its record, and structured (a runs test), offers no "
+                "alpha and no beta* as a reading, and none is read here.")
+            claims.append(("what alpha and beta* tell", "`observables.records`", "fig_alpha_beta_observables"))
+        else:
+            i_a = corr[("surface", "late", "alpha", "cK")]
+            ans.append(
+                f"alpha is set by the observable and the window, not by cohesion: fitted to the whole record it sits at "
+                f"its bound 1 on {p.f('a.bound', [f'/observables/records/{escape(c)}/surface/whole/at_bound' for c in bound], '{:d}', 'count')} "
+                f"of {p.f('a.emptied', [f'/observables/records/{escape(c)}/T_d_s' for c in emptied], '{:d}', 'count')} emptied records "
+                f"for the free surface and on {p.f('a.bound_m', [f'/observables/records/{escape(c)}/mass/whole/at_bound' for c in bound_m], '{:d}', 'count')} "
+                f"for the mass-equivalent loss; without the first {p.const('late', 'observables.LATE_FRACTION', '{:.0f}', 100)} % of "
+                f"the mass the free-surface alpha is {p.f('a.late_min', [f'/observables/records/{escape(c)}/surface/late/alpha' for c in late], '{:.2f}', 'min')}-"
+                f"{p.f('a.late_max', [f'/observables/records/{escape(c)}/surface/late/alpha' for c in late], '{:.2f}', 'max')} "
+                f"with no monotone trend in c*K (Spearman rho = {p.f('a.rho', f'/observables/correlations/{i_a}/rho', '{:+.2f}')}, "
+                f"p = {p.f('a.p', f'/observables/correlations/{i_a}/p', '{:.2g}')}).")
+            i_b = corr[("surface", "whole", "beta", "T_d")]
+            i_bk = corr[("surface", "whole", "beta", "cK")]
+            low = [c for c in emptied if recs[c]["K"] is None or recs[c]["K"] <= BETA_LOW_K]
+            high = [c for c in emptied if recs[c]["cK"] >= BETA_HIGH_CK]
+            sent = (f"beta* carries the signal: on the free surface it is "
+                    f"{p.f('b.low_min', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in low], '{:.1f}', 'min')}-"
+                    f"{p.f('b.low_max', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in low], '{:.1f}', 'max')} on "
+                    f"every dry and K <= {p.const('b.lowK', 'findings.BETA_LOW_K')} record")
+            if high:
+                sent += (f" and {p.f('b.high_min', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in high], '{:.1f}', 'min')}-"
+                         f"{p.f('b.high_max', [f'/observables/records/{escape(c)}/surface/whole/beta' for c in high], '{:.1f}', 'max')} "
+                         f"for c*K >= {p.const('b.ck', 'findings.BETA_HIGH_CK')}")
+            sent += (f", with rank correlation {p.f('b.rho_T', f'/observables/correlations/{i_b}/rho', '{:+.2f}')} "
+                     f"(p = {p.f('b.p_T', f'/observables/correlations/{i_b}/p', '{:.2g}')}) with T_d and "
+                     f"{p.f('b.rho_K', f'/observables/correlations/{i_bk}/rho', '{:+.2f}')} "
+                     f"(p = {p.f('b.p_K', f'/observables/correlations/{i_bk}/p', '{:.2g}')}) with c*K: it measures how slowly "
+                     "the silo empties.")
+            ans.append(sent)
+            claims.append(("what alpha and beta* tell", "`observables.correlations`, `observables.records`",
+                           "fig_alpha_beta_observables"))
 
     if not recs:
         ans.append("What alpha and beta* of eq. (8) tell per observable and window is not in this summary yet "
