@@ -332,6 +332,8 @@ def _record_checks(args, t, hstar, res, h_bed, h_end_stated, unit, partial):
 
 
 def _verdict_text(regime, res, args, emptied, stalls):
+    if not getattr(res, "describes_data", True):
+        return "none: eq. (8) does not describe these data, so alpha is not a reading"
     if regime is Regime.INTERMITTENT:
         why = "stalls and restarts" if stalls else "alpha in the blocked range"
         return (f"{regime} (emptied, but {why}: alpha = {num(res.alpha)} <= {num(args.blocked_max, 2)}, which would "
@@ -423,8 +425,9 @@ def _cmd_fit(args):
         print(f"warning: {w}", file=sys.stderr)
     if args.json:
         out = {k_: getattr(res, k_) for k_ in res.__dataclass_fields__ if not k_.startswith("_")}
-        out.update(beta_T=res.beta_T, regime=str(regime), unit=unit, record=str(args.record),
-                   cov=res.cov, verdict=str(regime), warnings=warnings, emptied=bool(emptied),
+        regime_json = str(regime) if res.describes_data else None       # no reading from a misfit
+        out.update(beta_T=res.beta_T, regime=regime_json, unit=unit, record=str(args.record),
+                   cov=res.cov, verdict=regime_json, warnings=warnings, emptied=bool(emptied),
                    stalls=[list(s) for s in stalls], loss_column=info.get("col"),
                    rows_read=info.get("rows_read"), decimate=k, h_bed=h_bed)
         text = json.dumps(_json_safe(out), indent=2, allow_nan=False) + "\n"

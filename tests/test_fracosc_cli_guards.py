@@ -447,3 +447,21 @@ def test_sigint_in_a_real_process(tmp_path):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("fracosc fit: interrupted; no output written"), err
     assert "Traceback" not in err and files(tmp_path) == ["r.csv"]
+
+
+def test_a_fit_that_does_not_describe_its_record_gives_no_regime(tmp_path):
+    """A plateau in the middle of the loss (a stall) is no eq. (8) curve: the CLI reads no regime from it."""
+    import json
+    import subprocess
+    import sys
+    import numpy as np
+    t = np.linspace(0.0, 1.0, 201)
+    loss = np.clip(np.where(t < 0.3, t / 0.6, np.where(t < 0.7, 0.5, 0.5 + (t - 0.7) / 0.6)), 0, 1.0)
+    rng = np.random.default_rng(0)
+    path = tmp_path / "plateau.csv"
+    np.savetxt(path, np.column_stack([t, loss + 1e-4 * rng.standard_normal(t.size)]), delimiter=",",
+               header="t_s,hstar", comments="")
+    proc = subprocess.run([sys.executable, "-m", "fracosc", "fit", str(path), "--json", str(tmp_path / "f.json")],
+                          capture_output=True, text=True)
+    assert "regime      none: eq. (8) does not describe these data" in proc.stdout, proc.stdout + proc.stderr
+    assert json.loads((tmp_path / "f.json").read_text())["regime"] is None
