@@ -12,6 +12,9 @@ from analysis.jenike import __main__ as jenike_main, compute as jenike_study, re
 from analysis.core import silo_theory
 from analysis.core.output import clean
 
+#: the summaries hold 6 significant digits (analysis.core.output.JSON_DIGITS): a relative 5e-6 at most
+JSON_REL = 1e-5
+
 
 def _write_material(root, tag, cstar, K, c, phi_deg, pres=(0.183, 0.367, 0.55), box=0.06, steady=0.95, seed=1,
                     law=None, physics=None, sample=None):
@@ -56,7 +59,7 @@ def test_cohesionless_material_meets_the_known_answer(shear, tmp_path):
     wet = next(m for m in summary["materials"] if m["tag"] == "jenike-wet")
     assert wet["cstar_K"] == pytest.approx(10.5) and len(wet["loci"]) == 3
     sigma_c = 2 * 150.0 * math.cos(math.radians(38.0)) / (1 - math.sin(math.radians(38.0)))
-    assert all(lc["values"]["sigma_c"] == pytest.approx(sigma_c, rel=1e-9) for lc in wet["loci"])
+    assert all(lc["values"]["sigma_c"] == pytest.approx(sigma_c, rel=JSON_REL) for lc in wet["loci"])
     assert wet["flow_function"]["a"] == pytest.approx(0.0, abs=1e-9)      # constant strength
     assert wet["b_crit"]["b_crit"] == pytest.approx(sigma_c / (summary["assumed"]["rho_b_kg_m3"] * 9.81), rel=1e-6)
     text = (tmp_path / "jenike.md").read_text()
@@ -81,8 +84,8 @@ def test_steady_state_angle_and_dilation_explain_a_delta_above_the_steady_line(s
                               "--figures", str(tmp_path), "--outlet-folders"]) == 0
     ss = json.loads((tmp_path / "jenike_summary.json").read_text())["known_answer"]["steady_state"]
     phi_ss = math.degrees(math.atan(0.95 * math.tan(math.radians(30.0))))
-    assert ss["phi_ss_deg"] == pytest.approx(phi_ss, abs=1e-9) and ss["n_below_locus"] == ss["n_loci"] == 3
-    assert [p["excess_deg"] for p in ss["points"]] == pytest.approx([30.0 - phi_ss] * 3, abs=1e-9)
+    assert ss["phi_ss_deg"] == pytest.approx(phi_ss, rel=JSON_REL) and ss["n_below_locus"] == ss["n_loci"] == 3
+    assert [p["excess_deg"] for p in ss["points"]] == pytest.approx([30.0 - phi_ss] * 3, rel=JSON_REL, abs=1e-4)
     assert ss["psi_peak_deg"] == pytest.approx(12.0, abs=1e-6) and ss["n_psi"] == 9
     assert f"steady-state angle atan(tau_pre / sigma_pre) is {phi_ss:.1f}" in (tmp_path / "jenike.md").read_text()
 
@@ -101,11 +104,11 @@ def test_b_crit_with_delta_less_the_known_answers_bias(shear, tmp_path):
     bias = k["delta_deg"] - k["steady_state"]["phi_ss_deg"]
     assert bias > 0.5
     bd = wet["b_crit_delta_less_bias"]
-    assert bd["delta_bias_deg"] == pytest.approx(bias)
+    assert bd["delta_bias_deg"] == pytest.approx(bias, rel=JSON_REL)
     direct = jenike.b_crit(wet["flow_function"], wet["delta_deg"] - bias, wet["delta_se_deg"], wet["phi_x_deg"],
                            summary["assumed"]["rho_b_kg_m3"], summary["hopper"]["theta_deg"],
                            summary["hopper"]["b_outlet_m"], phi_x_se=wet["phi_x_se_deg"])
-    assert bd["b_crit"] == pytest.approx(direct["b_crit"], rel=1e-9)
+    assert bd["b_crit"] == pytest.approx(direct["b_crit"], rel=JSON_REL)
     assert f"in this box ({bias:+.1f} deg): b_crit = {bd['b_crit'] * 100:.2f} cm" in (tmp_path / "jenike.md").read_text()
 
 
@@ -139,7 +142,7 @@ def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
     jenike_main.main(["--shear", str(root), "--results", str(tmp_path), "--silo-record", str(silo), "--figures", str(tmp_path), "--outlet-folders"])
     (wet,) = json.loads((tmp_path / "jenike_summary.json").read_text())["materials"]
     expected = sum(math.degrees(math.atan(r)) for r in (0.30, 0.31, 0.32)) / 3
-    assert wet["phi_x_source"] == "wall yield locus" and wet["phi_x_deg"] == pytest.approx(expected)
+    assert wet["phi_x_source"] == "wall yield locus" and wet["phi_x_deg"] == pytest.approx(expected, rel=JSON_REL)
     assert wet["wall"]["n"] == 3 and wet["wall"]["phi_x_se_deg"] > 0
     assert "Wall friction angle phi_x = 17.2 deg (wall yield locus, 3 loads" in (tmp_path / "jenike.md").read_text()
 
@@ -244,7 +247,7 @@ def test_seeds_of_a_material_are_pooled_for_the_known_answer(shear, tmp_path):
     assert k["material"] == "jenike-dry-b100/c*=0" and k["seeds"] == [1, 2, 3] and k["box_m"] == 0.1
     assert k["peak_series"] == "low-dry-b100-s1, low-dry-b100-s2, low-dry-b100-s3"
     mean_mu = sum(math.tan(math.radians(p)) for p in (38.0, 40.0, 42.0)) / 3
-    assert k["peak_phi_deg"] == pytest.approx(math.degrees(math.atan(mean_mu)), abs=1e-9)
+    assert k["peak_phi_deg"] == pytest.approx(math.degrees(math.atan(mean_mu)), rel=JSON_REL)
     assert k["peak_phi_se_deg"] > 0.5                   # the seeds' scatter, not the 0 of each series
     assert abs(k["d_delta_deg"]) < 0.5 and k["delta_ok"]
     # the packing is the replicate: delta's se is that of 3 seed means (sd 2 deg / sqrt 3), not of 9 loci
@@ -362,8 +365,8 @@ def test_constant_adhesion_against_rumpf(shear, tmp_path):
                                   "--figures", str(case), "--outlet-folders"]) == 0
         ka = json.loads((case / "jenike_summary.json").read_text())["known_adhesion"]
         assert ka["material"] == f"{tag}/c*=1" and len(ka["loci"]) == 3
-        assert ka["pull_off_N"] == pytest.approx(math.pi * d32 * gamma)
-        assert all(r["ratio"] == pytest.approx(factor, rel=1e-6) for r in ka["loci"]), ka["loci"]
+        assert ka["pull_off_N"] == pytest.approx(math.pi * d32 * gamma, rel=JSON_REL)
+        assert all(r["ratio"] == pytest.approx(factor, rel=JSON_REL) for r in ka["loci"]), ka["loci"]
         assert ka["ok"] is (factor == 1.0)
         assert ("constant adhesion against Rumpf" in (case / "jenike.md").read_text())
 
@@ -387,7 +390,7 @@ def test_seeds_are_the_replicate_of_each_locus_and_a_seed_under_way_is_left_out(
     sc40 = 2 * 40.0 * math.cos(math.radians(40.0)) / (1 - math.sin(math.radians(40.0)))
     for c in per:
         assert c["n_seeds"] == 2 and c["sigma_c_Pa"] == pytest.approx(0.0, abs=1e-6)
-        assert c["se_Pa"] == pytest.approx(sc40, rel=1e-6)          # sd of (+sc40, -sc40) / sqrt 2
+        assert c["se_Pa"] == pytest.approx(sc40, rel=JSON_REL)          # sd of (+sc40, -sc40) / sqrt 2
     assert k["sigma_c_ok"] and k["seeds"] == [1, 2]
     text = (tmp_path / "jenike.md").read_text()
     assert "seeds 1, 2 pooled (seeds 3 under way: not all loci yet, left out)" in text

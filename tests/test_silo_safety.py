@@ -123,7 +123,8 @@ def test_ctrl_c_during_the_discharge_prints_one_line_and_exits_130(tmp_path):
     from conftest import FILL_CACHE, YADE_NOREMOTE
     out = tmp_path / "case"
     proc = subprocess.Popen([YADE_NOREMOTE, "-n", "-j1", "-x", str(SILO), "--cstar", "0.5", "--force-factor", "40",
-                             "--particles", "200", "--seed", "3", "--t-max", "20", "--out", str(out)],
+                             "--particles", "200", "--seed", "3", "--t-max", "100", "--stall-t", "100",
+                             "--out", str(out)],          # it arches, and the stall window keeps it running
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
                             env=dict(os.environ, OMP_NUM_THREADS="1", SILO_FILL_CACHE=str(FILL_CACHE)))
     for line in proc.stdout:                  # wait for the discharge: the bed is filled
