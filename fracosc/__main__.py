@@ -331,8 +331,17 @@ def _record_checks(args, t, hstar, res, h_bed, h_end_stated, unit, partial):
     return warnings, emptied, stalls
 
 
+#: verdicts read from the record itself (it stopped short, or it emptied with stalls), not from alpha
+RECORD_VERDICTS = (Regime.ARRESTED, Regime.INTERMITTENT)
+
+
+def _reads_alpha(regime, res):
+    """False when the regime would be read from the alpha of a fit that does not describe its data."""
+    return res.describes_data or regime in RECORD_VERDICTS
+
+
 def _verdict_text(regime, res, args, emptied, stalls):
-    if not getattr(res, "describes_data", True):
+    if not _reads_alpha(regime, res):
         return "none: eq. (8) does not describe these data, so alpha is not a reading"
     if regime is Regime.INTERMITTENT:
         why = "stalls and restarts" if stalls else "alpha in the blocked range"
@@ -425,7 +434,7 @@ def _cmd_fit(args):
         print(f"warning: {w}", file=sys.stderr)
     if args.json:
         out = {k_: getattr(res, k_) for k_ in res.__dataclass_fields__ if not k_.startswith("_")}
-        regime_json = str(regime) if res.describes_data else None       # no reading from a misfit
+        regime_json = str(regime) if _reads_alpha(regime, res) else None       # no reading from a misfit
         out.update(beta_T=res.beta_T, regime=regime_json, unit=unit, record=str(args.record),
                    cov=res.cov, verdict=regime_json, warnings=warnings, emptied=bool(emptied),
                    stalls=[list(s) for s in stalls], loss_column=info.get("col"),
