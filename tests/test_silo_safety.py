@@ -126,7 +126,9 @@ def test_ctrl_c_during_the_discharge_prints_one_line_and_exits_130(tmp_path):
                              "--particles", "200", "--seed", "3", "--t-max", "100", "--stall-t", "100",
                              "--out", str(out)],          # it arches, and the stall window keeps it running
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
-                            env=dict(os.environ, OMP_NUM_THREADS="1", SILO_FILL_CACHE=str(FILL_CACHE)))
+                            env=dict(os.environ, OMP_NUM_THREADS="1", SILO_FILL_CACHE=str(FILL_CACHE)),
+                            # a test worker may ignore SIGINT, and a child inherits that: a terminal's Ctrl-C is not ignored
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     for line in proc.stdout:                  # wait for the discharge: the bed is filled
         if line.startswith("[silo] filled:"):
             break
