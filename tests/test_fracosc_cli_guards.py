@@ -435,7 +435,9 @@ def test_sigint_in_a_real_process(tmp_path):
               "m.fit = fit\nsys.exit(m.main(sys.argv[1:]))\n")
     proc = subprocess.Popen([sys.executable, "-c", script, "fit", str(rec), "--json", str(js)], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, PYTHONDONTWRITEBYTECODE="1"))
+                            env=dict(os.environ, PYTHONDONTWRITEBYTECODE="1"),
+                            # a test worker may ignore SIGINT, and a child inherits that: a terminal's Ctrl-C is not ignored
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert proc.stdout.readline() == "fitting\n"
         proc.send_signal(signal.SIGINT)
