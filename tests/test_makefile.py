@@ -28,17 +28,22 @@ time.sleep(120)
 '''
 
 
-def test_sigterm_while_publishing_keeps_every_committed_output(tmp_path):
-    if shutil.which("make") is None:
-        import pytest
-        pytest.skip("make is not installed")
-    tree = tmp_path / "repo"
+def copy_tree(tree):
+    """(tree, venv): a copy of what the Makefile's analysis rules read, at `tree`, and an empty venv folder."""
     for name in ("analysis", "fracosc", "results", "figures", "yade_scripts"):
         shutil.copytree(REPO / name, tree / name, ignore=shutil.ignore_patterns("__pycache__", ".cache"))
     for name in ("Makefile", "pyproject.toml"):
         shutil.copy2(REPO / name, tree / name)
     venv = tree / "venv"
     venv.mkdir()
+    return tree, venv
+
+
+def test_sigterm_while_publishing_keeps_every_committed_output(tmp_path):
+    if shutil.which("make") is None:
+        import pytest
+        pytest.skip("make is not installed")
+    tree, venv = copy_tree(tmp_path / "repo")
     (venv / ".stamp-setup").touch()                        # setup done
     os.utime(tree / "analysis" / "alpha" / "fitting.py")             # a source newer than the outputs
     outputs = subprocess.run(["make", "-s", "-p", "-n", "figures", f"VENV={venv}"], cwd=tree, text=True,
@@ -83,13 +88,7 @@ def built(tmp_path_factory):
     """A copy of the tree in which every analysis output is newer than every source and input."""
     if shutil.which("make") is None:
         pytest.skip("make is not installed")
-    tree = tmp_path_factory.mktemp("built") / "repo"
-    for name in ("analysis", "fracosc", "results", "figures", "yade_scripts"):
-        shutil.copytree(REPO / name, tree / name, ignore=shutil.ignore_patterns("__pycache__", ".cache"))
-    for name in ("Makefile", "pyproject.toml"):
-        shutil.copy2(REPO / name, tree / name)
-    venv = tree / "venv"
-    venv.mkdir()
+    tree, venv = copy_tree(tmp_path_factory.mktemp("built") / "repo")
     (venv / ".stamp-setup").touch()
     new = time.time() - 86400.0            # outputs a day old, sources and inputs two: in the past, so a
     old = new - 86400.0                    # remade output is newer than what reads it
