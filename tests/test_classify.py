@@ -183,3 +183,12 @@ def test_the_retired_window_rule_does_depend_on_the_grid_phase(labelled):
             flips.append(r.case)
             assert all(key(C.classify(decimated(r, p), DRY)) == key(lab) for p in (0, 1))
     assert flips
+
+
+def test_irregular_counts_slow_and_stalling_records_not_tails_or_arches():
+    assert C.classify(synthetic(linear(3.5), 3.7), DRY).irregular
+    assert C.classify(synthetic(stop_and_go, 1.6), DRY).irregular
+    tail = C.classify(synthetic(lambda t: np.where(t < 0.99, t, 0.99 + 0.01 * (t - 0.99) / 3.0), 4.0), DRY)
+    assert not tail.irregular
+    assert not C.classify(synthetic(lambda t: np.minimum(t, 0.05), 1.0, outcome="arched"), DRY).irregular
+    assert C.classify(synthetic(linear(1.0), 1.2), DRY).as_dict()["irregular"] is False

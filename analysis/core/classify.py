@@ -32,6 +32,9 @@ T_d the time of the last exit; "dry" is the median of the design's dry controls)
   q_late >= S_LATE q_mid (S_MID 0.5, S_LATE 1.5). Undecided (None) when 95 % never left;
 * **mass flow**: none of these (the dry silo's shape: Fig. 7a).
 
+**Irregular** (what the studies count as the irregular regime, never a tail or a wall film alone): an
+outcome other than arched and a shape in IRREGULAR_SHAPES (S-shaped, intermittent, slowed body).
+
 A record's `shape` is the first class it meets in the order S-shaped, intermittent, slowed body, tail,
 mass flow; the flags say which others it meets too. A still-flowing record meets a t-condition it has
 not reached by its end only when its end is already past the threshold (else the flag is None).
@@ -67,6 +70,7 @@ PAPER_T90 = 10.0         # ... t90 >= 10 x dry t90, and S-shaped
 
 OUTCOMES = ("empty", "wall film", "arched", "still flowing")
 SHAPES = ("S-shaped", "intermittent", "slowed body", "tail", "mass flow")
+IRREGULAR_SHAPES = SHAPES[:3]
 #: the record's stop-rule outcome (meta.json `outcome`) -> what the stop rule saw
 _STOP_ARCHED = ("arched", "blocked")
 _CENSORED = "t_max reached while flowing"
@@ -171,8 +175,14 @@ class Label:
     shape: str = None                  # None for an arched record
     flags: tuple = field(default=())
 
+    @property
+    def irregular(self):
+        """True for an irregular discharge (module doc): not arched, shape S-shaped, intermittent or slowed body."""
+        return self.shape in IRREGULAR_SHAPES
+
     def as_dict(self):
-        return asdict(self)
+        """The label as a plain dict (JSON-ready), with `irregular`."""
+        return asdict(self) | {"irregular": self.irregular}
 
 
 def outcome_of(record, share=None):
