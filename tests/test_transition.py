@@ -137,9 +137,9 @@ def test_censored_case_is_counted_as_censored_not_dropped(tmp_path):
     assert c["n"] == 3 and c["n_censored"] == 1 and c["counts"][records.CENSORED] == 1
     assert c["T_d"]["n"] == 2 and c["censored_T_d_text"] == ["> 4.0 s"]
     assert c["P_arch"]["k"] == 0 and c["P_arch"]["n"] == 3
-    # censored at t_max = 4 s >= 3 x the dry 1 s: slow flow, the irregular regime
+    # still flowing at t_max = 4 s, past 3 x the dry t90 without reaching 90 %: a slowed body, irregular
     assert s["irregular"]["exists"] is True and c["key"] in s["irregular"]["cells"]
-    assert "still flowing at t_max" in s["irregular"]["sentence"]
+    assert "1 of 3 seeds (slowed body)" in s["irregular"]["sentence"]
 
 
 def test_irregular_sentence_for_a_slow_case(tmp_path):
@@ -152,7 +152,8 @@ def test_irregular_sentence_for_a_slow_case(tmp_path):
     ans = s["irregular"]
     assert ans["exists"] is True and ans["cells"] == ["K30-c0.75"]
     assert ans["sentence"].startswith("Yes")
-    assert "c* = 0.75, K = 30: 1 of 2 seeds" in ans["sentence"] and "3.5 x dry" in ans["sentence"]
+    assert "c* = 0.75, K = 30: 1 of 2 seeds (slowed body)" in ans["sentence"]
+    assert "t90 = 3.50 x dry" in ans["sentence"]
 
 
 def test_no_irregular_regime_is_said_plainly_with_numbers(tmp_path):
@@ -162,8 +163,8 @@ def test_no_irregular_regime_is_said_plainly_with_numbers(tmp_path):
     write_case(root, "K3-c1.00-s1", cstar=1.0, seed=1, K=3.0, outcome="arched", stop_at=0.2)
     _, s = _analyse(root)
     ans = s["irregular"]
-    assert ans["exists"] is False and ans["sentence"].startswith("No: within the range tried")
-    assert "1.40 x dry" in ans["sentence"] and "1 of 2 wet records arched" in ans["sentence"]
+    assert ans["exists"] is False and ans["sentence"].startswith("No: of 2 wet records")
+    assert "t90 = 1.40 x dry" in ans["sentence"] and "arched 1" in ans["sentence"]
 
 
 def test_intermittent_flow_is_measured_and_makes_the_cell_irregular(tmp_path):

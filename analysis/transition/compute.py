@@ -30,14 +30,11 @@ Definitions (units: s, m, kg):
   seeds; censored ones are given apart as T_d > sim_end_s. T_d / T_d,dry: against the dry
   record (c* = 0) of the same seed, or when that seed has none, the median dry T_d (said so).
   T_99: the first sample with at most 1 % of the spheres left (the bulk emptying time).
-* Intermittency: stalls of the bulk discharge (records.stalls on the samples until at most
-  1 % of the spheres are left, or to the end): intervals >= records.STALL_MIN_S = 0.05 s in
-  which no sphere left, followed by a restart. The final arrest of an arched record is not a
-  stall, nor the last few spheres trickling off the walls. Stalled time (s) and its fraction of
-  the flowing time. A record is intermittent when its stalled fraction is >= INTERMITTENT_FRACTION.
-* Irregular regime (the paper's Fig. 7b/c): a record that empties at least SLOW_FACTOR = 3
-  times slower than the dry T_d of its seed, or is still flowing at a t_max >= 3 x the dry T_d
-  (censored: at least that slow), or flows intermittently.
+* Stalls: records.stalls of the bulk discharge (the samples until at most 1 % of the spheres are
+  left, or to the end): intervals >= records.STALL_MIN_S = 0.05 s in which no sphere left, followed by
+  a restart; stalled time (s) and its fraction of the flowing time, reported as measures.
+* Labels: every outcome and shape label (slowed body, tail, intermittent, S-shaped, irregular) is
+  analysis.core.classify's, against the median of the dry study records (c* = 0, no override).
 * alpha(c*): eq. (8) fitted (fracosc.fit, profile=False, linearised standard errors) only
   where the record is a flowing discharge: an emptied record on t* = t/T with h*(1) = h_bed
   (T as in Record.T); an arched record up to its arrest (the last sphere exit, t_a) as a
@@ -67,7 +64,7 @@ import numpy as np
 
 from ..alpha import fitting, observables
 from ..alpha.observable import PAPER_OBSERVABLE, loss
-from ..core import paper, records
+from ..core import classify, paper, records
 from ..core.output import clean, write_json
 from ..core.records import ARCHED, EMPTIED, OUTCOME_ORDER, arrest_time  # noqa: F401
 from ..core.stats import LEVEL, clopper_pearson, rate_dict, spread  # noqa: F401
@@ -75,8 +72,7 @@ from .load import (DRY_TABLES, REPO, TABLES_DIR, TRANSITION_TABLES, Case, Study,
                    _cell_key, _parse_cell_key, coordinates, load, planned_cases, planned_cells)
 
 SUMMARY_NAME = "transition_summary.json"
-SLOW_FACTOR = 3.0            # the irregular regime: at least this many times the dry T_d
-INTERMITTENT_FRACTION = 0.10  # stalled fraction of the flowing time that makes a record intermittent
+SLOW_FACTOR = classify.SLOWED_T90     # a slowed body: t90 at least this many times the dry t90
 BULK_FRACTION = records.EMPTY_FRACTION   # T_99 and the bulk discharge: <= 1 % of the spheres left
 FORECAST_FRACTIONS = (0.1, 0.25, 0.5)
 FORECAST_BASES = ("mass", "time")
@@ -266,8 +262,9 @@ def record_fits(fracosc, case, cache=None, progress=None):
     return clean(entry)
 
 
-def record_row(case, fits, dry_ref):
-    """Per-record statistics (JSON-safe dict). dry_ref: {seed: T_d,dry} plus 'median'."""
+def record_row(case, fits, dry_ref, dry_cls):
+    """Per-record statistics (JSON-safe dict). dry_ref: {seed: T_d,dry} plus 'median'; dry_cls: the
+    classifier's DryReference of the dry study records."""
     r = case.record
     st = bulk_stalls(r)
     t99 = bulk_time(r)
@@ -278,9 +275,7 @@ def record_row(case, fits, dry_ref):
     ratio = T_d / dry if (T_d is not None and dry) else None
     dry99 = dry_ref.get(f"T99-{case.seed}") or dry_ref.get("T99-median")
     ratio99 = t99 / dry99 if (t99 is not None and r.emptied and dry99) else None
-    slow = bool((ratio is not None and ratio >= SLOW_FACTOR) or
-                (r.censored and dry and r.sim_end >= SLOW_FACTOR * dry))
-    intermittent = bool(not r.blocked and st["n"] > 0 and st["fraction"] >= INTERMITTENT_FRACTION)
+    label = classify.classify(r, dry_cls)
     fit = (fits or {}).get("flow_fit") or {}
     return clean({
         "case": case.key, "K": case.K, "cstar": case.cstar, "seed": case.seed, "stall_t_s": case.stall_t,
@@ -289,8 +284,9 @@ def record_row(case, fits, dry_ref):
         "n_left": r.meta.get("n_left"), "h_bed_m": r.h_bed, "arrest_s": arrest_time(r) if r.blocked else None,
         "discharged_fraction": r.discharged_fraction,
         "T_d_dry_s": dry, "dry_ref": ref if dry else None, "T_d_over_dry": ratio, "T_99_over_dry": ratio99,
-        "stalls": st, "slow": slow, "intermittent": intermittent, "irregular": bool((slow or intermittent)
-                                                                                    and not r.blocked),
+        "stalls": st, "label": label.outcome, "shape": label.shape, "slow": bool(label.slowed_body),
+        "intermittent": bool(label.intermittent), "irregular": label.irregular, "paper_like": label.paper_like,
+        "t90_over_dry": label.t90_over_dry, "residue": label.residue, "wall_share": label.wall_share,
         "alpha": fit.get("alpha") if fit.get("success") else None,
         "alpha_se": fit.get("alpha_se") if fit.get("success") else None,
         "lam": fit.get("lam") if fit.get("success") and fit.get("lam_identified") else None,
@@ -371,79 +367,42 @@ def cells(rows):
 
 # ----------------------------------------------------------------------------- the irregular regime
 def irregular_answer(rows, cell_list, dry_ref):
-    """{'exists': bool | None, 'sentence', 'cells': [...]}: is there a (c*, K) where the silo
-    empties (or still flows at t_max) at least SLOW_FACTOR x slower than dry, or intermittently?"""
+    """{'exists': bool | None, 'sentence', 'cells': [...], 'labels': {...}}: is there a (c*, K) with an
+    irregular record (analysis.core.classify: a slowed body, intermittent or S-shaped discharge)?"""
     wet = [x for x in rows if x["cstar"] > 0]
     if not dry_ref.get("median"):
         return {"exists": None, "cells": [],
-                "sentence": "Undefined: no emptied dry (c* = 0) record, so no dry T_d to compare with."}
+                "sentence": "Undefined: no emptied dry (c* = 0) record, so no dry reference to compare with."}
     if not wet:
         return {"exists": None, "cells": [], "sentence": "Undefined: no wet (c* > 0) record yet."}
-    dry_seeds = sorted(k for k in dry_ref if isinstance(k, int))
-    no_dry = sorted({x["seed"] for x in wet if x["dry_ref"] == "median of the dry seeds"})
-    dry_text = (f"the dry T_d of the same seed ({', '.join(f'{dry_ref[s]:.2f}' for s in dry_seeds)} s for "
-                f"seed{'s' if len(dry_seeds) > 1 else ''} {', '.join(str(s) for s in dry_seeds)}"
-                + (f"; median {dry_ref['median']:.2f} s" if len(dry_seeds) > 1 else "")
-                + (f"; seed{'s' if len(no_dry) > 1 else ''} {', '.join(str(s) for s in no_dry)} without a dry "
-                   "record: against the median" if no_dry else "") + ")")
+    labels = {}
+    for x in wet:
+        name = x["label"] if x["shape"] is None else f"{x['label']}, {x['shape']}"
+        labels[name] = labels.get(name, 0) + 1
     hits = [c for c in cell_list if c["cstar"] > 0 and c["n_irregular"] > 0]
-    Ks = sorted({x["K"] for x in wet})
-    cs = sorted({x["cstar"] for x in wet})
+    Ks, cs = sorted({x["K"] for x in wet}), sorted({x["cstar"] for x in wet})
     n_cells = sum(1 for c in cell_list if c["cstar"] > 0)
-    scope = (f"{_n(len(wet), 'wet record')} in {_n(n_cells, '(c*, K) cell')}, "
-             f"c* = {cs[0]:g}" + (f"-{cs[-1]:g}" if cs[-1] != cs[0] else "")
-             + f", K = {', '.join(f'{k:g}' for k in Ks)}")
-    emptied = [x for x in wet if x["outcome"] in EMPTIED and x["T_d_over_dry"] is not None]
-    slowest = max(emptied, key=lambda x: x["T_d_over_dry"], default=None)
-    flowing = [x for x in wet if x["outcome"] != "arched" and x["outcome"] != "blocked"]
-    most_stalled = max(flowing, key=lambda x: x["stalls"]["fraction"], default=None)
-    n_arched = sum(1 for x in wet if x["outcome"] in ARCHED)
-    n_cens = sum(1 for x in wet if x["outcome"] == records.CENSORED)
-    facts = []
+    scope = (f"{_n(len(wet), 'wet record')} in {_n(n_cells, '(c*, K) cell')}, c* = {cs[0]:g}"
+             + (f"-{cs[-1]:g}" if cs[-1] != cs[0] else "") + f", K = {', '.join(f'{k:g}' for k in Ks)}")
+    slowest = max((x for x in wet if x["t90_over_dry"] is not None and x["label"] != "arched"),
+                  key=lambda x: x["t90_over_dry"], default=None)
+    facts = ["labels " + ", ".join(f"{k} {v}" for k, v in sorted(labels.items(), key=lambda kv: -kv[1]))]
     if slowest:
-        facts.append(f"the slowest emptied record is {slowest['case']} (c* = {slowest['cstar']:g}, "
-                     f"K = {slowest['K']:g}): T_d = {slowest['T_d_s']:.2f} s = {slowest['T_d_over_dry']:.2f} x dry"
-                     + (f" (bulk T_99 {slowest['T_99_over_dry']:.2f} x dry)" if slowest.get("T_99_over_dry") else ""))
-    else:
-        facts.append("no wet record emptied")
-    if most_stalled:
-        s = most_stalled["stalls"]
-        facts.append(f"the largest stalled fraction of a flowing record is {100 * s['fraction']:.1f} % "
-                     f"({most_stalled['case']}, {s['n']} stall(s) >= {s['min_s']:g} s with restart, "
-                     f"{s['total_s']:.2f} s stalled) against the {100 * INTERMITTENT_FRACTION:.0f} % that "
-                     "makes a record intermittent")
-    facts.append(f"{n_arched} of {len(wet)} wet record{'s' if len(wet) != 1 else ''} arched and {n_cens} "
-                 f"{'was' if n_cens == 1 else 'were'} still flowing at t_max")
+        facts.append(f"the slowest body is {slowest['case']} (c* = {slowest['cstar']:g}, K = {slowest['K']:g}): "
+                     f"t90 = {slowest['t90_over_dry']:.2f} x dry")
+    n_paper = sum(1 for x in wet if x["paper_like"])
+    facts.append(f"{n_paper} paper-like irregular record(s) (S-shaped, t90 >= {classify.PAPER_T90:g} x dry)")
+    parts = [f"c* = {c['cstar']:g}, K = {c['K']:g}: {c['n_irregular']} of {c['n']} seeds ("
+             + ", ".join(x["shape"] for x in rows if x["K"] == c["K"] and x["cstar"] == c["cstar"] and x["irregular"])
+             + ")" for c in hits]
     if not hits:
-        return {"exists": False, "cells": [],
-                "sentence": (f"No: within the range tried ({scope}), no record emptied {SLOW_FACTOR:g}x slower "
-                             f"than {dry_text} or more, none was still flowing at a t_max of {SLOW_FACTOR:g}x "
-                             "the dry T_d, and none flowed intermittently; " + "; ".join(facts)
-                             + ". The regime map is the evidence.")}
-    parts = []
-    for c in hits:
-        sel = [x for x in rows if x["K"] == c["K"] and x["cstar"] == c["cstar"] and x["irregular"]]
-        what = []
-        slow = [x for x in sel if x["slow"]]
-        if slow:
-            emp = [x for x in slow if x["T_d_over_dry"] is not None]
-            cen = [x for x in slow if x["outcome"] == records.CENSORED]
-            if emp:
-                what.append("emptied at " + ", ".join(f"{x['T_d_over_dry']:.1f}" for x in emp) + " x dry (T_d "
-                            + ", ".join(f"{x['T_d_s']:.2f}" for x in emp) + " s)")
-            if cen:
-                what.append("still flowing at t_max (T_d " + ", ".join(x["T_d_text"] for x in cen) + ")")
-        inter = [x for x in sel if x["intermittent"]]
-        if inter:
-            what.append("intermittent (" + ", ".join(f"{100 * x['stalls']['fraction']:.0f} % stalled"
-                                                     for x in inter) + ")")
-        parts.append(f"c* = {c['cstar']:g}, K = {c['K']:g}: {len(sel)} of {c['n']} seeds "
-                     + "; ".join(what) + f" ({c['counts'].get('arched', 0)} arched)")
-    return {"exists": True, "cells": [c["key"] for c in hits],
-            "sentence": (f"Yes: of {scope}, the irregular regime (emptying at least {SLOW_FACTOR:g}x slower than "
-                         f"{dry_text}, still flowing at t_max >= {SLOW_FACTOR:g}x that, or intermittent flow) "
-                         f"appears in {len(hits)} cell(s): " + " | ".join(parts) + ". Besides: "
-                         + "; ".join(facts) + ".")}
+        sentence = (f"No: of {scope}, no record is irregular (a slowed body, intermittent or S-shaped discharge); "
+                    + "; ".join(facts) + ".")
+    else:
+        sentence = (f"Yes: of {scope}, irregular records (a slowed body, intermittent or S-shaped discharge) appear "
+                    f"in {len(hits)} cell(s): " + " | ".join(parts) + ". Besides: " + "; ".join(facts) + ".")
+    return {"exists": bool(hits), "cells": [c["key"] for c in hits], "labels": labels, "n_paper_like": n_paper,
+            "sentence": sentence}
 
 
 # ----------------------------------------------------------------------------- the forecast
@@ -646,14 +605,17 @@ def analyse(study, fracosc=None, cache=None, progress=None):
         previous = ((cache or {}).get(c.key) or {}).get("observables")
         fits[c.key]["observables"] = observables.cached_fits(fracosc, c.record, previous, progress, c.key)
     dry_ref = dry_reference(study.cases)
-    rows = [record_row(c, fits[c.key], dry_ref) for c in study.cases]
+    dry_cls = classify.dry_reference([c.record for c in study.cases
+                                      if c.cstar == 0 and c.record.emptied and not c.overrides])
+    rows = [record_row(c, fits[c.key], dry_ref, dry_cls) for c in study.cases]
     rows.sort(key=lambda x: (-1 if x["K"] is None else x["K"], x["cstar"], x["seed"]))
     cell_list = cells(rows)
     rows_feats = [(row, fits[row["case"]].get("forecast")) for row in rows]
     summary = {
         "generated_by": "analysis.transition", "definitions": __doc__.split("\n\n", 2)[2].strip(),
-        "thresholds": {"slow_factor": SLOW_FACTOR, "intermittent_fraction": INTERMITTENT_FRACTION,
-                       "stall_min_s": records.STALL_MIN_S, "bulk_fraction": BULK_FRACTION, "level": LEVEL},
+        "thresholds": {"slowed_t90": classify.SLOWED_T90, "tail_T_d": classify.TAIL_T_D,
+                       "tail_t90": classify.TAIL_T90, "intermittent_stall_s": classify.STALL_S,
+                       "intermittent_min_stalls": classify.MIN_STALLS, "stall_min_s": records.STALL_MIN_S, "bulk_fraction": BULK_FRACTION, "level": LEVEL},
         "folders": {"transition": str(study.transition_dir) if study.transition_dir else None,
                     "dry_sensitivity": str(study.dry_dir) if study.dry_dir else None},
         "n_records": len(study.cases), "n_reruns": len(study.reruns), "n_dry_variants": len(study.dry_variants),

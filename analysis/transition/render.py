@@ -9,7 +9,7 @@ from ..core import paper, records
 from ..core.figure import note, plt, save_figure
 from ..core.text import num, table
 from ..sweep.figures import shade_regimes
-from .compute import (ARCHED, BULK_FRACTION, EMPTIED, INTERMITTENT_FRACTION, OUTCOME_ORDER, SLOW_FACTOR,
+from .compute import (ARCHED, BULK_FRACTION, EMPTIED, OUTCOME_ORDER, SLOW_FACTOR,
                          _cell_key, _parse_cell_key, k_text, values_text)
 
 
@@ -81,13 +81,12 @@ def report_sections(summary, figures_written=()):
                        "T_d / dry T_d", "censored", "stalls >= 0.05 s (per seed)", "stalled time (s)",
                        "% of time stalled", "irregular"], rows) if rows else "(no transition record yet)\n")
     out.append(f"Stalls are counted on the bulk discharge (until at most {100 * BULK_FRACTION:.0f} % of the spheres "
-               f"are left); a record is intermittent at >= {100 * INTERMITTENT_FRACTION:.0f} % of its flowing time "
-               f"stalled, slow at T_d >= {SLOW_FACTOR:g} x the dry T_d of its seed; irregular = slow or "
-               "intermittent, and not arched. Figure: `figures/fig_parch.png`.\n")
+               "are left), as a measure; the irregular label is the classifier's (analysis/core/classify.py: a "
+               "slowed body, intermittent or S-shaped discharge, not arched). Figure: `figures/fig_parch.png`.\n")
 
     out.append("## Transition: regime map and the irregular regime\n")
-    out.append(f"**Is there any (c*, K) where the silo empties but at least {SLOW_FACTOR:g}x slower than dry, or "
-               f"intermittently?** {s['irregular']['sentence']}\n")
+    out.append(f"**Is there any (c*, K) with an irregular discharge (a slowed body, intermittent or S-shaped)?** "
+               f"{s['irregular']['sentence']}\n")
     out.append("Map: `figures/fig_regime_map.png` (each cell: the fractions of the outcomes over its seeds; "
                "a thick outline marks a cell with an irregular record).\n")
 
@@ -263,7 +262,7 @@ def fig_regime_map(summary, figures_dir):
     handles = [Rectangle((0, 0), 1, 1, facecolor=OUTCOME_COLORS[o], label=o) for o in OUTCOME_ORDER
                if any(o in c["counts"] for c in cl)]
     handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="k", lw=2.5,
-                             label=f"irregular: >= {SLOW_FACTOR:g}x dry T_d or intermittent"))
+                             label="irregular: slowed body, intermittent or S-shaped"))
     handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.8", hatch="///",
                              label="planned, no record yet" if planned else "no record"))
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
