@@ -148,13 +148,21 @@ def test_wall_yield_locus_gives_phi_x_for_b_crit(shear, tmp_path):
 
 
 def _silo_case(rec, name, K, b, seed, arched, walls="dry", stall=1.0, cstar=0.75, outcome=None):
-    """A silo record rec/name/meta.json with the outcome of one outlet case (emptied at T_d 0.8 s unless it
-    arched or `outcome` says otherwise)."""
+    """A silo record rec/name/{meta.json, record.csv} with the outcome of one outcome case: emptied at T_d 0.8 s,
+    or arched with 95 % of the bed left, or (`outcome`) still flowing at 2 s."""
     d = rec / name
     d.mkdir(parents=True)
+    outcome = outcome or ("arched" if arched else "empty")
+    t = [0.01 * i for i in range(201 if outcome != "empty" else 81)]
+    gone = [min(x / 0.8, 0.05 if outcome == "arched" else 1.0) for x in t]
+    if outcome == "t_max reached while flowing":
+        gone = [x / 4.0 for x in t]
+    d.joinpath("record.csv").write_text("t_s,h_m,mass_in_silo_kg,n_in_silo\n" + "".join(
+        f"{x:.2f},{0.2 * (1 - g):.6f},{0.677 * (1 - g):.6f},{round(3000 * (1 - g))}\n" for x, g in zip(t, gone)))
     d.joinpath("meta.json").write_text(json.dumps({
-        "status": "complete", "case": name, "cstar": cstar,
-        "outcome": outcome or ("arched" if arched else "empty"), "T_d_s": None if arched or outcome else 0.8,
+        "status": "complete", "case": name, "cstar": cstar, "seed": seed, "h_bed_m": 0.2,
+        "blocked": outcome == "arched", "sim_end_s": t[-1], "yade_version": "test", "git_commit": "test",
+        "outcome": outcome, "T_d_s": 0.8 if outcome == "empty" else None,
         "inputs": {"contact_law": "scholtes", "walls": walls, "seed": seed, "record": {"stall_t_s": stall},
                    "geometry": {"outlet_w_m": b}, "capillary": {"calibration": {"bridge_force_factor": K}}}}))
 
@@ -626,8 +634,13 @@ def test_beverloo_on_the_emptied_outlet_cases(tmp_path):
             _silo_case(rec, f"OUT-K10-b{b}-s{seed}", 10.0, b, seed, False)
             rate = 0.6 * rho_b * math.sqrt(silo_theory.paper.G) * (b - 0.009) ** 2.5
             t = np.linspace(0.0, mass / rate, 50)
-            rows = "".join(f"{x:.6f},0.2,{mass - rate * x:.6f},{3000}\n" for x in t)
-            (rec / f"OUT-K10-b{b}-s{seed}" / "record.csv").write_text("t_s,h_m,mass_in_silo_kg,n_in_silo\n" + rows)
+            rows = "".join(f"{x:.6f},0.2,{max(mass - rate * x, 0.0):.6f},{round(3000 * max(1 - rate * x / mass, 0))}\n"
+                           for x in t)
+            case = rec / f"OUT-K10-b{b}-s{seed}"
+            (case / "record.csv").write_text("t_s,h_m,mass_in_silo_kg,n_in_silo\n" + rows)
+            meta = json.loads((case / "meta.json").read_text())
+            meta["sim_end_s"] = meta["T_d_s"] = round(float(t[-1]), 6) + 1e-6
+            (case / "meta.json").write_text(json.dumps(meta))
     _silo_case(rec, "OUT-K10-b0.03-s1", 10.0, 0.03, 1, True)
     cell = jenike_study.dem_critical_outlets(jenike_study.outlet_outcomes([rec]), (7.5,), rho_b)["7.5"]
     f = cell["beverloo"]

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import records, silo_theory
+from ..core import classify, records, silo_theory
 from ..core.records import case_io
 from ..core.stats import clopper_pearson
 from . import theory as jenike
@@ -217,7 +217,8 @@ def outlet_outcomes(folders):
     """{c* K: [OutletCase]} of the silo records (meta.json with an outcome) of
     the scene's own design (Scholtes bridges, dry walls, no vibration) at c* = OUTLET_CSTAR, and of the dry packing
     (c* = 0, keyed c* K 0: the dry control), in `folders`: one record per
-    (c* K, width, seed), the one with the shortest stall window (a stop-rule rerun is not a new seed)."""
+    (c* K, width, seed), the one with the shortest stall window (a stop-rule rerun is not a new seed). Arched is
+    the classifier's outcome (analysis.core.classify)."""
     cells, seen = {}, {}
     for folder in folders:
         for path in sorted(Path(folder).glob("*/meta.json")):
@@ -234,8 +235,10 @@ def outlet_outcomes(folders):
             key = (round(m["cstar"] * K, 6), b, inputs.get("seed", m.get("seed")))
             stall = (inputs.get("record") or {}).get("stall_t_s", 0.0)
             if key not in seen or stall < seen[key][0]:
-                seen[key] = (stall, OutletCase(b, int(m["outcome"] == "arched"), m["case"], m.get("T_d_s"),
-                                               m["outcome"] == records.CENSORED, steady_rate(path.parent, m)))
+                rec = records.read_case(path.parent)
+                outcome = classify.outcome_of(rec, classify.wall_share(path.parent)[0])
+                seen[key] = (stall, OutletCase(b, int(outcome == "arched"), m["case"], m.get("T_d_s"),
+                                               outcome == "still flowing", steady_rate(path.parent, m)))
     for (cK, _, _), (_, row) in sorted(seen.items(), key=lambda kv: kv[1][1].case):
         cells.setdefault(cK, []).append(row)
     return cells
