@@ -322,7 +322,7 @@ def cell_stats(rows):
     n = len(rows)
     counts = {o: sum(1 for x in rows if x["outcome"] == o) for o in OUTCOME_ORDER}
     counts = {o: k for o, k in counts.items() if k}
-    arched = sum(1 for x in rows if x["outcome"] in ARCHED)
+    arched = sum(1 for x in rows if x["label"] == "arched")          # the classifier's outcome
     emptied = [x for x in rows if x["outcome"] in EMPTIED]
     censored = [x for x in rows if x["outcome"] == records.CENSORED]
     alphas = [x for x in rows if x["alpha"] is not None]
