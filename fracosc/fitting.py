@@ -1030,7 +1030,11 @@ class _Problem:
                 return full[k_h] * u - y
             return self.h_end_fixed * u - y
         mask = np.zeros(len(self.names), int)
-        if idx:
+        if len(idx) == 1 and fixed:
+            theta, out.status, out.message, out.nfev, mask[idx[0]] = _secant_min(
+                residual, float(full[idx[0]]), float(lo[idx[0]]), float(hi[idx[0]]), tol, max_nfev)
+            theta = np.array([theta])
+        elif idx:
             r = scipy.optimize.least_squares(residual, full[idx], bounds=(lo[idx], hi[idx]), method="trf",
                                              x_scale="jac", max_nfev=max_nfev, ftol=tol, xtol=tol, gtol=GTOL)
             out.status, out.message, out.nfev = r.status, r.message, r.nfev
@@ -1112,6 +1116,56 @@ def _best_T(curve, t, y, h_fixed, T_lo, T_hi, T0, max_iter=40):
             break
         T_, S, r, u, du, h = T_new, S_new, r_new, u_new, du_new, h_new
     return T_
+
+
+def _secant_min(residual, x0, lo, hi, tol, max_nfev):
+    """(x, status, message, evaluations, active) minimising |residual(x)|**2 over a scalar x in
+    [lo, hi] (a profile's inner fit: one free parameter, T and h_end inside `residual`).
+
+    Gauss-Newton on the scalar with the derivative of the residual from the last two iterates
+    (secant; the first from a forward difference with scipy's "2-point" step): one evaluation
+    per iteration instead of trf's two (value and difference). A step that raises the cost is
+    halved (up to 8 times); the fit stops when the cost changes by less than tol x the cost and
+    the step by less than tol x (tol + |x|) (scipy's ftol = xtol), or at a bound the
+    Gauss-Newton step points beyond."""
+    def clip(v):
+        return min(max(v, lo), hi)
+    x = clip(x0)
+    r = residual(np.array([x]))
+    S = float(r @ r)
+    nfev = 1
+    h = math.sqrt(np.finfo(float).eps) * max(1.0, abs(x))
+    xh = x + h if x + h <= hi else x - h
+    rh = residual(np.array([xh]))
+    nfev += 1
+    J = (rh - r) / (xh - x)
+    active = 0
+    while nfev < max_nfev:
+        JJ = float(J @ J)
+        if not JJ > 0:
+            return x, 2, "secant: zero derivative", nfev, active
+        step = -float(J @ r) / JJ
+        x_new = clip(x + step)
+        if x_new == x:                        # no step: at a bound it points out of, or converged
+            active = -1 if x <= lo else (1 if x >= hi else 0)
+            return x, 2, "secant: at a bound", nfev, active
+        for _ in range(8):
+            r_new = residual(np.array([x_new]))
+            nfev += 1
+            S_new = float(r_new @ r_new)
+            if S_new <= S or nfev >= max_nfev:
+                break
+            x_new = x + 0.5 * (x_new - x)
+        if S_new > S:
+            return x, 0, "secant: no decrease", nfev, active
+        J_new = (r_new - r) / (x_new - x)
+        small_f = S - S_new <= tol * S_new
+        small_x = abs(x_new - x) <= tol * (tol + abs(x_new))
+        x, r, S, J = x_new, r_new, S_new, J_new
+        if small_f or small_x:
+            active = -1 if x <= lo else (1 if x >= hi else 0)
+            return x, (2 if small_f else 3), "secant: converged", nfev, active
+    return x, 0, "secant: the maximum number of evaluations", nfev, active
 
 
 class _LSQ:
