@@ -1,4 +1,4 @@
-"""Jenike's construction (analysis/jenike.py) on materials with known answers, its intervals' coverage,
+"""Jenike's construction (analysis/jenike/theory.py) on materials with known answers, its intervals' coverage,
 b_crit, and bad input."""
 import math
 

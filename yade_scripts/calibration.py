@@ -6,13 +6,13 @@ Plain python3 (numpy, scipy; no YADE import, no matplotlib). Usage:
           [--force-factor F] [--box-mm 100] [--seed 1] [--travel-mm 20] [--v-mm-s 25] [--height-mm 44]
       runs `yade -n -j1 -x yade_scripts/shear_box.py` once per (c*, load), one at a
       time, into results/shear/<tag>/cstar-<c>/load-<kg>kg/; complete cases are skipped.
-      --wall-plate: a wall yield locus (shear_box.py --wall-plate; analysis/jenike_study.py reads a
+      --wall-plate: a wall yield locus (shear_box.py --wall-plate; analysis/jenike/compute.py reads a
       series tagged jenike-wall*).
   python3 yade_scripts/calibration.py yield-loci --tag TAG --cstar C --preshear-kg P1 P2 P3
           [--fractions 0.25 0.5 0.75] [--force-factor F] [--preshear-mm 8] [--travel-mm 6]
           [--box-mm 60] [--height-mm 30] [--v-mm-s 5] [--seed 1]
       Jenike yield loci (shear_box.py --preshear-kg): for each consolidation load P, one test per
-      failure load f P, into results/shear/<tag>/cstar-<c>/pre-<P>kg/load-<fP>kg/ (analysis/jenike.py
+      failure load f P, into results/shear/<tag>/cstar-<c>/pre-<P>kg/load-<fP>kg/ (analysis/jenike/
       reads them); complete cases are skipped.
   python3 yade_scripts/calibration.py summarize [--chosen TAG ...]
       fits tau = c + sigma_n tan(phi) (least squares, scipy.stats.linregress) through

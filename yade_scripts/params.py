@@ -41,7 +41,7 @@ two d63 spheres, rupture 0.34 mm). The c* scaling of Sect. 4 ("10 times less") m
 surface tension and suction together (scholtes_parameters), so F(D; c*) = c* F(D; 1) at every
 separation D with bridge shape, volume and rupture fixed. No bridge on the walls (facets).
 The bridges are switched on after the fill (scene/laws.py bridges_on). The eq. (3)-(7) model itself,
-as printed and corrected, is analysis/bridge_model.py. Named alternatives: "hertz-adhesion"
+as printed and corrected, is analysis/sweep/bridge_force.py. Named alternatives: "hertz-adhesion"
 (YADE's constant contact adhesion, the first sweep's law) and "viscel" (ViscElCapMat with
 YADE's Weigert bridge; pulls only between separated spheres, chatters at large factors).
 run_inputs()'s fill "bridges" entry says so ("after-fill"); records made before 2026-12-15

@@ -339,7 +339,7 @@ FIT_CODE = ("series", "fit_series", "record_fits", "at_bound")
 
 
 def input_key(record, fracosc):
-    """sha256 of what a record's observable fits depend on (analysis.fitting.input_key with the fit
+    """sha256 of what a record's observable fits depend on (analysis.alpha.fitting.input_key with the fit
     code of this module): equal keys mean the cached fits are the fits of these inputs."""
     return fitting.input_key(record, fracosc, sources=fitting.FIT_SOURCES + (("analysis/alpha/observables.py", FIT_CODE),),
                              options={"observables": OBSERVABLES, "windows": WINDOWS, "late": LATE_FRACTION,

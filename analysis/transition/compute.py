@@ -151,7 +151,7 @@ FIT_FUNCTIONS = ("arrest_time", "bulk_time", "flow_end", "bulk_stalls", "flow_wi
 
 
 def input_key(record, fracosc):
-    """sha256 of what a record's fits depend on: analysis.fitting.input_key with the code of
+    """sha256 of what a record's fits depend on: analysis.alpha.fitting.input_key with the code of
     FIT_FUNCTIONS of this module (a figure or report edit leaves it)."""
     return fitting.input_key(record, fracosc, sources=fitting.FIT_SOURCES + (("analysis/transition/compute.py",
                                                                              FIT_FUNCTIONS),))
