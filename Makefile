@@ -317,14 +317,14 @@ paraview-test: paraview-setup $(SETUP_STAMP)
 # The benchmarks print their tables; the DEM ones run their cases into .cache/bench (resumable), so the
 # committed references under results/bench are never rewritten. bench_threads wants an idle machine.
 bench: $(SETUP_STAMP)
-	$(PY) -m fracosc.bench
-	$(PY) -m fracosc.bench_coverage --rows $(COVERAGE_ROWS) --replicates $(COVERAGE_REPLICATES) --jobs $(JOBS)
+	$(PY) -m bench.fracosc_speed
+	$(PY) -m bench.fracosc_coverage --rows $(COVERAGE_ROWS) --replicates $(COVERAGE_REPLICATES) --jobs $(JOBS)
 	$(PY) yade_scripts/bench_cases.py
 	$(PY) yade_scripts/bench_worker_overhead.py
 	$(PY) yade_scripts/bench_preshear.py
 	$(YADE) -n -j2 -x yade_scripts/bench_dem.py --out .cache/bench
 	$(PY) yade_scripts/bench_threads.py
-	$(PY) -m fracosc.bench_coverage --trade --log fracosc/coverage_log.jsonl
+	$(PY) -m bench.fracosc_coverage --trade --log bench/fracosc_coverage_log.jsonl
 
 clean-figures:
 	rm -f figures/*.png figures/*.pdf results/fits.json results/report.md

@@ -236,7 +236,7 @@ def dense_system(alpha, beta, N, T=1.0, h_end=1.0, f=None):
 
 # ---------------------------------------------------------------------------
 # fast path
-_FFT_CALLS = [0]   # FFTs of the fast path since import (read by fracosc.bench; not thread-safe)
+_FFT_CALLS = [0]   # FFTs of the fast path since import (read by bench.fracosc_speed; not thread-safe)
 
 
 def _pocketfft():

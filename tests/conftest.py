@@ -79,7 +79,7 @@ def record():
     on [0, t_max] s of eq. (8) as the scheme extrapolated to N -> inf (the coverage bench's
     truth, Richardson 4096/8192/16384, cached per (alpha, beta)) with Gaussian noise (unit of h_end)."""
     import numpy as np
-    from fracosc.bench_coverage import truth_curve
+    from bench.fracosc_coverage import truth_curve
 
     def make(alpha, beta, T=25.0, h_end=0.2, t_max=30.0, n=200, noise=0.0, seed=0):
         if (alpha, beta) not in _TRUTH:

@@ -1,13 +1,10 @@
-"""The speed work keeps the answers: fits of cases from the coverage log (fracosc/coverage_log.jsonl,
+"""The speed work keeps the answers: fits of cases from the coverage log (bench/fracosc_coverage_log.jsonl,
 made before it) give every alpha / beta interval endpoint within 1 % of the logged interval's
 width, the same identification and the same success."""
-from pathlib import Path
-
 import pytest
 
-from fracosc.bench import ANSWER_TOL, _refit_log_entry, log_cases
-
-LOG = Path(__file__).resolve().parents[1] / "fracosc" / "coverage_log.jsonl"
+from bench.fracosc_coverage import LOG
+from bench.fracosc_speed import ANSWER_TOL, _refit_log_entry, log_cases
 
 
 def _cases(kind, per_row, alphas):
@@ -37,7 +34,7 @@ def test_answer_shift_sees_a_moved_endpoint():
         success, not_identified = True, ()
         intervals = {"alpha": {"lo": 0.52, "hi": 1.52, "lo2": 0.0, "hi2": 2.0},
                      "beta": {"lo": 1.0, "hi": 2.0, "lo2": 0.5, "hi2": 2.5}}
-    from fracosc.bench import answer_shift
+    from bench.fracosc_speed import answer_shift
     entry = {"success": True, "not_identified": [], "alpha": {"iv": [0.5, 1.5, 0.0, 2.0]},
              "beta": {"iv": [1.0, 2.0, 0.5, 2.5]}}
     shift, changed = answer_shift(entry, R())
@@ -47,7 +44,7 @@ def test_answer_shift_sees_a_moved_endpoint():
 
 
 def test_answer_shift_between_two_fits_is_the_largest_endpoint_move_in_widths():
-    from fracosc.bench import answer_shift
+    from bench.fracosc_speed import answer_shift
 
     class R:
         success, not_identified = True, ()
@@ -67,7 +64,7 @@ def test_answer_shift_between_two_fits_is_the_largest_endpoint_move_in_widths():
 def test_solve_floor_table_counts_four_ffts_per_cg_iteration(capsys):
     """Table 7c on a small grid: the CG part is 4 full-size FFTs per iteration, the rest the two
     symbols, the last B^-1 product and the residual check (8), the series inverse about 5 (Newton steps doubling to N)."""
-    from fracosc.bench import bench_solve_floor
+    from bench.fracosc_speed import bench_solve_floor
     bench_solve_floor(N=5000)
     rows = [line.split("|")[1:-1] for line in capsys.readouterr().out.splitlines()
             if line.startswith("| ") and line[2].isdigit()]

@@ -1,11 +1,11 @@
-"""The extremes table of solve (fracosc.bench.extremes_table): alpha 1e-3 and 1 - 1e-9, beta 0
+"""The extremes table of solve (bench.fracosc_speed.extremes_table): alpha 1e-3 and 1 - 1e-9, beta 0
 and 1e6, N 2 and 1e7, T 1e-3 and 1e4 s, h_end 0. Every row is finite with its relative residual
 of eq. (16) within residual_target(N) and its error against the named reference within the stated
 bound, or a one-line error naming the limit (N = 1e7 on a machine with too little memory)."""
 import pytest
 
 from fracosc import scheme
-from fracosc.bench import extremes_table
+from bench.fracosc_speed import extremes_table
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fracosc import fit, fitting
-from fracosc.bench import answer_shift
+from bench.fracosc_speed import answer_shift
 
 
 def _curve(u):

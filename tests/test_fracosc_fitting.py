@@ -292,7 +292,7 @@ def test_cli_json_is_strict_json(tmp_path, capsys):
 # ---------------------------------------------------------------- coverage, fast subset (fixed seeds)
 @pytest.mark.slow
 def test_coverage_fast_subset_complete_record():
-    from fracosc.bench_coverage import one_row
+    from bench.fracosc_coverage import one_row
     row = one_row(0.72, 3.1, "complete", 0.02, replicates=10, seed=100)
     assert row["failed"] == 0
     for name in ("alpha", "beta"):
@@ -338,7 +338,7 @@ def test_alpha_interval_at_the_bound_is_feldman_cousins(record):
 
 @pytest.mark.slow
 def test_coverage_fast_subset_alpha_099_with_fc():
-    from fracosc.bench_coverage import fit_one, summarise
+    from bench.fracosc_coverage import fit_one, summarise
     fits = [fit_one((0.99, 3.6, "complete", 0.02, seed, False, True)) for seed in range(200, 210)]
     row = summarise(fits, 0.99, 3.6, "complete", 0.02)
     assert row["failed"] == 0 and row["alpha"]["m"] == 10
@@ -348,7 +348,7 @@ def test_coverage_fast_subset_alpha_099_with_fc():
 
 
 def test_coverage_verdict_separates_sampling_error_from_a_miss():
-    from fracosc.bench_coverage import verdict
+    from bench.fracosc_coverage import verdict
     ok = dict(m=100, pcov1=0.68, pcov2=0.95)
     assert verdict({"alpha": ok, "beta": ok}) == "ok"
     near = dict(m=20, pcov1=0.55, pcov2=0.95)      # 5 points below 60 %, 2 sd = 22 points at m = 20

@@ -1,6 +1,6 @@
 """Coverage of fracosc.fit's standard errors and intervals on synthetic records of known truth.
 
-    python3 -m fracosc.bench_coverage [--replicates 100] [--rows all|quick] [--jobs 2] [--log FILE]
+    python3 -m bench.fracosc_coverage [--replicates 100] [--rows all|quick] [--jobs 2] [--log FILE]
 
 With --log every fit is appended to FILE (one JSON line) as it finishes and fits already in
 it are not redone, so an interrupted run continues where it stopped and the table can be
@@ -25,9 +25,11 @@ import time
 
 import numpy as np
 
-from .fitting import fit
-from .scheme import solve
+from fracosc.fitting import fit
+from fracosc.scheme import solve
 
+#: the coverage log of the committed tables (fracosc_coverage.md), one fit a line
+LOG = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fracosc_coverage_log.jsonl")
 TRUTHS = ((0.99, 3.6), (0.72, 3.1), (0.5, 1.0), (0.2, 0.5))
 T_TRUE, H_END, N_POINTS = 25.0, 0.2, 200
 NOISES = (0.005, 0.02)               # fraction of h_end

@@ -1,4 +1,5 @@
-"""Speed and accuracy tables of fracosc (solver speed, accuracy, fit time); run as `python3 -m fracosc.bench`.
+"""Speed and accuracy tables of fracosc (solver speed, accuracy, fit time); run as `python3 -m bench.fracosc_speed`
+(from the repository root).
 
 Prints, as Markdown tables:
   1. speed: the fast solver at N = 4,000 against numpy.linalg.solve on the dense system
@@ -36,10 +37,12 @@ import numpy as np
 import scipy
 import scipy.fft
 
-from .exact import Manufactured, sinh_solution
-from .fitting import fit
-from . import scheme
-from .scheme import dense_system, solve, solve_info
+from fracosc import scheme
+from fracosc.exact import Manufactured, sinh_solution
+from fracosc.fitting import fit
+from fracosc.scheme import dense_system, solve, solve_info
+
+from bench.fracosc_coverage import LOG as COVERAGE_LOG
 
 
 def best_time(fn, repeat):
@@ -340,7 +343,7 @@ def table7_records(kind, replicates):
     """The records of tables 7, 7b and 8b: (t, y) for the truths (0.99, 3.6), (0.72, 3.1),
     (0.5, 1.0), (0.2, 0.5) of the coverage bench, complete (t to 30 s) or partial (to 15 s), 200
     points, noise 0.5 % of h_end from seeds 0..replicates-1."""
-    from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
+    from bench.fracosc_coverage import N_POINTS, H_END, T_TRUE, truth_curve
     for alpha, beta in ((0.99, 3.6), (0.72, 3.1), (0.5, 1.0), (0.2, 0.5)):
         tg, u = truth_curve(alpha, beta)
         t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
@@ -559,7 +562,7 @@ def bench_fit_phases(replicates=2):
     import collections
     from contextlib import ExitStack
     from unittest import mock
-    from . import fitting
+    from fracosc import fitting
     print("## 7b. Where the default fit's time goes (CPU per phase; solves: new (alpha, beta, N) of the model)\n")
     cpu, solves, solve_cpu, phase = collections.Counter(), collections.Counter(), collections.Counter(), ["refit"]
     unit_solution = fitting._unit_solution
@@ -613,7 +616,7 @@ def bench_answer_sensitivity(replicates=2, eps=1e-12):
     count here; a change of identification or success is listed."""
     from contextlib import ExitStack
     from unittest import mock
-    from . import fitting
+    from fracosc import fitting
     print(f"## 8b. The answers under rounding-size changes (model or data x (1 + {eps:g})) and 10x looser tolerances\n")
     unit_solution = fitting._unit_solution
 
@@ -702,7 +705,7 @@ _REF = {}
 def _refit_log_entry(entry, reference=None):
     """(entry, CPU s now, (shift, changed) against the log[, the same for `reference`, a
     fracosc package of another commit, and now against it])."""
-    from .bench_coverage import N_POINTS, H_END, T_TRUE, truth_curve
+    from bench.fracosc_coverage import N_POINTS, H_END, T_TRUE, truth_curve
     alpha, beta, kind, noise = entry["row"]
     key = (alpha, beta)
     if key not in _CURVES:
@@ -840,7 +843,7 @@ def bench_extremes(max_N=10 ** 7):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python3 -m fracosc.bench", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python3 -m bench.fracosc_speed", description=__doc__.splitlines()[0])
     p.add_argument("--max-N", type=float, default=1e6, help="largest N in the tables (default 1e6)")
     p.add_argument("--repeat", type=int, default=3, help="best of this many timings (default 3)")
     p.add_argument("--only", choices=("all", "speed", "ratios", "before-after", "solve-floor", "phases", "sensitivity",
@@ -888,8 +891,7 @@ def main(argv=None):
         print(f"total {time.perf_counter() - t0:.0f} s")
         return
     if args.only == "answers":
-        log = os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl")
-        bad = bench_answers(log, args.per_row, args.jobs, tuple(args.kinds.split(",")), args.reference or None)
+        bad = bench_answers(COVERAGE_LOG, args.per_row, args.jobs, tuple(args.kinds.split(",")), args.reference or None)
         print(f"total {time.perf_counter() - t0:.0f} s")
         raise SystemExit(1 if bad else 0)
     if args.only == "speed":
@@ -908,7 +910,7 @@ def main(argv=None):
         bench_before_after(args.replicates, tuple(c for c in args.baseline.split(",") if c))
     bench_fit_phases(args.replicates)
     bench_solve_floor(max_N)
-    bench_answers(os.path.join(os.path.dirname(os.path.abspath(__file__)), "coverage_log.jsonl"), 1, args.jobs,
+    bench_answers(COVERAGE_LOG, 1, args.jobs,
                   tuple(args.kinds.split(",")), args.reference or None)
     bench_answer_sensitivity(args.replicates)
     bench_extremes(max_N)
