@@ -1,223 +1,216 @@
-"""The bridge-model study's report (results/bridge_model.md) and figures (fig_bridge_model_map,
-fig_bridge_model_alpha), rendered from the summary compute.analyse builds."""
+"""The bridge-model study's report (results/bridge_model.md), its CSV tables (results/bridge-model/*.csv) and
+figures (fig_bridge_model_map, fig_bridge_model_alpha), rendered from the summary compute.analyse builds."""
+import csv
+import io
 from pathlib import Path
 
 from ..alpha import observables
-from ..core import paper, records
+from ..core import classify, records
 from ..core.figure import plt, save_figure
 from ..core.text import DASH, FIXED, num
-from .compute import (ALPHA_DESIGNS, DEM_OUTCOMES, DESIGNS, FAST_ARCH_S, MIN_IRREGULAR, MIN_SEEDS, SLOW_TD,
-                      _paper_fit, alpha_sentence, physical_extremes)
+from .compute import (ALPHA_DESIGNS, DESCRIBES_RMSE, DESIGNS, EXTENSION_NOTE, MIN_IRREGULAR, MIN_SEEDS,
+                      OUTCOME_ORDER, SHAPE_ORDER, _paper_fit, physical_extremes)
+
+CSV_DIR = "bridge-model"      # the CSV tables go to <results>/bridge-model/
 
 
-def alpha_report(block):
-    """The report's alpha section (criteria: results/bridge-model/README.md)."""
-    out = ["", "## Alpha on the new designs\n"]
-    if not block:
-        return out + ["No alpha fits (fracosc not loaded).\n"]
-    out += [f"fracosc.fit with profile-likelihood intervals on the paper's observable ({observables.PAPER_OBSERVABLE}-"
-            "equivalent height loss, whole record; emptied: complete on t/T, arched: partial to the arrest). "
-            "Criteria fixed before the fits: results/bridge-model/README.md. " + alpha_sentence(block) + "\n",
-            "| design | c*K | records | emptied | alpha, median [min, max] | at bound 1 | fracosc regime |",
-            "|---|---|---|---|---|---|---|"]
-    for d, b in block.items():
-        for c in b["cells"]:
-            a = c["alpha"]
-            out.append(f"| {d if c['cstarK'] else b['dry']} | {c['cstarK']:g} | {c['n']} | {c['n_emptied']} | "
-                       f"{num(a['median'], '{:.3f}', DASH)} [{num(a['min'], '{:.3f}', DASH)}, {num(a['max'], '{:.3f}', DASH)}] | "
-                       f"{c['n_at_bound']} | {', '.join(f'{k} {v}' for k, v in c['regimes'].items()) or '-'} |")
-    out += dem_class_table(block)
-    irr = [(d, x) for d, b in block.items() for x in b["irregular"]]
-    if irr:
-        out += ["", "The irregular seeds' alpha with its 95 % profile interval, against the lowest lower 95 % bound of "
-                "the same design's emptied seeds that are not irregular:\n",
-                "| case | c*K | T_d/dry | alpha [95 %] | beta* | rmse / h_bed | lowest 95 % bound of the others |",
-                "|---|---|---|---|---|---|---|"]
-        for d, x in irr:
-            out.append(f"| {x['case'].split('/', 1)[1]} | {x['cstarK']:g} | {num(x['T_d_over_dry'], FIXED[2], DASH)} | "
-                       f"{num(x['alpha'], '{:.3f}', DASH)} [{num(x['lo2'], '{:.3f}', DASH)}, {num(x['hi2'], '{:.3f}', DASH)}] | "
-                       f"{num(x['beta'], '{:.3g}', DASH)} | {num(x['rmse_rel'], '{:.3f}', DASH)} | "
-                       f"{num(block[d]['calm_lowest_lo2'], '{:.3f}', DASH)} |")
-        calm = [b["calm_rmse_rel"] for b in block.values() if b["calm_rmse_rel"]["n"]]
-        out.append("\nfigures/fig_bridge_model_alpha.png draws them beside their fits. "
-                   "A large rmse / h_bed says eq. (8) does not follow the record's shape, whatever its alpha; "
-                   "the emptied seeds that are not irregular: rmse / h_bed " +
-                   ", ".join(f"{d} {num(b['calm_rmse_rel']['median'], '{:.3f}', DASH)} (max {num(b['calm_rmse_rel']['max'], '{:.3f}', DASH)})"
-                             for d, b in block.items() if b["calm_rmse_rel"]["n"]) + ".")
+def _counts(d):
+    return "; ".join(f"{k} {v}" for k, v in d.items()) or "-"
+
+
+def _csv(header, rows):
+    """CSV text of `rows` (lists) under `header`; None as empty, floats to 6 significant digits."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in rows:
+        w.writerow(["" if x is None else f"{x:.6g}" if isinstance(x, float) else x for x in row])
+    return buf.getvalue()
+
+
+def records_csv(summary):
+    """Every record of the study's cells with its classifier label (one row per record)."""
+    cols = ["case", "design", "cstarK", "vib_gamma", "seed", "stop_outcome", "outcome", "shape", "flags", "irregular",
+            "paper_like", "residue", "wall_share", "T_d", "t90", "T_d_over_dry", "t90_over_dry", "n_stalls", "exit_rule",
+            "stall_t_s", "sim_end_s"]
+    rows = [[r["case"], r["design"], r["cstarK"], r["vib_gamma"], r["seed"], r["stop_outcome"], r["outcome"], r["shape"],
+             "+".join(r["flags"] or ()), r["irregular"], r["paper_like"], r["residue"], r["wall_share"], r["T_d"], r["t90"],
+             r["T_d_over_dry"], r["t90_over_dry"], len(r["stalls_s"] or ()), r["exit_rule"], r["stall_t_s"], r["sim_end_s"]]
+            for r in summary["records"]]
+    return _csv(cols, rows)
+
+
+def cells_csv(summary):
+    """One row per cell: the classifier's counts, P(arch) with its interval, t90/dry, T_d/dry, residue, wall share."""
+    cols = (["design", "cstarK", "vib_gamma", "n", "seeds"] + [f"n_{o.replace(' ', '_')}" for o in OUTCOME_ORDER]
+            + [f"n_{s.replace(' ', '_').replace('-', '_')}" for s in SHAPE_ORDER]
+            + ["n_irregular", "n_paper_like", "irregular_regime", "p_arch", "p_arch_lo", "p_arch_hi", "t90_over_dry_min",
+               "t90_over_dry_max", "T_d_over_dry_min", "T_d_over_dry_max", "residue_pct_min", "residue_pct_max",
+               "wall_share_min", "wall_share_max"])
+    rows = []
+    for c in summary["cells"].values():
+        rows.append([c["design"], c["cstarK"], c["vib_gamma"], c["n"], " ".join(str(s) for s in c["seeds"])]
+                    + [c["outcomes"].get(o, 0) for o in OUTCOME_ORDER] + [c["shapes"].get(s, 0) for s in SHAPE_ORDER]
+                    + [c["n_irregular_seeds"], c["n_paper_like"], c["irregular"], c["p_arch"], c["p_arch_lo"], c["p_arch_hi"],
+                       c["t90_over_dry"]["min"], c["t90_over_dry"]["max"], c["T_d_over_dry"]["min"],
+                       c["T_d_over_dry"]["max"], c["residue_pct"]["min"], c["residue_pct"]["max"],
+                       c["wall_share"]["min"], c["wall_share"]["max"]])
+    return _csv(cols, rows)
+
+
+def stoprule_csv(summary):
+    """Each stop-rule rerun beside its 1 s twin: both labels, T_d, t90, sim_end (s), whether the label changed."""
+    cols = ["rerun", "kind", "stall_t_s", "exit_rule", "t_max_s", "outcome", "shape", "T_d_s", "t90_s", "sim_end_s",
+            "twin", "twin_stall_t_s", "twin_exit_rule", "twin_outcome", "twin_shape", "twin_T_d_s", "twin_t90_s",
+            "twin_sim_end_s", "label_changed", "stop_outcome", "twin_stop_outcome", "n_left", "twin_n_left", "restarted"]
+    keys = ["case"] + cols[1:]
+    return _csv(cols, [[x.get(k) for k in keys] for x in summary["stop_rule"]])
+
+
+def labels_old_new_csv(summary):
+    """Per cell: irregular seeds and outcomes of the old summary beside the classifier's."""
+    cols = ["design", "cstarK", "vib_gamma", "n_old", "n_new", "irregular_old", "irregular_new", "paper_like_new",
+            "outcomes_old", "outcomes_new", "shapes_new"]
+    return _csv(cols, [[x["design"], x["cstarK"], x["vib_gamma"], x["n_old"], x["n_new"], x["irregular_old"],
+                        x["irregular_new"], x["paper_like_new"], _counts(x["outcomes_old"]), _counts(x["outcomes_new"]),
+                        _counts(x["shapes_new"])] for x in summary.get("labels_old_new") or []])
+
+
+def csv_tables(summary):
+    """{file name: CSV text} of the study's tables."""
+    out = {"records.csv": records_csv(summary), "cells.csv": cells_csv(summary), "stoprule.csv": stoprule_csv(summary),
+           "alpha.csv": alpha_csv(summary)}
+    if summary.get("labels_old_new"):
+        out["labels_old_new.csv"] = labels_old_new_csv(summary)
     return out
 
 
-def dem_class_table(block):
-    """fracosc's class of each fitted record against the DEM's own outcome (descriptive: no criterion)."""
-    classes = list(DEM_OUTCOMES.values())
-    rows = [(d, dem, b["vs_dem"][dem]) for d, b in block.items() for dem in DEM_OUTCOMES if dem in b.get("vs_dem", {})]
-    if not rows:
-        return []
-    out = ["", "fracosc's class of each fitted record (its alpha alone) against the DEM's outcome "
-           "(arched; emptied and irregular; emptied and not), the dry controls included. Descriptive, no criterion; "
-           "the class that should match the DEM's outcome is in bold.\n",
-           "| design | DEM outcome | " + " | ".join(classes) + " | matched |", "|---|---|" + "---|" * (len(classes) + 1)]
-    for d, dem, counts in rows:
-        n = sum(counts.values())
-        cells = [f"**{counts.get(g, 0)}**" if g == DEM_OUTCOMES[dem] else str(counts.get(g, 0)) for g in classes]
-        out.append(f"| {d} | {dem} | " + " | ".join(cells) + f" | {counts.get(DEM_OUTCOMES[dem], 0)} of {n} |")
-    return out
-
-
-def support_lines(summary):
-    """What each supported verdict rests on, beside the paper's T / dry at c* < 1."""
-    lines = [f"- {v['hypothesis']}: " + "; ".join(v.get("support", [])) for v in summary["verdicts"] if v.get("support")]
-    if not lines:
-        return []
-    _, paper_range = physical_extremes(summary.get("physical_row", {}))
-    return ["How strong the support is (the irregular seeds of each supporting cell" +
-            (f"; the paper's T is {paper_range[0]:.1f}-{paper_range[1]:.1f} x its dry T" if paper_range else "") + "):\n",
-            *lines, ""]
+def _pct(x):
+    return num(None if x is None else 100 * x, "{:+.0f}", DASH)
 
 
 def vibration_lines(comparison):
-    """The report's sentence on vibrated cells against their twins (Fisher's exact test, not a criterion)."""
+    """The perturbation's differences in proportions (irregular with minus without) with their exact intervals."""
     if not comparison:
         return []
-    return ["Beside the rule, not a criterion: each vibrated cell's irregular seeds against the same cell without "
-            "vibration, with the two-sided Fisher exact p of the 2x2 table: " + "; ".join(
-                f"{v['design']} c*K {v['cstarK']:g} Gamma {v['vib_gamma']:g}: {v['irregular_with']} of {v['n_with']} "
-                f"against {v['irregular_without']} of {v['n_without']}, p = {v['fisher_p']:.2f}" for v in comparison) + ".\n"]
+    out = ["| cell | seeds | irregular with | without | difference [95 %] | Fisher p |", "|---|---|---|---|---|---|"]
+    for v in comparison:
+        out.append(f"| {v['design']} c*K {v['cstarK']:g} Gamma {v['vib_gamma']:g} | "
+                   f"{v['seeds']}{' (exploratory)' if v['exploratory'] else ''} | "
+                   f"{v['irregular_with']}/{v['n_with']} | {v['irregular_without']}/{v['n_without']} | "
+                   f"{_pct(v['difference'])} % [{_pct(v['difference_lo'])}, {_pct(v['difference_hi'])}] | "
+                   f"{v['fisher_p']:.2f} |")
+    return out
+
+
+def alpha_csv(summary):
+    """Alpha against c* K per design: records that did not arch, alpha median, lowest lower and highest upper 95 %
+    bound, the fit's rmse in % of h_bed, how many fits describe their records, irregular records, fracosc classes."""
+    cols = ["design", "cstarK", "n", "n_not_arched", "alpha_median", "alpha_min", "alpha_max", "alpha_lo95", "alpha_hi95",
+            "rmse_pct_h_bed_min", "rmse_pct_h_bed_max", "n_described", "n_irregular", "n_fracosc_reading", "fracosc_classes"]
+    rows = []
+    for d, b in (summary.get("alpha") or {}).items():
+        for c in b["cells"]:
+            a, rm = c["alpha"], c["rmse_pct_h_bed"]
+            rows.append([d if c["cstarK"] else b["dry"], c["cstarK"], c["n"], c["n_flowed"], a["median"], a["min"], a["max"],
+                         c["alpha_lo2"], c["alpha_hi2"], rm["min"], rm["max"], c["n_described"], c["n_irregular"],
+                         c["n_reading"], _counts(c["regimes"])])
+    return _csv(cols, rows)
 
 
 def report(summary):
-    """Markdown of the study: verdicts, cells, intermittency per record, cost."""
+    """Markdown of the study: the headline, the claims table, what each factor does, the perturbation, alpha, the
+    stop rule; big tables are the CSVs of results/bridge-model."""
+    cells = summary["cells"]
     out = ["# Bridge-model study: wall bridges, constant-volume bridges, vibration\n",
-           "Generated by `python -m analysis.bridge_study` from results/bridge-model and results/transition; designs, "
-           "criteria (fixed before the runs) and plan: results/bridge-model/README.md.\n",
-           summary["sentence"] + "\n", "## Verdicts\n", "| hypothesis | verdict | band cells | what is missing, or would decide it |",
-           "|---|---|---|---|"]
-    for v in summary["verdicts"]:
-        out.append(f"| {v['hypothesis']} | **{v['verdict']}** | {v['band_cells']} | "
-                   f"{'; '.join(v['cells_short_of_seeds']) or '-'} |")
-    out += ["", "A verdict is open while a band cell has fewer than "
-            f"{MIN_SEEDS} seeds: the irregular regime needs {MIN_IRREGULAR} of {MIN_SEEDS} seeds, and refuting needs "
-            "every seed of the band; support also needs the matched cell without the hypothesis judged on "
-            f"{MIN_SEEDS} seeds. Bands from the records: " +
-            "; ".join(f"{d}: c*K {', '.join(f'{x:g}' for x in b) or 'none yet'}" for d, b in summary["bands"].items()) + ".\n",
-            *support_lines(summary),
-            *vibration_lines(summary.get("vibration_comparison", [])),
-            "## Dry controls\n", "| family | records | T_d (s), median | T_d range (s) | time to 10 % (s) | "
-            "steady rate (kg/s) |", "|---|---|---|---|---|---|"]
-    for k, d in summary["dry_reference"].items():
-        rng = f"{num(d.get('T_d_min_s'), FIXED[2], DASH)}-{num(d.get('T_d_max_s'), FIXED[2], DASH)}" if d.get("T_d_min_s") is not None else "-"
-        out.append(f"| {'Hertz-Mindlin (SD, SW)' if k == 'S' else 'viscel-cap (VD, VW)'} | {d['n']} | {num(d['T_d_s'], FIXED[2], DASH)} | "
-                   f"{rng} | "
-                   f"{num(d['t10_s'], '{:.3f}', DASH)} | {num(d['steady_rate_kg_s'], '{:.3f}', DASH)} |")
-    out += ["", "## Cells\n", "| design | c*K | Gamma | seeds | outcomes | P(arch) [95 %] | T_d/dry (median) | "
-            "t90/dry (median) | slow fraction (max) | irregular seeds |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for c in summary["cells"].values():
-        oc = ", ".join(f"{k} {v}" for k, v in c["outcomes"].items())
-        out.append(f"| {c['design']} | {c['cstarK']:g} | {c['vib_gamma']:g} | {c['n']} | {oc} | {num(c['p_arch'], FIXED[2], DASH)} "
-                   f"[{num(c['p_arch_lo'], FIXED[2], DASH)}, {num(c['p_arch_hi'], FIXED[2], DASH)}] | {num(c['T_d_over_dry']['median'], FIXED[2], DASH)} | "
-                   f"{num(c.get('t90_over_dry', {}).get('median'), FIXED[2], DASH)} | "
-                   f"{num(c['slow_fraction']['max'], FIXED[2], DASH)} | {c['n_irregular_seeds']} |")
-    out += ["", "## The calibrated bridge (K = 1) against the paper\n",
-            "The paper's emptying time T (Sect. 4) at its c*, and its ratio to its dry T of "
-            f"{paper.T_TOTAL_S[0.0]:g} s, beside each design's records at K = 1 (no vibration): T_d median "
-            "(min-max) in s and T_d over the design's own dry T_d; an arched or unfinished record has no T_d.\n",
-            "| c* | paper T (s) | paper T/dry | " + " | ".join(DESIGNS) + " |", "|---|---|---|" + "---|" * len(DESIGNS)]
-    for c, e in summary.get("physical_row", {}).items():
-        cols = []
-        for d in DESIGNS:
-            x = e.get(d)
-            if not x:
-                cols.append("-")
-                continue
-            td, ratio = x["T_d_s"], x["T_d_over_dry"]
-            oc = ", ".join(f"{k} {v}" for k, v in x["outcomes"].items())
-            cols.append(f"{oc}: {num(td['median'], FIXED[2], DASH)} ({num(td['min'], FIXED[2], DASH)}-{num(td['max'], FIXED[2], DASH)}) s, {num(ratio['median'], FIXED[2], DASH)} x dry"
-                        if td["n"] else oc)
-        out.append(f"| {c} | {num(e['paper_T_s'], FIXED[2], DASH)} | {num(e['paper_over_dry'], '{:.1f}', DASH)} | " + " | ".join(cols) + " |")
+           summary["headline"] + "\n",
+           "Generated by `python -m analysis.bridge_model` from results/bridge-model and results/transition. Every label "
+           "is the discharge classifier's (`analysis/core/classify.py`; irregular = not arched and S-shaped, intermittent "
+           "or a slowed body, never a tail or a wall film alone). Designs: SD Scholtès bridges + "
+           "dry walls, SW Scholtès + wet walls, VD viscel-cap (constant-volume) + dry walls, VW viscel-cap + wet walls; "
+           "c*K is the bridge strength (c* the liquid content, K the force factor); criteria: "
+           "results/bridge-model/README.md.\n",
+           "## Answers\n",
+           f"A regime: >= {MIN_IRREGULAR} of >= {MIN_SEEDS} seeds of a cell; paper-like: residue <= 2 %, t90 >= 10x dry, "
+           "S-shaped; a factor produces it where its cell shows it and the matched cell does not (full questions: "
+           "the summary's `answers`).\n",
+           "| question | answer | because |", "|---|---|---|"]
+    out += [f"| {a.get('short') or a['question']} | **{a['answer']}** | {a['because']} |" for a in summary["answers"]]
+    out += ["", "## What each factor does\n"]
+    out += [f"- {s}" for s in summary["factor_sentences"] if not s.startswith("Vibration")]
+    out += ["", f"Pre-registered rule, its per-seed part the classifier's irregular: a factor is supported where a cell "
+            f"with it has >= {MIN_IRREGULAR} of >= {MIN_SEEDS} irregular seeds and the matched cell without it has not; "
+            "refuted where every band seed arches within 0.5 s or empties within 2x dry: " +
+            "; ".join(f"{v['hypothesis']} {v['verdict']}" for v in summary["verdicts"]) + ". Bands (from the classifier's P(arch)): " +
+            "; ".join(f"{d} c*K {', '.join(f'{x:g}' for x in b) or '-'}" for d, b in summary["bands"].items()) + ".\n"]
+    out += ["## Perturbation (vibration)\n",
+            "The verdict rests on seeds 1-5 (fixed in advance) of each vibrated cell and its matched cell; seeds 6-10 "
+            f"of SD c*K 11.25 Gamma 0.2 are exploratory ({EXTENSION_NOTE}) and enter no verdict. Difference = "
+            "irregular with minus without; exact conservative 95 % interval: Clopper-Pearson at level sqrt(0.95) "
+            "each, combined as [lo1 - hi0, hi1 - lo0].\n", *vibration_lines(summary.get("vibration_comparison")), ""]
+    out += ["## Alpha per design\n", (summary.get("alpha_sentence") or "") + " fracosc itself reads "
+            f"{sum(b['n_reading'] for b in (summary.get('alpha') or {}).values())} of the "
+            f"{sum(b['n_fitted'] for b in (summary.get('alpha') or {}).values())} fits as a reading.\n"]
+    pairs = summary["stop_rule"]
+    window = [p for p in pairs if p["kind"] == "stall window"]
+    changed = [p for p in pairs if p["label_changed"]]
+    capped = [p for p in pairs if p["twin"] and p["label_changed"] is None]
+    out += ["## Stop rule\n", f"{len(window)} reruns with a longer stall window and "
+            f"{len(pairs) - len(window)} with the outlet-crossing exit rule beside their 1 s twins "
+            "(`results/bridge-model/stoprule.csv`); labels (outcome, shape) changed: " +
+            ("; ".join(f"{p['case'].split('/', 1)[1]} ({p['twin_outcome']}, {p['twin_shape'] or '-'} -> {p['outcome']}, "
+                       f"{p['shape'] or '-'})" for p in changed) or "none") +
+            (f"; undecided ({len(capped)}: still flowing at a shorter t_max than the twin's): " +
+             ", ".join(p["case"].split("/", 1)[1] for p in capped) if capped else "") + ".\n"]
     top, paper_range = physical_extremes(summary.get("physical_row", {}))
     if top and paper_range:
-        out.append(f"\nAt c* < 1 the paper's T is {paper_range[0]:.1f}-{paper_range[1]:.1f} x its dry T (c* = 1 is its "
-                   f"blockage, c = c_max); the slowest emptied K = 1 record of any design here took {top[0]:.2f} x its "
-                   f"dry T_d ({top[1]}, c* {top[2]}).")
-    out += ["", "## Intermittency per record (the new designs)\n",
-            "Start-up = time to 10 % of the mass against dry; steady = rate over 10-90 % of the mass (of the mass that left, "
-            "when a residue stays on the walls) against dry; t90 = time until 90 % of the mass that left had left, against "
-            "dry (the body of the discharge, apart from a tail of late spheres that can set T_d; beside the criteria, not one of them); slow = "
-            f"fraction of 0.05 s windows below {100 * records.SLOW_RATE:.0f} % of the dry rate with a restart after; "
-            "stalls = no exit for >= 0.05 s, followed by a restart (the wait before the first exit is the start-up).\n",
-            "| case | outcome | T_d (s) | T_d/dry | arrest (s) | start-up/dry | steady/dry | t90/dry | slow | stalls | CPU (s) |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in summary["records"]:
-        if r["case"].startswith("bridge-model/"):
-            out.append(f"| {r['case'].split('/', 1)[1]} | {r['outcome']} | {num(r['T_d_s'], FIXED[2], DASH)} | {num(r['T_d_over_dry'], FIXED[2], DASH)} | "
-                       f"{num(r['arrest_s'], FIXED[2], DASH)} | {num(r['startup_over_dry'], FIXED[2], DASH)} | {num(r['steady_over_dry'], FIXED[2], DASH)} | "
-                       f"{num(r.get('t90_over_dry'), FIXED[2], DASH)} | "
-                       f"{num(r['slow_fraction'], FIXED[2], DASH)} | {r['stalls']['n']} | {num(r['cpu_s'], '{:.0f}', DASH)} |")
-    out += alpha_report(summary.get("alpha"))
-    out += ["", "## Stop rule: arched cases rerun with a longer stall window or the outlet-crossing exit rule\n",
-            "Spheres left: the rerun's against its twin's; fewer in the rerun means the flow restarted after the "
-            "twin's stop rule had ended it. That reading needs a replay: the same packing (h_bed), since one "
-            "thread and one seed give the same trajectory whatever the stop rule; a twin made by older scene "
-            "code from another fill is another packing, and restarted reads '-'. Exit rule: when a sphere has left the silo for the stop rule's clock: "
-            "erasure (6 cm under the outlet; the records made before the crossing rule) or crossing (the count "
-            "above the outlet plane falls to a new low: a sphere held under the outlet on a bridge has left). A "
-            "crossing rerun with the study's 1 s window takes its twin's place in the cells.\n",
-            "| rerun | stall window (s) | exit rule | outcome | T_d / dry | simulated (s) | twin | twin's outcome "
-            "| spheres left (rerun / twin) | restarted |", "|---|---|---|---|---|---|---|---|---|---|"]
-    out += [f"| {x['case']} | {x['stall_t_s']:g} | {x['exit_rule']} | {x['outcome']} | {num(x.get('T_d_over_dry'), FIXED[2], DASH)} | "
-            f"{x['sim_end_s']:.2f} | {x['twin'] or '-'} | "
-            f"{x['twin_outcome'] or '-'} | {num(x.get('n_left'), '{:.0f}', DASH)} / {num(x.get('twin_n_left'), '{:.0f}', DASH)} | "
-            f"{('-' if x.get('replay', True) else '- (another packing)') if x.get('restarted') is None else ('yes' if x['restarted'] else 'no')} |"
-            for x in summary["stop_rule"]] or ["| (none yet) | | | | | | | | | |"]
-    early = summary.get("ended_early") or []
-    late = [x for x in early if not x["at_opening"]]
-    out += ["", f"Erasure-rule records the stop rule ended less than a window after a sphere last crossed the "
-            f"outlet plane: {len(early)}, of which {len(early) - len(late)} arched at the opening (every crossing "
-            f"within {FAST_ARCH_S:g} s of it: the crossing rule only runs them a little longer) and {len(late)} "
-            "stopped after a flow, so that their T_d is a lower bound and an arch among them may be a pause "
-            "(in the cells: not yet replaced by a crossing-rule rerun, and made with the study's window):\n",
-            "| record | outcome | stopped at (s) | since the last crossing (s) | crossed in the last window | "
-            "spheres left in the silo | in the cells |", "|---|---|---|---|---|---|---|"]
-    out += [f"| {x['case']} | {x['outcome']} | {x['sim_end_s']:.2f} | {x['since_crossing_s']:.2f} | "
-            f"{x['crossed_in_window']} | {num(x['n_left'], '{:.0f}', DASH)} | {'yes' if x.get('in_cells', True) else 'no'} |"
-            for x in late] or ["| (none) | | | | | | |"]
-    out += ["", "## Cost per case\n", "| design | cases | CPU per case (s), median [min, max] | "
-            "discharge CPU per simulated s |", "|---|---|---|---|"]
-    for d, c in summary["cost"].items():
-        out.append(f"| {d} | {c['n']} | {num(c['cpu_s']['median'], '{:.0f}', DASH)} [{num(c['cpu_s']['min'], '{:.0f}', DASH)}, "
-                   f"{num(c['cpu_s']['max'], '{:.0f}', DASH)}] | {num(c['discharge_cpu_per_sim_s']['median'], '{:.0f}', DASH)} |")
+        out += ["## The calibrated bridge (K = 1) against the paper\n",
+                f"At c* < 1 the paper's T is {paper_range[0]:.1f}-{paper_range[1]:.1f} x its dry T; the slowest K = 1 "
+                f"record of any design here that did not arch took {top[0]:.2f} x its dry T_d ({top[1]}, c* {top[2]}).\n"]
+    n_irr = sum(c["n_irregular_seeds"] for c in cells.values())
+    old = summary.get("labels_old_new") or []
+    out += ["## Tables\n",
+            f"- `results/bridge-model/cells.csv`: {len(cells)} cells (design, c*K, Gamma): outcome and shape counts, "
+            f"P(arch) [95 %], t90/dry, T_d/dry, residue %, wall share; {n_irr} irregular seeds in all.",
+            f"- `results/bridge-model/records.csv`: {len(summary['records'])} records with their labels.",
+            "- `results/bridge-model/stoprule.csv`: the stop-rule reruns beside their twins.",
+            "- `results/bridge-model/alpha.csv`: alpha per design and c*K, its 95 % bounds, the fit's rmse in % of h_bed.",
+            (f"- `results/bridge-model/labels_old_new.csv`: per cell, the old summary's irregular seeds "
+             f"({sum(x['irregular_old'] or 0 for x in old)}) and outcomes beside the classifier's ({n_irr})."
+             if old else "- labels_old_new.csv: the old summary was not at hand."),
+            "- Dry controls: " + "; ".join(f"{'Hertz-Mindlin (SD, SW)' if k == 'S' else 'viscel-cap (VD, VW)'} "
+                                            f"T_d {num(d['T_d_s'], FIXED[2], DASH)} s, t90 {num(d['t90_s'], FIXED[2], DASH)} s "
+                                            f"({d['n']} seeds)" for k, d in summary["dry_reference"].items()) + "."]
     return "\n".join(out) + "\n"
 
 
-COLORS = {"empty": "#4daf4a", "empty-with-residue": "#b8e186", records.CENSORED: "#ff7f00",
-          "arched": "#e41a1c", "blocked": "#984ea3"}
-
-
+COLORS = {"empty": "#4daf4a", "wall film": "#1f78b4", "still flowing": "#ff7f00", "arched": "#e41a1c"}
 DRY_X = 0.05          # c*K axis position of the dry controls in the alpha panels (log axis: 0 cannot be drawn)
 
 
 def figure(summary, path):
-    """Per design, side by side: top, T_d / dry T_d of each record (arched: at the top) against c*K;
-    middle, P(arch) per cell with its Clopper-Pearson 95 % interval (vibrated cells: triangles);
-    bottom, alpha (paper's observable) of each fitted record with its 95 % profile interval, the
-    design's dry controls at the left edge (irregular seeds: red)."""
+    """Per design, side by side: top, t90 / dry t90 of each record that did not arch (arched: at the top), coloured
+    by the classifier's outcome, irregular records ringed; middle, P(arch) per cell with its Clopper-Pearson 95 %
+    interval (vibrated cells: triangles); bottom, alpha (paper's observable) with its 95 % profile interval, filled
+    where eq. (8) describes the record (rmse <= 3 % of h_bed), hollow where it does not (no reading)."""
     fig, axes = plt.subplots(3, 4, figsize=(13, 8.0), sharex=True, sharey="row")
-    ratios = [r["T_d_over_dry"] for r in summary["records"] if r["T_d_over_dry"] is not None]
+    ratios = [r["t90_over_dry"] for r in summary["records"] if r["t90_over_dry"] is not None and r["outcome"] != "arched"]
     top = max([5.0] + [1.1 * x for x in ratios])
     fits = summary.get("fits") or {}
     for k, d in enumerate(DESIGNS):
         ax, bx, cx = axes[0, k], axes[1, k], axes[2, k]
         rows = [r for r in summary["records"] if r["design"] == d]
         for r in rows:
-            y = r["T_d_over_dry"] if r["T_d_over_dry"] is not None else top - 0.5
+            y = r["t90_over_dry"] if r["outcome"] != "arched" and r["t90_over_dry"] is not None else top - 0.5
             ax.scatter(max(r["cstarK"], 0.1), y, c=COLORS.get(r["outcome"], "k"), s=22,
-                       marker="v" if r["vib_gamma"] else "o", edgecolors="k", linewidths=0.3)
+                       marker="v" if r["vib_gamma"] else "o", edgecolors="k" if r["irregular"] else "none",
+                       linewidths=1.0 if r["irregular"] else 0.0)
         for c in summary["cells"].values():
             if c["design"] == d:
                 x = max(c["cstarK"], 0.1)
                 bx.errorbar(x, c["p_arch"], yerr=[[c["p_arch"] - c["p_arch_lo"]], [c["p_arch_hi"] - c["p_arch"]]],
                             fmt="v" if c["vib_gamma"] else "o", color="C1" if c["vib_gamma"] else "k", ms=4, capsize=2)
-        ax.axhline(SLOW_TD, ls=":", c="grey", lw=0.8)
+        ax.axhline(classify.SLOWED_T90, ls=":", c="grey", lw=0.8)
         ax.set_xscale("log")
         ax.set_title(f"{d} ({len(rows)} records)", fontsize=9)
         cx.set_xlabel("c* K")
@@ -226,33 +219,37 @@ def figure(summary, path):
             continue
         for r in summary["records"]:
             f = _paper_fit(fits, r["case"])
-            if r["design"] not in (d, ALPHA_DESIGNS[d]) or r["vib_gamma"] or not f.get("success"):
+            if (r["design"] not in (d, ALPHA_DESIGNS[d]) or r["vib_gamma"] or f.get("alpha") is None
+                    or r["outcome"] not in ("empty", "wall film") or f.get("partial")):
                 continue
             iv = (f.get("intervals") or {}).get("alpha") or {}
             lo, hi = iv.get("lo2"), iv.get("hi2")
             yerr = None if lo is None or hi is None else [[f["alpha"] - lo], [hi - f["alpha"]]]
-            cx.errorbar(r["cstarK"] or DRY_X, f["alpha"], yerr=yerr, fmt="o" if r["T_d_s"] is not None else "x",
-                        color="#e41a1c" if r["irregular_seed"] else "k", ms=4, capsize=2, lw=0.8)
+            good = f.get("rmse") is not None and r.get("h_bed_m") and f["rmse"] / r["h_bed_m"] <= DESCRIBES_RMSE
+            color = "#e41a1c" if r["irregular"] else "k"
+            cx.errorbar(r["cstarK"] or DRY_X, f["alpha"], yerr=yerr, fmt="o", color=color,
+                        mfc=color if good else "none", ms=4, capsize=2, lw=0.8)
         cx.text(DRY_X, 0.05, "dry", ha="center", fontsize=7, color="0.4")
-    axes[0, 0].set_ylabel("T_d / dry T_d (arched: top)")
+    axes[0, 0].set_ylabel("t90 / dry t90 (arched: top)")
     axes[0, 0].set_ylim(0, top)
     axes[1, 0].set_ylabel("P(arch), 95 % interval")
     axes[1, 0].set_ylim(-0.05, 1.05)
-    axes[2, 0].set_ylabel("alpha (mass, whole), 95 %")
+    axes[2, 0].set_ylabel("alpha (hollow: eq. 8 misfit)")
     axes[2, 0].set_ylim(0, 1.05)
     handles = [plt.Line2D([], [], marker="o", ls="", c=c, label=o) for o, c in COLORS.items()]
+    handles.append(plt.Line2D([], [], marker="o", ls="", mfc="w", mec="k", label="irregular (ringed)"))
     fig.legend(handles=handles, loc="upper center", ncol=5, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
     save_figure(fig, Path(path).parent, Path(path).stem, exts=("png",), dpi=110, bbox_inches=None)
 
 
 def alpha_fit_figure(summary, folders, fracosc, path, most=6):
-    """Fig. 7 for the irregular seeds: each one's mass-equivalent loss / its final value against t/T
-    beside its eq. (8) fit (fracosc.solve at the fitted alpha, beta*), and a dry control of the same
-    family, so that an alpha can be read beside how well eq. (8) follows the record."""
-    block = summary.get("alpha") or {}
+    """Fig. 7 for the irregular records: each one's mass-equivalent loss / its final value against t/T beside its
+    eq. (8) fit (fracosc.solve at the fitted alpha, beta*), and a dry control of the same family, so that an
+    alpha can be read beside how well eq. (8) follows the record."""
     fits = summary.get("fits") or {}
-    chosen = [x["case"] for b in block.values() for x in b["irregular"]][:most]
+    chosen = [r["case"] for r in summary["records"] if r["irregular"] and r["case"] in fits
+              and _paper_fit(fits, r["case"]).get("alpha") is not None][:most]
     dry = [r["case"] for r in summary["records"] if r["design"] == "dry-V" and r["case"] in fits][:1]
     cases = dry + chosen
     fig, axes = plt.subplots(1, max(len(cases), 1), figsize=(2.6 * max(len(cases), 1), 3.0), sharey=True,
@@ -262,10 +259,12 @@ def alpha_fit_figure(summary, folders, fracosc, path, most=6):
         rec = records.read_case(Path(folders[folder]) / name)
         s_, f = observables.series(rec, observables.PAPER_OBSERVABLE, "whole"), _paper_fit(fits, case)
         ax.plot(s_["t"] / s_["t_end"], s_["y"] / s_["y_end"], ".", ms=2, c="0.3", label="DEM")
-        if f.get("success"):
+        if f.get("alpha") is not None:
             curve = fracosc.solve(f["alpha"], f["beta"], N=400, T=1.0, h_end=1.0)
             ax.plot(curve.t, curve.h, c="#e41a1c", lw=1.2, label=f"eq. (8): alpha {f['alpha']:.2f}")
-            ax.text(0.03, 0.93, f"rmse / end {f['rmse'] / f['y_end_m']:.3f}", transform=ax.transAxes, fontsize=7)
+            h_bed = rec.meta.get("h_bed_m")
+            if h_bed:
+                ax.text(0.03, 0.93, f"rmse {100 * f['rmse'] / h_bed:.1f} % of h_bed", transform=ax.transAxes, fontsize=7)
         ax.set_title(f"{name}\nT = {rec.T:.2f} s", fontsize=7)
         ax.set_xlabel("t / T")
         ax.legend(fontsize=6, loc="lower right", frameon=False)
