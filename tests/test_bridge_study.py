@@ -407,7 +407,9 @@ def test_the_study_labels_every_record_with_the_classifier_and_picks_up_new_reru
                                                                classify.dry_reference([records.read_case(bm / f"VD-dry-s{s}")
                                                                                        for s in range(1, 4)])).shape
     assert summary["stop_rule"] == [] and "slowed_fraction" not in by["VW-K14-c0.75-s1"]
-    # the campaign commits a 5 s rerun of seed 1: the next run pairs it
+    # a case still being written (.tmp-*) is not read; once the campaign commits the 5 s rerun, the next run pairs it
+    as_design(write_record(bm / ".tmp-1234-VW-K14-c0.75-s1-stall5", T=3.6), "VW", stall=5.0)
+    assert bs.analyse(bm, tr)["stop_rule"] == []
     as_design(write_record(bm / "VW-K14-c0.75-s1-stall5", T=3.6), "VW", stall=5.0)
     summary = bs.analyse(bm, tr)
     (p,) = summary["stop_rule"]

@@ -78,12 +78,13 @@ def force_factor(meta):
 
 
 def read_folder(folder, want=None):
-    """Records of a folder (every case dir with a complete meta.json); want: case-name filter."""
+    """Records of a folder (every case dir with a complete meta.json); want: case-name filter. A hidden dir
+    (.tmp-*: a case a campaign is still writing) is not a case."""
     out, refused = [], {}
     folder = Path(folder)
     if not folder.is_dir():
         return out, refused
-    for d in sorted(p for p in folder.iterdir() if (p / "meta.json").exists()):
+    for d in sorted(p for p in folder.iterdir() if not p.name.startswith(".") and (p / "meta.json").exists()):
         if want is not None and not want(d.name):
             continue
         try:
