@@ -31,7 +31,7 @@ YADE       ?= yade_scripts/yade-noremote
 YADE_BATCH ?= yade-batch
 JOBS       ?= 2
 # OpenMP threads that wait for work sleep instead of spinning: one case on 2 threads otherwise burns
-# the second core while it waits (yade_scripts/bench_threads.py; one-thread runs are unaffected)
+# the second core while it waits (bench/dem_threads.py; one-thread runs are unaffected)
 export OMP_WAIT_POLICY ?= PASSIVE
 # fracosc coverage table in make bench: the full grid (--rows all) at 100 replicates takes hours
 COVERAGE_ROWS       ?= quick
@@ -315,15 +315,15 @@ paraview-test: paraview-setup $(SETUP_STAMP)
 	$(PY) -m pytest -x tests/test_render_vtk.py
 
 # The benchmarks print their tables; the DEM ones run their cases into .cache/bench (resumable), so the
-# committed references under results/bench are never rewritten. bench_threads wants an idle machine.
+# committed references under results/bench are never rewritten. dem_threads wants an idle machine.
 bench: $(SETUP_STAMP)
 	$(PY) -m bench.fracosc_speed
 	$(PY) -m bench.fracosc_coverage --rows $(COVERAGE_ROWS) --replicates $(COVERAGE_REPLICATES) --jobs $(JOBS)
-	$(PY) yade_scripts/bench_cases.py
-	$(PY) yade_scripts/bench_worker_overhead.py
-	$(PY) yade_scripts/bench_preshear.py
-	$(YADE) -n -j2 -x yade_scripts/bench_dem.py --out .cache/bench
-	$(PY) yade_scripts/bench_threads.py
+	$(PY) -m bench.dem_cases
+	$(PY) -m bench.sweep_worker_overhead
+	$(PY) -m bench.shear_preshear
+	$(YADE) -n -j2 -x bench/dem_speed_accuracy.py --out .cache/bench
+	$(PY) -m bench.dem_threads
 	$(PY) -m bench.fracosc_coverage --trade --log bench/fracosc_coverage_log.jsonl
 
 clean-figures:

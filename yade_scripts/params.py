@@ -30,7 +30,7 @@ Contact-law mapping (Sect. 2, eq. 1-2):
     tc = the Hertz (eq. 1) contact duration of two d63 spheres at the impact speed
     V_IMPACT, and en = exp(-pi Hc / sqrt(1 - Hc^2)), the restitution coefficient of
     a dashpot with damping ratio Hc (eq. 2). So both laws share contact time and
-    dissipation at the design impact; they differ at other speeds (see bench_dem.py).
+    dissipation at the design impact; they differ at other speeds (see bench/dem_speed_accuracy.py).
 
 Capillary bridge (Sect. 2, eq. 3-7, and Sect. 4), what c* means in the scene: YADE's Scholtes liquid bridge,
 law "scholtes" (CALIBRATION["wet_law"]): Law2_ScGeom_CapillaryPhys_Capillarity on

@@ -29,7 +29,7 @@ option but --load-kg and --out, and of the scene scripts), and every test of tha
 that made it included, goes on from O.stringToScene of it (meta.json "preshear_state"); not with --walls wet
 or the viscel laws, whose state a saved scene does not carry whole (each such test runs its own). The reloaded scene
 goes on as the uninterrupted one would but for round-off, which the shear then grows as any change of
-machine or build does: in a small box (yade_scripts/bench_preshear.py) the failure peaks of one locus moved
+machine or build does: in a small box (bench/shear_preshear.py) the failure peaks of one locus moved
 by 0.00 %, 0.02 % and 5.6 %, and its tests took 0.49 of the time.
 
 Wall yield locus (Jenike's wall friction test): with --wall-plate the bottom of the box is a plate of

@@ -366,7 +366,7 @@ def _stamp_slurm_job(record):
 #: a case is one subprocess its worker waits on, so dask's own bookkeeping only costs CPU the cases could use:
 #: its statistical profiler (a stack sample every 10 ms), the event-loop tick (20 ms), the system monitor
 #: (0.5 s) and the nanny's memory check (0.1 s). Measured on a local cluster of 2 workers each waiting on a
-#: child: 18.6 % of a core with dask's defaults, 2.3 % with these (yade_scripts/bench_worker_overhead.py).
+#: child: 18.6 % of a core with dask's defaults, 2.3 % with these (bench/sweep_worker_overhead.py).
 QUIET_WORKERS = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                  "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "1s"}
 

@@ -1,7 +1,7 @@
 """DEM speed-accuracy benchmark of the silo scene (cost per particle-step, accuracy against dt). Prints tables.
 
 Usage:
-    yade -n -j2 -x yade_scripts/bench_dem.py [--particles 600] [--only accuracy|cost] [--out results/bench]
+    yade_scripts/yade-noremote -n -j2 -x bench/dem_speed_accuracy.py [--particles 600] [--only accuracy|cost] [--out results/bench]
 
 accuracy: the dry case (c* = 0) for dt in {0.5, 1, 2, 4} x 1e-5 s, both contact laws
   (hertz = Hertz-Mindlin, viscel = linear ViscEl mapped by params.py), two seeds:
@@ -21,10 +21,7 @@ import os
 import sys
 import time
 
-_SELF = __file__ if __file__.endswith(".py") else sys.argv[0]
-HERE = os.path.dirname(os.path.abspath(_SELF))
-if HERE not in sys.path:
-    sys.path.insert(0, HERE)
+# run by yade_scripts/yade-noremote, whose folder (yade_scripts/) is the first entry of sys.path
 import params  # noqa: E402
 import silo  # noqa: E402  (the entry point: its parser and run_case)
 from scene import REPO  # noqa: E402
@@ -123,5 +120,5 @@ if __name__ == "__main__":
     try:
         main(sys.argv[1:])
     except ValueError as err:      # e.g. an --out holding records of other inputs: one line, nothing touched
-        print(f"bench_dem.py: error: {err}", file=sys.stderr, flush=True)
+        print(f"dem_speed_accuracy: error: {err}", file=sys.stderr, flush=True)
         sys.exit(2)

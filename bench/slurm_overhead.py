@@ -1,7 +1,7 @@
 """Overhead of sweep.py --slurm per case, on the local one-node cluster: prints a table.
 
     yade_scripts/slurm/local_cluster.sh start && export SLURM_CONF=...
-    .venv/bin/python yade_scripts/slurm/bench_overhead.py [--cases 4] [--jobs 1]
+    .venv/bin/python -m bench.slurm_overhead [--cases 4] [--jobs 1]
 
 Runs a table of tiny dry cases (200 spheres, 0.3 s simulated, one seed) twice into fresh
 folders: through Slurm (--jobs single-core sbatch jobs) and on a LocalCluster with as many
@@ -22,9 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import case_io  # noqa: E402  (yade_scripts/, put on the path just above)
+import case_io  # noqa: E402  (yade_scripts/, on the path by bench/__init__.py)
+from bench import REPO
 
 
 def run(table, out, extra):
@@ -37,7 +36,7 @@ def run(table, out, extra):
             if "job(s) submitted" in line:
                 stamps["submitted"] = time.time()
     if proc.returncode != 0:
-        raise SystemExit(f"bench_overhead.py: {' '.join(cmd)} exited {proc.returncode}")
+        raise SystemExit(f"slurm_overhead: {' '.join(cmd)} exited {proc.returncode}")
     summary = json.loads(next((Path(out) / "logs").glob("sweep-*.json")).read_text())
     summary["t0"], summary["stamps"] = t0, stamps
     return summary

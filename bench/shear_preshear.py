@@ -1,6 +1,6 @@
 """What the saved pre-shear buys and costs: prints a table.
 
-    .venv/bin/python yade_scripts/bench_preshear.py [--box-mm 40] [--out .cache/bench/preshear]
+    .venv/bin/python -m bench.shear_preshear [--box-mm 40] [--out .cache/bench/preshear]
 
 One yield locus (three failure loads of one consolidation) of the dry packing in a small box, twice: each
 test with its own pre-shear (--preshear-cache '') and with the saved one (shear_box.py's default). The
@@ -14,9 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "yade_scripts"))
-import case_io  # noqa: E402  (yade_scripts/, put on the path just above)
+import case_io  # noqa: E402  (yade_scripts/, on the path by bench/__init__.py)
+from bench import REPO
 FRACTIONS = (0.25, 0.5, 0.75)
 
 

@@ -1,6 +1,6 @@
 """Case-cost and time-step tables from committed DEM records (what a case costs, which dt), plain Python.
 
-    python3 yade_scripts/bench_cases.py [--before results/dem-archive/regime-F10]
+    python3 -m bench.dem_cases [--before results/dem-archive/regime-F10]
                                         [--after results/dem] [--dt-study results/bench/dt-study]
 
 Prints markdown tables (`make bench` runs it):
@@ -19,8 +19,8 @@ import os
 import statistics
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-REPO = os.path.dirname(HERE)
+from bench import REPO  # noqa: E402  (the repository root)
+REPO = str(REPO)
 
 
 def metas(folder):

@@ -1,6 +1,6 @@
 """CPU that dask's own bookkeeping takes from a sweep's cases: prints a table.
 
-    .venv/bin/python yade_scripts/bench_worker_overhead.py [--workers 2] [--seconds 30]
+    .venv/bin/python -m bench.sweep_worker_overhead [--workers 2] [--seconds 30]
 
 A sweep's worker only waits on its YADE child, so whatever CPU the cluster's processes use meanwhile
 is taken from the cases. For dask's defaults and for sweep.QUIET_WORKERS, a LocalCluster of --workers
@@ -14,13 +14,11 @@ import subprocess
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
 import dask                                          # noqa: E402
 import psutil                                        # noqa: E402  (a dependency of distributed)
 from distributed import Client, LocalCluster         # noqa: E402
 
-import sweep                                         # noqa: E402
+import sweep                                         # noqa: E402  (yade_scripts/: bench/__init__.py)
 
 
 def wait(seconds):

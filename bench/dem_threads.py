@@ -3,7 +3,7 @@ the OpenMP runtime's default wait policy and with OMP_WAIT_POLICY=PASSIVE), or t
 side by side. Plain Python; each variant is a whole `yade -n -x silo.py` process (start-up and the
 load of a saved fill included), timed from outside. Prints a markdown table.
 
-    python3 yade_scripts/bench_threads.py [--particles 3000] [--t-max 0.3] [--repeat 2] [--out FILE]
+    python3 -m bench.dem_threads [--particles 3000] [--t-max 0.3] [--repeat 2] [--out FILE]
 
 Run it on an otherwise idle machine: the variants compete for the same two cores. The first run
 (not timed) makes the saved fill the others load. Wall and CPU (user + system of the yade
@@ -20,10 +20,9 @@ import sys
 import tempfile
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import case_io  # noqa: E402  (this folder, put on the path just above)
-REPO = os.path.dirname(HERE)
+import case_io  # noqa: E402  (yade_scripts/, on the path by bench/__init__.py)
+from bench import REPO, YADE_SCRIPTS
+HERE, REPO = str(YADE_SCRIPTS), str(REPO)
 
 #: (label, yade -j, --threads, OMP_WAIT_POLICY or None for the runtime's default, cases side by side)
 VARIANTS = (("one case, 1 thread", 1, 1, None, 1),
