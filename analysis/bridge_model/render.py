@@ -118,6 +118,23 @@ def alpha_csv(summary):
     return _csv(cols, rows)
 
 
+def alpha_lines(block):
+    """One line per design: alpha against c* K with its 95 % bounds and the fit's rmse in % of h_bed."""
+    out = []
+    for d, b in (block or {}).items():
+        bits = []
+        for c in b["cells"]:
+            if not c["n_flowed"] or c["alpha"]["median"] is None:
+                continue
+            rm = c["rmse_pct_h_bed"]
+            star = "*" if c["n_described"] == c["n_flowed"] else ""
+            span = f"{rm['min']:.1f}" if f"{rm['min']:.1f}" == f"{rm['max']:.1f}" else f"{rm['min']:.1f}-{rm['max']:.1f}"
+            a, lo, hi = (num(v, FIXED[2], DASH) for v in (c["alpha"]["median"], c["alpha_lo2"], c["alpha_hi2"]))
+            bits.append(f"{c['cstarK']:g}: {a}" + ("" if a == lo == hi else f" [{lo}, {hi}]") + f", {span} %{star}")
+        out.append(f"- {d}: " + "; ".join(bits))
+    return out
+
+
 def report(summary):
     """Markdown of the study: the headline, the claims table, what each factor does, the perturbation, alpha, the
     stop rule; big tables are the CSVs of results/bridge-model."""
@@ -150,7 +167,9 @@ def report(summary):
             "each, combined as [lo1 - hi0, hi1 - lo0].\n", *vibration_lines(summary.get("vibration_comparison")), ""]
     out += ["## Alpha per design\n", (summary.get("alpha_sentence") or "") + " fracosc itself reads "
             f"{sum(b['n_reading'] for b in (summary.get('alpha') or {}).values())} of the "
-            f"{sum(b['n_fitted'] for b in (summary.get('alpha') or {}).values())} fits as a reading.\n"]
+            f"{sum(b['n_fitted'] for b in (summary.get('alpha') or {}).values())} fits as a reading. Per c*K, alpha "
+            "median [lowest, highest 95 % bound], rmse in % of h_bed (* where eq. (8) describes every record):\n",
+            *alpha_lines(summary.get("alpha")), ""]
     pairs = summary["stop_rule"]
     window = [p for p in pairs if p["kind"] == "stall window"]
     changed = [p for p in pairs if p["label_changed"]]
