@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from fracosc.fitting import fit
+from fracosc.fitting import STATUS_MESSAGES, fit
 from fracosc.scheme import solve
 
 #: the coverage log of the committed tables (fracosc_coverage.md), one fit a line
@@ -106,7 +106,7 @@ def fit_one(job):
     c0 = time.process_time()
     r = fit(t, y, partial=(kind == "partial"), profile=profile, feldman_cousins=fc)
     out = dict(row=[alpha, beta, kind, noise], seed=seed, profile=profile, cpu_s=time.process_time() - c0,
-               success=bool(r.success), status=r.status, describes_data=bool(r.describes_data),
+               success=bool(r.success), status=STATUS_MESSAGES[r.status], describes_data=bool(r.describes_data),
                not_identified=list(r.not_identified))
     for name, est, se in (("alpha", r.alpha, r.alpha_se), ("beta", r.beta, r.beta_se)):
         iv = r.intervals.get(name, {})

@@ -8,11 +8,11 @@ discrete scheme eq. (16)-(18), fitted to silo discharge records, and read as a f
 
 Pure numpy/scipy; see fracosc/README.md.
 """
-from .fitting import CONVENTIONS, FitResult, arrest_check, describes_data, fit, lam_from_beta
+from .fitting import CONVENTIONS, STATUS_MESSAGES, FitResult, FitStatus, arrest_check, describes_data, fit, lam_from_beta
 from .regime import BLOCKED_MAX, MASS_FLOW_MIN, Regime, classify
 from .scheme import SolveInfo, SolveResult, SolveWarning, solve, solve_info
 
 __version__ = "0.1.0"
-__all__ = ["solve", "solve_info", "SolveInfo", "SolveResult", "SolveWarning", "fit", "FitResult", "arrest_check", "describes_data", "lam_from_beta",
+__all__ = ["solve", "solve_info", "SolveInfo", "SolveResult", "SolveWarning", "fit", "FitResult", "FitStatus", "STATUS_MESSAGES", "arrest_check", "describes_data", "lam_from_beta",
            "CONVENTIONS",
            "classify", "Regime", "MASS_FLOW_MIN", "BLOCKED_MAX"]

@@ -42,7 +42,7 @@ import numpy as np
 
 from . import cli_guards as guards
 from .cli_guards import num, plain
-from .fitting import CONVENTIONS, fit
+from .fitting import CONVENTIONS, STATUS_MESSAGES, fit
 from .regime import Regime, classify
 from .scheme import check_memory, solve
 
@@ -435,7 +435,7 @@ def _cmd_fit(args):
     if args.json:
         out = {k_: getattr(res, k_) for k_ in res.__dataclass_fields__ if not k_.startswith("_")}
         regime_json = str(regime) if _reads_alpha(regime, res) else None       # no reading from a misfit
-        out.update(beta_T=res.beta_T, regime=regime_json, unit=unit, record=str(args.record),
+        out.update(x=res.x.tolist(), status_message=STATUS_MESSAGES[res.status], beta_T=res.beta_T, regime=regime_json, unit=unit, record=str(args.record),
                    cov=res.cov, verdict=regime_json, warnings=warnings, emptied=bool(emptied),
                    stalls=[list(s) for s in stalls], loss_column=info.get("col"),
                    rows_read=info.get("rows_read"), decimate=k, h_bed=h_bed)

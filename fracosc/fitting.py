@@ -21,6 +21,7 @@ profiles) and the misfit check share the problem and its model cache; split, the
 that state between modules.
 """
 from dataclasses import dataclass, field
+import enum
 import math
 import numbers
 import warnings
@@ -30,11 +31,10 @@ import scipy.optimize
 import scipy.special
 import scipy.stats
 
-from .regime import classify
 from .scheme import (AUTO_DENSE_MAX_N, SolveWarning, _operator, _solve_fast, check_alpha, check_beta, check_memory,
                      check_N, check_T, residual_target, solve)
 
-__all__ = ["fit", "FitResult", "lam_from_beta", "CONVENTIONS"]
+__all__ = ["fit", "FitResult", "FitStatus", "STATUS_MESSAGES", "lam_from_beta", "CONVENTIONS"]
 
 CONVENTIONS = ("sect4", "sect3")
 #: upper bound of the fitted beta* (dimensionless); far beyond the paper's values
@@ -69,19 +69,54 @@ PROFILE_MAX_STEPS = 8
 RESTART_Z2 = 1.0
 
 
+class FitStatus(enum.IntEnum):
+    """`FitResult.status`, an integer as scipy's: 0 the estimate is usable (success), > 0 the fit
+    converged but the estimate is not usable (the reason), < 0 the optimiser or the solver gave up.
+    `STATUS_MESSAGES` gives each one in words."""
+    OK = 0
+    NOT_USABLE = 1                 # a parameter at a bound that makes the estimate unusable
+    ALPHA_NOT_IDENTIFIED = 2
+    DOES_NOT_DESCRIBE_DATA = 3     # eq. (8) does not describe the data (`describes_data`)
+    ARRESTED = 4                   # the record stops short of h_bed (`arrest_check`)
+    FAILED = -1
+
+
+#: the meaning of each `FitStatus` in words
+STATUS_MESSAGES = {FitStatus.OK: "ok", FitStatus.NOT_USABLE: "not usable",
+                   FitStatus.ALPHA_NOT_IDENTIFIED: "alpha not identified",
+                   FitStatus.DOES_NOT_DESCRIBE_DATA: "does not describe the data",
+                   FitStatus.ARRESTED: "arrested", FitStatus.FAILED: "failed"}
+
+
 @dataclass(frozen=True)
 class FitResult:
-    """Fitted parameters of eq. (8) and their standard errors (None: fixed or undefined).
+    """The fit of eq. (8), shaped like scipy.optimize.OptimizeResult: `x` (the fitted vector, in
+    the order of `param_names`), `success`, an integer `status` (`FitStatus`, in words
+    `STATUS_MESSAGES[status]`) with its `message`, `nfev`; then the parameters by name with their
+    standard errors (None: fixed or undefined) and their `intervals`.
 
     alpha: order; beta: dimensionless beta* on t* = t/T (see `beta_T` for seconds);
     lam: lambda from (alpha, beta*) under `convention`; T: total emptying time (s);
     h_end: final height loss h*(T) (unit of the data, m for heights);
-    rmse: root-mean-square residual (unit of the data); success/message: outcome.
+    rmse: root-mean-square residual (unit of the data). The regime: `classify(result)`.
     """
+    #: True when the estimate is usable (status 0)
+    success: bool
+    #: `FitStatus`: 0 usable, > 0 converged but not usable, < 0 failed
+    status: int
+    #: scipy's termination text and the fit's `notes`, joined by "; "
+    message: str
+    #: model evaluations of the whole fit (starts, local fits, profiles)
+    nfev: int
     alpha: float
     beta: float
     alpha_se: float
     beta_se: float
+    #: {name: {"lo", "hi", "lo2", "hi2", "level", "level2", "method", "kind", "widened_by"}}:
+    #: about 68 % ("lo", "hi") and 95 % intervals; kind: "linearised", "profile",
+    #: "feldman-cousins" or "not identified"; widened_by: the parameters along whose profile
+    #: path (or not-identified valley) it was widened; method: the same in words
+    intervals: dict
     lam: "float | None"
     lam_se: "float | None"
     convention: str
@@ -90,23 +125,15 @@ class FitResult:
     T_se: "float | None"
     h_end_se: "float | None"
     rmse: float
-    success: bool
-    message: str
     n_points: int
     N: int
-    nfev: int
     partial: bool
-    #: names of the fitted parameters, in the order of `cov` and the columns of `jac`
+    #: names of the fitted parameters, in the order of `x`, `cov` and the columns of `jac`
     param_names: tuple = ()
     #: fitted parameters that sit at a bound of the fit (e.g. ("T",)); see `bounds`
     at_bound: tuple = ()
     #: parameters the data do not determine (near-collinear Jacobian): their se are inf
     not_identified: tuple = ()
-    #: {name: {"lo", "hi", "lo2", "hi2", "level", "level2", "method", "kind", "widened_by"}}:
-    #: about 68 % ("lo", "hi") and 95 % intervals; kind: "linearised", "profile",
-    #: "feldman-cousins" or "not identified"; widened_by: the parameters along whose profile
-    #: path (or not-identified valley) it was widened; method: the same in words
-    intervals: dict = field(default_factory=dict)
     #: the record's loss stops well short of h_bed and stays (see `arrest_check`)
     arrested: bool = False
     #: model grid: "richardson N,2N,4N" (N -> inf, default) or "plain" (N given by the caller)
@@ -115,13 +142,10 @@ class FitResult:
     grid_error: dict = field(default_factory=dict)
     #: {name: (lower, upper)} bounds of the fitted parameters (None: unbounded)
     bounds: dict = field(default_factory=dict)
-    #: "ok" (success), "not usable" (converged, but see notes), "arrested" or "failed"
-    status: str = "ok"
-    #: the fit's notes (warnings, bounds, restarts), one string each; `message` is scipy's
-    #: termination text and these, joined by "; "
+    #: the fit's notes (warnings, bounds, restarts), one string each (also in `message`)
     notes: tuple = ()
     #: False when the residuals are much larger and more structured than the noise they imply
-    #: (`describes_data`): then success is False, status "does not describe the data" and alpha is
+    #: (`describes_data`): then success is False, status DOES_NOT_DESCRIBE_DATA and alpha is
     #: not a reading of the record
     describes_data: bool = True
     #: the misfit statistics behind `describes_data`: runs_z (Wald-Wolfowitz z of the residual
@@ -129,6 +153,12 @@ class FitResult:
     misfit: dict = field(default_factory=dict)
     _cov: object = field(default=None, repr=False, compare=False)
     _jac: object = field(default=None, repr=False, compare=False)
+
+    @property
+    def x(self):
+        """The fitted vector (ndarray, in the order of `param_names`), as scipy's `x`."""
+        values = {"alpha": self.alpha, "beta": self.beta, "T": self.T, "h_end": self.h_end}
+        return np.array([values[name] for name in self.param_names], dtype=float)
 
     @property
     def cov(self):
@@ -141,19 +171,9 @@ class FitResult:
         return self._jac
 
     @property
-    def verdict(self):
-        """"arrested" for an arrested record, else the regime of `classify(alpha)`."""
-        return classify(self)
-
-    @property
     def beta_T(self):
         """Coefficient of eq. (8) on [0, T] in seconds: beta* / T**(2 alpha) (s**(-2 alpha))."""
         return self.beta / self.T ** (2.0 * self.alpha)
-
-    @property
-    def regime(self):
-        """The same as `verdict` (kept for existing callers)."""
-        return self.verdict
 
     def model(self, t):
         """Fitted height loss h*(t) at times t (s)."""
@@ -852,10 +872,11 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     except RuntimeError as err:               # the solver refused (should not happen inside the bounds)
         alpha, beta, T_, h_ = prob.unpack(prob.pack(*starts[0][1:]))
         rmse = float(np.sqrt(np.mean((_predict(t, alpha, beta, T_, h_, _N_START, prob.cache) - hstar) ** 2)))
-        return FitResult(alpha, beta, math.inf, math.inf, None, None, convention, T_, h_, None, None,
-                         rmse, False, f"fit failed: {err}", t.size, N or _N_START, nfev, partial,
-                         param_names=tuple(names), arrested=arrested, status="failed",
-                         notes=(f"fit failed: {err}",))
+        return FitResult(success=False, status=FitStatus.FAILED, message=f"fit failed: {err}", nfev=nfev,
+                         alpha=alpha, beta=beta, alpha_se=math.inf, beta_se=math.inf, intervals={}, lam=None,
+                         lam_se=None, convention=convention, T=T_, h_end=h_, T_se=None, h_end_se=None, rmse=rmse,
+                         n_points=t.size, N=N or _N_START, partial=partial, param_names=tuple(names),
+                         arrested=arrested, notes=(f"fit failed: {err}",))
 
     modes = []
     if profile and auto_N:
@@ -939,30 +960,29 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
         notes.insert(0, "estimate not usable" + ("" if describes else ": eq. (8) does not describe the data, "
                                                  "alpha is not a reading"))
     if success:
-        status = "ok"
+        status = FitStatus.OK
     elif arrested:
-        status = "arrested"
+        status = FitStatus.ARRESTED
     elif not converged:
-        status = "failed"
+        status = FitStatus.FAILED
     elif not describes:
-        status = "does not describe the data"
+        status = FitStatus.DOES_NOT_DESCRIBE_DATA
     elif "alpha" in not_identified:
-        status = "alpha not identified"
+        status = FitStatus.ALPHA_NOT_IDENTIFIED
     else:
-        status = "not usable"
+        status = FitStatus.NOT_USABLE
     T_se = float(se[names.index("T")]) if "T" in names else None
     h_se = float(se[names.index("h_end")]) if "h_end" in names else None
     message = "; ".join([res.message] + notes)
-    return FitResult(alpha=float(alpha), beta=float(beta), alpha_se=float(se[0]), beta_se=float(se[1]),
-                     lam=lam, lam_se=lam_se, convention=convention, T=float(T_), h_end=float(h_),
-                     T_se=T_se, h_end_se=h_se, rmse=float(np.sqrt(np.mean(res.fun ** 2))),
-                     success=success, message=message, n_points=int(t.size), N=int(n_grid),
-                     nfev=int(nfev), partial=partial, param_names=tuple(names), at_bound=tuple(at_bound),
-                     not_identified=not_identified, intervals=intervals, arrested=arrested, grid=grid,
-                     grid_error=grid_error, bounds={nm: tuple(float(v) if math.isfinite(v) else None for v in (lo[i], hi[i]))
-                             for i, nm in enumerate(names)},
-                     status=status, notes=tuple(notes), describes_data=bool(describes), misfit=misfit,
-                     _cov=cov, _jac=res.jac)
+    bounds = {nm: tuple(float(v) if math.isfinite(v) else None for v in (lo[i], hi[i])) for i, nm in enumerate(names)}
+    return FitResult(success=success, status=status, message=message, nfev=int(nfev),
+                     alpha=float(alpha), beta=float(beta), alpha_se=float(se[0]), beta_se=float(se[1]),
+                     intervals=intervals, lam=lam, lam_se=lam_se, convention=convention, T=float(T_),
+                     h_end=float(h_), T_se=T_se, h_end_se=h_se, rmse=float(np.sqrt(np.mean(res.fun ** 2))),
+                     n_points=int(t.size), N=int(n_grid), partial=partial, param_names=tuple(names),
+                     at_bound=tuple(at_bound), not_identified=not_identified, arrested=arrested, grid=grid,
+                     grid_error=grid_error, bounds=bounds, notes=tuple(notes), describes_data=bool(describes),
+                     misfit=misfit, _cov=cov, _jac=res.jac)
 
 
 class _Problem:

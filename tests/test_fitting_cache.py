@@ -33,7 +33,7 @@ def test_comment_and_docstring_edits_leave_the_key_and_the_report_hash(tree):
     before, report_before = fitting.code_key(KEYED, tree), cli.sources_sha256(tree)
     _edit(tree / "fracosc" / "fitting.py", "import math\n", "import math  # a comment\n# another one\n")
     _edit(tree / "fracosc" / "scheme.py", '"""', '"""A changed docstring. ')
-    _edit(tree / "fracosc" / "bench.py", "import", "# a comment of a non-fit module\nimport")
+    _edit(tree / "fracosc" / "cli_guards.py", "import", "# a comment of a non-fit module\nimport")
     assert fitting.code_key(KEYED, tree) == before
     assert cli.sources_sha256(tree) == report_before
 

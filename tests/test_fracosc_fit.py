@@ -133,3 +133,40 @@ def test_classify_settable_and_checked():
         classify(0.8, blocked_max=0.97)
     with pytest.raises(ValueError, match="alpha"):
         classify(1.3)
+
+
+def test_result_is_shaped_like_scipys_optimize_result():
+    """x (the fitted vector in param_names order), success, an integer status with its message,
+    nfev; one name per quantity (the regime is classify(result), not an attribute); a frozen
+    dataclass whose public fields are JSON-able as they are (x and the arrays are properties)."""
+    import dataclasses
+    import json
+    from fracosc import STATUS_MESSAGES, FitStatus
+    t, y = synthetic(0.8, 3.0, 20.0, 0.2, noise=0.001, t_max=24.0)
+    r = fit(t, y, profile=False)
+    assert isinstance(r.x, np.ndarray) and r.param_names == ("alpha", "beta", "T", "h_end")
+    np.testing.assert_array_equal(r.x, [r.alpha, r.beta, r.T, r.h_end])
+    assert isinstance(r.status, int) and r.status == FitStatus.OK == 0 and r.success
+    assert STATUS_MESSAGES[r.status] == "ok" and isinstance(r.message, str) and r.nfev > 0
+    assert [f.name for f in dataclasses.fields(r)][:4] == ["success", "status", "message", "nfev"]
+    for alias in ("regime", "verdict"):
+        assert not hasattr(r, alias)
+    assert classify(r) == classify(r.alpha)                # not arrested: the regime of its alpha
+    public = {k: v for k, v in dataclasses.asdict(r).items() if not k.startswith("_")}
+    assert json.loads(json.dumps(public))["status"] == 0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.alpha = 0.5
+    assert set(STATUS_MESSAGES) == set(FitStatus)
+    assert [s for s in FitStatus if s < 0] == [FitStatus.FAILED]
+
+
+def test_status_of_an_unusable_fit_is_positive_and_says_why():
+    """A converged fit whose estimate is not usable has status > 0 and success False; a misfit
+    (a plateau record eq. (8) does not describe) says so in its status."""
+    from fracosc import STATUS_MESSAGES, FitStatus
+    t = np.linspace(0.0, 30.0, 200)
+    y = 0.2 * np.clip((t - 5.0) / 5.0, 0.0, 1.0) * (t < 15) + 0.2 * (t >= 15) * np.clip((t - 15.0) / 3.0 + 1.0, 1.0, 1.5)
+    y = y + np.random.default_rng(1).normal(0.0, 1e-4, t.size)
+    r = fit(t, y, profile=False)
+    assert not r.success and r.status == FitStatus.DOES_NOT_DESCRIBE_DATA > 0
+    assert STATUS_MESSAGES[r.status] == "does not describe the data" and not r.describes_data

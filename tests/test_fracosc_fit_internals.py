@@ -8,7 +8,8 @@ from unittest import mock
 import numpy as np
 import pytest
 
-from fracosc import fit, fitting
+from fracosc import FitStatus, fit, fitting
+
 from bench.fracosc_speed import answer_shift
 
 
@@ -67,7 +68,7 @@ def test_partial_near_alpha_one_alpha_usable_T_one_sided(record):
     # (no Feldman-Cousins on the linearised se in the flat valley) that holds the truth
     t, y = record(0.99, 3.6, noise=0.001, t_max=15.0, seed=0)
     r = fit(t, y, partial=True)
-    assert r.success and r.status == "ok"
+    assert r.success and r.status == FitStatus.OK == 0
     assert {"beta", "T", "h_end"} <= set(r.not_identified)
     a = r.intervals["alpha"]
     assert a["kind"] == "profile" and a["lo2"] <= 0.99 <= a["hi2"]

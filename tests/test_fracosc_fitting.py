@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 import pytest
 
-from fracosc import SolveResult, arrest_check, classify, fit, solve
+from fracosc import FitStatus, SolveResult, arrest_check, classify, fit, solve
 from fracosc.__main__ import main
 from fracosc.scheme import residual_target
 
@@ -114,7 +114,7 @@ def test_partial_record_near_alpha_one_is_not_reported_as_precise(partial_099):
     # near alpha = 1 a partial record fixes only two combinations of beta*, T and h_end: all
     # three are reported not identified, with no interval that could be read as precise
     _, _, r = partial_099
-    assert r.success and r.status == "ok" and r.not_identified == ("beta", "T", "h_end")
+    assert r.success and r.status == FitStatus.OK and r.not_identified == ("beta", "T", "h_end")
     for name in ("beta", "T", "h_end"):
         assert r.intervals[name]["kind"] == "not identified", (name, r.intervals[name])
     assert r.intervals["alpha"]["kind"] != "not identified"
@@ -199,7 +199,7 @@ def test_arrested_record_is_its_own_verdict():
     arrested, note = arrest_check(t, loss, 0.2)
     assert arrested and "5.0 %" in note
     r = fit(t, loss, h_bed=0.2)
-    assert r.arrested and not r.success and r.regime == "arrested" and classify(r) == "arrested"
+    assert r.arrested and not r.success and r.status == FitStatus.ARRESTED and classify(r) == "arrested"
     assert classify(0.99, arrested=True) == "arrested"
     # a record still rising at its end is partial, not arrested
     assert not arrest_check(t, 0.1 * t, 0.2)[0]

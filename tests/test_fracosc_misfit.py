@@ -8,7 +8,7 @@ below 0.02)."""
 import numpy as np
 import pytest
 
-from fracosc import fit
+from fracosc import FitStatus, fit
 from fracosc.fitting import MISFIT_RATIO, MISFIT_RUNS_Z, data_noise, describes_data, runs_z
 
 T_S = np.linspace(0.0, 1.0, 200)
@@ -32,7 +32,7 @@ def test_records_eq8_does_not_describe_are_flagged(name, clean, noise):
     y = clean + np.random.default_rng(3).normal(0.0, noise, T_S.size)
     r = fit(T_S, y - y[0], profile=False)
     assert not r.describes_data, (name, noise, r.misfit)
-    assert not r.success and r.status == "does not describe the data"
+    assert not r.success and r.status == FitStatus.DOES_NOT_DESCRIBE_DATA
     assert "does not describe these data" in r.message and "alpha is not a reading" in r.message
     assert r.misfit["runs_z"] < -MISFIT_RUNS_Z and r.misfit["rmse_over_noise"] > MISFIT_RATIO
     assert r.misfit["noise"] == pytest.approx(noise, rel=0.3)      # the data's own noise, recovered
