@@ -12,6 +12,29 @@ from analysis.alpha import fitting
 from analysis.core import records
 from conftest import DATA, FIGURES, fake_fracosc, run_analysis
 
+
+def reports(res):
+    """(index, sweep report): results/report.md and the sweep study's results/dem/report.md."""
+    return (res / "report.md").read_text(), (res / "dem" / "report.md").read_text()
+
+
+REPO = Path(__file__).resolve().parents[1]
+#: results/report.md is an index: at most this many bytes
+INDEX_MAX_BYTES = 40_000
+
+
+def repeated_sentences(text, longer_than=40):
+    """The sentences (split on '. ') longer than `longer_than` characters that occur more than once."""
+    import collections
+    counts = collections.Counter(s.strip() for s in text.split(". ") if len(s.strip()) > longer_than)
+    return {s: n for s, n in counts.items() if n > 1}
+
+
+def read_csv(path):
+    import csv
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
 @pytest.mark.slow
 def test_pipeline_on_synthetic_records(tmp_path, monkeypatch, capsys):
     code, res, figs = run_analysis(tmp_path, DATA, monkeypatch)
@@ -25,9 +48,12 @@ def test_pipeline_on_synthetic_records(tmp_path, monkeypatch, capsys):
     assert not list(figs.glob(".*tmp*")) and not list(res.glob(".*tmp*"))
     assert "SYNTHETIC" in out.err
     fits = json.loads((res / "fits.json").read_text())
-    report = (res / "report.md").read_text()
-    assert "SYNTHETIC test records are in this report" in report
-    assert "no record" not in report and "LENIENT" not in report
+    index, report = reports(res)
+    assert "SYNTHETIC test records are in this report" in index and "SYNTHETIC test records" in report
+    assert "no record" not in index + report and "LENIENT" not in index + report
+    assert "[dem/report.md](dem/report.md)" in index
+    assert len(index.encode()) <= INDEX_MAX_BYTES and repeated_sentences(index) == {}
+    assert repeated_sentences(report) == {}
     recs, _ = records.read_all(DATA)
     for rec in recs:
         entry_ = fits["cases"][rec.case]
@@ -43,8 +69,13 @@ def test_pipeline_on_synthetic_records(tmp_path, monkeypatch, capsys):
     assert all(not w["success"] and "never reaches" in w["message"] for w in by_mass if w["fraction"] < 1)
     assert [w["n_points"] for w in by_mass if w["fraction"] == 1] == [int(recs[-1].window.sum())] * 2
     assert {w["signal"] for w in blocked} == {"height", "mass"}
-    summary = next(l for l in report.splitlines() if l.startswith("| synthetic-cstar-1 | 1 | blocked |"))
-    assert summary.count("10 % never discharged") == 2
+    summary = next(row for row in read_csv(res / "dem" / "early_warning_summary.csv")
+                   if row["case"] == "synthetic-cstar-1")
+    assert summary["outcome"] == "blocked"
+    assert [v for k, v in summary.items() if k.endswith("_never_discharged")].count("10 %") == 2
+    partial = read_csv(res / "dem" / "early_warning.csv")
+    assert len(partial) == sum(len(fits["cases"][r.case]["early_warning"]) for r in recs)
+    assert f"[early_warning.csv](early_warning.csv): {len(partial)} partial fits of {len(recs)} record(s)" in report
     assert fits["provenance"]["synthetic-cstar-0"]["synthetic"] is True
 
 
@@ -68,9 +99,11 @@ def test_pipeline_without_any_record_lenient(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "0 record(s) accepted" in captured.out
     assert "WARNING (lenient) missing: c* = 1 (Fig. 7d): no record" in captured.err
-    report = (res / "report.md").read_text()
-    assert "No DEM record was found or accepted" in report and "LENIENT RUN" in report
-    assert len(re.findall(r"\(Fig. 7[abcd]\): no record", report)) == 8   # banner + missing list
+    index, sweep = reports(res)
+    report = index + sweep
+    assert "No DEM record was found or accepted" in sweep and "LENIENT RUN" in index and "LENIENT RUN" in sweep
+    assert len(re.findall(r"\(Fig. 7[abcd]\): no record", index)) == 4      # the problems, in the index
+    assert len(re.findall(r"\(Fig. 7[abcd]\): no record", sweep)) == 4      # the missing list
     assert "SYNTHETIC" not in report
     assert "no DEM wall-stress record" in report
     # Table 1 / b_crit prose carries the computed numbers (assumption A: b_si sigma_cp / sigma_cs)
@@ -93,9 +126,9 @@ def test_refused_record_fails_strictly_and_lenient_lists_it(tmp_path, monkeypatc
     code, res, _ = run_analysis(tmp_path, dem, monkeypatch, extra=["--lenient"])
     assert code == 0
     assert "WARNING (lenient) broken:" in capsys.readouterr().err
-    report = (res / "report.md").read_text()
-    assert "`broken`:" in report and "LENIENT RUN" in report
-    assert "sweep case `broken` (yade_scripts/sweep.table): record refused" in report
+    index, sweep = reports(res)
+    assert "`broken`:" in sweep and "LENIENT RUN" in index
+    assert "sweep case `broken` (yade_scripts/sweep.table): record refused" in index
 
 
 def test_real_fracosc_recovers_synthetic_alpha():
@@ -141,3 +174,26 @@ def test_regime_bands_follow_classify():
     assert [b[2] for b in bands] == ["blocked", "irregular flow", "mass flow"]
     assert bands[0][0] == 0.0 and bands[-1][1] == pytest.approx(1.0)
     assert bands[0][1] == pytest.approx(0.6, abs=2e-3) and bands[2][0] == pytest.approx(0.9, abs=2e-3)
+
+
+def test_committed_report_is_a_short_index_and_no_report_repeats_a_sentence():
+    """results/report.md (committed, from the committed records) is an index of at most 40 KB linking a
+    report per study; neither it nor the study reports it links say a sentence twice."""
+    index = (REPO / "results" / "report.md").read_text()
+    assert len(index.encode()) <= INDEX_MAX_BYTES
+    links = re.findall(r"\]\(([^)]+\.md)\)", index)
+    assert {"dem/report.md", "transition/report.md", "FINDINGS.md", "bridge_model.md", "jenike.md"} <= set(links)
+    for text in [index] + [(REPO / "results" / name).read_text() for name in ("dem/report.md", "transition/report.md")]:
+        assert repeated_sentences(text) == {}
+    for name in re.findall(r"\]\(([^)]+\.csv)\)", index):
+        assert (REPO / "results" / name).is_file(), name
+
+
+def test_grouped_notes_say_each_clause_once_with_its_number_range():
+    from analysis.sweep.report import grouped_notes
+    notes = [("a", "ok: alpha at its bound 1; the residuals are 15.0 x the noise"),
+             ("b", "ok: the residuals are 19.7 x the noise"), ("c", "ok")]
+    text = grouped_notes(notes, "Notes:")
+    assert "- 2 of 3 (`a`, `b`): the residuals are 15.0 to 19.7 x the noise" in text
+    assert "- 1 of 3 (`a`): alpha at its bound 1" in text
+    assert grouped_notes([("c", "ok")], "Notes:") == ""

@@ -86,6 +86,7 @@ def test_lenient_run_writes_and_lists_what_was_left_out(tmp_path, fake, capsys):
     assert "WARNING (lenient) synthetic-cstar-0.25:" in capsys.readouterr().err
     report = (res / "report.md").read_text()
     assert "LENIENT RUN (`--lenient`)" in report and "- synthetic-cstar-0.25: " in report
+    assert "LENIENT RUN (`--lenient`)" in (res / "dem" / "report.md").read_text()
     fits = json.loads((res / "fits.json").read_text())
     assert "synthetic-cstar-0.25" in fits["refused"] and fits["lenient_problems"]
     assert "synthetic-cstar-0.25" not in fits["cases"]
@@ -170,7 +171,9 @@ def test_whole_run_replaces_the_outputs(tmp_path, fake):
     assert "sentinel" not in (res / "report.md").read_text()
     assert json.loads((res / "fits.json").read_text())["lenient_problems"] == []
     assert sorted(p.name for p in figs.iterdir()) == sorted(f"{n}.{e}" for n in FIGURES for e in ("png", "pdf"))
-    assert sorted(p.name for p in res.iterdir()) == ["fits.json", "report.md"]
+    assert sorted(p.name for p in res.iterdir()) == ["dem", "fits.json", "report.md"]
+    assert sorted(p.name for p in (res / "dem").iterdir()) == ["early_warning.csv", "early_warning_summary.csv",
+                                                              "fits.csv", "report.md"]
 
 
 # --- a censored record is kept and fitted -----------------------------------------
@@ -220,11 +223,11 @@ def test_censored_record_is_reported_as_censored(tmp_path, fake, capsys):
     dem, res, figs, table = _setup(tmp_path)
     assert _main(res, figs, dem, table) == 0
     assert "synthetic-cstar-0.1: still flowing at t_max, censored record (T_d > 3.0 s)" in capsys.readouterr().out
-    report = (res / "report.md").read_text()
+    report = (res / "dem" / "report.md").read_text()
     row = next(l for l in report.splitlines() if l.startswith("| synthetic-cstar-0.1 | 0.1 | 0.2150"))
     assert "> 3.0 s (censored)" in row and "t_max reached while flowing" in row
     assert "Censored case `synthetic-cstar-0.1`" in report
-    assert "Censored (still flowing at t_max) cases (c* = 0.1)" in report
+    assert "still flowing at t_max (censored) at c* = 0.1;" in (res / "report.md").read_text()
     fits = json.loads((res / "fits.json").read_text())
     assert fits["cases"]["synthetic-cstar-0.1"]["censored"] is True
 

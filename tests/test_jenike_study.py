@@ -678,3 +678,26 @@ def test_the_dry_control_reads_by_its_rule(tmp_path, k_wet, k_dry, n_dry, readin
     assert row["dry"][2] <= k_dry / n_dry <= row["dry"][3]
     line = jenike_report.dry_control_lines([row])[0]
     assert f"either side. At 2.5 cm the dry packing arched in {k_dry}/{n_dry} (" in line and line.endswith(reading + ".")
+
+
+def test_figure_marks_a_b_crit_wider_than_the_silo_as_off_it(tmp_path, monkeypatch):
+    """fig_jenike's axis ends a little above the section width (the widest outlet the silo can have); a
+    b_crit above the frame is an arrow at its top with the value printed, never a point far off the silo."""
+    from analysis.core import paper
+    got = {}
+    monkeypatch.setattr(jenike_report, "save_figure", lambda fig, *a, **k: got.setdefault("fig", fig))
+    bc = lambda b, lo, hi: {"b_crit": b, "lo": lo, "hi": hi}           # noqa: E731
+    law = sorted(jenike_study.SCENE_LAWS)[0]
+    summary = {"materials": [{"law": law, "box_m": 0.06, "cstar_K": 7.5, "b_crit": bc(0.284, 0.21, 0.34)},
+                             {"law": law, "box_m": 0.06, "cstar_K": 10.5, "b_crit": bc(0.042, 0.0, 0.23)}],
+               "dem_critical_outlet": {"7.5": {"cstar_K": 7.5, "fit": {"b50": 0.03, "lo": 0.029, "hi": 0.031}}},
+               "hopper": {"b_outlet_m": 0.0425}}
+    jenike_report.figure(summary, tmp_path / "fig_jenike.png")
+    ax = got["fig"].axes[0]
+    top = ax.get_ylim()[1]
+    assert 100 * paper.W_SECTION_M < top <= 2 * 100 * paper.W_SECTION_M
+    assert "28.4 cm" in [t.get_text() for t in ax.texts]
+    ys = [y for line in ax.get_lines() for y in line.get_ydata()]
+    assert max(ys) <= top
+    labels = [t.get_text() for t in got["fig"].legends[0].get_texts()]
+    assert any("off the silo" in t for t in labels) and any("above the frame" in t for t in labels)

@@ -214,3 +214,39 @@ def test_cli_observable_matches_the_analysis(rec, capsys):
     assert cli.main(["fit", str(path), "--observable", "mass", "--mass-col", "mass_in_silo_kg"]) == 2
     assert "not both" in capsys.readouterr().err
     assert cli.main(["fit", str(path), "--observable", "section", "--h-hopper", "0.5"]) == 2
+
+
+# ----------------------------------------------------------------------------- the figure
+def _fit(alpha, beta, lo2, hi2):
+    return {"success": True, "alpha": alpha, "alpha_lo2": alpha - 0.01, "alpha_hi2": min(alpha + 0.01, 1.0),
+            "beta": beta, "beta_lo2": lo2, "beta_hi2": hi2}
+
+
+def test_beta_identified_only_with_a_closed_interval_off_the_bounds():
+    from analysis.alpha.render import beta_identified
+    assert beta_identified(_fit(0.95, 0.1, 0.05, 0.2))
+    assert beta_identified(_fit(0.95, 0.05, 0.0, 0.15))            # an upper bound: drawn to the frame
+    assert not beta_identified(_fit(1.0, 3.9e-24, 0.0, 1e4))       # at its bound 0, interval to the cap
+    assert not beta_identified(_fit(0.99, 0.04, 0.0, 1e4))         # interval open upwards
+    assert not beta_identified(_fit(0.99, 0.1, 1e-6, 1.0))         # six decades wide
+
+
+def test_figure_marks_an_unidentified_beta_on_the_frame_without_a_bar(tmp_path, monkeypatch):
+    """beta* axis spans the identified intervals only; an unidentified beta* is an open marker on the
+    frame (no error bar over many decades); observables without a usable fit are named."""
+    from analysis.alpha import render
+    got = {}
+    monkeypatch.setattr(render, "save_figure", lambda fig, d, name: got.setdefault(name, fig) and [])
+    recs = {f"r{i}": {"cK": cK, "section": {"late": f}, "mass": {"late": {"success": False}}}
+            for i, (cK, f) in enumerate([(0.0, _fit(1.0, 3.9e-24, 0.0, 1e4)), (0.5, _fit(0.97, 0.1, 0.05, 0.2)),
+                                         (1.0, _fit(0.96, 0.15, 0.0, 0.3))])}
+    render.figure({"records": recs, "cells": []}, tmp_path)
+    fig = got["fig_alpha_beta_observables"]
+    ax_a, ax_b = fig.axes[:2]
+    assert ax_b.get_yscale() == "linear" and ax_b.get_ylim()[1] == pytest.approx(1.1 * 0.3)
+    bars = [seg for coll in ax_b.collections for seg in coll.get_segments()]
+    assert len(bars) == 2                       # the two identified ones; none for the unidentified
+    legend = " ".join(t.get_text() for t in ax_a.get_legend().get_texts()) + ax_a.get_legend().get_title().get_text()
+    assert "beta* not identified (1 fits" in legend and "'mass' late" in legend
+    labels = [t.get_text() for t in ax_b.get_xticklabels()]
+    assert labels[0].startswith("0") and len(set(labels)) == len(labels)

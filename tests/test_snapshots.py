@@ -221,7 +221,7 @@ def test_analysis_main_draws_and_reports_snapshots(campaign, tmp_path, monkeypat
     code, res, figs = run_analysis(tmp_path, DATA, monkeypatch, extra=["--snapshots", str(campaign)])
     assert code == 0, capsys.readouterr().err
     assert (figs / "fig_snapshots.png").is_file() and (figs / "fig_velocity_profile.png").is_file()
-    report = (res / "report.md").read_text()
+    report = (res / "dem" / "report.md").read_text()
     assert "## 7c. Snapshots" in report and "K1-c1.00-s1 (c* = 1, K = 1, seed 1, arched)" in report
     assert re.search(r"\| 0\.14 \| (-0\.100 \(12\) \| ){8}-0\.100 \| 1\.00 \| mass flow", report)
 
@@ -248,7 +248,7 @@ def test_analysis_main_without_a_snapshot_folder(tmp_path, monkeypatch):
     from conftest import DATA, run_analysis
     code, res, figs = run_analysis(tmp_path, DATA, monkeypatch)
     assert code == 0 and not (figs / "fig_snapshots.png").exists()
-    report = (res / "report.md").read_text()
+    report = (res / "dem" / "report.md").read_text()
     assert "## 7c. Snapshots" in report and "transition: no such folder" in report
 
 

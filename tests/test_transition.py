@@ -380,12 +380,16 @@ def test_alpha_fits_of_the_flowing_discharge_and_the_cache(tmp_path):
                       "observables: fitting transition/K1-c0.00-s1 (3 observables x 2 windows)"]
 
 
-def test_report_hook_puts_the_sections_before_the_figure_list(tmp_path):
+def test_the_index_links_each_study_report_with_its_line():
+    """results/report.md lists one row per study: its title, a link relative to the index, what it holds."""
+    from pathlib import Path
     from analysis.sweep import report
-    import inspect
-    assert "extra_sections" in inspect.signature(report.write_report).parameters
-    src = inspect.getsource(report.write_report)
-    assert src.index("extra_sections,") < src.index('"## 8. Figures')
+    studies = [("Transition over seeds", Path("/r/transition/report.md"), "P(arch) per cell"),
+               ("Jenike", Path("/r/jenike.md"), "b_crit")]
+    text = report.index_report(results_dir=Path("/r"), records=[], fits={}, table1_rows=[], code_sha="x",
+                               dem_dir="dem", studies=studies)
+    assert "| Transition over seeds | [transition/report.md](transition/report.md) | P(arch) per cell |" in text
+    assert "| Jenike | [jenike.md](jenike.md) | b_crit |" in text
 
 
 @pytest.mark.slow
@@ -407,9 +411,12 @@ def test_python_m_analysis_runs_the_transition_hook(tmp_path, monkeypatch, capsy
     assert summary["n_records"] == 8 and summary["missing"] == ["transition/K1-c0.10-s9"]
     for name in ("fig_parch", "fig_regime_map", "fig8a_alpha_seeds"):
         assert (figs / f"{name}.png").is_file()
-    text = (res / "report.md").read_text()
+    text = (root / "report.md").read_text()          # the transition study's report, in its folder
     assert "## Transition: P(arch)" in text and "Partly run: transition-a.table (1/2)" in text
-    assert text.index("## Transition: P(arch)") < text.index("## 8. Figures")
+    assert "[../report.md](../report.md)" in text
+    index = (res / "report.md").read_text()
+    assert "[transition/report.md](transition/report.md)" in index and "## Transition: P(arch)" not in index
+    assert "Transition over seeds: 8 record(s)" in index
     code, *_ = run_analysis(tmp_path, DATA, monkeypatch, extra=["--transition", str(tmp_path / "nope")])
     assert code == 2
 

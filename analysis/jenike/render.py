@@ -371,54 +371,83 @@ def designs_section(rows, hopper):
     return out + [""]
 
 
+#: the b axis of fig_jenike ends this far above the silo's section width (the widest outlet the silo can have)
+AXIS_OVER_SECTION = 1.8
+
+
+def _off_range(ax, x, value_cm, top, color):
+    """A value above the frame `top` (cm): an arrow up to the top of the axis from the marker's place, the
+    value printed upright beside it (narrow: close neighbours keep their labels apart)."""
+    ax.annotate("", xy=(x, top * 0.995), xytext=(x, top * 0.86),
+                arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.2, "mutation_scale": 10})
+    ax.text(x + 0.1, top * 0.99, f"{value_cm:.1f} cm", color=color, fontsize=7.5, ha="left", va="top",
+            rotation=90)
+
+
 def figure(summary, path):
     """figures/fig_jenike.png: Jenike's b_crit (per material, 68 % interval) and the DEM's b_DEM (P(arch) =
     0.5, 68 % profile interval; an open side drawn to the frame; a bound where every width had one outcome)
-    against c* K, with the Fig. 1 outlet."""
-    fig, ax = plt.subplots(figsize=(6.0, 5.6))
+    against c* K, with the Fig. 1 outlet. The axis ends a little above the silo's section width (the widest
+    outlet this silo can have): a b_crit above it is an arrow at the top with its value printed, the band
+    above the section is shaded as off the silo."""
+    fig, ax = plt.subplots(figsize=(6.4, 5.4))
+    section = paper.W_SECTION_M * 100
+    top = AXIS_OVER_SECTION * section
     boxes = sorted({m["box_m"] for m in summary["materials"] if m.get("b_crit")})
+    off = []
     for m in summary["materials"]:
         bc = m.get("b_crit")
         if bc:
             scene = m["law"] in SCENE_LAWS          # the silo's own law; else a design's law or a known case
             vcap = m["law"] == DESIGNS["VD"][0]
             larger = m["box_m"] > boxes[0]          # a larger shear box: drawn hollow, a little to the right
-            ax.errorbar([m["cstar_K"] + (0.3 if larger else 0.0)], [bc["b_crit"] * 100],
-                        yerr=[[(bc["b_crit"] - bc["lo"]) * 100], [(bc["hi"] - bc["b_crit"]) * 100]],
-                        fmt="s" if scene else "^" if vcap else "D", mfc="none" if larger else None,
-                        color="tab:blue" if scene else "tab:green" if vcap else "0.6", capsize=3,
-                        label=(f"Jenike b_crit, {m['box_m'] * 1000:g} mm shear box" if larger else
-                               "Jenike b_crit (DEM flow function)") if scene else
-                        f"Jenike b_crit, {m['law']} (designs VD, VW; dry wall)" if vcap else
-                        f"Jenike b_crit, {m['law']} (the known case, not the silo's law)")
-    curve = sorted((m["cstar_K"], m["b_crit"]["b_crit"] * 100) for m in summary["materials"]
+            x, b = m["cstar_K"] + (0.3 if larger else 0.0), bc["b_crit"] * 100
+            color = "tab:blue" if scene else "tab:green" if vcap else "0.5"
+            label = ((f"Jenike b_crit, {m['box_m'] * 1000:g} mm shear box" if larger else
+                      "Jenike b_crit (DEM flow function)") if scene else
+                     f"Jenike b_crit, {m['law']} (designs VD, VW; dry wall)" if vcap else
+                     f"Jenike b_crit, {m['law']} (the known case, not the silo's law)")
+            fmt = "s" if scene else "^" if vcap else "D"
+            if b > top:                             # off the silo and off the frame: arrow and value
+                off.append((x, b, color))
+                ax.plot([x], [top * 0.86], fmt, mfc="none" if larger else color, color=color, label=label)
+                if bc["lo"] * 100 < top * 0.86:     # the part of the interval inside the frame
+                    ax.plot([x, x], [bc["lo"] * 100, top * 0.86], color=color, lw=1.2)
+                continue
+            ax.errorbar([x], [b], yerr=[[b - bc["lo"] * 100], [min(bc["hi"] * 100, top) - b]],   # to the frame
+                        fmt=fmt, mfc="none" if larger else None, color=color, capsize=3, label=label)
+    curve = sorted((m["cstar_K"] + 0.0, min(m["b_crit"]["b_crit"] * 100, top * 0.86)) for m in summary["materials"]
                    if m.get("b_crit") and m["law"] in SCENE_LAWS and m["box_m"] == boxes[0])
     if len(curve) > 1:                                  # b_crit(c* K) of the silo's own law, as a curve
         ax.plot(*zip(*curve), color="tab:blue", lw=1, ls=":", alpha=0.7)   # a guide between measured points
-    # the frame holds every estimate and closed interval side (Jenike's b_crit can be many outlets wide)
-    top = max([10.0] + [m["b_crit"]["hi"] * 110 for m in summary["materials"] if m.get("b_crit")])
     for cell in summary["dem_critical_outlet"].values():
         f = cell["fit"]
         if f and f.get("b50") is None:             # one outcome at every width: b_DEM has only a bound
             _, lo, hi = dem_outlet_bounds(cell)
             flowed = f.get("all") == "flowed"
-            ax.plot([cell["cstar_K"]], [(hi if flowed else lo) * 100], "v" if flowed else "^",
+            ax.plot([cell["cstar_K"]], [min((hi if flowed else lo) * 100, top)], "v" if flowed else "^",
                     color="tab:red", mfc="none", label="DEM: all flowed, b_DEM below" if flowed else
                     "DEM: all arched, b_DEM above")
         if f and f.get("b50") is not None:
             lo = 0.0 if f["lo"] is None else f["lo"] * 100
-            hi = top if f["hi"] is None else f["hi"] * 100
+            hi = top if f["hi"] is None else min(f["hi"] * 100, top)
             ax.errorbar([cell["cstar_K"]], [f["b50"] * 100], yerr=[[f["b50"] * 100 - lo], [hi - f["b50"] * 100]],
                         fmt="o", color="tab:red", capsize=3, label="DEM b_DEM (P(arch) = 0.5)")
     ax.axhline(summary["hopper"]["b_outlet_m"] * 100, color="0.5", ls="--", lw=1, label="Fig. 1 outlet")
-    ax.axhline(paper.W_SECTION_M * 100, color="0.5", ls=":", lw=1,
-               label="silo section: the widest outlet the DEM silo can try")
+    ax.axhspan(section, top, color="0.92", zorder=0, lw=0,
+               label=f"wider than the silo's section ({section:.1f} cm): off the silo")
+    for x, b, color in off:
+        _off_range(ax, x, b, top, color)
+    if off:
+        ax.plot([], [], ls="none", marker=r"$\uparrow$", color="0.3", ms=8,
+                label="b_crit above the frame: arrow, its value printed")
     handles, labels = ax.get_legend_handles_labels()
     uniq = dict(zip(labels, handles))
     fig.legend(uniq.values(), uniq.keys(), fontsize=7.5, loc="lower center", ncol=2, frameon=False)
-    fig.subplots_adjust(left=0.1, right=0.97, top=0.94, bottom=0.29)   # the legend below the axes, off the points
-    ax.set_xlabel("c* K (bridge force / physical bridge at c* = 1)")
-    ax.set_ylabel("critical outlet width (cm)")
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.94, bottom=0.3)   # the legend below the axes, off the points
+    ax.set_xlabel("c* K (bridge force / physical bridge at c* = 1)", fontsize=9)
+    ax.set_ylabel("critical outlet width (cm)", fontsize=9)
+    ax.tick_params(labelsize=8)
     ax.set_ylim(0.0, top)
     xs = [m["cstar_K"] for m in summary["materials"]] + [c["cstar_K"] for c in summary["dem_critical_outlet"].values()]
     ax.set_xlim(-0.5, max([16.0] + [x + 1.0 for x in xs]))

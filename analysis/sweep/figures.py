@@ -170,62 +170,73 @@ def _lam_text(fit):
     return pm(fit.get("lam"), fit.get("lam_se"), SIG3) if good else f"not identified ({why})"
 
 
+def short_fit_failure(message, width=36, lead=""):
+    """A failed fit's reason in a few words for a figure panel (the report's CSV holds the whole message):
+    'eq. (8) does not describe this record' with its residual/noise ratio, else the first clause that is not
+    the optimiser's termination text, wrapped to `width` characters."""
+    import re
+    import textwrap
+    message = message or "failed"
+    ratio = re.search(r"residuals are ([\d.]+) x the noise", message)
+    if "does not describe" in message:
+        text = "eq. (8) does not describe this record" + (f" (residuals {ratio.group(1)} x the noise)" if ratio else "")
+    else:
+        clauses = [c for c in message.split("; ") if c and "termination condition" not in c]
+        text = clauses[0] if clauses else message
+    return "\n".join(textwrap.wrap(lead + text, width)[:3])
+
+
 def fig7_fits(records, fits, fracosc, figures_dir):
-    """Fig. 7: h*(t*) for c* = 0, 0.1, 0.25, 1 with the eq. (8) fit."""
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
+    """Fig. 7: h*(t*) for c* = 0, 0.1, 0.25, 1 with the eq. (8) fit; four panels sharing their axes (one
+    axis label for the column and the row), sized to be read at half a page width."""
+    fig, axes = plt.subplots(2, 2, figsize=(6.4, 5.4), sharex=True, sharey=True, layout="constrained")
     for ax, cstar, letter in zip(axes.flat, paper.FIG7_CSTARS, "abcd"):
         record = record_for(records, cstar)
-        ax.set_title(f"({letter}) c* = {cstar:g}   (paper: T = {paper.T_TOTAL_S[cstar]:.2f} s)", fontsize=9)
-        ax.set_xlabel("t* = t / T (-)")
-        ax.set_ylabel("mass-equivalent height loss h* = h_bed (1 - m/m0) (m)")
+        ax.set_title(f"({letter}) c* = {cstar:g}; paper: T = {paper.T_TOTAL_S[cstar]:.2f} s", fontsize=9)
+        ax.tick_params(labelsize=8)
         if record is None:
             note(ax, f"no DEM record for c* = {cstar:g}")
             continue
         entry = fits.get(record.case, {})
         t_obs, h_obs = fitting.discharge_window(record)      # the observable the paper's curves are
-        ax.plot(t_obs / record.T, h_obs, "k.", ms=3, label=record_label(record))
+        ax.plot(t_obs / record.T, h_obs, "k.", ms=2, label="DEM")
         fit = entry.get("fit")
         if record.blocked:
-            text = f"T = {record.T:.2f} s (blocked: simulated time)"
+            text = f"T = {record.T:.2f} s (blocked: sim. time)"
         elif record.censored:
-            text = (f"T = {record.T:.2f} s (simulated time; still flowing:\nT_d {record.T_d_text}, censored"
-                    + (f", partial fit T_d = {entry['T_d_fit_s']:.3g} s)" if entry.get("T_d_fit_s") else ")"))
+            text = (f"T = {record.T:.2f} s (sim. time; still flowing,\nT_d {record.T_d_text}, censored"
+                    + (f"; partial fit\nT_d = {entry['T_d_fit_s']:.3g} s)" if entry.get("T_d_fit_s") else ")"))
         elif record.residue:
-            text = f"T = {record.T:.2f} s (<= 1 % left; T_d = {record.T_d:.2f} s)"
+            text = f"T = {record.T:.2f} s (<= 1 % left;\nT_d = {record.T_d:.2f} s)"
         else:
-            text = f"T = {record.T:.2f} s (T_d)"
+            text = f"T = T_d = {record.T:.2f} s"
         if fit and fit.get("success") and fracosc is not None:
             t, h = _model_curve(fracosc, fit)
-            ax.plot(t, h, "r-", label="eq. (8) fit")
+            ax.plot(t, h, "r-", lw=1.2, label="eq. (8) fit")
             for convention, style in (("sect4", "g--"), ("sect3", "m:")):
                 check = (entry.get("paper_curve") or {}).get(convention)
                 if check:
                     tp, hp = fracosc.solve(paper.ALPHA_DRY, check["beta"], N=400, T=1.0, h_end=record.h_bed)
-                    ax.plot(tp, hp, style, lw=1, label=f"paper alpha {paper.ALPHA_DRY}, lambda {paper.LAM_DRY:g} "
-                                                        f"({convention}), rmse {1e3 * check['rmse']:.1f} mm")
+                    ax.plot(tp, hp, style, lw=1, label=f"paper's curve ({convention})")
             text += (f"\nalpha = {pm(fit['alpha'], fit.get('alpha_se'), SIG3)}"
                      f"\nlambda ({fit.get('convention')}) = {_lam_text(fit)}"
-                     f"\nlambda (sect3) = {_lam_text(entry.get('fit_sect3') or {})}"
                      f"\nregime: {entry.get('regime')}")
             if not record.emptied:
                 gone = 100 * record.discharged_fraction
-                text += (f"\n{gone:.1f} % of the mass discharged ({100 - gone:.1f} % left), free surface "
-                         f"down {1e3 * (record.h_bed - record.h[-1]):.2g} mm"
-                         + ("\n(blocked: the paper draws no fit here)" if record.blocked else
-                            "\n(censored: fitted as a partial record)"))
+                text += f"\n{gone:.1f} % of the mass discharged ({100 - gone:.1f} % left)"
         elif fit:
-            text += f"\nfit failed: {fit.get('message')}"
+            text += "\n" + short_fit_failure(fit.get("message"), lead="no eq. (8) curve: ")
         else:
             text += "\nno fit (fracosc.fit unavailable)"
         # an arched or censored record rises early and flattens: its text goes below the plateau
         where = (0.03, 0.97) if record.emptied else (0.25, 0.5)
-        ax.text(*where, text, transform=ax.transAxes, va="top", fontsize=8,
-                bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
-        ax.legend(fontsize=7, loc="lower right")
+        ax.text(*where, text, transform=ax.transAxes, va="top", fontsize=7,
+                bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none", "pad": 1.5})
+        ax.legend(fontsize=7, loc="lower right", handlelength=1.5, borderaxespad=0.3)
         ax.set_xlim(0, 1.02)
-    fig.suptitle("Fig. 7 redone: the mass-equivalent height loss (the observable the paper's curves match, "
-                 "analysis/observables.py) over t* with eq. (8)", fontsize=10)
-    fig.tight_layout()
+    fig.supxlabel("t* = t / T (-)", fontsize=9)
+    fig.supylabel("h* = h_bed (1 - m/m0) (m)", fontsize=9)
+    fig.suptitle("Fig. 7 redone: mass-equivalent height loss h* over t*, with eq. (8)", fontsize=10)
     return save_figure(fig, figures_dir, "fig7_height_loss")
 
 

@@ -1,4 +1,12 @@
-"""results/report.md: our numbers beside the paper's, per topic, with provenance."""
+"""The reports of `python3 -m analysis`: results/report.md, an index (a summary generated from the current
+records and summaries, one line and a link per study report, the data problems, the stale records grouped
+by reason), and the sweep study's report results/dem/report.md (our numbers beside the paper's, per topic,
+with provenance), whose per-record tables go to CSV files beside it with a one-line summary each."""
+import collections
+import csv
+import io
+import os
+import re
 from pathlib import Path
 
 from ..alpha import fitting
@@ -57,10 +65,9 @@ def _calibration(meta):
 def section_records(records, refused, missing, synthetic, problems=()):
     out = ["## 1. Records used, refused and missing\n"]
     if problems:
-        out.append(f"**LENIENT RUN (`--lenient`): {len(problems)} problem(s); the cases below were "
-                   "left out or are incomplete, so this report and the figures are partial:**\n")
-        out += [f"- {case}: {why}" for case, why in problems]
-        out.append("")
+        out.append(f"**LENIENT RUN (`--lenient`): {len(problems)} problem(s), listed in the index "
+                   "([../report.md](../report.md)); cases were left out or are incomplete, so this report and "
+                   "the figures are partial.**\n")
     if synthetic:
         out.append("**WARNING: SYNTHETIC test records are in this report "
                    f"({', '.join(synthetic)}); they are NOT DEM results.**\n")
@@ -155,11 +162,12 @@ def section_hbed_T(records, fits_of=None):
     return "\n".join(text)
 
 
-def section_alpha_lambda(records, fits, fit_problem):
+def section_alpha_lambda(records, fits, fit_problem, csv_name="fits.csv"):
+    """The alpha/lambda section and the rows of its per-record CSV (with each fit's whole message)."""
     text = ["## 3. alpha and lambda per c* (eq. (8) fits, Fig. 7/8)\n"]
     if fit_problem:
         text.append(f"**No fits: {fit_problem}.**\n")
-    rows = []
+    rows, csv_rows, notes = [], [], []
     for r in records:
         e = fits.get(r.case, {})
         fit, fit3 = e.get("fit") or {}, e.get("fit_sect3") or {}
@@ -167,18 +175,25 @@ def section_alpha_lambda(records, fits, fit_problem):
         if r.censored:
             a_src += " (ours: censored, partial fit)"
         lam_paper = paper.LAM_DRY if abs(r.cstar) < 1e-9 else None
+        regime = (e.get("regime") or "n/a") + ("" if e.get("regime_sure") else
+                                               " (alpha at its bound 1: not sure)" if _at_bound(fit) else
+                                               " (not sure at ±2 se)")
         rows.append([r.case, f"{r.cstar:g}", pm(fit.get("alpha"), fit.get("alpha_se")), a_src,
                      _diff(fit.get("alpha"), a_paper), pm(fit.get("beta"), fit.get("beta_se")),
                      pm(fit.get("lam"), fit.get("lam_se")), pm(fit3.get("lam"), fit3.get("lam_se")),
-                     num(lam_paper), _diff(fit.get("lam"), lam_paper), num(fit.get("rmse"), "{:.2g}"),
-                     (e.get("regime") or "n/a") + ("" if e.get("regime_sure") else
-                                                   " (alpha at its bound 1: not sure)" if _at_bound(fit) else
-                                                   " (not sure at ±2 se)"),
-                     _fit_note(fit)])
+                     num(lam_paper), _diff(fit.get("lam"), lam_paper), num(fit.get("rmse"), "{:.2g}"), regime,
+                     "ok" if fit.get("success") else ("failed" if fit else "not fitted")])
+        csv_rows.append([r.case, f"{r.cstar:g}", r.outcome, fit.get("alpha"), fit.get("alpha_se"), fit.get("beta"),
+                         fit.get("beta_se"), fit.get("lam"), fit.get("lam_se"), fit3.get("lam"), fit3.get("lam_se"),
+                         fit.get("rmse"), e.get("regime"), bool(e.get("regime_sure")), bool(fit.get("success")),
+                         _fit_note(fit)])
+        notes.append((r.case, _fit_note(fit)))
     if rows:
         text.append(table(["case", "c*", "alpha ours", "alpha paper", "diff", "beta* (t*)",
                             "lambda sect4", "lambda sect3", "lambda paper", "diff (sect4)",
                             "rmse (m)", "regime", "fit"], rows))
+        text.append(grouped_notes(notes, f"What the fitter says about these fits (each fit's whole message: "
+                                         f"[{csv_name}]({csv_name})):"))
     for r in records:
         check = fits.get(r.case, {}).get("paper_curve")
         if check:
@@ -193,7 +208,59 @@ def section_alpha_lambda(records, fits, fit_problem):
                 "read as 1/s; a time scale is not "
                 f"stated) and a jump of lambda at c* = {paper.CSTAR_LAMBDA_JUMP}; the other Fig. 8 values are not printed, "
                 "so they are compared in Fig. 8 by eye only.\n")
-    return "\n".join(text)
+    head = ["case", "cstar", "outcome", "alpha", "alpha_se", "beta_star", "beta_star_se", "lambda_sect4",
+            "lambda_sect4_se", "lambda_sect3", "lambda_sect3_se", "rmse_m", "regime", "regime_sure", "success",
+            "fitter_message"]
+    return "\n".join(text), {csv_name: (head, csv_rows)}
+
+
+#: a grouped note names its records up to this many (more: the CSV beside the report names them)
+NAMED_UP_TO = 6
+_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def _clause_template(clause):
+    """(the clause with every number replaced by a mark, its numbers as printed)."""
+    return _NUMBER.sub("\0", clause), _NUMBER.findall(clause)
+
+
+def _number_range(printed):
+    """'a' when every record prints the same number, else 'lo to hi' (the smallest and the largest)."""
+    if len(set(printed)) == 1:
+        return printed[0]
+    values = sorted(printed, key=float)
+    return f"{values[0]} to {values[-1]}"
+
+
+def grouped_notes(case_notes, lead):
+    """One bullet per distinct clause of [(case, '; '-joined notes)]: the clause (its numbers as ranges over
+    the records that print it), how many records print it and which; '' when no record has a note."""
+    groups = {}
+    for case, note in case_notes:
+        if note.startswith("ok: "):
+            note = note[4:]
+        elif note == "ok":
+            continue
+        for clause in dict.fromkeys(c.strip() for c in note.split("; ")
+                                    if c.strip() and "termination condition" not in c):
+            template, numbers = _clause_template(clause)
+            groups.setdefault(template, []).append((case, numbers))
+    if not groups:
+        return ""
+    n = len(case_notes)
+    lines = [lead + "\n"]
+    for template, members in sorted(groups.items(), key=lambda kv: (-len(kv[1]), kv[0])):
+        parts = template.split("\0")
+        columns = list(zip(*[nums for _, nums in members])) if all(len(nums) == len(parts) - 1
+                                                                      for _, nums in members) else None
+        if columns is None:                    # the clause prints a varying count of numbers: show the first
+            columns = [[x] for x in members[0][1]]
+        text = parts[0] + "".join(_number_range(list(col)) + rest for col, rest in zip(columns, parts[1:]))
+        cases = [c for c, _ in members]
+        who = ("all" if len(cases) == n else ", ".join(f"`{c}`" for c in cases) if len(cases) <= NAMED_UP_TO
+               else None)                  # many: the CSV names them
+        lines.append(f"- {len(cases)} of {n}" + (f" ({who})" if who else "") + f": {text}")
+    return "\n".join(lines) + "\n"
 
 
 def section_conventions():
@@ -332,7 +399,13 @@ def _settled(ws, final):
     return "never"
 
 
-def section_early_warning(records, fits):
+EW_SIGNALS = (("height", "h*"), ("mass", "m0 - m"))
+EW_BASES = ("mass", "time")
+
+
+def section_early_warning(records, fits, csv_name="early_warning.csv", summary_csv="early_warning_summary.csv"):
+    """The early-warning section (one-line summaries) and its two CSVs: every partial fit, and per record
+    and signal/basis the first alarm and the part from which the whole-record regime is sure."""
     text = ["## 7. Early warning: fitting only the start of a record\n",
             "The height loss h* and the discharged mass m0 - m (the signal the paper's conclusion "
             "proposes for industry) over each record's first 10/25/50/100 % (by mass discharged, or "
@@ -342,84 +415,69 @@ def section_early_warning(records, fits):
             "curve is straighter or more convex than eq. (8) can follow), so it is reported as 'mass flow "
             "(alpha at its bound: not sure)' and never counts as a sure mass-flow verdict. How well an arch "
             "is forecast from the first part of a record (alpha, beta*, the start-up delay and the rate, "
-            "scored on held-out seeds) is in the transition section's forecast table.\n"]
-    rows, summary = [], []
+            "scored on held-out seeds) is in the transition study's forecast table.\n"]
+    rows, summary, notes = [], [], []
+    alarms, sure = {}, {}                   # (signal, basis): [case]
     for r in records:
         e = fits.get(r.case, {})
         ews = e.get("early_warning", [])
         for w in ews:
-            rows.append([r.case, f"{r.cstar:g}", w.get("signal", "height"), w["basis"],
-                         f"{100 * w['fraction']:.0f} %", w.get("n_points", 0), num(w.get("t_window_s"), "{:.3g}"),
-                         pm(w.get("alpha"), w.get("alpha_se")), num(w.get("T"), "{:.3g}"),
-                         w.get("regime") or "n/a", "yes" if w.get("regime_sure") else
-                         ("no (alpha at its bound)" if _at_bound(w) else "no"), _fit_note(w)])
-        final = e.get("regime")        # of the Sect. 3 fit on t*
+            rows.append([r.case, f"{r.cstar:g}", w.get("signal", "height"), w["basis"], w["fraction"],
+                         w.get("n_points", 0), w.get("t_window_s"), w.get("alpha"), w.get("alpha_se"), w.get("T"),
+                         w.get("regime"), bool(w.get("regime_sure")), bool(_at_bound(w)), _fit_note(w)])
+            notes.append((f"{r.case} {w.get('signal', 'height')}/{w['basis']} {100 * w['fraction']:.0f} %",
+                          _fit_note(w)))
         if not ews:
             continue
-        cells = [r.case, f"{r.cstar:g}", "blocked" if r.blocked else f"T_d {r.T_d_text}",
-                 f"{final} (alpha {pm((e.get('fit') or {}).get('alpha'), (e.get('fit') or {}).get('alpha_se'))}"
-                 + ("; at its bound 1: not sure)" if _at_bound(e.get("fit")) else ")")]
-        for name in ("height", "mass"):
-            for basis in ("mass", "time"):
+        fit = e.get("fit") or {}
+        cells = [r.case, f"{r.cstar:g}", "blocked" if r.blocked else f"T_d {r.T_d_text}", e.get("regime"),
+                 fit.get("alpha"), fit.get("alpha_se"), bool(_at_bound(fit))]
+        for name, _ in EW_SIGNALS:
+            for basis in EW_BASES:
                 ws = [w for w in ews if w.get("signal", "height") == name and w["basis"] == basis]
                 unreached = [w for w in ws if w.get("n_points", 0) == 0 and "never reaches" in (w.get("message") or "")]
                 alarm = _first(ws, lambda w: w.get("regime") not in (None, "mass flow"))
                 own = ws[-1].get("regime") if ws else None       # this signal's whole-record regime
                 settled = _settled(ws, own) if own else "never"
-                bound = " (alpha at its bound 1: no sure verdict)" if ws and _at_bound(ws[-1]) else ""
                 fragile = [f"{100 * w['fraction']:.0f} %" for w in ws if w.get("regime_fragile")]
-                cells.append(f"alarm {alarm}; "
-                             + (f"never sure of '{own}'{bound}" if settled == "never" else f"'{own}' sure from {settled}")
-                             + (f" (fragile: the verdict at {', '.join(fragile)} flips within the refit "
-                                "tolerance)" if fragile else "")
-                             + (f"; {100 * unreached[0]['fraction']:.0f} % never discharged" if unreached else ""))
+                if alarm != "never":
+                    alarms.setdefault((name, basis), []).append(r.case)
+                if settled != "never":
+                    sure.setdefault((name, basis), []).append(r.case)
+                cells += [alarm, own, settled, " ".join(fragile),
+                          f"{100 * unreached[0]['fraction']:.0f} %" if unreached else ""]
         summary.append(cells)
-    if summary:
-        text.append("How early would an operator have been warned? 'alarm': first partial fit whose regime is "
-                    "not mass flow; 'sure from': first part from which every longer part gives the whole-record "
-                    "regime of the same signal (its 100 % row), sure at ±2 se.\n")
-        text.append(table(["case", "c*", "outcome", "full-record regime",
-                            "h*, by mass", "h*, by time", "m0 - m, by mass", "m0 - m, by time"], summary))
-    if rows:
-        text.append(table(["case", "c*", "signal", "basis", "fitted part", "points", "up to t (s)", "alpha",
-                            "T fitted (s)", "regime", "sure (±2 se)", "fit"], rows))
-    else:
+    if not rows:
         text.append("(no partial fits: no records or no fracosc.fit)\n")
-    return "\n".join(text)
-
-
-def section_summary(records, fits, table1_rows):
-    """A few generated sentences: the headline numbers of the sections below."""
-    out = ["## Summary (generated from the tables below)\n"]
-    dem = [r for r in records if not r.meta.get("synthetic")]
-    out.append(f"- {len(records)} record(s) used ({len(dem)} DEM).")
-    dry = next((r for r in records if r.cstar == 0 and r.T_d is not None), None)
-    if dry:
-        out.append(f"- Dry case: T_d = {dry.T_d:.2f} s against the experiment's {paper.T_D_EXP_S} ± "
-                   f"{paper.T_D_EXP_ERR_S} s and the paper's DEM {paper.T_D_DEM_S} s; h_bed = {dry.h_bed:.3f} m "
-                   f"against {paper.H_BED_EXP_DRY_M} m (experiment) and {paper.H_BED_DEM_DRY_M} m (paper's DEM).")
-    for kind in ("emptied", "censored", "blocked"):
-        group = [(r, (fits.get(r.case, {}).get("fit") or {})) for r in records if getattr(r, kind)]
-        group = [(r, f) for r, f in group if f.get("success") and f.get("alpha") is not None]
-        if group:
-            alphas = [f["alpha"] for _, f in group]
-            cs = ", ".join(f"{r.cstar:g}" for r, _ in group)
-            tail = {"emptied": lambda: (f", T_d {_span([r.T_d for r, _ in group])} s (paper: T = "
-                                        + ", ".join(f"{T:.2f}" for c, T in paper.T_TOTAL_S.items() if c < 1)
-                                        + " s for c* = " + ", ".join(f"{c:g}" for c in paper.T_TOTAL_S if c < 1)
-                                        + ")"),
-                    "censored": lambda: (", still flowing at t_max, T_d "
-                                         + ", ".join(r.T_d_text for r, _ in group) + " (partial fits)"),
-                    "blocked": lambda: f" (paper: about {paper.ALPHA_BLOCKED:.2f} at the blockage)"}[kind]()
-            label = {"emptied": "Emptied", "censored": "Censored (still flowing at t_max)",
-                     "blocked": "Blocked"}[kind]
-            out.append(f"- {label} cases (c* = {cs}): fitted alpha {_span(alphas, '{:.3g}')}{tail}.")
-    by = {r["material"]: r for r in table1_rows}
-    out.append(f"- b_crit rebuilt under stated assumptions: {100 * by['natural wet']['b_crit_const']:.2f} cm and "
-               f"{100 * by['wet']['b_crit_const']:.2f} cm against the paper's "
-               f"{100 * by['natural wet']['b_crit_paper']:.2f} and {100 * by['wet']['b_crit_paper']:.2f} cm "
-               "(Sect. 5 says which inputs are missing).\n")
-    return "\n".join(out)
+        return "\n".join(text), {}
+    n_rec = len(summary)
+    ok = [row for row in rows if row[-1].startswith("ok")]
+    regimes = collections.Counter(row[10] or "none" for row in ok)
+    text.append(f"[{csv_name}]({csv_name}): {len(rows)} partial fits of {n_rec} record(s) (signals "
+                + ", ".join(t for _, t in EW_SIGNALS) + "; bases " + ", ".join(EW_BASES) + "; parts "
+                + ", ".join(f"{100 * f:.0f}" for f in sorted({row[4] for row in rows})) + " %), "
+                f"{len(ok)} of them fitted: regime " + ", ".join(f"{k} {v}" for k, v in sorted(regimes.items()))
+                + f"; sure at ±2 se: {sum(1 for row in ok if row[11])}, alpha at its bound 1: "
+                f"{sum(1 for row in ok if row[12])}.\n")
+    text.append(f"[{summary_csv}]({summary_csv}): per record and signal/basis, 'alarm' = the first partial fit "
+                "whose regime is not mass flow and 'sure from' = the first part from which every longer part gives "
+                "the whole-record regime of the same signal (its 100 % row), sure at ±2 se. Over the "
+                f"{n_rec} record(s):\n")
+    for name, label in EW_SIGNALS:
+        for basis in EW_BASES:
+            a, s = alarms.get((name, basis), []), sure.get((name, basis), [])
+            text.append(f"- {label}, by {basis}: an alarm on {len(a)}" + (f" ({', '.join(a)})" if a else "")
+                        + f", a sure whole-record regime on {len(s)}" + (f" ({', '.join(s)})" if s else "") + ".")
+    text.append("")
+    text.append(grouped_notes(notes, "What the fitter says about the partial fits:"))
+    head = ["case", "cstar", "signal", "basis", "fraction", "points", "up_to_t_s", "alpha", "alpha_se", "T_fitted_s",
+            "regime", "sure_2se", "alpha_at_bound", "fitter_message"]
+    shead = ["case", "cstar", "outcome", "full_record_regime", "alpha", "alpha_se", "alpha_at_bound"]
+    for name, _ in EW_SIGNALS:
+        for basis in EW_BASES:
+            shead += [f"{name}_by_{basis}_{x}" for x in ("alarm", "regime", "sure_from", "fragile_parts",
+                                                        "never_discharged")]
+    return "\n".join(text), {csv_name: (head, rows), summary_csv: (shead, summary)}
 
 
 def _capillary(records):
@@ -478,20 +536,6 @@ def section_liquid_bridge(records, shear_summary):
     return "\n".join(out)
 
 
-def stale_section(stale):
-    """Report section: the stale records, one line per reason with its count (empty when there are none)."""
-    if not stale:
-        return ""
-    by_reason = {}
-    for case, why in stale:
-        by_reason.setdefault(why, []).append(case)
-    lines = [f"## Stale records\n\n{len(stale)} record(s) were not made under today's scene-physics version "
-             f"{case_io.PHYSICS_VERSION} (yade_scripts/case_io.py; yade_scripts/physics_history.json dates the older "
-             "scene codes by replaying their golden runs) and are used, for the reason given:\n"]
-    lines += [f"- {len(cases)} record(s), e.g. `{cases[0]}`: {why}" for why, cases in sorted(by_reason.items())]
-    return "\n".join(lines) + "\n"
-
-
 def commands_section(recs, fits, dem):
     """Report section: the `fracosc fit` command that reproduces each Fig. 7 fit from the CLI."""
     rows = [(r.case, fitting.cli_command(r, dem)) for r in recs
@@ -504,32 +548,175 @@ def commands_section(recs, fits, dem):
             + "\n".join(f"- `{case}`: `{cmd}`" for case, cmd in rows) + "\n")
 
 
-def write_report(path, *, dem_dir, records, refused, missing, fits, fit_problem, table1_rows, fig5_summary,
-                 figures_written, code_sha, problems=(), shear_summary=None, snapshots_section=None,
-                 extra_sections=()):
-    """Compose and atomically write the report; return its path. `problems`: (case, reason)
-    of a lenient run, listed at the top of section 1; `extra_sections`: markdown strings put
-    before the figure list."""
+def csv_text(header, rows):
+    """CSV text of `header` and `rows` (None as an empty cell, floats as printed by repr)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows([["" if c is None else c for c in row] for row in rows])
+    return buf.getvalue()
+
+
+def _link(target, start):
+    """A markdown link to `target` relative to the folder `start`."""
+    rel = os.path.relpath(Path(target), Path(start)).replace(os.sep, "/")
+    return f"[{rel}]({rel})"
+
+
+def sweep_report(*, dem_dir, records, refused, missing, fits, fit_problem, table1_rows, fig5_summary, code_sha,
+                 problems=(), shear_summary=None, snapshots_section=None, extra_sections=(), index_path=None,
+                 here=None):
+    """The sweep study's report (markdown) and its CSVs {name: (header, rows)}: sections 1-7c and
+    `extra_sections`, the per-record tables that would repeat a line per record in CSV."""
     synthetic = [r.case for r in records if r.meta.get("synthetic")]
-    parts = ["# Reproduction report: silo emptying, DEM + fractional oscillator\n",
-             "**The study's answer on one page: [FINDINGS.md](FINDINGS.md).** This report holds the details.\n",
-             f"Generated by `python3 -m analysis` from the records under {dem_dir} "
-             f"(sha256 of the analysis/ and fracosc/ sources: {code_sha}). Paper values come from "
-             "`analysis/paper.py`, each with its section.\n",
-             section_summary(records, fits, table1_rows),
+    alpha_text, alpha_csv = section_alpha_lambda(records, fits, fit_problem)
+    ew_text, ew_csv = section_early_warning(records, fits)
+    back = f" Index of every study: {_link(index_path, here)}." if index_path and here else ""
+    parts = ["# The c* sweep against the paper: records, Figs. 4-8, Table 1, early warning\n",
+             f"Generated by `python3 -m analysis` from the records under {dem_dir} (sha256 of the analysis/ "
+             f"and fracosc/ sources: {code_sha}). Paper values come from `analysis/paper.py`, each with its "
+             f"section.{back}\n",
              section_records(records, refused, missing, synthetic, problems),
              section_hbed_T(records, fits),
-             section_alpha_lambda(records, fits, fit_problem),
+             alpha_text,
              section_conventions(),
              section_table1(table1_rows),
              section_fig5(fig5_summary),
-             section_early_warning(records, fits),
+             ew_text,
              section_liquid_bridge(records, shear_summary),
              snapshots_section or "## 7c. Snapshots\n\n(not drawn)\n",
-             *extra_sections,           # e.g. analysis/transition_report.py's
-             "## 8. Figures\n",
-             "\n".join(f"- `{p}`" for p in figures_written) + "\n"]
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    records_module.case_io.write_atomic(path, "\n".join(parts), tmp=path.with_name(f".{path.name}.tmp"))
-    return path
+             *[x for x in extra_sections if x]]
+    return "\n".join(parts), {**alpha_csv, **ew_csv}
+
+
+def _fit_counts(records, fits):
+    """(fitted, alpha at its bound 1, eq. (8) does not describe the record) over the records' full fits."""
+    got = [(fits.get(r.case) or {}).get("fit") or {} for r in records]
+    got = [f for f in got if f.get("alpha") is not None]
+    return (len(got), sum(1 for f in got if _at_bound(f)),
+            sum(1 for f in got if f.get("describes_data") is False))
+
+
+def _transition_line(trans):
+    """One line of the transition study: records, wet records arched, irregular ones, c* K range."""
+    cells = trans.get("cells") or []
+    wet = [c for c in cells if c.get("K") is not None]
+    n_wet = sum(c["n"] for c in wet)
+    arched = sum(k for c in wet for o, k in c["counts"].items() if o in ("arched", "blocked"))
+    irregular = [c for c in cells if c.get("n_irregular")]
+    cK = sorted(c["K"] * c["cstar"] for c in wet)
+    return (f"{trans['n_records']} record(s) in {len(cells)} (K, c*) cell(s) (c* K "
+            + (f"{cK[0]:g}-{cK[-1]:g}" if cK else "none") + f"), {trans['n_reruns']} stop-rule rerun(s), "
+            f"{trans['n_dry_variants']} dry-sensitivity record(s); {arched} of {n_wet} wet record(s) arched, "
+            f"{sum(c['n_irregular'] for c in irregular)} irregular (slowed body, intermittent or S-shaped) in "
+            f"{len(irregular)} cell(s)")
+
+
+def _bridge_line(summary):
+    """One line of the bridge-model summary: records per design and outcome, cells."""
+    recs = summary.get("records") or []
+    designs = collections.Counter(r.get("design") for r in recs)
+    outcomes = collections.Counter(r.get("outcome") for r in recs)
+    return (f"{len(recs)} record(s) (" + ", ".join(f"{d} {n}" for d, n in sorted(designs.items(), key=str))
+            + f") in {len(summary.get('cells') or {})} cell(s): "
+            + ", ".join(f"{n} {o}" for o, n in sorted(outcomes.items(), key=str)))
+
+
+def _jenike_line(summary):
+    """One line of the Jenike summary: b_crit against b_DEM per c* K, the cohesionless known answer per box."""
+    rows = summary.get("comparison") or []
+    parts = [f"{len(summary.get('materials') or [])} material(s)"]
+    if rows:
+        parts.append("Jenike's b_crit " + ", ".join(f"{100 * r['b_crit_m']:.1f}" for r in rows)
+                     + " cm against the DEM's critical outlet " + ", ".join(f"{100 * r['b_DEM_m']:.2f}" for r in rows)
+                     + " cm at c* K " + ", ".join(f"{r['cstar_K']:g}" for r in rows)
+                     + f" (the silo's section is {100 * paper.W_SECTION_M:.1f} cm wide)")
+    boxes = [k for k in [summary.get("known_answer")] + list(summary.get("known_answer_other_boxes") or []) if k]
+    if boxes:
+        parts.append("the cohesionless known answer " + ", ".join(
+            f"{'met' if k.get('delta_ok') and k.get('sigma_c_ok') else 'not met'} in the {1000 * k['box_m']:g} mm box"
+            for k in boxes))
+    return "; ".join(parts)
+
+
+def _figure_list(figures_written):
+    """'`figures/name` (png, pdf)' per figure stem, in the order drawn."""
+    stems = {}
+    for p in figures_written:
+        p = Path(p)
+        stems.setdefault(str(p.with_suffix("")), []).append(p.suffix.lstrip("."))
+    return "\n".join(f"- `{stem}` ({', '.join(ext)})" for stem, ext in stems.items()) + "\n"
+
+
+def index_report(*, results_dir, records, fits, table1_rows, code_sha, dem_dir, studies, problems=(), stale=(),
+                 stale_csv=None, transition=None, bridge_summary=None, jenike_summary=None, figures_written=()):
+    """results/report.md: the generated summary, one line and a link per study report, the data problems
+    and stale records grouped by reason, and the figures. `studies`: [(title, report path, one line)]."""
+    here = Path(results_dir)
+    out = ["# Reproduction report: silo emptying, DEM + fractional oscillator (index)\n",
+           f"**The study's answer on one page: {_link(here / 'FINDINGS.md', here)}.** This index says where the "
+           "details are. Generated by `python3 -m analysis` (sha256 of the analysis/ and fracosc/ sources: "
+           f"{code_sha}).\n",
+           "## Summary (generated from the current records and summaries)\n"]
+    synthetic = [r.case for r in records if r.meta.get("synthetic")]
+    kinds = [(label, [f"{r.cstar:g}" for r in records if getattr(r, kind)]) for kind, label in
+             (("emptied", "emptied"), ("censored", "still flowing at t_max (censored)"), ("blocked", "blocked"))]
+    out.append(f"- The c* sweep: {len(records)} record(s) under `{dem_dir}` ({len(records) - len(synthetic)} DEM"
+               + (f", {len(synthetic)} SYNTHETIC" if synthetic else "") + ")"
+               + "".join(f"; {label} at c* = {', '.join(cs)}" for label, cs in kinds if cs) + ".")
+    dry = next((r for r in records if r.cstar == 0 and r.T_d is not None), None)
+    dry_trans = ((transition or {}).get("dry_sensitivity") or {}).get("base") or {}
+    if dry or dry_trans.get("T_d_mean_s") is not None:
+        ours = ([f"{dry.T_d:.2f} s (sweep record `{dry.case}`, h_bed = {dry.h_bed:.3f} m)"] if dry else []) + (
+            [f"{dry_trans['T_d_mean_s']:.3f} s (mean of {len(dry_trans.get('T_d_per_seed') or {})} transition seeds)"]
+            if dry_trans.get("T_d_mean_s") is not None else [])
+        out.append(f"- The dry silo empties in " + " and ".join(ours) + f", against the experiment's "
+                   f"{paper.T_D_EXP_S} ± {paper.T_D_EXP_ERR_S} s and the paper's DEM {paper.T_D_DEM_S} s.")
+    n_fit, n_bound, n_misfit = _fit_counts(records, fits)
+    if n_fit:
+        out.append(f"- Eq. (8) on the sweep records: {n_fit} full-record fit(s); alpha sits at its bound 1 in "
+                   f"{n_bound} and eq. (8) does not describe {n_misfit} of them (residuals many times the noise), "
+                   "so their alpha is no reading.")
+    if transition:
+        out.append(f"- Transition over seeds: {_transition_line(transition)}.")
+    if bridge_summary:
+        out.append(f"- Bridge-model campaign: {_bridge_line(bridge_summary)}.")
+    if jenike_summary:
+        out.append(f"- Jenike: {_jenike_line(jenike_summary)}.")
+    by = {r["material"]: r for r in table1_rows}
+    if "natural wet" in by and "wet" in by:
+        out.append(f"- Table 1 rebuilt under stated assumptions: b_crit {100 * by['natural wet']['b_crit_const']:.2f} "
+                   f"and {100 * by['wet']['b_crit_const']:.2f} cm against the paper's "
+                   f"{100 * by['natural wet']['b_crit_paper']:.2f} and {100 * by['wet']['b_crit_paper']:.2f} cm.")
+    out.append("")
+    out.append("## The studies\n")
+    out.append(table(["study", "report", "what it holds"],
+                     [[title, _link(path, here), line] for title, path, line in studies]))
+    if problems or synthetic or stale:
+        out.append("## Data status\n")
+    if problems:
+        out.append(f"**LENIENT RUN (`--lenient`): {len(problems)} problem(s); the cases below were left out or are "
+                   "incomplete, so the reports and the figures are partial:**\n")
+        out += [f"- {case}: {why}" for case, why in problems]
+        out.append("")
+    if synthetic:
+        out.append("**WARNING: SYNTHETIC test records are in this report "
+                   f"({', '.join(synthetic)}); they are NOT DEM results.**\n")
+    if stale:
+        by_reason = {}
+        for case, why in stale:
+            by_reason.setdefault(why, []).append(case)
+        where = f" (every record and its reason: {_link(stale_csv, here)})" if stale_csv else ""
+        out.append(f"Stale records: {len(stale)} record(s) were not made under today's scene-physics version "
+                   f"{case_io.PHYSICS_VERSION} (yade_scripts/case_io.py; yade_scripts/physics_history.json dates the "
+                   f"older scene codes by replaying their golden runs) and are used{where}:\n")
+        out += [f"- {len(cases)} record(s), e.g. `{cases[0]}`: {why}" for why, cases in sorted(by_reason.items())]
+        out.append("")
+    out.append("## Figures\n")
+    out.append(_figure_list(figures_written))
+    return "\n".join(out)
+
+
+def stale_rows(stale):
+    """(header, rows) of the stale-record CSV."""
+    return ["case", "reason"], [[case, why] for case, why in stale]

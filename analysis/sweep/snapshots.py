@@ -35,6 +35,8 @@ from ..core.text import FIXED, num  # noqa: E402
 from ..core.records import RecordError, force_factor, meta_outcome, read_meta  # noqa: E402
 
 FILE = "snapshots.npz"
+#: the figures draw() makes (PNG only)
+FIGURE_NAMES = ("fig_snapshots.png", "fig_velocity_profile.png")
 COLUMNS = ("x_m", "y_m", "z_m", "r_m", "speed_m_s", "vz_m_s")
 KEYS = ("frame_names", "frame_t_s", "frame_fraction", "columns", "hopper", "geometry_m",
         "profile_z_m", "profile_x_edges_m", "profile_t_s", "profile_vz_m_s", "profile_count")
