@@ -37,12 +37,12 @@ import numpy as np
 import scipy
 import scipy.fft
 
-from fracosc import scheme
+from fracosc import fitting, scheme
 from fracosc.exact import Manufactured, sinh_solution
 from fracosc.fitting import fit
 from fracosc.scheme import dense_system, solve, solve_info
 
-from bench.fracosc_coverage import LOG as COVERAGE_LOG
+from bench.fracosc_coverage import H_END, LOG as COVERAGE_LOG, N_POINTS, T_TRUE, truth_curve
 
 
 def best_time(fn, repeat):
@@ -343,7 +343,6 @@ def table7_records(kind, replicates):
     """The records of tables 7, 7b and 8b: (t, y) for the truths (0.99, 3.6), (0.72, 3.1),
     (0.5, 1.0), (0.2, 0.5) of the coverage bench, complete (t to 30 s) or partial (to 15 s), 200
     points, noise 0.5 % of h_end from seeds 0..replicates-1."""
-    from bench.fracosc_coverage import N_POINTS, H_END, T_TRUE, truth_curve
     for alpha, beta in ((0.99, 3.6), (0.72, 3.1), (0.5, 1.0), (0.2, 0.5)):
         tg, u = truth_curve(alpha, beta)
         t = np.linspace(0.0, 30.0 if kind == "complete" else 15.0, N_POINTS)
@@ -562,7 +561,6 @@ def bench_fit_phases(replicates=2):
     import collections
     from contextlib import ExitStack
     from unittest import mock
-    from fracosc import fitting
     print("## 7b. Where the default fit's time goes (CPU per phase; solves: new (alpha, beta, N) of the model)\n")
     cpu, solves, solve_cpu, phase = collections.Counter(), collections.Counter(), collections.Counter(), ["refit"]
     unit_solution = fitting._unit_solution
@@ -616,7 +614,6 @@ def bench_answer_sensitivity(replicates=2, eps=1e-12):
     count here; a change of identification or success is listed."""
     from contextlib import ExitStack
     from unittest import mock
-    from fracosc import fitting
     print(f"## 8b. The answers under rounding-size changes (model or data x (1 + {eps:g})) and 10x looser tolerances\n")
     unit_solution = fitting._unit_solution
 
@@ -705,7 +702,6 @@ _REF = {}
 def _refit_log_entry(entry, reference=None):
     """(entry, CPU s now, (shift, changed) against the log[, the same for `reference`, a
     fracosc package of another commit, and now against it])."""
-    from bench.fracosc_coverage import N_POINTS, H_END, T_TRUE, truth_curve
     alpha, beta, kind, noise = entry["row"]
     key = (alpha, beta)
     if key not in _CURVES:
