@@ -432,3 +432,21 @@ def test_an_empty_campaign_folder_reports_everything_missing_and_draws(tmp_path)
     text = "\n".join(tr_render.report_sections(s))
     assert "(no transition record yet)" in text and "stop-rule check is not done" in text
     assert len(tr_render.make_figures(s, tmp_path / "figs")) == 8     # 3 transition figures + alpha/beta* per observable
+
+
+def test_parch_and_regime_map_are_drawn_for_half_a_page(tmp_path, monkeypatch):
+    """fig_parch draws an interval bar only for a cell of several seeds (one seed's spans nearly [0, 1]) and
+    the dry cell once; fig_regime_map is at most 7.5 in wide with its legend below the map."""
+    from pathlib import Path
+    summary = json.loads((Path(__file__).resolve().parents[1] / "results" / tr.SUMMARY_NAME).read_text())
+    got = {}
+    monkeypatch.setattr(tr_render, "save_figure", lambda fig, d, name: got.setdefault(name, fig) and [])
+    tr_render.fig_parch(summary, tmp_path)
+    tr_render.fig_regime_map(summary, tmp_path)
+    ax = got["fig_parch"].axes[0]
+    several = [c for c in summary["cells"] if c["n"] > 1]
+    bars = [seg for coll in ax.collections for seg in coll.get_segments()]
+    assert len(bars) == len(several) and several
+    assert got["fig_regime_map"].get_size_inches()[0] <= 7.5
+    legend = got["fig_regime_map"].axes[0].get_legend()
+    assert legend.get_bbox_to_anchor().y0 < got["fig_regime_map"].axes[0].get_window_extent().y0

@@ -186,17 +186,31 @@ def fig_parch(summary, figures_dir):
     colors = _k_colors(Ks)
     dry = [c for c in cl if c["K"] is None]
     offsets = {k: 0.008 * (i - (len(Ks) - 1) / 2) for i, k in enumerate(Ks)}
+    single = False
     for K in Ks:
         sel = sorted([c for c in cl if c["K"] == K] + dry, key=lambda c: c["cstar"])
-        x = [c["cstar"] + offsets[K] for c in sel]
+        x = [c["cstar"] + (offsets[K] if c["K"] is not None else 0.0) for c in sel]
         p = [c["P_arch"]["p"] for c in sel]
-        err = [[c["P_arch"]["p"] - c["P_arch"]["lo"] for c in sel], [c["P_arch"]["hi"] - c["P_arch"]["p"] for c in sel]]
-        ax.errorbar(x, p, yerr=err, fmt="o-", color=colors[K], capsize=3, ms=5, lw=1,
-                    label=f"K = {K:g} ({'/'.join(sorted({str(c['n']) for c in sel if c['K'] == K}))} seeds per c*)")
-    if dry and not Ks:
+        ax.plot(x, p, "-", color=colors[K], lw=1, alpha=0.8)
+        # a bar only where there are seeds to bound: one seed's interval spans nearly [0, 1] and hides the rest
+        many = [c for c in sel if c["n"] > 1 and c["K"] is not None]     # the dry cell: drawn once, below
+        if many:
+            ax.errorbar([c["cstar"] + offsets[K] for c in many], [c["P_arch"]["p"] for c in many],
+                        yerr=[[c["P_arch"]["p"] - c["P_arch"]["lo"] for c in many],
+                              [c["P_arch"]["hi"] - c["P_arch"]["p"] for c in many]],
+                        fmt="o", color=colors[K], capsize=2.5, ms=5, elinewidth=1)
+        one = [c for c in sel if c["n"] == 1 and c["K"] is not None]
+        single = single or bool(one)
+        ax.plot([c["cstar"] + offsets[K] for c in one], [c["P_arch"]["p"] for c in one], "o", mfc="white",
+                color=colors[K], ms=5)
+        seeds = sorted({c["n"] for c in sel if c["K"] == K})
+        ax.plot([], [], "o-", color=colors[K], ms=5, lw=1, mfc="white" if seeds == [1] else colors[K],
+                label=f"K = {K:g} ({'/'.join(map(str, seeds))} seed{'' if seeds == [1] else 's'})")
+    if dry:
         c = dry[0]
         ax.errorbar([0], [c["P_arch"]["p"]], yerr=[[c["P_arch"]["p"] - c["P_arch"]["lo"]],
-                                                  [c["P_arch"]["hi"] - c["P_arch"]["p"]]], fmt="ko", capsize=3)
+                                                  [c["P_arch"]["hi"] - c["P_arch"]["p"]]], fmt="ko", capsize=3,
+                    ms=5, zorder=5, label=f"dry, c* = 0 ({c['n']} seeds)")
     if not cl:
         note(ax, "no transition record yet")
     ax.set_xlabel("dimensionless capillary cohesion c* (-)")
@@ -205,6 +219,9 @@ def fig_parch(summary, figures_dir):
     ax.set_xlim(-0.04, 1.04)
     ax.set_title("P(arch) per c* and bridge force factor K; bars: exact 95 % (Clopper-Pearson)\n"
                  "c* = 0 is the dry case (no bridges), shared by every K", fontsize=9)
+    if single:
+        ax.plot([], [], "o", mfc="white", color="0.4", ms=5, label="a cell of one seed (open): no bar,\n"
+                "its 95 % interval is [0, 0.97] or [0.03, 1]")
     if Ks:                                  # beside the axes: inside it hides the interval bars
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()
@@ -218,7 +235,8 @@ def fig_regime_map(summary, figures_dir):
     Ks = sorted({c["K"] for c in cl if c["K"] is not None} | {K for K, _ in plan if K is not None})
     rows_ = Ks + ([None] if any(c["K"] is None for c in cl) or any(K is None for K, _ in plan) else [])
     cs = sorted({c["cstar"] for c in cl} | {c for _, c in plan})
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.75 * len(cs) + 2.5), max(3.0, 0.8 * len(rows_) + 1.8)))
+    # sized for half a page width: a cell about 0.42 in square, the legend below the map
+    fig, ax = plt.subplots(figsize=(min(7.5, max(5.0, 0.42 * len(cs) + 1.2)), max(3.0, 0.42 * len(rows_) + 1.9)))
     if not cl:
         note(ax, "no transition record yet")
     irregular = set(summary["irregular"].get("cells") or [])
@@ -250,24 +268,23 @@ def fig_regime_map(summary, figures_dir):
                 label += f"\n{cell['T_d_over_dry']['median']:.2f}x"
             if cell["key"] in irregular:
                 label += "\nIRREG."
-            ax.text(i + 0.5, j + 0.5, label, ha="center", va="center", fontsize=6.5, color="k")
+            ax.text(i + 0.5, j + 0.5, label, ha="center", va="center", fontsize=6.5, color="k", linespacing=1.0)
     ax.set_xlim(0, max(len(cs), 1))
     ax.set_ylim(0, max(len(rows_), 1))
     ax.set_xticks([i + 0.5 for i in range(len(cs))])
-    ax.set_xticklabels([f"{c:g}" for c in cs], fontsize=8)
+    ax.set_xticklabels([f"{c:g}" for c in cs], fontsize=7.5, rotation=90 if len(cs) > 12 else 0)
     ax.set_yticks([j + 0.5 for j in range(len(rows_))])
-    ax.set_yticklabels(["dry\n(no bridges)" if K is None else f"K = {K:g}" for K in rows_], fontsize=8)
-    ax.set_xlabel("c* (-)")
-    ax.set_ylabel("bridge force factor K (K = 1: calibration)")
+    ax.set_yticklabels(["dry" if K is None else f"K = {K:g}" for K in rows_], fontsize=7.5)
+    ax.set_xlabel("c* (-)", fontsize=9)
+    ax.set_ylabel("bridge force factor K (K = 1: calibration)", fontsize=8)
     handles = [Rectangle((0, 0), 1, 1, facecolor=OUTCOME_COLORS[o], label=o) for o in OUTCOME_ORDER
                if any(o in c["counts"] for c in cl)]
     handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="k", lw=2.5,
                              label="irregular: slowed body, intermittent or S-shaped"))
     handles.append(Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.8", hatch="///",
                              label="planned, no record yet" if planned else "no record"))
-    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    ax.set_title("Regime map: outcome fractions over seeds per (c*, K); text: seeds, median T_d / dry T_d",
-                 fontsize=9)
+    ax.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
+    ax.set_title("Outcome fractions over seeds per (c*, K)\ntext: seeds n, median T_d / dry T_d", fontsize=9)
     ax.set_aspect("auto")
     fig.tight_layout()
     return save_figure(fig, figures_dir, "fig_regime_map")
