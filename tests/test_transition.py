@@ -137,23 +137,26 @@ def test_censored_case_is_counted_as_censored_not_dropped(tmp_path):
     assert c["n"] == 3 and c["n_censored"] == 1 and c["counts"][records.CENSORED] == 1
     assert c["T_d"]["n"] == 2 and c["censored_T_d_text"] == ["> 4.0 s"]
     assert c["P_arch"]["k"] == 0 and c["P_arch"]["n"] == 3
-    # still flowing at t_max = 4 s, past 3 x the dry t90 without reaching 90 %: a slowed body, irregular
-    assert s["irregular"]["exists"] is True and c["key"] in s["irregular"]["cells"]
-    assert "1 of 3 seeds (slowed body)" in s["irregular"]["sentence"]
+    # still flowing at t_max = 4 s, past 3 x the dry t90 without reaching 90 %: a slowed body, irregular; one
+    # irregular seed of three is short of a regime (3 of at least 5), and said so
+    row = next(x for x in s["records"] if x["outcome"] == records.CENSORED)
+    assert row["irregular"] and row["shape"] == "slowed body"
+    assert s["irregular"]["exists"] is False and "short of a regime" in s["irregular"]["sentence"]
 
 
 def test_irregular_sentence_for_a_slow_case(tmp_path):
     root = tmp_path / "transition"
-    for seed in (1, 2):
+    for seed in (1, 2, 3, 4, 5):
         write_case(root, f"K1-c0.00-s{seed}", cstar=0.0, seed=seed, T_d=1.0)
         write_case(root, f"K1-c0.50-s{seed}", cstar=0.5, seed=seed, T_d=1.1)
-        write_case(root, f"K30-c0.75-s{seed}", cstar=0.75, seed=seed, K=30.0, T_d=3.5 if seed == 1 else 1.2)
+        write_case(root, f"K30-c0.75-s{seed}", cstar=0.75, seed=seed, K=30.0, T_d=3.5 if seed <= 3 else 1.2)
+        write_case(root, f"K20-c0.75-s{seed}", cstar=0.75, seed=seed, K=20.0, T_d=3.5 if seed <= 2 else 1.2)
     _, s = _analyse(root)
     ans = s["irregular"]
-    assert ans["exists"] is True and ans["cells"] == ["K30-c0.75"]
+    assert ans["exists"] is True and ans["cells"] == ["K30-c0.75"]        # 3 of 5 slow; K = 20 has 2 of 5
     assert ans["sentence"].startswith("Yes")
-    assert "c* = 0.75, K = 30: 1 of 2 seeds (slowed body)" in ans["sentence"]
-    assert "t90 = 3.50 x dry" in ans["sentence"]
+    assert "c* = 0.75, K = 30: 3 of 5 seeds (slowed body, slowed body, slowed body)" in ans["sentence"]
+    assert "t90 = 3.50 x dry" in ans["sentence"] and "c* = 0.75, K = 20 (2 of 5)" in ans["sentence"]
 
 
 def test_no_irregular_regime_is_said_plainly_with_numbers(tmp_path):
@@ -170,14 +173,15 @@ def test_no_irregular_regime_is_said_plainly_with_numbers(tmp_path):
 def test_intermittent_flow_is_measured_and_makes_the_cell_irregular(tmp_path):
     root = tmp_path / "transition"
     write_case(root, "K1-c0.00-s1", cstar=0.0, seed=1, T_d=1.0)
-    write_case(root, "K3-c0.25-s1", cstar=0.25, seed=1, K=3.0, T_d=1.2,
-               stalls=[(0.2, 0.4), (0.6, 0.75), (0.9, 1.0)])
+    for seed in (1, 2, 3, 4, 5):
+        write_case(root, f"K3-c0.25-s{seed}", cstar=0.25, seed=seed, K=3.0, T_d=1.2,
+                   stalls=[(0.2, 0.4), (0.6, 0.75), (0.9, 1.0)] if seed <= 3 else ())
     _, s = _analyse(root)
     c = _cell(s, 3.0, 0.25)
     row = next(x for x in s["records"] if x["cstar"] == 0.25)
     assert row["stalls"]["n"] == 3 and row["stalls"]["total_s"] == pytest.approx(0.45, abs=0.03)
     assert row["intermittent"] and not row["slow"]
-    assert c["stalls"]["n_total"] == 3 and c["n_intermittent"] == 1
+    assert c["stalls"]["n_total"] == 9 and c["n_intermittent"] == 3
     assert s["irregular"]["exists"] and "intermittent" in s["irregular"]["sentence"]
 
 

@@ -35,6 +35,9 @@ T_d the time of the last exit; "dry" is the median of the design's dry controls)
 **Irregular** (what the studies count as the irregular regime, never a tail or a wall film alone): an
 outcome other than arched and a shape in IRREGULAR_SHAPES (S-shaped, intermittent, slowed body).
 
+**A cell shows the irregular regime** (a design at one c*K and vibration) when at least CELL_MIN_IRREGULAR (3)
+of its at least CELL_MIN_SEEDS (5) seeds are irregular (results/bridge-model/README.md, fixed before the runs).
+
 A record's `shape` is the first class it meets in the order S-shaped, intermittent, slowed body, tail,
 mass flow; the flags say which others it meets too. A still-flowing record meets a t-condition it has
 not reached by its end only when its end is already past the threshold (else the flag is None).
@@ -67,6 +70,8 @@ S_MID = 0.5              # S-shaped: q_mid <= S_MID q_early ...
 S_LATE = 1.5             # ... and q_late >= S_LATE q_mid
 PAPER_RESIDUE = 0.02     # paper-like irregular: residue <= 2 % ...
 PAPER_T90 = 10.0         # ... t90 >= 10 x dry t90, and S-shaped
+CELL_MIN_SEEDS = 5       # a cell shows the irregular regime with at least this many seeds ...
+CELL_MIN_IRREGULAR = 3   # ... of which at least this many are irregular
 
 OUTCOMES = ("empty", "wall film", "arched", "still flowing")
 SHAPES = ("S-shaped", "intermittent", "slowed body", "tail", "mass flow")
@@ -74,6 +79,11 @@ IRREGULAR_SHAPES = SHAPES[:3]
 #: the record's stop-rule outcome (meta.json `outcome`) -> what the stop rule saw
 _STOP_ARCHED = ("arched", "blocked")
 _CENSORED = "t_max reached while flowing"
+
+
+def cell_shows_regime(n_seeds, n_irregular):
+    """True when a cell of n_seeds records, n_irregular of them irregular, shows the irregular regime."""
+    return n_seeds >= CELL_MIN_SEEDS and n_irregular >= CELL_MIN_IRREGULAR
 
 
 def time_left(t, mass, fraction):

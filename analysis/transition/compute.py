@@ -367,8 +367,9 @@ def cells(rows):
 
 # ----------------------------------------------------------------------------- the irregular regime
 def irregular_answer(rows, cell_list, dry_ref):
-    """{'exists': bool | None, 'sentence', 'cells': [...], 'labels': {...}}: is there a (c*, K) with an
-    irregular record (analysis.core.classify: a slowed body, intermittent or S-shaped discharge)?"""
+    """{'exists': bool | None, 'sentence', 'cells': [...], 'labels': {...}}: does a (c*, K) cell show the irregular
+    regime (analysis.core.classify.cell_shows_regime: at least 3 of at least 5 seeds a slowed body, intermittent or
+    S-shaped)?"""
     wet = [x for x in rows if x["cstar"] > 0]
     if not dry_ref.get("median"):
         return {"exists": None, "cells": [],
@@ -379,7 +380,8 @@ def irregular_answer(rows, cell_list, dry_ref):
     for x in wet:
         name = x["label"] if x["shape"] is None else f"{x['label']}, {x['shape']}"
         labels[name] = labels.get(name, 0) + 1
-    hits = [c for c in cell_list if c["cstar"] > 0 and c["n_irregular"] > 0]
+    hits = [c for c in cell_list if c["cstar"] > 0 and classify.cell_shows_regime(c["n"], c["n_irregular"])]
+    some = [c for c in cell_list if c["cstar"] > 0 and c["n_irregular"] > 0 and c not in hits]
     Ks, cs = sorted({x["K"] for x in wet}), sorted({x["cstar"] for x in wet})
     n_cells = sum(1 for c in cell_list if c["cstar"] > 0)
     scope = (f"{_n(len(wet), 'wet record')} in {_n(n_cells, '(c*, K) cell')}, c* = {cs[0]:g}"
@@ -390,17 +392,23 @@ def irregular_answer(rows, cell_list, dry_ref):
     if slowest:
         facts.append(f"the slowest body is {slowest['case']} (c* = {slowest['cstar']:g}, K = {slowest['K']:g}): "
                      f"t90 = {slowest['t90_over_dry']:.2f} x dry")
+    if some:
+        facts.append("irregular seeds short of a regime (fewer than " f"{classify.CELL_MIN_IRREGULAR} of "
+                     f"{classify.CELL_MIN_SEEDS}) in " + ", ".join(f"c* = {c['cstar']:g}, K = {c['K']:g} "
+                                                                  f"({c['n_irregular']} of {c['n']})" for c in some))
     n_paper = sum(1 for x in wet if x["paper_like"])
     facts.append(f"{n_paper} paper-like irregular record(s) (S-shaped, t90 >= {classify.PAPER_T90:g} x dry)")
     parts = [f"c* = {c['cstar']:g}, K = {c['K']:g}: {c['n_irregular']} of {c['n']} seeds ("
              + ", ".join(x["shape"] for x in rows if x["K"] == c["K"] and x["cstar"] == c["cstar"] and x["irregular"])
              + ")" for c in hits]
     if not hits:
-        sentence = (f"No: of {scope}, no record is irregular (a slowed body, intermittent or S-shaped discharge); "
+        sentence = (f"No: of {scope}, no cell shows an irregular discharge (a slowed body, intermittent or S-shaped) "
+                    f"in at least {classify.CELL_MIN_IRREGULAR} of {classify.CELL_MIN_SEEDS} seeds; "
                     + "; ".join(facts) + ".")
     else:
-        sentence = (f"Yes: of {scope}, irregular records (a slowed body, intermittent or S-shaped discharge) appear "
-                    f"in {len(hits)} cell(s): " + " | ".join(parts) + ". Besides: " + "; ".join(facts) + ".")
+        sentence = (f"Yes: of {scope}, {len(hits)} cell(s) show an irregular discharge (a slowed body, intermittent or "
+                    f"S-shaped) in at least {classify.CELL_MIN_IRREGULAR} of {classify.CELL_MIN_SEEDS} seeds: "
+                    + " | ".join(parts) + ". Besides: " + "; ".join(facts) + ".")
     return {"exists": bool(hits), "cells": [c["key"] for c in hits], "labels": labels, "n_paper_like": n_paper,
             "sentence": sentence}
 
