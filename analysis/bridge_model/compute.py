@@ -38,8 +38,8 @@ from ..core.stats import LEVEL, clopper_pearson, spread
 DESIGNS = ("SD", "SW", "VD", "VW")
 LAW_LETTER = {"scholtes": "S", "viscel-cap": "V"}
 # the pre-registered rule of results/bridge-model/README.md (2026-12-17), its per-seed part now the classifier's
-MIN_SEEDS = 5                # a cell is judged with at least this many seeds ...
-MIN_IRREGULAR = 3            # ... of which at least this many are irregular (classify: Label.irregular)
+MIN_SEEDS = classify.CELL_MIN_SEEDS            # a cell is judged with at least this many seeds ...
+MIN_IRREGULAR = classify.CELL_MIN_IRREGULAR    # ... of which at least this many are irregular (classify.cell_shows_regime)
 STUDY_STALL_S = 1.0          # the study's stop-rule window (s); records with another are stop-rule reruns
 FAST_ARCH_S = 0.5            # refuted: every seed in the band arches within this (s) of the opening ...
 FAST_EMPTY = 2.0             # ... or empties within FAST_EMPTY x the dry T_d
@@ -264,9 +264,9 @@ def cell_table(rows):
             "residue_pct": spread([100 * r["residue"] for r in films]),
             "wall_share": spread([r["wall_share"] for r in films]),
             "n_irregular_seeds": n_irr, "n_irregular": n_irr, "n_paper_like": n_paper, "judged": n >= MIN_SEEDS,
-            "irregular": n >= MIN_SEEDS and n_irr >= MIN_IRREGULAR,
-            "irregular_regime": n >= MIN_SEEDS and n_irr >= MIN_IRREGULAR,
-            "paper_like": n >= MIN_SEEDS and n_paper >= MIN_IRREGULAR,
+            "irregular": classify.cell_shows_regime(n, n_irr),
+            "irregular_regime": classify.cell_shows_regime(n, n_irr),
+            "paper_like": classify.cell_shows_regime(n, n_paper),
             "irregular_t90_over_dry": spread([r["t90_over_dry"] for r in irr]),
             "irregular_shapes": _count(irr, "shape", SHAPE_ORDER),
             "by_shape": {sh: {"n": sum(r["shape"] == sh for r in flowed),
