@@ -1178,6 +1178,9 @@ def _secant_min(residual, x0, lo, hi, tol, max_nfev):
             x_new = x + 0.5 * (x_new - x)
         if S_new > S:
             return x, 0, "secant: no decrease", nfev, active
+        if x_new == x:                        # the step vanished in the halvings: converged
+            active = -1 if x <= lo else (1 if x >= hi else 0)
+            return x, 2, "secant: converged", nfev, active
         J_new = (r_new - r) / (x_new - x)
         small_f = S - S_new <= tol * S_new
         small_x = abs(x_new - x) <= tol * (tol + abs(x_new))
