@@ -119,6 +119,60 @@ def wall_gaps(pos, radius, polylines):
     return np.stack(gaps, axis=1), np.array(normals)
 
 
+class WallGeometry:
+    """wall_gaps for many calls on the same polylines: the segments' constants once, then every segment
+    at once (arrays (n, k)); the same operations on the same doubles as wall_gaps, so the same gaps."""
+
+    def __init__(self, polylines):
+        axes, signs, a0s, z0s, eas, ezs, lengths, normals = [], [], [], [], [], [], [], []
+        for side, segments in polylines.items():
+            axis, sign = _AXES[side]
+            for (a0, z0), (a1, z1) in segments:
+                ea, ez = a1 - a0, z1 - z0
+                length = math.hypot(ea, ez)
+                ea, ez = ea / length, ez / length
+                n_out = np.zeros(3)
+                n_out[axis], n_out[2] = sign * ez, -ea
+                axes.append(axis), signs.append(sign), a0s.append(a0), z0s.append(z0)
+                eas.append(ea), ezs.append(ez), lengths.append(length), normals.append(n_out)
+        self.axes, self.signs = np.array(axes), np.array(signs, float)
+        self.a0, self.z0, self.ea, self.ez = (np.array(v, float) for v in (a0s, z0s, eas, ezs))
+        self.length, self.normals = np.array(lengths, float), np.array(normals)
+
+    def gaps(self, pos, radius):
+        """(gaps (n, k), normals (k, 3)) as wall_gaps(pos, radius, polylines)."""
+        pos = np.asarray(pos, float).reshape(-1, 3)
+        a = self.signs * pos[:, self.axes]
+        z = pos[:, 2:3]
+        da, dz = a - self.a0, z - self.z0
+        t = da * self.ea + dz * self.ez
+        dist = -da * self.ez + dz * self.ea
+        inside = (t >= 0) & (t <= self.length)
+        return np.where(inside, dist - np.asarray(radius, float)[:, None], np.inf), self.normals
+
+
+class SpherePlaneForce:
+    """sphere_plane_force(h, radius[i], vb, gamma, theta) for spheres i of fixed radii: what depends on the
+    radius alone (Willett's coefficients, the scales) is computed once, in the same operations, so each
+    call gives the same doubles as sphere_plane_force."""
+
+    def __init__(self, radius, vb, gamma, theta=0.0):
+        r_eff = 2.0 * np.asarray(radius, float)
+        ln_v = np.log(vb / r_eff ** 3)
+        self.scale = np.sqrt(r_eff / vb)
+        self.f = {k: np.asarray(_willett_coefficient(k, ln_v, theta)) for k in _WILLETT}
+        self.pre = 2.0 * math.pi * r_eff * gamma
+
+    def __call__(self, h, idx):
+        """Force (N) on the spheres idx at gaps h (arrays of the same length)."""
+        f1, f2, f3, f4 = (self.f[k][idx] for k in ("f1", "f2", "f3", "f4"))
+        s_plus = np.maximum(np.asarray(h, float), 0.0) * 0.5 * self.scale[idx]
+        with np.errstate(divide="ignore"):
+            ln_s = np.log(s_plus)
+            tail = np.where(s_plus > 0, f2 * np.exp(f3 * ln_s + f4 * ln_s * ln_s), 0.0)
+        return self.pre[idx] * np.exp(f1 - tail)
+
+
 class WallBridges:
     """Sphere-wall bridges in a running YADE scene: call() from a PyRunner every step.
 
@@ -134,30 +188,36 @@ class WallBridges:
         self.bridged = np.zeros((len(self.ids), sum(len(s) for s in polylines.values())), bool)
         self.calls, self.formed, self.ruptured = 0, 0, 0
         self.cand = None
+        self.walls = WallGeometry(polylines)
+        self._force_of = None
 
     def _positions(self, idx):
         """Centres (n, 3) of the spheres self.ids[idx]; a deleted sphere is put far below the silo
         (no segment there: its bridges break). A Vector3 is read by index, p[0], p[1], p[2]: the same
-        doubles as tuple(p), 6x faster (measured: 1.1 against 7.2 ms for 1,400 spheres)."""
+        doubles as tuple(p), 6x faster (measured: 1.1 against 7.2 ms for 1,400 spheres); the container
+        is looked up once, not per sphere."""
         from yade import O
-        out = []
+        bodies, ids, out = O.bodies, self.ids, []
+        append = out.append
         for j in idx:
-            b = O.bodies[self.ids[j]]
+            b = bodies[ids[j]]
             if b is None:
-                out.append((0.0, 0.0, -1e3))
+                append((0.0, 0.0, -1e3))
             else:
                 p = b.state.pos
-                out.append((p[0], p[1], p[2]))
+                append((p[0], p[1], p[2]))
         return np.array(out, float).reshape(-1, 3)
 
     def _refresh(self):
         """Drop deleted spheres; candidates are those within S_c + 5 mm of a wall or bridged."""
         from yade import O
-        alive = np.array([O.bodies[i] is not None for i in self.ids], bool)
-        if not alive.all():
+        bodies = O.bodies
+        alive = np.array([bodies[i] is not None for i in self.ids], bool)
+        if not alive.all() or self._force_of is None:
             self.ids = [i for i, a in zip(self.ids, alive) if a]
             self.radius, self.s_c, self.bridged = self.radius[alive], self.s_c[alive], self.bridged[alive]
-        gaps, _ = wall_gaps(self._positions(range(len(self.ids))), self.radius, self.polylines)
+            self._force_of = SpherePlaneForce(self.radius, self.vb, self.gamma, self.theta)
+        gaps, _ = self.walls.gaps(self._positions(range(len(self.ids))), self.radius)
         near = (gaps.min(axis=1) < self.s_c + 5e-3) | self.bridged.any(axis=1)
         self.cand = np.flatnonzero(near)
 
@@ -169,7 +229,7 @@ class WallBridges:
         c = self.cand
         if not len(c):
             return
-        gaps, normals = wall_gaps(self._positions(c), self.radius[c], self.polylines)
+        gaps, normals = self.walls.gaps(self._positions(c), self.radius[c])
         was = self.bridged[c]
         now = (was | (gaps <= 0.0)) & (gaps < self.s_c[c, None])
         self.formed += int(np.sum(now & ~was))
@@ -178,13 +238,15 @@ class WallBridges:
         rows, cols = np.nonzero(now)
         if not len(rows):
             return
-        f = sphere_plane_force(gaps[rows, cols], self.radius[c][rows], self.vb, self.gamma, self.theta)
+        sph = c[rows]
+        f = self._force_of(gaps[rows, cols], sph)
         # every sphere in rows was alive in _positions above (a deleted one has no gap), so each gets
         # its force; one array product and plain lists for addF (a numpy row per call cost 7x more)
         forces = (f[:, None] * normals[cols]).tolist()
-        ids = [self.ids[j] for j in c[rows].tolist()]
-        for i, fv in zip(ids, forces):
-            O.forces.addF(i, fv)
+        ids = self.ids
+        add = O.forces.addF
+        for j, fv in zip(sph.tolist(), forces):
+            add(ids[j], fv)
 
     def count(self):
         """Bridges standing now."""
