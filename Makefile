@@ -324,6 +324,7 @@ bench: $(SETUP_STAMP)
 	$(PY) -m bench.shear_preshear
 	$(YADE) -n -j2 -x bench/dem_speed_accuracy.py --out .cache/bench
 	$(PY) -m bench.dem_threads
+	$(PY) -m bench.dem_paired --out .cache/bench/dem_paired.md
 	$(PY) -m bench.fracosc_coverage --trade --log bench/fracosc_coverage_log.jsonl
 
 clean-figures:
