@@ -675,6 +675,11 @@ def plan_table(plan, cost):
     return "\n".join(lines) + "\n", cpu
 
 
+#: the stop-rule sample fixed before its runs: every VW c*K 7.5 and 10.5 seed and the late-arching SD band seeds,
+#: rerun with a 5 s stall window; the stop-rule answer stays open until all of them are in
+STOP_RULE_TABLE = Path(__file__).resolve().parents[2] / "yade_scripts" / "tables" / "bridge-model-10-stoprule-5s.table"
+
+
 def planned_cases(tables_dir, skip=None):
     """Case names of the campaign's tables (bridge-model-*.table) other than `skip`."""
     names = set()
@@ -884,6 +889,13 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None,
             fits[case] = observables.cached_fits(fracosc, by_case[case], (cache or {}).get(case), progress, case)
         alpha = alpha_block(rows, fits, fracosc)
     claims = answers(cells, verdicts, sentences, pre_cells, alpha, stop_rule)
+    planned = set(records.sweep_cases(STOP_RULE_TABLE))
+    missing = sorted(planned - {r.case for r in bm})
+    for a in claims:
+        if a["id"] == "stop_rule" and missing:      # the sample fixed in advance is not complete: no verdict yet
+            a["answer"] = "open"
+            a["because"] += (f"; {len(missing)} of the {len(planned)} reruns planned with a 5 s window "
+                             f"({STOP_RULE_TABLE.name}) still to run")
     head = headline(claims)
     by = {a["id"]: a for a in claims}
     factors = {v["hypothesis"]: {"answer": by[f"factor.{FACTOR_IDS[v['hypothesis']]}"]["answer"], "verdict": v["verdict"],

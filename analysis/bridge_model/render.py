@@ -152,7 +152,8 @@ def report(summary):
            "S-shaped; a factor produces it where its cell shows it and the matched cell does not (full questions: "
            "the summary's `answers`).\n",
            "| question | answer | because |", "|---|---|---|"]
-    out += [f"| {a.get('short') or a['question']} | **{a['answer']}** | {a['because']} |" for a in summary["answers"]]
+    out += [f"| {a.get('short') or a['question']} | **{a['answer']}** | {a['because']} "
+            f"<!-- claim:{a['id']}={a['answer']} --> |" for a in summary["answers"]]
     out += ["", "## What each factor does\n"]
     out += [f"- {s}" for s in summary["factor_sentences"] if not s.startswith("Vibration")]
     out += ["", f"Pre-registered rule, its per-seed part the classifier's irregular: a factor is supported where a cell "
