@@ -16,7 +16,6 @@ only module that imports both its compute and its render modules (tests/test_imp
 * `bridge_model`: the bridge-model campaign; `python3 -m analysis.bridge_model`;
 * `jenike`: Jenike's flow functions and b_crit against the DEM, the shear-box plots;
   `python3 -m analysis.jenike`;
-* `findings`: results/FINDINGS.md from the summaries; `python3 -m analysis.findings`.
+* `findings`: the claims table, results/FINDINGS.md, figures/fig_answer.png and the README's summary line
+  from the summaries; `python3 -m analysis.findings`.
 """
-from .alpha import fitting  # noqa: E402,F401  (`from analysis import fitting`: the eq. (8) fits under their old name)
-from .core import records  # noqa: E402,F401  (`from analysis import records`: the core's reader under its old name)

@@ -151,7 +151,8 @@ def write_table(path, cases):
 def run_analysis(tmp_path, dem, monkeypatch=None, fake=True, extra=(), cases=None):
     """analysis main() on `dem` with a sweep table of `cases` (default: the case directories in
     dem), fracosc replaced by `fake_fracosc` (fake=True); (exit code, results dir, figures dir)."""
-    from analysis import __main__ as entry, fitting
+    from analysis import __main__ as entry
+    from analysis.alpha import fitting
     if monkeypatch is not None and fake:
         monkeypatch.setattr(fitting, "load_fracosc", lambda: (fake_fracosc(), None))
     res, figs = tmp_path / "results", tmp_path / "figures"

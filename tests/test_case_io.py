@@ -5,7 +5,8 @@ import subprocess
 import pytest
 
 import case_io
-from analysis import records, transition
+from analysis.core import records
+from analysis.transition import compute as transition
 from conftest import DEBIAN_PYTHON, REPO
 
 TABLE = """# a comment
