@@ -31,9 +31,8 @@ def _counts_text(counts):
     return ", ".join(f"{k} {short.get(o, o)}" for o, k in counts.items()) or "none"
 
 
-def report_sections(summary, figures_written=()):
-    """Markdown sections of the report (a list of strings)."""
-    s = summary
+def _records_section(s):
+    """The records of the study: folders, time steps, the campaign, refused and synthetic records."""
     out = ["## Transition over seeds: records\n",
            f"{s['n_records']} record(s) in the study from `{s['folders']['transition']}` (stall window "
            f"{num(s['stall_t_s'], '{:g}')} s), {s['n_reruns']} stop-rule rerun(s), {s['n_dry_variants']} dry-"
@@ -41,7 +40,7 @@ def report_sections(summary, figures_written=()):
            "(inputs.capillary.force_factor; K = 1 is the calibration); c* = 0 records are dry (no bridges) and "
            "serve every K. Statistics: P(arch) with exact Clopper-Pearson 95 % intervals; T_d median (min-max; "
            "IQR) over emptied seeds; a case still flowing at t_max is censored (T_d > t_max), counted, never "
-           "dropped. Definitions: `analysis/transition.py` and the summary's `definitions`.\n"]
+           "dropped. Definitions: `analysis/transition/compute.py` and the summary's `definitions`.\n"]
     dts = sorted({x["dt_s"] for x in s["records"] if x.get("dt_s") is not None})
     if len(dts) > 1:
         out.append("Time steps of the study records: " + ", ".join(
@@ -65,7 +64,12 @@ def report_sections(summary, figures_written=()):
     synth = [x["case"] for x in s["records"] if x.get("synthetic")]
     if synth:
         out.append(f"**WARNING: SYNTHETIC records in the transition study: {', '.join(synth)} (NOT DEM).**\n")
+    return out
 
+
+def _cells_section(s):
+    """P(arch), T_d and stalls per (K, c*) cell."""
+    out = []
     rows = []
     for c in s["cells"]:
         st = c["stalls"]
@@ -83,13 +87,26 @@ def report_sections(summary, figures_written=()):
     out.append(f"Stalls are counted on the bulk discharge (until at most {100 * BULK_FRACTION:.0f} % of the spheres "
                "are left), as a measure; the irregular label is the classifier's (analysis/core/classify.py: a "
                "slowed body, intermittent or S-shaped discharge, not arched). Figure: `figures/fig_parch.png`.\n")
+    return out
 
+
+def _regime_section(s):
+    """The regime map and the irregular-regime answer (with its claim marker)."""
+    out = []
     out.append("## Transition: regime map and the irregular regime\n")
-    out.append(f"**Is there any (c*, K) with an irregular discharge (a slowed body, intermittent or S-shaped)?** "
-               f"{s['irregular']['sentence']}\n")
+    exists = s["irregular"]["exists"]
+    answer = "open" if exists is None else "yes" if exists else "no"
+    out.append("**Does any (c*, K) cell show an irregular discharge (a slowed body, intermittent or S-shaped) in at "
+               f"least 3 of its at least 5 seeds?** {s['irregular']['sentence']} "
+               f"<!-- claim:transition.irregular={answer} -->\n")
     out.append("Map: `figures/fig_regime_map.png` (each cell: the fractions of the outcomes over its seeds; "
                "a thick outline marks a cell with an irregular record).\n")
+    return out
 
+
+def _alpha_section(s):
+    """alpha(c*) over seeds (Fig. 8a)."""
+    out = []
     out.append("## Transition: alpha(c*) over seeds (Fig. 8a)\n")
     rows = []
     for c in s["cells"]:
@@ -106,7 +123,12 @@ def report_sections(summary, figures_written=()):
                "likelihood): emptied records on t/T with h*(1) = h_bed; arched records up to the arrest (the last "
                "sphere exit) as partial records with h*(T) = h_bed; censored records as partial records. The "
                "arrest is the outcome 'arched', not an alpha. Figure: `figures/fig8a_alpha_seeds.png`.\n")
+    return out
 
+
+def _forecast_section(s):
+    """The observables section and the arch forecast on held-out seeds."""
+    out = []
     out += observables_render.report_section(s.get("observables"))
     out.append("## Transition: arch forecast from the first part of a record (held-out seeds)\n")
     rows = []
@@ -129,7 +151,12 @@ def report_sections(summary, figures_written=()):
                "scored on the held-out seed, for every seed in turn. 'undefined' means there was no record of "
                "that class to score, not a rate of 0. An arched record that arched before the forecast point "
                "got no forecast (no warning in time).\n")
+    return out
 
+
+def _dry_section(s):
+    """The dry T_d against the contact parameters."""
+    out = []
     ds = s["dry_sensitivity"]
     out.append("## Transition: dry T_d sensitivity to the contact parameters\n")
     rows = [["base (study, c* = 0)", _vals(ds["base"]["values"]), ", ".join(f"s{k}: {v}" for k, v in
@@ -145,7 +172,12 @@ def report_sections(summary, figures_written=()):
     out.append(table(["variant", "parameter value", "T_d per seed", "mean T_d (s)", "change vs base",
                        f"in {ds['band_s'][0]:.2f}-{ds['band_s'][1]:.2f} s"], rows))
     out.append(ds["sentence"] + "\n")
+    return out
 
+
+def _stop_rule_section(s):
+    """Each stop-rule rerun beside its twin."""
+    out = []
     sr = s["stop_rule"]
     out.append("## Transition: the stop rule does not decide the outcome\n")
     if sr["rows"]:
@@ -155,6 +187,16 @@ def report_sections(summary, figures_written=()):
                             r["twin_T_d_text"] or "-", {True: "yes", False: "NO", None: "-"}[r["same_outcome"]]]
                            for r in sr["rows"]]))
     out.append(sr["sentence"] + "\n")
+    return out
+
+
+def report_sections(summary, figures_written=()):
+    """Markdown sections of the report (a list of strings)."""
+    s = summary
+    out = []
+    for section in (_records_section, _cells_section, _regime_section, _alpha_section, _forecast_section,
+                    _dry_section, _stop_rule_section):
+        out += section(s)
     out.append(f"Transition analysis: {s['n_records'] + s['n_reruns']} record(s) "
                "(fits reused from the previous summary where the inputs are byte-identical).\n")
     if figures_written:
