@@ -192,3 +192,10 @@ def test_irregular_counts_slow_and_stalling_records_not_tails_or_arches():
     assert not tail.irregular
     assert not C.classify(synthetic(lambda t: np.minimum(t, 0.05), 1.0, outcome="arched"), DRY).irregular
     assert C.classify(synthetic(linear(1.0), 1.2), DRY).as_dict()["irregular"] is False
+
+
+def test_a_wall_film_the_stop_rule_called_arched_ends_at_its_last_exit():
+    # 90 % leaves by 0.9 s, then nothing: the stop rule said "arched" (no T_d in meta), the slice-less
+    # residue of 10 % is a wall film, and its T_d is the last exit, not the end of the record
+    lab = C.classify(synthetic(lambda t: np.minimum(t, 0.9), 2.0, outcome="arched"), DRY)
+    assert lab.outcome == "wall film" and lab.T_d == pytest.approx(0.9, abs=DT)

@@ -55,6 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .records import last_crossing
 from .stats import spread
 
 EMPTY_RESIDUE = 0.01     # empty: at most this fraction of m0 left
@@ -226,7 +227,8 @@ def classify(record, dry):
     residue = float(record.mass[-1] / record.mass[0])
     t, mass, end = record.t, record.mass, float(record.t[-1])
     flowing = outcome == "still flowing"
-    T_d = None if outcome in ("arched", "still flowing") else float(record.meta.get("T_d_s") or end)
+    last_exit = last_crossing(t, record.n)          # a wall film the stop rule called arched has no meta T_d
+    T_d = None if outcome in ("arched", "still flowing") else float(record.meta.get("T_d_s") or last_exit or end)
     left = 1.0 - residue
     t90 = time_left(t, mass, 0.9) if flowing else time_left(t, mass, 0.9 * left)
     body_end = time_left(t, mass, 0.9 * left) if left > 0 else None      # 90 % of what has left so far
