@@ -203,11 +203,13 @@ def tables(results, a, load):
             if name not in results:
                 continue
             rs = results[name]
+            if state not in rs[0]:
+                continue
             cps = [r[state]["cpu_s"] / a.t for r in rs]
             ratio = [r[state]["cpu_s"] / h[state]["cpu_s"] for r, h in zip(rs, ref)]
             pps = [r[state]["particle_steps"] / r[state]["cpu_s"] for r in rs]
             per = [(cpu_without_sampler(r["empty"]) / r["empty"]["particle_steps"])
-                   / (cpu_without_sampler(r["full"]) / r["full"]["particle_steps"]) for r in rs] if both else [float("nan")]
+                   / (cpu_without_sampler(r["full"]) / r["full"]["particle_steps"]) for r in rs] if both and all(st in rs[0] for st in STATES) else [float("nan")]
             r0 = rs[-1][state]
             lines.append(f"| {name} | {statistics.median(cps):.0f} | {statistics.median(ratio):.2f} | "
                          f"{', '.join(f'{x:.2f}' for x in ratio)} | {statistics.median(pps) / 1e6:.3f} M | "
@@ -219,15 +221,15 @@ def tables(results, a, load):
                   + " | wall bridges | wall-stress sampler | outside O.run | python |",
                   "|---|" + "---|" * (len(SHARE_GROUPS) + 4)]
         for name, _ in DESIGNS:
-            if name in results:
+            if name in results and state in results[name][-1]:
                 s = shares(results[name][-1][state])
                 lines.append(f"| {name} | " + " | ".join(f"{100 * v:.1f} %" for v in s.values()) + " |")
         lines.append("")
     r0 = results["hertz"][-1][states[0]]
     lines.append(f"Scene: {r0['facets']} facets; collider verletDist {r0['verletDist']:g} m (YADE's default, half "
                  "the smallest radius); sphere AABB enlargement per design: "
-                 + ", ".join(f"{n} {results[n][-1][states[0]]['aabbEnlargeFactor']:.3f}" for n, _ in DESIGNS
-                             if n in results) + ".")
+                 + ", ".join(f"{n} {next(iter(v for k, v in results[n][-1].items() if k in STATES))['aabbEnlargeFactor']:.3f}"
+                             for n, _ in DESIGNS if n in results) + ".")
     return "\n".join(lines) + "\n"
 
 
