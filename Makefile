@@ -99,7 +99,7 @@ endif
 # output that imports it).
 ANALYSIS_CORE  := $(wildcard analysis/__init__.py analysis/core/*.py fracosc/*.py)
 analysis_pkgs   = $(ANALYSIS_CORE) $(foreach p,$(1),$(wildcard analysis/$(p)/*.py))
-# (analysis/__init__.py imports analysis.alpha.fitting, so every entry runs the alpha package's compute modules)
+# (every entry lists the alpha package: each study fits eq. (8) or reads its fits)
 ANALYSIS_SRC   := analysis/__main__.py $(call analysis_pkgs,sweep transition alpha)
 DEM_INPUTS     := $(wildcard results/dem/*/record.csv results/dem/*/meta.json results/dem/*/wall_stress.csv) results/bridge/two_spheres.json \
                   $(wildcard results/transition/*/meta.json results/transition/*/snapshots.npz results/dry-sensitivity/*/meta.json)
@@ -109,7 +109,7 @@ FIGURE_OUTPUTS := results/fits.json results/report.md $(foreach f,$(FIGURE_NAMES
                   $(foreach f,$(PNG_ONLY),figures/$(f).png)
 
 BRIDGE_OUTPUTS := results/bridge_model_summary.json results/bridge_model.md figures/fig_bridge_model_map.png figures/fig_bridge_model_alpha.png
-FINDINGS := results/FINDINGS.md
+FINDINGS := results/FINDINGS.md results/claims.csv figures/fig_answer.png figures/fig_answer.pdf
 JENIKE_OUTPUTS := results/jenike_summary.json results/jenike.md figures/fig_jenike.png
 
 figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
@@ -119,21 +119,24 @@ figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
 $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/shear/jenike-wall*/*/*/meta.json) \
                      $(wildcard results/jenike-outlet/*/meta.json results/transition/*/meta.json) results/shear/summary.json \
                      results/bridge_model_summary.json yade_scripts/tables/jenike-outlet.table \
-                     $(call analysis_pkgs,jenike alpha) | $(SETUP_STAMP)
+                     $(call analysis_pkgs,jenike alpha findings) | $(SETUP_STAMP)
 	$(PY) -m analysis.jenike --shear results/shear --results results --figures figures
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
-$(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json) \
+$(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transition/*/meta.json yade_scripts/tables/bridge-model-*.table) \
                      $(call analysis_pkgs,bridge_model alpha) | $(SETUP_STAMP)
 	$(PY) -m analysis.bridge_model --results results --figures figures
 
-# The study's answer on one page, every number read from the generated summaries
-$(FINDINGS): $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(call analysis_pkgs,findings alpha) | $(SETUP_STAMP)
-	$(PY) -m analysis.findings --results results
+# The study's answer on one page, from the claims table (analysis/findings/claims.py) over the generated summaries
+$(FINDINGS) &: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(call analysis_pkgs,findings alpha) \
+             $(wildcard results/paper-protocol/*/meta.json results/paper-protocol/*/record.csv) | $(SETUP_STAMP)
+	$(PY) -m analysis.findings --results results --figures figures --readme README.md
 
 # Some records were made under an older scene physics (case_io.PHYSICS_VERSION); rerunning
 # them is hours of DEM: a record stale for a stated reason (yade_scripts/physics_history.json) is used and listed.
-$(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) | $(SETUP_STAMP)
+# (report.md's index quotes the bridge-model and Jenike summaries: they come first)
+$(FIGURE_OUTPUTS) &: $(RECORDS) $(DEM_INPUTS) $(ANALYSIS_SRC) $(SWEEP_TABLE) results/bridge_model_summary.json \
+                     results/jenike_summary.json results/shear/summary.json | $(SETUP_STAMP)
 	$(PY) -m analysis --results results --figures figures
 
 # An interrupted build (Ctrl-C, SIGTERM) never deletes a committed output: make removes the

@@ -95,8 +95,9 @@ def built(tmp_path_factory):
     for path in tree.rglob("*"):
         if path.is_file():
             os.utime(path, (old, old))
-    outputs = _variable(tree, venv, "FIGURE_OUTPUTS") + _variable(tree, venv, "BRIDGE_OUTPUTS") \
-        + _variable(tree, venv, "JENIKE_OUTPUTS") + _variable(tree, venv, "FINDINGS")
+    # in the order make builds them: the bridge model, Jenike (reads its summary), the report (quotes both), FINDINGS
+    outputs = _variable(tree, venv, "BRIDGE_OUTPUTS") + _variable(tree, venv, "JENIKE_OUTPUTS") \
+        + _variable(tree, venv, "FIGURE_OUTPUTS") + _variable(tree, venv, "FINDINGS")
     for i, out in enumerate(outputs):
         os.utime(tree / out, (new + i, new + i))
     for out in _variable(tree, venv, "FINDINGS"):
@@ -146,6 +147,7 @@ def test_an_output_rebuilds_what_reads_it(built):
     for out in ("results/report.md", "results/bridge_model_summary.json", "results/jenike.md"):
         assert "analysis.findings.__main__" in _would_run(tree, venv, out), out
     assert "analysis.jenike.__main__" in _would_run(tree, venv, "results/bridge_model_summary.json")
+    assert "analysis.__main__" in _would_run(tree, venv, "results/jenike_summary.json")      # the index quotes it
 
 
 def test_touching_fracosc_rebuilds_every_analysis_output(built):
