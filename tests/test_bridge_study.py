@@ -206,7 +206,7 @@ def test_the_perturbation_verdict_rests_on_seeds_one_to_five():
     rows = vibrated_rows(late_irregular=3)
     cells = bs.cell_table(rows)
     assert cells["SD|11.25|0.2"]["irregular"]                     # what the extension would have said
-    v = bs.perturbation_verdict(rows, cells)
+    v = bs.perturbation_verdict(bs.pre_registered_cells(rows, cells))
     assert v["verdict"] == "open" and v["seeds"] == [1, 2, 3, 4, 5]
     assert v["cells_short_of_seeds"][0].startswith("SD c*K 11.25 Gamma 0.2 undecided: 1 of 5 seeds irregular")
     pre, ext = bs.vibration_comparison(rows, cells)
@@ -215,7 +215,7 @@ def test_the_perturbation_verdict_rests_on_seeds_one_to_five():
     assert (ext["difference"], ext["difference_lo"], ext["difference_hi"]) == pytest.approx(bs.diff_interval(4, 10, 0, 10))
     # 3 of seeds 1-5 irregular: supported by the seeds fixed in advance
     early = [r for r in rows if r["vib_gamma"] == 0 or r["seed"] > 3] + [slow("SD", 11.25, gamma=0.2, seed=s) for s in (1, 2, 3)]
-    assert bs.perturbation_verdict(early, bs.cell_table(early))["verdict"] == "supported"
+    assert bs.perturbation_verdict(bs.pre_registered_cells(early, bs.cell_table(early)))["verdict"] == "supported"
 
 
 def test_the_difference_in_proportions_has_an_exact_conservative_interval():

@@ -487,9 +487,8 @@ def vibration_comparison(rows, cells):
     return out
 
 
-def perturbation_verdict(rows, cells):
-    """The perturbation's verdict from the seeds fixed in advance: the pre-registered rule on seeds 1-5 of each
-    vibrated cell against seeds 1-5 of its matched cell without vibration. Seeds 6-10 do not enter it."""
+def pre_registered_cells(rows, cells):
+    """Each vibrated cell and its matched cell without vibration, on the seeds fixed in advance (1-5) only."""
     pre = {}
     for c in cells.values():
         if c["vib_gamma"] > 0:
@@ -497,6 +496,13 @@ def perturbation_verdict(rows, cells):
                 sub = _subset_cell(rows, c["design"], c["cstarK"], g, PRE_REGISTERED_SEEDS)
                 if sub is not None:
                     pre[cell_key(c["design"], c["cstarK"], g)] = sub
+    return pre
+
+
+def perturbation_verdict(pre):
+    """The perturbation's verdict from the seeds fixed in advance: the pre-registered rule on seeds 1-5 of each
+    vibrated cell against seeds 1-5 of its matched cell without vibration (pre_registered_cells). Seeds 6-10
+    do not enter it."""
     vib = sorted({(c["design"], c["vib_gamma"]) for c in pre.values() if c["vib_gamma"] > 0})
     if not vib:
         return {"hypothesis": "perturbation (vibration)", "verdict": "open", "supported_by": [], "support": [],
@@ -863,18 +869,12 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None,
     cells = cell_table(rows)
     verdicts = [verdict(cells, name, pairs) for name, pairs in HYPOTHESES.items()]
     sentences = [factor_sentence(cells, name, pairs) for name, pairs in HYPOTHESES.items()]
-    verdicts.append(perturbation_verdict(rows, cells))
+    pre_cells = pre_registered_cells(rows, cells)
+    verdicts.append(perturbation_verdict(pre_cells))
     vib = vibration_comparison(rows, cells)
     sentences.append("Vibration (seeds 1-5 fixed in advance): " + "; ".join(
         f"{x['design']} c*K {x['cstarK']:g} Gamma {x['vib_gamma']:g}: {x['irregular_with']} of {x['n_with']} irregular "
         f"against {x['irregular_without']} of {x['n_without']} without" for x in vib if x["seeds"] == "seeds 1-5") + ".")
-    pre_cells = {}
-    for c in cells.values():
-        if c["vib_gamma"] > 0:
-            for g in (c["vib_gamma"], 0.0):
-                sub = _subset_cell(rows, c["design"], c["cstarK"], g, PRE_REGISTERED_SEEDS)
-                if sub is not None:
-                    pre_cells[cell_key(c["design"], c["cstarK"], g)] = sub
     cost = {}
     for d in DESIGNS + ("dry-S", "dry-V"):
         rs = [r for r in rows if r["design"] == d and r["case"].startswith("bridge-model/")]
