@@ -7,14 +7,11 @@ silo), dem_speed_accuracy (a YADE script: the time step's accuracy and the recor
 (cost and time-step tables from the committed records), dem_threads (two cores: threads or two cases).
 The runners: sweep_worker_overhead (dask's own CPU), slurm_overhead (Slurm per case), shear_preshear (the
 saved pre-shear). Run from the repository root: `python3 -m bench.<name>` (dem_speed_accuracy:
-`yade_scripts/yade-noremote -n -j2 -x bench/dem_speed_accuracy.py`). This package puts yade_scripts/ on the
-path, the one place the benches find the scene's modules.
+`yade_scripts/yade-noremote -n -j2 -x bench/dem_speed_accuracy.py`). The scene's modules (params, case_io,
+sweep) are found as the analysis finds them: analysis.core.records puts yade_scripts/ on the path.
 """
-import sys
 from pathlib import Path
 
+from analysis.core.records import YADE_SCRIPTS  # noqa: F401  (puts yade_scripts/ on the path: the one place)
+
 REPO = Path(__file__).resolve().parents[1]
-#: the scene's plain-Python modules (params, case_io, sweep, ...): the one place the benches find them
-YADE_SCRIPTS = REPO / "yade_scripts"
-if str(YADE_SCRIPTS) not in sys.path:
-    sys.path.insert(0, str(YADE_SCRIPTS))

@@ -37,21 +37,6 @@ def test_an_arch_at_the_opening_reads_no_stall():
     assert st["n"] == 0 and st["fraction"] == 0.0
 
 
-def test_slow_fraction_sees_a_hang_up_that_the_stall_rule_misses():
-    # 0.4 s at 10 % of the dry rate (spheres still trickle: no 0.05 s without an exit), then full speed
-    dry = 1.0
-    t, m, n = discharge(lambda x: 0.1 if 0.2 <= x < 0.6 else dry)
-    assert records.stalls(t, n)["n"] == 0                            # a sphere leaves every 10 ms
-    slow = records.slow_fraction(t, m, dry)
-    flowing = 0.2 + 0.4 + (2.0 - 0.2 - 0.04)                          # fast, slow, fast again: 2.36 s
-    assert slow["slow_windows"] == 8                                  # 0.4 s / 0.05 s
-    assert slow["fraction"] == pytest.approx(8 / slow["windows"], abs=1e-4)
-    assert 0.15 < slow["fraction"] < 0.25 and slow["flowing_s"] == pytest.approx(flowing, abs=0.1)
-    # a final slow spell with no restart (arching) is not counted
-    t2, m2, _ = discharge(lambda x: dry if x < 0.5 else 0.05, t_end=2.0)
-    assert records.slow_fraction(t2, m2, dry)["slow_windows"] == 0
-
-
 def test_start_up_delay_and_steady_rate_are_reported_apart():
     t, m, _ = discharge(lambda x: 0.2 if x < 1.0 else 0.8)          # slow start, then 0.8 kg/s
     su = records.startup_and_steady(t, m)

@@ -15,6 +15,7 @@ zone boundary from the horizontal, taken = 45 deg (Nedderman's typical value).
 The DEM rate is the least-squares slope of mass_in_silo_kg over the samples
 between 80 % and 20 % of the initial mass.
 """
+import argparse
 import csv
 import json
 import math
@@ -23,10 +24,7 @@ import sys
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-if HERE not in sys.path:
-    sys.path.insert(0, HERE)
-import params  # noqa: E402
+import params
 
 C_BEVERLOO = 0.58
 K_BEVERLOO = 1.5
@@ -84,7 +82,14 @@ def check(folder):
 
 
 def main(argv):
-    for folder in argv:
+    ap = argparse.ArgumentParser(prog="beverloo.py", description="Beverloo check of DEM discharge records.")
+    ap.add_argument("folders", nargs="+", metavar="RECORD", help="record folders (meta.json + record.csv)")
+    folders = ap.parse_args(argv).folders
+    for folder in folders:                          # every folder checked before the first is read
+        missing = [f for f in ("meta.json", "record.csv") if not os.path.isfile(os.path.join(folder, f))]
+        if missing:
+            ap.error(f"{folder}: no {' or '.join(missing)} (not a record folder)")
+    for folder in folders:
         r = check(folder)
         print(f"{r['case']} ({r['hopper']}): rho_b {r['rho_b_kg_m3']:.0f} kg/m3, W_DEM {r['W_dem_kg_s']:.3f} kg/s, "
               f"Beverloo {r['W_beverloo_kg_s']:.3f} kg/s x Rose-Tanaka {r['rose_tanaka_F']:.2f} = "

@@ -35,12 +35,12 @@ import time
 import numpy as np
 from scipy import stats
 
+import case_io
+import params  # pure-number part only; its YADE builders are not called here
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 SHEAR = os.path.join(REPO, "results", "shear")
-sys.path.insert(0, HERE)
-import case_io  # noqa: E402  (this folder, put on the path just above)
-import params  # noqa: E402  (pure-number part only; its YADE builders are not called here)
 
 LOADS_KG = (25.0, 50.0, 75.0, 100.0)   # Sect. 2: dry tests at 25, 50, 75, 100 kg
 TARGETS = {"dry": {"cstar": 0.0, "phi_deg": 43.0, "c_Pa": 0.0},

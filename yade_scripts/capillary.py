@@ -44,13 +44,11 @@ the Hertz force). Menisci form only on pairs that touch while the engine is aliv
 """
 import math
 import os
-import sys
+
+import capillary_tables  # pure numpy/scipy: the Laplace-Young solutions
+import params  # GAMMA, the one source of physical parameters
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-if HERE not in sys.path:
-    sys.path.insert(0, HERE)
-import capillary_tables  # noqa: E402  (pure numpy/scipy: the Laplace-Young solutions)
-import params  # noqa: E402  (GAMMA, the one source of physical parameters)
 
 # the committed tables; $CAPILLARY_TABLES points elsewhere (e.g. tables of another grid)
 TABLES_DIR = os.environ.get("CAPILLARY_TABLES") or os.path.join(HERE, "capillary_tables")

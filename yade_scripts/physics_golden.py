@@ -32,9 +32,9 @@ import sys
 import tempfile
 import time
 
+import case_io
+
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import case_io  # noqa: E402  (this folder, put on the path just above)
 
 REPO = case_io.REPO
 GOLDEN = os.path.join(HERE, "physics_golden.json")

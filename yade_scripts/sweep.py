@@ -41,10 +41,9 @@ import time
 import uuid
 from pathlib import Path
 
+import case_io
+
 HERE = Path(__file__).resolve().parent
-if str(HERE) not in sys.path:
-    sys.path.insert(0, str(HERE))
-import case_io  # noqa: E402  (this folder, put on the path just above)
 REPO = HERE.parent
 SILO = HERE / "silo.py"
 RESERVED = {"out": "the runner gives --out DIR/<description>",

@@ -94,32 +94,6 @@ def last_crossing(t, n):
     return float(t[np.flatnonzero(n == n.min())[0]])
 
 
-SLOW_WINDOW_S = 0.05    # slow_fraction: discharge rates over windows of this length ...
-SLOW_RATE = 0.25        # ... below this fraction of the dry mean rate count as slow
-
-
-def slow_fraction(t, mass, dry_rate, window=SLOW_WINDOW_S, threshold=SLOW_RATE):
-    """Hang-ups a stall rule misses: the fraction of the flowing time, cut into windows of
-    `window` s from the first exit to the last, whose mean discharge rate (kg/s, from
-    mass_in_silo) is below threshold x dry_rate (kg/s), counting only slow windows followed by a
-    faster one (a restart). Dict: fraction, slow windows, windows, flowing time (s)."""
-    t, mass = np.asarray(t, float), np.asarray(mass, float)
-    moved = np.flatnonzero(np.diff(mass) < 0)
-    if len(moved) == 0 or dry_rate <= 0:
-        return {"fraction": 0.0, "slow_windows": 0, "windows": 0, "flowing_s": 0.0}
-    t0, t1 = t[moved[0]], t[moved[-1] + 1]
-    edges = np.arange(t0, t1 + 1e-9, window)
-    if len(edges) < 2:
-        return {"fraction": 0.0, "slow_windows": 0, "windows": 0, "flowing_s": round(float(t1 - t0), 4)}
-    m = np.interp(edges, t, mass)
-    rate = -np.diff(m) / window
-    slow = rate < threshold * dry_rate
-    fast_later = np.concatenate([np.logical_or.accumulate(~slow[::-1])[::-1][1:], [False]])
-    restarted = slow & fast_later                     # a faster window follows: the flow restarted
-    return {"fraction": round(float(restarted.sum()) / len(rate), 4), "slow_windows": int(restarted.sum()),
-            "windows": int(len(rate)), "flowing_s": round(float(edges[-1] - edges[0]), 4)}
-
-
 def startup_and_steady(t, mass, first=0.1, last=0.9):
     """Start-up delay and steady rate of a discharge from mass_in_silo(t) (kg): the time (s) until
     `first` of the initial mass has left, and the mean rate (kg/s) between `first` and `last` of it
