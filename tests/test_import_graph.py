@@ -198,3 +198,34 @@ def test_the_fits_pull_in_neither_matplotlib_nor_the_scene_modules():
     assert pulled <= {"analysis", "analysis.core", "analysis.core.paper", "analysis.core.records",
                       "analysis.core.output", "analysis.alpha", "analysis.alpha.fitting",
                       "analysis.alpha.observable"}, sorted(pulled)
+
+
+#: the files allowed to change sys.path: the scripts plain `yade -x` runs (its path starts at /usr/bin),
+#: and the analysis' one door to yade_scripts/ (yade_scripts/README.md, "How the modules find each other")
+PATH_SETTERS = {"yade_scripts/silo.py", "yade_scripts/silo_mpi.py", "yade_scripts/shear_box.py",
+                "yade_scripts/two_spheres.py", "analysis/core/records.py"}
+
+
+def sys_path_setters(root=REPO, folders=("analysis", "bench", "fracosc", "yade_scripts")):
+    """Files (relative to root) outside tests/ whose code calls sys.path.insert / append / extend."""
+    found = set()
+    for folder in folders:
+        for path in sorted((Path(root) / folder).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                f = node.func if isinstance(node, ast.Call) else None
+                if (isinstance(f, ast.Attribute) and f.attr in ("insert", "append", "extend")
+                        and isinstance(f.value, ast.Attribute) and f.value.attr == "path"
+                        and isinstance(f.value.value, ast.Name) and f.value.value.id == "sys"):
+                    found.add(str(path.relative_to(root)))
+    return found
+
+
+def test_only_the_yade_entry_points_and_the_records_reader_touch_sys_path():
+    # bench/fracosc_speed.py loads an older fracosc from a temporary folder: a baseline, not a path header
+    assert sys_path_setters() - {"bench/fracosc_speed.py"} == PATH_SETTERS
+
+
+def test_a_new_path_header_is_seen(tmp_path):
+    (tmp_path / "analysis").mkdir()
+    (tmp_path / "analysis" / "x.py").write_text("import sys\nsys.path.insert(0, 'y')\n")
+    assert sys_path_setters(tmp_path, ("analysis",)) == {"analysis/x.py"}
