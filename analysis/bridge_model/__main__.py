@@ -10,7 +10,8 @@ from pathlib import Path
 from ..alpha import fitting
 from ..core import cli
 from ..core.output import clean, read_cache, write_atomic, write_json
-from .compute import analyse, band_plan, plan_table, planned_cases
+from .compute import analyse
+from .plan import band_plan, plan_table, planned_cases
 from .render import CSV_DIR, alpha_fit_figure, csv_tables, figure, report
 
 PROG = "python -m analysis.bridge_model"

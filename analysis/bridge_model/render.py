@@ -8,8 +8,10 @@ from ..alpha import observables
 from ..core import classify, records
 from ..core.figure import plt, save_figure
 from ..core.text import DASH, FIXED, num
-from .compute import (ALPHA_DESIGNS, DESCRIBES_RMSE, DESIGNS, EXTENSION_NOTE, MIN_IRREGULAR, MIN_SEEDS,
-                      OUTCOME_ORDER, SHAPE_ORDER, _paper_fit, physical_extremes)
+from .alpha_trend import ALPHA_DESIGNS, DESCRIBES_RMSE, _paper_fit
+from .cells import MIN_IRREGULAR, MIN_SEEDS, OUTCOME_ORDER, SHAPE_ORDER, physical_extremes
+from .load import DESIGNS
+from .perturbation import EXTENSION_NOTE
 
 CSV_DIR = "bridge-model"      # the CSV tables go to <results>/bridge-model/
 
