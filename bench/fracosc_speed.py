@@ -37,7 +37,7 @@ import numpy as np
 import scipy
 import scipy.fft
 
-from fracosc import fitting, scheme
+from fracosc import fitting, model, multistart, profile, scheme
 from fracosc.exact import Manufactured, sinh_solution
 from fracosc.fitting import fit
 from fracosc.scheme import dense_system, solve, solve_info
@@ -325,7 +325,13 @@ def _baseline_package(tmp, commit=BASELINE_COMMIT):
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     dest = os.path.join(tmp, f"fracosc_{commit}")
     os.makedirs(dest, exist_ok=True)
-    for name in ("__init__.py", "exact.py", "fitting.py", "regime.py", "scheme.py"):
+    try:                           # every module of the package at that commit
+        r = subprocess.run(["git", "-C", repo, "ls-tree", "--name-only", f"{commit}:fracosc"], capture_output=True)
+    except OSError:
+        return None
+    if r.returncode != 0:
+        return None
+    for name in [n for n in r.stdout.decode().split() if n.endswith(".py")]:
         try:
             r = subprocess.run(["git", "-C", repo, "show", f"{commit}:fracosc/{name}"], capture_output=True)
         except OSError:
@@ -549,7 +555,7 @@ def _dot_ratio(a, b):
     return float(a @ b) / float(a @ a)
 
 
-#: the phases of `fit`, in call order: the function of fracosc.fitting that each one is
+#: the phases of `fit`, in call order: the function (of fracosc.fitting and fracosc.multistart) that each one is
 FIT_PHASES = (("multi-start grid", "_starts"), ("local fits from the starts", "_best_local_fit"),
               ("Richardson grid refinement", "_refine_grid"), ("profile intervals", "_profile_intervals"))
 
@@ -563,7 +569,7 @@ def bench_fit_phases(replicates=2):
     from unittest import mock
     print("## 7b. Where the default fit's time goes (CPU per phase; solves: new (alpha, beta, N) of the model)\n")
     cpu, solves, solve_cpu, phase = collections.Counter(), collections.Counter(), collections.Counter(), ["refit"]
-    unit_solution = fitting._unit_solution
+    unit_solution = model._unit_solution
 
     def counted_solution(alpha, beta, N, cache):
         if (alpha, beta, N) in cache:
@@ -589,9 +595,12 @@ def bench_fit_phases(replicates=2):
         cpu.clear(), solves.clear(), solve_cpu.clear()
         total, n = 0.0, 0
         with ExitStack() as stack:
-            stack.enter_context(mock.patch.object(fitting, "_unit_solution", counted_solution))
-            for label, fn in FIT_PHASES:
-                stack.enter_context(mock.patch.object(fitting, fn, timed(label, getattr(fitting, fn))))
+            stack.enter_context(mock.patch.object(model, "_unit_solution", counted_solution))
+            for label, fn in FIT_PHASES:           # in fitting and in multistart (_other_modes refines too)
+                wrapped = timed(label, getattr(fitting, fn))
+                for module in (fitting, multistart):
+                    if hasattr(module, fn):
+                        stack.enter_context(mock.patch.object(module, fn, wrapped))
             for t, y in table7_records(kind, replicates):
                 c0 = time.process_time()
                 fitting.fit(t, y, partial=kind == "partial")
@@ -615,7 +624,7 @@ def bench_answer_sensitivity(replicates=2, eps=1e-12):
     from contextlib import ExitStack
     from unittest import mock
     print(f"## 8b. The answers under rounding-size changes (model or data x (1 + {eps:g})) and 10x looser tolerances\n")
-    unit_solution = fitting._unit_solution
+    unit_solution = model._unit_solution
 
     def perturbed(alpha, beta, N, cache):
         if (alpha, beta, N) not in cache:
@@ -628,7 +637,7 @@ def bench_answer_sensitivity(replicates=2, eps=1e-12):
         for t, y in table7_records(kind, replicates):
             partial = kind == "partial"
             r0 = fit(t, y, partial=partial)
-            with mock.patch.object(fitting, "_unit_solution", perturbed):
+            with mock.patch.object(model, "_unit_solution", perturbed):
                 sh, ch = answer_shift(r0, fit(t, y, partial=partial))
             shifts["model"].append(sh)
             changed += ch
@@ -636,8 +645,8 @@ def bench_answer_sensitivity(replicates=2, eps=1e-12):
             shifts["data"].append(sh)
             changed += ch
             with ExitStack() as st:
-                for name in ("PROFILE_TOL", "START_TOL", "Z_TOL"):
-                    st.enter_context(mock.patch.object(fitting, name, 10.0 * getattr(fitting, name)))
+                for module, name in ((profile, "PROFILE_TOL"), (multistart, "START_TOL"), (profile, "Z_TOL")):
+                    st.enter_context(mock.patch.object(module, name, 10.0 * getattr(module, name)))
                 sh, ch = answer_shift(r0, fit(t, y, partial=partial))
             shifts["tol"].append(sh)
             changed += ch

@@ -8,7 +8,7 @@ from unittest import mock
 import numpy as np
 import pytest
 
-from fracosc import FitStatus, fit, fitting
+from fracosc import FitStatus, fit, fitting, multistart, profile
 
 from bench.fracosc_speed import answer_shift
 
@@ -54,8 +54,8 @@ def test_partial_interval_ends_stable_under_rounding_and_tolerance(record):
     assert r0.success and "alpha" not in r0.not_identified
     r1 = fit(t, y * (1.0 + 1e-12 * (1.0 - 2.0 * (np.arange(t.size) % 2))), partial=True)
     with ExitStack() as st:
-        for name in ("PROFILE_TOL", "START_TOL", "Z_TOL"):
-            st.enter_context(mock.patch.object(fitting, name, 10.0 * getattr(fitting, name)))
+        for module, name in ((profile, "PROFILE_TOL"), (multistart, "START_TOL"), (profile, "Z_TOL")):
+            st.enter_context(mock.patch.object(module, name, 10.0 * getattr(module, name)))
         r2 = fit(t, y, partial=True)
     for r in (r1, r2):
         shift, changed = answer_shift(r0, r)
