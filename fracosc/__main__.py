@@ -127,54 +127,11 @@ def read_record_full(path, time_col="t_s", height_col=None, mass_col=None, *, lo
         _sniff(path)
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:
-            header_line = None
-            for line in fh:
-                if line.strip() and not line.lstrip().startswith("#"):
-                    header_line = line
-                    break
-            if header_line is None:
-                raise ValueError(f"{path}: empty file (no header line, no data)")
-            counts = {d: header_line.count(d) for d in (",", ";", "\t")}
-            delimiter = max(counts, key=counts.get) if max(counts.values()) > 0 else ","
-            header = [h.strip() for h in next(csv.reader([header_line], delimiter=delimiter))]
-            if loss_col:
-                col, kind = loss_col, "loss"
-            elif mass_col:
-                col, kind = mass_col, "mass"
-            elif height_col or "h_m" in header or "hstar" not in header:
-                col, kind = height_col or "h_m", "height"
-            else:
-                col, kind = "hstar", "loss"             # a `fracosc solve` output
-            for name in (time_col, col):
-                if name not in header:
-                    raise ValueError(f"{path}: no column {name!r}; columns are {header}"
-                                     + ("; a loss column (as solve's hstar) needs --loss-col" if name == col
-                                        and kind == "height" and not height_col else ""))
+            delimiter, header = _read_header(fh, path)
+            col, kind = _loss_column(path, header, time_col, height_col, mass_col, loss_col)
             it, ic = header.index(time_col), header.index(col)
-            need = max(it, ic)
             lines = fh if decimate == 1 else itertools.islice(fh, 0, None, decimate)
-            ta, ya = array("d"), array("d")
-            n_rows = short = bad = 0
-            isfinite = math.isfinite
-            for r in csv.reader((ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")),
-                                delimiter=delimiter):
-                n_rows += 1
-                if len(r) <= need:
-                    short += 1
-                    continue
-                try:
-                    a, b = float(r[it]), float(r[ic])
-                except ValueError:
-                    bad += 1
-                    continue
-                if not (isfinite(a) and isfinite(b)):
-                    bad += 1
-                    continue
-                ta.append(a)
-                ya.append(b)
-                if max_rows is not None and len(ta) > max_rows:
-                    raise ValueError(f"{path}: more than {max_rows:,} data rows (the limit, --max-rows); "
-                                     f"pass --decimate K or --decimate auto")
+            ta, ya, n_rows, short, bad = _read_rows(lines, delimiter, it, ic, path, max_rows)
     except UnicodeDecodeError as err:
         raise ValueError(f"{path}: not UTF-8 text (byte 0x{err.object[err.start]:02x}), not a CSV record") from None
     except csv.Error as err:
@@ -197,6 +154,69 @@ def read_record_full(path, time_col="t_s", height_col=None, mass_col=None, *, lo
     if kind == "loss":
         return t, y, unit, float(y[0])
     return t, y[0] - y, unit, float(y[0])
+
+
+def _read_header(fh, path):
+    """(delimiter, column names) from the first line of `fh` that is neither blank nor a '#'
+    comment; the delimiter is the most frequent of ',', ';' and tab in it (default ',')."""
+    header_line = None
+    for line in fh:
+        if line.strip() and not line.lstrip().startswith("#"):
+            header_line = line
+            break
+    if header_line is None:
+        raise ValueError(f"{path}: empty file (no header line, no data)")
+    counts = {d: header_line.count(d) for d in (",", ";", "\t")}
+    delimiter = max(counts, key=counts.get) if max(counts.values()) > 0 else ","
+    return delimiter, [h.strip() for h in next(csv.reader([header_line], delimiter=delimiter))]
+
+
+def _loss_column(path, header, time_col, height_col, mass_col, loss_col):
+    """(column, kind) of the loss: the given column, else h_m (a height), else hstar (a loss, as
+    `solve` writes); ValueError naming the file when it or the time column is missing."""
+    if loss_col:
+        col, kind = loss_col, "loss"
+    elif mass_col:
+        col, kind = mass_col, "mass"
+    elif height_col or "h_m" in header or "hstar" not in header:
+        col, kind = height_col or "h_m", "height"
+    else:
+        col, kind = "hstar", "loss"             # a `fracosc solve` output
+    for name in (time_col, col):
+        if name not in header:
+            raise ValueError(f"{path}: no column {name!r}; columns are {header}"
+                             + ("; a loss column (as solve's hstar) needs --loss-col" if name == col
+                                and kind == "height" and not height_col else ""))
+    return col, kind
+
+
+def _read_rows(lines, delimiter, it, ic, path, max_rows):
+    """(times, values, rows read, rows too short, rows not finite numbers) of the data lines
+    (blank and '#' lines skipped); ValueError once more than max_rows rows are kept."""
+    need = max(it, ic)
+    ta, ya = array("d"), array("d")
+    n_rows = short = bad = 0
+    isfinite = math.isfinite
+    for r in csv.reader((ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")),
+                        delimiter=delimiter):
+        n_rows += 1
+        if len(r) <= need:
+            short += 1
+            continue
+        try:
+            a, b = float(r[it]), float(r[ic])
+        except ValueError:
+            bad += 1
+            continue
+        if not (isfinite(a) and isfinite(b)):
+            bad += 1
+            continue
+        ta.append(a)
+        ya.append(b)
+        if max_rows is not None and len(ta) > max_rows:
+            raise ValueError(f"{path}: more than {max_rows:,} data rows (the limit, --max-rows); "
+                             f"pass --decimate K or --decimate auto")
+    return ta, ya, n_rows, short, bad
 
 
 def _json_safe(value):
@@ -352,84 +372,19 @@ def _verdict_text(regime, res, args, emptied, stalls):
 
 def _cmd_fit(args):
     outputs = args.outputs
-    outputs.check(args.json, "--json")
-    outputs.check(args.plot, "--plot")
-    if args.plot:
-        _check_plot_format(args.plot)
-    if args.N is not None:
-        if args.N < 8:
-            raise ValueError(f"--N must be an integer >= 8; got N={args.N}")
-        check_memory(args.N)
+    _check_fit_options(args)
     rows, exact = guards.count_rows(args.record)
     k = guards.decimation(args.record, rows, exact, args.decimate, args.max_rows, args.partial)
-    T, h_end, partial = args.T, args.h_end, args.partial
     info = {}
-    if args.observable:
-        if args.height_col or args.mass_col or args.loss_col:
-            raise ValueError("give --observable or --height-col / --mass-col / --loss-col, not both")
-        t, hstar, h_bed, T_obs, h_end_obs = observable_loss(args.record, args.observable, args.time_col,
-                                                           args.h_bed, args.h_hopper, decimate=k,
-                                                           max_rows=args.max_rows, info=info)
-        unit = "m"
-        if args.observable == "section":
-            h_end = h_end_obs if h_end is None else h_end
-            if T is None and T_obs is not None:
-                T = T_obs
-            elif T_obs is None and not partial:
-                partial = True              # the surface never left the section: a partial record
-        print(f"observable  {args.observable} (h_bed {h_bed:.6g} m"
-              + (f", section ends at T = {T:.6g} s, h_end = {h_end:.6g} m" if args.observable == "section"
-                 and T is not None else "") + ")")
-    else:
-        if args.h_hopper is not None:
-            raise ValueError("--h-hopper applies to --observable section only")
-        t, hstar, unit, y0 = read_record_full(args.record, args.time_col, args.height_col, args.mass_col,
-                                              loss_col=args.loss_col, decimate=k, max_rows=args.max_rows,
-                                              info=info)
-        # h_bed: the loss of an empty silo = the first value (height above the outlet, or mass);
-        # a loss column does not say it
-        if args.h_bed is not None:
-            h_bed = args.h_bed
-        else:
-            h_bed = y0 if (y0 > 0 and info.get("kind") != "loss") else None
+    t, hstar, unit, h_bed, T, h_end, partial = _load_loss(args, k, info)
     if k > 1:
         print(f"note: decimated: kept 1 row in {k}, {t.size:,} of about {rows:,} data rows "
               f"(--decimate {args.decimate})", file=sys.stderr)
     _check_times(args.record, t, args.time_col)
-    seconds, _ = guards.fit_cost(t.size, partial)
-    detail = f" for {t.size:,} rows{', partial' if partial else ''}"
-    try:
-        with guards.Progress("fit", seconds, detail, enabled=args.progress):
-            res = fit(t, hstar, T=T, h_end=h_end, partial=partial,
-                      convention=args.convention, N=args.N, h_bed=h_bed)
-    except ValueError as err:
-        text = str(err)
-        if "height LOSS" in text:               # the column falls: a height given as a loss, or the reverse
-            col = info.get("col")
-            if info.get("kind") != "loss":
-                text = (f"the loss formed from column {col!r} (first value - value) falls overall: is {col!r} "
-                        f"a loss already? then pass --loss-col {col}")
-            else:
-                text = (f"the loss column {col!r} falls overall: is it a height or a mass? then pass "
-                        f"--height-col {col} or --mass-col {col}")
-        raise ValueError(text if str(args.record) in text else f"{args.record}: {text}") from None
+    res = _run_fit(args, t, hstar, T, h_end, partial, h_bed, info)
     warnings, emptied, stalls = _record_checks(args, t, hstar, res, h_bed, h_end, unit, res.partial)
     regime = classify(res, mass_flow_min=args.mass_flow_min, blocked_max=args.blocked_max, emptied=emptied)
-    u = f" {unit}" if unit else ""
-    loss_name = {"m": "loss in m", "kg": "loss in kg", "": f"loss column {info.get('col', 'hstar')}"}[unit]
-    print(f"record      {args.record} ({res.n_points} points{f', 1 row in {k}' if k > 1 else ''}, "
-          f"{loss_name}{', partial' if res.partial else ''})")
-    print(f"alpha       {_fmt(res.alpha, res.alpha_se, 'alpha' in res.not_identified)}")
-    print(f"beta*       {_fmt(res.beta, res.beta_se, 'beta' in res.not_identified)}   (dimensionless, on t* = t/T)")
-    print(f"beta_T      {res.beta_T:.6g} s^(-2 alpha)   (= beta*/T^(2 alpha), t in s)")
-    print(f"lambda      {_fmt(res.lam, res.lam_se, 'beta' in res.not_identified or 'alpha' in res.not_identified)}   (convention {res.convention})")
-    print(f"T           {_fmt(res.T, res.T_se, 'T' in res.not_identified, res.intervals.get('T'))} s")
-    print(f"h_end       {_fmt(res.h_end, res.h_end_se, 'h_end' in res.not_identified, res.intervals.get('h_end'))}{u}")
-    print(f"rmse        {res.rmse:.4g}{u}")
-    print(f"at bound    {', '.join(res.at_bound) or 'none'}")
-    print(f"grid        {res.grid}; se from {res.intervals.get('alpha', {}).get('method', 'n/a')}")
-    print(f"regime      {_verdict_text(regime, res, args, emptied, stalls)}")
-    print(f"success     {res.success}: {plain(res.message)}")
+    _print_fit(args, res, unit, info, k, regime, emptied, stalls)
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
     if args.json:
@@ -449,6 +404,94 @@ def _cmd_fit(args):
     if res.arrested:
         return 3
     return 0 if res.success else 1
+
+
+def _check_fit_options(args):
+    """The checks of `fit`'s outputs and grid before anything is read (ValueError, one line)."""
+    args.outputs.check(args.json, "--json")
+    args.outputs.check(args.plot, "--plot")
+    if args.plot:
+        _check_plot_format(args.plot)
+    if args.N is not None:
+        if args.N < 8:
+            raise ValueError(f"--N must be an integer >= 8; got N={args.N}")
+        check_memory(args.N)
+
+
+def _load_loss(args, k, info):
+    """(t in s, loss h*, unit, h_bed, T, h_end, partial) of the record: the --observable's loss
+    (with the section's T and h_end) or the loss of the chosen column; h_bed: --h-bed, else the
+    first value of a height or mass column (the loss of an empty silo), else None."""
+    T, h_end, partial = args.T, args.h_end, args.partial
+    if args.observable:
+        if args.height_col or args.mass_col or args.loss_col:
+            raise ValueError("give --observable or --height-col / --mass-col / --loss-col, not both")
+        t, hstar, h_bed, T_obs, h_end_obs = observable_loss(args.record, args.observable, args.time_col,
+                                                           args.h_bed, args.h_hopper, decimate=k,
+                                                           max_rows=args.max_rows, info=info)
+        if args.observable == "section":
+            h_end = h_end_obs if h_end is None else h_end
+            if T is None and T_obs is not None:
+                T = T_obs
+            elif T_obs is None and not partial:
+                partial = True              # the surface never left the section: a partial record
+        print(f"observable  {args.observable} (h_bed {h_bed:.6g} m"
+              + (f", section ends at T = {T:.6g} s, h_end = {h_end:.6g} m" if args.observable == "section"
+                 and T is not None else "") + ")")
+        return t, hstar, "m", h_bed, T, h_end, partial
+    if args.h_hopper is not None:
+        raise ValueError("--h-hopper applies to --observable section only")
+    t, hstar, unit, y0 = read_record_full(args.record, args.time_col, args.height_col, args.mass_col,
+                                          loss_col=args.loss_col, decimate=k, max_rows=args.max_rows,
+                                          info=info)
+    # h_bed: the loss of an empty silo = the first value (height above the outlet, or mass);
+    # a loss column does not say it
+    if args.h_bed is not None:
+        h_bed = args.h_bed
+    else:
+        h_bed = y0 if (y0 > 0 and info.get("kind") != "loss") else None
+    return t, hstar, unit, h_bed, T, h_end, partial
+
+
+def _run_fit(args, t, hstar, T, h_end, partial, h_bed, info):
+    """`fit` with progress lines on a long fit; its ValueError naming the file and, for a loss that
+    falls, the column option that would make it rise."""
+    seconds, _ = guards.fit_cost(t.size, partial)
+    detail = f" for {t.size:,} rows{', partial' if partial else ''}"
+    try:
+        with guards.Progress("fit", seconds, detail, enabled=args.progress):
+            return fit(t, hstar, T=T, h_end=h_end, partial=partial,
+                       convention=args.convention, N=args.N, h_bed=h_bed)
+    except ValueError as err:
+        text = str(err)
+        if "height LOSS" in text:               # the column falls: a height given as a loss, or the reverse
+            col = info.get("col")
+            if info.get("kind") != "loss":
+                text = (f"the loss formed from column {col!r} (first value - value) falls overall: is {col!r} "
+                        f"a loss already? then pass --loss-col {col}")
+            else:
+                text = (f"the loss column {col!r} falls overall: is it a height or a mass? then pass "
+                        f"--height-col {col} or --mass-col {col}")
+        raise ValueError(text if str(args.record) in text else f"{args.record}: {text}") from None
+
+
+def _print_fit(args, res, unit, info, k, regime, emptied, stalls):
+    """The fit's summary on standard output, one quantity a line."""
+    u = f" {unit}" if unit else ""
+    loss_name = {"m": "loss in m", "kg": "loss in kg", "": f"loss column {info.get('col', 'hstar')}"}[unit]
+    print(f"record      {args.record} ({res.n_points} points{f', 1 row in {k}' if k > 1 else ''}, "
+          f"{loss_name}{', partial' if res.partial else ''})")
+    print(f"alpha       {_fmt(res.alpha, res.alpha_se, 'alpha' in res.not_identified)}")
+    print(f"beta*       {_fmt(res.beta, res.beta_se, 'beta' in res.not_identified)}   (dimensionless, on t* = t/T)")
+    print(f"beta_T      {res.beta_T:.6g} s^(-2 alpha)   (= beta*/T^(2 alpha), t in s)")
+    print(f"lambda      {_fmt(res.lam, res.lam_se, 'beta' in res.not_identified or 'alpha' in res.not_identified)}   (convention {res.convention})")
+    print(f"T           {_fmt(res.T, res.T_se, 'T' in res.not_identified, res.intervals.get('T'))} s")
+    print(f"h_end       {_fmt(res.h_end, res.h_end_se, 'h_end' in res.not_identified, res.intervals.get('h_end'))}{u}")
+    print(f"rmse        {res.rmse:.4g}{u}")
+    print(f"at bound    {', '.join(res.at_bound) or 'none'}")
+    print(f"grid        {res.grid}; se from {res.intervals.get('alpha', {}).get('method', 'n/a')}")
+    print(f"regime      {_verdict_text(regime, res, args, emptied, stalls)}")
+    print(f"success     {res.success}: {plain(res.message)}")
 
 
 def _check_plot_format(path):

@@ -596,24 +596,8 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs, setup=None, x_w0=None):
     c = beta * dt ** (2.0 * alpha)
     if setup is None:
         setup = _operator(alpha, N)
-    l_full, w, v, L, l_spec = setup["l_full"], setup["w"], setup["v"], setup["L"], setup["l_spec"]
-    pre = setup["precond"]
-    if pre is not None and (pre[0] == c or (pre[0] > 0 and _REUSE_C[0] <= c / pre[0] <= _REUSE_C[1])):
-        q, Binv, g_w = pre[1], pre[2], pre[3]
-    else:
-        q = _choose_theta(l_spec, c, 0.25 * residual_target(N)) * math.sqrt(c)
-        b_seq = l_full[:n].copy()
-        b_seq[0] += q
-        y_inv = _series_inverse(b_seq)
-        Binv = _LowerToeplitz(y_inv)
-        # B^-T w without FFTs: w = -J d (J the reversal) with d_m = (m+1)**p - m**p (eq. 18, / Gamma)
-        # the partial sums of l (eq. 17): d = S l, S the lower-triangular matrix of ones, and
-        # Toeplitz lower-triangular matrices commute, so B^-1 d = S B^-1 L e_0 = S (e_0 - q B^-1 e_0)
-        # and B^-T w = -J B^-1 d = -J cumsum(e_0 - q y_inv)
-        e = -q * y_inv
-        e[0] += 1.0
-        g_w = -np.cumsum(e)[::-1]
-        setup["precond"] = (c, q, Binv, g_w)
+    l_full, w, v, L = setup["l_full"], setup["w"], setup["v"], setup["L"]
+    q, Binv, g_w = _preconditioner(setup, c, N)
     cq = q * q + c
 
     def apply_M(y):                               # B^-T (L^T L + c I) B^-1 y
@@ -657,14 +641,48 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs, setup=None, x_w0=None):
         x = z - x_w * (_dot(v, z) / denominator)
     else:
         x = x_w * (-(l_full[0] * h_end) / denominator)
+
+    def correction(r):                            # A_full^-1 r (Sherman-Morrison, as above)
+        z = solve_A(r)
+        return z - x_w * (_dot(v, z) / denominator)
+    x, rel = _refine(x, full_residual, correction, bnorm, residual_target(N))
+    return x, _info("fast", tuple(iterations), rel, N, _FFT_CALLS[0] - fft0), x_w
+
+
+def _preconditioner(setup, c, N):
+    """(q, B^-1, B^-T w) of the preconditioner B = L + q I, q = theta sqrt(c), for c = beta dt^(2 alpha):
+    the one kept in `setup` when its c is within _REUSE_C, else a new one (theta by `_choose_theta`,
+    B^-1 by Newton series inversion), kept in setup["precond"]."""
+    pre = setup["precond"]
+    if pre is not None and (pre[0] == c or (pre[0] > 0 and _REUSE_C[0] <= c / pre[0] <= _REUSE_C[1])):
+        return pre[1], pre[2], pre[3]
+    n = N - 1
+    l_full = setup["l_full"]
+    q = _choose_theta(setup["l_spec"], c, 0.25 * residual_target(N)) * math.sqrt(c)
+    b_seq = l_full[:n].copy()
+    b_seq[0] += q
+    y_inv = _series_inverse(b_seq)
+    Binv = _LowerToeplitz(y_inv)
+    # B^-T w without FFTs: w = -J d (J the reversal) with d_m = (m+1)**p - m**p (eq. 18, / Gamma)
+    # the partial sums of l (eq. 17): d = S l, S the lower-triangular matrix of ones, and
+    # Toeplitz lower-triangular matrices commute, so B^-1 d = S B^-1 L e_0 = S (e_0 - q B^-1 e_0)
+    # and B^-T w = -J B^-1 d = -J cumsum(e_0 - q y_inv)
+    e = -q * y_inv
+    e[0] += 1.0
+    g_w = -np.cumsum(e)[::-1]
+    setup["precond"] = (c, q, Binv, g_w)
+    return q, Binv, g_w
+
+
+def _refine(x, full_residual, correction, bnorm, target):
+    """(x, relative residual): up to two steps of iterative refinement of eq. (16) on its true
+    residual, while the residual is above `target` and each step at least halves it."""
     res = full_residual(x)
     rel = _norm(res) / bnorm
-    target = residual_target(N)
-    for _ in range(2):                            # iterative refinement on the true residual
+    for _ in range(2):
         if rel <= target:
             break
-        z = solve_A(res)
-        x_new = x + (z - x_w * (_dot(v, z) / denominator))
+        x_new = x + correction(res)
         res_new = full_residual(x_new)
         rel_new = _norm(res_new) / bnorm
         if not rel_new < 0.5 * rel:               # no gain: the rounding floor
@@ -672,7 +690,7 @@ def _solve_fast(alpha, beta, N, dt, h_end, rhs, setup=None, x_w0=None):
                 x, res, rel = x_new, res_new, rel_new
             break
         x, res, rel = x_new, res_new, rel_new
-    return x, _info("fast", tuple(iterations), rel, N, _FFT_CALLS[0] - fft0), x_w
+    return x, rel
 
 
 def residual_target(N):
