@@ -103,3 +103,20 @@ def test_a_refit_from_scratch_gives_the_committed_fits(case):
             assert abs(got["alpha_se"] - want["alpha_se"]) <= tol["alpha_se_rel"] * want["alpha_se"], where
         if not (got["regime_fragile"] or want.get("regime_fragile")):
             assert (got["regime"], got["regime_sure"]) == (want["regime"], want["regime_sure"]), where
+
+
+def test_every_fracosc_module_a_fit_imports_is_keyed():
+    """A fit module split in two must not drop out of the key: every fracosc module that fracosc.fit
+    reaches by its package-relative imports (parsed statically) is in FIT_SOURCES."""
+    import ast
+    seen, todo = set(), ["__init__"]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        for node in ast.walk(ast.parse((REPO / "fracosc" / f"{name}.py").read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                todo += [node.module] if node.module else [a.name for a in node.names]
+    assert {f"fracosc/{m}.py" for m in seen} <= set(fitting.FIT_SOURCES)
+    assert len(seen) >= 5 and not set(fitting.FRACOSC_NOT_FIT) & {f"{m}.py" for m in seen}

@@ -234,14 +234,18 @@ def early_warning(fracosc, record, fractions=FRACTIONS, bases=BASES, signals=SIG
     return rows
 
 
-#: the modules whose code computes a fit (repository paths): not the CLI, benches, prose or figures
-FIT_SOURCES = ("fracosc/scheme.py", "fracosc/fitting.py", "fracosc/regime.py",
-               "analysis/alpha/fitting.py", "analysis/alpha/observable.py", "analysis/core/records.py",
-               "analysis/core/paper.py", "analysis/core/output.py")
+REPO = Path(__file__).resolve().parents[2]
+#: fracosc's modules that are not part of a fit: its command line and the CLI's input guards
+FRACOSC_NOT_FIT = ("__main__.py", "cli_guards.py")
+#: the modules whose code computes a fit (repository paths): every fracosc module but its command line,
+#: and the analysis modules the fits read; not benches, prose or figures
+FIT_SOURCES = tuple(f"fracosc/{p.name}" for p in sorted((REPO / "fracosc").glob("*.py"))
+                    if p.name not in FRACOSC_NOT_FIT) + (
+    "analysis/alpha/fitting.py", "analysis/alpha/observable.py", "analysis/core/records.py",
+    "analysis/core/paper.py", "analysis/core/output.py")
 #: the options of the fits this module makes (beside the code, part of every cache key)
 FIT_OPTIONS = {"conventions": ("sect4", "sect3"), "fractions": FRACTIONS, "bases": BASES, "signals": SIGNALS,
                "min_points": MIN_POINTS, "early_warning_profile": False}
-REPO = Path(__file__).resolve().parents[2]
 
 
 def code_text(path, only=None):
