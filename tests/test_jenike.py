@@ -199,10 +199,10 @@ def test_critical_outlet_interval_covers_the_truth():
 
 
 def test_wall_friction_is_read_per_material_and_wall(tmp_path):
-    """compute.wall_friction: only the wall loci of the same c*, force factor K and wall (dry
+    """materials.wall_friction: only the wall loci of the same c*, force factor K and wall (dry
     unless "walls" says wet) count."""
     import json as _json
-    from analysis.jenike import compute as js
+    from analysis.jenike import materials as jk_materials
 
     def case(tag, cstar, K, load, tau, sigma, walls=None):
         d = tmp_path / tag / f"cstar-{cstar:g}" / f"load-{load:g}kg"
@@ -216,11 +216,11 @@ def test_wall_friction_is_read_per_material_and_wall(tmp_path):
         case("jenike-wall-K15", 0.75, 15.0, load, tau, 1000.0)                 # dry wall, K 15: ~20 deg
         case("jenike-wall-K15-wet", 0.75, 15.0, load, 2 * tau, 1000.0, "wet")  # wet wall: other angle
         case("jenike-wall-K10", 0.75, 10.0, load, 0.1 * tau, 1000.0)           # another material
-    dry = js.wall_friction(tmp_path, 0.75, 15.0)
-    wet = js.wall_friction(tmp_path, 0.75, 15.0, walls="wet")
+    dry = jk_materials.wall_friction(tmp_path, 0.75, 15.0)
+    wet = jk_materials.wall_friction(tmp_path, 0.75, 15.0, walls="wet")
     assert dry["n"] == 2 and 19.0 < dry["phi_x_deg"] < 37.0 and wet["n"] == 2 and wet["phi_x_deg"] > dry["phi_x_deg"]
-    assert js.wall_friction(tmp_path, 0.75, 20.0) is None
-    assert js.wall_friction(tmp_path, 0.75, 10.0)["phi_x_deg"] < 5.0
+    assert jk_materials.wall_friction(tmp_path, 0.75, 20.0) is None
+    assert jk_materials.wall_friction(tmp_path, 0.75, 10.0)["phi_x_deg"] < 5.0
 
 
 def test_mass_flow_limit_falls_with_wall_friction():

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from analysis.jenike import __main__ as jenike_main, compute as jenike_study, render as jenike_report, theory as jenike
+from analysis.jenike import materials as jk_materials, outlets as jk_outlets
 from analysis.core import silo_theory
 from analysis.core.output import clean
 
@@ -215,7 +216,7 @@ def test_mixed_widths_get_seeds_up_to_ten(tmp_path):
         _silo_case(rec, f"OUT-K20-b0.05-s{seed}", 20.0, 0.05, seed, seed == 1)  # mixed, but 3 seeds only
     plan = tmp_path / "outlet.table"
     plan.write_text(OUTLET_TABLE)
-    text = jenike_study.mixed_followups(jenike_study.outlet_outcomes([rec]), plan)
+    text = jk_outlets.mixed_followups(jk_outlets.outlet_outcomes([rec]), plan)
     table = tmp_path / "mixed.table"
     table.write_text(text)
     cases = sweep.read_table(table, sweep.silo_options())
@@ -224,7 +225,7 @@ def test_mixed_widths_get_seeds_up_to_ten(tmp_path):
                            "--t-max", "4.0", "--stall-t", "1.0"]
     for seed in (5, 7, 8, 9, 10):                 # with them in, the width has its 10 seeds: nothing more
         _silo_case(rec, f"OUT-K15-b0.05-s{seed}", 15.0, 0.05, seed, False)
-    again = jenike_study.mixed_followups(jenike_study.outlet_outcomes([rec]), plan)
+    again = jk_outlets.mixed_followups(jk_outlets.outlet_outcomes([rec]), plan)
     assert again.splitlines() == ["description  cstar  seed  force_factor  outlet  t_max  stall_t"]
 
 
@@ -291,13 +292,13 @@ def test_the_pooled_covariance_covers_both_and_ignores_units():
     larger where one is larger everywhere, and rescaling a parameter (Pa to kPa) only rescales it."""
     between = np.array([[900.0, 0.2], [0.2, 0.001]])           # Pa^2, Pa, dimensionless^2
     within = np.array([[100.0, -0.5], [-0.5, 0.04]])
-    cov = jenike_study.cover_both(between, within)
+    cov = jk_materials.cover_both(between, within)
     for m in (between, within):
         assert np.linalg.eigvalsh(cov - m).min() > -1e-9
-    assert jenike_study.cover_both(4.0 * within, within) == pytest.approx(4.0 * within)
-    assert jenike_study.cover_both(between, np.zeros((2, 2))) == pytest.approx(between)
+    assert jk_materials.cover_both(4.0 * within, within) == pytest.approx(4.0 * within)
+    assert jk_materials.cover_both(between, np.zeros((2, 2))) == pytest.approx(between)
     d = np.diag([1e-3, 1.0])                                     # sigma_c0 in kPa
-    assert jenike_study.cover_both(d @ between @ d, d @ within @ d) == pytest.approx(d @ cov @ d)
+    assert jk_materials.cover_both(d @ between @ d, d @ within @ d) == pytest.approx(d @ cov @ d)
 
 
 def _write_wall_locus(root, tag, law, walls, mu_w, K=14.0, cstar=0.75):
@@ -354,8 +355,8 @@ def test_constant_adhesion_against_rumpf(shear, tmp_path):
     psd = {"d63_m": 0.0071, "n": 18.0}
     sample = {"n_particles": 359, "box_m": 0.06, "h_consolidated_m": 0.0332}
     gamma = 1.45                                          # N/m: c* = 1 x factor 20 x 0.0725
-    d32 = jenike_study.sauter_diameter(psd)
-    eps = jenike_study.sample_porosity({**sample, "physics": {"psd": psd}})
+    d32 = jk_materials.sauter_diameter(psd)
+    eps = jk_materials.sample_porosity({**sample, "physics": {"psd": psd}})
     assert 0.47 < eps < 0.49 and 0.0069 < d32 < 0.0071          # a narrow distribution: d32 just below d63
     c = jenike.rumpf_sigma_c(math.pi * d32 * gamma, d32, eps, 40.0)["c"]
     assert c == pytest.approx((1 - eps) / eps * math.pi * gamma / d32 * math.tan(math.radians(40.0)))
@@ -471,7 +472,7 @@ def test_adhesion_ratio_se_carries_the_dry_seeds_scatter():
         wet = {"tag": "jenike-adh", "law": "hertz-adhesion", "cstar": 1.0, "cstar_K": 10.0, "seeds": [1],
                "gamma_eff_N_m": 1.0, "psd": {"d63_m": 0.0071, "n": 18.0}, "porosity_per_locus": [0.48],
                "loci": [locus("pre-0.367kg", 2000.0, own_se)]}
-        (r,) = jenike_study.adhesion_known_answer([wet], dry)["loci"]
+        (r,) = jk_materials.adhesion_known_answer([wet], dry)["loci"]
         sd = math.sqrt(2.0) * 100.0                       # the dry seeds' sd: 141 Pa
         one = max(own_se, sd)
         assert r["dry_sigma_c_Pa"] == pytest.approx(200.0)
@@ -595,8 +596,8 @@ def test_planned_widths_come_from_the_outlet_table(tmp_path, capsys):
     table = tmp_path / "t.table"
     table.write_text("description cstar seed force_factor outlet\n"
                      "a-s1 0.75 1 10 0.03\na-s2 0.75 2 10 0.03\nb-s1 0.75 1 20 0.07\nc-s1 1.0 1 10 0.05\n")
-    assert jenike_study.planned_widths(table) == {7.5: {0.03}, 15.0: {0.07}}
-    assert jenike_study.planned_widths(tmp_path / "none.table") == {}
+    assert jk_outlets.planned_widths(table) == {7.5: {0.03}, 15.0: {0.07}}
+    assert jk_outlets.planned_widths(tmp_path / "none.table") == {}
     bad = tmp_path / "bad.table"
     bad.write_text("description cstar seed force_factor outlet\na-s1 0.75 1\n")
     assert jenike_main.main(["--outlet-table", str(bad), "--results", str(tmp_path), "--figures", str(tmp_path)]) == 2
@@ -642,7 +643,7 @@ def test_beverloo_on_the_emptied_outlet_cases(tmp_path):
             meta["sim_end_s"] = meta["T_d_s"] = round(float(t[-1]), 6) + 1e-6
             (case / "meta.json").write_text(json.dumps(meta))
     _silo_case(rec, "OUT-K10-b0.03-s1", 10.0, 0.03, 1, True)
-    cell = jenike_study.dem_critical_outlets(jenike_study.outlet_outcomes([rec]), (7.5,), rho_b)["7.5"]
+    cell = jk_outlets.dem_critical_outlets(jk_outlets.outlet_outcomes([rec]), (7.5,), rho_b)["7.5"]
     f = cell["beverloo"]
     assert f["b0_m"] == pytest.approx(0.009, rel=1e-3) and f["C"] == pytest.approx(0.6, rel=1e-3)
     assert (f["n"], f["widths"]) == (6, 3)
@@ -668,11 +669,11 @@ def test_the_dry_control_reads_by_its_rule(tmp_path, k_wet, k_dry, n_dry, readin
         _silo_case(rec, f"OUT-K0-b0.035-s{seed}", 1.0, 0.035, seed, False, cstar=0.0)
     for seed in range(1, n_dry + 1):
         _silo_case(rec, f"OUT-K0-b0.025-s{seed}", 1.0, 0.025, seed, seed <= k_dry, cstar=0.0)
-    cells = jenike_study.outlet_outcomes([rec])
-    dry = jenike_study.dem_critical_outlets(cells, (0.0,), 751.0)
-    wet = jenike_study.dem_critical_outlets(cells, (7.5,), 751.0)
+    cells = jk_outlets.outlet_outcomes([rec])
+    dry = jk_outlets.dem_critical_outlets(cells, (0.0,), 751.0)
+    wet = jk_outlets.dem_critical_outlets(cells, (7.5,), 751.0)
     assert dry["0"]["arched_of_n"] == {"0.025": [k_dry, n_dry], "0.035": [0, 5]}
-    (row,) = jenike_study.dry_control(dry, wet)
+    (row,) = jk_outlets.dry_control(dry, wet)
     assert row["width_m"] == 0.025 and row["reading"] == reading
     assert row["dry"][:2] == [k_dry, n_dry] and row["wet"][:2] == [k_wet, 5]
     assert row["dry"][2] <= k_dry / n_dry <= row["dry"][3]
@@ -687,7 +688,7 @@ def test_figure_marks_a_b_crit_wider_than_the_silo_as_off_it(tmp_path, monkeypat
     got = {}
     monkeypatch.setattr(jenike_report, "save_figure", lambda fig, *a, **k: got.setdefault("fig", fig))
     bc = lambda b, lo, hi: {"b_crit": b, "lo": lo, "hi": hi}           # noqa: E731
-    law = sorted(jenike_study.SCENE_LAWS)[0]
+    law = sorted(jk_materials.SCENE_LAWS)[0]
     summary = {"materials": [{"law": law, "box_m": 0.06, "cstar_K": 7.5, "b_crit": bc(0.284, 0.21, 0.34)},
                              {"law": law, "box_m": 0.06, "cstar_K": 10.5, "b_crit": bc(0.042, 0.0, 0.23)}],
                "dem_critical_outlet": {"7.5": {"cstar_K": 7.5, "fit": {"b50": 0.03, "lo": 0.029, "hi": 0.031}}},

@@ -8,8 +8,8 @@ from ..core import cli
 from ..core.output import clean, write_atomic, write_json
 from ..core.records import case_io
 from . import render as jenike_report
-from .compute import (BRIDGE_SUMMARY, DRY_SILO_RECORD, OUTLET_FOLDERS, OUTLET_TABLE, analyse, mixed_followups,
-                      outlet_outcomes, planned_widths)
+from .compute import BRIDGE_SUMMARY, analyse
+from .outlets import DRY_SILO_RECORD, OUTLET_FOLDERS, OUTLET_TABLE, mixed_followups, outlet_outcomes, planned_widths
 
 
 PROG = "python -m analysis.jenike"

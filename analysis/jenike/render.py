@@ -7,8 +7,9 @@ from ..core import paper
 from ..core.figure import plt, save_figure
 from ..core.text import DASH, FIXED, num
 from ..findings.claims import jenike as jenike_claim
-from .compute import (DESIGNS, DESIGNS_CSTAR_K, KNOWN_BOX_SEEDS, OUTLET_CSTAR, OUTLET_MIN_SEEDS,
-                      OUTLET_MIXED_SEEDS, SCENE_LAWS, dem_outlet_bounds)
+from .compute import DESIGNS, DESIGNS_CSTAR_K
+from .materials import KNOWN_BOX_SEEDS, SCENE_LAWS
+from .outlets import OUTLET_CSTAR, OUTLET_MIN_SEEDS, OUTLET_MIXED_SEEDS, dem_outlet_bounds
 
 
 #: outlets narrower than this many particle diameters clog by discreteness (the clogging literature)
