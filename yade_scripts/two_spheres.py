@@ -19,7 +19,24 @@ upper sphere is recorded (fz < 0: attraction). The collider and contact laws are
   wall            one sphere beside a vertical wall facet (Hertz-Mindlin contact) with silo.py's wall
                   bridge (wall_bridges.WallBridges, Vb, theta 0); the JSON adds the analytic force
                   (wall_bridges.sphere_plane_force) and the rupture gap (wall_bridges.rupture_gap);
-  hertz-adhesion  Ip2_FrictMat_FrictMat_MindlinPhys(gamma) + Mindlin(includeAdhesion=True).
+  hertz-adhesion  Ip2_FrictMat_FrictMat_MindlinPhys(gamma) + Mindlin(includeAdhesion=True);
+  wall-viscel     YADE's own sphere-facet bridge: the sphere and the wall facet ViscElCapMat
+                  (Capillar, "Willett_numeric", Vb, gamma), the silo's viscel-cap contact engines, no
+                  Python engine. YADE gives the pair R = the sphere's radius (ViscoelasticCapillarPM.cpp:
+                  R is a plain C++ member set when the bridge forms, not a Python attribute; sCrit is
+                  recomputed from it every step) and no capillary force while the sphere overlaps;
+  wall-viscel-corrected  the same, and when the bridge forms its Vb, gamma, theta (the writable
+                  attributes of ViscElCapPhys) are rewritten to the values that bring YADE's
+                  equal-sphere form nearest the sphere-plane force with the same rupture gap
+                  (viscel_wall_correction);
+  wall-sphere     the wall as a fixed ViscElCap sphere of radius WALL_SPHERE_R = 1 km (mass 0, as a
+                  facet's): YADE's harmonic R = 2 r Rw / (r + Rw) is then 2r, the Derjaguin radius.
+The wall laws first visit FORMATION_GAPS (never touched: no bridge may exist), then touch
+(APPROACH_GAP), then the gaps; f_bridge_N is the bridge's pull towards the wall (the total x force
+minus the contact's own normal force while overlapping). --gaps wall-dense: WALL_DENSE_GAPS, contact
+to past both rupture gaps in 0.5 um steps there. With "wall" and a native wall law, the JSON's
+"wall_comparison" gives per native law the largest deviation from the Python engine's force (gaps
+> 0 and <= 0 apart) and the gaps where each bridge formed and broke.
 Output: one JSON with, per law, the inputs and a list of points {gap_m, fz_N, f_attr_N, ...}.
 Bad options: exit 2 with a one-line message.
 """
@@ -39,10 +56,19 @@ import params  # noqa: E402
 import capillary  # noqa: E402
 import capillary_tables  # noqa: E402
 
-LAWS = ("scholtes", "viscel", "viscel-cap", "hertz-adhesion", "wall")
+WALL_NATIVE = ("wall-viscel", "wall-viscel-corrected", "wall-sphere")
+WALL_LAWS = ("wall",) + WALL_NATIVE
+LAWS = ("scholtes", "viscel", "viscel-cap", "hertz-adhesion") + WALL_LAWS
 DEFAULT_GAPS = (-2e-5, -5e-6, 0.0, 1e-5, 5e-5, 1e-4, 2e-4, 3e-4, 3.3e-4, 3.5e-4, 5e-4, 8e-4,
                 1.0e-3, 1.2e-3)
 APPROACH_GAP = -1e-7        # first contact that creates the bridges (m)
+FORMATION_GAPS = (5e-4, 1e-5, 1e-9)     # visited before the first contact: no bridge may form (m)
+WALL_DENSE_GAPS = tuple(sorted(set(
+    [-2e-5, -5e-6, -1e-6, 0.0, 1e-7, 1e-6, 5e-6, 1e-5, 2e-5, 5e-5, 7.5e-5]
+    + [round(k * 5e-5, 12) for k in range(2, 21)]                       # 0.1 .. 1.0 mm
+    + [round(1.0e-3 + k * 5e-7, 12) for k in range(1, 81)]              # 1.0005 .. 1.04 mm: both rupture gaps
+    + [1.05e-3, 1.1e-3])))
+WALL_SPHERE_R = 1.0e3       # wall-sphere: radius of the sphere that stands for the plane (m)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,7 +86,8 @@ def parse(argv):
     p = _Parser(description=__doc__.split("\n")[0])
     p.add_argument("--law", nargs="+", required=True, help=f"one or more of {LAWS}")
     p.add_argument("--gaps", default=",".join(f"{g:g}" for g in DEFAULT_GAPS),
-                   help="comma-separated gaps, m (write --gaps=-2e-5,0,... when the first is negative)")
+                   help="comma-separated gaps, m (write --gaps=-2e-5,0,... when the first is negative), "
+                        "or wall-dense")
     p.add_argument("--out", required=True, help="output JSON file")
     p.add_argument("--radius", type=float, default=params.D63_M / 2, help="sphere radius, m")
     p.add_argument("--u-star", type=float, default=capillary.U_STAR_VB_1E9,
@@ -70,7 +97,8 @@ def parse(argv):
     p.add_argument("--tables-dir", default=capillary.TABLES_DIR, help="folder of the M(r=...) files")
     a = p.parse_args(argv)
     try:
-        a.gaps = [float(x) for x in a.gaps.split(",") if x.strip()]
+        a.gaps = list(WALL_DENSE_GAPS) if a.gaps == "wall-dense" else \
+            [float(x) for x in a.gaps.split(",") if x.strip()]
     except ValueError:
         _fail(f"--gaps must be comma-separated numbers (m), got {a.gaps!r}")
     if not a.gaps:
@@ -99,8 +127,8 @@ def _scene(law, a):
     O.reset()
     gamma = a.force_factor * params.GAMMA
     cap = None
-    if law == "wall":
-        return _wall_scene(a, gamma)
+    if law in WALL_LAWS:
+        return _wall_scene(a, gamma, law)
     # the silo's own collider and contact laws (params.contact_engines) at c* = 1 with the force
     # factor and Vb of the options, so gamma_eff = force factor x gamma
     cal = params.calibration_with(bridge_force_factor=a.force_factor, Vb_m3=a.vb)
@@ -125,23 +153,81 @@ def _scene(law, a):
 
 
 WALL_X = 0.05               # the wall facet of the "wall" geometry: the plane x = WALL_X (m)
+#: where the native wall laws put the sphere on the wall (y, z), m: inside one facet, 10 mm from every
+#: facet edge (on an edge the sphere bridges to both facets); the "wall" law keeps (0, 0), its record
+WALL_SPOT = {"wall": (0.0, 0.0), "on-edge": (0.0, 0.0)}
+WALL_SPOT_NATIVE = (0.01, -0.005)
 
 
-def _wall_scene(a, gamma):
-    """A fixed sphere at the vertical wall x = WALL_X (two facets) with the wall-bridge engine."""
+def viscel_wall_correction(radius, vb, gamma, theta=0.0, n=400):
+    """The per-interaction (Vb', gamma' N/m, theta' rad) that bring YADE's equal-sphere Willett bridge
+    (R = radius, m) nearest the sphere-plane bridge of wall_bridges (R_eff = 2 radius, Vb m^3, gamma,
+    theta) with the same rupture gap: theta' from Willett's eq. (15) at each Vb', gamma' the best scale,
+    Vb' the smallest largest deviation over [0, S_c). Returns (Vb', gamma', theta', that deviation)."""
+    import numpy as np
+    import wall_bridges
+    s_c = float(wall_bridges.rupture_gap(radius, vb, theta))
+    # gaps from 1 nm (Willett's fit with theta' != 0 changes its small-gap limit) to S_c
+    s = np.unique(np.concatenate([np.geomspace(1e-9, s_c, 200), np.linspace(0.0, s_c, 400)[1:]])) * (1 - 1e-6)
+    f_plane = wall_bridges.sphere_plane_force(s, radius, vb, gamma, theta)
+
+    def fit(vb2):
+        v = vb2 / radius ** 3
+        th2 = 2.0 * (s_c / ((v ** (1 / 3) + 0.1 * v ** (2 / 3)) * radius) - 1.0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            ln = np.log(wall_bridges.willett_force(s, radius, vb2, 1.0, th2) / f_plane)
+        if not np.all(np.isfinite(ln)):
+            return np.inf, vb2, np.nan, th2
+        return float(np.expm1(0.5 * (ln.max() - ln.min()))), vb2, float(np.exp(-0.5 * (ln.max() + ln.min()))), th2
+
+    coarse = min((fit(v) for v in np.geomspace(vb / 50, 2 * vb, n)), key=lambda r: r[0])
+    fine = min((fit(v) for v in np.geomspace(coarse[1] / 1.05, coarse[1] * 1.05, n)), key=lambda r: r[0])
+    dev, vb2, g_scale, th2 = fine
+    return vb2, g_scale, th2, dev
+
+
+def _wall_materials(kind, gamma, vb):
+    """(sphere material, wall material) of a wall law: FrictMat for the Python engine ("wall"), the
+    viscel-cap law's ViscElCapMat with the bridge on both (YADE's Ip2 demands equal Vb, gamma, theta)."""
+    from yade.wrapper import FrictMat, ViscElCapMat
+    if kind == "wall":
+        mat = FrictMat(young=params.E_P, poisson=params.NU_P, density=params.RHO_P,
+                       frictionAngle=math.atan(params.MU_ST_DRY))
+        return mat, mat
+    mat = ViscElCapMat(tc=params.hertz_contact_time(), en=params.restitution(), et=params.restitution(),
+                       density=params.RHO_P, frictionAngle=math.atan(params.MU_ST_DRY), Capillar=True,
+                       CapillarType=params.CAPILLARY_TYPE_CV, Vb=vb, gamma=gamma, theta=0.0, dcap=0.0)
+    return mat, mat
+
+
+def _wall_scene(a, gamma, kind="wall", spot=None, gap=APPROACH_GAP):
+    """A fixed sphere at the vertical wall x = WALL_X, its centre at (y, z) = spot: two facets and the
+    wall-bridge engine ("wall"), two ViscElCap facets (wall-viscel*) or one ViscElCap sphere of radius
+    WALL_SPHERE_R (wall-sphere); the sphere starts at `gap`. Returns the Python engine or None."""
     import wall_bridges
     from yade import O, utils
     from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Facet_Aabb, InteractionLoop,
                               Ig2_Facet_Sphere_ScGeom, Ip2_FrictMat_FrictMat_MindlinPhys,
-                              Law2_ScGeom_MindlinPhys_Mindlin, NewtonIntegrator, PyRunner, FrictMat)
-    mat = FrictMat(young=params.E_P, poisson=params.NU_P, density=params.RHO_P,
-                   frictionAngle=math.atan(params.MU_ST_DRY))
-    O.materials.append(mat)
+                              Law2_ScGeom_MindlinPhys_Mindlin, NewtonIntegrator, PyRunner)
+    O.reset()
+    mat_s, mat_w = _wall_materials(kind, gamma, a.vb)
+    O.materials.append(mat_s)
+    y, z = spot if spot is not None else WALL_SPOT.get(kind, WALL_SPOT_NATIVE)
     x, h = WALL_X, 0.02
-    corners = [(x, -h, -h), (x, h, -h), (x, h, h), (x, -h, h)]
-    for tri in ((corners[0], corners[1], corners[2]), (corners[0], corners[2], corners[3])):
-        O.bodies.append(utils.facet(tri, fixed=True, material=mat))
-    sid = O.bodies.append(utils.sphere((x - a.radius - APPROACH_GAP, 0, 0), a.radius, fixed=True, material=mat))
+    if kind == "wall-sphere":
+        wid = O.bodies.append(utils.sphere((x + WALL_SPHERE_R, y, z), WALL_SPHERE_R, fixed=True, material=mat_w))
+        O.bodies[wid].state.mass = 0.0          # as a facet's: YADE's ViscEl Ip2 then takes the sphere's mass twice
+    else:
+        corners = [(x, -h, -h), (x, h, -h), (x, h, h), (x, -h, h)]
+        for tri in ((corners[0], corners[1], corners[2]), (corners[0], corners[2], corners[3])):
+            O.bodies.append(utils.facet(tri, fixed=True, material=mat_w))
+    sid = O.bodies.append(utils.sphere((x - a.radius - gap, y, z), a.radius, fixed=True, material=mat_s))
+    O.dt = params.DT_PAPER
+    if kind != "wall":
+        cal = params.calibration_with(bridge_force_factor=a.force_factor, Vb_m3=a.vb)
+        collider, loop = params.contact_engines(1.0, "viscel-cap", calibration=cal)   # the silo's VW engines
+        O.engines = [ForceResetter(), collider, loop, NewtonIntegrator(gravity=(0, 0, 0))]
+        return None
     lines = {"+x": [((x, -1.0), (x, 1.0))]}
     engine = wall_bridges.WallBridges([sid], lines, gamma, a.vb)
     sys.modules["__main__"].__dict__["_two_body_wall"] = engine
@@ -150,39 +236,144 @@ def _wall_scene(a, gamma):
                                  [Ip2_FrictMat_FrictMat_MindlinPhys(betan=params.HC, betas=params.HC)],
                                  [Law2_ScGeom_MindlinPhys_Mindlin()]),
                  PyRunner(iterPeriod=1, command="_two_body_wall()"), NewtonIntegrator(gravity=(0, 0, 0))]
-    O.dt = params.DT_PAPER
     return engine
 
 
-def _measure_wall(a, gaps):
-    """Force on the sphere (x component; > 0 towards the wall) against its gap to the wall."""
+def _wall_state(engine, sid, gap):
+    """The sphere's forces now: total x force, the bridge's pull (the contacts' own force taken out
+    while overlapping), the bridges standing and, native, their sCrit and R-dependent values."""
+    from yade import O
+    fx = O.forces.f(sid)[0]
+    contact, bridged, s_crit = 0.0, 0, []
+    for i in O.interactions.withBody(sid):
+        if not i.isReal:
+            continue
+        sign = 1.0 if i.id2 == sid else -1.0       # Mindlin's and ViscEl's Law2 give id2 +normalForce + shear
+        contact += sign * (i.phys.normalForce[0] + i.phys.shearForce[0])
+        if engine is None and getattr(i.phys, "liqBridgeCreated", False):
+            bridged += 1
+            s_crit.append(i.phys.sCrit)
+    pt = {"gap_m": gap, "fx_N": fx, "f_attr_N": fx,
+          "f_bridge_N": fx - contact if gap <= 0 else fx,
+          "bridges": engine.count() if engine is not None else bridged}
+    if engine is None:
+        pt["sCrit_m"] = s_crit
+    return pt
+
+
+def _place(sid, radius, gap):
+    """Put the sphere at surface gap `gap` (m) from the wall x = WALL_X, keeping its y and z."""
+    from yade import O
+    p = O.bodies[sid].state.pos
+    O.bodies[sid].state.pos = (WALL_X - radius - gap, p[1], p[2])
+
+
+def _measure_wall(a, gaps, kind="wall"):
+    """Force on the sphere (x component; > 0 towards the wall) against its gap to the wall: first
+    FORMATION_GAPS (never touched), then a touch, then the gaps in ascending order (two steps each)."""
     import wall_bridges
     from yade import O
-    engine = _scene("wall", a)
-    O.step()
-    O.step()
-    sid = len(O.bodies) - 1
     gamma = a.force_factor * params.GAMMA
+    engine = _scene(kind, a)
+    sid = len(O.bodies) - 1
+    formation = []
+    for g in FORMATION_GAPS:
+        _place(sid, a.radius, g)
+        O.step()
+        O.step()
+        formation.append(_wall_state(engine, sid, g))
+    _place(sid, a.radius, APPROACH_GAP)
+    O.step()
+    O.step()
+    touch = _wall_state(engine, sid, APPROACH_GAP)
+    correction = None
+    if kind == "wall-viscel-corrected":
+        vb2, g2, th2, dev = viscel_wall_correction(a.radius, a.vb, gamma)
+        correction = {"Vb_m3": vb2, "gamma_N_m": g2, "theta_rad": th2, "predicted_max_deviation": dev}
+        for i in O.interactions.withBody(sid):
+            if i.isReal and i.phys.liqBridgeCreated:
+                i.phys.Vb, i.phys.gamma, i.phys.theta = vb2, g2, th2
     points = []
     for g in gaps:
-        O.bodies[sid].state.pos = (WALL_X - a.radius - g, 0, 0)
+        _place(sid, a.radius, g)
         O.step()
         O.step()
-        fx = O.forces.f(sid)[0]
-        analytic = float(wall_bridges.sphere_plane_force(g, a.radius, a.vb, gamma))
+        pt = _wall_state(engine, sid, g)
         ruptured = g >= float(wall_bridges.rupture_gap(a.radius, a.vb))
-        points.append({"gap_m": g, "fx_N": fx, "f_attr_N": fx, "bridges": engine.count(),
-                       "analytic_N": 0.0 if ruptured else analytic})
-    return {"law": "wall", "points": points, "vb_m3": a.vb, "gamma_N_m": gamma, "theta_deg": 0.0,
-            "rupture_gap_m": float(wall_bridges.rupture_gap(a.radius, a.vb)),
-            "contact_force_plane_N": float(wall_bridges.sphere_plane_force(0.0, a.radius, a.vb, gamma)),
-            "sign": "fx_N is the x force on the sphere (> 0: towards the wall, attraction)"}
+        pt["analytic_N"] = 0.0 if ruptured else float(wall_bridges.sphere_plane_force(g, a.radius, a.vb, gamma))
+        pt["willett_R_N"] = float(wall_bridges.willett_force(g, a.radius, a.vb, gamma))   # YADE's form, R = r
+        points.append(pt)
+    out = {"law": kind, "points": points, "formation": formation, "touch": touch, "vb_m3": a.vb,
+           "gamma_N_m": gamma, "theta_deg": 0.0, "rupture_gap_m": float(wall_bridges.rupture_gap(a.radius, a.vb)),
+           "contact_force_plane_N": float(wall_bridges.sphere_plane_force(0.0, a.radius, a.vb, gamma)),
+           "sign": "fx_N is the x force on the sphere (> 0: towards the wall, attraction)"}
+    if correction is not None:
+        out["correction"] = correction
+    if kind in ("wall-viscel", "wall-viscel-corrected"):
+        out["on_edge"] = _on_edge(a, kind)
+    return out
+
+
+def _on_edge(a, kind, gap=1e-4):
+    """The native bridge of a sphere touching the wall on the diagonal shared by its two facets, then
+    pulled to `gap`: the bridges it has and their pull (the Python engine's plane has one)."""
+    from yade import O
+    _wall_scene(a, a.force_factor * params.GAMMA, kind, spot=WALL_SPOT["on-edge"])
+    sid = len(O.bodies) - 1
+    O.step()
+    O.step()
+    O.bodies[sid].state.pos = (WALL_X - a.radius - gap, 0.0, 0.0)
+    O.step()
+    O.step()
+    return _wall_state(None, sid, gap)
+
+
+def wall_comparison(laws, radius):
+    """Per native wall law against the Python engine ("wall") at the same gaps: the largest relative
+    deviation of the bridge's pull at gaps > 0 where either bridge stands and at gaps <= 0, and the
+    gaps where each formed and broke ((last gap bridged, first gap not) of the ascending gaps), and the
+    range of gaps where only the native bridge stands."""
+    ref = {p["gap_m"]: p for p in laws["wall"]["points"]}
+
+    def rupture(points):
+        on = [p["gap_m"] for p in points if p["bridges"] > 0]
+        off = [p["gap_m"] for p in points if p["bridges"] == 0 and on and p["gap_m"] > max(on)]
+        return (max(on) if on else None, min(off) if off else None)
+
+    def formed(info):
+        return {"before_touch": [p["bridges"] for p in info["formation"]], "at_touch": info["touch"]["bridges"]}
+
+    out = {"python": {"rupture_m": rupture(laws["wall"]["points"]), "formation": formed(laws["wall"])}}
+    for law in WALL_NATIVE:
+        if law not in laws:
+            continue
+        sep, ovl, native_only = [], [], []
+        for p in laws[law]["points"]:
+            q = ref.get(p["gap_m"])
+            if q is None or (p["bridges"] == 0 and q["bridges"] == 0):
+                continue
+            if q["bridges"] == 0:                    # only the native bridge stands: it breaks later
+                native_only.append(p["gap_m"])
+                continue
+            dev = (p["f_bridge_N"] - q["f_bridge_N"]) / q["f_bridge_N"]
+            (sep if p["gap_m"] > 0 else ovl).append((abs(dev), dev, p["gap_m"]))
+        worst = max(sep) if sep else (None, None, None)
+        worst_o = max(ovl) if ovl else (None, None, None)
+        out[law] = {"max_abs_deviation_gap_gt_0": worst[0], "deviation_there": worst[1], "at_gap_m": worst[2],
+                    "max_abs_deviation_gap_le_0": worst_o[0], "at_gap_le_0_m": worst_o[2],
+                    "native_only_gaps_m": [min(native_only), max(native_only)] if native_only else None,
+                    "rupture_m": rupture(laws[law]["points"]), "formation": formed(laws[law]),
+                    "within_5pct": bool(sep and ovl and not native_only and worst[0] <= 0.05 and worst_o[0] <= 0.05)}
+    out["note"] = ("deviation = (native - python) / python of the bridge's pull where the Python bridge stands; "
+                   "native_only_gaps_m: the range of gaps where only the native bridge stands (it breaks later); "
+                   "rupture_m = (last gap bridged, first gap not)")
+    return out
 
 
 def _measure(law, a, gaps):
     from yade import O
-    if law == "wall":
-        return _measure_wall(a, gaps)
+    if law in WALL_LAWS:
+        return _measure_wall(a, gaps, law)
     cap = _scene(law, a)
     O.step()
     O.step()
@@ -238,6 +429,8 @@ def main(argv):
            "approach_gap_m": APPROACH_GAP, "gaps_m": gaps,
            "sign": "fz_N is the z force on the upper sphere (< 0 attraction); f_attr_N = -fz_N",
            "laws": {law: _measure(law, a, gaps) for law in a.law}}
+    if "wall" in a.law and set(a.law) & set(WALL_NATIVE):
+        out["wall_comparison"] = wall_comparison(out["laws"], a.radius)
     import yade.config
     out["yade_version"] = yade.config.version
     out["wall_s"] = round(time.time() - t0, 2)
