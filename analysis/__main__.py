@@ -36,7 +36,7 @@ import tempfile
 from pathlib import Path
 from types import SimpleNamespace
 
-from .sweep import compute, figures, report, snapshots
+from .sweep import compute, figures, index, report, snapshots
 from .transition import compute as transition, render as transition_report
 from .alpha import fitting
 from .core import cli, output, records, silo_theory
@@ -203,8 +203,8 @@ def reports(run, args, results, dem, written):
                         "designs (`python3 -m analysis.jenike`)"))
     stale_csv = results / "stale_records.csv" if stale else None
     if stale_csv:
-        out[stale_csv] = report.csv_text(*report.stale_rows(stale))
-    out[index_path] = report.index_report(
+        out[stale_csv] = report.csv_text(*index.stale_rows(stale))
+    out[index_path] = index.index_report(
         results_dir=results, records=recs, fits=fits, table1_rows=table1_rows, code_sha=run.code_sha,
         dem_dir=dem, studies=studies, problems=run.problems, stale=stale, stale_csv=stale_csv, transition=trans,
         bridge_summary=bridge, jenike_summary=jenike, figures_written=written)

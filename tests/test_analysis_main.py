@@ -190,7 +190,7 @@ def test_committed_report_is_a_short_index_and_no_report_repeats_a_sentence():
 
 
 def test_grouped_notes_say_each_clause_once_with_its_number_range():
-    from analysis.sweep.report import grouped_notes
+    from analysis.sweep.notes import grouped_notes
     notes = [("a", "ok: alpha at its bound 1; the residuals are 15.0 x the noise"),
              ("b", "ok: the residuals are 19.7 x the noise"), ("c", "ok")]
     text = grouped_notes(notes, "Notes:")

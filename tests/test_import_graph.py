@@ -9,7 +9,7 @@ from conftest import REPO
 
 PACKAGE = "analysis"
 #: modules that render (markdown or figures) by their name; any module importing matplotlib renders too
-RENDER_NAMES = ("render", "report", "figures", "figure", "snapshots", "shear_plot", "page")
+RENDER_NAMES = ("render", "report", "index", "figures", "figure", "snapshots", "shear_plot", "page")
 
 
 def module_name(path, root=REPO):

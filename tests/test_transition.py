@@ -387,10 +387,10 @@ def test_alpha_fits_of_the_flowing_discharge_and_the_cache(tmp_path):
 def test_the_index_links_each_study_report_with_its_line():
     """results/report.md lists one row per study: its title, a link relative to the index, what it holds."""
     from pathlib import Path
-    from analysis.sweep import report
+    from analysis.sweep import index
     studies = [("Transition over seeds", Path("/r/transition/report.md"), "P(arch) per cell"),
                ("Jenike", Path("/r/jenike.md"), "b_crit")]
-    text = report.index_report(results_dir=Path("/r"), records=[], fits={}, table1_rows=[], code_sha="x",
+    text = index.index_report(results_dir=Path("/r"), records=[], fits={}, table1_rows=[], code_sha="x",
                                dem_dir="dem", studies=studies)
     assert "| Transition over seeds | [transition/report.md](transition/report.md) | P(arch) per cell |" in text
     assert "| Jenike | [jenike.md](jenike.md) | b_crit |" in text

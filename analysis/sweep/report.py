@@ -1,20 +1,20 @@
-"""The reports of `python3 -m analysis`: results/report.md, an index (a summary generated from the current
-records and summaries, one line and a link per study report, the data problems, the stale records grouped
-by reason), and the sweep study's report results/dem/report.md (our numbers beside the paper's, per topic,
-with provenance), whose per-record tables go to CSV files beside it with a one-line summary each."""
+"""The sweep study's report results/dem/report.md (our numbers beside the paper's, per topic, with
+provenance); its per-record tables go to CSV files beside it with a one-line summary each. The index is
+index.py's.
+"""
 import collections
 import csv
 import io
 import os
-import re
 from pathlib import Path
 
 from ..alpha import fitting
 from ..alpha.fitting import ALPHA_BOUND_TOL
 from ..core import paper
 from ..core import records as records_module
-from ..core.records import case_io
 from ..core.text import num, pm, table
+from .notes import grouped_notes
+
 
 PAPER_H_BED = {0.0: (paper.H_BED_DEM_DRY_M, paper.H_BED_EXP_DRY_M),
                1.0: (paper.H_BED_DEM_WET_M, paper.H_BED_EXP_WET_M)}   # Sect. 2: (DEM, experiment)
@@ -212,55 +212,6 @@ def section_alpha_lambda(records, fits, fit_problem, csv_name="fits.csv"):
             "lambda_sect4_se", "lambda_sect3", "lambda_sect3_se", "rmse_m", "regime", "regime_sure", "success",
             "fitter_message"]
     return "\n".join(text), {csv_name: (head, csv_rows)}
-
-
-#: a grouped note names its records up to this many (more: the CSV beside the report names them)
-NAMED_UP_TO = 6
-_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
-
-
-def _clause_template(clause):
-    """(the clause with every number replaced by a mark, its numbers as printed)."""
-    return _NUMBER.sub("\0", clause), _NUMBER.findall(clause)
-
-
-def _number_range(printed):
-    """'a' when every record prints the same number, else 'lo to hi' (the smallest and the largest)."""
-    if len(set(printed)) == 1:
-        return printed[0]
-    values = sorted(printed, key=float)
-    return f"{values[0]} to {values[-1]}"
-
-
-def grouped_notes(case_notes, lead):
-    """One bullet per distinct clause of [(case, '; '-joined notes)]: the clause (its numbers as ranges over
-    the records that print it), how many records print it and which; '' when no record has a note."""
-    groups = {}
-    for case, note in case_notes:
-        if note.startswith("ok: "):
-            note = note[4:]
-        elif note == "ok":
-            continue
-        for clause in dict.fromkeys(c.strip() for c in note.split("; ")
-                                    if c.strip() and "termination condition" not in c):
-            template, numbers = _clause_template(clause)
-            groups.setdefault(template, []).append((case, numbers))
-    if not groups:
-        return ""
-    n = len(case_notes)
-    lines = [lead + "\n"]
-    for template, members in sorted(groups.items(), key=lambda kv: (-len(kv[1]), kv[0])):
-        parts = template.split("\0")
-        columns = list(zip(*[nums for _, nums in members])) if all(len(nums) == len(parts) - 1
-                                                                      for _, nums in members) else None
-        if columns is None:                    # the clause prints a varying count of numbers: show the first
-            columns = [[x] for x in members[0][1]]
-        text = parts[0] + "".join(_number_range(list(col)) + rest for col, rest in zip(columns, parts[1:]))
-        cases = [c for c, _ in members]
-        who = ("all" if len(cases) == n else ", ".join(f"`{c}`" for c in cases) if len(cases) <= NAMED_UP_TO
-               else None)                  # many: the CSV names them
-        lines.append(f"- {len(cases)} of {n}" + (f" ({who})" if who else "") + f": {text}")
-    return "\n".join(lines) + "\n"
 
 
 def section_conventions():
@@ -587,136 +538,3 @@ def sweep_report(*, dem_dir, records, refused, missing, fits, fit_problem, table
              snapshots_section or "## 7c. Snapshots\n\n(not drawn)\n",
              *[x for x in extra_sections if x]]
     return "\n".join(parts), {**alpha_csv, **ew_csv}
-
-
-def _fit_counts(records, fits):
-    """(fitted, alpha at its bound 1, eq. (8) does not describe the record) over the records' full fits."""
-    got = [(fits.get(r.case) or {}).get("fit") or {} for r in records]
-    got = [f for f in got if f.get("alpha") is not None]
-    return (len(got), sum(1 for f in got if _at_bound(f)),
-            sum(1 for f in got if f.get("describes_data") is False))
-
-
-def _transition_line(trans):
-    """One line of the transition study: records, wet records arched, irregular ones, c* K range."""
-    cells = trans.get("cells") or []
-    wet = [c for c in cells if c.get("K") is not None]
-    n_wet = sum(c["n"] for c in wet)
-    arched = sum(k for c in wet for o, k in c["counts"].items() if o in ("arched", "blocked"))
-    irregular = [c for c in cells if c.get("n_irregular")]
-    cK = sorted(c["K"] * c["cstar"] for c in wet)
-    return (f"{trans['n_records']} record(s) in {len(cells)} (K, c*) cell(s) (c* K "
-            + (f"{cK[0]:g}-{cK[-1]:g}" if cK else "none") + f"), {trans['n_reruns']} stop-rule rerun(s), "
-            f"{trans['n_dry_variants']} dry-sensitivity record(s); {arched} of {n_wet} wet record(s) arched, "
-            f"{sum(c['n_irregular'] for c in irregular)} irregular (slowed body, intermittent or S-shaped) in "
-            f"{len(irregular)} cell(s)")
-
-
-def _bridge_line(summary):
-    """One line of the bridge-model summary: records per design and outcome, cells."""
-    recs = summary.get("records") or []
-    designs = collections.Counter(r.get("design") for r in recs)
-    outcomes = collections.Counter(r.get("outcome") for r in recs)
-    return (f"{len(recs)} record(s) (" + ", ".join(f"{d} {n}" for d, n in sorted(designs.items(), key=str))
-            + f") in {len(summary.get('cells') or {})} cell(s): "
-            + ", ".join(f"{n} {o}" for o, n in sorted(outcomes.items(), key=str)))
-
-
-def _jenike_line(summary):
-    """One line of the Jenike summary: b_crit against b_DEM per c* K, the cohesionless known answer per box."""
-    rows = summary.get("comparison") or []
-    parts = [f"{len(summary.get('materials') or [])} material(s)"]
-    if rows:
-        parts.append("Jenike's b_crit " + ", ".join(f"{100 * r['b_crit_m']:.1f}" for r in rows)
-                     + " cm against the DEM's critical outlet " + ", ".join(f"{100 * r['b_DEM_m']:.2f}" for r in rows)
-                     + " cm at c* K " + ", ".join(f"{r['cstar_K']:g}" for r in rows)
-                     + f" (the silo's section is {100 * paper.W_SECTION_M:.1f} cm wide)")
-    boxes = [k for k in [summary.get("known_answer")] + list(summary.get("known_answer_other_boxes") or []) if k]
-    if boxes:
-        parts.append("the cohesionless known answer " + ", ".join(
-            f"{'met' if k.get('delta_ok') and k.get('sigma_c_ok') else 'not met'} in the {1000 * k['box_m']:g} mm box"
-            for k in boxes))
-    return "; ".join(parts)
-
-
-def _figure_list(figures_written):
-    """'`figures/name` (png, pdf)' per figure stem, in the order drawn."""
-    stems = {}
-    for p in figures_written:
-        p = Path(p)
-        stems.setdefault(str(p.with_suffix("")), []).append(p.suffix.lstrip("."))
-    return "\n".join(f"- `{stem}` ({', '.join(ext)})" for stem, ext in stems.items()) + "\n"
-
-
-def index_report(*, results_dir, records, fits, table1_rows, code_sha, dem_dir, studies, problems=(), stale=(),
-                 stale_csv=None, transition=None, bridge_summary=None, jenike_summary=None, figures_written=()):
-    """results/report.md: the generated summary, one line and a link per study report, the data problems
-    and stale records grouped by reason, and the figures. `studies`: [(title, report path, one line)]."""
-    here = Path(results_dir)
-    out = ["# Reproduction report: silo emptying, DEM + fractional oscillator (index)\n",
-           f"**The study's answer on one page: {_link(here / 'FINDINGS.md', here)}.** This index says where the "
-           "details are. Generated by `python3 -m analysis` (sha256 of the analysis/ and fracosc/ sources: "
-           f"{code_sha}).\n",
-           "## Summary (generated from the current records and summaries)\n"]
-    synthetic = [r.case for r in records if r.meta.get("synthetic")]
-    kinds = [(label, [f"{r.cstar:g}" for r in records if getattr(r, kind)]) for kind, label in
-             (("emptied", "emptied"), ("censored", "still flowing at t_max (censored)"), ("blocked", "blocked"))]
-    out.append(f"- The c* sweep: {len(records)} record(s) under `{dem_dir}` ({len(records) - len(synthetic)} DEM"
-               + (f", {len(synthetic)} SYNTHETIC" if synthetic else "") + ")"
-               + "".join(f"; {label} at c* = {', '.join(cs)}" for label, cs in kinds if cs) + ".")
-    dry = next((r for r in records if r.cstar == 0 and r.T_d is not None), None)
-    dry_trans = ((transition or {}).get("dry_sensitivity") or {}).get("base") or {}
-    if dry or dry_trans.get("T_d_mean_s") is not None:
-        ours = ([f"{dry.T_d:.2f} s (sweep record `{dry.case}`, h_bed = {dry.h_bed:.3f} m)"] if dry else []) + (
-            [f"{dry_trans['T_d_mean_s']:.3f} s (mean of {len(dry_trans.get('T_d_per_seed') or {})} transition seeds)"]
-            if dry_trans.get("T_d_mean_s") is not None else [])
-        out.append(f"- The dry silo empties in " + " and ".join(ours) + f", against the experiment's "
-                   f"{paper.T_D_EXP_S} ± {paper.T_D_EXP_ERR_S} s and the paper's DEM {paper.T_D_DEM_S} s.")
-    n_fit, n_bound, n_misfit = _fit_counts(records, fits)
-    if n_fit:
-        out.append(f"- Eq. (8) on the sweep records: {n_fit} full-record fit(s); alpha sits at its bound 1 in "
-                   f"{n_bound} and eq. (8) does not describe {n_misfit} of them (residuals many times the noise), "
-                   "so their alpha is no reading.")
-    if transition:
-        out.append(f"- Transition over seeds: {_transition_line(transition)}.")
-    if bridge_summary:
-        out.append(f"- Bridge-model campaign: {_bridge_line(bridge_summary)}.")
-    if jenike_summary:
-        out.append(f"- Jenike: {_jenike_line(jenike_summary)}.")
-    by = {r["material"]: r for r in table1_rows}
-    if "natural wet" in by and "wet" in by:
-        out.append(f"- Table 1 rebuilt under stated assumptions: b_crit {100 * by['natural wet']['b_crit_const']:.2f} "
-                   f"and {100 * by['wet']['b_crit_const']:.2f} cm against the paper's "
-                   f"{100 * by['natural wet']['b_crit_paper']:.2f} and {100 * by['wet']['b_crit_paper']:.2f} cm.")
-    out.append("")
-    out.append("## The studies\n")
-    out.append(table(["study", "report", "what it holds"],
-                     [[title, _link(path, here), line] for title, path, line in studies]))
-    if problems or synthetic or stale:
-        out.append("## Data status\n")
-    if problems:
-        out.append(f"**LENIENT RUN (`--lenient`): {len(problems)} problem(s); the cases below were left out or are "
-                   "incomplete, so the reports and the figures are partial:**\n")
-        out += [f"- {case}: {why}" for case, why in problems]
-        out.append("")
-    if synthetic:
-        out.append("**WARNING: SYNTHETIC test records are in this report "
-                   f"({', '.join(synthetic)}); they are NOT DEM results.**\n")
-    if stale:
-        by_reason = {}
-        for case, why in stale:
-            by_reason.setdefault(why, []).append(case)
-        where = f" (every record and its reason: {_link(stale_csv, here)})" if stale_csv else ""
-        out.append(f"Stale records: {len(stale)} record(s) were not made under today's scene-physics version "
-                   f"{case_io.PHYSICS_VERSION} (yade_scripts/case_io.py; yade_scripts/physics_history.json dates the "
-                   f"older scene codes by replaying their golden runs) and are used{where}:\n")
-        out += [f"- {len(cases)} record(s), e.g. `{cases[0]}`: {why}" for why, cases in sorted(by_reason.items())]
-        out.append("")
-    out.append("## Figures\n")
-    out.append(_figure_list(figures_written))
-    return "\n".join(out)
-
-
-def stale_rows(stale):
-    """(header, rows) of the stale-record CSV."""
-    return ["case", "reason"], [[case, why] for case, why in stale]
