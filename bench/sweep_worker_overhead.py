@@ -3,7 +3,7 @@
     .venv/bin/python -m bench.sweep_worker_overhead [--workers 2] [--seconds 30]
 
 A sweep's worker only waits on its YADE child, so whatever CPU the cluster's processes use meanwhile
-is taken from the cases. For dask's defaults and for sweep.QUIET_WORKERS, a LocalCluster of --workers
+is taken from the cases. For dask's defaults and for sweep_slurm.QUIET_WORKERS, a LocalCluster of --workers
 single-threaded workers (as sweep.py starts it) runs one `sleep --seconds` per worker; the table gives
 the CPU (s) of this process (scheduler, nannies) and of the worker processes over the wait, and that
 as a percentage of one core.
@@ -18,7 +18,7 @@ import dask                                          # noqa: E402
 import psutil                                        # noqa: E402  (a dependency of distributed)
 from distributed import Client, LocalCluster         # noqa: E402
 
-import sweep                                         # noqa: E402  (yade_scripts/: bench/__init__.py)
+import sweep_slurm  # noqa: E402  (yade_scripts/: bench/__init__.py)
 
 
 def wait(seconds):
@@ -59,7 +59,7 @@ def main(argv=None):
         p.error("--workers must be >= 1 and --seconds > 0")
     print(f"dask bookkeeping around {a.workers} worker(s) each waiting {a.seconds:g} s on a child")
     print(f"{'settings':<40} {'CPU (s)':>8} {'% of a core':>12}")
-    for name, config in (("dask defaults", {}), ("sweep.QUIET_WORKERS", sweep.QUIET_WORKERS)):
+    for name, config in (("dask defaults", {}), ("sweep_slurm.QUIET_WORKERS", sweep_slurm.QUIET_WORKERS)):
         cpu = measure(config, a.workers, a.seconds)
         print(f"{name:<40} {cpu:8.2f} {100 * cpu / a.seconds:12.1f}")
     return 0

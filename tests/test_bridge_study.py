@@ -164,9 +164,9 @@ def test_band_plan_fills_every_band_cell_and_its_matched_cell_to_five_seeds(tmp_
     assert lines[0].split() == ["description", "cstar", "seed", "law", "walls", "force_factor", "t_max", "stall_t"]
     assert "SW-K20-c0.50-s2 0.50 2 'scholtes' 'wet' 20.0 40.0 1.0".split() in [ln.split() for ln in lines]
     assert len(lines) == len(plan) + 1 and cpu == pytest.approx(360.0 * sum(d == "SW" for d, *_ in plan))
-    import sweep                                   # the sweep runner reads the table: one silo.py command per case
+    import sweep_table  # the sweep runner reads the table: one silo.py command per case
     (tmp_path / "plan.table").write_text(text)
-    cases = sweep.read_table(tmp_path / "plan.table", sweep.silo_options())
+    cases = sweep_table.read_table(tmp_path / "plan.table", sweep_table.silo_options())
     assert [c[1] for c in cases] == [bm_plan.plan_case_name(*p) for p in plan]
     (tmp_path / "bridge-model-4-x.table").write_text("# x\ndescription cstar\nSW-K20-c0.50-s3 0.5\n")
     assert bm_plan.planned_cases(tmp_path) == {"SW-K20-c0.50-s3"}

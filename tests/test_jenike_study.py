@@ -207,7 +207,7 @@ OUT-K20-b0.05-s1     0.75   1     20.0          0.05    4.0    1.0
 def test_mixed_widths_get_seeds_up_to_ten(tmp_path):
     """The follow-up rows: a width with 5 seeds of mixed outcomes gets seeds 6-10 (the seeds missing, not
     repeats); a width of one outcome, or with fewer than 5 seeds, gets none; the table reads as a sweep table."""
-    import sweep
+    import sweep_table
     rec = tmp_path / "outlet"
     for seed in range(1, 6):
         _silo_case(rec, f"OUT-K15-b0.035-s{seed}", 15.0, 0.035, seed, True)      # all arched
@@ -219,7 +219,7 @@ def test_mixed_widths_get_seeds_up_to_ten(tmp_path):
     text = jk_outlets.mixed_followups(jk_outlets.outlet_outcomes([rec]), plan)
     table = tmp_path / "mixed.table"
     table.write_text(text)
-    cases = sweep.read_table(table, sweep.silo_options())
+    cases = sweep_table.read_table(table, sweep_table.silo_options())
     assert [desc for _, desc, _ in cases] == [f"OUT-K15-b0.05-s{s}" for s in (5, 7, 8, 9, 10)]
     assert cases[0][2] == ["--cstar", "0.75", "--seed", "5", "--force-factor", "15.0", "--outlet", "0.05",
                            "--t-max", "4.0", "--stall-t", "1.0"]

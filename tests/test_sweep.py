@@ -14,6 +14,7 @@ from conftest import REPO
 
 import case_io
 import sweep
+import sweep_table
 
 SWEEP = REPO / "yade_scripts" / "sweep.py"
 TABLE = "description cstar particles t_max\nmid-a 0 30 0.3\nmid-b 0 31 0.3\n"
@@ -81,7 +82,7 @@ def _complete_record(folder, inputs, scripts, **extra):
 
 def test_stale_records_are_flagged_and_kept_only_with_accept_stale(tmp_path, table):
     out = tmp_path / "out"
-    cases = {c.desc: c for c in sweep.load(table)}
+    cases = {c.desc: c for c in sweep_table.load(table)}
     # mid-a was made under today's physics version, mid-b under an older one; the scripts' bytes do not decide
     _complete_record(out / "mid-a", cases["mid-a"].inputs, {"silo.py": "0" * 64},
                      physics_version=case_io.PHYSICS_VERSION)

@@ -17,6 +17,8 @@ import pytest
 from conftest import REPO, YADE
 
 import sweep
+import sweep_slurm
+import sweep_table
 
 SWEEP = REPO / "yade_scripts" / "sweep.py"
 HEADER = "description cstar particles seed t_max dt"
@@ -160,13 +162,13 @@ def test_bad_table_exits_2_before_any_cluster(tmp_path, rows, header, message):
 
 @pytest.mark.slow
 def test_project_sweep_table_is_valid():
-    cases = sweep.load(REPO / "yade_scripts" / "sweep.table")
+    cases = sweep_table.load(REPO / "yade_scripts" / "sweep.table")
     # the paper's dt is pinned: results/dem was made at 2e-5 s, silo.py's default is now 4e-5 s
     assert cases[0][1] == "cstar-0" and cases[0][2] == ["--cstar", "0.0", "--t-max", "60.0", "--dt", "2e-05"]
 
 
 def test_equals_repeats_the_cell_above(tmp_path):
-    cases = sweep.load(write_table(tmp_path, "a 0.1 'wedge'", "b = =", header="description cstar hopper"))
+    cases = sweep_table.load(write_table(tmp_path, "a 0.1 'wedge'", "b = =", header="description cstar hopper"))
     assert cases[1][2] == ["--cstar", "0.1", "--hopper", "wedge"]
 
 
@@ -212,9 +214,9 @@ def test_the_quiet_worker_settings_reach_a_job_through_its_environment():
     """config_env's lines, read back by dask's own environment parser, give the settings the runner's local
     workers get from dask.config (so a Slurm job's workers are as quiet as local ones)."""
     dask = pytest.importorskip("dask")
-    env = dict(line[len("export "):].split("=", 1) for line in sweep.config_env(sweep.QUIET_WORKERS))
+    env = dict(line[len("export "):].split("=", 1) for line in sweep_slurm.config_env(sweep_slurm.QUIET_WORKERS))
     cfg = dask.config.collect(paths=[], env=env)
-    for key, value in sweep.QUIET_WORKERS.items():
+    for key, value in sweep_slurm.QUIET_WORKERS.items():
         assert dask.config.get(key, config=cfg) == value
 
 
@@ -237,7 +239,7 @@ def test_slurm_dry_run_job_script(tmp_path):
 def test_force_replaces_and_half_records_are_removed(tmp_path):
     out, cfg = fake_cfg(tmp_path)
     table = write_table(tmp_path, "a 0", "b 0", header="description cstar")
-    inputs = sweep.load(table)[0].inputs              # what silo.py would record for row a
+    inputs = sweep_table.load(table)[0].inputs              # what silo.py would record for row a
     (out / "a").mkdir()
     (out / "a" / "meta.json").write_text(json.dumps({"status": "complete", "by": "old", "inputs": inputs,
                                                      "physics_version": sweep.case_io.PHYSICS_VERSION}))   # today's physics
@@ -266,7 +268,7 @@ def test_force_replaces_and_half_records_are_removed(tmp_path):
 def test_complete_record_with_other_inputs_needs_force(tmp_path):
     out, cfg = fake_cfg(tmp_path)
     table = write_table(tmp_path, "a 0.25", header="description cstar")
-    inputs = sweep.load(table)[0].inputs
+    inputs = sweep_table.load(table)[0].inputs
     assert inputs["n_particles"] == 3000 and inputs["friction"]["mu_st"] > 0.8
     (out / "a").mkdir()
     (out / "a" / "meta.json").write_text(json.dumps({"status": "complete", "by": "old",
@@ -292,7 +294,7 @@ def test_status_ends_with_its_summary_line_after_the_folders_set_aside(tmp_path,
 
 def test_a_record_that_differs_only_in_a_provenance_sentence_is_complete(tmp_path):
     table = write_table(tmp_path, "a 0.75", header="description cstar")
-    inputs = sweep.load(table)[0].inputs
+    inputs = sweep_table.load(table)[0].inputs
     assert "source" in inputs["capillary"]["calibration"]         # the sentence the rule must pass over
     old = json.loads(json.dumps(inputs))
     old["capillary"]["calibration"]["source"] = "an earlier wording of where K = 1 came from"
