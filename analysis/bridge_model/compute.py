@@ -134,16 +134,15 @@ def headline(rows_answers):
     return " ".join(sents)
 
 
-def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None, old_cells=None):
-    """The summary dict of the study. fracosc: fit alpha (alpha_block); cache: the 'fits' of an earlier
-    summary, reused per record when its input key matches; old_cells: the cells of the summary this one
-    replaces (labels_old_new)."""
+def design_rows(bridge_dir, transition_dir):
+    """(bridge-model records, transition records, {law letter: (DryReference, dry rate)}, record rows under
+    the classifier, refused folders) of the two record folders: every record measured against its family's
+    dry control (S: Hertz at c* = 0 in transition, V: viscel-cap at c* = 0 in bridge-model)."""
     bm, refused = read_folder(bridge_dir)
     sd, ref2 = read_folder(transition_dir)
     refused.update({f"transition/{k}": v for k, v in ref2.items()})
     refs = {"S": dry_reference([r for r in sd if r.cstar == 0 and not rerun_kind_of(r)]),
             "V": dry_reference([r for r in bm if r.cstar == 0 and design_of(r.meta)[0] == "dry-V"])}
-    dry = {k: v[1] for k, v in refs.items()}
     rows = []
     for folder, recs in (("transition", sd), ("bridge-model", bm)):
         for r in recs:
@@ -151,6 +150,55 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None,
             letter = d[-1] if d.startswith("dry") else d[0]
             if letter in refs and refs[letter][0].n:
                 rows.append(record_row(r, folder, refs[letter][0], refs[letter][1]))
+    return bm, sd, refs, rows, refused
+
+
+def design_cost(rows):
+    """{design: n, CPU s and discharge CPU s per simulated s (spreads)} of the bridge-model records."""
+    cost = {}
+    for d in DESIGNS + ("dry-S", "dry-V"):
+        rs = [r for r in rows if r["design"] == d and r["case"].startswith("bridge-model/")]
+        if rs:
+            cost[d] = {"n": len(rs), "cpu_s": spread([r["cpu_s"] for r in rs]),
+                       "discharge_cpu_per_sim_s": spread([r["discharge_cpu_s"] / r["sim_end_s"]
+                                                          for r in rs if r["discharge_cpu_s"] and r["sim_end_s"]])}
+    return cost
+
+
+def design_labels(rows):
+    """{design: counts of outcomes, of shapes (records that did not arch), irregular and paper-like records}."""
+    return {d: {"outcomes": _count([r for r in rows if r["design"] == d], "outcome", OUTCOME_ORDER),
+                "shapes": _count([r for r in rows if r["design"] == d and r["outcome"] != "arched"], "shape",
+                                 SHAPE_ORDER),
+                "irregular": sum(bool(r["irregular"]) for r in rows if r["design"] == d),
+                "paper_like": sum(bool(r["paper_like"]) for r in rows if r["design"] == d)}
+            for d in DESIGNS if any(r["design"] == d for r in rows)}
+
+
+def hold_open_stop_rule(claims, bm):
+    """The stop-rule answer stays open while reruns of the sample fixed in advance (STOP_RULE_TABLE) are missing."""
+    planned = set(records.sweep_cases(STOP_RULE_TABLE))
+    missing = sorted(planned - {r.case for r in bm})
+    for a in claims:
+        if a["id"] == "stop_rule" and missing:
+            a["answer"] = "open"
+            a["because"] += (f"; {len(missing)} of the {len(planned)} reruns planned with a 5 s window "
+                             f"({STOP_RULE_TABLE.name}) still to run")
+
+
+CRITERIA = {
+    "classifier": "analysis/core/classify.py", "min_seeds": MIN_SEEDS, "min_irregular_seeds": MIN_IRREGULAR,
+    "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY, "pre_registered_seeds": list(PRE_REGISTERED_SEEDS),
+    "extension": EXTENSION_NOTE, "describes_rmse_over_h_bed": DESCRIBES_RMSE,
+    "difference_interval": "two Clopper-Pearson intervals at level sqrt(0.95), combined as "
+                           "[lo1 - hi0, hi1 - lo0] (exact, conservative, 95 %)"}
+
+
+def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None, old_cells=None):
+    """The summary dict of the study. fracosc: fit alpha (alpha_block); cache: the 'fits' of an earlier
+    summary, reused per record when its input key matches; old_cells: the cells of the summary this one
+    replaces (labels_old_new)."""
+    bm, sd, refs, rows, refused = design_rows(bridge_dir, transition_dir)
     early = ended_early(rows)
     rows, stop_rule = stop_rule_pairs(rows)
     in_cells = {r["case"] for r in rows}
@@ -165,13 +213,6 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None,
     sentences.append("Vibration (seeds 1-5 fixed in advance): " + "; ".join(
         f"{x['design']} c*K {x['cstarK']:g} Gamma {x['vib_gamma']:g}: {x['irregular_with']} of {x['n_with']} irregular "
         f"against {x['irregular_without']} of {x['n_without']} without" for x in vib if x["seeds"] == "seeds 1-5") + ".")
-    cost = {}
-    for d in DESIGNS + ("dry-S", "dry-V"):
-        rs = [r for r in rows if r["design"] == d and r["case"].startswith("bridge-model/")]
-        if rs:
-            cost[d] = {"n": len(rs), "cpu_s": spread([r["cpu_s"] for r in rs]),
-                       "discharge_cpu_per_sim_s": spread([r["discharge_cpu_s"] / r["sim_end_s"]
-                                                          for r in rs if r["discharge_cpu_s"] and r["sim_end_s"]])}
     fits, alpha = {}, None
     if fracosc is not None:
         by_case = {f"{folder}/{r.case}": r for folder, recs in (("transition", sd), ("bridge-model", bm)) for r in recs}
@@ -179,13 +220,7 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None,
             fits[case] = observables.cached_fits(fracosc, by_case[case], (cache or {}).get(case), progress, case)
         alpha = alpha_block(rows, fits, fracosc)
     claims = answers(cells, verdicts, sentences, pre_cells, alpha, stop_rule)
-    planned = set(records.sweep_cases(STOP_RULE_TABLE))
-    missing = sorted(planned - {r.case for r in bm})
-    for a in claims:
-        if a["id"] == "stop_rule" and missing:      # the sample fixed in advance is not complete: no verdict yet
-            a["answer"] = "open"
-            a["because"] += (f"; {len(missing)} of the {len(planned)} reruns planned with a 5 s window "
-                             f"({STOP_RULE_TABLE.name}) still to run")
+    hold_open_stop_rule(claims, bm)
     head = headline(claims)
     by = {a["id"]: a for a in claims}
     factors = {v["hypothesis"]: {"answer": by[f"factor.{FACTOR_IDS[v['hypothesis']]}"]["answer"], "verdict": v["verdict"],
@@ -201,20 +236,10 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None,
                                             "cases": list(v[0].cases)} for k, v in refs.items()},
             "fits": fits, "alpha": alpha,
             "alpha_sentence": alpha_sentence(alpha) if alpha else None,
-            "criteria": {
-                "classifier": "analysis/core/classify.py", "min_seeds": MIN_SEEDS, "min_irregular_seeds": MIN_IRREGULAR,
-                "fast_arch_s": FAST_ARCH_S, "fast_empty": FAST_EMPTY, "pre_registered_seeds": list(PRE_REGISTERED_SEEDS),
-                "extension": EXTENSION_NOTE, "describes_rmse_over_h_bed": DESCRIBES_RMSE,
-                "difference_interval": "two Clopper-Pearson intervals at level sqrt(0.95), combined as "
-                                       "[lo1 - hi0, hi1 - lo0] (exact, conservative, 95 %)"},
-            "dry_reference": dry, "records": rows, "cells": cells, "bands": {d: band(cells, d) for d in DESIGNS},
-            "verdicts": verdicts, "vibration_comparison": vib, "physical_row": physical_row(rows), "cost": cost,
+            "criteria": CRITERIA,
+            "dry_reference": {k: v[1] for k, v in refs.items()}, "records": rows, "cells": cells,
+            "bands": {d: band(cells, d) for d in DESIGNS},
+            "verdicts": verdicts, "vibration_comparison": vib, "physical_row": physical_row(rows), "cost": design_cost(rows),
             "stop_rule": stop_rule, "ended_early": early,
             "labels_old_new": labels_old_new(cells, old_cells) if old_cells else [],
-            "labels": {d: {"outcomes": _count([r for r in rows if r["design"] == d], "outcome", OUTCOME_ORDER),
-                           "shapes": _count([r for r in rows if r["design"] == d and r["outcome"] != "arched"], "shape",
-                                            SHAPE_ORDER),
-                           "irregular": sum(bool(r["irregular"]) for r in rows if r["design"] == d),
-                           "paper_like": sum(bool(r["paper_like"]) for r in rows if r["design"] == d)}
-                       for d in DESIGNS if any(r["design"] == d for r in rows)},
-            "refused": refused}
+            "labels": design_labels(rows), "refused": refused}
