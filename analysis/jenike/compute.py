@@ -165,6 +165,70 @@ def b_crit_at_own_half_angles(materials, dem_cells, rho_b, geom, prefer_box=None
     return rows
 
 
+def material_entry(info, loci, locus_seed, shear, rho_b, geom):
+    """One material of the summary: its loci (theory.analyse_loci), flow function (pooled over its packing
+    seeds), delta with its se, wall friction phi_x (deg) and Jenike's b_crit (m) for the Fig. 1 hopper, given
+    when the flow function exists and the last packing seed has usable loci."""
+    results, s2, dof = jenike.analyse_loci(loci)
+    several = len(info["seeds"]) > 1
+    ff = seeds_flow_function(results, locus_seed) if several else jenike.flow_function(results)
+    entry = {**info, "pooled_residual_sd_Pa": math.sqrt(s2) if math.isfinite(s2) else None, "dof": dof,
+             "loci": [{"label": L.label, "sigma_pre_Pa": L.sigma_pre, "tau_pre_Pa": L.tau_pre,
+                       "tau_pre_se_Pa": L.tau_pre_se, "sigma_Pa": list(L.sigma), "tau_Pa": list(L.tau),
+                       "ok": r.ok, "values": r.values, "se": r.se} for L, r in zip(loci, results)],
+             "flow_function": ff}
+    # delta: the weighted mean of the loci's (per seed), its se scaled by the Birge ratio when they
+    # disagree by more than their errors; over several seeds the seeds' means combined the same way
+    per_seed, ok = [], []
+    for seed in info["seeds"]:
+        ok = [r for r, s_ in zip(results, locus_seed) if s_ == seed and r.ok]
+        if ok:
+            per_seed.append(weighted_mean([r.values["delta_deg"] for r in ok],
+                                          [r.se.get("delta_deg", 0.0) for r in ok]))
+    if per_seed:
+        delta, se, birge = per_seed[0] if len(per_seed) == 1 else \
+            weighted_mean([d for d, _, _ in per_seed], [e for _, e, _ in per_seed])
+        entry["delta_deg"], entry["delta_se_deg"], entry["delta_birge_ratio"] = delta, se, birge
+        if several:
+            entry["delta_per_seed_deg"] = [d for d, _, _ in per_seed]
+    wall = wall_friction(shear, info["cstar"], info["K"], law=info["law"])   # the scene's design: dry walls
+    entry["wall"] = wall
+    entry["phi_x_deg"] = wall["phi_x_deg"] if wall else info["phi_w_deg"]
+    entry["phi_x_source"] = "wall yield locus" if wall else "assumed: the contact wall friction phi_w"
+    entry["phi_x_se_deg"] = wall["phi_x_se_deg"] if wall else 0.0
+    if ff is not None and ok:
+        entry["b_crit"] = jenike.b_crit(ff, entry["delta_deg"], entry["delta_se_deg"], entry["phi_x_deg"], rho_b,
+                                        geom.theta_deg, geom.b_outlet, phi_x_se=entry["phi_x_se_deg"])
+    return entry
+
+
+def add_net_b_crit(materials, dry, rho_b, geom):
+    """Beside Jenike's b_crit: the material's strength less the cohesionless packing's apparent one (the
+    box's and procedure's own, which the known answer measures, in the same box), how much of b_crit that
+    could explain (b_crit_net)."""
+    for m in materials:
+        same_box = next((x for x in dry if x["box_m"] == m["box_m"] and x["flow_function"]), None)
+        if same_box and m["cstar_K"] > 0 and m.get("b_crit"):
+            w, d = m["flow_function"], same_box["flow_function"]
+            net = {"sigma_c0": w["sigma_c0"] - d["sigma_c0"], "a": w["a"] - d["a"],
+                   "cov": (np.asarray(w["cov"]) + np.asarray(d["cov"])).tolist()}
+            m["b_crit_net"] = jenike.b_crit(net, m["delta_deg"], m["delta_se_deg"], m["phi_x_deg"], rho_b,
+                                            geom.theta_deg, geom.b_outlet, phi_x_se=m["phi_x_se_deg"])
+
+
+def add_bias_b_crit(materials, checks, rho_b, geom):
+    """... and b_crit with delta less the cohesionless packing's excess over its own steady-state angle in the
+    same box (the construction's bias the known answer shows): b_crit_delta_less_bias."""
+    for m in materials:
+        k = next((k for k in checks if k["box_m"] == m["box_m"] and k.get("steady_state")), None)
+        if k and m["cstar_K"] > 0 and m.get("b_crit"):
+            bias = k["delta_deg"] - k["steady_state"]["phi_ss_deg"]
+            m["b_crit_delta_less_bias"] = {**jenike.b_crit(m["flow_function"], m["delta_deg"] - bias,
+                                                           m["delta_se_deg"], m["phi_x_deg"], rho_b, geom.theta_deg,
+                                                           geom.b_outlet, phi_x_se=m["phi_x_se_deg"]),
+                                           "delta_bias_deg": bias}
+
+
 def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=OUTLET_FOLDERS,
             bridge_summary=BRIDGE_SUMMARY, planned=None):
     """The summary (module doc) of every material under <shear>/jenike-*/cstar-*/, the DEM's critical
@@ -173,66 +237,15 @@ def analyse(shear="results/shear", silo_record=DRY_SILO_RECORD, outlet_folders=O
     (planned_widths; None reads OUTLET_TABLE)."""
     rho_b = dry_bulk_density(silo_record)
     geom = silo_theory.Geometry()
-    materials = []
-    for info, loci, locus_seed in load_materials(shear):
-        results, s2, dof = jenike.analyse_loci(loci)
-        several = len(info["seeds"]) > 1
-        ff = seeds_flow_function(results, locus_seed) if several else jenike.flow_function(results)
-        entry = {**info, "pooled_residual_sd_Pa": math.sqrt(s2) if math.isfinite(s2) else None, "dof": dof,
-                 "loci": [{"label": L.label, "sigma_pre_Pa": L.sigma_pre, "tau_pre_Pa": L.tau_pre,
-                           "tau_pre_se_Pa": L.tau_pre_se, "sigma_Pa": list(L.sigma), "tau_Pa": list(L.tau),
-                           "ok": r.ok, "values": r.values, "se": r.se} for L, r in zip(loci, results)],
-                 "flow_function": ff}
-        # delta: the weighted mean of the loci's (per seed), its se scaled by the Birge ratio when they
-        # disagree by more than their errors; over several seeds the seeds' means combined the same way
-        per_seed = []
-        for seed in info["seeds"]:
-            ok = [r for r, s_ in zip(results, locus_seed) if s_ == seed and r.ok]
-            if ok:
-                per_seed.append(weighted_mean([r.values["delta_deg"] for r in ok],
-                                              [r.se.get("delta_deg", 0.0) for r in ok]))
-        if per_seed:
-            delta, se, birge = per_seed[0] if len(per_seed) == 1 else \
-                weighted_mean([d for d, _, _ in per_seed], [e for _, e, _ in per_seed])
-            entry["delta_deg"], entry["delta_se_deg"], entry["delta_birge_ratio"] = delta, se, birge
-            if several:
-                entry["delta_per_seed_deg"] = [d for d, _, _ in per_seed]
-        wall = wall_friction(shear, info["cstar"], info["K"], law=info["law"])   # the scene's design: dry walls
-        entry["wall"] = wall
-        entry["phi_x_deg"] = wall["phi_x_deg"] if wall else info["phi_w_deg"]
-        entry["phi_x_source"] = "wall yield locus" if wall else "assumed: the contact wall friction phi_w"
-        entry["phi_x_se_deg"] = wall["phi_x_se_deg"] if wall else 0.0
-        if ff is not None and ok:
-            entry["b_crit"] = jenike.b_crit(ff, entry["delta_deg"], entry["delta_se_deg"], entry["phi_x_deg"], rho_b,
-                                            geom.theta_deg, geom.b_outlet, phi_x_se=entry["phi_x_se_deg"])
-        materials.append(entry)
-    known = None
+    materials = [material_entry(info, loci, locus_seed, shear, rho_b, geom)
+                 for info, loci, locus_seed in load_materials(shear)]
     # the cohesionless material with the most seeds (then the largest box) answers the known case
     dry = sorted((m for m in materials if m["cstar_K"] == 0.0 and "delta_deg" in m),
                  key=lambda m: (-len(m["seeds"]), -m["box_m"]))
-    for m in materials:
-        # beside Jenike's b_crit: the material's strength less the cohesionless packing's apparent one (the
-        # box's and procedure's own, which the known answer measures, in the same box), how much of b_crit that
-        # could explain
-        same_box = next((x for x in dry if x["box_m"] == m["box_m"] and x["flow_function"]), None)
-        if same_box and m["cstar_K"] > 0 and m.get("b_crit"):
-            w, d = m["flow_function"], same_box["flow_function"]
-            net = {"sigma_c0": w["sigma_c0"] - d["sigma_c0"], "a": w["a"] - d["a"],
-                   "cov": (np.asarray(w["cov"]) + np.asarray(d["cov"])).tolist()}
-            m["b_crit_net"] = jenike.b_crit(net, m["delta_deg"], m["delta_se_deg"], m["phi_x_deg"], rho_b,
-                                            geom.theta_deg, geom.b_outlet, phi_x_se=m["phi_x_se_deg"])
+    add_net_b_crit(materials, dry, rho_b, geom)
     checks = [k for k in (known_answer(m, shear) for m in dry) if k]
     known, other_boxes = (checks[0], checks[1:]) if checks else (None, [])
-    for m in materials:
-        # ... and with delta less the cohesionless packing's excess over its own steady-state angle in the same
-        # box (the construction's bias the known answer shows), how much of b_crit that could explain
-        k = next((k for k in checks if k["box_m"] == m["box_m"] and k.get("steady_state")), None)
-        if k and m["cstar_K"] > 0 and m.get("b_crit"):
-            bias = k["delta_deg"] - k["steady_state"]["phi_ss_deg"]
-            m["b_crit_delta_less_bias"] = {**jenike.b_crit(m["flow_function"], m["delta_deg"] - bias,
-                                                           m["delta_se_deg"], m["phi_x_deg"], rho_b, geom.theta_deg,
-                                                           geom.b_outlet, phi_x_se=m["phi_x_se_deg"]),
-                                           "delta_bias_deg": bias}
+    add_bias_b_crit(materials, checks, rho_b, geom)
     for k in other_boxes:
         k["reading"] = box_reading(known, k)
     # the comparison takes b_crit from a box whose cohesionless known answer is met, when the first box's is not
