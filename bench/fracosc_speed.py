@@ -28,6 +28,7 @@ Timings 1-4 are wall-clock best-of-k on a shared machine; the load average is pr
 Options: --max-N (default 1e6), --repeat (default 3), --only, --replicates, --per-row, --jobs.
 """
 import argparse
+import math
 import os
 import platform
 import time
@@ -479,6 +480,40 @@ def bench_ratios(replicates=1):
           f"(range {min(refs):.3f}-{max(refs):.3f}); fits: median over {replicates} seed(s) of the 4 truths of table 7.\n")
 
 
+def bench_ratios_paired(commit, replicates=1, repeat=2):
+    """Table 7 paired with a commit's fracosc (read with git): every record fitted by both, alternating,
+    best of `repeat` each, and 20 rffts of 2e6 points timed between; the ratios' medians over the
+    records, before (the commit) and now, and the largest endpoint shift now against it."""
+    import statistics
+    import tempfile
+    print(f"## 7p. Speed ratios to 20 rffts of 2e6 points: {commit} and now, paired in one process\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        old = _baseline_package(tmp, commit)
+        if old is None:
+            print(f"(git or commit {commit} not available)\n")
+            return
+        rows = []
+        for kind in ("complete", "partial"):
+            ratios, shift = {"before": [], "now": []}, 0.0
+            for t, y in table7_records(kind, replicates):
+                best, res = {"before": math.inf, "now": math.inf}, {}
+                for _ in range(repeat):
+                    for label, f in (("before", old.fit), ("now", fit)):
+                        c0 = time.process_time()
+                        res[label] = f(t, y, partial=kind == "partial")
+                        best[label] = min(best[label], time.process_time() - c0)
+                ref = rfft_reference()
+                for label in best:
+                    ratios[label].append(best[label] / ref)
+                shift = max(shift, answer_shift(res["before"], res["now"])[0])
+            what = f"fit, {kind} 200-point record"
+            rows.append([what, f"{statistics.median(ratios['before']):.2f}x", f"{statistics.median(ratios['now']):.2f}x",
+                         " ".join(f"{r:.2f}" for r in ratios["now"]), f"<= {GOAL_RATIOS[what]:.2f}x", f"{shift:.1e}"])
+    table(["what", f"ratio {commit}", "ratio now", "now per record", "goal", "max endpoint shift / width"], rows)
+    print(f"ratio: CPU of the fit (best of {repeat}) over 20 rffts of 2e6 points timed right after it; median over "
+          f"the {len(ratios['now'])} records of table 7 ({replicates} seed(s)).\n")
+
+
 def bench_solve_floor(N=10 ** 6, looser=100.0):
     """Where the N = 1e6 solve's work goes and what the two ways to fewer CG iterations buy: its
     full-size FFTs by part (series inverse of the preconditioner, CG, the rest: symbols, the last
@@ -880,7 +915,10 @@ def main(argv=None):
         print(f"total {time.perf_counter() - t0:.0f} s")
         return
     if args.only == "ratios":
-        bench_ratios(args.replicates)
+        if args.baseline:
+            bench_ratios_paired(args.baseline, args.replicates)
+        else:
+            bench_ratios(args.replicates)
         print(f"total {time.perf_counter() - t0:.0f} s")
         return
     if args.only == "extremes":

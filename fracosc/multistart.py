@@ -43,8 +43,11 @@ def _starts(prob, partial, alpha0, beta0):
         T_grid = np.linspace(prob.lo[2], prob.hi[2], 40)
     starts = []
     t_star = np.clip(t[None, :] / T_grid[:, None], 0.0, 1.0)      # one row per T of the grid
-    for a in (_ALPHA_GRID if alpha0 is None else (alpha0,)):
-        for b in (_BETA_GRID if beta0 is None else (beta0,)):
+    alphas = _ALPHA_GRID if alpha0 is None else (alpha0,)
+    betas = _BETA_GRID if beta0 is None else (beta0,)
+    _start_models(prob.cache, alphas, betas, partial)
+    for a in alphas:
+        for b in betas:
             grid, u = _unit_model(a, b, _N_START, prob.cache, partial)
             shapes = np.interp(t_star, grid, u)
             if h_end_fixed is not None:
@@ -70,6 +73,38 @@ def _starts(prob, partial, alpha0, beta0):
             if inside and inside[0] is not chosen[0]:
                 chosen.append(inside[0])
     return starts, chosen
+
+
+#: the model cache of a fit right after its start grid's models, by (alphas, betas, extrapolate):
+#: the same for every record (the models do not depend on the data), so computed once per process
+_START_CACHES = {}
+
+
+def _start_models(cache, alphas, betas, extrapolate):
+    """Fill the fit's empty model `cache` with the unit models of the start grid (N = _N_START) as
+    computing them in order would leave it (solutions, operators with their last preconditioner,
+    warm starts), from a copy kept in _START_CACHES: the fit's later solves start from the same
+    state, so its answers are the same as without the copy, bit for bit."""
+    key = (tuple(alphas), tuple(betas), bool(extrapolate))
+    if cache or key not in _START_CACHES:
+        fresh = not cache
+        for a in alphas:
+            for b in betas:
+                _unit_model(a, b, _N_START, cache, extrapolate)
+        if fresh:
+            _START_CACHES[key] = _copy_cache(cache)
+        return
+    cache.update(_copy_cache(_START_CACHES[key]))
+
+
+def _copy_cache(cache):
+    """A copy of a model cache that later solves cannot change: the dicts of operators (whose
+    "precond" entry a solve replaces) are copied; the arrays are never written in place."""
+    out = dict(cache)
+    for k, ops in cache.items():
+        if isinstance(k, tuple) and k[0] == "operators":
+            out[k] = {a: dict(setup) for a, setup in ops.items()}
+    return out
 
 
 def _best_local_fit(prob, chosen):

@@ -73,3 +73,19 @@ def test_partial_near_alpha_one_alpha_usable_T_one_sided(record):
     a = r.intervals["alpha"]
     assert a["kind"] == "profile" and a["lo2"] <= 0.99 <= a["hi2"]
     assert r.intervals["T"]["kind"] == "not identified"
+
+
+def test_start_grid_models_kept_between_fits_give_the_same_fit_bit_for_bit(record, monkeypatch):
+    # the start grid's models are computed once per process (multistart._START_CACHES); a fit that
+    # starts from the copy another record's fit left is the fit of a fresh process, bit for bit
+    class Forgetful(dict):
+        def __setitem__(self, key, value):
+            pass
+    t, y = record(0.72, 3.1, noise=0.005, seed=1)
+    monkeypatch.setattr(multistart, "_START_CACHES", Forgetful())
+    fresh = fit(t, y, profile=False)
+    monkeypatch.setattr(multistart, "_START_CACHES", {})
+    fit(*record(0.5, 1.0, noise=0.005, seed=2), profile=False)       # keeps the start grid's models
+    assert len(multistart._START_CACHES) == 1
+    kept = fit(t, y, profile=False)
+    assert kept == fresh and np.array_equal(kept.jac, fresh.jac) and np.array_equal(kept.cov, fresh.cov)
