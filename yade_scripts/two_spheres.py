@@ -31,6 +31,14 @@ upper sphere is recorded (fz < 0: attraction). The collider and contact laws are
                   (viscel_wall_correction);
   wall-sphere     the wall as a fixed ViscElCap sphere of radius WALL_SPHERE_R = 1 km (mass 0, as a
                   facet's): YADE's harmonic R = 2 r Rw / (r + Rw) is then 2r, the Derjaguin radius.
+  wall-pass       the "wall" scene with the sphere moved at a constant normal speed v (--wall-speed)
+                  from PASS_START_GAP onto the wall to an overlap delta (--wall-overlap) and back out
+                  to PASS_END_GAP, one gap per step at the silo's dt (params.DT), with the engine called
+                  every K steps (--every K1,K2,...; K > 1 holds each force as a permanent force
+                  between calls, silo.py's --wall-bridge-every) and the contact starting at every
+                  phase 0 .. K-1 of the calls: per (v, K) the formation and rupture gaps, their lag
+                  in steps, the impulse of the pull against K = 1 at the same phase, the force
+                  history of phase 0;
 The wall laws first visit FORMATION_GAPS (never touched: no bridge may exist), then touch
 (APPROACH_GAP), then the gaps; f_bridge_N is the bridge's pull towards the wall (the total x force
 minus the contact's own normal force while overlapping). --gaps wall-dense: WALL_DENSE_GAPS, contact
@@ -58,7 +66,9 @@ import capillary_tables  # noqa: E402
 
 WALL_NATIVE = ("wall-viscel", "wall-viscel-corrected", "wall-sphere")
 WALL_LAWS = ("wall",) + WALL_NATIVE
-LAWS = ("scholtes", "viscel", "viscel-cap", "hertz-adhesion") + WALL_LAWS
+LAWS = ("scholtes", "viscel", "viscel-cap", "hertz-adhesion") + WALL_LAWS + ("wall-pass",)
+PASS_START_GAP = 2e-4       # wall-pass: the gap the sphere starts at (m), moving towards the wall
+PASS_END_GAP = 1.3e-3       # wall-pass: the gap it is moved out to (m), past the rupture gap (1.014 mm)
 DEFAULT_GAPS = (-2e-5, -5e-6, 0.0, 1e-5, 5e-5, 1e-4, 2e-4, 3e-4, 3.3e-4, 3.5e-4, 5e-4, 8e-4,
                 1.0e-3, 1.2e-3)
 APPROACH_GAP = -1e-7        # first contact that creates the bridges (m)
@@ -95,7 +105,23 @@ def parse(argv):
     p.add_argument("--vb", type=float, default=params.CALIBRATION["Vb_m3"], help="ViscElCap bridge volume, m^3")
     p.add_argument("--force-factor", type=float, default=1.0, help="multiplies gamma (and the suction)")
     p.add_argument("--tables-dir", default=capillary.TABLES_DIR, help="folder of the M(r=...) files")
+    p.add_argument("--every", default="1,5,10,25", help="wall-pass: steps K between the engine's calls, "
+                   "comma-separated integers in [1, 100] (1 is always run: the reference)")
+    p.add_argument("--wall-speed", default="0.01,0.1", help="wall-pass: normal speeds v of the sphere, m/s, "
+                   "comma-separated, in (0, 10]")
+    p.add_argument("--wall-overlap", type=float, default=1e-5, help="wall-pass: overlap delta at the turn, m")
     a = p.parse_args(argv)
+    try:
+        a.every = sorted({1} | {int(x) for x in a.every.split(",") if x.strip()})
+        a.wall_speed = [float(x) for x in a.wall_speed.split(",") if x.strip()]
+    except ValueError:
+        _fail(f"--every must be comma-separated integers and --wall-speed numbers, got {a.every!r}, {a.wall_speed!r}")
+    if not all(1 <= k <= 100 for k in a.every):
+        _fail(f"--every must be in [1, 100], got {a.every}")
+    if not a.wall_speed or not all(0 < v <= 10 for v in a.wall_speed):
+        _fail(f"--wall-speed must be in (0, 10] m/s, got {a.wall_speed}")
+    if not 0 < a.wall_overlap <= 0.05 * a.radius:
+        _fail(f"--wall-overlap must be in (0, {0.05 * a.radius:.3g}] m, got {a.wall_overlap}")
     try:
         a.gaps = list(WALL_DENSE_GAPS) if a.gaps == "wall-dense" else \
             [float(x) for x in a.gaps.split(",") if x.strip()]
@@ -200,10 +226,11 @@ def _wall_materials(kind, gamma, vb):
     return mat, mat
 
 
-def _wall_scene(a, gamma, kind="wall", spot=None, gap=APPROACH_GAP):
+def _wall_scene(a, gamma, kind="wall", spot=None, gap=APPROACH_GAP, every=1):
     """A fixed sphere at the vertical wall x = WALL_X, its centre at (y, z) = spot: two facets and the
-    wall-bridge engine ("wall"), two ViscElCap facets (wall-viscel*) or one ViscElCap sphere of radius
-    WALL_SPHERE_R (wall-sphere); the sphere starts at `gap`. Returns the Python engine or None."""
+    wall-bridge engine ("wall", called every `every` steps as silo.py's --wall-bridge-every), two
+    ViscElCap facets (wall-viscel*) or one ViscElCap sphere of radius WALL_SPHERE_R (wall-sphere);
+    the sphere starts at `gap`. Returns the Python engine or None."""
     import wall_bridges
     from yade import O, utils
     from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Facet_Aabb, InteractionLoop,
@@ -229,13 +256,15 @@ def _wall_scene(a, gamma, kind="wall", spot=None, gap=APPROACH_GAP):
         O.engines = [ForceResetter(), collider, loop, NewtonIntegrator(gravity=(0, 0, 0))]
         return None
     lines = {"+x": [((x, -1.0), (x, 1.0))]}
-    engine = wall_bridges.WallBridges([sid], lines, gamma, a.vb)
+    engine = wall_bridges.WallBridges([sid], lines, gamma, a.vb, every=every)
     sys.modules["__main__"].__dict__["_two_body_wall"] = engine
+    runner = (PyRunner(iterPeriod=1, command="_two_body_wall()") if every == 1 else
+              PyRunner(iterPeriod=every, initRun=True, command="_two_body_wall()"))    # as scene.laws does
     O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()]),
                  InteractionLoop([Ig2_Facet_Sphere_ScGeom(hertzian=True)],
                                  [Ip2_FrictMat_FrictMat_MindlinPhys(betan=params.HC, betas=params.HC)],
                                  [Law2_ScGeom_MindlinPhys_Mindlin()]),
-                 PyRunner(iterPeriod=1, command="_two_body_wall()"), NewtonIntegrator(gravity=(0, 0, 0))]
+                 runner, NewtonIntegrator(gravity=(0, 0, 0))]
     return engine
 
 
@@ -370,8 +399,107 @@ def wall_comparison(laws, radius):
     return out
 
 
+def _pass_gaps(v, dt, delta, phase):
+    """The gaps (m) of one pass, one per step: from PASS_START_GAP + phase v dt onto the wall at speed v
+    (m/s) to the overlap -delta, then out at v to PASS_END_GAP."""
+    import numpy as np
+    step = v * dt
+    n_in = int(math.ceil((PASS_START_GAP + phase * step + delta) / step))
+    g_in = PASS_START_GAP + phase * step - step * np.arange(n_in + 1)
+    g_in[-1] = -delta
+    g_out = -delta + step * np.arange(1, int(math.ceil((PASS_END_GAP + delta) / step)) + 1)
+    return np.concatenate([g_in, g_out])
+
+
+def _one_pass(a, every, v, phase):
+    """One wall pass (see _pass_gaps) with the engine every `every` steps: per step the gap (m), the
+    bridge's pull towards the wall (N; the contact's own normal force taken out while overlapping), the
+    bridges standing."""
+    from yade import O
+    gamma = a.force_factor * params.GAMMA
+    engine = _wall_scene(a, gamma, "wall", gap=PASS_START_GAP, every=every)
+    O.dt = params.DT
+    sid = len(O.bodies) - 1
+    gaps, pull, standing = _pass_gaps(v, O.dt, a.wall_overlap, phase), [], []
+    for g in gaps:
+        _place(sid, a.radius, float(g))
+        O.step()
+        pt = _wall_state(engine, sid, float(g))
+        pull.append(pt["f_bridge_N"])
+        standing.append(pt["bridges"])
+    return gaps, pull, standing
+
+
+def _pass_events(gaps, pull, standing, dt):
+    """Formation (first step bridged) and rupture (first step unbridged after it) of one pass: their steps
+    and gaps (m), the gap of the last bridged step, and the impulse of the pull (N s)."""
+    on = [n for n, b in enumerate(standing) if b > 0]
+    if not on:
+        return {"formed": False, "impulse_N_s": 0.0}
+    form, last = on[0], on[-1]
+    return {"formed": True, "formation_step": form, "formation_gap_m": float(gaps[form]),
+            "rupture_step": last + 1, "rupture_gap_m": float(gaps[last + 1]) if last + 1 < len(gaps) else None,
+            "last_bridged_gap_m": float(gaps[last]), "impulse_N_s": float(sum(pull) * dt)}
+
+
+def _measure_wall_pass(a):
+    """wall-pass: per speed and K, the events of every phase against K = 1 at the same phase, and the
+    phase-0 force history of each K (gap m, pull N)."""
+    out = {"law": "wall-pass", "dt_s": params.DT, "overlap_m": a.wall_overlap, "start_gap_m": PASS_START_GAP,
+           "end_gap_m": PASS_END_GAP, "every": a.every, "speeds_m_s": a.wall_speed,
+           "rupture_gap_m": float(__import__("wall_bridges").rupture_gap(a.radius, a.vb)),
+           "contact_force_plane_N": float(__import__("wall_bridges").sphere_plane_force(
+               0.0, a.radius, a.vb, a.force_factor * params.GAMMA)), "runs": {}}
+    k_max = max(a.every)
+    for v in a.wall_speed:
+        ref = {}
+        for phase in range(k_max):
+            gaps, pull, standing = _one_pass(a, 1, v, phase)
+            ref[phase] = (_pass_events(gaps, pull, standing, params.DT), pull)
+            if phase == 0:
+                history = {1: {"gap_m": [float(g) for g in gaps], "pull_N": pull}}
+        per_k = {}
+        for k in a.every:
+            phases = []
+            for phase in range(k):
+                if k == 1:
+                    ev, pull = ref[phase]
+                else:
+                    gaps, pull, standing = _one_pass(a, k, v, phase)
+                    ev = _pass_events(gaps, pull, standing, params.DT)
+                    if phase == 0:
+                        history[k] = {"gap_m": [float(g) for g in gaps], "pull_N": pull}
+                e1, p1 = ref[phase]
+                ev = dict(ev, phase=phase)
+                if ev["formed"]:
+                    ev["formation_lag_steps"] = ev["formation_step"] - e1["formation_step"]
+                    ev["rupture_lag_steps"] = ev["rupture_step"] - e1["rupture_step"]
+                ev["impulse_rel_dev"] = ev["impulse_N_s"] / e1["impulse_N_s"] - 1.0
+                ev["max_abs_pull_dev_N"] = max(abs(x - y) for x, y in zip(pull, p1))
+                phases.append(ev)
+            formed = [e for e in phases if e["formed"]]
+            per_k[k] = {
+                "phases": phases, "formed_in": f"{len(formed)} of {len(phases)} phases",
+                "formation_lag_steps_max": max((e["formation_lag_steps"] for e in formed), default=None),
+                "rupture_lag_steps_max": max((e["rupture_lag_steps"] for e in formed), default=None),
+                "rupture_gap_m_range": ([min(e["last_bridged_gap_m"] for e in formed),
+                                         max(e["last_bridged_gap_m"] for e in formed)] if formed else None),
+                "impulse_rel_dev_range": [min(e["impulse_rel_dev"] for e in phases),
+                                          max(e["impulse_rel_dev"] for e in phases)],
+                "max_abs_pull_dev_N": max(e["max_abs_pull_dev_N"] for e in phases)}
+            print(f"wall-pass v {v:g} m/s, K {k}: formed in {per_k[k]['formed_in']}, lags (steps) formation "
+                  f"<= {per_k[k]['formation_lag_steps_max']}, rupture <= {per_k[k]['rupture_lag_steps_max']}, "
+                  f"impulse {100 * per_k[k]['impulse_rel_dev_range'][0]:+.2f} .. "
+                  f"{100 * per_k[k]['impulse_rel_dev_range'][1]:+.2f} %", flush=True)
+        out["runs"][repr(v)] = {"per_k": per_k, "history_phase0": history,
+                                "steps_in_overlap": int(math.ceil(2 * a.wall_overlap / (v * params.DT)))}
+    return out
+
+
 def _measure(law, a, gaps):
     from yade import O
+    if law == "wall-pass":
+        return _measure_wall_pass(a)
     if law in WALL_LAWS:
         return _measure_wall(a, gaps, law)
     cap = _scene(law, a)

@@ -27,6 +27,11 @@ spheres). A bridge forms when the sphere touches the wall and breaks at Willett'
 
 It then stays broken until the sphere touches the wall again.
 
+Called every K steps (K > 1, --wall-bridge-every): each sphere's bridge force is set as a YADE
+permanent force (O.forces.setPermF) and held for the K steps until the next call; formation and
+rupture are then seen up to K - 1 steps late. At overlap the held force is exact (F(0) on a fixed
+wall normal). K = 1 adds the forces every step (O.forces.addF), as before.
+
 Geometry: every side wall of the Fig. 1 silo is, in the plane of its normal and z, a polyline
 (hopper segment, vertical segment). A sphere bridges to a segment only where its centre
 projects inside the segment (no bridges to the outlet edge or the hopper-section corner line).
@@ -173,14 +178,27 @@ class SpherePlaneForce:
         return self.pre[idx] * np.exp(f1 - tail)
 
 
+def calls_between_refreshes(refresh, every):
+    """Calls of the engine between two refreshes of its candidate list: about `refresh` steps apart
+    whatever the steps K = every between calls (refresh at K = 1, max(1, refresh // K) above)."""
+    if isinstance(every, bool) or int(every) != every or every < 1:
+        raise ValueError(f"every must be an integer >= 1 (steps), got {every!r}")
+    return refresh if every == 1 else max(1, refresh // int(every))
+
+
 class WallBridges:
-    """Sphere-wall bridges in a running YADE scene: call() from a PyRunner every step.
+    """Sphere-wall bridges in a running YADE scene: call() from a PyRunner every `every` steps (K).
 
     sphere_ids: the spheres; gamma (N/m) the effective surface tension c* K gamma; vb (m^3);
-    theta (rad). Bridges exist from the first call on every sphere touching a wall."""
+    theta (rad). Bridges exist from the first call on every sphere touching a wall. every = 1: the
+    forces are added for this step (addF); every = K > 1: they are set as permanent forces and held
+    until the next call, and the candidate list is refreshed every max(1, refresh // K) calls (about
+    every `refresh` steps, as at K = 1)."""
 
-    def __init__(self, sphere_ids, polylines, gamma, vb, theta=0.0, refresh=RUPTURE_REFRESH):
+    def __init__(self, sphere_ids, polylines, gamma, vb, theta=0.0, refresh=RUPTURE_REFRESH, every=1):
+        refresh = calls_between_refreshes(refresh, every)
         from yade import O
+        self.every = int(every)
         self.polylines, self.gamma, self.vb, self.theta, self.refresh = polylines, gamma, vb, theta, refresh
         self.ids = [i for i in sphere_ids if O.bodies[i] is not None]
         self.radius = np.array([O.bodies[i].shape.radius for i in self.ids])
@@ -190,6 +208,7 @@ class WallBridges:
         self.cand = None
         self.walls = WallGeometry(polylines)
         self._force_of = None
+        self.held = np.zeros((len(self.ids), 3)) if self.every > 1 else None   # permanent force per sphere, N
 
     def _positions(self, idx):
         """Centres (n, 3) of the spheres self.ids[idx]; a deleted sphere is put far below the silo
@@ -214,12 +233,37 @@ class WallBridges:
         bodies = O.bodies
         alive = np.array([bodies[i] is not None for i in self.ids], bool)
         if not alive.all() or self._force_of is None:
+            if self.held is not None:
+                self._release(np.flatnonzero(~alive))
+                self.held = self.held[alive]
             self.ids = [i for i, a in zip(self.ids, alive) if a]
             self.radius, self.s_c, self.bridged = self.radius[alive], self.s_c[alive], self.bridged[alive]
             self._force_of = SpherePlaneForce(self.radius, self.vb, self.gamma, self.theta)
         gaps, _ = self.walls.gaps(self._positions(range(len(self.ids))), self.radius)
         near = (gaps.min(axis=1) < self.s_c + 5e-3) | self.bridged.any(axis=1)
         self.cand = np.flatnonzero(near)
+
+    def _release(self, idx):
+        """Zero the permanent force of the spheres self.ids[idx] that hold one (bridge broken, sphere erased)."""
+        from yade import O
+        idx = np.asarray(idx, int)
+        idx = idx[np.any(self.held[idx] != 0.0, axis=1)]
+        for j in idx.tolist():
+            O.forces.setPermF(self.ids[j], (0.0, 0.0, 0.0))
+        self.held[idx] = 0.0
+
+    def _hold(self, c, rows, cols, f, normals):
+        """every > 1: set each candidate's summed bridge force (N) as its permanent force where it changed
+        (a broken or erased one's to zero); it then acts until the next call."""
+        from yade import O
+        force = np.zeros((len(c), 3))
+        np.add.at(force, rows, f[:, None] * normals[cols])
+        changed = np.flatnonzero(np.any(force != self.held[c], axis=1))
+        ids, sph = self.ids, c[changed]
+        setp = O.forces.setPermF
+        for j, fv in zip(sph.tolist(), force[changed].tolist()):
+            setp(ids[j], fv)
+        self.held[sph] = force[changed]
 
     def __call__(self):
         from yade import O
@@ -236,6 +280,9 @@ class WallBridges:
         self.ruptured += int(np.sum(was & ~now))
         self.bridged[c] = now
         rows, cols = np.nonzero(now)
+        if self.held is not None:
+            self._hold(c, rows, cols, self._force_of(gaps[rows, cols], c[rows]) if len(rows) else np.zeros(0), normals)
+            return
         if not len(rows):
             return
         sph = c[rows]

@@ -84,15 +84,22 @@ def _before_newton(runner):
 
 
 def wall_bridges_on(scene):
-    """Sphere-wall bridges (--walls wet): a wall_bridges.WallBridges called every step."""
+    """Sphere-wall bridges (--walls wet): a wall_bridges.WallBridges called every K steps
+    (--wall-bridge-every K; K > 1 holds each force as a permanent force between calls)."""
     import wall_bridges
     from yade import O
     from yade.wrapper import PyRunner
     g, b = scene.spec.geometry, scene.spec.bridges
+    k = b.wall_bridge_every
     lines = wall_bridges.wall_polylines(g.hopper, g.outlet_m, g.section_w_m, g.h_hopper_m, g.h_fill_top_m)
-    engine = wall_bridges.WallBridges(scene.sphere_ids, lines, b.gamma_eff_N_m, b.Vb_m3, math.radians(b.theta_deg))
+    engine = wall_bridges.WallBridges(scene.sphere_ids, lines, b.gamma_eff_N_m, b.Vb_m3, math.radians(b.theta_deg),
+                                      every=k)
     sys.modules["__main__"].__dict__[WALL_BRIDGES] = engine
-    _before_newton(PyRunner(iterPeriod=1, command=f"{WALL_BRIDGES}()", label="wall_bridges"))
+    if k == 1:
+        runner = PyRunner(iterPeriod=1, command=f"{WALL_BRIDGES}()", label="wall_bridges")
+    else:                             # initRun: the first call at the step it is inserted, then every K
+        runner = PyRunner(iterPeriod=k, initRun=True, command=f"{WALL_BRIDGES}()", label="wall_bridges")
+    _before_newton(runner)
     scene.wall_bridges = engine
     scene.run(O.dt)
     print(f"[bridges] wall bridges on: {engine.count()} sphere-wall bridges", flush=True)

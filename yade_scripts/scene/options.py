@@ -43,6 +43,7 @@ laws, fill, measures, record, run); silo.py is its entry point.
 # (a table column is an option name, `t_max` for --t-max): one default for each, so the
 # same case has the same inputs either way. (name, type, default, help); ranges in validate().
 SCALE_RANGE = (0.5, 4.0)     # --scale: allowed geometry scale factors S
+WALL_BRIDGE_EVERY_RANGE = (1, 100)   # --wall-bridge-every: steps between wall-bridge calls
 OPTIONS = (
     ("cstar", float, 0.0, "dimensionless capillary cohesion c* = c / c_max in [0, 1] (Sect. 4)"),
     ("particles", int, params.N_PARTICLES, "number of spheres"),
@@ -58,6 +59,10 @@ OPTIONS = (
                        "default params.default_law(c*)"),
     ("walls", str, "dry", "dry, or wet: liquid bridges between spheres and the walls too (wall_bridges.py; "
                           "none at c* = 0); quote it in a table"),
+    ("wall_bridge_every", int, 1, "K: the sphere-wall bridge engine (--walls wet) runs every K steps and each "
+                                  "bridge's force is held between its calls (a YADE permanent force); formation "
+                                  "and rupture are seen up to K - 1 steps late. 1 = every step (the reference); "
+                                  "in [%d, %d]" % WALL_BRIDGE_EVERY_RANGE),
     ("vib_gamma", float, 0.0, "vertical vibration from the opening (modulated gravity): Gamma = A omega^2 / g "
                               "in [0, 1]; 0 = none"),
     ("vib_freq", float, 30.0, "frequency of the vibration, Hz, in [1, 200] (used when --vib-gamma > 0)"),
@@ -175,6 +180,7 @@ def validate(opts, out=True):
         raise ValueError(f"--walls must be one of {params.WALLS}, got {opts.walls!r}")
     if opts.walls == "wet" and opts.cstar > 0 and opts.law == "viscel":
         raise ValueError("--walls wet: law viscel bridges the walls itself (Weigert); use viscel-cap or scholtes")
+    params._check("--wall-bridge-every", opts.wall_bridge_every, *WALL_BRIDGE_EVERY_RANGE)
     params._check("--vib-gamma", opts.vib_gamma, *params.VIB_GAMMA_RANGE)
     params._check("--vib-freq", opts.vib_freq, *params.VIB_FREQ_RANGE)
     if opts.betan is not None:
@@ -223,6 +229,10 @@ def check_no_ignored(opts):
             and opts.law not in params.VISCEL_LAWS):
         raise ValueError(f"--vb {opts.vb:g}: law {opts.law} has no bridge volume (constant suction or adhesion), so "
                          "it changes nothing without --walls wet; leave it out")
+    if opts.wall_bridge_every != _default("wall_bridge_every") and not (
+            opts.walls == "wet" and params.gamma_eff(opts.cstar, calibration(opts)) > 0):
+        raise ValueError(f"--wall-bridge-every {opts.wall_bridge_every}: no wall bridge without --walls wet, "
+                         "so it changes nothing")
     if opts.vib_gamma == 0 and opts.vib_freq != _default("vib_freq"):
         raise ValueError(f"--vib-freq {opts.vib_freq:g}: no vibration without --vib-gamma > 0, so it changes nothing")
     if opts.vtk is None and opts.vtk_every != _default("vtk_every"):

@@ -50,7 +50,8 @@ class Materials:
 class Bridges:
     """Liquid bridges (Sect. 4: the force at c* is c* K the physical one). after_fill: what fill()
     switches on ("adhesion", "scholtes", "viscel-cap" or None); calibration: params.CALIBRATION with
-    the overrides, as (key, value) pairs; gamma_eff_N_m = c* K gamma; walls: dry or wet."""
+    the overrides, as (key, value) pairs; gamma_eff_N_m = c* K gamma; walls: dry or wet;
+    wall_bridge_every: steps between the wall-bridge engine's calls (forces held in between)."""
     after_fill: str | None
     calibration: tuple
     gamma_eff_N_m: float
@@ -58,6 +59,7 @@ class Bridges:
     theta_deg: float
     dcap: float
     walls: str
+    wall_bridge_every: int = 1
 
     @property
     def cal(self):
@@ -123,7 +125,8 @@ def resolve(opts):
                           params.phi_w_deg(opts.cstar) if opts.phi_w is None else opts.phi_w, opts.betan,
                           tuple(key for name, key in OVERRIDES if getattr(opts, name) is not None))
     bridges = Bridges(AFTER_FILL.get(opts.law) if opts.cstar > 0 else None, tuple(cal.items()),
-                      params.gamma_eff(opts.cstar, cal), cal["Vb_m3"], cal["theta_deg"], cal["dcap"], opts.walls)
+                      params.gamma_eff(opts.cstar, cal), cal["Vb_m3"], cal["theta_deg"], cal["dcap"], opts.walls,
+                      opts.wall_bridge_every)
     record = Record(opts.t_max, opts.stall_t, params.RECORD_DT, tuple(params.WALL_STRESS_WINDOW), opts.vtk,
                     opts.vtk_every)
     return CaseSpec(opts.cstar, opts.law, opts.particles, opts.seed, opts.dt, opts.threads, geometry, materials,
@@ -164,6 +167,11 @@ def case_inputs(spec):
             "model": ("sphere-plane constant-volume bridge, Rabinovich 2005 eq. 19-20, rupture Willett 2000 eq. 15 "
                       "with R_eff = 2R (yade_scripts/wall_bridges.py); switched on after the fill"),
             "gamma_eff_N_m": b.gamma_eff_N_m, "Vb_m3": b.Vb_m3, "theta_deg": b.theta_deg}
+        if b.wall_bridge_every != 1 and out["wall_bridges"] is not None:    # absent at 1: older records stay valid
+            out["wall_bridges"].update(
+                every_steps=b.wall_bridge_every,
+                held=("the engine runs every every_steps steps; each sphere's bridge force is a YADE permanent "
+                      "force held until the next call; formation and rupture seen up to every_steps - 1 steps late"))
     v = spec.vibration
     if v.Gamma > 0:
         out["vibration"] = {"model": "vertical vibration as modulated gravity g (1 + Gamma sin(2 pi f t)), "
