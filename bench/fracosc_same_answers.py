@@ -150,6 +150,23 @@ def differences(a, b, where=""):
     return [] if (type(a) is type(b) or {type(a), type(b)} <= {int, bool}) and a == b else [where]
 
 
+def endpoint_shift(a, b):
+    """Largest |endpoint b - endpoint a| / a's 68 % width over alpha's and beta*'s identified interval
+    ends (a, b: `plain` FitResults); inf when success or identification differ."""
+    if a["success"] != b["success"] or a["not_identified"] != b["not_identified"]:
+        return math.inf
+    worst = 0.0
+    for name in ("alpha", "beta"):
+        ia, ib = a["intervals"].get(name, {}), b["intervals"].get(name, {})
+        ends = ("lo", "hi", "lo2", "hi2")
+        if name in a["not_identified"] or any(ia.get(k) is None or ib.get(k) is None for k in ends):
+            continue
+        width = ia["hi"] - ia["lo"]
+        if width > 0:
+            worst = max(worst, max(abs(ib[k] - ia[k]) for k in ends) / width)
+    return worst
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m bench.fracosc_same_answers", description=__doc__.splitlines()[0])
     g = p.add_mutually_exclusive_group(required=True)
@@ -166,6 +183,9 @@ def main(argv=None):
     with open(args.compare, "rb") as fh:
         saved = pickle.load(fh)
     diff = [d for k in saved if k in answers for d in differences(saved[k], answers[k], k)]
+    worst = max(((endpoint_shift(saved[k], answers[k]), k) for k in saved
+                 if k in answers and isinstance(saved[k], dict) and "intervals" in saved[k]), default=(0.0, ""))
+    print(f"largest alpha / beta* interval endpoint shift: {worst[0]:.2e} of the 68 % width ({worst[1]})")
     diff += [f"{k} (not computed now)" for k in saved if k not in answers]
     for d in diff:
         print("DIFFERS:", d)

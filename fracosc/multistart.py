@@ -56,7 +56,7 @@ def _starts(prob, partial, alpha0, beta0):
                 h_s = (shapes @ hstar) / np.maximum(np.einsum("ij,ij->i", shapes, shapes), 1e-300)
             sse = np.einsum("ij,ij->i", h_s[:, None] * shapes - hstar, h_s[:, None] * shapes - hstar)
             starts += [(float(sse[k]), a, b, float(T_grid[k]), float(h_s[k])) for k in range(T_grid.size)]
-    by_T = [min((q for q in starts if q[3] == float(T_k)), key=lambda q: q[0]) for T_k in T_grid]
+    by_T = [min(starts[k::T_grid.size], key=lambda q: q[0]) for k in range(T_grid.size)]   # best start per T
     starts.sort(key=lambda q: q[0])
     chosen = [starts[0]]
     if partial and T_fixed is None:           # the best start of every basin of the cost over T
