@@ -75,13 +75,15 @@ class _Problem:
         k_h = len(self.names) - 1 if self.h_end_fixed is None else None
         idx = [j for j in (0, 1) if j not in fixed]
         T_start = full[k_T] if k_T is not None else None   # every Gauss-Newton in T from x0's T
+        resolved = T_RESOLVED if fixed else 0.0               # a profile's inner fit: `_best_T`
         out = _LSQ()
 
         def residual(theta):
             full[idx] = theta
             curve = _unit_curve(full[0], full[1], n_grid, self.cache, extrapolate)
             if k_T is not None:
-                full[k_T] = _best_T(curve, self.t, y, self.h_end_fixed, lo[k_T], hi[k_T], T_start)
+                full[k_T] = _best_T(curve, self.t, y, self.h_end_fixed, lo[k_T], hi[k_T], T_start,
+                                    resolved=resolved)
             T_ = full[k_T] if k_T is not None else self.T_fixed
             u = _hermite(self.t / T_, curve)
             if k_h is not None:
@@ -132,10 +134,17 @@ class _Problem:
         return J
 
 
-def _best_T(curve, t, y, h_fixed, T_lo, T_hi, T0, max_iter=40):
+#: a profile's inner fits end `_best_T` at a Gauss-Newton trial of T within this relative distance
+#: that raises the cost: the rise is rounding (the cost resolves T no better), and quartering the
+#: step again and again only repeats it (the other fits keep quartering, as before)
+T_RESOLVED = 1e-9
+
+
+def _best_T(curve, t, y, h_fixed, T_lo, T_hi, T0, max_iter=40, resolved=0.0):
     """T (s) minimising |h u(t/T) - y|**2 for the unit model (`curve` of `_unit_curve`, `_hermite`;
     h = h_fixed, or projected when None): damped
-    Gauss-Newton in (T, h) from T0 with du/dT = -(t/T**2) u'(t/T) for t < T, within [T_lo, T_hi]."""
+    Gauss-Newton in (T, h) from T0 with du/dT = -(t/T**2) u'(t/T) for t < T, within [T_lo, T_hi].
+    resolved: a rejected trial within this relative distance of T ends the search (0: never)."""
     def parts(T_):
         s_ = t / T_
         u, du = _hermite(s_, curve, derivative=True)
@@ -170,6 +179,8 @@ def _best_T(curve, t, y, h_fixed, T_lo, T_hi, T0, max_iter=40):
             S_new, r_new, u_new, du_new, h_new = parts(T_new)
             if S_new <= S:
                 accepted = True
+                break
+            if abs(T_new - T_) <= resolved * T_:    # a rise at the rounding level of the cost: converged
                 break
             step *= 0.25
         if not accepted:

@@ -45,6 +45,26 @@ def test_best_T_recovers_T_and_projects_h_end():
     assert fitting._best_T(c, t, y, None, 30.0, 300.0, 40.0) == 30.0          # held at its bound
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_best_T_is_the_minimum_where_it_sits_at_a_sample(seed):
+    # complete record: T near a sample time, where a sample crosses t = T (a kink of the cost, and
+    # often its minimum); _best_T ends no higher than the lowest cost on a fine grid of T around it
+    n = 256
+    s = np.linspace(0.0, 1.0, n + 1)
+    c = _curve(np.sinh(2.0 * s) / np.sinh(2.0))
+    t = np.linspace(0.0, 30.0, 200)
+    y = 0.2 * fitting._hermite(t / t[166], c) + np.random.default_rng(seed).normal(0.0, 1e-3, t.size)
+
+    def cost(T):
+        u = fitting._hermite(t / T, c)
+        r = (u @ y) / (u @ u) * u - y
+        return float(r @ r)
+    grid = np.linspace(t[164], t[168], 40001)
+    lowest = min(cost(T) for T in grid)
+    T_ = fitting._best_T(c, t, y, None, 10.0, 30.0, 24.0)
+    assert cost(T_) <= lowest * (1.0 + 1e-12) and t[164] < T_ < t[168]
+
+
 @pytest.mark.slow
 def test_partial_interval_ends_stable_under_rounding_and_tolerance(record):
     # alpha 0.72, first 15 of 25 s, 0.5 % noise: the ends of the reported intervals move by less
