@@ -18,6 +18,7 @@ Prints, as Markdown tables:
      (CPU s and in full-size FFT pairs), the test-suite wall times (measured by hand);
   7b. where the default fit's CPU goes: per phase (multi-start, local fits, grid refinement,
      profile intervals, refit) its CPU, its model solves and their mean cost;
+  7p. (--only ratios --baseline COMMIT) table 7's fits paired with a commit's fracosc, as ratios;
   7c. the N = 1e6 solve's full-size FFTs by part, and the CG iterations a looser residual target
      or a warm start from a coarse solve would save (with the accuracy lost);
   8. the same answers: the coverage log's cases refitted, every identified alpha / beta interval
