@@ -69,7 +69,7 @@ sys.path.insert(0, sys.argv[1])
 import wall_bridges as wb
 from yade import O, utils
 from yade.wrapper import ForceResetter, NewtonIntegrator, PyRunner
-K = 3
+K = int(sys.argv[3])
 lines = wb.wall_polylines("pyramid", 0.0425, 0.073, 0.1, 0.8)
 R = 3.55e-3
 x_touch = 0.0365 - R + 1e-6
@@ -84,10 +84,13 @@ for i in ids:
 O.dt = 1e-6
 a, b, c = ids
 rows = []
+def perm(i):
+    # YADE 2023.02a segfaults on O.forces.permF when no permanent force was ever set (K = 1)
+    return O.forces.permF(i)[0] if O.forces.getPermForceUsed() else 0.0
 def row(tag):
     rows.append({"tag": tag, "iter": O.iter, "calls": wall_engine.calls, "bridges": wall_engine.count(),
                  "fa": O.forces.f(a)[0], "fb": O.forces.f(b)[0], "fc": O.forces.f(c)[0],
-                 "perm_a": O.forces.permF(a)[0], "perm_b": O.forces.permF(b)[0]})
+                 "perm_a": perm(a), "perm_b": perm(b)})
 for n in range(K + 1):                                  # the first call, held over K steps, the second call
     O.step(); row("touching")
 O.bodies[a].state.pos = (0.0365 - R - 2e-3, 0.0, 0.2)  # a pulled 2 mm off the wall: beyond S_c
@@ -97,7 +100,8 @@ O.bodies.erase(b)                                       # b leaves the scene hol
 for n in range(2 * K):
     O.step(); row("b erased")
 O.run(wb.RUPTURE_REFRESH, True)                          # past the next refresh of the candidate list
-json.dump({"rows": rows, "ruptured": wall_engine.ruptured, "ids": wall_engine.ids}, open(sys.argv[2], "w"))
+json.dump({"rows": rows, "ruptured": wall_engine.ruptured, "ids": wall_engine.ids,
+           "perm_used": O.forces.getPermForceUsed()}, open(sys.argv[2], "w"))
 '''
 
 
@@ -106,10 +110,11 @@ json.dump({"rows": rows, "ruptured": wall_engine.ruptured, "ids": wall_engine.id
 def test_the_force_is_held_between_calls_and_cleared_on_rupture_and_on_erase(run_yade, tmp_path):
     script = tmp_path / "hold.py"
     script.write_text(HOLD_SCRIPT)
-    run_yade(script, REPO / "yade_scripts", tmp_path / "out.json", timeout=60)
+    run_yade(script, REPO / "yade_scripts", tmp_path / "out.json", 3, timeout=60)
     out = json.load(open(tmp_path / "out.json"))
     f0 = float(wb.sphere_plane_force(0.0, R, VB, GAMMA))
     rows = out["rows"]
+    assert out["perm_used"]
     touching = [r for r in rows if r["tag"] == "touching"]
     assert [r["calls"] for r in touching] == [1, 1, 1, 2]      # called at the first step, then every 3
     for r in touching:                                          # held: the contact value on every step
@@ -130,7 +135,8 @@ def test_the_force_is_held_between_calls_and_cleared_on_rupture_and_on_erase(run
 def wall_pass(tmp_path_factory):
     from conftest import _run_yade
     out = tmp_path_factory.mktemp("pass") / "pass.json"
-    _run_yade(SCRIPT, "--law", "wall-pass", "--every", "1,5", "--wall-speed", "0.01", "--force-factor", 10.5,
+    _run_yade(SCRIPT, "--law", "wall-pass", "--every", "1,5", "--wall-speed", "0.01", "--history", "full",
+              "--force-factor", 10.5,
               "--out", out, timeout=120)
     return json.load(open(out))["laws"]["wall-pass"]
 
@@ -153,3 +159,57 @@ def test_a_wall_pass_at_k5_holds_the_force_of_its_last_call_and_lags_at_most_k_m
     for n in bridged:                                  # calls at steps 0, 5, 10, ...: the force of the last one
         assert held["pull_N"][n] == pytest.approx(ref["pull_N"][5 * (n // 5)], rel=1e-9, abs=1e-12)
     assert run["per_k"]["1"]["impulse_rel_dev_range"] == [0.0, 0.0]
+
+
+@requires_yade
+@pytest.mark.yade
+def test_k1_adds_its_forces_every_step_and_sets_no_permanent_force(run_yade, tmp_path):
+    """K = 1 is the engine as it was: addF every step, so nothing is held and a pulled-off sphere's force is
+    gone on the very next step."""
+    script = tmp_path / "hold.py"
+    script.write_text(HOLD_SCRIPT)
+    run_yade(script, REPO / "yade_scripts", tmp_path / "out.json", 1, timeout=60)
+    out = json.load(open(tmp_path / "out.json"))
+    f0 = float(wb.sphere_plane_force(0.0, R, VB, GAMMA))
+    assert not out["perm_used"]
+    rows = out["rows"]
+    assert all(r["perm_a"] == 0.0 and r["perm_b"] == 0.0 for r in rows)
+    assert [r["calls"] for r in rows if r["tag"] == "touching"] == [1, 2]
+    assert all(r["fa"] == pytest.approx(f0, rel=1e-12) for r in rows if r["tag"] == "touching")
+    assert [r["fa"] for r in rows if r["tag"] == "a pulled off"] == [0.0]
+    assert out["ruptured"] == 2
+
+
+PERM_SCRIPT = r'''
+import json, sys
+from yade import O, utils
+from yade.wrapper import ForceResetter, NewtonIntegrator
+ids = O.bodies.append([utils.sphere((0.01 * i, 0, 0), 0.001) for i in range(3000)])
+for i in ids:
+    O.bodies[i].state.blockedDOFs = "xyzXYZ"
+O.engines = [ForceResetter(), NewtonIntegrator(gravity=(0, 0, 0))]
+O.dt = 1e-6
+O.step()
+O.forces.setPermF(2900, (1.0, 0, 0))
+O.step()
+O.forces.setPermF(5, (2.0, 0, 0))           # a low id set after a high one
+O.step()
+out = {"high": O.forces.f(2900)[0], "low": O.forces.f(5)[0]}
+O.bodies.erase(2900)                         # erased holding a permanent force, then zeroed
+O.forces.setPermF(2900, (0.0, 0.0, 0.0))
+O.run(3, True)
+out.update(high_after=O.forces.permF(2900)[0], low_after=O.forces.f(5)[0])
+json.dump(out, open(sys.argv[1], "w"))
+'''
+
+
+@requires_yade
+@pytest.mark.yade
+def test_yade_keeps_each_permanent_force_whatever_the_order_of_the_ids(run_yade, tmp_path):
+    """What the engine relies on in YADE's ForceContainer: setting a low id does not drop a high id's
+    permanent force, and an erased body's permanent force can be zeroed without harm."""
+    script = tmp_path / "perm.py"
+    script.write_text(PERM_SCRIPT)
+    run_yade(script, tmp_path / "out.json", timeout=60)
+    out = json.load(open(tmp_path / "out.json"))
+    assert out == {"high": 1.0, "low": 2.0, "high_after": 0.0, "low_after": 2.0}

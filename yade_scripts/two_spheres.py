@@ -69,6 +69,7 @@ WALL_LAWS = ("wall",) + WALL_NATIVE
 LAWS = ("scholtes", "viscel", "viscel-cap", "hertz-adhesion") + WALL_LAWS + ("wall-pass",)
 PASS_START_GAP = 2e-4       # wall-pass: the gap the sphere starts at (m), moving towards the wall
 PASS_END_GAP = 1.3e-3       # wall-pass: the gap it is moved out to (m), past the rupture gap (1.014 mm)
+HISTORY_NEAR, HISTORY_EVERY = 40, 20     # wall-pass --history thin: steps kept near the events, stride elsewhere
 DEFAULT_GAPS = (-2e-5, -5e-6, 0.0, 1e-5, 5e-5, 1e-4, 2e-4, 3e-4, 3.3e-4, 3.5e-4, 5e-4, 8e-4,
                 1.0e-3, 1.2e-3)
 APPROACH_GAP = -1e-7        # first contact that creates the bridges (m)
@@ -110,6 +111,9 @@ def parse(argv):
     p.add_argument("--wall-speed", default="0.01,0.1", help="wall-pass: normal speeds v of the sphere, m/s, "
                    "comma-separated, in (0, 10]")
     p.add_argument("--wall-overlap", type=float, default=1e-5, help="wall-pass: overlap delta at the turn, m")
+    p.add_argument("--history", choices=("thin", "full"), default="thin", help="wall-pass: the phase-0 force "
+                   "histories at every step (full), or every step within HISTORY_NEAR steps of K = 1's formation "
+                   "and rupture and every HISTORY_EVERY-th step elsewhere (thin, the default)")
     a = p.parse_args(argv)
     try:
         a.every = sorted({1} | {int(x) for x in a.every.split(",") if x.strip()})
@@ -491,7 +495,13 @@ def _measure_wall_pass(a):
                   f"<= {per_k[k]['formation_lag_steps_max']}, rupture <= {per_k[k]['rupture_lag_steps_max']}, "
                   f"impulse {100 * per_k[k]['impulse_rel_dev_range'][0]:+.2f} .. "
                   f"{100 * per_k[k]['impulse_rel_dev_range'][1]:+.2f} %", flush=True)
-        out["runs"][repr(v)] = {"per_k": per_k, "history_phase0": history,
+        if a.history == "thin":
+            e1 = ref[0][0]
+            keep = [n for n in range(len(history[1]["gap_m"]))
+                    if n % HISTORY_EVERY == 0 or min(abs(n - e1["formation_step"]), abs(n - e1["rupture_step"])) <= HISTORY_NEAR]
+            history = {k: {"step": keep, **{c: [h[c][n] for n in keep] for c in ("gap_m", "pull_N")}}
+                       for k, h in history.items()}
+        out["runs"][repr(v)] = {"per_k": per_k, "history_phase0": history, "history": a.history,
                                 "steps_in_overlap": int(math.ceil(2 * a.wall_overlap / (v * params.DT)))}
     return out
 
