@@ -3,6 +3,7 @@ with YADE's own per-engine timing, for the full silo and for a nearly empty one.
 
     python3 -m bench.dem_paired [--particles 3000] [--seed 1] [--t 0.3] [--rounds 2] [--keep 0.1]
                                 [--designs hertz,SD,SW,VD,VW,viscel-dry] [--fill-cache DIR] [--out FILE]
+    (more designs: VW-k5, VW-k10, VW-k25, SW-k10: the wall bridges every K steps, --wall-bridge-every K)
 
 Plain Python: every (round, design) is one `yade-noremote -n -j1 -x bench/dem_paired.py --paired-worker ...`
 process (this file is also the YADE-side worker). The designs alternate inside each round, so a drift of
@@ -38,12 +39,17 @@ import time
 #: (name, silo.py options): dry Hertz first (the reference), then the wet designs at c*K = 10.5, then the
 #: viscel-cap dry control
 BAND = ["--cstar", "0.75", "--force-factor", "14"]
+WALL_BRIDGE_EVERY = (5, 10, 25)     # the K of the VW-k<K> designs
 DESIGNS = (("hertz", ["--cstar", "0"]),
            ("SD", BAND + ["--law", "scholtes", "--walls", "dry"]),
            ("SW", BAND + ["--law", "scholtes", "--walls", "wet"]),
            ("VD", BAND + ["--law", "viscel-cap", "--walls", "dry"]),
            ("VW", BAND + ["--law", "viscel-cap", "--walls", "wet"]),
-           ("viscel-dry", ["--cstar", "0", "--law", "viscel-cap"]))
+           ("viscel-dry", ["--cstar", "0", "--law", "viscel-cap"]),
+           # the wall-bridge engine every K steps, its forces held in between (silo.py --wall-bridge-every K)
+           *((f"VW-k{k}", BAND + ["--law", "viscel-cap", "--walls", "wet", "--wall-bridge-every", str(k)])
+             for k in WALL_BRIDGE_EVERY),
+           ("SW-k10", BAND + ["--law", "scholtes", "--walls", "wet", "--wall-bridge-every", "10"]))
 STATES = ("full", "empty")
 
 
@@ -243,11 +249,16 @@ def main(argv=None):
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--keep", type=float, default=0.1, help="fraction of the spheres kept in the nearly empty "
                    "silo (default 0.1)")
-    p.add_argument("--designs", default=",".join(n for n, _ in DESIGNS))
+    p.add_argument("--designs", default=",".join(n for n, _ in DESIGNS if "-k" not in n),
+                   help="comma-separated; default the six base designs; also " +
+                        ", ".join(n for n, _ in DESIGNS if "-k" in n))
     p.add_argument("--states", default=",".join(STATES), help="full,empty (default both)")
     p.add_argument("--fill-cache", default=os.path.join(REPO, ".cache", "fills"))
     p.add_argument("--out", help="also write the tables (and the raw results beside, .json) to this file")
     a = p.parse_args(argv)
+    unknown = sorted(set(a.designs.split(",")) - {n for n, _ in DESIGNS})
+    if unknown:
+        raise SystemExit(f"dem_paired: unknown --designs {', '.join(unknown)} (known: {', '.join(n for n, _ in DESIGNS)})")
     chosen = [d for d in DESIGNS if d[0] in a.designs.split(",")]
     if not chosen or chosen[0][0] != "hertz":
         raise SystemExit("dem_paired: --designs must include hertz (the reference)")
