@@ -199,3 +199,33 @@ def test_a_wall_film_the_stop_rule_called_arched_ends_at_its_last_exit():
     # residue of 10 % is a wall film, and its T_d is the last exit, not the end of the record
     lab = C.classify(synthetic(lambda t: np.minimum(t, 0.9), 2.0, outcome="arched"), DRY)
     assert lab.outcome == "wall film" and lab.T_d == pytest.approx(0.9, abs=DT)
+
+
+def test_a_shorter_window_stops_at_the_first_long_gap_followed_by_exits():
+    t = np.round(np.arange(0, 8.0, 0.01), 2)
+    # spheres leave every 0.01 s until 1 s, none for 1.5 s, then every 0.01 s until 3 s, then none
+    leaves = ((t > 0) & (t <= 1.0)) | ((t >= 2.5) & (t <= 3.0))
+    n = 1000 - np.cumsum(leaves)
+    assert C.shorter_window_stop(t, n, 1.0) == pytest.approx(2.0)      # 1 s after the last exit at 1.0 s
+    assert C.shorter_window_stop(t, n, 2.0) is None                    # no gap of 2 s before the last exit
+    assert C.shorter_window_stop(t, np.full_like(n, 1000), 1.0) is None
+
+
+def test_the_replay_of_a_shorter_window_is_the_label_of_the_cut_record():
+    t = np.round(np.arange(0, 8.0, 0.01), 2)
+    leaves = ((t > 0) & (t <= 1.0)) | ((t >= 2.5) & (t <= 3.0))
+    n = 1000 - np.cumsum(leaves)
+    mass = n * 1e-3
+    rec = records.Record(case="x", path=None, cstar=0.5, t=t, h=0.1 * mass, mass=mass, n=n,
+                         meta={"T_d_s": 3.0, "seed": 1}, outcome="empty-with-residue")
+    dry = C.DryReference(T_d=1.0, t90=0.9, n=5, T_d_range=(1.0, 1.0), cases=("d",))
+    replay = C.replay_shorter_window(rec, dry, 1.0)
+    assert replay["stop_s"] == pytest.approx(2.0) and replay["spheres_after"] == 51
+    assert replay["label"].outcome == "arched" and replay["label"].T_d is None   # 90 % stayed: no slice, arched
+    assert replay["label"].residue == pytest.approx(0.9)
+    assert C.replay_shorter_window(rec, dry, 2.0)["label"] is None
+    # most of the bed out before the gap: the cut record is a wall film whose T_d is its last exit before the cut
+    n2 = 1000 - np.cumsum(np.where(t <= 1.0, 6, 1) * leaves)
+    rec2 = dataclasses.replace(rec, n=n2, mass=n2 * 1e-3, h=n2 * 1e-4)
+    cut = C.replay_shorter_window(rec2, dry, 1.0)["label"]
+    assert cut.outcome == "wall film" and cut.T_d == pytest.approx(1.0) and cut.residue == pytest.approx(0.4)

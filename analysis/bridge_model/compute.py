@@ -31,7 +31,7 @@ from .alpha_trend import DESCRIBES_RMSE, alpha_block, alpha_cases, alpha_sentenc
 from .cells import (FACTOR_IDS, HYPOTHESES, MIN_IRREGULAR, MIN_SEEDS, OUTCOME_ORDER, SHAPE_ORDER, _answer, _count,
                     _where, band, cell_table, design_answers, factor_sentence, labels_old_new, paper_like_answer,
                     physical_row, verdict)
-from .load import (DESIGNS, FAST_ARCH_S, FAST_EMPTY, design_of, dry_reference, ended_early, read_folder, record_row,
+from .load import (DESIGNS, add_divergence, FAST_ARCH_S, FAST_EMPTY, design_of, dry_reference, ended_early, read_folder, record_row,
                    rerun_kind_of, stop_rule_pairs, stop_rule_sentence)
 from .perturbation import (EXTENSION_NOTE, PRE_REGISTERED_SEEDS, perturbation_claim, perturbation_verdict,
                            pre_registered_cells, vibration_comparison)
@@ -98,13 +98,18 @@ def answers(cells, verdicts, factor_sentences, pre_cells, alpha, stop_rule):
     decided = [p for p in stop_rule if p["label_changed"] is not None]
     changed = [p for p in decided if p["label_changed"]]
     capped = [p for p in stop_rule if p["twin"] and p["label_changed"] is None]
+    own = [p for p in stop_rule if p.get("same_trajectory_changed") is not None]
+    own_changed = [p for p in own if p["same_trajectory_changed"]]
     out.append({"id": "stop_rule", "question": "Does a label (outcome, shape) depend on the stop rule (a longer stall "
                 "window, or the outlet-crossing exit rule)?", "short": "Does a label depend on the stop rule?",
                 "answer": "yes" if changed else "no" if decided else "open",
                 "because": f"{len(changed)} of {len(decided)} reruns changed label" + (
                     ": " + ", ".join(p["case"].split("/", 1)[1] for p in changed) if changed else "")
                 + (f"; {len(capped)} still flowing at a shorter cap than their twin's (undecided): "
-                   + ", ".join(p["case"].split("/", 1)[1] for p in capped) if capped else ""),
+                   + ", ".join(p["case"].split("/", 1)[1] for p in capped) if capped else "")
+                + (f"; on their own trajectories the 1 s window changes {len(own_changed)} of {len(own)} longer-window "
+                   "reruns' labels" + (": " + ", ".join(p["case"].split("/", 1)[1] for p in own_changed)
+                                       if own_changed else "") if own else ""),
                 "evidence": "results/bridge-model/stoprule.csv", "figure": None})
     return out
 
@@ -201,6 +206,8 @@ def analyse(bridge_dir, transition_dir, fracosc=None, cache=None, progress=None,
     bm, sd, refs, rows, refused = design_rows(bridge_dir, transition_dir)
     early = ended_early(rows)
     rows, stop_rule = stop_rule_pairs(rows)
+    add_divergence(stop_rule, {f"{folder}/{r.case}": r for folder, recs in (("transition", sd), ("bridge-model", bm))
+                               for r in recs})
     in_cells = {r["case"] for r in rows}
     for x in early:                                   # replaced by a crossing-rule rerun, or a rerun itself
         x["in_cells"] = x["case"] in in_cells

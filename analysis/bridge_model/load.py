@@ -74,6 +74,10 @@ def rerun_kind(r):
     return "stall window" if (r["stall_t_s"] or STUDY_STALL_S) != STUDY_STALL_S else None
 
 
+#: a longer-window record's label under the study's window on its own trajectory (record_row)
+REPLAY_FIELDS = ("replay_stop_s", "replay_spheres_after", "replay_outcome", "replay_shape", "replay_T_d_s")
+
+
 def stop_rule_pairs(rows):
     """(the study's rows, the stop-rule reruns beside their twins). A rerun is a record with another stall window
     than STUDY_STALL_S, or one made under the outlet-crossing exit rule (silo.LeavingClock) whose twin was made
@@ -82,7 +86,8 @@ def stop_rule_pairs(rows):
     record of that key); a crossing-rule rerun's, the erasure record. The older rule could stop a flow while
     spheres still left the silo, so a crossing-rule rerun with the study's window replaces its twin in the
     study's rows (one capped at a shorter t_max only if it ended before the cap). Each pair carries both labels
-    (outcome, shape), T_d, t90 and sim_end (s), and whether the label changed."""
+    (outcome, shape), T_d, t90 and sim_end (s), and whether the label changed; a longer-window rerun also the
+    label the study's window gives on its own trajectory and whether that differs (same_trajectory_changed)."""
     longer = [r for r in rows if rerun_kind(r)]
     ids = {id(r) for r in longer}
     base = [r for r in rows if id(r) not in ids]
@@ -121,8 +126,28 @@ def stop_rule_pairs(rows):
                       # a rerun replays its twin only from the same packing (older code made other fills)
                       "replay": t.get("h_bed_m") is not None and r.get("h_bed_m") == t.get("h_bed_m"),
                       "restarted": None if r.get("n_left") is None or t.get("n_left") is None
-                      or r.get("h_bed_m") != t.get("h_bed_m") else r["n_left"] < t["n_left"]})
+                      or r.get("h_bed_m") != t.get("h_bed_m") else r["n_left"] < t["n_left"],
+                      # the study's window on this rerun's own trajectory (classify.replay_shorter_window)
+                      **({k: r[k] for k in REPLAY_FIELDS} | {"same_trajectory_changed": None
+                          if r["stop_outcome"] == records.CENSORED          # still flowing at its cap: undecided
+                          else (r["replay_outcome"], r["replay_shape"]) != label} if "replay_stop_s" in r else {})})
     return study + taking, pairs
+
+
+def first_divergence(a, b):
+    """The first record time (s) at which two records' n_in_silo differ over their common samples; None when
+    they agree throughout (the rerun replays its twin up to the shorter one's end)."""
+    k = min(len(a.n), len(b.n))
+    same_t = np.allclose(a.t[:k], b.t[:k])
+    differ = np.flatnonzero(np.asarray(a.n[:k]) != np.asarray(b.n[:k])) if same_t else [0]
+    return float(a.t[differ[0]]) if len(differ) else None
+
+
+def add_divergence(pairs, by_case):
+    """Each pair's `diverge_s` (first_divergence of the rerun and its twin; by_case: {"folder/case": Record})."""
+    for p in pairs:
+        a, b = by_case.get(p["case"]), by_case.get(p["twin"])
+        p["diverge_s"] = first_divergence(a, b) if a is not None and b is not None else None
 
 
 def ended_early(rows):
@@ -177,6 +202,12 @@ def record_row(rec, folder, ref, dry):
     n = np.asarray(rec.n, float)
     row["crossed_in_window"] = int(n[np.asarray(rec.t) >= rec.t[-1] - window - 1e-9][0] - n[-1]) if len(n) else 0
     row["fast_outcome"] = fast_outcome(row)
+    if (row["stall_t_s"] or STUDY_STALL_S) > STUDY_STALL_S:       # a longer window: the study's on the same trajectory
+        replay = classify.replay_shorter_window(rec, ref, STUDY_STALL_S)
+        cut = replay["label"]
+        row |= {"replay_stop_s": replay["stop_s"], "replay_spheres_after": replay["spheres_after"],
+                "replay_outcome": cut.outcome if cut else row["outcome"],
+                "replay_shape": cut.shape if cut else row["shape"], "replay_T_d_s": cut.T_d if cut else row["T_d"]}
     return row
 
 

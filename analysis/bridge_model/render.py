@@ -60,11 +60,41 @@ def cells_csv(summary):
     return _csv(cols, rows)
 
 
+def same_trajectory_paragraph(window):
+    """The longer-window reruns read with the study's 1 s window on their own trajectories
+    (classify.replay_shorter_window), beside how many are replays of their twins (the same packing)."""
+    if not window:
+        return ""
+    read = [p for p in window if "same_trajectory_changed" in p]
+    changed = [p for p in read if p["same_trajectory_changed"]]
+    later = [p for p in read if p["replay_stop_s"] is not None]
+    undecided = [p for p in read if p["same_trajectory_changed"] is None]
+    replays = [p for p in window if p["twin"] and p.get("diverge_s") is None]
+    early = [p["diverge_s"] for p in window if p.get("diverge_s") is not None]
+    parted = (f"; the others part at {min(early):.2f}-{max(early):.2f} s after the opening (the same packing or not: "
+              "runs on other machines and code versions do not repeat each other's bits), so beside its twin such a "
+              "rerun is another realisation of the seed" if early else "")
+    return (f"A rerun replays its twin only where their records agree: {len(replays)} of {len(window)} do{parted}. "
+            "Read on its own trajectory, the 1 s "
+            f"window would have stopped {len(later)} of the {len(read)} longer-window reruns earlier (a gap of 1 s "
+            "or more between exits, followed by more exits" + (": " + "; ".join(
+                f"{p['case'].split('/', 1)[1]} at {p['replay_stop_s']:.2f} s, {p['replay_spheres_after']} spheres after"
+                for p in later) if later else "") + f"), and it changes the label of {len(changed)}" +
+            (": " + "; ".join(f"{p['case'].split('/', 1)[1]} ({p['outcome']}, {p['shape'] or '-'} -> "
+                              f"{p['replay_outcome']}, {p['replay_shape'] or '-'})" for p in changed) if changed else "")
+            + (f"; undecided for {len(undecided)} still flowing at their cap (" + ", ".join(
+                p["case"].split("/", 1)[1] for p in undecided) + ")" if undecided else "")
+            + " (the outcome of a cut record is read from its residue alone; the arch test at the cut is not in the "
+              "record).\n")
+
+
 def stoprule_csv(summary):
     """Each stop-rule rerun beside its 1 s twin: both labels, T_d, t90, sim_end (s), whether the label changed."""
     cols = ["rerun", "kind", "stall_t_s", "exit_rule", "t_max_s", "outcome", "shape", "T_d_s", "t90_s", "sim_end_s",
             "twin", "twin_stall_t_s", "twin_exit_rule", "twin_outcome", "twin_shape", "twin_T_d_s", "twin_t90_s",
-            "twin_sim_end_s", "label_changed", "stop_outcome", "twin_stop_outcome", "n_left", "twin_n_left", "restarted"]
+            "twin_sim_end_s", "label_changed", "stop_outcome", "twin_stop_outcome", "n_left", "twin_n_left", "restarted",
+            "replay", "diverge_s", "replay_stop_s", "replay_spheres_after", "replay_outcome", "replay_shape", "replay_T_d_s",
+            "same_trajectory_changed"]
     keys = ["case"] + cols[1:]
     return _csv(cols, [[x.get(k) for k in keys] for x in summary["stop_rule"]])
 
@@ -183,7 +213,8 @@ def report(summary):
             ("; ".join(f"{p['case'].split('/', 1)[1]} ({p['twin_outcome']}, {p['twin_shape'] or '-'} -> {p['outcome']}, "
                        f"{p['shape'] or '-'})" for p in changed) or "none") +
             (f"; undecided ({len(capped)}: still flowing at a shorter t_max than the twin's): " +
-             ", ".join(p["case"].split("/", 1)[1] for p in capped) if capped else "") + ".\n"]
+             ", ".join(p["case"].split("/", 1)[1] for p in capped) if capped else "") + ".\n",
+            same_trajectory_paragraph(window)]
     top, paper_range = physical_extremes(summary.get("physical_row", {}))
     if top and paper_range:
         out += ["## The calibrated bridge (K = 1) against the paper\n",

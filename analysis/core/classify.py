@@ -46,11 +46,20 @@ not reached by its end only when its end is already past the threshold (else the
 most PAPER_RESIDUE (2 %), t90 >= PAPER_T90 (10) x dry t90, and S-shaped; a still-flowing record that
 has not reached 90 % is undecided (None).
 
+**A shorter stall window on the same record** (`replay_shorter_window`): the stop rule ends a run once no
+sphere has left for its window and the bed is at rest. A record made with a long window (5 s) therefore
+holds what a shorter one (1 s) would have done on the same trajectory: it could have stopped at the first
+sample a window after an exit (`shorter_window_stop`; the rest test is not in the record, so the rule
+stops there or later) and, when spheres still left after that sample, its label is the label of the
+record cut there (outcome from the residue alone: the arch test at that time is not in the record either).
+Reruns of a seed are not replays when their packings differ, so this is how a label's dependence on the
+window is read on one trajectory (added 2026-12-25, after the reruns beside their 1 s twins were seen).
+
 The thresholds of intermittent (STALL_S, MIN_STALLS) and of the wall share (WALL_REACH_M,
 WALL_FILM_SHARE) were set after the committed records were seen (2026-12-25), from the gap between
 their classes; the other thresholds were fixed in advance (results/bridge-model/README.md).
 """
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -255,3 +264,39 @@ def classify(record, dry):
     shape = next((name for name in SHAPES[:-1] if flags[name]), "mass flow")
     return Label(**label, slowed_body=slowed, tail=tail, intermittent=intermittent, s_shaped=s_shaped,
                  paper_like=paper_like, shape=shape, flags=tuple(n for n in SHAPES[:-1] if flags[n]))
+
+
+def shorter_window_stop(t, n, window):
+    """The first sample time (s) at least `window` s after the last exit before it (the opening at t = 0
+    counts as one) that has a later exit: where a stall window of `window` s could have ended this
+    record earlier. None when every gap between exits is shorter: that window ends the run after the same
+    last exit, with the same T_d and shape."""
+    t, n = np.asarray(t, float), np.asarray(n, float)
+    exits = t[np.flatnonzero(np.diff(n) < 0) + 1]
+    if not len(exits):
+        return None
+    last = 0.0
+    for e in exits:
+        if e - last >= window - 1e-9:
+            i = np.flatnonzero(t >= last + window - 1e-9)
+            return float(t[i[0]])
+        last = e
+    return None
+
+
+def replay_shorter_window(record, dry, window):
+    """What a stall window of `window` s would have made of this record's own trajectory: {"stop_s": the
+    earliest such stop (shorter_window_stop) or None, "spheres_after": spheres that left after it,
+    "label": the Label of the record cut there (None when the stop is None: the label is this record's)}.
+    The cut record's outcome is read from its residue alone (empty, or wall film / arched by
+    ARCHED_RESIDUE): the arch test at the stop is not in the record."""
+    stop = shorter_window_stop(record.t, record.n, window)
+    if stop is None:
+        return {"stop_s": None, "spheres_after": 0, "label": None}
+    k = int(np.flatnonzero(np.asarray(record.t) >= stop - 1e-9)[0]) + 1
+    last_exit = last_crossing(record.t[:k], record.n[:k])
+    residue = float(record.mass[k - 1] / record.mass[0])
+    meta = dict(record.meta, T_d_s=last_exit)
+    cut = replace(record, t=record.t[:k], h=record.h[:k], mass=record.mass[:k], n=record.n[:k], meta=meta,
+                  path=None, outcome="arched" if residue > ARCHED_RESIDUE else "empty-with-residue")
+    return {"stop_s": stop, "spheres_after": int(record.n[k - 1] - record.n[-1]), "label": classify(cut, dry)}
