@@ -28,7 +28,7 @@ from .multistart import (GRID_ERROR_SE, MAX_GRID, START_TOL, _N_START, _best_loc
                          _refine_grid, _starts)
 from .problem import ALPHA_MIN, BETA_MAX, GTOL, _best_T, _Problem, _secant_min, _standard_errors
 from .profile import (ENDPOINT_STABILITY, LEVEL_1, LEVEL_2, NOT_IDENTIFIED_ALPHA_SE, NOT_IDENTIFIED_REL_SE,
-                      PROFILE_PARAMS, PROFILE_TOL, RESTART_Z2, Z_TOL, _profile_intervals)
+                      PROFILE_PARAMS, PROFILE_TOL, RESTART_Z2, Z_TOL, _profile_intervals, one_sided_note)
 from .result import CONVENTIONS, STATUS_MESSAGES, FitResult, FitStatus, _check_convention, _lam_and_se, lam_from_beta
 from .scheme import check_alpha, check_beta, check_memory, check_N, check_T
 
@@ -127,6 +127,8 @@ def fit(t, hstar, *, alpha0=None, beta0=None, T=None, h_end=None, partial=False,
     # moved it from 0.9990 to 0.9984 and its FC end by 0.7 of the width), so the profile stays
     if prob.names[0] == "alpha" and not weak[0] and feldman_cousins and not (profile and weak.any()):
         _alpha_at_bound(res, se, intervals, profile, t.size, len(prob.names))
+    if profile:                               # the ends not reported, with their reason
+        notes += [n for n in (one_sided_note(nm, intervals[nm]) for nm in PROFILE_PARAMS if nm in intervals) if n]
     if not_identified:
         notes.append(f"not identified from these data (near-collinear Jacobian, se or profile interval "
                      f"too wide): {', '.join(not_identified)}")

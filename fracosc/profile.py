@@ -2,12 +2,13 @@
 
 For a parameter fixed at v the others are re-optimised; z(v) = sqrt(2 (cost(v) - cost_min) / s**2)
 is the signed root of the likelihood ratio, and the interval at level L is {v: z(v)**2 <= F(1, m - p; L)}.
-Each end is a bracketed root of z(v) = z_L (regula falsi, Illinois), checked for conditioning
+Each end is a bracketed root of z(v) = z_L (Brent's method), checked for conditioning
 under a 1e-12 change of the data and a 10x looser inner tolerance.
 """
 import math
 
 import numpy as np
+import scipy.optimize
 import scipy.stats
 
 #: levels of the reported intervals: about +-1 se ("lo", "hi") and about +-2 se ("lo2", "hi2")
@@ -27,12 +28,15 @@ Z_TOL = 2e-3
 #: a profile side is near-linear when its probes at z_1 and z_2 linearised se give z within this
 #: fraction of z_1 and z_2; its ends then come from the quadratic through the probes
 NEAR_LINEAR = 0.05
-#: largest number of evaluations of one root (regula falsi / Illinois)
+#: largest number of evaluations of one root (Brent's method); a root not within Z_TOL (or its
+#: bracket below xtol) by then is not reported: that side of the interval is open
 ROOT_MAX_EVALS = 8
 #: an interval endpoint whose estimated move under a 10x looser inner tolerance, a cold start or a
 #: 1e-12 relative change of the data exceeds this fraction of the interval's width is not reported:
 #: that side of the interval is open (one-sided) and the method says why
 ENDPOINT_STABILITY = 0.01
+#: the reason of an end whose root did not converge
+_UNCONVERGED = f"unconverged, |z - z_L| > {Z_TOL:g} after {ROOT_MAX_EVALS} evaluations"
 
 
 def _f_threshold(level, dof):
@@ -109,28 +113,51 @@ class _Profile:
         finally:
             self.prob.hstar = y0
 
-    def root(self, zt, a, za, b, zb, xtol):
-        """v in the bracket [a, b] (z(a) < zt <= z(b)) where z(v) = zt: regula falsi with the
-        Illinois modification (z is nearly linear in v), to |dv| <= xtol or |z - zt| <= Z_TOL.
-        Returns (v, dz/dv of the last bracket)."""
-        fa, fb, side = za - zt, zb - zt, 0
-        v = b
-        for _ in range(ROOT_MAX_EVALS):
-            v = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+    def root(self, zt, a, za, b, zb, xtol, vtol=0.0):
+        """v in the bracket [a, b] (z(a) < zt <= z(b)) where z(v) = zt: Brent's method (scipy brentq;
+        the bracket's known ends not re-evaluated), stopped at |z - zt| <= Z_TOL, at |z - zt| / |dz/dv|
+        <= vtol (v's units: where the profile is steeper than its linearisation, e.g. next to a wall
+        of z) or at a bracket below xtol, within ROOT_MAX_EVALS evaluations. Returns (v, dz/dv between
+        the nearest evaluations on either side of zt, converged?); unconverged: v is the evaluation
+        nearest zt."""
+        seen = {a: za - zt, b: zb - zt}
+
+        def f(v):
+            v = float(v)
+            if v in seen:
+                return seen[v]
+            if len(seen) - 2 >= ROOT_MAX_EVALS:
+                raise _RootStop(v, False)
             fv = self.evaluate(v)[0] - zt
-            if abs(fv) <= Z_TOL or abs(b - a) <= xtol:
-                break
-            if fv * fb > 0:                  # v replaces b; a stays (Illinois: halve its value)
-                b, fb = v, fv
-                if side == -1:
-                    fa *= 0.5
-                side = -1
-            else:
-                a, fa = v, fv
-                if side == +1:
-                    fb *= 0.5
-                side = +1
-        return v, (fb - fa) / (b - a) if b != a else math.inf
+            seen[v] = fv
+            if abs(fv) <= Z_TOL or abs(fv) <= vtol * abs(_secant_slope(seen, v)):
+                raise _RootStop(v, True)
+            return fv
+
+        try:
+            v, r = scipy.optimize.brentq(f, a, b, xtol=xtol, maxiter=4 * ROOT_MAX_EVALS, full_output=True,
+                                         disp=False)
+            v, converged = float(v), bool(r.converged)
+        except _RootStop as stop:
+            v, converged = stop.v, stop.converged
+            if not converged:               # the budget ran out: the last evaluation stands for v
+                v = max((q for q in seen if q not in (a, b)), key=lambda q: -abs(seen[q]), default=v)
+        return v, _secant_slope(seen, v), converged
+
+
+def _secant_slope(seen, v):
+    """dz/dv between the evaluations {v: z - zt} of `seen` nearest to v on either side of zt."""
+    qa = min((q for q in seen if seen[q] < 0), key=lambda q: abs(q - v))
+    qb = min((q for q in seen if seen[q] >= 0), key=lambda q: abs(q - v))
+    return (seen[qb] - seen[qa]) / (qb - qa) if qb != qa else math.inf
+
+
+class _RootStop(Exception):
+    """Raised inside brentq's function to stop it: at v, converged (|z - zt| <= Z_TOL) or not (budget)."""
+
+    def __init__(self, v, converged):
+        super().__init__(v)
+        self.v, self.converged = float(v), converged
 
 
 class _Levels:
@@ -191,8 +218,10 @@ def _profile_interval(pr, name, se_i, weak, lv, partial, modes):
         ends[direction], w = _walk_side(pr, x_hat, 0.0, direction, bound_of[direction], lv, step, limit)
         if w is not None:
             why[direction] = w
-    hull = _mode_hulls(pr, modes, lv, step, limit, bound_of)
+    hull, open_ends = _mode_hulls(pr, modes, lv, step, limit, bound_of)
     flagged = _drop_ill_conditioned(pr, ends, lv, partial, weak, bound_of)
+    for key, reason in open_ends.items():
+        flagged.setdefault(key, reason)
     val = {(d, zt): (bound_of[d] if ends[d][zt] is None else float(ends[d][zt])) for d in (-1, 1) for zt in (z1, z2)}
     for (d, zt), vs in hull.items():          # the hull with the other modes' parts
         if vs:
@@ -207,6 +236,16 @@ def _profile_interval(pr, name, se_i, weak, lv, partial, modes):
                 "widened_by": (), "linearised_se": se_i,
                 "one_sided": tuple(sorted({"lower" if d < 0 else "upper" for (d, _) in flagged}))}
     return interval, bool(wide)
+
+
+def one_sided_note(name, interval):
+    """The fit's note on the ends of `name`'s profile interval that are not reported (one-sided), or None."""
+    sides = interval.get("one_sided") or ()
+    method = interval.get("method", "")
+    if not sides or "(one-sided: " not in method:
+        return None
+    reason = method.split("(one-sided: ", 1)[1].split(")", 1)[0]
+    return f"{name} interval one-sided, its {' and '.join(sides)} end not reported: {reason}"
 
 
 def _probe_outwards(pr, x_hat, z0, direction, bound, lv, step, limit):
@@ -232,7 +271,7 @@ def _probe_outwards(pr, x_hat, z0, direction, bound, lv, step, limit):
 
 
 def _walk_side(pr, x_hat, z0, direction, bound, lv, step, limit):
-    """({z_L: (end, dz/dv, near-linear) | bound | None}, why) of one side of the profile from
+    """({z_L: (end, dz/dv, near-linear, converged) | bound | None}, why) of one side of the profile from
     (x_hat, z0) outwards; None: not reached (why "hit" the bound or "far"), why "at": the estimate
     sits at this bound."""
     z1, z2 = lv.z1, lv.z2
@@ -257,27 +296,28 @@ def _walk_side(pr, x_hat, z0, direction, bound, lv, step, limit):
             got[zt] = _quadratic_end(chain[:3], zt)
             continue
         (va, za), (vb, zb) = chain[k - 1], chain[k]
-        v, slope = pr.root(zt, va, za, vb, zb, xtol=1e-4 * step)
-        got[zt] = (v, slope, False)
+        v, slope, converged = pr.root(zt, va, za, vb, zb, xtol=1e-4 * step, vtol=Z_TOL * step)
+        got[zt] = (v, slope, False, converged)
     return got, why
 
 
 def _quadratic_end(chain, zt):
-    """(v, dz/dv, True): v where the quadratic in z through the three (v, z) of `chain` reaches zt
+    """(v, dz/dv, True, True): v where the quadratic in z through the three (v, z) of `chain` reaches zt
     (inverse Lagrange interpolation)."""
     (za, va), (zb, vb), (zc, vc) = [(q[1], q[0]) for q in chain]
     v = (va * (zt - zb) * (zt - zc) / ((za - zb) * (za - zc))
          + vb * (zt - za) * (zt - zc) / ((zb - za) * (zb - zc))
          + vc * (zt - za) * (zt - zb) / ((zc - za) * (zc - zb)))
-    return float(v), (zc - za) / (vc - va), True
+    return float(v), (zc - za) / (vc - va), True, True
 
 
 def _mode_hulls(pr, modes, lv, step, limit, bound_of):
-    """{(direction, z_L): [ends]} of the parts of {v: z(v) <= z_L} around the other local minima
-    within the 95 % threshold (the multi-start's other modes: (x, cost, grid N)); their profile
-    points join `pr`."""
+    """({(direction, z_L): [ends]}, {(direction, z_L): reason}) of the parts of {v: z(v) <= z_L} around
+    the other local minima within the 95 % threshold (the multi-start's other modes: (x, cost, grid N));
+    an end whose root did not converge is the bound (and its reason is returned); their profile points
+    join `pr`."""
     res, i, z1, z2 = pr.res, pr.i, lv.z1, lv.z2
-    hull = {}
+    hull, open_ends = {}, {}
     for x_m, cost_m, n_m in modes:
         z0 = math.sqrt(max(2.0 * (cost_m - res.cost) / lv.s2, 0.0))
         if z0 >= z2:
@@ -289,33 +329,42 @@ def _mode_hulls(pr, modes, lv, step, limit, bound_of):
                 if zt <= z0:
                     continue
                 g = got[zt]
+                if isinstance(g, tuple) and not g[3]:
+                    open_ends[(direction, zt)] = _UNCONVERGED + ", around another local minimum"
+                    g = None
                 v = bound_of[direction] if g is None else (g[0] if isinstance(g, tuple) else g)
                 hull.setdefault((direction, zt), []).append(float(v))
         pr.points += pm.points[1:]
         pr.nfev += pm.nfev
-    return hull
+    return hull, open_ends
 
 
 def _drop_ill_conditioned(pr, ends, lv, partial, weak, bound_of):
     """Conditioning of every end found (ENDPOINT_STABILITY), in place in `ends` (an end becomes its
-    value, or None when dropped): on partial records, where the profile is not near-linear or
-    another parameter is not identified, z is recomputed at the end (`_Profile.recheck`); its change
-    over the profile's slope is the end's move. Returns {(direction, z_L): move / width} of the
-    dropped ends."""
+    value, or None when dropped): an end whose root did not converge is dropped; on partial records,
+    where the profile is not near-linear or another parameter is not identified, z is recomputed at
+    the end (`_Profile.recheck`); its change over the profile's slope is the end's move. Returns
+    {(direction, z_L): reason} of the dropped ends."""
     flagged = {}
     for zt in (lv.z1, lv.z2):
         got = [ends[d][zt] for d in (-1, +1)]
-        vals = [g if not isinstance(g, tuple) else g[0] for g in got]
+        vals = [g if not isinstance(g, tuple) else (g[0] if g[3] else None) for g in got]
         width = ((vals[1] if vals[1] is not None else bound_of[+1]) - (vals[0] if vals[0] is not None else bound_of[-1]))
         for d, g in zip((-1, +1), got):
             if not isinstance(g, tuple):
                 continue
-            v, slope, linear = g
+            v, slope, linear, converged = g
+            if not converged:
+                flagged[(d, zt)] = _UNCONVERGED
+                ends[d][zt] = None
+                continue
             move = 0.0
             if partial or not linear or weak.any():
                 move = abs(pr.recheck(v) - zt) / max(abs(slope), 1e-300)
             if not (math.isfinite(width) and move <= ENDPOINT_STABILITY * width):
-                flagged[(d, zt)] = move / width if width > 0 and math.isfinite(width) else math.inf
+                mv = move / width if width > 0 and math.isfinite(width) else math.inf
+                flagged[(d, zt)] = (f"ill-conditioned, it moves {mv:.2g} of the width under a 1e-12 change of the "
+                                    f"data and a 10x looser tolerance")
                 ends[d][zt] = None
             else:
                 ends[d][zt] = v
@@ -334,9 +383,8 @@ def _profile_method(ends, why, flagged, hull, n_modes, bound_of, z1):
         method += f" (flat {' and '.join(far)}: z < {z1:.2f} beyond twice the identification limit)"
     if flagged:
         method += " (one-sided: " + "; ".join(
-            f"the {'lower' if d < 0 else 'upper'} {100 * (LEVEL_1 if zt == z1 else LEVEL_2):.0f} % end is "
-            f"ill-conditioned, it moves {mv:.2g} of the width under a 1e-12 change of the data and a 10x looser tolerance"
-            for (d, zt), mv in flagged.items()) + ")"
+            f"the {'lower' if d < 0 else 'upper'} {100 * (LEVEL_1 if zt == z1 else LEVEL_2):.0f} % end is {reason}, open to the bound "
+            f"{bound_of[d]:g}" for (d, zt), reason in flagged.items()) + ")"
     if hull:
         method += f" (hull with {n_modes} other local minim{'um' if n_modes == 1 else 'a'} within the threshold)"
     return method
