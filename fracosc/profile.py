@@ -177,7 +177,8 @@ def _profile_intervals(prob, res, se, cov, weak, n_grid, extrapolate, intervals,
     For parameter i fixed at v the others are re-optimised (h_end by projection); the interval
     at level L is the set of v with z(v)**2 = (RSS(v) - RSS_min) / s**2 <= F(1, m - p; L),
     s**2 = RSS_min / (m - p). Each end is a root of z(v) = z_L, bracketed by probes at
-    z_L linearised se (then outwards, `_walk_side`) and found by regula falsi (`_Profile.root`).
+    z_L linearised se (then outwards, `_walk_side`) and found by Brent's method (`_Profile.root`);
+    an end not found within ROOT_MAX_EVALS evaluations is open (one-sided).
     A side where z stays below z_1 for twice the not-identified limit (`_half_width_limit`) is
     open; such a parameter is not identified. Conditioning of each end: `_drop_ill_conditioned`.
     Every parameter's interval is then checked against the profile points (`_widen_along_profiles`).
