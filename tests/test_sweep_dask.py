@@ -344,3 +344,26 @@ def test_priority_puts_a_second_table_ahead_of_the_queued_cases(tmp_path, monkey
     else:
         assert max(start["b1"], start["b2"]) < start["a6"]  # ahead of the first table's queued cases
         assert order[0] == "a1"
+
+
+def test_the_function_a_worker_runs_names_no_module_of_this_folder():
+    """A Slurm worker unpickles run_case by value (sweep.py is __main__) and has no yade_scripts/ on its path,
+    so run_case and the sweep.py functions it calls may name only the standard library: not sweep_table,
+    sweep_slurm or case_io (a split that moved a worker-side helper out broke every Slurm case)."""
+    import ast
+    tree = ast.parse(SWEEP.read_text())
+    local = {a.asname or a.name for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))
+             for a in n.names if (getattr(n, "module", None) or a.name).split(".")[0] in
+             ("sweep_table", "sweep_slurm", "case_io")}
+    funcs = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
+    seen, todo, used = set(), ["run_case"], set()
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        names = {x.id for x in ast.walk(funcs[name]) if isinstance(x, ast.Name)}
+        used |= names
+        todo += [x for x in names if x in funcs]
+    assert "_stamp_slurm_job" in seen and local >= {"case_io", "load"}
+    assert not used & local, sorted(used & local)

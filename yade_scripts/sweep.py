@@ -37,7 +37,7 @@ from pathlib import Path
 
 import case_io
 
-from sweep_slurm import QUIET_WORKERS, _stamp_slurm_job, connect, make_cluster, slurm_jobs, slurm_preflight
+from sweep_slurm import QUIET_WORKERS, connect, make_cluster, slurm_jobs, slurm_preflight
 from sweep_table import EnvironmentProblem, REPO, UsageError, load
 
 
@@ -88,6 +88,22 @@ def _event(topic, msg):
         get_worker().log_event(topic, msg)
     except ValueError:
         pass
+
+
+def _stamp_slurm_job(record):
+    """(On the worker, beside run_case: a Slurm worker unpickles run_case by value from this script and
+    finds no module of yade_scripts/ on its path.) Add the Slurm job that ran the case (SLURM_JOB_ID, node) to record/meta.json, in place
+    and atomically (write + rename inside the unpublished record); {} outside Slurm."""
+    job = os.environ.get("SLURM_JOB_ID")
+    if not job:
+        return {}
+    meta_path = Path(record) / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    meta["slurm"] = {"job_id": job, "node": os.environ.get("SLURMD_NODENAME", socket.gethostname()),
+                     "partition": os.environ.get("SLURM_JOB_PARTITION")}
+    (meta_path.parent / "meta.json.slurm").write_text(json.dumps(meta, indent=1) + "\n")
+    os.replace(meta_path.parent / "meta.json.slurm", meta_path)
+    return {"slurm_job_id": job}
 
 
 def run_case(desc, argv, cfg):

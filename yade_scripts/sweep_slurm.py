@@ -3,11 +3,9 @@ its preflight checks, the job keeper that replaces ended jobs, TLS between sched
 """
 import collections
 import contextlib
-import json
 import logging
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
@@ -44,21 +42,6 @@ def connect(target):
 SLURM_COMMANDS = ("sbatch", "squeue", "scancel", "sinfo")
 SLURM_UP_STATES = {"idle", "mix", "mixed", "alloc", "allocated", "comp", "completing", "plnd", "planned", "resv"}
 SLURM_ALIVE_JOBS = {"PD", "R", "CF", "S", "ST", "RQ", "RS", "RF", "RH", "RD", "SI", "SO"}   # squeue %t
-
-
-def _stamp_slurm_job(record):
-    """Add the Slurm job that ran the case (SLURM_JOB_ID, node) to record/meta.json, in place
-    and atomically (write + rename inside the unpublished record); {} outside Slurm."""
-    job = os.environ.get("SLURM_JOB_ID")
-    if not job:
-        return {}
-    meta_path = Path(record) / "meta.json"
-    meta = json.loads(meta_path.read_text())
-    meta["slurm"] = {"job_id": job, "node": os.environ.get("SLURMD_NODENAME", socket.gethostname()),
-                     "partition": os.environ.get("SLURM_JOB_PARTITION")}
-    (meta_path.parent / "meta.json.slurm").write_text(json.dumps(meta, indent=1) + "\n")
-    os.replace(meta_path.parent / "meta.json.slurm", meta_path)
-    return {"slurm_job_id": job}
 
 
 #: a case is one subprocess its worker waits on, so dask's own bookkeeping only costs CPU the cases could use:
