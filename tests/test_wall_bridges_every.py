@@ -1,7 +1,6 @@
 """The wall-bridge engine called every K steps (silo.py --wall-bridge-every K): the option and what the
 record says, the permanent forces it holds in a YADE scene (set, held, cleared on rupture and on erase),
 and the two-body pass against K = 1 (yade_scripts/two_spheres.py --law wall-pass)."""
-import argparse
 import json
 
 import pytest
@@ -10,20 +9,12 @@ from conftest import REPO, requires_yade
 
 import params
 import wall_bridges as wb
-from scene.options import OPTIONS, validate
 from scene.spec import resolve, run_inputs
+from test_silo_options import opts          # a validated option set, defaults from OPTIONS
 
 R, VB, GAMMA = 3.55e-3, 1.0e-9, 0.0725
 SCRIPT = REPO / "yade_scripts" / "two_spheres.py"
 WET = {"cstar": 0.75, "law": "viscel-cap", "walls": "wet", "force_factor": 14.0}
-
-
-def opts(tmp_path, **given):
-    values = {name: default for name, _, default, _ in OPTIONS}
-    values.update(given)
-    o = argparse.Namespace(**values, out=str(tmp_path / "case"), force=False)
-    validate(o)
-    return o
 
 
 def test_the_default_is_every_step_and_leaves_the_inputs_of_older_records(tmp_path):
