@@ -109,11 +109,16 @@ def time_left(t, mass, fraction):
     return float(np.interp(fraction, gone[j - 1:j + 1], t[j - 1:j + 1]))
 
 
+def exit_times(t, n):
+    """The record times (s) at which spheres left: the samples where n_in_silo drops."""
+    t, n = np.asarray(t, float), np.asarray(n, float)
+    return t[np.flatnonzero(np.diff(n) < 0) + 1]
+
+
 def stalls_before(t, n, t_end, min_s=STALL_S):
     """Stalls of a discharge: gaps (s) of at least min_s between successive exits (n_in_silo drops) that
     start before t_end (s) and end in a restart (a later exit). No window grid: only exit times enter."""
-    t, n = np.asarray(t, float), np.asarray(n, float)
-    exits = t[np.flatnonzero(np.diff(n) < 0) + 1]
+    exits = exit_times(t, n)
     if len(exits) < 2:
         return []
     gaps, starts = np.diff(exits), exits[:-1]
@@ -271,8 +276,7 @@ def shorter_window_stop(t, n, window):
     counts as one) that has a later exit: where a stall window of `window` s could have ended this
     record earlier. None when every gap between exits is shorter: that window ends the run after the same
     last exit, with the same T_d and shape."""
-    t, n = np.asarray(t, float), np.asarray(n, float)
-    exits = t[np.flatnonzero(np.diff(n) < 0) + 1]
+    t, exits = np.asarray(t, float), exit_times(t, n)
     if not len(exits):
         return None
     last = 0.0
