@@ -107,7 +107,7 @@ def answers(cells, verdicts, factor_sentences, pre_cells, alpha, stop_rule):
                     ": " + ", ".join(p["case"].split("/", 1)[1] for p in changed) if changed else "")
                 + (f"; {len(capped)} still flowing at a shorter cap than their twin's (undecided): "
                    + ", ".join(p["case"].split("/", 1)[1] for p in capped) if capped else "")
-                + (f"; on their own trajectories the 1 s window changes {len(own_changed)} of {len(own)} longer-window "
+                + (f"; on their own trajectories (read after the twins were seen) the 1 s window changes {len(own_changed)} of {len(own)} longer-window "
                    "reruns' labels" + (": " + ", ".join(p["case"].split("/", 1)[1] for p in own_changed)
                                        if own_changed else "") if own else ""),
                 "evidence": "results/bridge-model/stoprule.csv", "figure": None})

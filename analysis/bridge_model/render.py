@@ -75,7 +75,7 @@ def same_trajectory_paragraph(window):
               "runs on other machines and code versions do not repeat each other's bits), so beside its twin such a "
               "rerun is another realisation of the seed" if early else "")
     return (f"A rerun replays its twin only where their records agree: {len(replays)} of {len(window)} do{parted}. "
-            "Read on its own trajectory, the 1 s "
+            "Read on its own trajectory (a reading added on 2026-12-25, after the twin comparison was seen), the 1 s "
             f"window would have stopped {len(later)} of the {len(read)} longer-window reruns earlier (a gap of 1 s "
             "or more between exits, followed by more exits" + (": " + "; ".join(
                 f"{p['case'].split('/', 1)[1]} at {p['replay_stop_s']:.2f} s, {p['replay_spheres_after']} spheres after"
