@@ -106,6 +106,9 @@ def test_small_scene_writes_a_valid_record(small_case):
     assert "Law2_ScGeom_CapillaryPhys_Capillarity" not in meta["engines"] and meta["menisci"] is None
     assert not any("Capillary" in name for name in meta["iphys"])
     assert meta["yade_version"] and len(meta["git_commit"] or "") == 40
+    # the Python shares of the discharge: outside O.run, and inside it in the PyRunners (the wall stress here)
+    assert 0.0 < meta["discharge_pyrunner_fraction"] and meta["discharge_python_fraction"] + meta[
+        "discharge_pyrunner_fraction"] < 1.0
     # contract: samples every 0.01 s from the opening, counts fall to zero, mass = count x masses
     assert rec["t_s"][0] == 0 and np.allclose(np.diff(rec["t_s"]), params.RECORD_DT)
     assert rec["n_in_silo"][0] == 250 and rec["n_in_silo"][-1] == 0

@@ -135,7 +135,8 @@ class Scene:
         from yade import O
         self.spec = spec
         self.steps = 0
-        self.run_wall = 0.0      # wall time spent inside O.run (C++ engines), s
+        self.run_wall = 0.0      # wall time spent inside O.run (engines, PyRunners included), s
+        self.pyrunner_wall = 0.0  # ... of it in the scene's PyRunner calls (scene.laws.call_from_pyrunner), s
         path, inputs = fill_path(spec)
         self.fill_file, self.fill_made = path, False
         if not os.path.exists(path):

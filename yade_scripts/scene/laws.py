@@ -1,8 +1,9 @@
 """The contact laws a case switches on after its fill: liquid bridges (Scholtes, constant volume,
 adhesion, sphere-wall), friction and damping restored, vibration. YADE PyRunner commands are
-evaluated in __main__: the objects they call are put there (WALL_BRIDGES, VIBRATION)."""
+evaluated in __main__: the objects they call are put there, timed (`call_from_pyrunner`)."""
 import math
 import sys
+import time
 
 import params
 
@@ -75,6 +76,18 @@ WALL_BRIDGES = "_silo_wall_bridges"       # names in __main__ that the PyRunners
 VIBRATION = "_silo_vibration"
 
 
+def call_from_pyrunner(scene, name, obj):
+    """Put obj() in __main__ as `name` (YADE evaluates PyRunner commands there), timed: each call
+    adds its wall time (s) to scene.pyrunner_wall, the Python part of the time spent inside O.run."""
+    def timed():
+        w0 = time.perf_counter()
+        try:
+            obj()
+        finally:
+            scene.pyrunner_wall += time.perf_counter() - w0
+    sys.modules["__main__"].__dict__[name] = timed
+
+
 def _before_newton(runner):
     """Insert a PyRunner right before the NewtonIntegrator (forces added there act this step)."""
     from yade import O
@@ -94,7 +107,7 @@ def wall_bridges_on(scene):
     lines = wall_bridges.wall_polylines(g.hopper, g.outlet_m, g.section_w_m, g.h_hopper_m, g.h_fill_top_m)
     engine = wall_bridges.WallBridges(scene.sphere_ids, lines, b.gamma_eff_N_m, b.Vb_m3, math.radians(b.theta_deg),
                                       every=k)
-    sys.modules["__main__"].__dict__[WALL_BRIDGES] = engine
+    call_from_pyrunner(scene, WALL_BRIDGES, engine)
     if k == 1:
         runner = PyRunner(iterPeriod=1, command=f"{WALL_BRIDGES}()", label="wall_bridges")
     else:                             # initRun: the first call at the step it is inserted, then every K
@@ -112,7 +125,7 @@ def vibration_on(scene):
     from yade.wrapper import PyRunner
     v = scene.spec.vibration
     vib = wall_bridges.GravityModulation(scene.newton, params.GRAVITY, v.Gamma, v.freq_Hz, O.time)
-    sys.modules["__main__"].__dict__[VIBRATION] = vib
+    call_from_pyrunner(scene, VIBRATION, vib)
     _before_newton(PyRunner(iterPeriod=1, command=f"{VIBRATION}()", label="vibration"))
     print(f"[silo] vibration on: Gamma {v.Gamma:g} at {v.freq_Hz:g} Hz "
           f"(amplitude {1e3 * vib.amplitude_m():.3f} mm)", flush=True)

@@ -1,6 +1,5 @@
 """What a case measures: the free surface h, the arch test, the Fig. 5 wall stress, the snapshots and
 the leaving clock (SI units)."""
-import sys
 
 import numpy as np
 
@@ -90,7 +89,7 @@ class WallStressSampler:
     """Fig. 5 wall stress sampled inside the run loop: a labelled PyRunner every
     WALL_STRESS_EVERY steps calls this object while w0 <= t <= w1 (t from the opening at
     t_open), so the discharge needs no O.run restarts. The PyRunner's command names the
-    object in __main__ (where YADE evaluates PyRunner commands)."""
+    object NAME, which the caller puts in __main__ (where YADE evaluates PyRunner commands)."""
 
     NAME = "_silo_wall_stress_sampler"
 
@@ -98,7 +97,6 @@ class WallStressSampler:
         from yade import O
         from yade.wrapper import PyRunner
         self.walls, self.t_open, self.w0, self.w1, self.samples = walls, t_open, w0, w1, []
-        sys.modules["__main__"].__dict__[self.NAME] = self
         self.runner = PyRunner(iterPeriod=params.WALL_STRESS_EVERY, command=f"{self.NAME}()",
                                label="wall_stress")
         O.engines = O.engines + [self.runner]

@@ -12,7 +12,7 @@ import numpy as np
 import params
 from scene.files import EnvironmentProblem, check_space, csv_text, npz_bytes, write_bytes_atomic
 from scene.fill import PROGRESS_WALL_S, Scene, fill
-from scene.laws import vibration_on
+from scene.laws import call_from_pyrunner, vibration_on
 from scene.measures import LeavingClock, Snapshots, WallStressSampler, arched, free_surface_height, rms_speed, \
     spheres_state, wall_stress_profile
 from scene.options import parse_options
@@ -79,9 +79,10 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
     dt_rec = rec.record_dt_s
     w0, w1 = rec.wall_stress_window_s
     sampler = WallStressSampler(scene.walls, O.time, w0, w1)
+    call_from_pyrunner(scene, sampler.NAME, sampler)
     stress = sampler.samples
     outcome = None
-    wall_t0, run_wall0 = time.time(), scene.run_wall
+    wall_t0, run_wall0, py_wall0 = time.time(), scene.run_wall, scene.pyrunner_wall
     shown = wall_t0
     while True:
         pos, rad, mass, vel, ids = spheres_state(scene.sphere_ids)
@@ -124,7 +125,10 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
     if snapshots is not None:
         snapshots.frame("end", t, 1.0 - rows[-1][2] / scene.mass_total, pos, rad, vel)
     wall = time.time() - wall_t0
+    # the Python shares of the discharge's wall time: outside O.run (the record loop), and inside it
+    # in the scene's PyRunners (wall bridges, vibration, wall stress)
     outcome["discharge_python_fraction"] = round(1.0 - (scene.run_wall - run_wall0) / wall, 4) if wall > 0 else None
+    outcome["discharge_pyrunner_fraction"] = round((scene.pyrunner_wall - py_wall0) / wall, 4) if wall > 0 else None
     return rows, outcome, (wall_stress_profile(scene.walls, stress, g.scale) if stress else [])
 
 
