@@ -151,7 +151,7 @@ def test_help_marks_cstar_required_and_takes_dt_from_params(capsys):
     text = capsys.readouterr().out
     cstar = text[text.index("--cstar CSTAR"):text.index("--particles PARTICLES")]
     assert "default" not in cstar
-    assert f"[--dt {params.DT:g}]" in text and f"(default: {params.DT})" in text
+    assert f"[--dt {params.DT:g}]" in text and f"default {params.DT:g} s at --e-scale 1" in " ".join(text.split())
     usage = text.split("Writes")[0]
     assert f"[--law {'|'.join(params.LAWS)}]" in usage and "{" not in usage     # every law, no placeholder
     assert f"to {params.CALIBRATION['wet_law']} (params" in usage                # the wet default law

@@ -1,6 +1,6 @@
 """The dask sweep runner yade_scripts/sweep.py.
 
-Real YADE runs on the tiniest scene silo.py accepts (20 spheres, dt 4.5e-5 s,
+Real YADE runs on the tiniest scene silo.py accepts (20 spheres, dt 4e-5 s,
 0.05 s of discharge: about 4 s per case), a fake `yade` for the publish logic,
 and table validation / Slurm job scripts without YADE or Slurm.
 """
@@ -26,7 +26,7 @@ from conftest import requires_yade  # (skips only outside CI)
 
 
 def tiny(desc, seed, cstar=0.0, particles=20):
-    return f"{desc} {cstar} {particles} {seed} 0.05 4.5e-5"
+    return f"{desc} {cstar} {particles} {seed} 0.05 4e-5"
 
 
 def write_table(tmp_path, *rows, header=HEADER):
@@ -142,7 +142,7 @@ def test_failing_case_is_named_and_others_complete(tmp_path):
 # ----------------------------------------------------------------------------- no YADE needed
 @pytest.mark.parametrize("rows, header, message", [
     ((tiny("a", 1),), HEADER + " bogus_opt", "column 'bogus_opt' is not a silo.py option"),
-    (("a 0 20 1 0.05 4.5e-5 wedge",), HEADER + " hopper",
+    (("a 0 20 1 0.05 4e-5 wedge",), HEADER + " hopper",
      "case 'a' column 'hopper': 'wedge' is neither a number nor a quoted string"),
     ((tiny("a", 1, cstar=1.5),), HEADER, "case 'a': --cstar must be in [0.0, 1.0], got 1.5"),
     ((tiny("a", 1, particles=5),), HEADER, "case 'a': --particles must be in [20, 5440], got 5"),

@@ -182,6 +182,7 @@ DT = 4.0e-5                 # CHOICE (time-step study): the measured trade, resu
 #                             same outcome in every pair, at half the cost; results/dem keeps 2e-5
 GRAVITY = 9.81
 RECORD_DT = 0.01            # record period of h(t), s (DESIGN data contract)
+OVERLAP_EVERY = 10          # the contact overlaps (meta.json overlap_rel_d63) every 10 record frames (0.1 s)
 DELETE_BELOW = 0.06         # spheres deleted once 6 cm below the outlet plane (have left)
 SURFACE_GRID = 5            # free surface: 5 x 5 columns over the section (see scene/measures.py)
 SURFACE_GAP = D63_M         # ... a column's stack ends at the first vertical gap wider than this (m)
@@ -284,12 +285,33 @@ def restitution(hc=HC):
     return math.exp(-math.pi * hc / math.sqrt(1.0 - hc * hc))
 
 
-def hertz_contact_time(d=D63_M, v=V_IMPACT):
-    """Hertz (eq. 1) collision duration (s) of two equal spheres of diameter d at speed v."""
+def hertz_contact_time(d=D63_M, v=V_IMPACT, e_scale=1.0):
+    """Hertz (eq. 1) collision duration (s) of two equal spheres of diameter d at speed v, Young's
+    modulus E_P e_scale (it scales as e_scale^(-2/5))."""
     r_red = d / 4.0
     m_red = RHO_P * math.pi * d ** 3 / 12.0
-    e_star = 1.0 / (2.0 * (1.0 - NU_P ** 2) / E_P)
+    e_star = e_scale / (2.0 * (1.0 - NU_P ** 2) / E_P)
     return 2.868 * (m_red ** 2 / (r_red * e_star ** 2 * v)) ** 0.2
+
+
+#: --e-scale: allowed stiffness scales (Young's modulus E_P x e_scale; 1 = the paper's 4 MPa)
+E_SCALE_RANGE = (1.0 / 64.0, 1.0)
+
+
+def dt_for(e_scale=1.0):
+    """Default time step (s) at stiffness scale e_scale: DT times the ratio of the Hertz contact
+    times, e_scale^(-2/5), shortened to a whole number of steps per RECORD_DT (the record's clock
+    counts steps); DT exactly at 1."""
+    if e_scale == 1.0:
+        return DT
+    return RECORD_DT / math.ceil(RECORD_DT / (DT * e_scale ** -0.4) - 1e-9)
+
+
+def steps_per_record(dt):
+    """RECORD_DT / dt if it is a whole number (to 1e-6), else None: the record's clock advances
+    a whole number of steps per frame, so any other dt would drift from the recorded t."""
+    n = RECORD_DT / dt
+    return round(n) if abs(n - round(n)) <= 1e-6 * n and round(n) >= 1 else None
 
 
 def d_range():
@@ -297,16 +319,16 @@ def d_range():
     return tuple(D63_M * (-math.log(1.0 - q)) ** (1.0 / RR_N) for q in PSD_QUANTILES)
 
 
-def dt_max(law):
-    """Stable time-step bound (s) for the contact stiffness of `law`.
+def dt_max(law, e_scale=1.0):
+    """Stable time-step bound (s) for the contact stiffness of `law` at Young's modulus E_P e_scale.
 
     hertz: the P-wave time r_min sqrt(rho/E) of the smallest sphere (YADE's
     PWaveTimeStep, conservative for Hertz at small overlaps); viscel: tc/10
     (ten steps per collision).
     """
     if law not in VISCEL_LAWS:
-        return 0.5 * d_range()[0] * math.sqrt(RHO_P / E_P)
-    return hertz_contact_time() / 10.0
+        return 0.5 * d_range()[0] * math.sqrt(RHO_P / (E_P * e_scale))
+    return hertz_contact_time(e_scale=e_scale) / 10.0
 
 
 def sample_radii(n, seed, d63=D63_M, rr_n=RR_N):
@@ -322,15 +344,16 @@ def sample_radii(n, seed, d63=D63_M, rr_n=RR_N):
     return 0.5 * d63 * (-np.log1p(-q)) ** (1.0 / rr_n)
 
 
-def inputs(c_star, law=None, fill_mu=FILL_MU, calibration=None):
-    """Every physical input that decides a run, as a JSON-able dict (for meta.json)."""
+def inputs(c_star, law=None, fill_mu=FILL_MU, calibration=None, e_scale=1.0):
+    """Every physical input that decides a run, as a JSON-able dict (for meta.json); e_scale: the
+    stiffness scale (E_P and E_WALL times it; recorded only when it is not 1)."""
     law = resolve_law(c_star, law)
     cal = dict(CALIBRATION if calibration is None else calibration)
     out = {
         "cstar": c_star,
         "psd": {"kind": "Rosin-Rammler", "d63_m": D63_M, "n": RR_N,
                 "quantiles": list(PSD_QUANTILES), "d_range_m": list(d_range())},
-        "rho_kg_m3": RHO_P, "E_Pa": E_P, "nu": NU_P, "E_wall_Pa": E_WALL, "nu_wall": NU_WALL,
+        "rho_kg_m3": RHO_P, "E_Pa": E_P * e_scale, "nu": NU_P, "E_wall_Pa": E_WALL * e_scale, "nu_wall": NU_WALL,
         "contact_law": law,
         "friction": {"mu_st": mu_st(c_star), "phi_w_deg": phi_w_deg(c_star),
                      "mu_dy": MU_DY, "mu_dy_used": False, "fill_mu": fill_mu},
@@ -340,7 +363,7 @@ def inputs(c_star, law=None, fill_mu=FILL_MU, calibration=None):
         out["contact_params"] = {"model": "Hertz-Mindlin eq. (1)", "betan": HC, "betas": HC, "Hc": HC}
     else:
         out["contact_params"] = {"model": "linear ViscEl (tc, en) from eq. (1)-(2)",
-                                 "tc_s": hertz_contact_time(), "en": restitution(), "et": restitution(),
+                                 "tc_s": hertz_contact_time(e_scale=e_scale), "en": restitution(), "et": restitution(),
                                  "v_impact_m_s": V_IMPACT, "Hc": HC}
     if c_star > 0 and law == "scholtes":
         out["capillary"] = {"model": ("YADE Scholtes liquid bridge: Law2_ScGeom_CapillaryPhys_Capillarity "
@@ -362,27 +385,30 @@ def inputs(c_star, law=None, fill_mu=FILL_MU, calibration=None):
                             "calibration": cal}
     else:
         out["capillary"] = None
+    if e_scale != 1.0:                 # absent at 1: the records made before --e-scale stay valid
+        out["e_scale"] = e_scale
     return out
 
 
 # --------------------------------------------------------------------------- YADE builders
-def materials(c_star, law=None, friction=None, calibration=None):
+def materials(c_star, law=None, friction=None, calibration=None, e_scale=1.0):
     """(particle material, wall material), not yet added to O.materials.
 
     friction overrides the inter-particle coefficient (used during the fill);
     the wall material always has phi_w (Table 1). YADE's Ip2 functors take the
     smaller friction angle of the two materials, so sphere-wall contacts get phi_w.
+    e_scale: Young's modulus E_P e_scale (Hertz laws), or the Hertz contact time at it (viscel laws).
     """
     from yade.wrapper import FrictMat, ViscElCapMat
     law = resolve_law(c_star, law)
     mu = mu_st(c_star) if friction is None else friction
     phi_w = math.radians(phi_w_deg(c_star))
     if law not in VISCEL_LAWS:          # adhesion/bridges live in the engines
-        mat_p = FrictMat(young=E_P, poisson=NU_P, density=RHO_P, frictionAngle=math.atan(mu), label="pea")
-        mat_w = FrictMat(young=E_WALL, poisson=NU_WALL, density=RHO_P, frictionAngle=phi_w, label="wall")
+        mat_p = FrictMat(young=E_P * e_scale, poisson=NU_P, density=RHO_P, frictionAngle=math.atan(mu), label="pea")
+        mat_w = FrictMat(young=E_WALL * e_scale, poisson=NU_WALL, density=RHO_P, frictionAngle=phi_w, label="wall")
         return mat_p, mat_w
     cal = CALIBRATION if calibration is None else calibration
-    common = dict(tc=hertz_contact_time(), en=restitution(), et=restitution(), density=RHO_P)
+    common = dict(tc=hertz_contact_time(e_scale=e_scale), en=restitution(), et=restitution(), density=RHO_P)
     if law == "viscel-cap":             # dry materials: scene.laws.viscel_bridges_on wets the spheres after the fill
         return (ViscElCapMat(frictionAngle=math.atan(mu), label="pea", **common),
                 ViscElCapMat(frictionAngle=phi_w, label="wall", **common))

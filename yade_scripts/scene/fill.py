@@ -40,7 +40,8 @@ def fill_inputs(spec):
     out = {"format": FILL_FORMAT, "family": family, "n_particles": spec.n_particles, "seed": spec.seed,
            "dt_s": spec.dt_s, "hopper": g.hopper, "outlet_w_m": g.outlet_w_m,
            "psd": [params.D63_M, params.RR_N, list(params.PSD_QUANTILES)],
-           "material": [params.RHO_P, params.E_P, params.NU_P, params.E_WALL, params.NU_WALL, params.HC],
+           "material": [params.RHO_P, params.E_P * spec.materials.e_scale, params.NU_P,
+                        params.E_WALL * spec.materials.e_scale, params.NU_WALL, params.HC],
            "fill": [params.FILL_MU, params.FILL_NEWTON_DAMPING, params.FILL_V_SETTLED, params.FILL_T_MAX],
            "yade_version": yade.config.revision, "physics_version": case_io.PHYSICS_VERSION}
     if g.scale != 1.0:                    # absent: S = 1 (the fill keys made before --scale)
@@ -111,7 +112,8 @@ def build(spec):
     from yade.wrapper import ForceResetter, NewtonIntegrator
     O.reset()
     g, cal = spec.geometry, spec.bridges.cal
-    mat_p, mat_w = params.materials(spec.c_star, spec.law, friction=spec.materials.fill_mu, calibration=cal)
+    mat_p, mat_w = params.materials(spec.c_star, spec.law, friction=spec.materials.fill_mu, calibration=cal,
+                                    e_scale=spec.materials.e_scale)
     O.materials.append(mat_p)
     O.materials.append(mat_w)
     walls, lock_ids = build_walls(g.hopper, g.outlet_w_m, mat_w, g.scale)

@@ -79,6 +79,32 @@ def rms_speed(vel):
     return float(np.sqrt(np.mean(np.sum(vel ** 2, axis=1)))) if len(vel) else 0.0
 
 
+class Overlaps:
+    """The overlaps of the touching contacts (sphere-sphere and sphere-wall, YADE's ScGeom
+    penetrationDepth > 0) relative to d63, sampled at the opening and every OVERLAP_EVERY record
+    frames: how far the contacts are from the rigid grains the laws assume (softer ones, --e-scale,
+    overlap more; the constant-volume law gives no bridge force while spheres overlap)."""
+
+    def __init__(self):
+        self.means, self.maxima = [], []
+
+    def sample(self):
+        from yade import O
+        depth = np.array([i.geom.penetrationDepth for i in O.interactions if i.isReal])
+        depth = depth[depth > 0.0] / params.D63_M
+        if depth.size:
+            self.means.append(float(depth.mean()))
+            self.maxima.append(float(depth.max()))
+
+    def summary(self):
+        """{opening_mean, opening_max, mean, max, samples}: the first sample and over all (rounded), or None."""
+        if not self.means:
+            return None
+        return {"opening_mean": round(self.means[0], 7), "opening_max": round(self.maxima[0], 6),
+                "mean": round(float(np.mean(self.means)), 7), "max": round(max(self.maxima), 6),
+                "samples": len(self.means)}
+
+
 def wall_stress_sample(walls):
     """Per-facet inward normal stress (Pa) now: -(F . n_in) / area, F the force on the facet."""
     from yade import O

@@ -1,5 +1,6 @@
 """The option set of a case, shared by the command line and by yade-batch / sweep tables, and its checks."""
 import argparse
+import math
 import os
 
 import params
@@ -48,7 +49,12 @@ OPTIONS = (
     ("cstar", float, 0.0, "dimensionless capillary cohesion c* = c / c_max in [0, 1] (Sect. 4)"),
     ("particles", int, params.N_PARTICLES, "number of spheres"),
     ("seed", int, 1, "seed of the radii and of the fill lattice jitter (0 .. 2**32-1)"),
-    ("dt", float, params.DT, "time step, s"),
+    ("dt", float, None, "time step, s; default %g s at --e-scale 1, otherwise scaled with the Hertz contact "
+                        "time: %g e_scale^(-2/5) s" % (params.DT, params.DT)),
+    ("e_scale", float, 1.0, "contact stiffness scale: Young's modulus of spheres and walls %g MPa x e_scale "
+                            "(Hertz laws) or the Hertz contact time at that modulus (viscel laws), in [1/64, 1]; "
+                            "softer contacts allow a longer --dt (the speed/accuracy trade of "
+                            "bench/dem_stiffness.py)" % (params.E_P / 1e6)),
     ("hopper", str, params.HOPPER_DEFAULT, "pyramid (4 inclined walls) or wedge (2); quote it in a table"),
     ("t_max", float, params.T_MAX, "cap on simulated discharge time, s"),
     ("stall_t", float, params.STALL_T, "stop rule: no sphere has left the silo (crossed the outlet plane) "
@@ -148,7 +154,11 @@ def read_options(argv):
 
 
 class _HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    """--help keeps the module docstring's layout and shows every default."""
+    """--help keeps the module docstring's layout and shows every default (a None default is resolved
+    from other options: its help says how)."""
+
+    def _get_help_string(self, action):
+        return action.help if action.default is None else super()._get_help_string(action)
 
 
 def validate(opts, out=True):
@@ -164,7 +174,13 @@ def validate(opts, out=True):
     params._check("--scale", opts.scale, *SCALE_RANGE)
     params._check("--particles", opts.particles, 20, max_particles(opts.scale))
     params._check("--seed", opts.seed, 0, SEED_MAX)
-    params._check("--dt", opts.dt, 1e-8, params.dt_max(opts.law))
+    params._check("--e-scale", opts.e_scale, *params.E_SCALE_RANGE)
+    if opts.dt is None:
+        opts.dt = params.dt_for(opts.e_scale)
+    params._check("--dt", opts.dt, 1e-8, params.dt_max(opts.law, opts.e_scale))
+    if params.steps_per_record(opts.dt) is None:
+        raise ValueError(f"--dt {opts.dt:g}: the record period {params.RECORD_DT:g} s must be a whole number of "
+                         f"steps (e.g. {params.RECORD_DT / math.ceil(params.RECORD_DT / opts.dt):.6g} s)")
     params._check("--t-max", opts.t_max, params.RECORD_DT, 1000.0)
     params._check("--stall-t", opts.stall_t, 0.1, 100.0)
     params._check("--outlet", opts.outlet, 2 * params.d_range()[1] * 0.5, params.SECTION_W)

@@ -13,7 +13,7 @@ import params
 from scene.files import EnvironmentProblem, check_space, csv_text, npz_bytes, write_bytes_atomic
 from scene.fill import PROGRESS_WALL_S, Scene, fill
 from scene.laws import call_from_pyrunner, vibration_on
-from scene.measures import LeavingClock, Snapshots, WallStressSampler, arched, free_surface_height, rms_speed, \
+from scene.measures import LeavingClock, Overlaps, Snapshots, WallStressSampler, arched, free_surface_height, rms_speed, \
     spheres_state, wall_stress_profile
 from scene.options import parse_options
 from scene.record import case_meta, prepare_out, release_lock, take_lock
@@ -81,7 +81,7 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
     sampler = WallStressSampler(scene.walls, O.time, w0, w1)
     call_from_pyrunner(scene, sampler.NAME, sampler)
     stress = sampler.samples
-    outcome = None
+    outcome, overlaps = None, Overlaps()
     wall_t0, run_wall0, py_wall0 = time.time(), scene.run_wall, scene.pyrunner_wall
     shown = wall_t0
     while True:
@@ -98,6 +98,8 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
         if gone:                              # fallen DELETE_BELOW under the outlet: erased
             scene.sphere_ids = [i for i in scene.sphere_ids if O.bodies[i] is not None]
         left.update(t, n_in, len(gone))
+        if len(rows) % params.OVERLAP_EVERY == 1:
+            overlaps.sample()
         if n_in == 0:
             outcome = {"T_d_s": round(t, 6), "blocked": False, "outcome": "empty", "n_left": 0}
             break
@@ -121,6 +123,7 @@ def discharge(scene, record=True, progress_every=PROGRESS_WALL_S, snapshots=None
             shown = time.time()
             print(progress_line(t, rec.t_max_s, rows, scene.mass_total, shown - wall_t0), flush=True)
     outcome["sim_end_s"] = round(t, 6)
+    outcome["overlap_rel_d63"] = overlaps.summary()
     outcome["t_last_crossed_s"], outcome["t_last_erased_s"] = round(left.t_crossed_s, 6), round(left.t_erased_s, 6)
     if snapshots is not None:
         snapshots.frame("end", t, 1.0 - rows[-1][2] / scene.mass_total, pos, rad, vel)

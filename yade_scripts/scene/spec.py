@@ -37,13 +37,14 @@ class Geometry:
 
 @dataclass(frozen=True)
 class Materials:
-    """Friction and damping of the contacts: fill_mu during the fill; mu_st (Sect. 4) and phi_w_deg
-    (Table 1, deg) after it; betan = betas = Hc of eq. (2) set after the fill, None: as built."""
+    """Friction, damping and stiffness of the contacts: fill_mu during the fill; mu_st (Sect. 4) and phi_w_deg
+    (Table 1, deg) after it; betan = betas = Hc of eq. (2) set after the fill, None: as built; e_scale."""
     fill_mu: float
     mu_st: float
     phi_w_deg: float
     betan: float | None
     overrides: tuple          # the inputs' keys that options override (mu_st, phi_w_deg, betan)
+    e_scale: float = 1.0      # Young's modulus of spheres and walls: params.E_P x e_scale (--e-scale)
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,7 @@ def resolve(opts):
                         s * params.H_VERTICAL, s * params.H_TOTAL, s * params.H_FILL_TOP)
     materials = Materials(params.FILL_MU, params.mu_st(opts.cstar) if opts.mu is None else opts.mu,
                           params.phi_w_deg(opts.cstar) if opts.phi_w is None else opts.phi_w, opts.betan,
-                          tuple(key for name, key in OVERRIDES if getattr(opts, name) is not None))
+                          tuple(key for name, key in OVERRIDES if getattr(opts, name) is not None), opts.e_scale)
     bridges = Bridges(AFTER_FILL.get(opts.law) if opts.cstar > 0 else None, tuple(cal.items()),
                       params.gamma_eff(opts.cstar, cal), cal["Vb_m3"], cal["theta_deg"], cal["dcap"], opts.walls,
                       opts.wall_bridge_every)
@@ -141,7 +142,7 @@ def run_inputs(opts):
 def case_inputs(spec):
     """Every input that decides the run (physics from params.py + the case), for meta.json "inputs"."""
     g, m, b, r = spec.geometry, spec.materials, spec.bridges, spec.record
-    out = params.inputs(spec.c_star, law=spec.law, fill_mu=m.fill_mu, calibration=b.cal)
+    out = params.inputs(spec.c_star, law=spec.law, fill_mu=m.fill_mu, calibration=b.cal, e_scale=m.e_scale)
     out.update({
         "n_particles": spec.n_particles, "seed": spec.seed, "dt_s": spec.dt_s, "hopper": g.hopper,
         "t_max_s": r.t_max_s,
