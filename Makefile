@@ -324,6 +324,7 @@ bench: $(SETUP_STAMP)
 	$(PY) -m bench.fracosc_coverage --rows $(COVERAGE_ROWS) --replicates $(COVERAGE_REPLICATES) --jobs $(JOBS)
 	$(PY) -m bench.dem_cases
 	$(PY) -m bench.dem_stiffness
+	$(PY) -m bench.dem_wall_bridge_every
 	$(PY) -m bench.sweep_worker_overhead
 	$(PY) -m bench.shear_preshear
 	$(YADE) -n -j2 -x bench/dem_speed_accuracy.py --out .cache/bench

@@ -1,6 +1,7 @@
 """The DEM's speed/accuracy trade of softer contacts (silo.py --e-scale), from committed records, plain Python.
 
     python3 -m bench.dem_stiffness [--stiffness results/stiffness] [--bridge-model results/bridge-model]
+                                   [--wall-bridge-every results/wall-bridge-every]
 
 Prints one markdown table (`make bench` runs it): per scene (the dry Hertz silo; VW at c* K = 10.5) and
 stiffness scale, the time step, the CPU per simulated second and the CPU saved against the paper's
@@ -31,11 +32,11 @@ DRY_T_D_TOL = 0.03
 
 def case_names(scene, e_scale, seed):
     """(folder key, case name) of a record of the trade: the dry ones and the softer VW ones under
-    --stiffness, the VW reference (e_scale 1) the K = 5 check's case under --bridge-model."""
+    --stiffness, the VW reference (e_scale 1) the K = 5 check's case under --wall-bridge-every."""
     if scene == "dry":
         return "stiffness", f"DRY-e{e_scale:g}-s{seed}"
     if e_scale == 1.0:
-        return "bridge-model", f"VW-K14-c0.75-s{seed}-e5"
+        return "wall-bridge-every", f"VW-K14-c0.75-s{seed}-e5"
     return "stiffness", f"VW-K14-c0.75-e{e_scale:g}-s{seed}"
 
 
@@ -70,16 +71,18 @@ def dry_verdict(T_d_ref, T_d):
     return abs(change) <= DRY_T_D_TOL, change
 
 
-def vw_verdict(outcomes_ref, outcomes, t90_ref, t90):
-    """(pass, reasons) of a VW scale: outcome counts within the reference's exact intervals, median t90
-    within the reference seeds' range (outcomes: lists of labels; t90 in s, None where not reached)."""
-    n = len(outcomes_ref)
-    ref, new = collections.Counter(outcomes_ref), collections.Counter(outcomes)
-    why = [f"{o} {new[o]}/{len(outcomes)} outside {ref[o]}/{n}'s interval" for o in sorted(set(ref) | set(new))
-           if not counts_within(new[o], ref[o], n)]
-    r, s = spread(t90_ref), spread(t90)
-    if s["median"] is None or r["min"] is None or not r["min"] <= s["median"] <= r["max"]:
-        why.append(f"median t90 {s['median']} outside the reference's {r['min']}-{r['max']} s")
+def cell_verdict(ref, new, fields=("t90",)):
+    """(pass, reasons): is a cell of classifier Labels `new` the same physics as the reference cell `ref`?
+    Every outcome's count within the exact 95 % interval of the reference's count, and the median of
+    each field (Label attributes in s, None where not reached) within the reference seeds' range."""
+    n = len(ref)
+    k_ref, k_new = collections.Counter(x.outcome for x in ref), collections.Counter(x.outcome for x in new)
+    why = [f"{o} {k_new[o]}/{len(new)} outside {k_ref[o]}/{n}'s interval" for o in sorted(set(k_ref) | set(k_new))
+           if not counts_within(k_new[o], k_ref[o], n)]
+    for name in fields:
+        r, s = spread([getattr(x, name) for x in ref]), spread([getattr(x, name) for x in new])
+        if s["median"] is None or r["min"] is None or not r["min"] <= s["median"] <= r["max"]:
+            why.append(f"median {name} {s['median']} outside the reference's {r['min']}-{r['max']} s")
     return not why, why
 
 
@@ -129,8 +132,7 @@ def rows(folders):
                 ok, change = dry_verdict([lab.T_d for lab in lr], [lab.T_d for lab in ln])
                 parts.append(f"dry T_d {100 * change:+.1f} % ({'pass' if ok else 'fail'}: at most 3 %)")
             else:
-                ok, why = vw_verdict([lab.outcome for lab in lr], [lab.outcome for lab in ln],
-                                     [lab.t90 for lab in lr], [lab.t90 for lab in ln])
+                ok, why = cell_verdict(lr, ln)
                 parts.append("VW pass" if ok else "VW fail: " + "; ".join(why))
             decided = decided and ok
         usable = "open" if any("open" in p for p in parts) else ("usable by the campaigns" if decided else
@@ -148,9 +150,11 @@ def main(argv=None):
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--stiffness", default=str(REPO / "results" / "stiffness"), help="the trade's records")
     p.add_argument("--bridge-model", default=str(REPO / "results" / "bridge-model"),
-                   help="the VW reference (the K = 5 check) and the design's dry controls VD-dry-s1..s5")
+                   help="the VW design's dry controls VD-dry-s1..s5")
+    p.add_argument("--wall-bridge-every", default=str(REPO / "results" / "wall-bridge-every"),
+                   help="the VW reference: the K = 5 check's VW-K14-c0.75-s1..s5-e5")
     a = p.parse_args(argv)
-    folders = {"stiffness": a.stiffness, "bridge-model": a.bridge_model}
+    folders = {"stiffness": a.stiffness, "bridge-model": a.bridge_model, "wall-bridge-every": a.wall_bridge_every}
     if not os.path.isdir(a.bridge_model):          # --stiffness may not exist yet: then every scale is open
         sys.exit(f"dem_stiffness: --bridge-model {a.bridge_model}: no such folder")
     table, verdicts = rows(folders)

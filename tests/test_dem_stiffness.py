@@ -6,6 +6,7 @@ import shutil
 import pytest
 
 from conftest import REPO
+from analysis.core.classify import Label
 from bench import dem_stiffness as ds
 
 BM = REPO / "results" / "bridge-model"
@@ -24,28 +25,32 @@ def test_the_dry_criterion_is_three_percent_of_the_median():
     assert not ds.dry_verdict([1.0] * 5, [1.031] * 5)[0]
 
 
-def test_the_vw_criterion_needs_the_counts_and_the_t90_range():
-    ref = ["wall film"] * 5
-    assert ds.vw_verdict(ref, ["wall film"] * 3 + ["arched"] * 2, [3.1, 3.2, 3.3, 3.4, 3.5], [3.3] * 3 + [None] * 2)[0]
-    ok, why = ds.vw_verdict(ref, ["wall film"] * 2 + ["arched"] * 3, [3.1, 3.5], [3.3])
+def labels(outcomes, t90):
+    return [Label(case="c", outcome=o, residue=0.1, t90=t) for o, t in zip(outcomes, t90)]
+
+
+def test_the_cell_criterion_needs_the_counts_and_the_t90_range():
+    ref = labels(["wall film"] * 5, [3.1, 3.2, 3.3, 3.4, 3.5])
+    assert ds.cell_verdict(ref, labels(["wall film"] * 3 + ["arched"] * 2, [3.3] * 3 + [None] * 2))[0]
+    ok, why = ds.cell_verdict(ref, labels(["wall film"] * 2 + ["arched"] * 3, [3.3] * 2 + [None] * 3))
     assert not ok and why == ["arched 3/5 outside 0/5's interval", "wall film 2/5 outside 5/5's interval"]
-    ok, why = ds.vw_verdict(ref, ref, [3.1, 3.5], [3.6, 3.6, 3.7])
-    assert not ok and why[0].startswith("median t90 3.6 outside")
+    ok, why = ds.cell_verdict(ref, labels(["wall film"] * 5, [3.6, 3.6, 3.7, 3.6, 3.6]))
+    assert not ok and why == ["median t90 3.6 outside the reference's 3.1-3.5 s"]
 
 
 @pytest.fixture
 def folders(tmp_path):
     """The trade's folders made of committed records: every scale a copy of the reference."""
-    stiff, bm = tmp_path / "stiffness", tmp_path / "bridge-model"
+    stiff, bm, k5 = tmp_path / "stiffness", tmp_path / "bridge-model", tmp_path / "wall-bridge-every"
     for s in ds.SEEDS:
         shutil.copytree(BM / f"VD-dry-s{s}", bm / f"VD-dry-s{s}")
         shutil.copytree(BM / f"VW-K14-c0.75-s{s}" if s == 5 else BM / f"VW-K14-c0.75-s{s}-x",
-                        bm / f"VW-K14-c0.75-s{s}-e5")
+                        k5 / f"VW-K14-c0.75-s{s}-e5")
         for e in ds.SCALES:
             shutil.copytree(DRY / f"K1-c0.00-s{s}", stiff / f"DRY-e{e:g}-s{s}")
             if e != 1.0:
-                shutil.copytree(bm / f"VW-K14-c0.75-s{s}-e5", stiff / f"VW-K14-c0.75-e{e:g}-s{s}")
-    return {"stiffness": str(stiff), "bridge-model": str(bm)}
+                shutil.copytree(k5 / f"VW-K14-c0.75-s{s}-e5", stiff / f"VW-K14-c0.75-e{e:g}-s{s}")
+    return {"stiffness": str(stiff), "bridge-model": str(bm), "wall-bridge-every": str(k5)}
 
 
 def test_a_scale_equal_to_the_reference_is_usable_and_a_slower_dry_one_is_not(folders, tmp_path):
@@ -65,3 +70,16 @@ def test_missing_records_leave_the_verdict_open(folders, tmp_path):
     shutil.rmtree(tmp_path / "stiffness" / "VW-K14-c0.75-e0.25-s3")
     table, verdicts = ds.rows(folders)
     assert table[4][3] == "4 (1 missing)" and verdicts[0].startswith("- e_scale 0.25: open;")
+
+
+def test_the_k5_check_passes_on_copies_of_its_reference_and_is_open_without_records(tmp_path):
+    from bench import dem_wall_bridge_every as wb
+    k5 = tmp_path / "k5"
+    for x in (1.5, 10.5):
+        for ref, new in zip(wb.REFERENCE[x], wb.K5[x]):
+            shutil.copytree(BM / ref, k5 / new)
+    table, verdicts = wb.rows(k5, BM)
+    assert [r[1] for r in table] == ["5"] * 4 and table[0][3:] == table[1][3:]
+    assert verdicts == ["- c*K 1.5: the same physics (pass)", "- c*K 10.5: the same physics (pass)"]
+    shutil.rmtree(k5 / wb.K5[10.5][0])
+    assert wb.rows(k5, BM)[1][1] == "- c*K 10.5: open (1 of 5 records missing)"
