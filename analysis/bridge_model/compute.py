@@ -35,7 +35,7 @@ from .load import (DESIGNS, add_divergence, FAST_ARCH_S, FAST_EMPTY, design_of, 
                    rerun_kind_of, stop_rule_pairs, stop_rule_sentence)
 from .perturbation import (EXTENSION_NOTE, PRE_REGISTERED_SEEDS, perturbation_claim, perturbation_verdict,
                            pre_registered_cells, vibration_comparison)
-from .plan import STOP_RULE_TABLE
+from .plan import DEFAULT_WINDOW_RULE, STOP_RULE_TABLE
 
 
 def answers(cells, verdicts, factor_sentences, pre_cells, alpha, stop_rule):
@@ -111,7 +111,28 @@ def answers(cells, verdicts, factor_sentences, pre_cells, alpha, stop_rule):
                    "reruns' labels" + (": " + ", ".join(p["case"].split("/", 1)[1] for p in own_changed)
                                        if own_changed else "") if own else ""),
                 "evidence": "results/bridge-model/stoprule.csv", "figure": None})
+    out.append(default_window(stop_rule))
     return out
+
+
+def window_cost(stop_rule):
+    """Spread of the discharge CPU of each longer-window rerun over its 1 s twin's (same design, c*, K, seed)."""
+    return spread([p["discharge_cpu_s"] / p["twin_discharge_cpu_s"] for p in stop_rule
+                   if "same_trajectory_changed" in p and p.get("discharge_cpu_s") and p.get("twin_discharge_cpu_s")])
+
+
+def default_window(stop_rule):
+    """The claims row of the default stall window under DEFAULT_WINDOW_RULE, with the longer window's CPU cost."""
+    own = [p for p in stop_rule if p.get("same_trajectory_changed") is not None]
+    changed = [p for p in own if p["same_trajectory_changed"]]
+    cost = window_cost(stop_rule)
+    return {"id": "stop_rule.default", "question": "Does the 1 s stall window stay the campaigns' default (it changes no "
+            "label of a longer-window rerun read on its own trajectory)?", "short": "1 s stall window stays the default?",
+            "answer": ("no" if changed else "yes") if own else "open",
+            "because": f"{len(changed)} of {len(own)} decided labels change on their own trajectories"
+            + (f"; a 5 s window costs {cost['median']:.2f}x its twin's discharge CPU (median, range "
+               f"{cost['min']:.2f}-{cost['max']:.2f}, {cost['n']} reruns)" if cost["n"] else "") + f"; {DEFAULT_WINDOW_RULE}",
+            "evidence": "results/bridge-model/stoprule.csv", "figure": None}
 
 
 def headline(rows_answers):
@@ -136,6 +157,9 @@ def headline(rows_answers):
                      + f" (eq. (8) must describe the records, rmse <= {100 * DESCRIBES_RMSE:g} % of h_bed).")
     if "stop_rule" in by:
         sents.append(f"A label depends on the stop rule: {by['stop_rule']['answer']} ({by['stop_rule']['because']}).")
+    if "stop_rule.default" in by:
+        d = by["stop_rule.default"]
+        sents.append(f"The 1 s stall window stays the default: {d['answer']} ({d['because']}).")
     return " ".join(sents)
 
 
@@ -185,7 +209,7 @@ def hold_open_stop_rule(claims, bm):
     planned = set(records.sweep_cases(STOP_RULE_TABLE))
     missing = sorted(planned - {r.case for r in bm})
     for a in claims:
-        if a["id"] == "stop_rule" and missing:
+        if a["id"] in ("stop_rule", "stop_rule.default") and missing:
             a["answer"] = "open"
             a["because"] += (f"; {len(missing)} of the {len(planned)} reruns planned with a 5 s window "
                              f"({STOP_RULE_TABLE.name}) still to run")

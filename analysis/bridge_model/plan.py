@@ -61,6 +61,12 @@ def plan_table(plan, cost):
 #: the stop-rule sample fixed before its runs: every VW c*K 7.5 and 10.5 seed and the late-arching SD band seeds,
 #: rerun with a 5 s stall window; the stop-rule answer stays open until all of them are in
 STOP_RULE_TABLE = Path(__file__).resolve().parents[2] / "yade_scripts" / "tables" / "bridge-model-10-stoprule-5s.table"
+#: the default stall window's rule, written on 2026-12-25 when 7 of that table's 13 reruns were in: the study's 1 s
+#: window stays the default when, read on their own trajectories (classify.replay_shorter_window), it changes no
+#: decided label of the longer-window reruns; otherwise the campaigns' default becomes the longer window (5 s).
+#: A twin difference between runs that part before any window acts is a realisation's spread, not the rule's.
+DEFAULT_WINDOW_RULE = ("the rule, written on 2026-12-25 with 7 of the 13 planned reruns in: the 1 s window stays the "
+                       "default when it changes no decided label of the longer-window reruns on their own trajectories")
 
 
 def planned_cases(tables_dir, skip=None):

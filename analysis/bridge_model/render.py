@@ -215,6 +215,9 @@ def report(summary):
             (f"; undecided ({len(capped)}: still flowing at a shorter t_max than the twin's): " +
              ", ".join(p["case"].split("/", 1)[1] for p in capped) if capped else "") + ".\n",
             same_trajectory_paragraph(window)]
+    default = next((a for a in summary.get("answers", []) if a["id"] == "stop_rule.default"), None)
+    if default:
+        out += [f"The 1 s stall window stays the campaigns' default: {default['answer']} ({default['because']}).\n"]
     top, paper_range = physical_extremes(summary.get("physical_row", {}))
     if top and paper_range:
         out += ["## The calibrated bridge (K = 1) against the paper\n",
