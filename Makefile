@@ -119,7 +119,7 @@ figures: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(FINDINGS) $(JENIKE_OUTPUTS)
 $(JENIKE_OUTPUTS) &: $(wildcard results/shear/jenike-*/*/*/*/meta.json results/shear/jenike-wall*/*/*/meta.json) \
                      $(wildcard results/jenike-outlet/*/meta.json results/transition/*/meta.json) results/shear/summary.json \
                      results/bridge_model_summary.json yade_scripts/tables/jenike-outlet.table \
-                     $(call analysis_pkgs,jenike alpha findings) | $(SETUP_STAMP)
+                     $(call analysis_pkgs,jenike alpha findings paper_protocol bridge_model) | $(SETUP_STAMP)
 	$(PY) -m analysis.jenike --shear results/shear --results results --figures figures
 
 # The bridge-model study (results/bridge-model/README.md): verdicts, cells, intermittency, cost.
@@ -128,7 +128,7 @@ $(BRIDGE_OUTPUTS) &: $(wildcard results/bridge-model/*/meta.json results/transit
 	$(PY) -m analysis.bridge_model --results results --figures figures
 
 # The study's answer on one page, from the claims table (analysis/findings/claims.py) over the generated summaries
-$(FINDINGS) &: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(call analysis_pkgs,findings alpha) \
+$(FINDINGS) &: $(FIGURE_OUTPUTS) $(BRIDGE_OUTPUTS) $(JENIKE_OUTPUTS) $(call analysis_pkgs,findings alpha paper_protocol bridge_model) \
              $(wildcard results/paper-protocol/*/meta.json results/paper-protocol/*/record.csv) | $(SETUP_STAMP)
 	$(PY) -m analysis.findings --results results --figures figures --readme README.md
 

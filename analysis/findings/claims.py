@@ -15,7 +15,8 @@ import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from ..core import classify, paper, records
+from ..core import classify, paper
+from ..paper_protocol import kb
 
 ANSWERS = ("yes", "no", "open")
 MARKER = re.compile(r"<!-- claim:([A-Za-z_.]+)=(yes|no|open) -->")
@@ -288,27 +289,33 @@ def jenike(j):
 
 # ----------------------------------------------------------------------------- the paper's protocol
 def protocol(results, b):
-    """The paper's calibration (c* = 1 blocks): the K_b coarse pass so far, from its records (classifier).
-    Returns (claim, the clause paper_regime adds)."""
-    folder = Path(results) / "paper-protocol"
-    recs, _ = records.read_all(folder)
+    """The paper's calibration (c* = 1 blocks): where the K_b search stands (analysis.paper_protocol.kb), from
+    its records under the classifier. Returns (claim, the clause paper_regime adds)."""
     dry = classify.DryReference(**{k: tuple(v) if isinstance(v, list) else v
                                    for k, v in b["dry_classifier"]["dry-V"].items()})
-    def K(meta):
-        cap = (meta.get("inputs") or {}).get("capillary") or {}
-        return float(cap.get("force_factor") or (cap.get("calibration") or {})["bridge_force_factor"])
-    labels = [(K(r.meta), classify.classify(r, dry)) for r in recs if r.cstar == 1.0]
-    labels.sort(key=lambda kl: kl[0])
-    if not labels:
+    labels = kb.read_labels(Path(results) / "paper-protocol", dry)
+    state = kb.kb_state(labels)
+    if not state["coarse"]:
         return None, None
-    arched = [K for K, lab in labels if lab.outcome == "arched"]
-    runs = ", ".join(f"K {K:g} {lab.outcome} ({100 * lab.residue:.0f} % left)" for K, lab in labels)
-    answer = "yes" if arched else "open"
+    left = {K: 100 * labels[1.0, K, 1].residue for K, _ in state["coarse"]}
+    runs = ", ".join(f"K {K:g} {o} ({left[K]:.0f} % left)" for K, o in state["coarse"])
+    conf = "; ".join(f"K {K:g}: {a} of {n} seeds arched" for K, (a, n) in sorted(state["confirm"].items()) if n)
+    answer = "yes" if state["K_b"] is not None else "no" if state["done"] else "open"
+    if state["K_b"] is not None:
+        end = f"K_b = {state['K_b']:g}, the smallest K at which c* = 1 arches in {kb.ARCH_SEEDS} of {kb.SEEDS} seeds"
+    elif state["done"]:
+        end = f"no K up to {kb.K_GRID[-1]:g} arches in {kb.ARCH_SEEDS} of {kb.SEEDS} seeds"
+    elif state["first_arched"] is not None:
+        end = f"the first K that arches is {state['first_arched']:g}; its {kb.SEEDS} seeds (and the K below) are still running"
+    else:
+        end = "no K run yet arches at c* = 1"
     sentence = (f"Under the paper's own calibration (c* = 1 must arch; constant-volume bridges with wall bridges, VW), "
-                f"the coarse pass so far gives {runs}: " + (f"the first K that arches is {arched[0]:g}"
-                                                             if arched else "no K run yet arches at c* = 1") + ".")
-    clause = (f"under the paper's calibration no K up to {labels[-1][0]:g} has yet arched at c* = 1"
-              if not arched else f"under the paper's calibration c* = 1 first arches at K = {arched[0]:g}")
+                f"the coarse pass so far gives {runs}" + (f"; {conf}" if conf else "") + f": {end}.")
+    last = state["coarse"][-1][0]
+    clause = (f"under the paper's calibration K_b = {state['K_b']:g}" if state["K_b"] is not None else
+              f"under the paper's calibration c* = 1 first arches at K = {state['first_arched']:g}"
+              if state["first_arched"] is not None else
+              f"under the paper's calibration no K up to {last:g} has yet arched at c* = 1")
     return Claim("protocol", "Under the paper's protocol (c* = 1 is the force that blocks), is there a K at which "
                  "c* = 1 arches, to scale down from?", answer, sentence, "results/paper-protocol",
                  "figures/fig_answer.png", finding=False), clause
