@@ -207,3 +207,25 @@ def test_progress_eta_prices_cases_at_their_cells_records_before_any_case_ends()
     assert prog.eta() == "1:00:00"                       # the two a-cases left, 3600 s each, on 2 workers
     assert "done 1/3" in stream.getvalue()
     assert sweep.Progress(["c-s1"], lambda: 2, stream=stream).eta() == "?"
+
+
+def test_status_bounds_a_table_none_of_whose_cells_has_a_record(tmp_path):
+    """No complete case and no priced cell: each case left is bounded by its t_max at its design's recorded
+    CPU per simulated second (a fast path, K > 1 or a softer stiffness, at the full path's dearer rate)."""
+    import collections
+    for folder, desc, law, walls, cpu, fill, sim in (("a", "x1", "viscel-cap", True, 1100.0, 100.0, 10.0),
+                                                    ("a", "x2", "viscel-cap", True, 2100.0, 100.0, 10.0),
+                                                    ("b", "y1", "hertz", False, 150.0, 50.0, 1.0)):
+        (tmp_path / folder / desc).mkdir(parents=True)
+        inputs = {"contact_law": law, "wall_bridges": {"model": "m"} if walls else None}
+        (tmp_path / folder / desc / "meta.json").write_text(json.dumps(
+            {"status": "complete", "cpu_s": cpu, "fill_cpu_s": fill, "sim_end_s": sim, "inputs": inputs}))
+    rates = sweep.design_rates(tmp_path)
+    assert rates == {("viscel-cap", True, 1, 1.0): (200.0, 100.0), ("hertz", False, 1, 1.0): (100.0, 50.0)}
+    assert sweep.design_key({"contact_law": "viscel-cap", "wall_bridges": {"every_steps": 5}, "e_scale": 0.25}) == (
+        "viscel-cap", True, 5, 0.25)
+    line = sweep.status_summary(collections.Counter({"missing": 2}), [], [None, None], [100.0 + 200.0 * 40, 3600.0])
+    assert line == ("2 cases: 2 missing; at most about 3.2 CPU-h left (no case priced yet: each at its t_max and "
+                    "its design's recorded CPU per simulated s, plus a fill)")
+    assert sweep.status_summary(collections.Counter({"missing": 2}), [], [None, None], [3600.0, None]).endswith(
+        "unknown until a case is complete")

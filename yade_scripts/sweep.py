@@ -388,12 +388,13 @@ def check_out(out, given):
         raise EnvironmentProblem(f"--out {given}: cannot write there ({err.strerror}): give a writable --out")
 
 
-def status_summary(states, costs, cell_costs=None):
+def status_summary(states, costs, cell_costs=None, bounds=None):
     """One line: the cases per state and the CPU left (CPU-h) at the median CPU (s) of the recorded `costs`.
     `cell_costs`, when given, holds for each case left to run the median CPU (s) of the complete records of
     its cell (cell_cpu), or None: a case with one is priced at it, the others at the median. Stale and
     other-inputs records are kept by a campaign's runs (--accept-stale): priced apart, as the CPU a rerun
-    of them with --force would take."""
+    of them with --force would take. `bounds`, when given, holds for each case left an upper bound of its CPU
+    (s; design_rates) or None: used when neither a complete case of the table nor every cell prices them."""
     kept = sum(states.get(s, 0) for s in ("stale", "other-inputs"))
     left = sum(n for state, n in states.items() if state != "complete") - kept
     line = f"{sum(states.values())} cases: " + ", ".join(f"{n} {state}" for state, n in sorted(states.items()))
@@ -402,6 +403,10 @@ def status_summary(states, costs, cell_costs=None):
     median = sorted(costs)[len(costs) // 2] if costs else None
     cells = [c for c in (cell_costs or ()) if c]
     if median is None and not (left and len(cells) == left and not kept):
+        known = [b for b in (bounds or ()) if b]
+        if left and len(known) == left and not kept:
+            return line + (f"; at most about {sum(known) / 3600:.1f} CPU-h left (no case priced yet: each at its "
+                           "t_max and its design's recorded CPU per simulated s, plus a fill)")
         return line + "; CPU left unknown until a case is complete"
     if not left:
         line += "; nothing left to run"
@@ -435,11 +440,33 @@ def cell_cpu(out):
     return {cell: sorted(c)[len(c) // 2] for cell, c in by_cell.items()}
 
 
+def design_key(inputs):
+    """What sets a case's CPU per simulated second: (contact law, wet walls, wall-bridge period, stiffness scale)."""
+    wb = inputs.get("wall_bridges")
+    return (inputs.get("contact_law"), wb is not None, (wb or {}).get("every_steps", 1), inputs.get("e_scale", 1.0))
+
+
+def design_rates(root):
+    """{design_key: (median discharge CPU per simulated s, median CPU of a fill-load and re-settle)} over the
+    complete records of every folder under `root` (e.g. results/): the price of a case of a design none of
+    whose cells has a record yet, as an upper bound (a case at its t_max)."""
+    by = collections.defaultdict(list)
+    for meta_file in Path(root).glob("*/*/meta.json"):
+        meta = complete_meta(meta_file.parent)
+        if not meta or not meta.get("sim_end_s") or not meta.get("cpu_s") or not isinstance(meta.get("inputs"), dict):
+            continue
+        fill = meta.get("fill_cpu_s") or 0.0
+        by[design_key(meta["inputs"])].append(((meta["cpu_s"] - fill) / meta["sim_end_s"], fill))
+    med = lambda v: sorted(v)[len(v) // 2]       # noqa: E731
+    return {k: (med([r for r, _ in v]), med([f for _, f in v])) for k, v in by.items()}
+
+
 def cmd_status(args):
     """The `status` command: one line per case (complete, incomplete, missing, failed, in progress)."""
     out = Path(args.out).resolve()
     history = case_io.physics_history()
     states, costs, cell_costs, priced = collections.Counter(), [], [], cell_cpu(out)
+    bounds, rates = [], None
     for _, desc, _, inputs in load(args.table):
         state = case_state(out / desc, inputs, history)
         extra = ""
@@ -461,11 +488,18 @@ def cmd_status(args):
         states[state] += 1
         if state not in ("complete", "stale", "other-inputs"):
             cell_costs.append(priced.get(cell_of(desc)))
+            if cell_costs[-1] is None:
+                rates = design_rates(out.parent) if rates is None else rates
+                key = design_key(inputs)      # else the same law and walls every step at full stiffness: dearer
+                rate = rates.get(key) or rates.get(key[:2] + (1, 1.0))
+                bounds.append(rate and rate[1] + rate[0] * inputs["t_max_s"])
+            else:
+                bounds.append(cell_costs[-1])
     for aside in sorted(out.glob(".*-*")):
         holders = [h for h in map(case_io.lock_holder, aside.glob("*/")) if h]
         print(f"{'(' + aside.name + ')':24s} " + (f"being written by a running case (pid {holders[0]})"
                                                    if holders else "left by an interrupted sweep"))
-    print(status_summary(states, [c for c in costs if c], cell_costs))      # last: the line `make status` shows
+    print(status_summary(states, [c for c in costs if c], cell_costs, bounds))   # last: the line `make status` shows
     return 0
 
 
