@@ -24,7 +24,13 @@ SKIP = {
     "make setup": "installs Debian packages and the venv: .ci/run runs it before the tests, on a clean machine",
     ".venv/bin/python yade_scripts/sweep.py run yade_scripts/sweep.table --out results/dem --workers 2":
         "the whole c* sweep: hours of DEM (tests/test_sweep_dask.py runs the runner on tiny tables)",
+    **{f".venv/bin/python yade_scripts/sweep.py run yade_scripts/tables/{table} --out results/{out}":
+       "a campaign: hours of DEM (tests/test_sweep_dask.py runs the runner on tiny tables)"
+       for table, out in (("wall-bridge-every-k5.table", "wall-bridge-every"), ("stiffness-dry.table", "stiffness"),
+                          ("stiffness-vw.table", "stiffness"))},
 }
+#: plain-Python commands that read committed records and print (run as they are)
+READERS = (".venv/bin/python -m fracosc", ".venv/bin/python -m bench.dem_")
 #: the README's Slurm and ParaView walk-throughs: run for real by `make slurm-test` (tests/test_slurm_cluster.py)
 #: and `make paraview-test` (tests/test_render_vtk.py), which install what they need; `make test` does not
 SLURM_PARAVIEW = ("make paraview-setup", "python3 yade_scripts/render_vtk.py", "make slurm-setup",
@@ -67,7 +73,7 @@ def test_readme_command_runs(cmd, tmp_path):
         cmd = TINY[cmd].format(tmp=tmp_path)
         args = shlex.split(cmd)
         env = {"SILO_FILL_CACHE": str(FILL_CACHE)}     # the session's saved fills: a fill made once is loaded
-    elif cmd.startswith(".venv/bin/python -m fracosc"):
+    elif cmd.startswith(READERS):
         args, env = shlex.split(cmd), {}
     else:
         pytest.fail(f"README command not classified by this test: {cmd}")
