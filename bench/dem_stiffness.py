@@ -40,16 +40,21 @@ def case_names(scene, e_scale, seed):
     return "stiffness", f"VW-K14-c0.75-e{e_scale:g}-s{seed}"
 
 
-def load(folders, scene, e_scale):
-    """The complete records of (scene, e_scale) and the names of the missing ones."""
+def read_cases(folder, names):
+    """(the readable records of case `names` under `folder`, the names of the missing or unreadable ones)."""
     recs, missing = [], []
-    for seed in SEEDS:
-        key, name = case_names(scene, e_scale, seed)
+    for name in names:
         try:
-            recs.append(read_case(os.path.join(folders[key], name)))
+            recs.append(read_case(os.path.join(folder, name)))
         except (RecordError, OSError):
             missing.append(name)
     return recs, missing
+
+
+def load(folders, scene, e_scale):
+    """The complete records of (scene, e_scale) and the names of the missing ones."""
+    key = case_names(scene, e_scale, SEEDS[0])[0]
+    return read_cases(folders[key], [case_names(scene, e_scale, seed)[1] for seed in SEEDS])
 
 
 def cpu_per_sim_s(rec):

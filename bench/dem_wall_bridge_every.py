@@ -15,25 +15,15 @@ import os
 import sys
 
 from analysis.core import classify
-from analysis.core.records import RecordError, read_case
+from analysis.core.records import read_case
 from analysis.core.stats import spread
 from bench import REPO
-from bench.dem_stiffness import SEEDS, cell_verdict
+from bench.dem_stiffness import SEEDS, cell_verdict, read_cases
 
 #: the committed K = 1 cells the table names (results/bridge_model_summary.json judges these), per c* K
 REFERENCE = {1.5: [f"VW-K2-c0.75-s{s}" for s in SEEDS],
              10.5: ["VW-K14-c0.75-s5"] + [f"VW-K14-c0.75-s{s}-x" for s in (1, 2, 3, 4)]}
 K5 = {1.5: [f"VW-K2-c0.75-s{s}-e5" for s in SEEDS], 10.5: [f"VW-K14-c0.75-s{s}-e5" for s in SEEDS]}
-
-
-def _read(folder, names):
-    recs, missing = [], []
-    for name in names:
-        try:
-            recs.append(read_case(os.path.join(folder, name)))
-        except (RecordError, OSError):
-            missing.append(name)
-    return recs, missing
 
 
 def _row(what, recs, labels):
@@ -50,8 +40,8 @@ def rows(k5_folder, bm_folder):
     dry = classify.dry_reference([read_case(os.path.join(bm_folder, f"VD-dry-s{s}")) for s in SEEDS])
     table, verdicts = [], []
     for x in (1.5, 10.5):
-        ref, _ = _read(bm_folder, REFERENCE[x])
-        new, missing = _read(k5_folder, K5[x])
+        ref, _ = read_cases(bm_folder, REFERENCE[x])
+        new, missing = read_cases(k5_folder, K5[x])
         lr, ln = [classify.classify(r, dry) for r in ref], [classify.classify(r, dry) for r in new]
         table += [_row(f"VW c*K {x:g}, every step (committed)", ref, lr), _row(f"VW c*K {x:g}, every 5 steps", new, ln)]
         if missing:

@@ -302,9 +302,12 @@ def dt_for(e_scale=1.0):
     """Default time step (s) at stiffness scale e_scale: DT times the ratio of the Hertz contact
     times, e_scale^(-2/5), shortened to a whole number of steps per RECORD_DT (the record's clock
     counts steps); DT exactly at 1."""
-    if e_scale == 1.0:
-        return DT
-    return RECORD_DT / math.ceil(RECORD_DT / (DT * e_scale ** -0.4) - 1e-9)
+    return DT if e_scale == 1.0 else whole_steps(DT * e_scale ** -0.4)
+
+
+def whole_steps(dt):
+    """The longest time step (s) at most dt that makes RECORD_DT a whole number of steps."""
+    return RECORD_DT / math.ceil(RECORD_DT / dt - 1e-9)
 
 
 def steps_per_record(dt):

@@ -1,6 +1,5 @@
 """The option set of a case, shared by the command line and by yade-batch / sweep tables, and its checks."""
 import argparse
-import math
 import os
 
 import params
@@ -180,7 +179,7 @@ def validate(opts, out=True):
     params._check("--dt", opts.dt, 1e-8, params.dt_max(opts.law, opts.e_scale))
     if params.steps_per_record(opts.dt) is None:
         raise ValueError(f"--dt {opts.dt:g}: the record period {params.RECORD_DT:g} s must be a whole number of "
-                         f"steps (e.g. {params.RECORD_DT / math.ceil(params.RECORD_DT / opts.dt):.6g} s)")
+                         f"steps (e.g. {params.whole_steps(opts.dt):.6g} s)")
     params._check("--t-max", opts.t_max, params.RECORD_DT, 1000.0)
     params._check("--stall-t", opts.stall_t, 0.1, 100.0)
     params._check("--outlet", opts.outlet, 2 * params.d_range()[1] * 0.5, params.SECTION_W)
